@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(onral VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Each stage can be switched off, so one stage builds while another is being reworked.
+option(ONRAL_BUILD_EXTRACT "Build the extract stage" ON)
+option(ONRAL_BUILD_LEARN "Build the learn stage" ON)
+option(ONRAL_BUILD_PLAN "Build the plan stage" ON)
+option(ONRAL_BUILD_SYNTH "Build the synthetic recordings generator" ON)
+option(ONRAL_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(ONRAL_BUILD_BENCH "Build the benchmarks" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# The code version recorded in every artefact's provenance.
+execute_process(COMMAND git describe --always --dirty --abbrev=12
+                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE ONRAL_GIT_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT ONRAL_GIT_VERSION)
+  set(ONRAL_GIT_VERSION "unknown")
+endif()
+
+include(cmake/onral_helpers.cmake)
+
+if(ONRAL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(ONRAL_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Every stage folder is always added: its light core (file formats) always builds, its heavy
+# parts only when its ONRAL_BUILD_<STAGE> option is on.
+add_subdirectory(common)
+foreach(stage extract learn plan data)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${stage}/CMakeLists.txt)
+    add_subdirectory(${stage})
+  endif()
+endforeach()
+if(ONRAL_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,48 @@
+# onral: the user's entry point. Two settings steer every stage:
+#   DATA_DIR  where the published datasets are (default data/datasets; `make data` fills it)
+#   OUT_DIR   where artefacts go (default out)
+# Both can be given as make variables (make experiments DATA_DIR=../shared/datasets) or
+# as environment variables.
+DATA_DIR ?= data/datasets
+OUT_DIR ?= out
+BUILD_DIR ?= build
+JOBS ?= 2
+export DATA_DIR OUT_DIR
+
+BIN := $(BUILD_DIR)/bin
+
+.PHONY: all deps configure build test bench data experiments experiments-quick clean format
+
+all: build
+
+deps:
+	@bash scripts/install-deps.sh
+
+$(BUILD_DIR)/CMakeCache.txt: | deps
+	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release
+
+configure: deps $(BUILD_DIR)/CMakeCache.txt
+
+build: configure
+	cmake --build $(BUILD_DIR) -j$(JOBS)
+
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS)
+
+bench: build
+	@bash pipelines/bench.sh $(BUILD_DIR)
+
+data:
+	@bash data/download.sh $(DATA_DIR)
+
+experiments: build
+	@$(MAKE) --no-print-directory -f pipelines/experiments.mk BIN=$(abspath $(BIN)) experiments
+
+experiments-quick: build
+	@$(MAKE) --no-print-directory -f pipelines/experiments.mk BIN=$(abspath $(BIN)) QUICK=1 experiments
+
+format:
+	clang-format -i $$(git ls-files '*.h' '*.cc')
+
+clean:
+	rm -rf $(BUILD_DIR)

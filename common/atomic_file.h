@@ -1,0 +1,41 @@
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <string_view>
+
+namespace onral {
+
+/// Writes a file under a temporary name beside its final path and renames it into place on
+/// Commit(), so an interrupted or failed write never leaves a half-written artefact. Without
+/// Commit() the destructor removes the temporary file and the old file (if any) stays intact.
+class AtomicFileWriter {
+ public:
+  /// Creates parent folders as needed. @throws std::runtime_error if the file cannot be opened.
+  explicit AtomicFileWriter(const std::filesystem::path& path);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+
+  std::ostream& stream() { return stream_; }
+  /// Flushes, checks the stream, renames into place. @throws std::runtime_error on I/O errors.
+  void Commit();
+
+ private:
+  std::filesystem::path path_;
+  std::filesystem::path temporary_path_;
+  std::ofstream stream_;
+  bool committed_ = false;
+};
+
+/// Writes `content` to `path` atomically (see AtomicFileWriter).
+void WriteFileAtomically(const std::filesystem::path& path, std::string_view content);
+
+/// Reads a whole file. @throws std::runtime_error naming the path if it cannot be read.
+std::string ReadFile(const std::filesystem::path& path);
+
+/// Formats a double with the shortest decimal text that reads back to the same value.
+std::string FormatDouble(double value);
+
+}  // namespace onral

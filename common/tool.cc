@@ -1,0 +1,35 @@
+#include "common/tool.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+
+namespace onral {
+
+int RunTool(const char* tool_name, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const CLI::ParseError& error) {
+    std::fprintf(stderr, "%s: usage error: %s (see --help)\n", tool_name, error.what());
+    return 2;
+  } catch (const UsageError& error) {
+    std::fprintf(stderr, "%s: usage error: %s (see --help)\n", tool_name, error.what());
+    return 2;
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "%s: error: %s\n", tool_name, error.what());
+    return 1;
+  }
+}
+
+std::string EnvOr(const char* name, const std::string& fallback) {
+  const char* value = std::getenv(name);
+  return (value != nullptr && *value != '\0') ? std::string(value) : fallback;
+}
+
+bool StderrIsTerminal() { return ::isatty(STDERR_FILENO) == 1; }
+
+}  // namespace onral
