@@ -1,0 +1,113 @@
+// plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
+// diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), the
+// baseline being the same solver without the fully observable split (one belief over all
+// states); and the parse time of the N=5 .pomdp file.
+// Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "plan/cassandra_format.h"
+#include "plan/onral_model.h"
+#include "plan/solver.h"
+
+namespace {
+
+using namespace onral;
+using namespace onral::plan;
+
+Pomdp MakeModel(int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> diagonal(0.55, 0.95);
+  const std::vector<std::string> behaviors = {"look", "grasp", "lift", "hold", "shake",
+                                              "drop", "push",  "tap",  "poke", "press"};
+  learn::ObservationModel theta;
+  OnralModelOptions options;
+  for (int i = 0; i < n; ++i) {
+    options.attributes.push_back("attribute" + std::to_string(i));
+    for (const auto& b : behaviors) {
+      double d = diagonal(rng);
+      learn::ObservationModelEntry e;
+      e.attribute = options.attributes.back();
+      e.behavior = b;
+      e.tp = e.tn = 100 * d;
+      e.fp = e.fn = 100 * (1 - d);
+      theta.entries.push_back(e);
+    }
+  }
+  options.costs = Cy101Costs();
+  return BuildOnralModel(theta, options);
+}
+
+struct Run {
+  double seconds_to_1e2 = -1, seconds_to_1e3 = -1;  // -1: not reached within the cap
+  SolverResult result;
+};
+
+Run Solve(const Pomdp& pomdp, double target, double cap, bool exploit) {
+  SolverOptions options;
+  options.target_gap = target;
+  options.max_seconds = cap;
+  options.exploit_observable = exploit;
+  Run run;
+  run.result = SolvePomdp(pomdp, options, [&](const SolverProgress& p) {
+    if (run.seconds_to_1e2 < 0 && p.gap <= 1e-2) run.seconds_to_1e2 = p.seconds;
+    if (run.seconds_to_1e3 < 0 && p.gap <= 1e-3) run.seconds_to_1e3 = p.seconds;
+  });
+  return run;
+}
+
+std::string Seconds(double s, double cap) {
+  if (s < 0) return ">" + std::to_string(static_cast<int>(cap));
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3f", s);
+  return buffer;
+}
+
+}  // namespace
+
+int main() {
+  const char* max_n_env = std::getenv("ONRAL_BENCH_MAX_N");
+  const char* cap_env = std::getenv("ONRAL_BENCH_CAP");
+  const int max_n = max_n_env ? std::atoi(max_n_env) : 5;
+  const double cap = cap_env ? std::atof(cap_env) : 60.0;
+  std::printf("On-RAL models, seed 7, target gaps relative to |V(b0)|, cap %.0f s per run\n", cap);
+  std::printf("%2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s\n", "N", "states", "actions", "obs",
+              "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap", "vectors", "points");
+  for (int n = 1; n <= max_n; ++n) {
+    Pomdp pomdp = MakeModel(n, 7);
+    Run run = Solve(pomdp, n <= 4 ? 1e-3 : 1e-2, cap, true);
+    const SolverResult& r = run.result;
+    std::printf("%2d %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d\n", n, pomdp.num_states(),
+                pomdp.num_actions(), pomdp.num_observations(), Seconds(run.seconds_to_1e2, cap).c_str(),
+                Seconds(run.seconds_to_1e3, cap).c_str(), r.lower_bound, r.upper_bound, r.gap, r.num_vectors,
+                r.num_belief_points);
+    std::fflush(stdout);
+  }
+  // Baseline: one belief over all states (no split of the observable x), same solver.
+  for (int n = 1; n <= std::min(2, max_n); ++n) {
+    Pomdp pomdp = MakeModel(n, 7);
+    Run split = Solve(pomdp, 1e-2, cap, true);
+    Run single = Solve(pomdp, 1e-2, cap, false);
+    double a = split.result.seconds, b = single.result.seconds;
+    std::printf("N=%d to gap 1e-2: split x %.3f s (gap %.2e), single belief %.3f s (gap %.2e), ratio %.1fx\n", n, a,
+                split.result.gap, b, single.result.gap, b / std::max(a, 1e-6));
+  }
+  // Parse time of the N=5 file: median of 7.
+  Pomdp model = MakeModel(std::min(5, std::max(1, max_n)), 7);
+  std::string text = FormatPomdp(model);
+  std::vector<double> times;
+  for (int k = 0; k < 7; ++k) {
+    auto start = std::chrono::steady_clock::now();
+    Pomdp parsed = ParsePomdp(text, "bench.pomdp");
+    times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    if (parsed.num_states() != model.num_states()) return 1;
+  }
+  std::sort(times.begin(), times.end());
+  std::printf("parse N=%d .pomdp (%zu bytes): median %.1f ms\n", std::min(5, max_n), text.size(), times[3]);
+  return 0;
+}

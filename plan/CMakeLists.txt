@@ -1,0 +1,14 @@
+# The plan stage: POMDP models, Cassandra files, the point-based solver, policies, beliefs.
+# Needs only the common units and learn's observation-model contract.
+add_library(onral_plan STATIC
+  pomdp.cc cassandra_format.cc itrs_reward.cc onral_model.cc belief.cc alpha_vectors.cc
+  solver.cc simulator.cc)
+target_include_directories(onral_plan PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(onral_plan PUBLIC onral_common onral_learn_core)
+
+if(ONRAL_BUILD_PLAN)
+  onral_tool(onral-plan tools/onral_plan.cc LIBS onral_plan)
+  if(ONRAL_BUILD_BENCH)
+    onral_bench(plan_solver_bench SOURCES ${CMAKE_SOURCE_DIR}/bench/plan_solver_bench.cc LIBS onral_plan)
+  endif()
+endif()

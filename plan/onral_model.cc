@@ -1,0 +1,198 @@
+#include "plan/onral_model.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "common/atomic_file.h"
+#include "common/csv.h"
+
+namespace onral::plan {
+namespace {
+
+constexpr int kNumX = 5;  // x0 unseen, x1 seen, x2 grasped, x3 lifted, x4 dropped
+
+// Where a role is legal and where it leads (x_to < 0: stays).
+struct RoleRule {
+  const char* role;
+  std::vector<int> legal_in;
+  int to;
+};
+
+const std::vector<RoleRule>& Rules() {
+  static const std::vector<RoleRule> rules = {
+      {"look", {0, 4}, 1},  {"push", {1}, -1},  {"tap", {1}, -1},   {"poke", {1}, -1},
+      {"press", {1}, -1},   {"grasp", {1}, 2},  {"lift", {2}, 3},   {"hold", {3}, -1},
+      {"shake", {3}, -1},   {"lower", {3}, -1}, {"drop", {3}, 4}};
+  return rules;
+}
+
+const RoleRule* FindRule(const std::string& role) {
+  for (const auto& r : Rules()) {
+    if (role == r.role) return &r;
+  }
+  return nullptr;
+}
+
+std::string Bits(int y, int n) {
+  std::string s(n, '0');
+  for (int i = 0; i < n; ++i) s[i] = ((y >> i) & 1) ? '1' : '0';
+  return s;
+}
+
+}  // namespace
+
+std::string BehaviorRole(const std::string& behavior) {
+  if (behavior == "lift_slow") return "lift";
+  if (behavior == "low_drop") return "drop";
+  if (behavior == "crush") return "press";
+  return behavior;
+}
+
+bool IsKnownRole(const std::string& role) { return FindRule(role) != nullptr; }
+
+std::map<std::string, double> Cy101Costs() {
+  return {{"look", 0.5}, {"grasp", 4.5}, {"lift", 2.6}, {"hold", 1.0}, {"shake", 3.8},
+          {"drop", 2.6}, {"push", 4.5},  {"tap", 4.2},  {"poke", 4.1}, {"press", 22.0}};
+}
+
+std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path) {
+  std::string text = ReadFile(path);
+  bool comma = text.find(',') != std::string::npos;
+  if (!comma) {
+    std::replace(text.begin(), text.end(), '\t', ' ');
+  }
+  auto reader = CsvReader::FromString(text, path.string(), comma ? ',' : ' ');
+  std::map<std::string, double> costs;
+  while (reader.Next()) {
+    std::vector<std::string_view> fields;
+    for (auto f : reader.fields()) {
+      if (!Trim(f).empty()) fields.push_back(Trim(f));
+    }
+    if (fields.empty()) continue;
+    if (fields.size() < 2) reader.Fail("expected 'behavior cost'");
+    double cost;
+    if (!ParseDouble(fields[1], &cost) || cost < 0) {
+      reader.Fail("cost of " + std::string(fields[0]) + ": expected a number >= 0, got '" +
+                  std::string(fields[1]) + "'");
+    }
+    costs[std::string(fields[0])] = cost;
+  }
+  return costs;
+}
+
+Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options) {
+  const int n = static_cast<int>(options.attributes.size());
+  if (n < 1 || n > 10) throw std::invalid_argument("OnralModelOptions::attributes: need 1..10 attributes");
+  if (!(options.failure_probability >= 0 && options.failure_probability < 1)) {
+    throw std::invalid_argument("OnralModelOptions::failure_probability must be in [0, 1)");
+  }
+  std::vector<std::string> behaviors = options.behaviors;
+  if (behaviors.empty()) {
+    for (const auto& b : theta.Behaviors()) {
+      if (IsKnownRole(BehaviorRole(b))) behaviors.push_back(b);
+    }
+  }
+  if (behaviors.empty()) throw std::invalid_argument("On-RAL model: no behavior with a known role");
+  const int Y = 1 << n, S = kNumX * Y + 1, term = kNumX * Y;
+  const int B = static_cast<int>(behaviors.size()), A = B + Y, Z = Y + 1, none = Y;
+  const double fail = options.failure_probability;
+  const double illegal_reward = -options.illegal_cost_factor * options.report_reward;
+
+  PomdpSpec spec;
+  spec.discount = options.discount;
+  for (int x = 0; x < kNumX; ++x) {
+    for (int y = 0; y < Y; ++y) spec.states.push_back("x" + std::to_string(x) + "_" + Bits(y, n));
+  }
+  spec.states.push_back("term");
+  spec.actions = behaviors;
+  for (int y = 0; y < Y; ++y) spec.actions.push_back("report_" + Bits(y, n));
+  for (int y = 0; y < Y; ++y) spec.observations.push_back("z_" + Bits(y, n));
+  spec.observations.push_back("none");
+  spec.transitions.assign(A, std::vector<std::vector<Transition>>(S));
+  spec.observation_probabilities.assign(A, std::vector<double>(S * Z, 0.0));
+  spec.rewards.assign(A, std::vector<double>(S, 0.0));
+  spec.legal.assign(S, std::vector<char>(A, 0));
+  spec.initial_belief.assign(S, 0.0);
+  for (int y = 0; y < Y; ++y) spec.initial_belief[y] = 1.0 / Y;
+
+  for (int b = 0; b < B; ++b) {
+    const std::string role = BehaviorRole(behaviors[b]);
+    const RoleRule* rule = FindRule(role);
+    if (rule == nullptr) throw std::invalid_argument("On-RAL model: behavior '" + behaviors[b] + "' has no known role");
+    auto cost_it = options.costs.find(behaviors[b]);
+    if (cost_it == options.costs.end()) cost_it = options.costs.find(role);
+    if (cost_it == options.costs.end()) throw std::invalid_argument("On-RAL model: no cost for behavior '" + behaviors[b] + "'");
+    const double cost = cost_it->second;
+    std::vector<const learn::ObservationModelEntry*> entries;
+    std::vector<int> counts;
+    for (const auto& attribute : options.attributes) {
+      const auto* e = theta.Find(attribute, behaviors[b]);
+      if (e == nullptr) {
+        throw std::invalid_argument("On-RAL model: observation model has no entry for attribute '" +
+                                    attribute + "' under behavior '" + behaviors[b] + "'");
+      }
+      entries.push_back(e);
+      counts.push_back(e->n_labeled);
+    }
+    const double ie = InformationExtent(counts, options.itrs.delta);
+    // P(z | y) of a successful action (Eq. 3) and its entropy Ent(s, a).
+    std::vector<std::vector<double>> pz(Y, std::vector<double>(Y));
+    std::vector<double> entropy(Y, 0.0);
+    for (int y = 0; y < Y; ++y) {
+      for (int z = 0; z < Y; ++z) {
+        double p = 1;
+        for (int i = 0; i < n; ++i) p *= entries[i]->Probability((y >> i) & 1, (z >> i) & 1);
+        pz[y][z] = p;
+      }
+      entropy[y] = EntropyBits(pz[y]);
+    }
+    std::vector<char> legal_x(kNumX, 0), destination_x(kNumX, 0);
+    for (int x : rule->legal_in) {
+      legal_x[x] = 1;
+      destination_x[rule->to < 0 ? x : rule->to] = 1;
+    }
+    for (int x = 0; x < kNumX; ++x) {
+      for (int y = 0; y < Y; ++y) {
+        const int s = x * Y + y;
+        auto& row = spec.transitions[b][s];
+        if (legal_x[x]) {
+          spec.legal[s][b] = 1;
+          if (rule->to < 0 || fail == 0) {
+            row.push_back({rule->to < 0 ? s : rule->to * Y + y, 1.0});
+          } else {
+            row.push_back({rule->to * Y + y, 1 - fail});
+            row.push_back({s, fail});
+          }
+          spec.rewards[b][s] = -cost + ItrsShaping(options.itrs, entropy[y], ie);
+        } else {
+          row.push_back({s, 1.0});
+          spec.rewards[b][s] = illegal_reward;
+        }
+        // O depends on the end state: where a success lands it observes z, else none.
+        double* o = &spec.observation_probabilities[b][s * Z];
+        if (destination_x[x]) {
+          const bool stays = rule->to < 0;
+          for (int z = 0; z < Y; ++z) o[z] = (stays ? 1 - fail : 1.0) * pz[y][z];
+          o[none] = stays ? fail : 0.0;
+        } else {
+          o[none] = 1;
+        }
+      }
+    }
+    spec.transitions[b][term].push_back({term, 1.0});
+    spec.observation_probabilities[b][term * Z + none] = 1;
+    spec.legal[term][b] = 1;
+  }
+  for (int r = 0; r < Y; ++r) {
+    const int a = B + r;
+    for (int s = 0; s < S; ++s) {
+      spec.transitions[a][s].push_back({term, 1.0});
+      spec.observation_probabilities[a][s * Z + none] = 1;
+      spec.legal[s][a] = 1;
+      if (s != term) spec.rewards[a][s] = (s % Y) == r ? options.report_reward : -options.report_reward;
+    }
+  }
+  return Pomdp(std::move(spec));
+}
+
+}  // namespace onral::plan

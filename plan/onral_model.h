@@ -1,0 +1,47 @@
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "learn/observation_model.h"
+#include "plan/itrs_reward.h"
+#include "plan/pomdp.h"
+
+namespace onral::plan {
+
+/// Options of BuildOnralModel() (DESIGN.md, "The On-RAL model"). Defaults follow the design.
+struct OnralModelOptions {
+  std::vector<std::string> attributes;  // the N queried attributes, N >= 1
+  /// Behaviors to use, as named in the observation model; empty: every behavior of the
+  /// observation model whose role (look, grasp, lift, ...) is known.
+  std::vector<std::string> behaviors;
+  std::map<std::string, double> costs;  // seconds per behavior (by its name or its role)
+  double discount = 0.99;
+  double failure_probability = 0.05;
+  double report_reward = 300;
+  double illegal_cost_factor = 10;  // an illegal action costs this times report_reward
+  ItrsOptions itrs;
+};
+
+/// The role of a behavior name: CY101's lift_slow, low_drop, crush are lift, drop, press;
+/// other names are their own role. Known roles: look push tap poke press grasp lift hold
+/// shake lower drop.
+std::string BehaviorRole(const std::string& behavior);
+bool IsKnownRole(const std::string& role);
+
+/// CY101 costs in seconds (DESIGN.md), keyed by role.
+std::map<std::string, double> Cy101Costs();
+/// An action_costs.txt: `behavior cost` or `behavior,cost_a,cost_b` (the second column).
+/// @throws onral::InputError naming file:line.
+std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path);
+
+/// The POMDP of one query. States x0_<y> .. x4_<y> and term, where <y> has one 0/1 character
+/// per queried attribute in query order; actions: the behaviors, then report_<y>;
+/// observations z_<y> and none. Illegal actions are masked and, for files, self-loops costing
+/// illegal_cost_factor * report_reward.
+/// @throws std::invalid_argument naming a missing Theta entry, cost or unknown role.
+Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options);
+
+}  // namespace onral::plan

@@ -1,0 +1,91 @@
+#include "plan/simulator.h"
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "plan/belief.h"
+
+namespace onral::plan {
+namespace {
+
+int Sample(const std::vector<double>& weights, std::mt19937_64& rng) {
+  double total = 0;
+  for (double w : weights) total += w;
+  double u = std::uniform_real_distribution<double>(0, total)(rng);
+  for (std::size_t i = 0; i < weights.size(); ++i) {
+    if (u < weights[i]) return static_cast<int>(i);
+    u -= weights[i];
+  }
+  for (std::size_t i = weights.size(); i-- > 0;) {
+    if (weights[i] > 0) return static_cast<int>(i);
+  }
+  return 0;
+}
+
+bool Absorbing(const Pomdp& pomdp, int s) {
+  for (int a = 0; a < pomdp.num_actions(); ++a) {
+    if (!pomdp.legal(s, a)) continue;
+    const auto& row = pomdp.transitions(a, s);
+    if (pomdp.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const SimulationOptions& options) {
+  if (options.num_trials < 1) throw std::invalid_argument("SimulationOptions::num_trials must be >= 1");
+  if (policy.num_states != pomdp.num_states()) {
+    throw std::invalid_argument("policy has " + std::to_string(policy.num_states) + " states, the model " +
+                                std::to_string(pomdp.num_states()));
+  }
+  std::mt19937_64 rng(options.seed);
+  std::vector<char> absorbing(pomdp.num_states());
+  for (int s = 0; s < pomdp.num_states(); ++s) absorbing[s] = Absorbing(pomdp, s);
+  SimulationResult result;
+  double sum = 0, sum_squares = 0;
+  std::vector<double> weights;
+  for (int trial = 0; trial < options.num_trials; ++trial) {
+    TrialResult out;
+    std::vector<double> belief = pomdp.initial_belief();
+    int state = Sample(belief, rng);
+    double discount = 1;
+    for (int step = 0; step < options.max_steps && !absorbing[state]; ++step) {
+      TraceStep record;
+      record.step = step + 1;
+      record.state = state;
+      record.action = BestAction(policy, belief);
+      record.reward = pomdp.reward(state, record.action);
+      const auto& row = pomdp.transitions(record.action, state);
+      weights.clear();
+      for (const Transition& t : row) weights.push_back(t.probability);
+      int next = row[Sample(weights, rng)].state;
+      weights.clear();
+      for (int z = 0; z < pomdp.num_observations(); ++z) {
+        weights.push_back(pomdp.observation_probability(record.action, next, z));
+      }
+      record.observation = Sample(weights, rng);
+      out.discounted_return += discount * record.reward;
+      out.total_reward += record.reward;
+      discount *= pomdp.discount();
+      std::vector<double> next_belief = UpdateBelief(pomdp, belief, record.action, record.observation);
+      if (trial == 0) {
+        record.belief = std::move(belief);
+        out.steps.push_back(std::move(record));
+      }
+      belief = std::move(next_belief);
+      state = next;
+    }
+    sum += out.discounted_return;
+    sum_squares += out.discounted_return * out.discounted_return;
+    result.trials.push_back(std::move(out));
+  }
+  const double n = options.num_trials;
+  result.mean_discounted_return = sum / n;
+  double variance = n > 1 ? std::max(0.0, (sum_squares - sum * sum / n) / (n - 1)) : 0.0;
+  result.standard_error = std::sqrt(variance / n);
+  return result;
+}
+
+}  // namespace onral::plan

@@ -1,0 +1,622 @@
+#include "plan/solver.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+#include "common/atomic_file.h"
+#include "common/check.h"
+
+namespace onral::plan {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Entry {
+  int from, to;  // local indices in the group and in the next group
+  double p;      // T(s, a, s') O(z | a, s')
+};
+struct Branch {
+  int observation = 0;
+  int next_group = 0;
+  std::vector<Entry> entries;
+};
+struct GroupAction {
+  int action = 0;
+  std::vector<double> reward;
+  std::vector<Branch> branches;
+};
+struct UpperPoint {
+  std::vector<double> belief;
+  double delta = 0;  // v - belief . corner (< 0)
+};
+
+// One group of states that the observations reveal: beliefs live on its states only.
+struct Group {
+  std::vector<int> states;
+  std::vector<GroupAction> actions;
+  // Lower bound: alpha vectors, n values each, stored contiguously.
+  std::vector<double> alpha;
+  std::vector<int> alpha_action;
+  // Upper bound: corner values and sawtooth points.
+  std::vector<double> corner;
+  std::vector<UpperPoint> points;
+  int size() const { return static_cast<int>(states.size()); }
+  int num_alpha() const { return static_cast<int>(alpha_action.size()); }
+  const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
+};
+
+double Dot(const double* a, const double* b, int n) {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += a[i] * b[i];
+  return s;
+}
+
+int FindRoot(std::vector<int>& parent, int x) {
+  while (parent[x] != x) x = parent[x] = parent[parent[x]];
+  return x;
+}
+
+class Solver {
+ public:
+  Solver(const Pomdp& pomdp, const SolverOptions& options) : pomdp_(pomdp), options_(options) {
+    gamma_ = pomdp.discount();
+    BuildGroups();
+    BuildBranches();
+  }
+
+  SolverResult Run(const SolverCallback& callback);
+
+ private:
+  void BuildGroups();
+  void BuildBranches();
+  bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
+  void InitLower();
+  void InitUpper();
+
+  double Lower(const Group& g, const double* b, int* best = nullptr) const {
+    double best_value = -std::numeric_limits<double>::infinity();
+    const int n = g.size();
+    for (int k = 0; k < g.num_alpha(); ++k) {
+      double v = Dot(g.vec(k), b, n);
+      if (v > best_value) {
+        best_value = v;
+        if (best) *best = k;
+      }
+    }
+    return best_value;
+  }
+  // Sawtooth upper bound; b may be unnormalized (the bound is homogeneous of degree 1).
+  double Upper(const Group& g, const double* b) const {
+    const int n = g.size();
+    double base = Dot(g.corner.data(), b, n);
+    double best = 0;  // min over points of phi * delta, <= 0
+    for (const UpperPoint& pt : g.points) {
+      if (pt.delta >= best) continue;  // phi <= sum(b): cannot beat best... scaled below
+      double phi = std::numeric_limits<double>::infinity();
+      const double* c = pt.belief.data();
+      bool useless = false;
+      for (int i = 0; i < n; ++i) {
+        if (c[i] > 0) {
+          double r = b[i] / c[i];
+          if (r < phi) {
+            phi = r;
+            if (phi * pt.delta >= best) {
+              useless = true;
+              break;
+            }
+          }
+        }
+      }
+      if (!useless && phi * pt.delta < best) best = phi * pt.delta;
+    }
+    return base + best;
+  }
+
+  struct Backup {
+    double lower = -std::numeric_limits<double>::infinity();
+    double upper = -std::numeric_limits<double>::infinity();
+    int upper_action = 0;  // index into group.actions
+    std::vector<double> alpha;
+    int alpha_action = 0;
+  };
+  Backup DoBackup(int gi, const std::vector<double>& b);
+  void Update(int gi, const std::vector<double>& b, const Backup& backup);
+  void AddAlpha(Group& g, const std::vector<double>& v, int action);
+
+  const Pomdp& pomdp_;
+  SolverOptions options_;
+  double gamma_ = 0.95;
+  double scale_ = 1;
+  std::vector<int> group_of_, local_;
+  std::vector<Group> groups_;
+  std::vector<std::vector<char>> group_legal_;
+  int root_group_ = 0;
+  std::vector<double> root_belief_;
+  std::vector<double> tau_;  // scratch
+};
+
+void Solver::BuildGroups() {
+  const int S = pomdp_.num_states(), A = pomdp_.num_actions(), Z = pomdp_.num_observations();
+  std::vector<int> parent(S);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto unite = [&](int a, int b) {
+    a = FindRoot(parent, a);
+    b = FindRoot(parent, b);
+    if (a == b) return false;
+    parent[std::max(a, b)] = std::min(a, b);
+    return true;
+  };
+  if (!options_.exploit_observable) {
+    for (int s = 1; s < S; ++s) unite(0, s);
+  }
+  int first = -1;
+  for (int s = 0; s < S; ++s) {
+    if (pomdp_.initial_belief()[s] > 0) {
+      if (first < 0) first = s; else unite(first, s);
+    }
+  }
+  // Merge until every (group, action, observation) leads into a single group.
+  for (bool changed = true; changed;) {
+    changed = false;
+    std::vector<std::vector<int>> members(S);
+    for (int s = 0; s < S; ++s) members[FindRoot(parent, s)].push_back(s);
+    for (int r = 0; r < S; ++r) {
+      if (members[r].empty()) continue;
+      for (int a = 0; a < A; ++a) {
+        for (int z = 0; z < Z; ++z) {
+          int target = -1;
+          for (int s : members[r]) {
+            for (const Transition& t : pomdp_.transitions(a, s)) {
+              if (t.probability > 0 && pomdp_.observation_probability(a, t.state, z) > 0) {
+                if (target < 0) target = t.state; else changed |= unite(target, t.state);
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  group_of_.assign(S, -1);
+  local_.assign(S, -1);
+  std::vector<int> root_to_group(S, -1);
+  for (int s = 0; s < S; ++s) {
+    int r = FindRoot(parent, s);
+    if (root_to_group[r] < 0) {
+      root_to_group[r] = static_cast<int>(groups_.size());
+      groups_.emplace_back();
+    }
+    Group& g = groups_[root_to_group[r]];
+    group_of_[s] = root_to_group[r];
+    local_[s] = g.size();
+    g.states.push_back(s);
+  }
+  group_legal_.assign(groups_.size(), std::vector<char>(A, 0));
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      if (pomdp_.legal(s, a)) group_legal_[group_of_[s]][a] = 1;
+    }
+  }
+  root_group_ = group_of_[first];
+  root_belief_.assign(groups_[root_group_].size(), 0.0);
+  for (int s = 0; s < S; ++s) {
+    if (pomdp_.initial_belief()[s] > 0) root_belief_[local_[s]] = pomdp_.initial_belief()[s];
+  }
+}
+
+void Solver::BuildBranches() {
+  const int A = pomdp_.num_actions(), Z = pomdp_.num_observations();
+  double max_abs = 0;
+  for (int gi = 0; gi < static_cast<int>(groups_.size()); ++gi) {
+    Group& g = groups_[gi];
+    for (int a = 0; a < A; ++a) {
+      if (!group_legal_[gi][a]) continue;
+      GroupAction ga;
+      ga.action = a;
+      for (int s : g.states) {
+        ga.reward.push_back(pomdp_.reward(s, a));
+        max_abs = std::max(max_abs, std::abs(pomdp_.reward(s, a)));
+      }
+      for (int z = 0; z < Z; ++z) {
+        Branch br;
+        br.observation = z;
+        br.next_group = -1;
+        for (int i = 0; i < g.size(); ++i) {
+          for (const Transition& t : pomdp_.transitions(a, g.states[i])) {
+            double p = t.probability * pomdp_.observation_probability(a, t.state, z);
+            if (p <= 0) continue;
+            if (br.next_group < 0) br.next_group = group_of_[t.state];
+            ONRAL_CHECK(br.next_group == group_of_[t.state]);
+            br.entries.push_back({i, local_[t.state], p});
+          }
+        }
+        if (!br.entries.empty()) ga.branches.push_back(std::move(br));
+      }
+      g.actions.push_back(std::move(ga));
+    }
+    ONRAL_CHECK(!g.actions.empty());
+  }
+  scale_ = std::max(1.0, max_abs / (1 - gamma_));
+}
+
+void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action) {
+  const int n = g.size();
+  // Skip if an existing vector dominates it pointwise; drop those it dominates.
+  for (int k = 0; k < g.num_alpha(); ++k) {
+    const double* w = g.vec(k);
+    bool dominates_new = true;
+    for (int i = 0; i < n && dominates_new; ++i) dominates_new = w[i] >= v[i];
+    if (dominates_new) return;
+  }
+  int kept = 0;
+  for (int k = 0; k < g.num_alpha(); ++k) {
+    const double* w = g.vec(k);
+    bool dominated = true;
+    for (int i = 0; i < n && dominated; ++i) dominated = v[i] >= w[i];
+    if (dominated) continue;
+    if (kept != k) {
+      std::copy(w, w + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
+      g.alpha_action[kept] = g.alpha_action[k];
+    }
+    ++kept;
+  }
+  g.alpha.resize(static_cast<std::size_t>(kept) * n);
+  g.alpha_action.resize(kept);
+  g.alpha.insert(g.alpha.end(), v.begin(), v.end());
+  g.alpha_action.push_back(action);
+}
+
+void Solver::InitLower() {
+  const int S = pomdp_.num_states(), A = pomdp_.num_actions();
+  double min_reward = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      if (GroupLegal(s, a)) min_reward = std::min(min_reward, pomdp_.reward(s, a));
+    }
+  }
+  const double worst = min_reward / (1 - gamma_);
+  const double tolerance = 1e-10 * scale_;
+  // Blind policy "repeat a while legal (then anything)": a valid lower bound per action.
+  for (int a = 0; a < A; ++a) {
+    std::vector<double> v(S, worst), next(S);
+    for (int iteration = 0; iteration < 100000; ++iteration) {
+      double change = 0;
+      for (int s = 0; s < S; ++s) {
+        if (!GroupLegal(s, a)) {
+          next[s] = worst;
+          continue;
+        }
+        double q = pomdp_.reward(s, a);
+        for (const Transition& t : pomdp_.transitions(a, s)) q += gamma_ * t.probability * v[t.state];
+        next[s] = q;
+        change = std::max(change, std::abs(q - v[s]));
+      }
+      v.swap(next);
+      if (change < tolerance) break;
+    }
+    for (int gi = 0; gi < static_cast<int>(groups_.size()); ++gi) {
+      if (!group_legal_[gi][a]) continue;
+      Group& g = groups_[gi];
+      std::vector<double> local(g.size());
+      for (int i = 0; i < g.size(); ++i) local[i] = v[g.states[i]];
+      AddAlpha(g, local, a);
+    }
+  }
+}
+
+void Solver::InitUpper() {
+  const int S = pomdp_.num_states(), A = pomdp_.num_actions();
+  const double tolerance = 1e-10 * scale_;
+  double max_reward = -std::numeric_limits<double>::infinity();
+  std::vector<char> absorbing(S, 1);  // every legal action: self-loop with reward 0
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      if (!GroupLegal(s, a)) continue;
+      max_reward = std::max(max_reward, pomdp_.reward(s, a));
+      const auto& row = pomdp_.transitions(a, s);
+      if (pomdp_.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) absorbing[s] = 0;
+    }
+  }
+  // MDP value iteration from above: each iterate is an upper bound.
+  std::vector<double> v(S), next(S);
+  for (int s = 0; s < S; ++s) v[s] = absorbing[s] ? 0.0 : max_reward / (1 - gamma_);
+  for (int iteration = 0; iteration < 100000; ++iteration) {
+    double change = 0;
+    for (int s = 0; s < S; ++s) {
+      double best = -std::numeric_limits<double>::infinity();
+      for (int a = 0; a < A; ++a) {
+        if (!GroupLegal(s, a)) continue;
+        double q = pomdp_.reward(s, a);
+        for (const Transition& t : pomdp_.transitions(a, s)) q += gamma_ * t.probability * v[t.state];
+        best = std::max(best, q);
+      }
+      next[s] = absorbing[s] ? 0.0 : best;
+      change = std::max(change, std::abs(next[s] - v[s]));
+    }
+    v.swap(next);
+    if (change < tolerance) break;
+  }
+  // Fast informed bound per group, started from the MDP bound (so it only decreases).
+  std::vector<std::vector<std::vector<double>>> q(groups_.size());  // [g][action idx][local]
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& g = groups_[gi];
+    q[gi].assign(g.actions.size(), std::vector<double>(g.size()));
+    for (std::size_t k = 0; k < g.actions.size(); ++k) {
+      for (int i = 0; i < g.size(); ++i) {
+        int s = g.states[i], a = g.actions[k].action;
+        double value = pomdp_.reward(s, a);
+        for (const Transition& t : pomdp_.transitions(a, s)) value += gamma_ * t.probability * v[t.state];
+        q[gi][k][i] = value;
+      }
+    }
+  }
+  const auto deadline = Clock::now() + std::chrono::duration<double>(0.2 * options_.max_seconds);
+  for (int iteration = 0; iteration < 100000 && Clock::now() < deadline; ++iteration) {
+    double change = 0;
+    auto updated = q;
+    for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+      Group& g = groups_[gi];
+      for (std::size_t k = 0; k < g.actions.size(); ++k) {
+        const GroupAction& ga = g.actions[k];
+        std::vector<double> value = ga.reward;
+        for (const Branch& br : ga.branches) {
+          const auto& qn = q[br.next_group];
+          // For each start state: max over next actions of sum_s' p Q(s', a').
+          std::vector<double> best(g.size(), -std::numeric_limits<double>::infinity());
+          for (const auto& qa : qn) {
+            std::vector<double> sum(g.size(), 0.0);
+            for (const Entry& e : br.entries) sum[e.from] += e.p * qa[e.to];
+            for (int i = 0; i < g.size(); ++i) best[i] = std::max(best[i], sum[i]);
+          }
+          std::vector<char> touched(g.size(), 0);
+          for (const Entry& e : br.entries) touched[e.from] = 1;
+          for (int i = 0; i < g.size(); ++i) {
+            if (touched[i]) value[i] += gamma_ * best[i];
+          }
+        }
+        for (int i = 0; i < g.size(); ++i) {
+          double nv = std::min(value[i], q[gi][k][i]);
+          change = std::max(change, q[gi][k][i] - nv);
+          updated[gi][k][i] = nv;
+        }
+      }
+    }
+    q.swap(updated);
+    if (change < tolerance) break;
+  }
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& g = groups_[gi];
+    g.corner.assign(g.size(), -std::numeric_limits<double>::infinity());
+    for (const auto& qa : q[gi]) {
+      for (int i = 0; i < g.size(); ++i) g.corner[i] = std::max(g.corner[i], qa[i]);
+    }
+  }
+}
+
+Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b) {
+  const Group& g = groups_[gi];
+  const int n = g.size();
+  Backup result;
+  std::vector<double> alpha(n);
+  for (std::size_t k = 0; k < g.actions.size(); ++k) {
+    const GroupAction& ga = g.actions[k];
+    alpha = ga.reward;
+    double upper = Dot(ga.reward.data(), b.data(), n);
+    for (const Branch& br : ga.branches) {
+      const Group& next = groups_[br.next_group];
+      tau_.assign(next.size(), 0.0);
+      double p = 0;
+      for (const Entry& e : br.entries) {
+        double w = b[e.from] * e.p;
+        tau_[e.to] += w;
+        p += w;
+      }
+      int best = 0;
+      if (p > 0) {
+        Lower(next, tau_.data(), &best);
+        upper += gamma_ * Upper(next, tau_.data());
+      }
+      const double* w = next.vec(best);
+      for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+    }
+    double lower = Dot(alpha.data(), b.data(), n);
+    if (lower > result.lower) {
+      result.lower = lower;
+      result.alpha = alpha;
+      result.alpha_action = ga.action;
+    }
+    if (upper > result.upper) {
+      result.upper = upper;
+      result.upper_action = static_cast<int>(k);
+    }
+  }
+  return result;
+}
+
+void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {
+  Group& g = groups_[gi];
+  const double eps = 1e-12 * scale_;
+  if (backup.lower > Lower(g, b.data()) + eps) AddAlpha(g, backup.alpha, backup.alpha_action);
+  if (backup.upper < Upper(g, b.data()) - eps) {
+    int support = 0, at = -1;
+    for (int i = 0; i < g.size(); ++i) {
+      if (b[i] > 0) {
+        ++support;
+        at = i;
+      }
+    }
+    if (support == 1) {
+      // A corner improves: re-express every point against the new corners.
+      std::vector<double> values;
+      for (const auto& pt : g.points) values.push_back(pt.delta + Dot(g.corner.data(), pt.belief.data(), g.size()));
+      g.corner[at] = std::min(g.corner[at], backup.upper);
+      std::vector<UpperPoint> kept;
+      for (std::size_t k = 0; k < g.points.size(); ++k) {
+        g.points[k].delta = values[k] - Dot(g.corner.data(), g.points[k].belief.data(), g.size());
+        if (g.points[k].delta < 0) kept.push_back(std::move(g.points[k]));
+      }
+      g.points = std::move(kept);
+    } else {
+      UpperPoint pt;
+      pt.belief = b;
+      pt.delta = backup.upper - Dot(g.corner.data(), b.data(), g.size());
+      if (pt.delta < 0) g.points.push_back(std::move(pt));
+    }
+  }
+}
+
+SolverResult Solver::Run(const SolverCallback& callback) {
+  const auto start = Clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  InitLower();
+  InitUpper();
+  SolverResult result;
+  result.num_groups = static_cast<int>(groups_.size());
+  double lower = Lower(groups_[root_group_], root_belief_.data());
+  double upper = Upper(groups_[root_group_], root_belief_.data());
+  auto relative = [](double lo, double up) {
+    double denominator = std::max(std::abs(lo), std::abs(up));
+    return denominator > 0 ? (up - lo) / denominator : 0.0;
+  };
+  auto counts = [&](int* vectors, int* points) {
+    *vectors = *points = 0;
+    for (const Group& g : groups_) {
+      *vectors += g.num_alpha();
+      *points += static_cast<int>(g.points.size());
+    }
+  };
+  long iteration = 0;
+  Termination termination = Termination::kIterationLimit;
+  struct Node {
+    int group;
+    std::vector<double> belief;
+  };
+  while (true) {
+    if (relative(lower, upper) <= options_.target_gap) {
+      termination = Termination::kConverged;
+      break;
+    }
+    if (elapsed() >= options_.max_seconds) {
+      termination = Termination::kTimeLimit;
+      break;
+    }
+    if (options_.max_iterations > 0 && iteration >= options_.max_iterations) {
+      termination = Termination::kIterationLimit;
+      break;
+    }
+    ++iteration;
+    const double target_abs = options_.target_gap * std::max(std::abs(lower), std::abs(upper));
+    const double epsilon = std::max(0.5 * target_abs, options_.trial_gap_fraction * (upper - lower));
+    std::vector<Node> path{{root_group_, root_belief_}};
+    double threshold = epsilon;
+    for (int depth = 0; depth < options_.max_depth; ++depth) {
+      Node& node = path.back();
+      Backup backup = DoBackup(node.group, node.belief);
+      Update(node.group, node.belief, backup);
+      const Group& g = groups_[node.group];
+      double width = Upper(g, node.belief.data()) - Lower(g, node.belief.data());
+      if (width <= threshold || elapsed() >= options_.max_seconds) break;
+      threshold /= gamma_;
+      // The observation of largest weighted excess gap under the upper bound's action.
+      const GroupAction& ga = g.actions[backup.upper_action];
+      double best_score = 0;
+      Node child{-1, {}};
+      for (const Branch& br : ga.branches) {
+        const Group& next = groups_[br.next_group];
+        std::vector<double> tau(next.size(), 0.0);
+        double p = 0;
+        for (const Entry& e : br.entries) {
+          double w = node.belief[e.from] * e.p;
+          tau[e.to] += w;
+          p += w;
+        }
+        if (p <= 1e-300) continue;
+        double excess = (Upper(next, tau.data()) - Lower(next, tau.data())) - p * threshold;
+        if (excess > best_score) {
+          best_score = excess;
+          for (double& x : tau) x /= p;
+          child = {br.next_group, std::move(tau)};
+        }
+      }
+      if (child.group < 0) break;
+      path.push_back(std::move(child));
+    }
+    for (auto it = path.rbegin(); it != path.rend(); ++it) {
+      Backup backup = DoBackup(it->group, it->belief);
+      Update(it->group, it->belief, backup);
+    }
+    lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
+    upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
+    if (callback) {
+      SolverProgress progress;
+      progress.iteration = iteration;
+      progress.lower_bound = lower;
+      progress.upper_bound = upper;
+      progress.gap = relative(lower, upper);
+      counts(&progress.num_vectors, &progress.num_belief_points);
+      progress.seconds = elapsed();
+      callback(progress);
+    }
+  }
+  // The policy over the full state space: entries outside a vector's group get a value below
+  // every other entry, so a belief inside one group always picks one of that group's vectors.
+  double min_entry = 0;
+  for (const Group& g : groups_) {
+    for (double x : g.alpha) min_entry = std::min(min_entry, x);
+  }
+  const double fill = min_entry - std::max(1.0, std::abs(min_entry));
+  result.policy.num_states = pomdp_.num_states();
+  for (const Group& g : groups_) {
+    for (int k = 0; k < g.num_alpha(); ++k) {
+      AlphaVector v;
+      v.action = g.alpha_action[k];
+      v.values.assign(pomdp_.num_states(), groups_.size() > 1 ? fill : 0.0);
+      for (int i = 0; i < g.size(); ++i) v.values[g.states[i]] = g.vec(k)[i];
+      result.policy.vectors.push_back(std::move(v));
+    }
+  }
+  result.termination = termination;
+  result.lower_bound = lower;
+  result.upper_bound = upper;
+  result.gap = relative(lower, upper);
+  counts(&result.num_vectors, &result.num_belief_points);
+  result.iterations = iteration;
+  result.seconds = elapsed();
+  result.message = TerminationName(termination) + " after " + std::to_string(iteration) +
+                   " trials: lower " + FormatDouble(lower) + ", upper " + FormatDouble(upper) +
+                   ", relative gap " + FormatDouble(result.gap);
+  return result;
+}
+
+}  // namespace
+
+void SolverOptions::Validate() const {
+  if (!(target_gap >= 0)) throw std::invalid_argument("SolverOptions::target_gap must be >= 0");
+  if (!(max_seconds > 0)) throw std::invalid_argument("SolverOptions::max_seconds must be > 0");
+  if (max_iterations < 0) throw std::invalid_argument("SolverOptions::max_iterations must be >= 0");
+  if (max_depth < 1) throw std::invalid_argument("SolverOptions::max_depth must be >= 1");
+  if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
+    throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
+  }
+}
+
+std::string TerminationName(Termination termination) {
+  switch (termination) {
+    case Termination::kConverged: return "converged";
+    case Termination::kTimeLimit: return "time_limit";
+    case Termination::kIterationLimit: return "iteration_limit";
+  }
+  return "unknown";
+}
+
+SolverResult SolvePomdp(const Pomdp& pomdp, const SolverOptions& options, const SolverCallback& callback) {
+  options.Validate();
+  if (!(pomdp.discount() < 1)) throw std::invalid_argument("SolvePomdp: discount must be < 1");
+  Solver solver(pomdp, options);
+  return solver.Run(callback);
+}
+
+}  // namespace onral::plan

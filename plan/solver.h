@@ -1,0 +1,59 @@
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "plan/alpha_vectors.h"
+#include "plan/pomdp.h"
+
+namespace onral::plan {
+
+/// Options of SolvePomdp(): an anytime point-based solver of the HSVI2 family.
+struct SolverOptions {
+  double target_gap = 1e-3;   // stop when upper - lower <= target_gap * max(|lower|, |upper|)
+  double max_seconds = 10.0;  // anytime: whichever limit comes first
+  long max_iterations = 0;    // trials; 0 = no limit
+  int max_depth = 1000;       // of one trial
+  /// Split the states into the finest groups that the observations always reveal (the
+  /// fully observable x of On-RAL) and keep beliefs per group; false: one group.
+  bool exploit_observable = true;
+  /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
+  double trial_gap_fraction = 0.5;
+  /// @throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+enum class Termination { kConverged, kTimeLimit, kIterationLimit };
+std::string TerminationName(Termination termination);
+
+/// Bounds of V(b0) after an iteration (one trial), for progress callbacks.
+struct SolverProgress {
+  long iteration = 0;
+  double lower_bound = 0, upper_bound = 0;
+  double gap = 0;  // relative, as in SolverOptions::target_gap
+  int num_vectors = 0, num_belief_points = 0;
+  double seconds = 0;
+};
+using SolverCallback = std::function<void(const SolverProgress&)>;
+
+struct SolverResult {
+  AlphaVectors policy;  // the lower bound; its greedy policy achieves at least lower_bound
+  Termination termination = Termination::kIterationLimit;
+  double lower_bound = 0, upper_bound = 0;
+  double gap = 0;  // relative
+  int num_vectors = 0, num_belief_points = 0, num_groups = 0;
+  long iterations = 0;
+  double seconds = 0;
+  std::string message;  // one readable line
+};
+
+/// Solves for the initial belief. Lower bound: alpha vectors initialised from blind policies,
+/// improved by point-based backups with pointwise-dominance pruning. Upper bound: the fast
+/// informed bound at the corners, then sawtooth interpolation over the visited beliefs. Trials
+/// follow the upper bound's greedy action and the observation of largest weighted excess gap.
+/// Bounds only improve; every reported bound is valid. Legality masks are respected.
+/// @throws std::invalid_argument for discount 1 or bad options.
+SolverResult SolvePomdp(const Pomdp& pomdp, const SolverOptions& options = {},
+                        const SolverCallback& callback = {});
+
+}  // namespace onral::plan

@@ -1,0 +1,181 @@
+// onral-plan: build an On-RAL query's POMDP, solve any Cassandra .pomdp file, simulate trials.
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "common/atomic_file.h"
+#include "common/tool.h"
+#include "learn/observation_model.h"
+#include "plan/alpha_vectors.h"
+#include "plan/cassandra_format.h"
+#include "plan/onral_model.h"
+#include "plan/simulator.h"
+#include "plan/solver.h"
+
+namespace {
+
+using namespace onral;
+using namespace onral::plan;
+
+std::string Join(const std::vector<std::string>& parts, const std::string& separator) {
+  std::string out;
+  for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? separator : "") + parts[i];
+  return out;
+}
+
+// Bounds on stderr: redrawn on a terminal, one plain line a second otherwise.
+SolverCallback ProgressPrinter() {
+  const bool terminal = StderrIsTerminal();
+  auto last = std::make_shared<double>(-1.0);
+  return [terminal, last](const SolverProgress& p) {
+    if (p.seconds - *last < (terminal ? 0.1 : 1.0)) return;
+    *last = p.seconds;
+    std::fprintf(stderr, "%siteration %ld  lower %.6g  upper %.6g  gap %.3g  vectors %d  points %d  %.1fs%s",
+                 terminal ? "\r" : "", p.iteration, p.lower_bound, p.upper_bound, p.gap, p.num_vectors,
+                 p.num_belief_points, p.seconds, terminal ? "   " : "\n");
+  };
+}
+
+SolverResult SolveAndReport(const Pomdp& pomdp, const SolverOptions& options) {
+  SolverResult result = SolvePomdp(pomdp, options, ProgressPrinter());
+  if (StderrIsTerminal()) std::fprintf(stderr, "\n");
+  std::fprintf(stderr, "onral-plan: %s (%d groups of states)\n", result.message.c_str(), result.num_groups);
+  return result;
+}
+
+std::string BeliefText(const Pomdp& pomdp, const std::vector<double>& belief) {
+  std::vector<int> order;
+  for (int s = 0; s < pomdp.num_states(); ++s) {
+    if (belief[s] > 0) order.push_back(s);
+  }
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return belief[a] > belief[b]; });
+  std::ostringstream out;
+  for (std::size_t i = 0; i < order.size() && i < 8; ++i) {
+    char buffer[64];
+    std::snprintf(buffer, sizeof buffer, "%s%s:%.3f", i ? " " : "", pomdp.state_name(order[i]).c_str(),
+                  belief[order[i]]);
+    out << buffer;
+  }
+  if (order.size() > 8) out << " ...";
+  return out.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return RunTool("onral-plan", [&] {
+    CLI::App app{"onral-plan: On-RAL POMDPs (build), an anytime point-based solver (solve), trials (simulate)"};
+    app.require_subcommand(1);
+
+    // build
+    auto* build = app.add_subcommand("build", "build a query's On-RAL POMDP as a Cassandra .pomdp file");
+    std::string theta_path, dataset = "cy101", costs_path, out_path, out_dir = EnvOr("OUT_DIR", "out");
+    std::vector<std::string> attributes, behaviors;
+    OnralModelOptions model_options;
+    build->add_option("--observation-model", theta_path, "observation_model.csv (default OUT_DIR/<dataset>/observation_model.csv)");
+    build->add_option("--attributes", attributes, "queried attributes, in order")->required()->delimiter(',');
+    build->add_option("--behaviors", behaviors, "behaviors to use (default: all with a known role)")->delimiter(',');
+    build->add_option("--dataset", dataset, "dataset name: output folder and default costs (cy101 built in)");
+    build->add_option("--costs", costs_path, "action_costs.txt (behavior cost, or behavior,cost_a,cost_b)");
+    build->add_option("--discount", model_options.discount, "discount factor")->capture_default_str();
+    build->add_option("--alpha", model_options.itrs.alpha, "ITRS entropy weight")->capture_default_str();
+    build->add_option("--beta", model_options.itrs.beta, "ITRS information-extent weight")->capture_default_str();
+    build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts")->capture_default_str();
+    build->add_option("--out-dir", out_dir, "output folder (default OUT_DIR or out)");
+    build->add_option("--output", out_path, "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
+
+    // solve
+    auto* solve = app.add_subcommand("solve", "solve a Cassandra .pomdp file; last stdout line: lower= upper= gap= vectors= seconds=");
+    std::string model_path, policy_path, sarsop_path;
+    SolverOptions solver_options;
+    solver_options.max_seconds = 60;
+    bool single_group = false;
+    solve->add_option("model", model_path, "the .pomdp file")->required();
+    solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|")->capture_default_str();
+    solve->add_option("--time-limit", solver_options.max_seconds, "seconds")->capture_default_str();
+    solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
+    solve->add_option("--sarsop-policy", sarsop_path, "also write SARSOP .policy XML here");
+    solve->add_flag("--single-group", single_group, "do not split off the fully observable part of the state");
+
+    // simulate
+    auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
+    std::string sim_model, sim_policy;
+    SimulationOptions sim_options;
+    SolverOptions sim_solver;
+    sim_solver.max_seconds = 10;
+    simulate->add_option("model", sim_model, "the .pomdp file")->required();
+    simulate->add_option("--policy", sim_policy, "an .alpha file (default: solve first)");
+    simulate->add_option("--trials", sim_options.num_trials, "number of trials")->capture_default_str();
+    simulate->add_option("--seed", sim_options.seed, "random seed")->capture_default_str();
+    simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")->capture_default_str();
+    simulate->add_option("--gap", sim_solver.target_gap, "when solving: target relative gap")->capture_default_str();
+    simulate->add_option("--time-limit", sim_solver.max_seconds, "when solving: seconds")->capture_default_str();
+
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      return app.exit(e);
+    }
+
+    if (build->parsed()) {
+      if (theta_path.empty()) theta_path = out_dir + "/" + dataset + "/observation_model.csv";
+      auto theta = learn::ReadObservationModel(theta_path);
+      if (!costs_path.empty()) {
+        model_options.costs = ReadActionCosts(costs_path);
+      } else if (dataset == "cy101") {
+        model_options.costs = Cy101Costs();
+      } else {
+        throw UsageError("--costs is required for dataset '" + dataset + "' (cy101 costs are built in)");
+      }
+      model_options.attributes = attributes;
+      model_options.behaviors = behaviors;
+      Pomdp pomdp = BuildOnralModel(theta, model_options);
+      if (out_path.empty()) out_path = out_dir + "/" + dataset + "/pomdp/" + Join(attributes, "+") + ".pomdp";
+      WritePomdpFile(out_path, pomdp);
+      std::fprintf(stderr, "onral-plan: wrote %s (%d states, %d actions, %d observations)\n", out_path.c_str(),
+                   pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations());
+      return 0;
+    }
+    if (solve->parsed()) {
+      solver_options.exploit_observable = !single_group;
+      Pomdp pomdp = ReadPomdpFile(model_path);
+      SolverResult result = SolveAndReport(pomdp, solver_options);
+      if (!policy_path.empty()) WriteAlphaFile(policy_path, result.policy);
+      if (!sarsop_path.empty()) WriteSarsopPolicy(sarsop_path, result.policy, model_path);
+      std::printf("termination=%s iterations=%ld groups=%d\n", TerminationName(result.termination).c_str(),
+                  result.iterations, result.num_groups);
+      std::printf("lower=%s upper=%s gap=%s vectors=%d seconds=%.3f\n", FormatDouble(result.lower_bound).c_str(),
+                  FormatDouble(result.upper_bound).c_str(), FormatDouble(result.gap).c_str(), result.num_vectors,
+                  result.seconds);
+      return 0;
+    }
+    Pomdp pomdp = ReadPomdpFile(sim_model);
+    AlphaVectors policy;
+    double lower = 0, upper = 0;
+    bool solved = sim_policy.empty();
+    if (solved) {
+      SolverResult result = SolveAndReport(pomdp, sim_solver);
+      policy = std::move(result.policy);
+      lower = result.lower_bound;
+      upper = result.upper_bound;
+    } else {
+      policy = ReadAlphaFile(sim_policy, pomdp.num_states());
+    }
+    SimulationResult sim = Simulate(pomdp, policy, sim_options);
+    std::printf("step\taction\tobservation\treward\tbelief\n");
+    for (const TraceStep& step : sim.trials[0].steps) {
+      std::printf("%d\t%s\t%s\t%s\t%s\n", step.step, pomdp.action_name(step.action).c_str(),
+                  pomdp.observation_name(step.observation).c_str(), FormatDouble(step.reward).c_str(),
+                  BeliefText(pomdp, step.belief).c_str());
+    }
+    std::printf("trials=%d mean_discounted_return=%s standard_error=%s", sim_options.num_trials,
+                FormatDouble(sim.mean_discounted_return).c_str(), FormatDouble(sim.standard_error).c_str());
+    if (solved) std::printf(" lower=%s upper=%s", FormatDouble(lower).c_str(), FormatDouble(upper).c_str());
+    std::printf("\n");
+    return 0;
+  });
+}
