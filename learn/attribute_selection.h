@@ -1,0 +1,27 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "learn/cross_validation.h"
+#include "learn/dataset.h"
+
+namespace onral::learn {
+
+/// Options of the attribute selection of the experiment protocol (paper Sec. IV).
+struct SelectionOptions {
+  int num_attributes = 10;        // |P|
+  int min_positive_objects = 5;   // an attribute needs this many objects with it ...
+  int min_negative_objects = 5;   // ... and this many without it
+};
+
+/// Attributes with enough positive and negative labeled objects (their dataset indices, in
+/// dataset order): the candidates CrossValidate() scores before selection.
+std::vector<int> CandidateAttributes(const Dataset& dataset, const SelectionOptions& options);
+
+/// The `num_attributes` most learnable candidates: ranked by the best behavior-level (fused)
+/// kappa, the quality the planner sees, then by the best context kappa, then by name.
+std::vector<std::string> SelectAttributes(const CrossValidationResult& cv,
+                                          const SelectionOptions& options);
+
+}  // namespace onral::learn

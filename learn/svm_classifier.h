@@ -1,0 +1,60 @@
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace onral::learn {
+
+enum class KernelType { kLinear, kRbf };
+/// "linear" / "rbf" <-> enum. @throws std::invalid_argument naming the accepted values.
+KernelType KernelTypeFromString(const std::string& name);
+std::string ToString(KernelType kernel);
+
+/// Options of a C-SVC classifier (libsvm). Defaults chosen by measurement on CY101
+/// (docs/learn.md): RBF on standardised features, gamma = 1 / num_features, C = 1.
+struct SvmOptions {
+  KernelType kernel = KernelType::kRbf;
+  double c = 1.0;
+  double gamma = 0.0;            // RBF width; 0 = 1 / num_features
+  bool balance_classes = true;   // class weights n / (2 n_class): imbalance does not bias it
+  double tolerance = 1e-3;       // libsvm's stopping tolerance (eps)
+
+  /// @throws std::invalid_argument naming the field, e.g. "SvmOptions::c = -1. Violated constraint: > 0".
+  void Validate() const;
+};
+
+/// A trained binary classifier with the feature standardisation it was trained with. Owns
+/// its libsvm model and the support vectors it points into (one RAII type, STYLE.md).
+class SvmClassifier {
+ public:
+  /// Trains on `rows` (row-major, labels.size() x num_features). Features are standardised
+  /// with the mean and standard deviation of these rows only. A training set with one class
+  /// gives a classifier that always predicts that class.
+  static SvmClassifier Train(std::span<const double> rows, std::size_t num_features,
+                             const std::vector<bool>& labels, const SvmOptions& options);
+  /// Reads a libsvm model file and its scaling file (`<model>.scale`: one "mean std" a line).
+  /// @throws onral::InputError naming the file.
+  static SvmClassifier Load(const std::filesystem::path& model_path);
+
+  SvmClassifier(SvmClassifier&&) noexcept;
+  SvmClassifier& operator=(SvmClassifier&&) noexcept;
+  ~SvmClassifier();
+
+  bool Predict(std::span<const double> row) const { return Decision(row) > 0; }
+  /// Signed decision value: > 0 means the attribute holds.
+  double Decision(std::span<const double> row) const;
+  std::size_t num_features() const;
+  /// Writes `model_path` (libsvm format) and `model_path + ".scale"`, each atomically.
+  void Save(const std::filesystem::path& model_path) const;
+
+ private:
+  struct Impl;
+  explicit SvmClassifier(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace onral::learn

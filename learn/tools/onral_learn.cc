@@ -1,0 +1,166 @@
+// onral-learn: per-context SVMs with object-grouped cross-validation, the behavior-level
+// observation model (Theta), attribute selection, final models and prediction.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "common/csv.h"
+#include "common/progress.h"
+#include "common/tool.h"
+#include "extract/feature_table.h"
+#include "learn/artefacts.h"
+#include "learn/attribute_selection.h"
+#include "learn/cross_validation.h"
+#include "learn/models.h"
+
+namespace {
+
+struct RunOptions {
+  std::string dataset_dir;
+  std::string attributes_file;  // given: skip selection
+  std::string kernel = "rbf";
+  onral::learn::LearnOptions learn;
+  onral::learn::SelectionOptions selection;
+  bool write_models = true;
+};
+
+int Run(const RunOptions& options) {
+  namespace fs = std::filesystem;
+  using namespace onral::learn;
+  const fs::path dir = options.dataset_dir;
+  LearnOptions learn = options.learn;
+  learn.svm.kernel = KernelTypeFromString(options.kernel);
+  const auto start = std::chrono::steady_clock::now();
+  const Dataset dataset = LoadDataset(dir / "features", dir / "labels.csv");
+  std::vector<int> attributes;
+  if (!options.attributes_file.empty()) {
+    for (const auto& name : ReadAttributes(options.attributes_file)) {
+      const int a = dataset.AttributeIndex(name);
+      if (a < 0) throw onral::InputError(options.attributes_file + ": attribute '" + name + "' has no labels in " + (dir / "labels.csv").string());
+      attributes.push_back(a);
+    }
+  } else {
+    attributes = CandidateAttributes(dataset, options.selection);
+  }
+  std::size_t contexts = 0;
+  for (const auto& b : dataset.behaviors) contexts += b.modalities.size();
+  std::fprintf(stderr, "onral-learn: %s: %zu behaviors, %zu contexts, %zu of %zu attributes to score\n",
+               dir.string().c_str(), dataset.behaviors.size(), contexts, attributes.size(),
+               dataset.attributes.size());
+  if (attributes.empty()) {
+    throw std::runtime_error("no attribute has >= " + std::to_string(options.selection.min_positive_objects) +
+                             " positive and >= " + std::to_string(options.selection.min_negative_objects) +
+                             " negative objects (see --min-positive, --min-negative)");
+  }
+  CrossValidationResult cv;
+  {
+    onral::Progress progress("cross-validation", contexts * attributes.size(), onral::StderrIsTerminal(), 25);
+    std::mutex mutex;
+    cv = CrossValidate(dataset, attributes, learn, [&](std::size_t, std::size_t) {
+      std::lock_guard<std::mutex> lock(mutex);
+      progress.Advance();
+    });
+  }
+  WriteCrossValidation(dir / "cv", cv);
+  std::vector<std::string> selected;
+  if (!options.attributes_file.empty()) {
+    for (int a : attributes) selected.push_back(dataset.attributes[a]);
+  } else {
+    selected = SelectAttributes(cv, options.selection);
+  }
+  WriteAttributes(dir / "attributes.txt", selected);
+  WriteObservationModel(dir / "observation_model.csv", BuildObservationModel(dataset, cv, selected));
+  if (options.write_models) {
+    std::vector<int> selected_indices;
+    for (const auto& name : selected) selected_indices.push_back(dataset.AttributeIndex(name));
+    SaveModels(TrainModels(dataset, selected_indices, cv, learn), dir / "models");
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr, "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, observation_model.csv%s in %.1f s\n",
+               selected.size(), options.write_models ? ", models/" : "", seconds);
+  // A readable table on stdout: best context and best behavior per selected attribute.
+  std::printf("attribute,best_context,context_kappa,best_behavior,behavior_kappa\n");
+  for (const auto& name : selected) {
+    const Score* best_context = nullptr;
+    const Score* best_behavior = nullptr;
+    for (const auto& s : cv.contexts)
+      if (s.attribute == name && (!best_context || s.kappa > best_context->kappa)) best_context = &s;
+    for (const auto& s : cv.behaviors)
+      if (s.attribute == name && (!best_behavior || s.kappa > best_behavior->kappa)) best_behavior = &s;
+    std::printf("%s,%s,%.3f,%s,%.3f\n", name.c_str(), best_context ? best_context->context.c_str() : "",
+                best_context ? best_context->kappa : 0.0, best_behavior ? best_behavior->behavior.c_str() : "",
+                best_behavior ? best_behavior->kappa : 0.0);
+  }
+  return 0;
+}
+
+int Predict(const std::string& models_dir, const std::string& features_file) {
+  using namespace onral::learn;
+  const ModelSet models = LoadModels(models_dir);
+  const auto table = onral::extract::ReadFeatureTable(features_file);
+  std::string behavior, modality;
+  if (!SplitContextName(std::filesystem::path(features_file).stem().string(), &behavior, &modality))
+    throw onral::InputError(features_file + ": file name is not <behavior>_<modality>.csv");
+  const int b = models.BehaviorIndex(behavior);
+  if (b < 0) throw onral::InputError(features_file + ": no models for behavior '" + behavior + "' in " + models_dir);
+  const auto& modalities = models.modalities[b];
+  const auto it = std::find(modalities.begin(), modalities.end(), modality);
+  if (it == modalities.end()) throw onral::InputError(features_file + ": no models for context " + behavior + "_" + modality);
+  const std::size_t m = it - modalities.begin();
+  std::printf("object,trial");
+  for (const auto& a : models.attributes) std::printf(",%s", a.c_str());
+  std::printf("\n");
+  for (std::size_t i = 0; i < table.num_rows(); ++i) {
+    std::printf("%s,%d", table.object[i].c_str(), table.trial[i]);
+    for (std::size_t s = 0; s < models.attributes.size(); ++s) {
+      const auto& classifier = models.fused[b][s].contexts[m];
+      if (!classifier) {
+        std::printf(",");
+        continue;
+      }
+      if (classifier->num_features() != table.num_features)
+        throw onral::InputError(features_file + ": " + std::to_string(table.num_features) + " features, the model expects " + std::to_string(classifier->num_features()));
+      std::printf(",%d", classifier->Predict(table.row(i)) ? 1 : 0);
+    }
+    std::printf("\n");
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return onral::RunTool("onral-learn", [&] {
+    CLI::App app{"Per-context SVM classifiers, object-grouped cross-validation, observation model"};
+    app.require_subcommand(1);
+    RunOptions run;
+    auto* run_cmd = app.add_subcommand("run", "cross-validate, select attributes, write Theta and final models");
+    run_cmd->add_option("--dataset-dir", run.dataset_dir, "folder with features/ and labels.csv; outputs go there")->required();
+    run_cmd->add_option("--attributes", run.attributes_file, "file of attributes to use (one a line) instead of selecting");
+    run_cmd->add_option("--kernel", run.kernel, "linear or rbf")->capture_default_str();
+    run_cmd->add_option("--c", run.learn.svm.c, "SVM C")->capture_default_str();
+    run_cmd->add_option("--gamma", run.learn.svm.gamma, "RBF gamma (0: 1/num_features)")->capture_default_str();
+    run_cmd->add_option("--folds", run.learn.folds.num_folds, "object-grouped folds (>= objects: leave-one-object-out)")->capture_default_str();
+    run_cmd->add_option("--seed", run.learn.folds.seed, "seed of the fold assignment")->capture_default_str();
+    run_cmd->add_option("--threads", run.learn.num_threads, "worker threads (0: all cores)")->capture_default_str();
+    run_cmd->add_option("--num-attributes", run.selection.num_attributes, "attributes to select")->capture_default_str();
+    run_cmd->add_option("--min-positive", run.selection.min_positive_objects, "positive objects an attribute needs")->capture_default_str();
+    run_cmd->add_option("--min-negative", run.selection.min_negative_objects, "negative objects an attribute needs")->capture_default_str();
+    bool no_nested = false, no_models = false;
+    run_cmd->add_flag("--no-nested-weights", no_nested, "fusion weights from outer-CV kappa (faster, leaks)");
+    run_cmd->add_flag("--no-models", no_models, "skip training and writing the final models");
+    std::string models_dir, features_file;
+    auto* predict_cmd = app.add_subcommand("predict", "predict every selected attribute for each row of a features file");
+    predict_cmd->add_option("--models", models_dir, "models/ folder written by run")->required();
+    predict_cmd->add_option("--features", features_file, "<behavior>_<modality>.csv")->required();
+    app.parse(argc, argv);
+    if (*run_cmd) {
+      run.learn.nested_fusion_weights = !no_nested;
+      run.write_models = !no_models;
+      return Run(run);
+    }
+    return Predict(models_dir, features_file);
+  });
+}
