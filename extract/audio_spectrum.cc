@@ -1,0 +1,88 @@
+#include "extract/audio_spectrum.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+#include <fftw3.h>
+
+namespace onral::extract {
+
+void AudioSpectrumOptions::Validate() const {
+  auto fail = [](const char* what) { throw std::invalid_argument(std::string("AudioSpectrumOptions::") + what); };
+  if (window_size < 16) fail("window_size must be >= 16");
+  if (hop_size < 1) fail("hop_size must be >= 1");
+  if (time_bins < 1) fail("time_bins must be >= 1");
+  if (frequency_bins < 1) fail("frequency_bins must be >= 1");
+}
+
+std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptions& options) {
+  options.Validate();
+  const int n = static_cast<int>(signal.samples.size());
+  if (n < 16) throw std::runtime_error("audio spectrum: signal has " + std::to_string(n) + " samples, need >= 16");
+  int window = options.window_size;
+  int hop = options.hop_size;
+  while (window > n) {
+    window /= 2;
+    hop = std::max(1, hop / 2);
+  }
+  const int num_frames = 1 + (n - window) / hop;
+  const int half = window / 2 + 1;
+  const int T = options.time_bins, F = options.frequency_bins;
+
+  std::vector<double> hann(window);
+  double window_sum = 0;
+  for (int i = 0; i < window; ++i) {
+    hann[i] = 0.5 - 0.5 * std::cos(2 * std::numbers::pi * i / window);  // periodic Hann
+    window_sum += hann[i];
+  }
+  double* in = fftw_alloc_real(window);
+  fftw_complex* out = fftw_alloc_complex(half);
+  fftw_plan plan = fftw_plan_dft_r2c_1d(window, in, out, FFTW_ESTIMATE);
+  std::vector<int> band(half);
+  std::vector<int> band_size(F, 0);
+  for (int k = 0; k < half; ++k) {
+    band[k] = std::min(F - 1, static_cast<int>(static_cast<long long>(k) * F / (half - 1 > 0 ? half - 1 : 1)));
+    ++band_size[band[k]];
+  }
+  std::vector<double> grid(static_cast<std::size_t>(T) * F, 0.0);
+  std::vector<int> frames_in_bin(T, 0);
+  std::vector<double> frame_bands(F);
+  for (int f = 0; f < num_frames; ++f) {
+    for (int i = 0; i < window; ++i) in[i] = signal.samples[f * hop + i] * hann[i];
+    fftw_execute(plan);
+    std::fill(frame_bands.begin(), frame_bands.end(), 0.0);
+    for (int k = 0; k < half; ++k) {
+      const double magnitude = std::hypot(out[k][0], out[k][1]) / window_sum;
+      frame_bands[band[k]] += std::log(magnitude + 1e-6);
+    }
+    // Time bin of this frame; a bin with no frame of its own borrows the nearest (below).
+    const int t = std::min(T - 1, static_cast<int>(static_cast<long long>(f) * T / num_frames));
+    ++frames_in_bin[t];
+    for (int k = 0; k < F; ++k) grid[t * F + k] += band_size[k] > 0 ? frame_bands[k] / band_size[k] : 0.0;
+  }
+  fftw_destroy_plan(plan);
+  fftw_free(in);
+  fftw_free(out);
+  for (int t = 0; t < T; ++t) {
+    if (frames_in_bin[t] > 0) {
+      for (int k = 0; k < F; ++k) grid[t * F + k] /= frames_in_bin[t];
+    }
+  }
+  // Fewer frames than time bins: fill empty bins from the nearest earlier filled one.
+  for (int t = 0; t < T; ++t) {
+    if (frames_in_bin[t] > 0) continue;
+    int source = t;
+    while (source >= 0 && frames_in_bin[source] == 0) --source;
+    if (source < 0) {
+      source = t;
+      while (frames_in_bin[source] == 0) ++source;
+    }
+    std::copy_n(grid.begin() + source * F, F, grid.begin() + t * F);
+  }
+  return grid;
+}
+
+}  // namespace onral::extract

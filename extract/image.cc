@@ -1,0 +1,125 @@
+#include "extract/image.h"
+
+#include <algorithm>
+#include <cctype>
+#include <stdexcept>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace onral::extract {
+namespace {
+
+namespace fs = std::filesystem;
+
+Image FromMat(const cv::Mat& bgr) {
+  cv::Mat rgb;
+  if (bgr.channels() == 1) {
+    cv::cvtColor(bgr, rgb, cv::COLOR_GRAY2RGB);
+  } else if (bgr.channels() == 4) {
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGRA2RGB);
+  } else {
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  }
+  Image image(rgb.cols, rgb.rows, 3);
+  for (int y = 0; y < rgb.rows; ++y) {
+    std::copy_n(rgb.ptr<std::uint8_t>(y), rgb.cols * 3, image.pixels.data() + y * rgb.cols * 3);
+  }
+  return image;
+}
+
+bool IsImageFile(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp";
+}
+
+std::vector<std::size_t> EvenlySpaced(std::size_t count, int max_frames) {
+  std::vector<std::size_t> picks;
+  if (max_frames <= 0 || count <= static_cast<std::size_t>(max_frames)) {
+    for (std::size_t i = 0; i < count; ++i) picks.push_back(i);
+    return picks;
+  }
+  for (int k = 0; k < max_frames; ++k) picks.push_back(k * count / max_frames);
+  return picks;
+}
+
+}  // namespace
+
+Image ReadImage(const fs::path& path) {
+  cv::Mat mat = cv::imread(path.string(), cv::IMREAD_COLOR);
+  if (mat.empty()) throw std::runtime_error(path.string() + ": cannot read image");
+  return FromMat(mat);
+}
+
+void WriteImage(const fs::path& path, const Image& image) {
+  cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
+              const_cast<std::uint8_t*>(image.pixels.data()));
+  cv::Mat out;
+  if (image.channels == 3) cv::cvtColor(mat, out, cv::COLOR_RGB2BGR); else out = mat;
+  if (!cv::imwrite(path.string(), out)) throw std::runtime_error(path.string() + ": cannot write image");
+}
+
+Image ToGray(const Image& image) {
+  if (image.channels == 1) return image;
+  Image gray(image.width, image.height, 1);
+  const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
+  const std::uint8_t* p = image.pixels.data();
+  for (std::size_t i = 0; i < n; ++i, p += 3) {
+    // ITU-R BT.601 luma in fixed point, as cv::cvtColor.
+    gray.pixels[i] = static_cast<std::uint8_t>((p[0] * 4899 + p[1] * 9617 + p[2] * 1868 + 8192) >> 14);
+  }
+  return gray;
+}
+
+Image Rotate90(const Image& image) {
+  Image out(image.height, image.width, image.channels);
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      for (int c = 0; c < image.channels; ++c) out.at(image.height - 1 - y, x, c) = image.at(x, y, c);
+    }
+  }
+  return out;
+}
+
+std::vector<fs::path> FrameInputFiles(const fs::path& trial_dir) {
+  std::vector<fs::path> files;
+  for (const char* name : {"video.avi", "video.mp4", "video.mkv"}) {
+    if (fs::is_regular_file(trial_dir / name)) return {trial_dir / name};
+  }
+  const fs::path folder = trial_dir / "frames";
+  if (fs::is_directory(folder)) {
+    for (const auto& entry : fs::directory_iterator(folder)) {
+      if (entry.is_regular_file() && IsImageFile(entry.path())) files.push_back(entry.path());
+    }
+    std::sort(files.begin(), files.end());
+  }
+  return files;
+}
+
+std::vector<Image> ReadFrames(const fs::path& video_or_folder, int max_frames) {
+  std::vector<Image> frames;
+  if (fs::is_directory(video_or_folder)) {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(video_or_folder)) {
+      if (entry.is_regular_file() && IsImageFile(entry.path())) files.push_back(entry.path());
+    }
+    std::sort(files.begin(), files.end());
+    if (files.empty()) throw std::runtime_error(video_or_folder.string() + ": no frame images (png, jpg)");
+    for (std::size_t i : EvenlySpaced(files.size(), max_frames)) frames.push_back(ReadImage(files[i]));
+    return frames;
+  }
+  cv::VideoCapture capture(video_or_folder.string());
+  if (!capture.isOpened()) throw std::runtime_error(video_or_folder.string() + ": cannot open video");
+  std::vector<cv::Mat> all;
+  cv::Mat frame;
+  while (capture.read(frame) && !frame.empty()) all.push_back(frame.clone());
+  if (all.empty()) throw std::runtime_error(video_or_folder.string() + ": video has no frames");
+  for (std::size_t i : EvenlySpaced(all.size(), max_frames)) frames.push_back(FromMat(all[i]));
+  return frames;
+}
+
+}  // namespace onral::extract

@@ -1,0 +1,45 @@
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+namespace onral::extract {
+
+/// An 8-bit image in memory, rows top to bottom, channels interleaved (RGB order when 3).
+/// Our own type so that no OpenCV type appears in a header.
+struct Image {
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+  std::vector<std::uint8_t> pixels;  // height * width * channels
+
+  Image() = default;
+  Image(int w, int h, int c, std::uint8_t fill = 0)
+      : width(w), height(h), channels(c), pixels(static_cast<std::size_t>(w) * h * c, fill) {}
+  bool empty() const { return pixels.empty(); }
+  std::uint8_t& at(int x, int y, int c = 0) {
+    return pixels[(static_cast<std::size_t>(y) * width + x) * channels + c];
+  }
+  std::uint8_t at(int x, int y, int c = 0) const {
+    return pixels[(static_cast<std::size_t>(y) * width + x) * channels + c];
+  }
+};
+
+/// Reads a PNG/JPEG/... as RGB (channels 3). @throws std::runtime_error naming the file.
+Image ReadImage(const std::filesystem::path& path);
+/// Writes an image (format from the extension). @throws std::runtime_error naming the file.
+void WriteImage(const std::filesystem::path& path, const Image& image);
+/// Gray (channels 1) from RGB with the usual luma weights; a gray image is returned as is.
+Image ToGray(const Image& image);
+/// Rotates by 90 degrees clockwise (exact, no resampling).
+Image Rotate90(const Image& image);
+
+/// The camera frames of a trial: `video.avi` (any container OpenCV reads) or the images of a
+/// `frames/` folder sorted by name (png, jpg, jpeg). At most `max_frames` (evenly spaced;
+/// 0 = all). @throws std::runtime_error naming the file if nothing can be read.
+std::vector<Image> ReadFrames(const std::filesystem::path& video_or_folder, int max_frames = 0);
+/// The frame files the trial's camera input consists of (the video, or each frame image).
+std::vector<std::filesystem::path> FrameInputFiles(const std::filesystem::path& trial_dir);
+
+}  // namespace onral::extract

@@ -1,0 +1,385 @@
+#include "extract/recordings.h"
+
+#include <algorithm>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/csv.h"
+#include "extract/feature_table.h"
+#include "extract/image.h"
+#include "extract/signal.h"
+#include "extract/time_series.h"
+#include "extract/trial_cache.h"
+
+namespace onral::extract {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr Modality kModalities[] = {Modality::kColor, Modality::kSurf,    Modality::kFlow,    Modality::kAudio,
+                                    Modality::kVibro, Modality::kHaptics, Modality::kFingers, Modality::kShape};
+
+struct Trial {
+  std::string object, behavior;
+  int number = 0;
+  fs::path dir;
+};
+
+std::vector<Trial> FindTrials(const ExtractOptions& options, std::vector<std::string>& skipped) {
+  if (!fs::is_directory(options.recordings_dir)) {
+    throw std::runtime_error(options.recordings_dir.string() + ": not a folder of recordings");
+  }
+  const std::set<std::string> wanted(options.behaviors.begin(), options.behaviors.end());
+  std::vector<Trial> trials;
+  for (const auto& object : fs::directory_iterator(options.recordings_dir)) {
+    if (!object.is_directory() || object.path().filename().string() == "extract_cache") continue;
+    for (const auto& behavior : fs::directory_iterator(object.path())) {
+      if (!behavior.is_directory()) continue;
+      const std::string behavior_name = behavior.path().filename().string();
+      if (!wanted.empty() && !wanted.contains(behavior_name)) continue;
+      for (const auto& trial : fs::directory_iterator(behavior.path())) {
+        if (!trial.is_directory()) continue;
+        const std::string name = trial.path().filename().string();
+        int number = 0;
+        if (name.rfind("trial_", 0) != 0 || name.size() == 6 ||
+            name.find_first_not_of("0123456789", 6) != std::string::npos || (number = std::stoi(name.substr(6))) < 1) {
+          skipped.push_back(trial.path().string() + ": not a trial_<k> folder (k >= 1), ignored");
+          continue;
+        }
+        trials.push_back({object.path().filename().string(), behavior_name, number, trial.path()});
+      }
+    }
+  }
+  std::sort(trials.begin(), trials.end(), [](const Trial& a, const Trial& b) {
+    return std::tie(a.behavior, a.object, a.number) < std::tie(b.behavior, b.object, b.number);
+  });
+  return trials;
+}
+
+fs::path FirstExisting(const fs::path& dir, std::initializer_list<const char*> names) {
+  for (const char* name : names) {
+    if (fs::is_regular_file(dir / name)) return dir / name;
+  }
+  return {};
+}
+
+// The input files of one modality in a trial (empty when the trial lacks it).
+std::vector<fs::path> ModalityInputs(const Trial& trial, Modality modality) {
+  switch (modality) {
+    case Modality::kColor:
+    case Modality::kSurf:
+      return FrameInputFiles(trial.dir);
+    case Modality::kFlow: {
+      auto files = FrameInputFiles(trial.dir);
+      if (files.size() == 1 && files[0].parent_path().filename() == "frames") return {};
+      return files;
+    }
+    case Modality::kAudio:
+    case Modality::kVibro: {
+      const bool audio = modality == Modality::kAudio;
+      fs::path file = audio ? FirstExisting(trial.dir, {"audio.wav", "audio.csv"})
+                            : FirstExisting(trial.dir, {"vibro.csv", "vibro.wav"});
+      if (file.empty()) return {};
+      return {file};
+    }
+    case Modality::kHaptics: {
+      fs::path file = FirstExisting(trial.dir, {"haptics.csv"});
+      return file.empty() ? std::vector<fs::path>{} : std::vector<fs::path>{file};
+    }
+    case Modality::kFingers: {
+      fs::path file = FirstExisting(trial.dir, {"fingers.csv"});
+      return file.empty() ? std::vector<fs::path>{} : std::vector<fs::path>{file};
+    }
+    case Modality::kShape: {
+      fs::path file = FirstExisting(trial.dir, {"cloud.pcd"});
+      return file.empty() ? std::vector<fs::path>{} : std::vector<fs::path>{file};
+    }
+  }
+  return {};
+}
+
+const char* ExpectedFiles(Modality modality) {
+  switch (modality) {
+    case Modality::kColor:
+    case Modality::kSurf: return "video.avi or frames/*.png";
+    case Modality::kFlow: return "video.avi or at least 2 frames/*.png";
+    case Modality::kAudio: return "audio.wav or audio.csv";
+    case Modality::kVibro: return "vibro.csv or vibro.wav";
+    case Modality::kHaptics: return "haptics.csv";
+    case Modality::kFingers: return "fingers.csv";
+    case Modality::kShape: return "cloud.pcd";
+  }
+  return "";
+}
+
+// A background image for the color histogram: in the trial, its behavior or its object folder.
+fs::path BackgroundFile(const Trial& trial) {
+  for (const fs::path& dir : {trial.dir, trial.dir.parent_path(), trial.dir.parent_path().parent_path()}) {
+    fs::path file = FirstExisting(dir, {"background.png", "background.jpg"});
+    if (!file.empty()) return file;
+  }
+  return {};
+}
+
+fs::path CameraSource(const std::vector<fs::path>& inputs) {
+  if (inputs.size() == 1 && inputs[0].parent_path().filename() != "frames") return inputs[0];
+  return inputs.front().parent_path();
+}
+
+std::string ExtractorText(const ExtractOptions& o, Modality modality) {
+  std::ostringstream t;
+  t << ModalityName(modality) << " v1 ";
+  switch (modality) {
+    case Modality::kColor:
+      t << "bins=" << o.color.bins_per_channel << " threshold=" << o.color.foreground_threshold
+        << " frames=" << o.color_max_frames;
+      break;
+    case Modality::kSurf:
+      t << "hessian=" << o.surf.hessian_threshold << " octaves=" << o.surf.num_octaves
+        << " intervals=" << o.surf.num_intervals << " extended=" << o.surf.extended << " upright=" << o.surf.upright
+        << " max_keypoints=" << o.surf.max_keypoints << " frames=" << o.surf_max_frames
+        << " pooling=" << (o.surf_pooling == SurfPooling::kMean ? "mean" : "descriptors");
+      break;
+    case Modality::kFlow:
+      t << "directions=" << o.flow.num_directions << " max_width=" << o.flow.max_width << " scale=" << o.flow.pyramid_scale
+        << " levels=" << o.flow.levels << " window=" << o.flow.window_size << " iterations=" << o.flow.iterations
+        << " frames=" << o.flow_max_frames;
+      break;
+    case Modality::kAudio:
+    case Modality::kVibro: {
+      const auto& a = modality == Modality::kAudio ? o.audio : o.vibro;
+      t << "window=" << a.window_size << " hop=" << a.hop_size << " T=" << a.time_bins << " F=" << a.frequency_bins;
+      break;
+    }
+    case Modality::kHaptics:
+      t << "bins=" << o.haptic_time_bins << " joints=" << o.num_joints;
+      break;
+    case Modality::kFingers:
+      break;
+    case Modality::kShape:
+      t << "normal_k=" << o.shape.normal_neighbors << " feature_k=" << o.shape.feature_neighbors
+        << " max_points=" << o.shape.max_points << " seed=" << o.shape.seed;
+      break;
+  }
+  return t.str();
+}
+
+DescriptorSet SurfDescriptors(const std::vector<Image>& frames, const SurfOptions& options) {
+  DescriptorSet set;
+  set.width = options.extended ? 128 : 64;
+  for (const Image& frame : frames) {
+    const SurfFeatures features = DetectAndDescribeSurf(frame, options);
+    set.values.insert(set.values.end(), features.descriptors.begin(), features.descriptors.end());
+  }
+  return set;
+}
+
+CachedTrial Compute(const ExtractOptions& o, Modality modality, const std::vector<fs::path>& inputs,
+                    const fs::path& background) {
+  CachedTrial result;
+  switch (modality) {
+    case Modality::kColor: {
+      const auto frames = ReadFrames(CameraSource(inputs), o.color_max_frames);
+      std::optional<Image> back;
+      if (!background.empty()) back = ReadImage(background);
+      result.values = ColorHistogram(frames, back ? &*back : nullptr, o.color).histogram;
+      break;
+    }
+    case Modality::kSurf: {
+      const auto frames = ReadFrames(CameraSource(inputs), o.surf_max_frames);
+      DescriptorSet set = SurfDescriptors(frames, o.surf);
+      if (o.surf_pooling == SurfPooling::kMean) {
+        result.values = MeanDescriptor(set);
+      } else {
+        result.descriptors = std::move(set);
+        result.has_descriptors = true;
+      }
+      break;
+    }
+    case Modality::kFlow: {
+      const auto frames = ReadFrames(CameraSource(inputs), o.flow_max_frames);
+      result.values = OpticalFlowSummary(frames, o.flow);
+      break;
+    }
+    case Modality::kAudio:
+      result.values = AudioSpectrum(ReadSignal(inputs[0]), o.audio);
+      break;
+    case Modality::kVibro:
+      result.values = AudioSpectrum(ReadSignal(inputs[0]), o.vibro);
+      break;
+    case Modality::kHaptics:
+      result.values = TemporalBins(ReadTimeSeries(inputs[0], o.num_joints), o.haptic_time_bins);
+      break;
+    case Modality::kFingers:
+      result.values = FingerSummary(ReadTimeSeries(inputs[0]));
+      break;
+    case Modality::kShape:
+      result.values = FpfhShape(ReadPointCloud(inputs[0]), o.shape);
+      break;
+  }
+  return result;
+}
+
+// Error line naming the file: messages of our readers already start with the path.
+std::string ErrorLine(const std::vector<fs::path>& inputs, const fs::path& trial_dir, const std::string& message) {
+  for (const auto& input : inputs) {
+    if (message.rfind(input.string(), 0) == 0) return message;
+  }
+  if (message.rfind(trial_dir.string(), 0) == 0) return message;
+  const fs::path named = inputs.size() == 1 ? inputs[0] : (inputs.empty() ? trial_dir : inputs[0].parent_path());
+  return named.string() + ": " + message;
+}
+
+struct ContextRows {
+  std::vector<std::pair<const Trial*, CachedTrial>> rows;
+  int failures = 0;
+};
+
+}  // namespace
+
+const char* ModalityName(Modality modality) {
+  switch (modality) {
+    case Modality::kColor: return "color";
+    case Modality::kSurf: return "surf";
+    case Modality::kFlow: return "flow";
+    case Modality::kAudio: return "audio";
+    case Modality::kVibro: return "vibro";
+    case Modality::kHaptics: return "haptics";
+    case Modality::kFingers: return "fingers";
+    case Modality::kShape: return "shape";
+  }
+  return "";
+}
+
+Modality ModalityFromString(const std::string& name) {
+  for (Modality m : kModalities) {
+    if (name == ModalityName(m)) return m;
+  }
+  throw std::invalid_argument("unknown modality '" + name +
+                              "' (known: color, surf, flow, audio, vibro, haptics, fingers, shape)");
+}
+
+std::vector<Modality> AllModalities() { return {std::begin(kModalities), std::end(kModalities)}; }
+
+ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProgress& progress) {
+  options.color.Validate();
+  options.surf.Validate();
+  options.flow.Validate();
+  options.audio.Validate();
+  options.vibro.Validate();
+  options.shape.Validate();
+  if (options.surf_pooling == SurfPooling::kBagOfWords) options.codebook.Validate();
+  if (options.haptic_time_bins < 1) throw std::invalid_argument("ExtractOptions::haptic_time_bins must be >= 1");
+
+  ExtractReport report;
+  const std::vector<Trial> trials = FindTrials(options, report.skipped);
+  if (trials.empty()) throw std::runtime_error(options.recordings_dir.string() + ": no <object>/<behavior>/trial_<k>/ folders");
+  report.num_trials = static_cast<int>(trials.size());
+
+  // Which (behavior, modality) contexts exist: any trial of the behavior has the modality.
+  std::map<std::string, std::set<Modality>> present;
+  for (const Trial& trial : trials) {
+    for (Modality m : options.modalities) {
+      if (!ModalityInputs(trial, m).empty()) present[trial.behavior].insert(m);
+    }
+  }
+  std::map<std::string, ContextRows> contexts;  // "<behavior>_<modality>"
+  const fs::path cache_root = options.out_dir / "extract_cache";
+  int done = 0;
+  for (const Trial& trial : trials) {
+    for (Modality m : present[trial.behavior]) {
+      const std::string context = trial.behavior + "_" + ModalityName(m);
+      ContextRows& rows = contexts[context];
+      std::vector<fs::path> inputs = ModalityInputs(trial, m);
+      if (inputs.empty()) {
+        report.skipped.push_back(trial.dir.string() + ": no " + ModalityName(m) + " input (" + ExpectedFiles(m) +
+                                 "), trial left out of features/" + context + ".csv");
+        continue;
+      }
+      const fs::path background = m == Modality::kColor ? BackgroundFile(trial) : fs::path();
+      std::vector<fs::path> fingerprinted = inputs;
+      if (!background.empty()) fingerprinted.push_back(background);
+      const std::string fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));
+      const fs::path cache_file = cache_root / context / trial.object / ("trial_" + std::to_string(trial.number) + ".csv");
+      std::optional<CachedTrial> cached;
+      if (options.use_cache) cached = LoadCachedTrial(cache_file, fingerprint);
+      if (cached) {
+        ++report.num_cached;
+        rows.rows.emplace_back(&trial, std::move(*cached));
+        continue;
+      }
+      try {
+        CachedTrial result = Compute(options, m, inputs, background);
+        StoreCachedTrial(cache_file, fingerprint, result);
+        ++report.num_computed;
+        rows.rows.emplace_back(&trial, std::move(result));
+      } catch (const std::exception& error) {
+        report.errors.push_back(ErrorLine(inputs, trial.dir, error.what()));
+        ++rows.failures;
+      }
+    }
+    if (progress) progress(trial.dir, ++done, static_cast<int>(trials.size()));
+  }
+
+  for (auto& [context, rows] : contexts) {
+    const fs::path file = options.out_dir / "features" / (context + ".csv");
+    std::vector<std::vector<double>> vectors;
+    if (rows.failures == 0 && options.surf_pooling == SurfPooling::kBagOfWords &&
+        context.size() > 5 && context.ends_with("_surf")) {
+      const std::set<std::string> chosen(options.codebook_objects.begin(), options.codebook_objects.end());
+      std::vector<DescriptorSet> training;
+      for (const auto& [trial, result] : rows.rows) {
+        if (chosen.empty() || chosen.contains(trial->object)) training.push_back(result.descriptors);
+      }
+      try {
+        const DescriptorSet codebook = FitCodebook(training, options.codebook);
+        for (auto& [trial, result] : rows.rows) result.values = BagOfWords(result.descriptors, codebook);
+      } catch (const std::exception& error) {
+        report.errors.push_back(file.string() + ": bag of words: " + error.what());
+        ++rows.failures;
+      }
+    }
+    FeatureTable table;
+    for (const auto& [trial, result] : rows.rows) {
+      if (rows.failures > 0) break;
+      try {
+        table.AddRow(trial->object, trial->number, result.values);
+      } catch (const std::invalid_argument&) {
+        report.errors.push_back(trial->dir.string() + ": " + context + " has " + std::to_string(result.values.size()) +
+                                " values, other trials have " + std::to_string(table.num_features));
+        ++rows.failures;
+      }
+    }
+    if (rows.failures > 0 || table.num_rows() == 0) {
+      if (fs::exists(file)) {
+        fs::remove(file);
+        report.removed.push_back(file.string());
+      }
+      if (rows.failures > 0) {
+        report.errors.push_back(file.string() + ": not written (" + std::to_string(rows.failures) + " failed trial" +
+                                (rows.failures == 1 ? "" : "s") + ")");
+      }
+      continue;
+    }
+    WriteFeatureTable(file, table);
+    report.written.push_back(file);
+  }
+
+  const fs::path labels = options.recordings_dir / "labels.csv";
+  if (fs::is_regular_file(labels)) {
+    try {
+      WriteLabelTable(options.out_dir / "labels.csv", ReadLabelTable(labels));
+      report.written.push_back(options.out_dir / "labels.csv");
+    } catch (const std::exception& error) {
+      report.errors.push_back(error.what());
+    }
+  } else {
+    report.skipped.push_back(labels.string() + ": absent, no labels.csv written");
+  }
+  return report;
+}
+
+}  // namespace onral::extract

@@ -1,0 +1,145 @@
+// onral-extract: raw recordings -> feature tables (recordings/<object>/<behavior>/trial_<k>/ ->
+// features/<behavior>_<modality>.csv + labels.csv), with a per-trial cache; and
+// `onral-extract surf IMAGE` to inspect our SURF keypoints.
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "common/atomic_file.h"
+#include "common/progress.h"
+#include "common/tool.h"
+#include "extract/image.h"
+#include "extract/recordings.h"
+#include "extract/surf.h"
+
+namespace {
+
+std::vector<std::string> SplitList(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream stream(text);
+  for (std::string item; std::getline(stream, item, ',');) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
+}
+
+std::string SurfCsv(const onral::extract::SurfFeatures& features) {
+  std::ostringstream out;
+  out << "x,y,size,angle,response,octave";
+  for (std::size_t k = 0; k < features.descriptor_size; ++k) out << ",d" << k;
+  out << '\n';
+  for (std::size_t i = 0; i < features.keypoints.size(); ++i) {
+    const auto& kp = features.keypoints[i];
+    out << onral::FormatDouble(kp.x) << ',' << onral::FormatDouble(kp.y) << ',' << onral::FormatDouble(kp.size) << ','
+        << onral::FormatDouble(kp.angle) << ',' << onral::FormatDouble(kp.response) << ',' << kp.octave;
+    for (float v : features.descriptor(i)) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%.9g", v);
+      out << ',' << text;
+    }
+    out << '\n';
+  }
+  return out.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return onral::RunTool("onral-extract", [&] {
+    namespace ex = onral::extract;
+    CLI::App app{"Extract feature tables from raw recordings (see docs/extract.md)"};
+    app.require_subcommand(0, 1);
+    ex::ExtractOptions options;
+    std::string recordings = "recordings", out, modalities, behaviors, pooling = "mean", codebook_objects;
+    bool no_cache = false;
+    int surf_extended = 1, surf_upright = 0;
+    app.add_option("--recordings", recordings, "folder of <object>/<behavior>/trial_<k>/")->capture_default_str();
+    app.add_option("--out", out, "output folder (default $OUT_DIR/recordings)");
+    app.add_option("--modalities", modalities, "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
+    app.add_option("--behaviors", behaviors, "comma list (default all found)");
+    app.add_flag("--no-cache", no_cache, "recompute every trial");
+    app.add_option("--color-bins", options.color.bins_per_channel, "bins per RGB channel: 8 (512) or 4 (64)")->capture_default_str();
+    app.add_option("--color-threshold", options.color.foreground_threshold, "object pixel: sum |frame - background| above")->capture_default_str();
+    app.add_option("--color-frames", options.color_max_frames, "frames per trial (0 = all)")->capture_default_str();
+    app.add_option("--hessian", options.surf.hessian_threshold, "SURF Hessian threshold")->capture_default_str();
+    app.add_option("--octaves", options.surf.num_octaves, "SURF octaves")->capture_default_str();
+    app.add_option("--intervals", options.surf.num_intervals, "SURF intervals per octave")->capture_default_str();
+    app.add_option("--extended", surf_extended, "1: 128-d descriptors, 0: 64-d")->capture_default_str();
+    app.add_option("--upright", surf_upright, "1: no orientation (U-SURF)")->capture_default_str();
+    app.add_option("--surf-frames", options.surf_max_frames, "frames per trial for SURF")->capture_default_str();
+    app.add_option("--surf-pooling", pooling, "mean (mean descriptor) or bow (bag of visual words)")->capture_default_str();
+    app.add_option("--codebook-size", options.codebook.num_words, "visual words (bow)")->capture_default_str();
+    app.add_option("--codebook-objects", codebook_objects, "comma list of training objects the codebook is fitted on (default all)");
+    app.add_option("--seed", options.codebook.seed, "seed of the codebook and of point subsampling")->capture_default_str();
+    app.add_option("--audio-time-bins", options.audio.time_bins)->capture_default_str();
+    app.add_option("--audio-frequency-bins", options.audio.frequency_bins)->capture_default_str();
+    app.add_option("--audio-window", options.audio.window_size, "STFT window (samples)")->capture_default_str();
+    app.add_option("--vibro-window", options.vibro.window_size, "STFT window (samples)")->capture_default_str();
+    app.add_option("--haptic-bins", options.haptic_time_bins, "time bins per joint")->capture_default_str();
+    app.add_option("--joints", options.num_joints, "required joints in haptics.csv (0 = any)")->capture_default_str();
+
+    auto* surf = app.add_subcommand("surf", "write the SURF keypoints of one image as CSV");
+    std::string image_path, surf_out;
+    ex::SurfOptions surf_options;
+    int extended = 1, upright = 0;
+    surf->add_option("IMAGE", image_path, "image file (png, jpg)")->required();
+    surf->add_option("--hessian", surf_options.hessian_threshold)->capture_default_str();
+    surf->add_option("--octaves", surf_options.num_octaves)->capture_default_str();
+    surf->add_option("--intervals", surf_options.num_intervals)->capture_default_str();
+    surf->add_option("--extended", extended, "1: 128-d, 0: 64-d")->capture_default_str();
+    surf->add_option("--upright", upright, "1: no orientation")->capture_default_str();
+    surf->add_option("--out", surf_out, "CSV file (default stdout)");
+    app.parse(argc, argv);
+
+    if (surf->parsed()) {
+      surf_options.extended = extended != 0;
+      surf_options.upright = upright != 0;
+      const auto features = ex::DetectAndDescribeSurf(ex::ReadImage(image_path), surf_options);
+      const std::string csv = SurfCsv(features);
+      if (surf_out.empty()) {
+        std::fwrite(csv.data(), 1, csv.size(), stdout);
+      } else {
+        onral::WriteFileAtomically(surf_out, csv);
+      }
+      std::fprintf(stderr, "onral-extract: %s: %zu keypoints\n", image_path.c_str(), features.keypoints.size());
+      return 0;
+    }
+
+    options.recordings_dir = recordings;
+    options.out_dir = out.empty() ? onral::EnvOr("OUT_DIR", "out") + "/recordings" : out;
+    if (!modalities.empty()) {
+      options.modalities.clear();
+      for (const auto& name : SplitList(modalities)) options.modalities.push_back(ex::ModalityFromString(name));
+    }
+    options.behaviors = SplitList(behaviors);
+    options.use_cache = !no_cache;
+    options.surf.extended = surf_extended != 0;
+    options.surf.upright = surf_upright != 0;
+    if (pooling == "bow") {
+      options.surf_pooling = ex::SurfPooling::kBagOfWords;
+    } else if (pooling != "mean") {
+      throw onral::UsageError("--surf-pooling must be mean or bow, got '" + pooling + "'");
+    }
+    options.codebook_objects = SplitList(codebook_objects);
+    options.shape.seed = options.codebook.seed;
+    options.vibro.time_bins = options.audio.time_bins;
+    options.vibro.frequency_bins = options.audio.frequency_bins;
+
+    std::unique_ptr<onral::Progress> bar;
+    const auto report = ex::ExtractRecordings(options, [&](const std::filesystem::path&, int done, int total) {
+      if (!bar) bar = std::make_unique<onral::Progress>("extract", total, onral::StderrIsTerminal());
+      bar->Advance();
+      if (done == total) bar->Finish();
+    });
+    for (const auto& line : report.skipped) std::fprintf(stderr, "onral-extract: skipped: %s\n", line.c_str());
+    for (const auto& line : report.removed) std::fprintf(stderr, "onral-extract: removed stale %s\n", line.c_str());
+    for (const auto& line : report.errors) std::fprintf(stderr, "onral-extract: error: %s\n", line.c_str());
+    std::fprintf(stderr, "onral-extract: %d trials, %d results computed, %d from cache, %zu files written to %s\n",
+                 report.num_trials, report.num_computed, report.num_cached, report.written.size(),
+                 options.out_dir.string().c_str());
+    return report.ok() ? 0 : 1;
+  });
+}
