@@ -127,7 +127,7 @@ class Parser {
     int line = tokens_[pos_ - 1].line;
     if (!names->empty()) Fail(line, std::string(what) + " declared twice");
     std::vector<std::string> list;
-    while (!AtItemStart()) {
+    while (!AtItemStart() && Peek(1) != ":") {
       if (Peek() == ":") FailHere(std::string("unexpected ':' in the list of ") + what);
       list.emplace_back(Next(what).text);
     }
@@ -257,7 +257,8 @@ class Parser {
       }
       return;
     }
-    if (items.size() == 1) {
+    if (items.size() == 1 && (state_index_.count(items[0].text) || !ToNumber(items[0].text, &v) ||
+                              items[0].text.find_first_of(".eE") == std::string_view::npos)) {
       int s = StateIndex(items[0]);
       initial_.assign(S, 0.0);
       initial_[s] = 1;

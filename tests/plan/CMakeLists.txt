@@ -1,0 +1,7 @@
+if(TARGET onral_plan)
+  onral_test(plan_cassandra_format_test SOURCES cassandra_format_test.cc LIBS onral_plan)
+  onral_test(plan_pomdp_test SOURCES pomdp_test.cc LIBS onral_plan)
+  onral_test(plan_onral_model_test SOURCES onral_model_test.cc LIBS onral_plan)
+  onral_test(plan_solver_test SOURCES solver_test.cc LIBS onral_plan)
+  onral_test(plan_alpha_vectors_test SOURCES alpha_vectors_test.cc LIBS onral_plan)
+endif()

@@ -1,0 +1,65 @@
+#include "plan/alpha_vectors.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace onral::plan {
+namespace {
+
+std::string TmpDir() {
+  std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+TEST(AlphaVectors, BestActionAndValue) {
+  AlphaVectors policy{2, {{0, {1.0, 0.0}}, {1, {0.0, 1.0}}, {2, {0.6, 0.6}}}};
+  EXPECT_EQ(BestAction(policy, {0.9, 0.1}), 0);
+  EXPECT_EQ(BestAction(policy, {0.5, 0.5}), 2);
+  EXPECT_DOUBLE_EQ(PolicyValue(policy, {0.2, 0.8}), 0.8);
+}
+
+TEST(AlphaVectors, FileRoundTripIsExact) {
+  AlphaVectors policy{3, {{4, {0.1, -2.0 / 3.0, 1e-17}}, {0, {19.370873377284, 0, -300}}}};
+  const std::string path = TmpDir() + "/plan_policy.alpha";
+  WriteAlphaFile(path, policy);
+  AlphaVectors read = ReadAlphaFile(path, 3);
+  ASSERT_EQ(read.vectors.size(), 2u);
+  EXPECT_EQ(read.vectors[0].action, 4);
+  EXPECT_EQ(read.vectors[0].values, policy.vectors[0].values);
+  EXPECT_EQ(read.vectors[1].values, policy.vectors[1].values);
+}
+
+TEST(AlphaVectors, MalformedLinesAreNamed) {
+  EXPECT_THROW(ParseAlpha("", "p.alpha"), std::runtime_error);
+  try {
+    ParseAlpha("# c\n0 1 2\n1 3\n", "p.alpha");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "p.alpha:3: expected 2 values, got 1");
+  }
+  try {
+    ParseAlpha("x 1 2\n", "p.alpha");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "p.alpha:1: expected an action index, got 'x'");
+  }
+  try {
+    ParseAlpha("0 1 2\n", "p.alpha", 3);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "p.alpha:1: expected 3 values, got 2");
+  }
+}
+
+TEST(AlphaVectors, SarsopPolicyXml) {
+  AlphaVectors policy{2, {{1, {0.5, -1.0}}}};
+  std::string xml = FormatSarsopPolicy(policy, "tiger.pomdp");
+  EXPECT_NE(xml.find("<AlphaVector vectorLength=\"2\" numObsValue=\"1\" numVectors=\"1\">"), std::string::npos);
+  EXPECT_NE(xml.find("<Vector action=\"1\" obsValue=\"0\">0.5 -1 </Vector>"), std::string::npos);
+  EXPECT_NE(xml.find("model=\"tiger.pomdp\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace onral::plan

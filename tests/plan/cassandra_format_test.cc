@@ -1,0 +1,174 @@
+#include "plan/cassandra_format.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "common/csv.h"
+#include "tiger.h"
+
+namespace onral::plan {
+namespace {
+
+const char* kHeader2 = "discount: 0.9\nstates: 2\nactions: 2\nobservations: 2\n";
+
+std::string WithIdentity(const std::string& rest) {
+  return std::string(kHeader2) + "T: * identity\nO: * uniform\n" + rest;
+}
+
+TEST(CassandraFormat, ReadsTiger) {
+  Pomdp p = ParsePomdp(kTigerPomdp, "tiger.pomdp");
+  EXPECT_EQ(p.num_states(), 2);
+  EXPECT_EQ(p.num_actions(), 3);
+  EXPECT_EQ(p.num_observations(), 2);
+  EXPECT_DOUBLE_EQ(p.discount(), 0.95);
+  EXPECT_EQ(p.action_name(1), "open-left");
+  EXPECT_DOUBLE_EQ(p.reward(0, 1), -100);
+  EXPECT_DOUBLE_EQ(p.reward(1, 1), 10);
+  EXPECT_DOUBLE_EQ(p.reward(0, 0), -1);
+  EXPECT_DOUBLE_EQ(p.observation_probability(0, 0, 1), 0.15);
+  EXPECT_DOUBLE_EQ(p.initial_belief()[1], 0.5);
+  ASSERT_EQ(p.transitions(1, 0).size(), 2u);
+  EXPECT_DOUBLE_EQ(p.transitions(1, 0)[1].probability, 0.5);
+}
+
+TEST(CassandraFormat, CountsGiveNumberNames) {
+  Pomdp p = ParsePomdp(WithIdentity(""), "m");
+  EXPECT_EQ(p.state_name(1), "1");
+  EXPECT_EQ(p.FindAction("0"), 0);
+}
+
+TEST(CassandraFormat, CostValuesAreNegated) {
+  Pomdp p = ParsePomdp(std::string("values: cost\n") + WithIdentity("R: 1 : 0 : * : * 4\n"), "m");
+  EXPECT_DOUBLE_EQ(p.reward(0, 1), -4);
+  EXPECT_DOUBLE_EQ(p.reward(0, 0), 0);
+}
+
+TEST(CassandraFormat, StartForms) {
+  const std::string base = "discount: 0.9\nstates: a b c\nactions: x\nobservations: o\n";
+  const std::string body = "T: x identity\nO: x uniform\n";
+  auto start = [&](const std::string& line) { return ParsePomdp(base + line + "\n" + body, "m").initial_belief(); };
+  EXPECT_EQ(start("start: 0.2 0.3 0.5"), (std::vector<double>{0.2, 0.3, 0.5}));
+  EXPECT_EQ(start("start: b"), (std::vector<double>{0, 1, 0}));
+  EXPECT_EQ(start("start: 2"), (std::vector<double>{0, 0, 1}));
+  EXPECT_EQ(start("start: uniform")[0], 1.0 / 3);
+  EXPECT_EQ(start("start include: a c"), (std::vector<double>{0.5, 0, 0.5}));
+  EXPECT_EQ(start("start exclude: a"), (std::vector<double>{0, 0.5, 0.5}));
+  // Default without start: uniform.
+  EXPECT_DOUBLE_EQ(ParsePomdp(base + body, "m").initial_belief()[2], 1.0 / 3);
+}
+
+TEST(CassandraFormat, TransitionForms) {
+  const std::string base = "discount: 0.9\nstates: a b\nactions: x y\nobservations: o p\nO: * uniform\n";
+  // Matrix, then a row overrides, then a single entry overrides the row.
+  Pomdp p = ParsePomdp(base +
+                           "T: x\n0.1 0.9\n0.2 0.8\n"
+                           "T: x : b\n0.3 0.7\n"
+                           "T: x : b : a 0.6\nT: x : b : b 0.4\n"
+                           "T: y uniform\n",
+                       "m");
+  EXPECT_DOUBLE_EQ(p.transitions(0, 0)[0].probability, 0.1);
+  EXPECT_DOUBLE_EQ(p.transitions(0, 1)[0].probability, 0.6);
+  EXPECT_DOUBLE_EQ(p.transitions(0, 1)[1].probability, 0.4);
+  EXPECT_DOUBLE_EQ(p.transitions(1, 1)[0].probability, 0.5);
+  // Wildcards on every position, and a row with 'uniform'.
+  Pomdp q = ParsePomdp(base + "T: * : * : * 0\nT: * : * : a 1\nT: y : a uniform\n", "m");
+  EXPECT_EQ(q.transitions(0, 1).size(), 1u);
+  EXPECT_EQ(q.transitions(0, 1)[0].state, 0);
+  EXPECT_EQ(q.transitions(1, 0).size(), 2u);
+}
+
+TEST(CassandraFormat, ObservationForms) {
+  const std::string base = "discount: 0.9\nstates: a b\nactions: x y\nobservations: o p\nT: * identity\n";
+  Pomdp p = ParsePomdp(base +
+                           "O: x\n0.1 0.9\n0.2 0.8\n"
+                           "O: x : b\n0.3 0.7\n"
+                           "O: * : a : o 1\nO: * : a : p 0\n"
+                           "O: y : b uniform\n",
+                       "m");
+  EXPECT_DOUBLE_EQ(p.observation_probability(0, 0, 0), 1);
+  EXPECT_DOUBLE_EQ(p.observation_probability(0, 1, 0), 0.3);
+  EXPECT_DOUBLE_EQ(p.observation_probability(1, 1, 1), 0.5);
+}
+
+TEST(CassandraFormat, RewardFormsAndExpectation) {
+  const std::string base =
+      "discount: 0.9\nstates: a b\nactions: x\nobservations: o p\nT: x\n0.25 0.75\n0 1\nO: x\n0.5 0.5\n0 1\n";
+  // R depends on the end state and observation: R(a, x) = E over s' and z.
+  Pomdp p = ParsePomdp(base + "R: x : a : * : * 2\nR: x : a : b : p 10\n", "m");
+  // From a: s'=a (0.25): 2; s'=b (0.75), z=p (1.0): 10.
+  EXPECT_DOUBLE_EQ(p.reward(0, 0), 0.25 * 2 + 0.75 * 10);
+  // A later full-wildcard entry overrides the refined one.
+  Pomdp q = ParsePomdp(base + "R: x : a : b : p 10\nR: x : * : * : * 3\n", "m");
+  EXPECT_DOUBLE_EQ(q.reward(0, 0), 3);
+  // Row over observations and matrix over end states x observations.
+  Pomdp r = ParsePomdp(base + "R: x : a : a\n4 8\nR: x : b\n1 2\n3 5\n", "m");
+  EXPECT_DOUBLE_EQ(r.reward(0, 0), 0.25 * (0.5 * 4 + 0.5 * 8));
+  EXPECT_DOUBLE_EQ(r.reward(1, 0), 5);
+}
+
+TEST(CassandraFormat, CommentsAnywhere) {
+  Pomdp p = ParsePomdp("# header\ndiscount: 0.5 # half\nstates: 1\nactions: 1 # one\nobservations: 1\n"
+                       "T: 0 identity # self\nO: 0 uniform\n# end\n",
+                       "m");
+  EXPECT_DOUBLE_EQ(p.discount(), 0.5);
+}
+
+TEST(CassandraFormat, WriteReadRoundTrip) {
+  Pomdp p = ParsePomdp(std::string(kTigerPomdp) + "R: listen : tiger-left : * : * -0.1000000000000000055511151231257827\n",
+                       "tiger.pomdp");
+  Pomdp q = ParsePomdp(FormatPomdp(p), "written.pomdp");
+  EXPECT_EQ(q.state_names(), p.state_names());
+  EXPECT_EQ(q.action_names(), p.action_names());
+  EXPECT_EQ(q.observation_names(), p.observation_names());
+  EXPECT_EQ(q.discount(), p.discount());
+  EXPECT_EQ(q.initial_belief(), p.initial_belief());
+  for (int a = 0; a < p.num_actions(); ++a) {
+    for (int s = 0; s < p.num_states(); ++s) {
+      EXPECT_EQ(q.reward(s, a), p.reward(s, a));
+      ASSERT_EQ(q.transitions(a, s).size(), p.transitions(a, s).size());
+      for (std::size_t k = 0; k < p.transitions(a, s).size(); ++k) {
+        EXPECT_EQ(q.transitions(a, s)[k].probability, p.transitions(a, s)[k].probability);
+      }
+      for (int z = 0; z < p.num_observations(); ++z) {
+        EXPECT_EQ(q.observation_probability(a, s, z), p.observation_probability(a, s, z));
+      }
+    }
+  }
+  EXPECT_EQ(FormatPomdp(q), FormatPomdp(p));
+}
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParsePomdp(text, "bad.pomdp");
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(CassandraFormat, MalformedFilesNameTheLine) {
+  const std::string h = "discount: 0.9\nstates: a b\nactions: x\nobservations: o\n";  // lines 1-4
+  EXPECT_EQ(ErrorOf(h + "T: x : a : c 1\n"), "bad.pomdp:5: unknown state 'c'");
+  EXPECT_EQ(ErrorOf(h + "T: y identity\n"), "bad.pomdp:5: unknown action 'y'");
+  EXPECT_EQ(ErrorOf(h + "T: x : a\n0.5 abc\n"), "bad.pomdp:6: expected a probability, got 'abc'");
+  EXPECT_EQ(ErrorOf(h + "T: x : a\n0.5 1.5\n"), "bad.pomdp:6: a probability 1.5 is not in [0, 1]");
+  EXPECT_EQ(ErrorOf(h + "T: x : a\n0.5\nO: x uniform\n"), "bad.pomdp:7: expected 2 numbers for a row of T, got 1");
+  EXPECT_EQ(ErrorOf(h + "Q: x\n"), "bad.pomdp:5: expected T:, O: or R:, got 'Q'");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nvalues: money\n"), "bad.pomdp:2: values must be 'reward' or 'cost', got 'money'");
+  EXPECT_EQ(ErrorOf("discount: 1.5\n"), "bad.pomdp:1: discount must be in (0, 1]");
+  EXPECT_EQ(ErrorOf("states: a a\n"), "bad.pomdp:1: duplicate name 'a' in states");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nactions: x\nobservations: o\nT: x identity\n"), "bad.pomdp:4: missing 'states:'");
+  EXPECT_EQ(ErrorOf(h + "start: 0.5\nT: x identity\n"),
+            "bad.pomdp:5: start: expected 2 probabilities, 'uniform' or a state, got 1 items");
+  EXPECT_EQ(ErrorOf(h + "T: x identity\nO: x : a : o\n"), "bad.pomdp:6: unexpected end of file, expected a probability");
+  EXPECT_EQ(ErrorOf(h + "T: x identity\nR: x\n"), "bad.pomdp:6: R: needs at least the action and the start state");
+  EXPECT_EQ(ErrorOf(h + "T: x identity\nO: x uniform\nstates: 3\n"),
+            "bad.pomdp:7: 'states' after the first T/O/R entry");
+  // Rows that do not sum to 1 name action, state and sum.
+  EXPECT_EQ(ErrorOf(h + "T: x : a : a 0.5\nT: x : b : b 1\nO: x uniform\n"),
+            "bad.pomdp: POMDP: T(action x, state a, .) sums to 0.5, not 1");
+}
+
+}  // namespace
+}  // namespace onral::plan

@@ -1,0 +1,137 @@
+#include "plan/onral_model.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "plan/cassandra_format.h"
+#include "onral_test_model.h"
+
+namespace onral::plan {
+namespace {
+
+const std::vector<std::string> kBehaviors = {"look", "grasp", "lift_slow", "shake", "low_drop", "push"};
+
+OnralModelOptions Options(int n) {
+  OnralModelOptions o;
+  for (int i = 0; i < n; ++i) o.attributes.push_back("a" + std::to_string(i));
+  o.costs = Cy101Costs();
+  return o;
+}
+
+double Probability(const Pomdp& p, int a, int s, int next) {
+  for (const Transition& t : p.transitions(a, s)) {
+    if (t.state == next) return t.probability;
+  }
+  return 0;
+}
+
+TEST(OnralModel, StatesActionsObservationsLegality) {
+  Pomdp p = BuildOnralModel(UniformTheta({"a0", "a1"}, kBehaviors, 0.8), Options(2));
+  EXPECT_EQ(p.num_states(), 5 * 4 + 1);
+  EXPECT_EQ(p.num_actions(), 6 + 4);
+  EXPECT_EQ(p.num_observations(), 4 + 1);
+  EXPECT_EQ(p.state_name(p.num_states() - 1), "term");
+  const int x0_10 = p.FindState("x0_10"), x1_10 = p.FindState("x1_10"), x2_10 = p.FindState("x2_10");
+  const int x3_10 = p.FindState("x3_10"), x4_10 = p.FindState("x4_10");
+  const int look = p.FindAction("look"), grasp = p.FindAction("grasp"), push = p.FindAction("push");
+  const int drop = p.FindAction("low_drop");
+  EXPECT_TRUE(p.legal(x0_10, look));
+  EXPECT_TRUE(p.legal(x4_10, look));
+  EXPECT_FALSE(p.legal(x1_10, look));  // look cannot repeat until the object is put back
+  EXPECT_TRUE(p.legal(x1_10, push));
+  EXPECT_FALSE(p.legal(x2_10, push));
+  EXPECT_TRUE(p.legal(x3_10, drop));
+  EXPECT_TRUE(p.legal(x0_10, p.FindAction("report_10")));
+  // Success 0.95 moves x and keeps y; failure stays.
+  EXPECT_DOUBLE_EQ(Probability(p, look, x0_10, x1_10), 0.95);
+  EXPECT_DOUBLE_EQ(Probability(p, look, x0_10, x0_10), 0.05);
+  EXPECT_DOUBLE_EQ(Probability(p, grasp, x1_10, x2_10), 0.95);
+  EXPECT_DOUBLE_EQ(Probability(p, drop, x3_10, x4_10), 0.95);
+  EXPECT_DOUBLE_EQ(Probability(p, push, x1_10, x1_10), 1.0);
+  // Illegal: self-loop costing ten times the report reward.
+  EXPECT_DOUBLE_EQ(Probability(p, push, x0_10, x0_10), 1.0);
+  EXPECT_DOUBLE_EQ(p.reward(x0_10, push), -3000);
+  // Observations (Eq. 3): y = (1, 0) under Theta diagonal 0.8.
+  const int z_10 = p.FindObservation("z_10"), z_01 = p.FindObservation("z_01"), none = p.FindObservation("none");
+  EXPECT_NEAR(p.observation_probability(grasp, x2_10, z_10), 0.8 * 0.8, 1e-12);
+  EXPECT_NEAR(p.observation_probability(grasp, x2_10, z_01), 0.2 * 0.2, 1e-12);
+  EXPECT_NEAR(p.observation_probability(grasp, x1_10, none), 1.0, 1e-12);  // failed grasp
+  EXPECT_NEAR(p.observation_probability(push, x1_10, none), 0.05, 1e-12);
+  EXPECT_NEAR(p.observation_probability(push, x1_10, z_10), 0.95 * 0.64, 1e-12);
+  // Rewards: costs (CY101 names map to roles), reports +-300 into term.
+  EXPECT_DOUBLE_EQ(p.reward(x2_10, p.FindAction("lift_slow")), -2.6);
+  EXPECT_DOUBLE_EQ(p.reward(x1_10, push), -4.5);
+  EXPECT_DOUBLE_EQ(p.reward(x3_10, p.FindAction("report_10")), 300);
+  EXPECT_DOUBLE_EQ(p.reward(x3_10, p.FindAction("report_11")), -300);
+  EXPECT_DOUBLE_EQ(Probability(p, p.FindAction("report_11"), x3_10, p.num_states() - 1), 1.0);
+  EXPECT_DOUBLE_EQ(p.initial_belief()[p.FindState("x0_00")], 0.25);
+}
+
+TEST(OnralModel, ShapingVanishesWithZeroWeights) {
+  auto theta = UniformTheta({"a0"}, kBehaviors, 0.8, 50);
+  OnralModelOptions plain = Options(1);
+  Pomdp base = BuildOnralModel(theta, plain);
+  OnralModelOptions shaped = Options(1);
+  shaped.itrs = {0.0, 0.0, 100.0};
+  Pomdp same = BuildOnralModel(theta, shaped);
+  for (int a = 0; a < base.num_actions(); ++a) {
+    for (int s = 0; s < base.num_states(); ++s) EXPECT_EQ(same.reward(s, a), base.reward(s, a));
+  }
+  shaped.itrs = {2.0, 3.0, 100.0};
+  Pomdp itrs = BuildOnralModel(theta, shaped);
+  const int x1 = itrs.FindState("x1_1"), push = itrs.FindAction("push");
+  // Ent = H(0.8) bits, IE = 50 / 100.
+  const double entropy = -(0.8 * std::log2(0.8) + 0.2 * std::log2(0.2));
+  EXPECT_NEAR(itrs.reward(x1, push), -4.5 + 2.0 * entropy - 3.0 * 0.5, 1e-12);
+  EXPECT_EQ(itrs.reward(x1, itrs.FindAction("report_1")), 300);  // reports are not shaped
+}
+
+TEST(OnralModel, MissingPiecesAreNamed) {
+  auto theta = UniformTheta({"a0"}, {"look"}, 0.8);
+  OnralModelOptions o = Options(2);
+  EXPECT_THROW(BuildOnralModel(theta, o), std::invalid_argument);
+  try {
+    BuildOnralModel(theta, o);
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "On-RAL model: observation model has no entry for attribute 'a1' under behavior 'look'");
+  }
+  OnralModelOptions no_cost = Options(1);
+  no_cost.costs.erase("look");
+  EXPECT_THROW(BuildOnralModel(theta, no_cost), std::invalid_argument);
+}
+
+TEST(OnralModel, FileRoundTripKeepsTheModel) {
+  Pomdp p = BuildOnralModel(UniformTheta({"a0", "a1"}, kBehaviors, 0.7), Options(2));
+  Pomdp q = ParsePomdp(FormatPomdp(p), "onral.pomdp");
+  EXPECT_EQ(q.num_states(), p.num_states());
+  EXPECT_FALSE(q.has_legality_mask());
+  for (int a = 0; a < p.num_actions(); ++a) {
+    for (int s = 0; s < p.num_states(); ++s) {
+      EXPECT_EQ(q.reward(s, a), p.reward(s, a));
+      for (int z = 0; z < p.num_observations(); ++z) {
+        EXPECT_EQ(q.observation_probability(a, s, z), p.observation_probability(a, s, z));
+      }
+    }
+  }
+}
+
+TEST(OnralModel, ReadsActionCosts) {
+  const std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
+  std::filesystem::create_directories(dir);
+  const std::string csv = dir + "/plan_costs.txt", spaced = dir + "/plan_costs_spaced.txt";
+  std::ofstream(csv) << "look,0.8,0.8\ngrasp,4.3,22.0\n";
+  std::ofstream(spaced) << "grasp 4.5\nlift x\n";
+  auto costs = ReadActionCosts(csv);
+  EXPECT_DOUBLE_EQ(costs.at("grasp"), 4.3);
+  try {
+    ReadActionCosts(spaced);
+    FAIL();
+  } catch (const std::exception& e) {
+    EXPECT_EQ(std::string(e.what()), spaced + ":2: cost of lift: expected a number >= 0, got 'x'");
+  }
+}
+
+}  // namespace
+}  // namespace onral::plan
