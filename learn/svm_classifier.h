@@ -15,10 +15,11 @@ KernelType KernelTypeFromString(const std::string& name);
 std::string ToString(KernelType kernel);
 
 /// Options of a C-SVC classifier (libsvm). Defaults chosen by measurement on CY101
-/// (docs/learn.md): RBF on standardised features, gamma = 1 / num_features, C = 1.
+/// (docs/learn.md): a linear kernel on standardised features with C = 0.1 gave the best
+/// context kappa on 9 of the 10 attributes compared with RBF (C 1..100, several gamma).
 struct SvmOptions {
-  KernelType kernel = KernelType::kRbf;
-  double c = 1.0;
+  KernelType kernel = KernelType::kLinear;
+  double c = 0.1;
   double gamma = 0.0;            // RBF width; 0 = 1 / num_features
   bool balance_classes = true;   // class weights n / (2 n_class): imbalance does not bias it
   double tolerance = 1e-3;       // libsvm's stopping tolerance (eps)

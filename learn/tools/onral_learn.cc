@@ -20,7 +20,7 @@ namespace {
 struct RunOptions {
   std::string dataset_dir;
   std::string attributes_file;  // given: skip selection
-  std::string kernel = "rbf";
+  std::string kernel = "linear";
   onral::learn::LearnOptions learn;
   onral::learn::SelectionOptions selection;
   bool write_models = true;
