@@ -40,13 +40,12 @@ DrawnTrial DrawTrial(const TrialLibrary& library, std::size_t b, const std::stri
   return drawn;
 }
 
-int ObserveTrial(const learn::ModelSet& models, int model_behavior,
-                 const std::vector<int>& query_slots, const DrawnTrial& trial) {
-  ONRAL_CHECK(model_behavior >= 0 && model_behavior < static_cast<int>(models.fused.size()));
+int ObserveTrial(const std::vector<const learn::FusedClassifier*>& classifiers,
+                 const DrawnTrial& trial) {
   int z = 0;
-  for (std::size_t i = 0; i < query_slots.size(); ++i) {
-    const auto& fused = models.fused[model_behavior][query_slots[i]];
-    if (fused.Predict(trial.rows)) z |= 1 << i;
+  for (std::size_t i = 0; i < classifiers.size(); ++i) {
+    ONRAL_CHECK(classifiers[i] != nullptr);
+    if (classifiers[i]->Predict(trial.rows)) z |= 1 << i;
   }
   return z;
 }

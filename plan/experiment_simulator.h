@@ -36,10 +36,10 @@ struct DrawnTrial {
 DrawnTrial DrawTrial(const TrialLibrary& library, std::size_t b, const std::string& object,
                      std::mt19937_64* rng);
 
-/// The observation of a drawn trial: bit i is the current fused classifier's prediction of
-/// `query_slots[i]` (an attribute slot of `models`) under behavior `model_behavior`.
-int ObserveTrial(const learn::ModelSet& models, int model_behavior,
-                 const std::vector<int>& query_slots, const DrawnTrial& trial);
+/// The observation of a drawn trial: bit i is the prediction of `classifiers[i]` (the current
+/// fused classifier of the i-th queried attribute under the behavior performed).
+int ObserveTrial(const std::vector<const learn::FusedClassifier*>& classifiers,
+                 const DrawnTrial& trial);
 
 /// Seed of an independent random stream: a SplitMix64 mix of (seed, stream, index), so trials
 /// can run in any order or thread and still draw the same numbers.

@@ -32,6 +32,7 @@ struct GroupAction {
 struct UpperPoint {
   std::vector<double> belief;
   double delta = 0;  // v - belief . corner (< 0)
+  mutable int uses = 1;  // times it gave the bound since the last prune
 };
 
 // One group of states that the observations reveal: beliefs live on its states only.
@@ -41,9 +42,12 @@ struct Group {
   // Lower bound: alpha vectors, n values each, stored contiguously.
   std::vector<double> alpha;
   std::vector<int> alpha_action;
+  mutable std::vector<int> alpha_uses;  // times chosen as the best vector since the last prune
+  int alpha_after_prune = 0;
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
   std::vector<UpperPoint> points;
+  int points_after_prune = 0;
   int size() const { return static_cast<int>(states.size()); }
   int num_alpha() const { return static_cast<int>(alpha_action.size()); }
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
@@ -80,12 +84,17 @@ class Solver {
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     double best_value = -std::numeric_limits<double>::infinity();
     const int n = g.size();
+    int best_k = 0;
     for (int k = 0; k < g.num_alpha(); ++k) {
       double v = Dot(g.vec(k), b, n);
       if (v > best_value) {
         best_value = v;
-        if (best) *best = k;
+        best_k = k;
       }
+    }
+    if (best) {
+      *best = best_k;
+      ++g.alpha_uses[best_k];
     }
     return best_value;
   }
@@ -94,6 +103,7 @@ class Solver {
     const int n = g.size();
     double base = Dot(g.corner.data(), b, n);
     double best = 0;  // min over points of phi * delta, <= 0
+    const UpperPoint* best_point = nullptr;
     for (const UpperPoint& pt : g.points) {
       if (pt.delta >= best) continue;  // phi <= sum(b): cannot beat best... scaled below
       double phi = std::numeric_limits<double>::infinity();
@@ -111,8 +121,12 @@ class Solver {
           }
         }
       }
-      if (!useless && phi * pt.delta < best) best = phi * pt.delta;
+      if (!useless && phi * pt.delta < best) {
+        best = phi * pt.delta;
+        best_point = &pt;
+      }
     }
+    if (best_point) ++best_point->uses;
     return base + best;
   }
 
@@ -126,6 +140,7 @@ class Solver {
   Backup DoBackup(int gi, const std::vector<double>& b);
   void Update(int gi, const std::vector<double>& b, const Backup& backup);
   void AddAlpha(Group& g, const std::vector<double>& v, int action);
+  void PruneUnused();
 
   const Pomdp& pomdp_;
   SolverOptions options_;
@@ -137,6 +152,7 @@ class Solver {
   int root_group_ = 0;
   std::vector<double> root_belief_;
   std::vector<double> tau_;  // scratch
+  int scratch_best_ = 0;
 };
 
 void Solver::BuildGroups() {
@@ -260,13 +276,53 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action) {
     if (kept != k) {
       std::copy(w, w + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
       g.alpha_action[kept] = g.alpha_action[k];
+      g.alpha_uses[kept] = g.alpha_uses[k];
     }
     ++kept;
   }
   g.alpha.resize(static_cast<std::size_t>(kept) * n);
   g.alpha_action.resize(kept);
+  g.alpha_uses.resize(kept);
   g.alpha.insert(g.alpha.end(), v.begin(), v.end());
   g.alpha_action.push_back(action);
+  g.alpha_uses.push_back(1);
+}
+
+// Drops vectors that no backup chose since the last prune (SARSOP prunes vectors that are
+// best at no sampled belief). Any subset of valid vectors is still a lower bound; the root's
+// best vector is kept, so the lower bound at b0 never decreases.
+void Solver::PruneUnused() {
+  Lower(groups_[root_group_], root_belief_.data(), &scratch_best_);
+  for (Group& g : groups_) {
+    if (g.num_alpha() < std::max(64, 2 * g.alpha_after_prune)) continue;
+    const int n = g.size();
+    int kept = 0;
+    for (int k = 0; k < g.num_alpha(); ++k) {
+      if (g.alpha_uses[k] == 0) continue;
+      if (kept != k) {
+        std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
+        g.alpha_action[kept] = g.alpha_action[k];
+      }
+      ++kept;
+    }
+    g.alpha.resize(static_cast<std::size_t>(kept) * n);
+    g.alpha_action.resize(kept);
+    g.alpha_uses.assign(kept, 0);
+    g.alpha_after_prune = kept;
+  }
+  // Sawtooth points likewise; the root's bound may rise, but the reported one never does.
+  for (Group& g : groups_) {
+    if (static_cast<int>(g.points.size()) < std::max(64, 2 * g.points_after_prune)) continue;
+    std::vector<UpperPoint> kept;
+    for (auto& pt : g.points) {
+      if (pt.uses == 0) continue;
+      pt.uses = 0;
+      kept.push_back(std::move(pt));
+    }
+    g.points = std::move(kept);
+    g.points_after_prune = static_cast<int>(g.points.size());
+  }
+  Upper(groups_[root_group_], root_belief_.data());
 }
 
 void Solver::InitLower() {
@@ -550,6 +606,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
     lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
     upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
+    PruneUnused();
     if (callback) {
       SolverProgress progress;
       progress.iteration = iteration;

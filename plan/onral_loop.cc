@@ -1,0 +1,533 @@
+#include "plan/onral_loop.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <set>
+#include <stdexcept>
+#include <thread>
+
+#include "common/check.h"
+#include "learn/artefacts.h"
+#include "learn/models.h"
+#include "plan/alpha_vectors.h"
+#include "plan/belief.h"
+#include "plan/experiment_simulator.h"
+#include "plan/onral_model.h"
+
+namespace onral::plan {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Random streams (DeriveSeed's `stream`).
+constexpr std::uint64_t kSplitStream = 1, kPretrainStream = 2, kTrainStream = 3, kTestStream = 4;
+
+// Runs fn(i) for i in [0, n) on up to `threads` threads; rethrows the first exception.
+void ParallelFor(int n, int threads, const std::function<void(int)>& fn) {
+  threads = std::max(1, std::min(threads, n));
+  if (threads == 1) {
+    for (int i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::atomic<int> next{0};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&] {
+      for (int i = next++; i < n; i = next++) {
+        try {
+          fn(i);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(error_mutex);
+          if (!error) error = std::current_exception();
+        }
+      }
+    });
+  }
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+std::string Bits(int y, int n) {
+  std::string s;
+  for (int i = 0; i < n; ++i) s += ((y >> i) & 1) ? '1' : '0';
+  return s;
+}
+
+// The policy of one query under the current models.
+struct QueryPolicy {
+  std::unique_ptr<Pomdp> pomdp;
+  AlphaVectors policy;  // empty for Random Legal
+};
+
+// What a trial collected: behavior (recorded index) and the recorded instance drawn.
+struct Collected {
+  std::size_t behavior = 0;
+  std::size_t instance = 0;
+};
+
+struct TrialDraw {
+  std::string object;
+  std::vector<int> query;  // attribute slots, ascending
+};
+
+class Loop {
+ public:
+  Loop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,
+       const LoopOptions& options)
+      : recorded_(recorded), attributes_(attributes), options_(options),
+        library_(BuildTrialLibrary(recorded)) {
+    options_.Validate();
+    n_ = options_.attributes_per_query;
+    if (options_.trials_per_batch == 0) options_.trials_per_batch = n_ == 1 ? 40 : 50;
+    if (options_.budget_seconds == 0) options_.budget_seconds = n_ == 1 ? 50 : 80;
+    if (options_.max_trial_seconds == 0) options_.max_trial_seconds = 4 * options_.budget_seconds;
+    options_.learn.folds.seed = DeriveSeed(options_.seed, 0, 0);
+    options_.learn.num_threads = options_.num_threads;
+    if (options_.strategy != Strategy::kItrs) options_.itrs.alpha = options_.itrs.beta = 0;
+    if (static_cast<int>(attributes_.size()) < n_) {
+      throw std::invalid_argument("RunOnralLoop: fewer attributes than attributes_per_query");
+    }
+    for (const auto& a : attributes_) {
+      const int index = recorded_.AttributeIndex(a);
+      if (index < 0) throw std::invalid_argument("RunOnralLoop: attribute '" + a + "' is not in the dataset");
+      recorded_attribute_.push_back(index);
+    }
+    // Behaviors: the recorded ones with a known role and a cost.
+    for (std::size_t b = 0; b < recorded_.behaviors.size(); ++b) {
+      const std::string& name = recorded_.behaviors[b].behavior;
+      const std::string role = BehaviorRole(name);
+      if (!IsKnownRole(role)) continue;
+      if (!options_.costs.count(name) && !options_.costs.count(role)) {
+        throw std::invalid_argument("RunOnralLoop: no cost for behavior '" + name + "'");
+      }
+      behaviors_.push_back(name);
+      recorded_behavior_.push_back(b);
+    }
+    if (behaviors_.empty()) throw std::invalid_argument("RunOnralLoop: no behavior with a known role");
+    // The robot's dataset: the recorded structure, no instances yet.
+    robot_.attributes = attributes_;
+    for (const auto& data : recorded_.behaviors) {
+      learn::BehaviorData empty;
+      empty.behavior = data.behavior;
+      empty.modalities = data.modalities;
+      empty.widths = data.widths;
+      empty.values.resize(data.modalities.size());
+      empty.present.resize(data.modalities.size());
+      empty.labels.resize(attributes_.size());
+      robot_.behaviors.push_back(std::move(empty));
+    }
+    classifiers_.assign(attributes_.size(), {});
+    owners_.assign(attributes_.size(), nullptr);
+    scores_.assign(attributes_.size(), {});
+  }
+
+  LoopResult Run(const LoopCallback& callback) {
+    LoopResult result;
+    result.attributes = attributes_;
+    result.behaviors = behaviors_;
+    Split(&result);
+    Pretrain(&result);
+    std::set<int> changed;
+    for (int a = 0; a < static_cast<int>(attributes_.size()); ++a) changed.insert(a);
+    double training_seconds = 0;
+    for (int batch = 0; batch <= options_.num_batches; ++batch) {
+      CurvePoint point;
+      point.batch = batch;
+      if (batch > 0) {
+        auto start = Clock::now();
+        changed = TrainBatch(batch, &result, &training_seconds);
+        point.trial_seconds += SecondsSince(start);
+      }
+      auto start = Clock::now();
+      Retrain(changed);
+      point.learn_seconds = SecondsSince(start);
+      point.training_cost_hours = training_seconds / 3600;
+      Evaluate(batch, &point, &result);
+      if (callback) callback(point);
+      result.curve.push_back(std::move(point));
+    }
+    result.final_instances = 0;
+    for (const auto& data : robot_.behaviors) result.final_instances += data.num_instances();
+    result.num_simulated_steps = steps_;
+    return result;
+  }
+
+ private:
+  void Split(LoopResult* result) {
+    for (const auto& [object, truth] : library_.truth) {
+      bool labeled = true;
+      for (int index : recorded_attribute_) labeled = labeled && truth[index] >= 0;
+      if (labeled) objects_.push_back(object);
+    }
+    if (objects_.size() < 3) throw std::invalid_argument("RunOnralLoop: fewer than 3 fully labeled objects");
+    std::mt19937_64 rng(DeriveSeed(options_.seed, kSplitStream, 0));
+    std::shuffle(objects_.begin(), objects_.end(), rng);
+    const std::size_t third = objects_.size() / 3;
+    result->pretraining_objects.assign(objects_.begin(), objects_.begin() + third);
+    result->training_objects.assign(objects_.begin() + third, objects_.begin() + 2 * third);
+    result->testing_objects.assign(objects_.begin() + 2 * third, objects_.end());
+    for (auto* part : {&result->pretraining_objects, &result->training_objects, &result->testing_objects}) {
+      std::sort(part->begin(), part->end());
+    }
+    training_objects_ = result->training_objects;
+    testing_objects_ = result->testing_objects;
+  }
+
+  double Cost(std::size_t behavior) const {
+    const std::string& name = behaviors_[behavior];
+    auto it = options_.costs.find(name);
+    if (it == options_.costs.end()) it = options_.costs.find(BehaviorRole(name));
+    return it->second;
+  }
+
+  void AddCollected(const std::string& object, const Collected& c, const std::vector<std::int8_t>& labels) {
+    const auto& data = recorded_.behaviors[c.behavior];
+    std::vector<std::span<const double>> rows(data.modalities.size());
+    for (std::size_t m = 0; m < data.modalities.size(); ++m) {
+      if (data.present[m][c.instance]) rows[m] = data.row(m, c.instance);
+    }
+    learn::AddInstance(&robot_.behaviors[c.behavior], object, data.trial[c.instance], rows, labels);
+  }
+
+  std::vector<std::int8_t> TruthLabels(const std::string& object) const {
+    const auto& truth = library_.truth.at(object);
+    std::vector<std::int8_t> labels;
+    for (int index : recorded_attribute_) labels.push_back(truth[index]);
+    return labels;
+  }
+
+  void Pretrain(LoopResult* result) {
+    std::mt19937_64 rng(DeriveSeed(options_.seed, kPretrainStream, 0));
+    double seconds = 0;
+    for (const auto& object : result->pretraining_objects) {
+      const auto labels = TruthLabels(object);
+      for (std::size_t b = 0; b < behaviors_.size(); ++b) {
+        seconds += Cost(b);
+        const DrawnTrial drawn = DrawTrial(library_, recorded_behavior_[b], object, &rng);
+        if (drawn.instance < 0) continue;
+        AddCollected(object, {recorded_behavior_[b], static_cast<std::size_t>(drawn.instance)}, labels);
+      }
+    }
+    result->pretraining_cost_hours = seconds / 3600;
+  }
+
+  void Retrain(const std::set<int>& changed) {
+    policies_.clear();
+    if (!changed.empty()) {
+      const std::vector<int> indices(changed.begin(), changed.end());
+      learn::CrossValidationResult cv = learn::CrossValidate(robot_, indices, options_.learn);
+      auto models = std::make_shared<learn::ModelSet>(learn::TrainModels(robot_, indices, cv, options_.learn));
+      for (std::size_t s = 0; s < indices.size(); ++s) {
+        const int a = indices[s];
+        scores_[a].clear();
+        for (const auto& score : cv.behaviors) {
+          if (score.attribute == attributes_[a]) scores_[a].push_back(score);
+        }
+        owners_[a] = models;  // keeps the classifiers below alive
+        classifiers_[a].assign(behaviors_.size(), nullptr);
+        for (std::size_t b = 0; b < behaviors_.size(); ++b) {
+          const int mb = models->BehaviorIndex(behaviors_[b]);
+          ONRAL_CHECK(mb >= 0);
+          classifiers_[a][b] = &models->fused[mb][s];
+        }
+      }
+    }
+    learn::CrossValidationResult merged;
+    for (const auto& scores : scores_) merged.behaviors.insert(merged.behaviors.end(), scores.begin(), scores.end());
+    theta_ = learn::BuildObservationModel(robot_, merged, attributes_);
+  }
+
+  // Builds (and for POMDP strategies solves) the policies of `queries` not cached yet.
+  int PreparePolicies(const std::vector<TrialDraw>& draws, double* seconds) {
+    std::vector<std::vector<int>> missing;
+    for (const auto& d : draws) {
+      if (!policies_.count(d.query) && std::find(missing.begin(), missing.end(), d.query) == missing.end()) {
+        missing.push_back(d.query);
+      }
+    }
+    std::sort(missing.begin(), missing.end());
+    auto start = Clock::now();
+    std::vector<QueryPolicy> built(missing.size());
+    ParallelFor(static_cast<int>(missing.size()), options_.num_threads, [&](int k) {
+      OnralModelOptions model;
+      for (int a : missing[k]) model.attributes.push_back(attributes_[a]);
+      model.behaviors = behaviors_;
+      model.costs = options_.costs;
+      model.discount = options_.discount;
+      model.failure_probability = options_.failure_probability;
+      model.report_reward = options_.report_reward;
+      model.itrs = options_.itrs;
+      built[k].pomdp = std::make_unique<Pomdp>(BuildOnralModel(theta_, model));
+      if (options_.strategy != Strategy::kRandomLegal) {
+        built[k].policy = SolvePomdp(*built[k].pomdp, options_.solver).policy;
+      }
+    });
+    for (std::size_t k = 0; k < missing.size(); ++k) policies_[missing[k]] = std::move(built[k]);
+    *seconds += SecondsSince(start);
+    return static_cast<int>(missing.size());
+  }
+
+  TrialDraw DrawQuery(const std::vector<std::string>& objects, std::mt19937_64* rng) const {
+    TrialDraw d;
+    d.object = objects[std::uniform_int_distribution<std::size_t>(0, objects.size() - 1)(*rng)];
+    std::vector<int> slots(attributes_.size());
+    for (std::size_t a = 0; a < slots.size(); ++a) slots[a] = static_cast<int>(a);
+    for (int i = 0; i < n_; ++i) {
+      std::uniform_int_distribution<std::size_t> pick(i, slots.size() - 1);
+      std::swap(slots[i], slots[pick(*rng)]);
+    }
+    d.query.assign(slots.begin(), slots.begin() + n_);
+    std::sort(d.query.begin(), d.query.end());
+    return d;
+  }
+
+  std::vector<double> MarginalY(const std::vector<double>& belief) const {
+    const int Y = 1 << n_;
+    std::vector<double> y(Y, 0.0);
+    for (int s = 0; s + 1 < static_cast<int>(belief.size()); ++s) y[s % Y] += belief[s];
+    return y;
+  }
+
+  // One trial under the current models and policies; `collected` receives what it sensed.
+  TrialLog RunTrial(const TrialDraw& draw, std::mt19937_64* rng, std::vector<Collected>* collected,
+                    long* steps) const {
+    const QueryPolicy& qp = policies_.at(draw.query);
+    const Pomdp& pomdp = *qp.pomdp;
+    const int Y = 1 << n_;
+    const int B = static_cast<int>(behaviors_.size());
+    const auto& truth = library_.truth.at(draw.object);
+    TrialLog log;
+    log.object = draw.object;
+    for (int i = 0; i < n_; ++i) {
+      log.query.push_back(attributes_[draw.query[i]]);
+      if (truth[recorded_attribute_[draw.query[i]]] == 1) log.truth |= 1 << i;
+    }
+    int state = log.truth;  // x0
+    std::vector<double> belief = pomdp.initial_belief();
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::uniform_int_distribution<int> any;
+    int answer = -1;
+    for (int step = 0; answer < 0; ++step) {
+      log.beliefs.push_back(MarginalY(belief));
+      int action = -1;
+      if (options_.strategy == Strategy::kRandomLegal) {
+        std::vector<int> legal;
+        for (int a = 0; a < B; ++a) {
+          if (pomdp.legal(state, a)) legal.push_back(a);
+        }
+        if (!legal.empty()) {
+          const int a = legal[any(*rng) % legal.size()];
+          if (log.cost + Cost(a) <= options_.budget_seconds) action = a;
+        }
+      } else if (step < options_.max_steps && log.cost < options_.max_trial_seconds) {
+        double best = -std::numeric_limits<double>::infinity();
+        for (const auto& v : qp.policy.vectors) {
+          if (!pomdp.legal(state, v.action)) continue;
+          double value = 0;
+          for (std::size_t s = 0; s < belief.size(); ++s) value += v.values[s] * belief[s];
+          if (value > best) best = value, action = v.action;
+        }
+      }
+      if (action < 0 || action >= B) {
+        if (action >= B) {
+          answer = action - B;
+        } else {
+          const auto y = MarginalY(belief);
+          answer = static_cast<int>(std::max_element(y.begin(), y.end()) - y.begin());
+          log.forced = true;
+        }
+        log.actions.push_back("report_" + Bits(answer, n_));
+        break;
+      }
+      ++*steps;
+      log.actions.push_back(behaviors_[action]);
+      log.cost += Cost(action);
+      int observation = Y;  // none
+      long instance = -1;
+      if (unit(*rng) >= options_.failure_probability) {
+        // Success: the most likely transition is the behavior's effect on x.
+        const auto& row = pomdp.transitions(action, state);
+        state = std::max_element(row.begin(), row.end(), [](const Transition& a, const Transition& b) {
+                  return a.probability < b.probability;
+                })->state;
+        const DrawnTrial drawn = DrawTrial(library_, recorded_behavior_[action], draw.object, rng);
+        if (drawn.instance >= 0) {
+          std::vector<const learn::FusedClassifier*> classifiers;
+          for (int a : draw.query) classifiers.push_back(classifiers_[a][action]);
+          observation = ObserveTrial(classifiers, drawn);
+          instance = drawn.instance;
+          if (collected) collected->push_back({recorded_behavior_[action], static_cast<std::size_t>(instance)});
+        }
+      }
+      log.recorded_trials.push_back(instance);
+      log.observations.push_back(pomdp.observation_name(observation));
+      // P(z | b, a) > 0 always with smoothed Theta; keep the belief rather than divide by 0.
+      if (ObservationProbability(pomdp, belief, action, observation) > 0) {
+        belief = UpdateBelief(pomdp, belief, action, observation);
+      }
+    }
+    log.answer = answer;
+    log.correct = answer == log.truth;
+    log.beliefs.push_back(MarginalY(belief));
+    return log;
+  }
+
+  // Runs one training batch; returns the attributes whose labeled data changed.
+  std::set<int> TrainBatch(int batch, LoopResult* result, double* training_seconds) {
+    const int count = options_.trials_per_batch;
+    std::vector<TrialDraw> draws(count);
+    std::vector<std::uint64_t> seeds(count);
+    for (int t = 0; t < count; ++t) {
+      const std::uint64_t index = static_cast<std::uint64_t>(batch - 1) * count + t;
+      std::mt19937_64 rng(DeriveSeed(options_.seed, kTrainStream, index));
+      draws[t] = DrawQuery(training_objects_, &rng);
+      seeds[t] = rng();
+    }
+    double solve_seconds = 0;
+    PreparePolicies(draws, &solve_seconds);
+    std::vector<TrialLog> logs(count);
+    std::vector<std::vector<Collected>> collected(count);
+    std::vector<long> steps(count, 0);
+    ParallelFor(count, options_.num_threads, [&](int t) {
+      std::mt19937_64 rng(seeds[t]);
+      logs[t] = RunTrial(draws[t], &rng, &collected[t], &steps[t]);
+    });
+    std::set<int> changed;
+    for (int t = 0; t < count; ++t) {
+      TrialLog& log = logs[t];
+      log.phase = "train";
+      log.batch = batch - 1;
+      log.index = (batch - 1) * count + t;
+      *training_seconds += log.cost;
+      steps_ += steps[t];
+      // Feedback: N = 1 the truth; N > 1 the values only when the answer was right.
+      std::vector<std::int8_t> labels(attributes_.size(), -1);
+      if (n_ == 1 || log.correct) {
+        for (int i = 0; i < n_; ++i) labels[draws[t].query[i]] = (log.truth >> i) & 1;
+      }
+      for (const auto& c : collected[t]) {
+        AddCollected(log.object, c, labels);
+        for (int i = 0; i < n_; ++i) {
+          if (labels[draws[t].query[i]] >= 0) changed.insert(draws[t].query[i]);
+        }
+      }
+      result->trials.push_back(std::move(log));
+    }
+    return changed;
+  }
+
+  void Evaluate(int batch, CurvePoint* point, LoopResult* result) {
+    const int count = options_.num_test_trials;
+    std::vector<TrialDraw> draws(count);
+    std::vector<std::uint64_t> seeds(count);
+    for (int t = 0; t < count; ++t) {
+      // Common random numbers: the same test objects and queries after every batch.
+      std::mt19937_64 rng(DeriveSeed(options_.seed, kTestStream, t));
+      draws[t] = DrawQuery(testing_objects_, &rng);
+      seeds[t] = DeriveSeed(options_.seed, kTestStream + 16 * (batch + 1), t);
+    }
+    point->num_solves = PreparePolicies(draws, &point->solve_seconds);
+    auto start = Clock::now();
+    std::vector<TrialLog> logs(count);
+    std::vector<long> steps(count, 0);
+    ParallelFor(count, options_.num_threads, [&](int t) {
+      std::mt19937_64 rng(seeds[t]);
+      logs[t] = RunTrial(draws[t], &rng, nullptr, &steps[t]);
+    });
+    point->trial_seconds += SecondsSince(start);
+    std::vector<int> right(attributes_.size(), 0), asked(attributes_.size(), 0);
+    int correct = 0;
+    double cost = 0;
+    for (int t = 0; t < count; ++t) {
+      correct += logs[t].correct;
+      cost += logs[t].cost;
+      steps_ += steps[t];
+      for (int i = 0; i < n_; ++i) {
+        ++asked[draws[t].query[i]];
+        right[draws[t].query[i]] += logs[t].correct;
+      }
+    }
+    point->test_accuracy = count > 0 ? static_cast<double>(correct) / count : 0;
+    point->mean_test_cost = count > 0 ? cost / count : 0;
+    for (std::size_t a = 0; a < attributes_.size(); ++a) {
+      point->attribute_accuracy.push_back(asked[a] > 0 ? static_cast<double>(right[a]) / asked[a]
+                                                       : std::numeric_limits<double>::quiet_NaN());
+    }
+    if (options_.keep_test_trials) {
+      for (int t = 0; t < count; ++t) {
+        logs[t].phase = "test";
+        logs[t].batch = batch;
+        logs[t].index = t;
+        result->trials.push_back(std::move(logs[t]));
+      }
+    }
+  }
+
+  const learn::Dataset& recorded_;
+  std::vector<std::string> attributes_;
+  LoopOptions options_;
+  TrialLibrary library_;
+  int n_ = 1;
+  std::vector<int> recorded_attribute_;       // slot -> recorded attribute index
+  std::vector<std::string> behaviors_;        // POMDP behavior order
+  std::vector<std::size_t> recorded_behavior_;  // POMDP behavior -> recorded index
+  std::vector<std::string> objects_, training_objects_, testing_objects_;
+  learn::Dataset robot_;
+  std::vector<std::shared_ptr<learn::ModelSet>> owners_;  // [slot]: set holding its classifiers
+  std::vector<std::vector<const learn::FusedClassifier*>> classifiers_;  // [slot][behavior]
+  std::vector<std::vector<learn::Score>> scores_;                         // [slot]: behavior-level
+  learn::ObservationModel theta_;
+  std::map<std::vector<int>, QueryPolicy> policies_;
+  long steps_ = 0;
+};
+
+}  // namespace
+
+Strategy StrategyFromString(const std::string& name) {
+  if (name == "random-legal") return Strategy::kRandomLegal;
+  if (name == "repeated-assembly") return Strategy::kRepeatedAssembly;
+  if (name == "itrs") return Strategy::kItrs;
+  throw std::invalid_argument("unknown strategy '" + name + "': expected random-legal, repeated-assembly or itrs");
+}
+
+std::string StrategyName(Strategy strategy) {
+  switch (strategy) {
+    case Strategy::kRandomLegal: return "random-legal";
+    case Strategy::kRepeatedAssembly: return "repeated-assembly";
+    case Strategy::kItrs: return "itrs";
+  }
+  return "?";
+}
+
+void LoopOptions::Validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("LoopOptions::" + what); };
+  if (attributes_per_query < 1 || attributes_per_query > 4) fail("attributes_per_query must be in 1..4");
+  if (num_batches < 0) fail("num_batches must be >= 0");
+  if (trials_per_batch < 0) fail("trials_per_batch must be >= 0");
+  if (num_test_trials < 0) fail("num_test_trials must be >= 0");
+  if (budget_seconds < 0) fail("budget_seconds must be >= 0");
+  if (max_steps < 1) fail("max_steps must be >= 1");
+  if (!(failure_probability >= 0 && failure_probability < 1)) fail("failure_probability must be in [0, 1)");
+  if (num_threads < 1) fail("num_threads must be >= 1");
+  solver.Validate();
+}
+
+LoopResult RunOnralLoop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,
+                        const LoopOptions& options, const LoopCallback& callback) {
+  Loop loop(recorded, attributes, options);
+  return loop.Run(callback);
+}
+
+}  // namespace onral::plan

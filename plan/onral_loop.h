@@ -1,0 +1,107 @@
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "learn/cross_validation.h"
+#include "learn/dataset.h"
+#include "plan/itrs_reward.h"
+#include "plan/solver.h"
+
+namespace onral::plan {
+
+/// How the robot chooses behaviors (DESIGN.md, "Experiment protocol"). All three learn from
+/// what they collect.
+enum class Strategy { kRandomLegal, kRepeatedAssembly, kItrs };
+/// "random-legal", "repeated-assembly", "itrs". @throws std::invalid_argument naming the values.
+Strategy StrategyFromString(const std::string& name);
+std::string StrategyName(Strategy strategy);
+
+/// Options of RunOnralLoop(): one run of Algorithm 1 (one strategy, one seed).
+struct LoopOptions {
+  Strategy strategy = Strategy::kItrs;
+  int attributes_per_query = 1;  // N
+  int num_batches = 10;          // training batches after pretraining
+  int trials_per_batch = 0;      // 0: 40 for N = 1, 50 for N = 2
+  int num_test_trials = 1000;    // evaluation after pretraining and after every batch
+  double budget_seconds = 0;     // Random Legal's exploration budget; 0: 50 (N = 1), 80 (N = 2)
+  /// POMDP strategies report the most likely y after this many actions or seconds (a safety
+  /// net for an unconverged policy; 0 seconds: 4 x the budget).
+  int max_steps = 60;
+  double max_trial_seconds = 0;
+  std::map<std::string, double> costs;  // seconds per behavior (name or role)
+  double discount = 0.99;
+  double failure_probability = 0.05;
+  double report_reward = 300;
+  ItrsOptions itrs;  // alpha, beta, delta; only kItrs uses alpha and beta
+  /// Inside the loop: an iteration limit (deterministic) and a loose gap; max_seconds is only
+  /// a safety net (hitting it would make the run depend on the machine's speed).
+  SolverOptions solver{.target_gap = 0.02, .max_seconds = 30.0, .max_iterations = 200};
+  learn::LearnOptions learn;  // fold seed is set from `seed`
+  std::uint64_t seed = 1;
+  int num_threads = 1;           // trials, solves and learning; any count gives the same result
+  bool keep_test_trials = false;  // also return the evaluation trials (large)
+  /// @throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+/// One trial (paper Table III): beliefs over y (2^N values, bit i = queried attribute i) before
+/// each action and at the end, the observation of each action ("z_<bits>" or "none").
+struct TrialLog {
+  std::string phase;  // "train" or "test"
+  int batch = 0;      // policies of this batch (0 = after pretraining)
+  int index = 0;
+  std::string object;
+  std::vector<std::string> query;
+  int truth = 0;  // y, bit i = value of query[i]
+  std::vector<std::string> actions, observations;
+  std::vector<long> recorded_trials;  // instance drawn per action (-1: failed, nothing sensed)
+  std::vector<std::vector<double>> beliefs;  // actions.size() + 1 entries
+  int answer = 0;
+  bool correct = false;
+  bool forced = false;  // reported because of the budget or the step limit
+  double cost = 0;      // seconds of exploration
+};
+
+/// A point of the learning curve, after training batch `batch` (0: after pretraining).
+struct CurvePoint {
+  int batch = 0;
+  double training_cost_hours = 0;  // cumulative, training trials only (pretraining excluded)
+  double test_accuracy = 0;
+  double mean_test_cost = 0;       // seconds per test trial
+  /// Accuracy of the test trials that queried each attribute (N = 1: per attribute; N = 2:
+  /// each trial counts for both of its attributes). NaN when none did.
+  std::vector<double> attribute_accuracy;
+  int num_solves = 0;  // POMDPs solved for this batch's policies
+  double learn_seconds = 0, solve_seconds = 0, trial_seconds = 0;
+};
+
+struct LoopResult {
+  std::vector<std::string> attributes;
+  std::vector<std::string> behaviors;  // the POMDP's exploratory actions
+  std::vector<std::string> pretraining_objects, training_objects, testing_objects;
+  double pretraining_cost_hours = 0;
+  std::vector<CurvePoint> curve;  // num_batches + 1 points
+  std::vector<TrialLog> trials;   // every training trial, then (if kept) the test trials
+  long num_simulated_steps = 0;
+  std::size_t final_instances = 0;  // in the robot's dataset at the end
+};
+
+using LoopCallback = std::function<void(const CurvePoint&)>;
+
+/// Runs Algorithm 1: seeded object split into thirds over the objects labeled for every
+/// attribute; pretraining (every behavior once per pretraining object, labeled for every
+/// attribute); then batches of training trials whose collected features join the robot's
+/// dataset with the labels the feedback gives (N = 1: the truth; N = 2: the values only when
+/// the answer was right); after pretraining and each batch: retrain the classifiers of the
+/// attributes whose data changed, recompute Theta and IE, solve the POMDP of each query when
+/// first needed, and evaluate on `num_test_trials` test trials, which add no data.
+/// `recorded` holds every recorded trial with its labels; `attributes` are the learnable ones.
+/// @throws std::invalid_argument for bad options, unknown attributes or missing costs.
+LoopResult RunOnralLoop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,
+                        const LoopOptions& options, const LoopCallback& callback = {});
+
+}  // namespace onral::plan
