@@ -56,7 +56,7 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
     std::fill(frame_bands.begin(), frame_bands.end(), 0.0);
     for (int k = 0; k < half; ++k) {
       const double magnitude = std::hypot(out[k][0], out[k][1]) / window_sum;
-      frame_bands[band[k]] += std::log(magnitude + 1e-6);
+      frame_bands[band[k]] += magnitude;
     }
     // Time bin of this frame; a bin with no frame of its own borrows the nearest (below).
     const int t = std::min(T - 1, static_cast<int>(static_cast<long long>(f) * T / num_frames));
@@ -68,7 +68,7 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
   fftw_free(out);
   for (int t = 0; t < T; ++t) {
     if (frames_in_bin[t] > 0) {
-      for (int k = 0; k < F; ++k) grid[t * F + k] /= frames_in_bin[t];
+      for (int k = 0; k < F; ++k) grid[t * F + k] = std::log(grid[t * F + k] / frames_in_bin[t] + 1e-6);
     }
   }
   // Fewer frames than time bins: fill empty bins from the nearest earlier filled one.

@@ -4,6 +4,7 @@
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <string>
 
 namespace onral::extract {
 namespace {
@@ -81,7 +82,11 @@ DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training, const Code
       nearest[i] = std::min(nearest[i], SquaredDistance(rows[i], centre, width));
       total += nearest[i];
     }
-    if (total <= 0) break;  // every row coincides with a word already
+    if (w + 1 == options.num_words) break;
+    if (total <= 0) {
+      throw std::invalid_argument("FitCodebook: only " + std::to_string(w + 1) + " distinct descriptors for " +
+                                  std::to_string(options.num_words) + " words");
+    }
     double target = std::uniform_real_distribution<double>(0, total)(rng);
     pick = n - 1;
     for (std::size_t i = 0; i < n; ++i) {

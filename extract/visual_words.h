@@ -26,8 +26,8 @@ struct CodebookOptions {
   void Validate() const;
 };
 
-/// Fits a visual-word codebook (num_words x width rows). Fewer distinct rows than words
-/// gives a smaller codebook. @throws std::invalid_argument if `training` is empty.
+/// Fits a visual-word codebook (num_words x width rows, so feature widths stay fixed).
+/// @throws std::invalid_argument if `training` has fewer distinct rows than num_words.
 DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training, const CodebookOptions& options = {});
 
 /// Normalised histogram (sums to 1; zeros if `set` is empty) of each row's nearest word.

@@ -1,0 +1,155 @@
+#include "extract/recordings.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "common/atomic_file.h"
+#include "extract/feature_table.h"
+#include "extract/signal.h"
+#include "test_images.h"
+
+namespace onral::extract {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RecordingsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const char* env = std::getenv("ONRAL_TEST_TMP");
+    root_ = fs::path(env != nullptr ? env : "/tmp") / "extract_recordings" /
+            ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    fs::remove_all(root_);
+    recordings_ = root_ / "recordings";
+    out_ = root_ / "out";
+    for (const std::string object : {"red_cup", "blue_box"}) {
+      for (int k = 1; k <= 2; ++k) AddTrial(object, k);
+    }
+    WriteFileAtomically(recordings_ / "labels.csv", "object,attribute,value\nred_cup,red,1\nblue_box,red,0\n");
+    options_.recordings_dir = recordings_;
+    options_.out_dir = out_;
+    options_.modalities = {Modality::kColor, Modality::kSurf, Modality::kAudio, Modality::kHaptics};
+    options_.color.bins_per_channel = 4;
+  }
+
+  void AddTrial(const std::string& object, int k) {
+    const fs::path look = recordings_ / object / "look" / ("trial_" + std::to_string(k));
+    fs::create_directories(look / "frames");
+    Image frame = testing::Texture(128, 96, 100 + k + object.size());
+    WriteImage(look / "frames" / "0001.png", frame);
+    const fs::path shake = recordings_ / object / "shake" / ("trial_" + std::to_string(k));
+    fs::create_directories(shake);
+    std::vector<double> tone(8000);
+    const double frequency = object == "red_cup" ? 500 : 3000;
+    for (int i = 0; i < 8000; ++i) tone[i] = 0.4 * std::sin(2 * std::numbers::pi * frequency * i / 8000);
+    WriteWav(shake / "audio.wav", tone, 8000);
+    std::string haptics = "t,j1,j2\n";
+    for (int i = 0; i < 20; ++i) haptics += std::to_string(i * 0.1) + ",1," + std::to_string(k) + "\n";
+    WriteFileAtomically(shake / "haptics.csv", haptics);
+  }
+
+  static bool Contains(const std::vector<std::string>& lines, const std::string& text) {
+    return std::any_of(lines.begin(), lines.end(), [&](const std::string& l) { return l.find(text) != std::string::npos; });
+  }
+
+  fs::path root_, recordings_, out_;
+  ExtractOptions options_;
+};
+
+TEST_F(RecordingsTest, WritesFeatureTablesAndLabels) {
+  const ExtractReport report = ExtractRecordings(options_);
+  ASSERT_TRUE(report.ok()) << report.errors.front();
+  EXPECT_EQ(report.num_trials, 8);
+  EXPECT_EQ(report.num_computed, 16);  // 4 look x (color, surf) + 4 shake x (audio, haptics)
+  const FeatureTable color = ReadFeatureTable(out_ / "features" / "look_color.csv");
+  EXPECT_EQ(color.num_features, 64u);
+  ASSERT_EQ(color.num_rows(), 4u);
+  EXPECT_EQ(color.object[0], "blue_box");
+  EXPECT_EQ(color.trial[1], 2);
+  EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_surf.csv").num_features, 128u);
+  const FeatureTable audio = ReadFeatureTable(out_ / "features" / "shake_audio.csv");
+  EXPECT_EQ(audio.num_features, 100u);
+  const FeatureTable haptics = ReadFeatureTable(out_ / "features" / "shake_haptics.csv");
+  ASSERT_EQ(haptics.num_features, 20u);
+  EXPECT_DOUBLE_EQ(haptics.row(1)[10], 2.0);  // blue_box trial 2, joint 2 = 2
+  EXPECT_FALSE(fs::exists(out_ / "features" / "look_audio.csv"));
+  const LabelTable labels = ReadLabelTable(out_ / "labels.csv");
+  EXPECT_TRUE(labels.by_attribute.at("red").at("red_cup"));
+}
+
+TEST_F(RecordingsTest, SecondRunUsesCacheAndNewTrialIsTheOnlyWork) {
+  ASSERT_TRUE(ExtractRecordings(options_).ok());
+  const std::string before = ReadFile(out_ / "features" / "look_surf.csv");
+  ExtractReport again = ExtractRecordings(options_);
+  EXPECT_EQ(again.num_computed, 0);
+  EXPECT_EQ(again.num_cached, 16);
+  EXPECT_EQ(ReadFile(out_ / "features" / "look_surf.csv"), before);
+
+  AddTrial("red_cup", 3);
+  again = ExtractRecordings(options_);
+  EXPECT_EQ(again.num_computed, 4);
+  EXPECT_EQ(again.num_cached, 16);
+  EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_rows(), 5u);
+
+  // Changing one input recomputes that trial's result only; changing an option redoes its modality.
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  WriteFileAtomically(recordings_ / "blue_box" / "shake" / "trial_1" / "haptics.csv", "t,j1,j2\n0,5,5\n1,5,5\n");
+  again = ExtractRecordings(options_);
+  EXPECT_EQ(again.num_computed, 1);
+  options_.color.bins_per_channel = 8;
+  again = ExtractRecordings(options_);
+  EXPECT_EQ(again.num_computed, 5);
+  EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_features, 512u);
+}
+
+TEST_F(RecordingsTest, BadInputIsOneLineAndNoPartialFile) {
+  ASSERT_TRUE(ExtractRecordings(options_).ok());
+  const fs::path wav = recordings_ / "red_cup" / "shake" / "trial_2" / "audio.wav";
+  const std::string bytes = ReadFile(wav);
+  WriteFileAtomically(wav, bytes.substr(0, 3000));
+  const fs::path haptics = recordings_ / "blue_box" / "shake" / "trial_2" / "haptics.csv";
+  WriteFileAtomically(haptics, "t,j1,j2\n0,1,1\n0.1,nan,1\n");
+  fs::remove_all(recordings_ / "blue_box" / "look" / "trial_2" / "frames");
+  fs::create_directories(recordings_ / "blue_box" / "look" / "trial_2");
+
+  const ExtractReport report = ExtractRecordings(options_);
+  EXPECT_FALSE(report.ok());
+  EXPECT_TRUE(Contains(report.errors, wav.string() + ": truncated WAV")) << report.errors.front();
+  EXPECT_TRUE(Contains(report.errors, haptics.string() + ":3: field j1 (column 2): value is not finite"));
+  EXPECT_TRUE(Contains(report.errors, "shake_audio.csv: not written (1 failed trial)"));
+  EXPECT_FALSE(fs::exists(out_ / "features" / "shake_audio.csv"));   // stale file removed
+  EXPECT_FALSE(fs::exists(out_ / "features" / "shake_haptics.csv"));
+  EXPECT_TRUE(Contains(report.skipped, (recordings_ / "blue_box" / "look" / "trial_2").string() + ": no color input"));
+  EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_rows(), 3u);  // other trials go on
+}
+
+TEST_F(RecordingsTest, BagOfWordsUsesCodebookObjects) {
+  options_.modalities = {Modality::kSurf};
+  options_.surf_pooling = SurfPooling::kBagOfWords;
+  options_.codebook.num_words = 4;
+  options_.codebook_objects = {"red_cup"};
+  ASSERT_TRUE(ExtractRecordings(options_).ok());
+  const FeatureTable surf = ReadFeatureTable(out_ / "features" / "look_surf.csv");
+  ASSERT_EQ(surf.num_features, 4u);
+  for (std::size_t i = 0; i < surf.num_rows(); ++i) {
+    double sum = 0;
+    for (double v : surf.row(i)) sum += v;
+    EXPECT_NEAR(sum, 1.0, 1e-9);
+  }
+  const std::string first = ReadFile(out_ / "features" / "look_surf.csv");
+  ASSERT_TRUE(ExtractRecordings(options_).ok());  // from cached descriptors, same seed: same file
+  EXPECT_EQ(ReadFile(out_ / "features" / "look_surf.csv"), first);
+}
+
+TEST_F(RecordingsTest, MissingFolderIsAnError) {
+  options_.recordings_dir = root_ / "nowhere";
+  EXPECT_THROW(ExtractRecordings(options_), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace onral::extract

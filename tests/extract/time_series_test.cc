@@ -1,0 +1,74 @@
+#include "extract/time_series.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "common/atomic_file.h"
+
+namespace onral::extract {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path Write(const std::string& name, const std::string& text) {
+  const char* env = std::getenv("ONRAL_TEST_TMP");
+  const fs::path path = fs::path(env != nullptr ? env : "/tmp") / "extract_series" / name;
+  WriteFileAtomically(path, text);
+  return path;
+}
+
+std::string ErrorOf(const fs::path& path, int channels = 0) {
+  try {
+    ReadTimeSeries(path, channels);
+  } catch (const std::exception& error) {
+    return error.what();
+  }
+  return "";
+}
+
+TEST(TimeSeriesTest, ConstantEffortGivesConstantBins) {
+  std::string text = "t,j1,j2,j3,j4,j5,j6,j7\n";
+  for (int i = 0; i < 50; ++i) {
+    text += std::to_string(i * 0.02);
+    for (int j = 1; j <= 7; ++j) text += "," + std::to_string(j * 1.5);
+    text += "\n";
+  }
+  const auto bins = TemporalBins(ReadTimeSeries(Write("constant.csv", text), 7), 10);
+  ASSERT_EQ(bins.size(), 70u);
+  for (int j = 0; j < 7; ++j) {
+    for (int b = 0; b < 10; ++b) EXPECT_DOUBLE_EQ(bins[j * 10 + b], (j + 1) * 1.5) << j << "," << b;
+  }
+}
+
+TEST(TimeSeriesTest, RampGivesBinMeans) {
+  std::string text = "t,e\n";
+  for (int i = 0; i <= 1000; ++i) text += std::to_string(i / 1000.0) + "," + std::to_string(i / 1000.0) + "\n";
+  const auto bins = TemporalBins(ReadTimeSeries(Write("ramp.csv", text)), 10);
+  for (int b = 0; b < 10; ++b) EXPECT_NEAR(bins[b], (b + 0.5) / 10, 2e-3) << b;
+}
+
+TEST(TimeSeriesTest, SparseSamplesAreInterpolated) {
+  // Samples at t = 0 and t = 1 only: empty bins take the line between them.
+  const auto bins = TemporalBins(ReadTimeSeries(Write("sparse.csv", "t,e\n0,0\n1,10\n")), 4);
+  EXPECT_DOUBLE_EQ(bins[0], 0.0);
+  EXPECT_DOUBLE_EQ(bins[1], 3.75);
+  EXPECT_DOUBLE_EQ(bins[2], 6.25);
+  EXPECT_DOUBLE_EQ(bins[3], 10.0);
+}
+
+TEST(TimeSeriesTest, FingerSummaryIsInitialFinalMinimum) {
+  const auto summary = FingerSummary(ReadTimeSeries(Write("fingers.csv", "t,f1,f2\n0,1.0,0.9\n0.5,0.2,0.5\n1,0.3,0.4\n")));
+  EXPECT_EQ(summary, (std::vector<double>{1.0, 0.3, 0.2, 0.9, 0.4, 0.4}));
+}
+
+TEST(TimeSeriesTest, BadInputNamesFileLineAndField) {
+  EXPECT_EQ(ErrorOf(Write("cols.csv", "t,a,b\n0,1,2\n1,2\n")), Write("cols.csv", "t,a,b\n0,1,2\n1,2\n").string() + ":3: expected 3 columns, got 2");
+  EXPECT_NE(ErrorOf(Write("nan.csv", "t,a\n0,nan\n")).find("nan.csv:2: field a (column 2): value is not finite"), std::string::npos);
+  EXPECT_NE(ErrorOf(Write("joints.csv", "t,a,b\n0,1,2\n"), 7).find("joints.csv:1: expected 7 channels after t, header has 2"), std::string::npos);
+  EXPECT_NE(ErrorOf(Write("time.csv", "t,a\n0,1\n0,2\n")).find("time.csv:3: field t (column 1): time does not increase"), std::string::npos);
+  EXPECT_NE(ErrorOf(Write("empty.csv", "t,a\n")).find("no samples"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace onral::extract
