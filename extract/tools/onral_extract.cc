@@ -112,7 +112,13 @@ int main(int argc, char** argv) {
     options.out_dir = out.empty() ? onral::EnvOr("OUT_DIR", "out") + "/recordings" : out;
     if (!modalities.empty()) {
       options.modalities.clear();
-      for (const auto& name : SplitList(modalities)) options.modalities.push_back(ex::ModalityFromString(name));
+      for (const auto& name : SplitList(modalities)) {
+        try {
+          options.modalities.push_back(ex::ModalityFromString(name));
+        } catch (const std::invalid_argument& error) {
+          throw onral::UsageError(std::string("--modalities: ") + error.what());
+        }
+      }
     }
     options.behaviors = SplitList(behaviors);
     options.use_cache = !no_cache;
