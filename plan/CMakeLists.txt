@@ -12,3 +12,4 @@ if(ONRAL_BUILD_PLAN)
     onral_bench(plan_solver_bench SOURCES ${CMAKE_SOURCE_DIR}/bench/plan_solver_bench.cc LIBS onral_plan)
   endif()
 endif()
+include(${CMAKE_CURRENT_SOURCE_DIR}/experiment.cmake OPTIONAL)  # issue 4: the On-RAL loop, guarded inside on TARGET onral_learn
