@@ -10,6 +10,7 @@ void ColorHistogramOptions::Validate() const {
   if (bins_per_channel < 1 || bins_per_channel > 64) {
     throw std::invalid_argument("ColorHistogramOptions::bins_per_channel must be in [1, 64]");
   }
+  if (open_radius < 0) throw std::invalid_argument("ColorHistogramOptions::open_radius must be >= 0");
   if (foreground_threshold < 0) {
     throw std::invalid_argument("ColorHistogramOptions::foreground_threshold must be >= 0");
   }
@@ -33,16 +34,13 @@ ColorHistogramResult ColorHistogram(const std::vector<Image>& frames, const Imag
     }
     const std::size_t n = static_cast<std::size_t>(frame.width) * frame.height;
     const std::uint8_t* p = frame.pixels.data();
-    const std::uint8_t* q = masked ? background->pixels.data() : nullptr;
+    Image mask;
+    if (masked) mask = ForegroundMask(frame, *background, options.foreground_threshold, options.open_radius);
     for (std::size_t i = 0; i < n; ++i, p += 3) {
       const std::size_t bin = (static_cast<std::size_t>(p[0] * B / 256) * B + p[1] * B / 256) * B + p[2] * B / 256;
       ++all_counts[bin];
       ++all_pixels;
-      if (masked) {
-        const int diff = std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
-        q += 3;
-        if (diff <= options.foreground_threshold) continue;
-      }
+      if (masked && mask.pixels[i] == 0) continue;
       ++counts[bin];
       ++object_pixels;
     }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 
@@ -83,6 +84,49 @@ Image Rotate90(const Image& image) {
     }
   }
   return out;
+}
+
+Image MedianImage(const std::vector<Image>& images) {
+  if (images.empty()) throw std::runtime_error("median image: no images");
+  const Image& first = images.front();
+  for (const Image& image : images) {
+    if (image.width != first.width || image.height != first.height || image.channels != first.channels) {
+      throw std::runtime_error("median image: images differ in size (" + std::to_string(image.width) + "x" +
+                               std::to_string(image.height) + " vs " + std::to_string(first.width) + "x" +
+                               std::to_string(first.height) + ")");
+    }
+  }
+  Image median(first.width, first.height, first.channels);
+  std::vector<std::uint8_t> values(images.size());
+  for (std::size_t i = 0; i < median.pixels.size(); ++i) {
+    for (std::size_t k = 0; k < images.size(); ++k) values[k] = images[k].pixels[i];
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    median.pixels[i] = values[values.size() / 2];
+  }
+  return median;
+}
+
+Image ForegroundMask(const Image& image, const Image& background, int threshold, int open_radius) {
+  if (image.width != background.width || image.height != background.height || image.channels != background.channels) {
+    throw std::runtime_error("background is " + std::to_string(background.width) + "x" +
+                             std::to_string(background.height) + ", frame is " + std::to_string(image.width) + "x" +
+                             std::to_string(image.height));
+  }
+  Image mask(image.width, image.height, 1);
+  const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
+  for (std::size_t i = 0; i < n; ++i) {
+    int diff = 0;
+    for (int c = 0; c < image.channels; ++c) {
+      diff += std::abs(image.pixels[i * image.channels + c] - background.pixels[i * image.channels + c]);
+    }
+    mask.pixels[i] = diff > threshold ? 255 : 0;
+  }
+  if (open_radius > 0) {
+    cv::Mat mat(mask.height, mask.width, CV_8UC1, mask.pixels.data());
+    const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * open_radius + 1, 2 * open_radius + 1));
+    cv::morphologyEx(mat, mat, cv::MORPH_OPEN, kernel);  // in place on mask's pixels
+  }
+  return mask;
 }
 
 std::vector<fs::path> FrameInputFiles(const fs::path& trial_dir) {

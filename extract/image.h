@@ -35,6 +35,16 @@ Image ToGray(const Image& image);
 /// Rotates by 90 degrees clockwise (exact, no resampling).
 Image Rotate90(const Image& image);
 
+/// Per-pixel, per-channel median of images of one size: from many trials of a fixed camera it
+/// is the empty scene, a background for the color histogram. @throws std::runtime_error if
+/// there are none or their sizes differ.
+Image MedianImage(const std::vector<Image>& images);
+/// Object mask (channels 1, 255 = object): pixels whose sum of |image - background| over the
+/// channels exceeds `threshold`, then a morphological opening with a square of side
+/// 2 open_radius + 1 (removes thin edges of things that moved a little, e.g. an arm).
+/// @throws std::runtime_error if the sizes differ.
+Image ForegroundMask(const Image& image, const Image& background, int threshold, int open_radius = 2);
+
 /// The camera frames of a trial: `video.avi` (any container OpenCV reads) or the images of a
 /// `frames/` folder sorted by name (png, jpg, jpeg). At most `max_frames` (evenly spaced;
 /// 0 = all). @throws std::runtime_error naming the file if nothing can be read.

@@ -115,9 +115,11 @@ const char* ExpectedFiles(Modality modality) {
   return "";
 }
 
-// A background image for the color histogram: in the trial, its behavior or its object folder.
+// A background image (the scene without the object): in the trial, its behavior, its object
+// or the recordings folder, the nearest first.
 fs::path BackgroundFile(const Trial& trial) {
-  for (const fs::path& dir : {trial.dir, trial.dir.parent_path(), trial.dir.parent_path().parent_path()}) {
+  const fs::path behavior = trial.dir.parent_path(), object = behavior.parent_path();
+  for (const fs::path& dir : {trial.dir, behavior, object, object.parent_path()}) {
     fs::path file = FirstExisting(dir, {"background.png", "background.jpg"});
     if (!file.empty()) return file;
   }
@@ -134,14 +136,16 @@ std::string ExtractorText(const ExtractOptions& o, Modality modality) {
   t << ModalityName(modality) << " v1 ";
   switch (modality) {
     case Modality::kColor:
-      t << "bins=" << o.color.bins_per_channel << " threshold=" << o.color.foreground_threshold
+      t << "bins=" << o.color.bins_per_channel << " threshold=" << o.color.foreground_threshold << " open=" << o.color.open_radius
         << " frames=" << o.color_max_frames;
       break;
     case Modality::kSurf:
       t << "hessian=" << o.surf.hessian_threshold << " octaves=" << o.surf.num_octaves
         << " intervals=" << o.surf.num_intervals << " extended=" << o.surf.extended << " upright=" << o.surf.upright
         << " max_keypoints=" << o.surf.max_keypoints << " frames=" << o.surf_max_frames
-        << " pooling=" << (o.surf_pooling == SurfPooling::kMean ? "mean" : "descriptors");
+        << " pooling=" << (o.surf_pooling == SurfPooling::kMean ? "mean" : "descriptors")
+        << " object_only=" << o.surf_on_object_only << " threshold=" << o.color.foreground_threshold
+        << " open=" << o.color.open_radius;
       break;
     case Modality::kFlow:
       t << "directions=" << o.flow.num_directions << " max_width=" << o.flow.max_width << " scale=" << o.flow.pyramid_scale
@@ -167,11 +171,14 @@ std::string ExtractorText(const ExtractOptions& o, Modality modality) {
   return t.str();
 }
 
-DescriptorSet SurfDescriptors(const std::vector<Image>& frames, const SurfOptions& options) {
+DescriptorSet SurfDescriptors(const std::vector<Image>& frames, const SurfOptions& options, const Image* background,
+                              const ColorHistogramOptions& masking) {
   DescriptorSet set;
   set.width = options.extended ? 128 : 64;
   for (const Image& frame : frames) {
-    const SurfFeatures features = DetectAndDescribeSurf(frame, options);
+    std::optional<Image> mask;
+    if (background != nullptr) mask = ForegroundMask(frame, *background, masking.foreground_threshold, masking.open_radius);
+    const SurfFeatures features = DetectAndDescribeSurf(frame, options, mask ? &*mask : nullptr);
     set.values.insert(set.values.end(), features.descriptors.begin(), features.descriptors.end());
   }
   return set;
@@ -190,7 +197,9 @@ CachedTrial Compute(const ExtractOptions& o, Modality modality, const std::vecto
     }
     case Modality::kSurf: {
       const auto frames = ReadFrames(CameraSource(inputs), o.surf_max_frames);
-      DescriptorSet set = SurfDescriptors(frames, o.surf);
+      std::optional<Image> back;
+      if (!background.empty()) back = ReadImage(background);
+      DescriptorSet set = SurfDescriptors(frames, o.surf, back ? &*back : nullptr, o.color);
       if (o.surf_pooling == SurfPooling::kMean) {
         result.values = MeanDescriptor(set);
       } else {
@@ -299,7 +308,8 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
                                  "), trial left out of features/" + context + ".csv");
         continue;
       }
-      const fs::path background = m == Modality::kColor ? BackgroundFile(trial) : fs::path();
+      const bool masked = m == Modality::kColor || (m == Modality::kSurf && options.surf_on_object_only);
+      const fs::path background = masked ? BackgroundFile(trial) : fs::path();
       std::vector<fs::path> fingerprinted = inputs;
       if (!background.empty()) fingerprinted.push_back(background);
       const std::string fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));

@@ -36,6 +36,7 @@ struct ExtractOptions {
   int color_max_frames = 30;             // evenly spaced frames per trial (0 = all)
   SurfOptions surf;
   int surf_max_frames = 3;
+  bool surf_on_object_only = true;       // with a background image: keypoints on object pixels only
   SurfPooling surf_pooling = SurfPooling::kMean;
   CodebookOptions codebook;              // bag of words only
   std::vector<std::string> codebook_objects;  // objects the codebook is fitted on (empty = all)

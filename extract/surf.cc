@@ -417,8 +417,11 @@ void Describe(const Image& gray, const Integral& in, const SurfKeypoint& kp, boo
 
 }  // namespace
 
-SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& options) {
+SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& options, const Image* mask) {
   options.Validate();
+  if (mask != nullptr && (mask->width != image.width || mask->height != image.height || mask->channels != 1)) {
+    throw std::invalid_argument("DetectAndDescribeSurf: mask must be a gray image of the image's size");
+  }
   SurfFeatures result;
   result.descriptor_size = options.extended ? 128 : 64;
   if (image.empty()) return result;
@@ -449,7 +452,16 @@ SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& option
       FindMaxima(integral, base[l - 1], base[l], base[l + 1], o, threshold, found[k]);
     }
   });
-  for (auto& list : found) result.keypoints.insert(result.keypoints.end(), list.begin(), list.end());
+  for (auto& list : found) {
+    for (const SurfKeypoint& kp : list) {
+      if (mask != nullptr) {
+        const int x = std::clamp(static_cast<int>(std::lrint(kp.x)), 0, image.width - 1);
+        const int y = std::clamp(static_cast<int>(std::lrint(kp.y)), 0, image.height - 1);
+        if (mask->at(x, y) == 0) continue;
+      }
+      result.keypoints.push_back(kp);
+    }
+  }
   std::stable_sort(result.keypoints.begin(), result.keypoints.end(),
                    [](const SurfKeypoint& a, const SurfKeypoint& b) { return a.response > b.response; });
   if (options.max_keypoints > 0 && result.keypoints.size() > static_cast<std::size_t>(options.max_keypoints)) {

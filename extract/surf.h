@@ -42,7 +42,9 @@ struct SurfFeatures {
 };
 
 /// Fast-Hessian detection on the integral image, Haar-wavelet orientation and descriptors.
-/// Accepts gray or RGB images. Keypoints sorted by decreasing response.
-SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& options = {});
+/// Accepts gray or RGB images. Keypoints sorted by decreasing response. With a `mask` (gray,
+/// same size), only keypoints centred on a nonzero mask pixel are kept.
+SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& options = {},
+                                   const Image* mask = nullptr);
 
 }  // namespace onral::extract

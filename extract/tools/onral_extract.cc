@@ -1,6 +1,7 @@
 // onral-extract: raw recordings -> feature tables (recordings/<object>/<behavior>/trial_<k>/ ->
 // features/<behavior>_<modality>.csv + labels.csv), with a per-trial cache; and
-// `onral-extract surf IMAGE` to inspect our SURF keypoints.
+// `onral-extract surf IMAGE` to inspect our SURF keypoints; `onral-extract background` for the
+// median image of a fixed camera (a background for object pixels).
 #include <cstdio>
 #include <sstream>
 #include <string>
@@ -55,7 +56,7 @@ int main(int argc, char** argv) {
     ex::ExtractOptions options;
     std::string recordings = "recordings", out, modalities, behaviors, pooling = "mean", codebook_objects;
     bool no_cache = false;
-    int surf_extended = 1, surf_upright = 0;
+    int surf_extended = 1, surf_upright = 0, surf_object_only = 1;
     app.add_option("--recordings", recordings, "folder of <object>/<behavior>/trial_<k>/")->capture_default_str();
     app.add_option("--out", out, "output folder (default $OUT_DIR/recordings)");
     app.add_option("--modalities", modalities, "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
@@ -92,7 +93,22 @@ int main(int argc, char** argv) {
     surf->add_option("--extended", extended, "1: 128-d, 0: 64-d")->capture_default_str();
     surf->add_option("--upright", upright, "1: no orientation")->capture_default_str();
     surf->add_option("--out", surf_out, "CSV file (default stdout)");
+    auto* background = app.add_subcommand("background", "write the per-pixel median of images (the empty scene of a fixed camera)");
+    std::vector<std::string> background_images;
+    std::string background_out;
+    background->add_option("IMAGES", background_images, "images of one size")->required();
+    background->add_option("--out", background_out, "output image (png)")->required();
+    app.add_option("--surf-object-only", surf_object_only, "1: with a background image, SURF keypoints on object pixels only")
+        ->capture_default_str();
     app.parse(argc, argv);
+
+    if (background->parsed()) {
+      std::vector<ex::Image> images;
+      for (const auto& path : background_images) images.push_back(ex::ReadImage(path));
+      ex::WriteImage(background_out, ex::MedianImage(images));
+      std::fprintf(stderr, "onral-extract: median of %zu images -> %s\n", images.size(), background_out.c_str());
+      return 0;
+    }
 
     if (surf->parsed()) {
       surf_options.extended = extended != 0;
@@ -124,6 +140,7 @@ int main(int argc, char** argv) {
     options.use_cache = !no_cache;
     options.surf.extended = surf_extended != 0;
     options.surf.upright = surf_upright != 0;
+    options.surf_on_object_only = surf_object_only != 0;
     if (pooling == "bow") {
       options.surf_pooling = ex::SurfPooling::kBagOfWords;
     } else if (pooling != "mean") {

@@ -70,3 +70,32 @@ TEST(ColorHistogramTest, BackgroundOfAnotherSizeIsAnError) {
 
 }  // namespace
 }  // namespace onral::extract
+
+namespace onral::extract {
+namespace {
+
+TEST(ForegroundMaskTest, MedianIsTheEmptySceneAndOpeningDropsThinEdges) {
+  // Three frames of a gray scene, each with a red square somewhere else: the median is gray.
+  std::vector<Image> frames;
+  for (int k = 0; k < 3; ++k) {
+    Image frame = Filled(30, 30, 100, 100, 100);
+    for (int y = 2; y < 10; ++y) {
+      for (int x = 2 + 9 * k; x < 10 + 9 * k; ++x) frame.at(x, y, 0) = 250;
+    }
+    frames.push_back(frame);
+  }
+  const Image background = MedianImage(frames);
+  EXPECT_EQ(background.pixels, Filled(30, 30, 100, 100, 100).pixels);
+
+  Image frame = frames[0];
+  for (int y = 0; y < 30; ++y) frame.at(25, y, 1) = 0;  // a 1-pixel line (e.g. an arm's edge)
+  const Image mask = ForegroundMask(frame, background, 40);
+  int on = 0;
+  for (auto v : mask.pixels) on += v != 0;
+  EXPECT_EQ(on, 64);  // the 8x8 square survives the opening, the line does not
+  EXPECT_EQ(mask.at(25, 20), 0);
+  EXPECT_EQ(ForegroundMask(frame, background, 40, 0).at(25, 20), 255);
+}
+
+}  // namespace
+}  // namespace onral::extract

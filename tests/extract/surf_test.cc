@@ -139,6 +139,23 @@ TEST(SurfTest, OrientationTurnsWithTheImage) {
   EXPECT_GT(agree, 0.85 * pairs) << agree << " of " << pairs;
 }
 
+TEST(SurfTest, MaskKeepsKeypointsOnTheObject) {
+  Image image = testing::Disk(200, 100, 50, 50, 8);
+  const Image right = testing::Disk(200, 100, 150, 50, 8);
+  for (int y = 0; y < 100; ++y) {
+    for (int x = 100; x < 200; ++x) image.at(x, y) = right.at(x, y);
+  }
+  Image mask(200, 100, 1, 0);
+  for (int y = 0; y < 100; ++y) {
+    for (int x = 100; x < 200; ++x) mask.at(x, y) = 255;
+  }
+  const SurfFeatures all = DetectAndDescribeSurf(image), masked = DetectAndDescribeSurf(image, {}, &mask);
+  ASSERT_LT(masked.keypoints.size(), all.keypoints.size());
+  ASSERT_FALSE(masked.keypoints.empty());
+  for (const auto& kp : masked.keypoints) EXPECT_GE(kp.x, 99.5f);
+  EXPECT_EQ(masked.descriptors.size(), masked.keypoints.size() * 128);
+}
+
 TEST(SurfTest, OptionsNameTheBrokenField) {
   SurfOptions options;
   options.num_octaves = 0;
