@@ -156,7 +156,7 @@ std::vector<float> SynthesizeAudio(const Motion& motion, const ObjectProperties&
   // Rattle: free grains click brightly, packed grains rustle in a lower band.
   for (const GrainHit& hit : motion.grain_hits) {
     if (hit.packed) {
-      AddClick(out, sample_rate, hit.t, 0.06 * hit.amplitude, 0.004, 1800.0, random);
+      AddClick(out, sample_rate, hit.t, 0.1 * hit.amplitude, 0.004, 1800.0, random);
       AddRing(out, sample_rate, hit.t, 0.02 * hit.amplitude, random.Uniform(700.0, 1600.0), 0.003, 0.0);
     } else {
       AddRing(out, sample_rate, hit.t, 0.12 * hit.amplitude, random.Uniform(2500.0, 6000.0), 0.0015,

@@ -175,7 +175,7 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
       return Sampled(behavior, 1.5, [&](MotionSample& s) {
         s.held = true;
         s.grip_command = 1.0;
-        s.hand_z = grasp_z + lift + 0.001 * std::sin(2.0 * std::numbers::pi * 8.0 * s.t + phase);
+        s.hand_z = grasp_z + lift + 0.0003 * std::sin(2.0 * std::numbers::pi * 8.0 * s.t + phase);
         s.object_z = s.hand_z - grasp_z;
       });
     }

@@ -168,28 +168,34 @@ std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperti
     throw std::invalid_argument("CameraOptions: frames must be at least 16x16 pixels");
   }
   Lighting light;
-  light.gain = random.Uniform(0.8, 1.2);
-  for (double& t : light.tint) t = 1.0 + random.Normal(0.0, 0.03);
+  light.gain = random.Uniform(0.92, 1.08);
+  for (double& t : light.tint) t = 1.0 + random.Normal(0.0, 0.02);
   light.direction = random.Uniform(-0.6, 0.6);
-  const double scale = options.width / 0.55;  // pixels per meter
-  const double table_y = 0.8 * options.height;
-  const int count = motion.behavior == Behavior::kLook ? options.look_frames : options.frames;
+  // Look fixates the object and zooms until it fills about two thirds of the frame (its
+  // metric size is in the point cloud); the manipulation camera sees the whole workspace.
+  const bool look = motion.behavior == Behavior::kLook;
+  const double scale = look ? std::min(0.75 * options.height / o.height_m, 0.7 * options.width / o.size_m)
+                            : options.width / 0.55;  // pixels per meter
+  const double table_y = (look ? 0.85 : 0.8) * options.height;
+  const int count = look ? options.look_frames : options.frames;
   const std::vector<int> png_options = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};
   std::vector<std::string> frames;
   for (int k = 0; k < count; ++k) {
     const double t = (k + 0.5) / count * motion.duration_s;
     const MotionSample s = motion.At(t);
     Lighting frame_light = light;
-    frame_light.gain *= 1.0 + random.Normal(0.0, 0.02);  // flicker
+    frame_light.gain *= 1.0 + random.Normal(0.0, 0.01);  // flicker
     cv::Mat image(options.height, options.width, CV_8UC3);
     const int table_row = static_cast<int>(table_y);
     // Wall and table with a gradient across the light direction.
     for (int y = 0; y < options.height; ++y) {
       cv::Vec3b* row = image.ptr<cv::Vec3b>(y);
-      const double base = y < table_row ? 0.62 : 0.42;
+      // Wall and table gray levels sit mid-bin of an 8-level histogram, so lighting changes
+      // move the object's colors rather than the whole background between bins.
+      const double base = y < table_row ? 0.565 : 0.44;
       for (int x = 0; x < options.width; ++x) {
         const double across = (x / static_cast<double>(options.width) - 0.5) * light.direction;
-        const cv::Scalar v = Shade({base, base, base * 0.97}, 1.0 + 0.25 * across, frame_light, color);
+        const cv::Scalar v = Shade({base, base, base * 0.97}, 1.0 + 0.1 * across, frame_light, color);
         row[x] = cv::Vec3b(static_cast<uchar>(v[0]), static_cast<uchar>(v[1]), static_cast<uchar>(v[2]));
       }
     }

@@ -14,7 +14,7 @@ constexpr double kPi = std::numbers::pi;
 // Lever arms (m) from each joint axis to the hand, for a vertical and a lateral hand force, in
 // the arm's working pose: the shoulder (j2) and elbow (j4) carry the weight, the base (j1)
 // and upper-arm roll (j3) carry sideways loads.
-constexpr double kVerticalLever[kNumJoints] = {0.00, 0.55, 0.05, 0.30, 0.02, 0.08, 0.00};
+constexpr double kVerticalLever[kNumJoints] = {0.00, 0.55, 0.10, 0.30, 0.05, 0.12, 0.02};
 constexpr double kLateralLever[kNumJoints] = {0.50, 0.05, 0.12, 0.04, 0.06, 0.02, 0.03};
 // The arm's own gravity torque in the working pose and its change with hand height/offset.
 constexpr double kArmBase[kNumJoints] = {0.0, 18.0, 0.6, 7.0, 0.2, 1.2, 0.0};
@@ -30,7 +30,7 @@ Signal SimulateJointEfforts(const Motion& motion, const ObjectProperties& o, Ran
   signal.columns = kNumJoints;
   double offset[kNumJoints], gain[kNumJoints];
   for (int j = 0; j < kNumJoints; ++j) {
-    offset[j] = random.Normal(0.0, 0.25);
+    offset[j] = random.Normal(0.0, 0.1);
     gain[j] = 1.0 + random.Normal(0.0, 0.02);
   }
   const double mass = o.mass_kg();
