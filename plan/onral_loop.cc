@@ -161,6 +161,7 @@ class Loop {
     result.final_instances = 0;
     for (const auto& data : robot_.behaviors) result.final_instances += data.num_instances();
     result.num_simulated_steps = steps_;
+    if (options_.keep_dataset) result.dataset = robot_;
     return result;
   }
 
@@ -380,7 +381,6 @@ class Loop {
     }
     log.answer = answer;
     log.correct = answer == log.truth;
-    log.beliefs.push_back(MarginalY(belief));
     return log;
   }
 

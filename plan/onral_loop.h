@@ -39,17 +39,19 @@ struct LoopOptions {
   ItrsOptions itrs;  // alpha, beta, delta; only kItrs uses alpha and beta
   /// Inside the loop: an iteration limit (deterministic) and a loose gap; max_seconds is only
   /// a safety net (hitting it would make the run depend on the machine's speed).
-  SolverOptions solver{.target_gap = 0.02, .max_seconds = 30.0, .max_iterations = 200};
+  SolverOptions solver{.target_gap = 0.02, .max_seconds = 30.0, .max_iterations = 30};
   learn::LearnOptions learn;  // fold seed is set from `seed`
   std::uint64_t seed = 1;
   int num_threads = 1;           // trials, solves and learning; any count gives the same result
   bool keep_test_trials = false;  // also return the evaluation trials (large)
+  bool keep_dataset = false;      // return the robot's final dataset (tests)
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };
 
-/// One trial (paper Table III): beliefs over y (2^N values, bit i = queried attribute i) before
-/// each action and at the end, the observation of each action ("z_<bits>" or "none").
+/// One trial (paper Table III): the belief over y (2^N values, bit i = queried attribute i)
+/// before each action, the report included; the observation of each exploratory action
+/// ("z_<bits>" or "none").
 struct TrialLog {
   std::string phase;  // "train" or "test"
   int batch = 0;      // policies of this batch (0 = after pretraining)
@@ -59,7 +61,7 @@ struct TrialLog {
   int truth = 0;  // y, bit i = value of query[i]
   std::vector<std::string> actions, observations;
   std::vector<long> recorded_trials;  // instance drawn per action (-1: failed, nothing sensed)
-  std::vector<std::vector<double>> beliefs;  // actions.size() + 1 entries
+  std::vector<std::vector<double>> beliefs;  // actions.size() entries
   int answer = 0;
   bool correct = false;
   bool forced = false;  // reported because of the budget or the step limit
@@ -88,6 +90,9 @@ struct LoopResult {
   std::vector<TrialLog> trials;   // every training trial, then (if kept) the test trials
   long num_simulated_steps = 0;
   std::size_t final_instances = 0;  // in the robot's dataset at the end
+  /// The robot's dataset at the end: pretraining instances first, then each training trial's
+  /// sensed instances in trial order. Filled only when LoopOptions::keep_dataset.
+  learn::Dataset dataset;
 };
 
 using LoopCallback = std::function<void(const CurvePoint&)>;

@@ -1,0 +1,196 @@
+#include "plan/onral_loop.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "experiment_test_dataset.h"
+#include "plan/experiment_output.h"
+
+namespace onral::plan {
+namespace {
+
+const std::vector<std::string> kAttributes = {"heavy", "red", "soft"};
+
+LoopOptions SmallOptions(Strategy strategy, int n) {
+  LoopOptions o;
+  o.strategy = strategy;
+  o.attributes_per_query = n;
+  o.num_batches = 2;
+  o.trials_per_batch = 12;
+  o.num_test_trials = 60;
+  o.costs = testing::SmallCosts();
+  o.budget_seconds = n == 1 ? 12 : 20;
+  o.itrs = {.alpha = 4, .beta = 40, .delta = 1000};
+  o.solver.max_iterations = 10;
+  o.learn.folds.num_folds = 3;
+  o.learn.nested_fusion_weights = false;
+  o.seed = 5;
+  return o;
+}
+
+std::string Outputs(const LoopResult& r) {
+  const nlohmann::json provenance = {{"test", true}};
+  return FormatCurveCsv(r, provenance) + FormatAttributeCsv(r, provenance) + FormatTrialsJsonl(r, provenance);
+}
+
+TEST(OnralLoop, SameSeedGivesByteIdenticalOutputsWithOneOrTwoThreads) {
+  const auto recorded = testing::SmallRecordedDataset();
+  for (Strategy s : {Strategy::kItrs, Strategy::kRandomLegal}) {
+    LoopOptions o = SmallOptions(s, 1);
+    o.num_threads = 1;
+    const std::string one = Outputs(RunOnralLoop(recorded, kAttributes, o));
+    o.num_threads = 2;
+    const std::string two = Outputs(RunOnralLoop(recorded, kAttributes, o));
+    EXPECT_EQ(one, two) << StrategyName(s);
+    o.seed = 6;
+    EXPECT_NE(one, Outputs(RunOnralLoop(recorded, kAttributes, o))) << "another seed, another run";
+  }
+}
+
+TEST(OnralLoop, SplitsObjectsIntoDisjointThirds) {
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, SmallOptions(Strategy::kItrs, 1));
+  EXPECT_EQ(r.pretraining_objects.size(), 6u);
+  EXPECT_EQ(r.training_objects.size(), 6u);
+  EXPECT_EQ(r.testing_objects.size(), 6u);
+  std::set<std::string> all(r.pretraining_objects.begin(), r.pretraining_objects.end());
+  all.insert(r.training_objects.begin(), r.training_objects.end());
+  all.insert(r.testing_objects.begin(), r.testing_objects.end());
+  EXPECT_EQ(all.size(), 18u);
+  // Pretraining: 5 behaviors x 6 objects, costs 0.5 + 4.5 + 2.6 + 2.6 + 4.5 = 14.7 s each.
+  EXPECT_NEAR(r.pretraining_cost_hours, 6 * 14.7 / 3600, 1e-12);
+  ASSERT_EQ(r.curve.size(), 3u);
+  EXPECT_EQ(r.curve[0].training_cost_hours, 0);
+  const std::set<std::string> training(r.training_objects.begin(), r.training_objects.end());
+  double seconds = 0;
+  for (const auto& t : r.trials) {
+    EXPECT_EQ(t.phase, "train");
+    EXPECT_TRUE(training.count(t.object)) << t.object;
+    EXPECT_EQ(t.beliefs.size(), t.actions.size()) << "one belief before each action, report included";
+    seconds += t.cost;
+  }
+  EXPECT_EQ(r.trials.size(), 24u);
+  EXPECT_NEAR(r.curve.back().training_cost_hours, seconds / 3600, 1e-9);
+}
+
+// Checks that the instances after pretraining are the training trials' sensed trials, in order,
+// labeled as the feedback rule says. Returns the number of labeled training instances.
+int CheckFeedback(const LoopResult& r, int n) {
+  const auto recorded = testing::SmallRecordedDataset();
+  const std::set<std::string> pre(r.pretraining_objects.begin(), r.pretraining_objects.end());
+  std::map<std::string, std::size_t> next;  // behavior -> next instance after pretraining
+  for (const auto& data : r.dataset.behaviors) {
+    std::size_t i = 0;
+    while (i < data.num_instances() && pre.count(data.object[i])) {
+      for (int a = 0; a < 3; ++a) EXPECT_GE(data.labels[a][i], 0) << "pretraining is labeled for every attribute";
+      ++i;
+    }
+    next[data.behavior] = i;
+  }
+  int labeled = 0;
+  for (const auto& t : r.trials) {
+    for (std::size_t k = 0; k < t.recorded_trials.size(); ++k) {
+      if (t.recorded_trials[k] < 0) continue;
+      const int b = r.dataset.BehaviorIndex(t.actions[k]);
+      const auto& data = r.dataset.behaviors[b];
+      const std::size_t i = next[t.actions[k]]++;
+      EXPECT_EQ(data.object[i], t.object);
+      EXPECT_EQ(data.trial[i], recorded.behaviors[b].trial[t.recorded_trials[k]]);
+      for (int a = 0; a < 3; ++a) {
+        const auto q = std::find(t.query.begin(), t.query.end(), kAttributes[a]);
+        const bool learned = q != t.query.end() && (n == 1 || t.correct);
+        const int expected = learned ? (t.truth >> (q - t.query.begin())) & 1 : -1;
+        EXPECT_EQ(data.labels[a][i], expected) << t.object << " " << kAttributes[a] << " correct=" << t.correct;
+        labeled += learned;
+      }
+    }
+  }
+  for (const auto& data : r.dataset.behaviors) EXPECT_EQ(next[data.behavior], data.num_instances());
+  return labeled;
+}
+
+TEST(OnralLoop, TwoAttributeFeedbackLabelsOnlyRightAnswers) {
+  LoopOptions o = SmallOptions(Strategy::kRandomLegal, 2);
+  o.keep_dataset = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  int right = 0, wrong = 0;
+  for (const auto& t : r.trials) (t.correct ? right : wrong)++;
+  ASSERT_GT(right, 0);
+  ASSERT_GT(wrong, 0) << "the rule is only tested when some answers are wrong";
+  EXPECT_GT(CheckFeedback(r, 2), 0);
+}
+
+TEST(OnralLoop, OneAttributeFeedbackAlwaysLabelsTheQueriedAttribute) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.keep_dataset = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  EXPECT_GT(CheckFeedback(r, 1), 0);
+}
+
+TEST(OnralLoop, RandomLegalNeverExceedsItsBudget) {
+  for (int n : {1, 2}) {
+    LoopOptions o = SmallOptions(Strategy::kRandomLegal, n);
+    o.keep_test_trials = true;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    ASSERT_EQ(r.trials.size(), 24u + 3 * 60u);
+    double largest = 0;
+    for (const auto& t : r.trials) {
+      EXPECT_LE(t.cost, o.budget_seconds);
+      EXPECT_EQ(t.actions.front(), "look") << "only look is legal on an unseen object";
+      EXPECT_EQ(t.actions.back().rfind("report_", 0), 0u);
+      EXPECT_TRUE(t.forced) << "Random Legal reports only when the budget stops it";
+      largest = std::max(largest, t.cost);
+    }
+    EXPECT_GT(largest, o.budget_seconds - 4.5) << "it explores up to the budget";
+  }
+}
+
+TEST(OnralLoop, EvaluationNeverAddsData) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.keep_dataset = true;
+  o.num_test_trials = 0;
+  const auto without = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  o.num_test_trials = 150;
+  const auto with = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  const nlohmann::json p = {};
+  EXPECT_EQ(FormatTrialsJsonl(without, p), FormatTrialsJsonl(with, p)) << "same training trials";
+  ASSERT_EQ(without.final_instances, with.final_instances);
+  std::size_t sensed = 0;
+  for (const auto& t : with.trials) {
+    for (long i : t.recorded_trials) sensed += i >= 0;
+  }
+  EXPECT_EQ(with.final_instances, 5u * 6u + sensed) << "pretraining + what training sensed";
+  for (std::size_t b = 0; b < with.dataset.behaviors.size(); ++b) {
+    EXPECT_EQ(with.dataset.behaviors[b].object, without.dataset.behaviors[b].object);
+    EXPECT_EQ(with.dataset.behaviors[b].labels, without.dataset.behaviors[b].labels);
+  }
+}
+
+TEST(OnralLoop, PolicyStrategiesReportAndLearn) {
+  for (Strategy s : {Strategy::kRepeatedAssembly, Strategy::kItrs}) {
+    LoopOptions o = SmallOptions(s, 1);
+    o.num_test_trials = 200;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    for (const auto& t : r.trials) {
+      EXPECT_EQ(t.actions.back().rfind("report_", 0), 0u);
+      EXPECT_EQ(t.answer == t.truth, t.correct);
+    }
+    // Features carry the attributes: far better than chance (1/2) after training.
+    EXPECT_GT(r.curve.back().test_accuracy, 0.7) << StrategyName(s);
+    EXPECT_EQ(r.curve[0].num_solves, 3) << "one POMDP per one-attribute query";
+  }
+}
+
+TEST(OnralLoop, RejectsBadInput) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), {"heavy", "purple"}, o), std::invalid_argument);
+  o.costs.erase("push");
+  EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o), std::invalid_argument);
+  EXPECT_THROW(StrategyFromString("greedy"), std::invalid_argument);
+  EXPECT_EQ(StrategyFromString("repeated-assembly"), Strategy::kRepeatedAssembly);
+}
+
+}  // namespace
+}  // namespace onral::plan
