@@ -12,7 +12,7 @@ namespace {
 constexpr double kGravity = 9.81;
 constexpr double kFingerMass = 0.3;     // kg, effective mass of the tapping finger
 constexpr double kFingerSpring = 150.0; // N/m, compliance of the poking fingertip
-constexpr double kViewTop = 0.32;       // m above the table: the top of the camera frame
+constexpr double kViewTop = 0.45;       // m above the table: the top of the camera frame
 
 // Minimum-jerk profile: 0 at u <= 0, 1 at u >= 1.
 double MinJerk(double u) {

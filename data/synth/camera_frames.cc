@@ -175,7 +175,7 @@ std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperti
   // metric size is in the point cloud); the manipulation camera sees the whole workspace.
   const bool look = motion.behavior == Behavior::kLook;
   const double scale = look ? std::min(0.75 * options.height / o.height_m, 0.7 * options.width / o.size_m)
-                            : options.width / 0.55;  // pixels per meter
+                            : options.width / 0.75;  // pixels per meter
   const double table_y = (look ? 0.85 : 0.8) * options.height;
   const int count = look ? options.look_frames : options.frames;
   const std::vector<int> png_options = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};
