@@ -167,10 +167,10 @@ int main(int argc, char** argv) {
   // Audio: 10 s at 44.1 kHz.
   ex::Signal signal;
   signal.sample_rate = 44100;
-  signal.num_channels = 1;
+  signal.channels.resize(1);
   std::mt19937_64 rng(1);
   std::normal_distribution<double> noise(0, 0.1);
-  for (int i = 0; i < 441000; ++i) signal.samples.push_back(0.5 * std::sin(2 * M_PI * 440 * i / 44100.0) + noise(rng));
+  for (int i = 0; i < 441000; ++i) signal.channels[0].push_back(0.5 * std::sin(2 * M_PI * 440 * i / 44100.0) + noise(rng));
   std::vector<double> audio_t;
   for (int r = 0; r < rounds; ++r) audio_t.push_back(Seconds([&] { ex::AudioSpectrum(signal); }));
   std::printf("audio STFT (window 1024, hop 512) on 10 s of 44.1 kHz: %.2f ms, real-time factor %.0fx\n",

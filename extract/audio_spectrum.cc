@@ -5,6 +5,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <fftw3.h>
 
@@ -20,7 +21,7 @@ void AudioSpectrumOptions::Validate() const {
 
 std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptions& options) {
   options.Validate();
-  const int n = static_cast<int>(signal.samples.size());
+  const int n = static_cast<int>(signal.num_samples());
   if (n < 16) throw std::runtime_error("audio spectrum: signal has " + std::to_string(n) + " samples, need >= 16");
   int window = options.window_size;
   int hop = options.hop_size;
@@ -50,15 +51,25 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
   std::vector<double> grid(static_cast<std::size_t>(T) * F, 0.0);
   std::vector<int> frames_in_bin(T, 0);
   std::vector<double> frame_bands(F);
+  const double num_channels = static_cast<double>(signal.channels.size());
+  std::vector<double> means;
+  for (const auto& channel : signal.channels) {
+    if (channel.size() != static_cast<std::size_t>(n)) throw std::invalid_argument("audio spectrum: channels differ in length");
+    double sum = 0;
+    for (double v : channel) sum += v;
+    means.push_back(sum / n);
+  }
   for (int f = 0; f < num_frames; ++f) {
-    for (int i = 0; i < window; ++i) in[i] = signal.samples[f * hop + i] * hann[i];
-    fftw_execute(plan);
     std::fill(frame_bands.begin(), frame_bands.end(), 0.0);
-    for (int k = 0; k < half; ++k) {
-      const double magnitude = std::hypot(out[k][0], out[k][1]) / window_sum;
-      frame_bands[band[k]] += magnitude;
+    for (std::size_t c = 0; c < signal.channels.size(); ++c) {
+      const double* x = signal.channels[c].data() + static_cast<std::size_t>(f) * hop;
+      for (int i = 0; i < window; ++i) in[i] = (x[i] - means[c]) * hann[i];
+      fftw_execute(plan);
+      for (int k = 0; k < half; ++k) {
+        frame_bands[band[k]] += std::hypot(out[k][0], out[k][1]) / (window_sum * num_channels);
+      }
     }
-    // Time bin of this frame; a bin with no frame of its own borrows the nearest (below).
+    // Time bin of this frame (frames split evenly over the bins).
     const int t = std::min(T - 1, static_cast<int>(static_cast<long long>(f) * T / num_frames));
     ++frames_in_bin[t];
     for (int k = 0; k < F; ++k) grid[t * F + k] += band_size[k] > 0 ? frame_bands[k] / band_size[k] : 0.0;

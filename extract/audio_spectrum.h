@@ -20,7 +20,9 @@ struct AudioSpectrumOptions {
 /// ln(mean |X| + 1e-6), the mean over the STFT frames of time bin t (frames split evenly) and
 /// the FFT bins of frequency band k (band k spans [k, k+1) * (sample_rate / 2) / F); |X| is
 /// normalised by the window's sum, so a unit-amplitude sine has |X| = 0.5 at its bin. Pooling
-/// magnitudes before the log keeps a narrow tone visible in a wide band.
+/// magnitudes before the log keeps a narrow tone visible in a wide band. Each channel has its
+/// mean removed (an accelerometer's gravity) and its own STFT; their magnitudes are averaged,
+/// so no vibration axis cancels another.
 /// @throws std::runtime_error if the signal has fewer than 16 samples.
 std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptions& options = {});
 

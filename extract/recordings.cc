@@ -162,6 +162,7 @@ std::string ExtractorText(const ExtractOptions& o, Modality modality) {
       t << "bins=" << o.haptic_time_bins << " joints=" << o.num_joints;
       break;
     case Modality::kFingers:
+      t << "summary=" << (o.finger_summary == FingerSummaryKind::kFinal ? "final" : "full");
       break;
     case Modality::kShape:
       t << "normal_k=" << o.shape.normal_neighbors << " feature_k=" << o.shape.feature_neighbors
@@ -223,7 +224,7 @@ CachedTrial Compute(const ExtractOptions& o, Modality modality, const std::vecto
       result.values = TemporalBins(ReadTimeSeries(inputs[0], o.num_joints), o.haptic_time_bins);
       break;
     case Modality::kFingers:
-      result.values = FingerSummary(ReadTimeSeries(inputs[0]));
+      result.values = FingerSummary(ReadTimeSeries(inputs[0]), o.finger_summary);
       break;
     case Modality::kShape:
       result.values = FpfhShape(ReadPointCloud(inputs[0]), o.shape);

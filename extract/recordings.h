@@ -11,6 +11,7 @@
 #include "extract/fpfh_shape.h"
 #include "extract/optical_flow.h"
 #include "extract/surf.h"
+#include "extract/time_series.h"
 #include "extract/visual_words.h"
 
 namespace onral::extract {
@@ -46,6 +47,7 @@ struct ExtractOptions {
   AudioSpectrumOptions vibro;
   int haptic_time_bins = 10;
   int num_joints = 0;                    // required haptics channels (0 = whatever the file has)
+  FingerSummaryKind finger_summary = FingerSummaryKind::kFinal;
   FpfhShapeOptions shape;
 };
 

@@ -35,6 +35,15 @@ long long DeclaredWavDataBytes(const fs::path& path, long long* data_offset) {
   return -1;
 }
 
+std::vector<std::vector<double>> Deinterleave(const std::vector<double>& interleaved, std::size_t channels) {
+  const std::size_t n = interleaved.size() / channels;
+  std::vector<std::vector<double>> out(channels, std::vector<double>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t c = 0; c < channels; ++c) out[c][i] = interleaved[i * channels + c];
+  }
+  return out;
+}
+
 Signal ReadSoundFile(const fs::path& path) {
   SF_INFO info{};
   SNDFILE* file = sf_open(path.c_str(), SFM_READ, &info);
@@ -43,7 +52,6 @@ Signal ReadSoundFile(const fs::path& path) {
   }
   Signal signal;
   signal.sample_rate = info.samplerate;
-  signal.num_channels = info.channels;
   std::vector<double> interleaved(static_cast<std::size_t>(info.frames) * info.channels);
   const sf_count_t read = sf_readf_double(file, interleaved.data(), info.frames);
   sf_close(file);
@@ -61,13 +69,13 @@ Signal ReadSoundFile(const fs::path& path) {
     throw std::runtime_error(path.string() + ": truncated (read " + std::to_string(read) + " of " +
                              std::to_string(info.frames) + " frames)");
   }
-  signal.samples.resize(static_cast<std::size_t>(read));
-  for (sf_count_t i = 0; i < read; ++i) {
-    double sum = 0;
-    for (int c = 0; c < info.channels; ++c) sum += interleaved[i * info.channels + c];
-    signal.samples[i] = sum / info.channels;
-    if (!std::isfinite(signal.samples[i])) throw std::runtime_error(path.string() + ": non-finite sample " + std::to_string(i));
+  interleaved.resize(static_cast<std::size_t>(read) * info.channels);
+  for (std::size_t i = 0; i < interleaved.size(); ++i) {
+    if (!std::isfinite(interleaved[i])) {
+      throw std::runtime_error(path.string() + ": non-finite sample " + std::to_string(i / info.channels));
+    }
   }
+  signal.channels = Deinterleave(interleaved, info.channels);
   return signal;
 }
 
@@ -77,27 +85,28 @@ Signal ReadCsvSignal(const fs::path& path) {
   if (reader.size() < 2 || Trim(reader.field(0)) != "t") reader.Fail("expected header 't,c1,...' (time in seconds, then channels)");
   const std::size_t columns = reader.size();
   Signal signal;
-  signal.num_channels = static_cast<int>(columns - 1);
   double first_t = 0, last_t = 0;
+  std::vector<double> interleaved;
+  std::size_t num_samples = 0;
   while (reader.Next()) {
     if (reader.size() != columns) {
       reader.Fail("expected " + std::to_string(columns) + " columns, got " + std::to_string(reader.size()));
     }
     const double t = reader.Number(0, "t");
-    double sum = 0;
     for (std::size_t c = 1; c < columns; ++c) {
       const double v = reader.Number(c, "c" + std::to_string(c));
       if (!std::isfinite(v)) reader.Fail("field c" + std::to_string(c) + " (column " + std::to_string(c + 1) + "): value is not finite");
-      sum += v;
+      interleaved.push_back(v);
     }
     if (!std::isfinite(t)) reader.Fail("field t (column 1): value is not finite");
-    if (!signal.samples.empty() && !(t > last_t)) reader.Fail("field t (column 1): time does not increase");
-    if (signal.samples.empty()) first_t = t;
+    if (num_samples > 0 && !(t > last_t)) reader.Fail("field t (column 1): time does not increase");
+    if (num_samples == 0) first_t = t;
     last_t = t;
-    signal.samples.push_back(sum / static_cast<double>(columns - 1));
+    ++num_samples;
   }
-  if (signal.samples.size() < 2) throw InputError(path.string() + ": fewer than 2 samples");
-  signal.sample_rate = static_cast<double>(signal.samples.size() - 1) / (last_t - first_t);
+  if (num_samples < 2) throw InputError(path.string() + ": fewer than 2 samples");
+  signal.channels = Deinterleave(interleaved, columns - 1);
+  signal.sample_rate = static_cast<double>(num_samples - 1) / (last_t - first_t);
   return signal;
 }
 

@@ -5,15 +5,15 @@
 
 namespace onral::extract {
 
-/// A sampled 1-D signal (channels averaged to mono).
+/// A sampled signal, one vector per channel (all of one length).
 struct Signal {
-  double sample_rate = 0;       // Hz
-  int num_channels = 0;         // in the file
-  std::vector<double> samples;  // mono
+  double sample_rate = 0;                     // Hz
+  std::vector<std::vector<double>> channels;  // channels[c][i]
+  std::size_t num_samples() const { return channels.empty() ? 0 : channels[0].size(); }
 };
 
 /// Reads a WAV (or any libsndfile format) or a CSV `t,c1..cC` (t in seconds, increasing,
-/// evenly spaced; the rate is taken from the t column). Multi-channel input is averaged.
+/// evenly spaced; the rate is taken from the t column).
 /// @throws std::runtime_error naming the file (and line for CSV): unreadable, truncated,
 /// empty, wrong column count, non-finite values.
 Signal ReadSignal(const std::filesystem::path& path);

@@ -72,12 +72,16 @@ std::vector<double> TemporalBins(const TimeSeries& series, int time_bins) {
   return out;
 }
 
-std::vector<double> FingerSummary(const TimeSeries& series) {
+std::vector<double> FingerSummary(const TimeSeries& series, FingerSummaryKind kind) {
   std::vector<double> out;
   const std::size_t n = series.num_samples();
   for (std::size_t j = 0; j < series.channels.size(); ++j) {
     double lowest = series.at(0, j);
     for (std::size_t i = 1; i < n; ++i) lowest = std::min(lowest, series.at(i, j));
+    if (kind == FingerSummaryKind::kFinal) {
+      out.push_back(series.at(n - 1, j));
+      continue;
+    }
     out.push_back(series.at(0, j));
     out.push_back(series.at(n - 1, j));
     out.push_back(lowest);

@@ -25,8 +25,10 @@ TimeSeries ReadTimeSeries(const std::filesystem::path& path, int expected_channe
 /// f[j * time_bins + b] (default 7 joints x 10 bins = 70).
 std::vector<double> TemporalBins(const TimeSeries& series, int time_bins = 10);
 
-/// Fingers: per finger its initial, final and minimum position, finger-major (2 fingers ->
-/// 6 values as CY101's grasp_fingers).
-std::vector<double> FingerSummary(const TimeSeries& series);
+/// Fingers: kFinal = each finger's final position (the grip on the object; 6 fingers -> 6
+/// values, CY101's grasp_fingers width); kFull = per finger initial, final and minimum
+/// position, finger-major.
+enum class FingerSummaryKind { kFinal, kFull };
+std::vector<double> FingerSummary(const TimeSeries& series, FingerSummaryKind kind = FingerSummaryKind::kFinal);
 
 }  // namespace onral::extract

@@ -81,6 +81,9 @@ int main(int argc, char** argv) {
     app.add_option("--vibro-window", options.vibro.window_size, "STFT window (samples)")->capture_default_str();
     app.add_option("--haptic-bins", options.haptic_time_bins, "time bins per joint")->capture_default_str();
     app.add_option("--joints", options.num_joints, "required joints in haptics.csv (0 = any)")->capture_default_str();
+    std::string finger_summary = "final";
+    app.add_option("--finger-summary", finger_summary, "final (final position per finger) or full (initial, final, minimum)")
+        ->capture_default_str();
 
     auto* surf = app.add_subcommand("surf", "write the SURF keypoints of one image as CSV");
     std::string image_path, surf_out;
@@ -147,6 +150,11 @@ int main(int argc, char** argv) {
       throw onral::UsageError("--surf-pooling must be mean or bow, got '" + pooling + "'");
     }
     options.codebook_objects = SplitList(codebook_objects);
+    if (finger_summary == "full") {
+      options.finger_summary = ex::FingerSummaryKind::kFull;
+    } else if (finger_summary != "final") {
+      throw onral::UsageError("--finger-summary must be final or full, got '" + finger_summary + "'");
+    }
     options.shape.seed = options.codebook.seed;
     options.vibro.time_bins = options.audio.time_bins;
     options.vibro.frequency_bins = options.audio.frequency_bins;

@@ -57,9 +57,10 @@ TEST(TimeSeriesTest, SparseSamplesAreInterpolated) {
   EXPECT_DOUBLE_EQ(bins[3], 10.0);
 }
 
-TEST(TimeSeriesTest, FingerSummaryIsInitialFinalMinimum) {
-  const auto summary = FingerSummary(ReadTimeSeries(Write("fingers.csv", "t,f1,f2\n0,1.0,0.9\n0.5,0.2,0.5\n1,0.3,0.4\n")));
-  EXPECT_EQ(summary, (std::vector<double>{1.0, 0.3, 0.2, 0.9, 0.4, 0.4}));
+TEST(TimeSeriesTest, FingerSummaryFinalOrFull) {
+  const auto series = ReadTimeSeries(Write("fingers.csv", "t,f1,f2\n0,1.0,0.9\n0.5,0.2,0.5\n1,0.3,0.4\n"));
+  EXPECT_EQ(FingerSummary(series), (std::vector<double>{0.3, 0.4}));
+  EXPECT_EQ(FingerSummary(series, FingerSummaryKind::kFull), (std::vector<double>{1.0, 0.3, 0.2, 0.9, 0.4, 0.4}));
 }
 
 TEST(TimeSeriesTest, BadInputNamesFileLineAndField) {
