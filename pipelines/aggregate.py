@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Aggregates the On-RAL runs: mean and 95% interval of every learning curve (Fig. 4), per-attribute
+accuracy at a 2-hour training budget (Fig. 5), the alpha x beta sweep (Fig. 6) and trial traces
+(Tables II-III). Writes gnuplot data files and summary.json into --out."""
+import argparse, json, math, os
+
+T975 = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 6: 2.45, 7: 2.36, 8: 2.31, 9: 2.26, 10: 2.23,
+        15: 2.13, 20: 2.09, 30: 2.04}
+
+def t975(df):
+    if df <= 0: return float('nan')
+    keys = sorted(k for k in T975 if k <= df)
+    return T975[keys[-1]] if df < 30 else 1.96
+
+def mean_ci(values):
+    n = len(values)
+    m = sum(values) / n
+    if n < 2: return m, m, m
+    sd = math.sqrt(sum((v - m) ** 2 for v in values) / (n - 1))
+    h = t975(n - 1) * sd / math.sqrt(n)
+    return m, m - h, m + h
+
+def read_csv(path):
+    rows = []
+    with open(path) as f:
+        lines = [l.strip() for l in f if l.strip() and not l.startswith('#')]
+    header = lines[0].split(',')
+    for l in lines[1:]:
+        rows.append(dict(zip(header, l.split(','))))
+    return rows
+
+def main():
+    ap = argparse.ArgumentParser()
+    for k in ['root', 'panels', 'strategies', 'seeds', 'sweep-alphas', 'sweep-betas', 'sweep-seeds', 'out']:
+        ap.add_argument('--' + k, default='')
+    a = ap.parse_args()
+    os.makedirs(a.out, exist_ok=True)
+    summary = {'panels': {}, 'fig5': {}, 'fig6': {}, 'traces': []}
+    for panel in a.panels.split():
+        summary['panels'][panel] = {}
+        for st in a.strategies.split():
+            curves = [read_csv(f'{a.root}/runs/{panel}/{st}/seed{s}/curve.csv') for s in a.seeds.split()]
+            nb = min(len(c) for c in curves)
+            rows = []
+            for b in range(nb):
+                hours = sum(float(c[b]['training_cost_hours']) for c in curves) / len(curves)
+                acc = mean_ci([float(c[b]['test_accuracy']) for c in curves])
+                cost = sum(float(c[b]['mean_test_cost_seconds']) for c in curves) / len(curves)
+                rows.append({'batch': b, 'hours': hours, 'accuracy': acc[0], 'lo': acc[1], 'hi': acc[2], 'cost': cost})
+            with open(f'{a.out}/fig4_{panel}_{st}.dat', 'w') as f:
+                f.write('# batch hours accuracy lo hi mean_test_cost_seconds\n')
+                for r in rows:
+                    f.write(f"{r['batch']} {r['hours']:.6g} {r['accuracy']:.6g} {r['lo']:.6g} {r['hi']:.6g} {r['cost']:.6g}\n")
+            summary['panels'][panel][st] = {'rows': rows, 'seeds': len(curves)}
+        # Fig. 5: per-attribute accuracy at the first batch reaching 2 training hours (or the last).
+        if panel.endswith('_n1'):
+            per = {}
+            for st in a.strategies.split():
+                per[st] = {}
+                for s in a.seeds.split():
+                    rows = read_csv(f'{a.root}/runs/{panel}/{st}/seed{s}/attribute_accuracy.csv')
+                    batches = sorted({int(r['batch']) for r in rows})
+                    pick = next((b for b in batches if any(float(r['training_cost_hours']) >= 2 and int(r['batch']) == b for r in rows)), batches[-1])
+                    for r in rows:
+                        if int(r['batch']) == pick:
+                            per[st].setdefault(r['attribute'], []).append(float(r['accuracy']))
+            attrs = sorted(per.get('itrs', next(iter(per.values()))).keys(),
+                           key=lambda x: -sum(per.get('itrs', {}).get(x, [0])) / max(1, len(per.get('itrs', {}).get(x, [1]))))
+            with open(f'{a.out}/fig5_{panel}.dat', 'w') as f:
+                f.write('# attribute ' + ' '.join(a.strategies.split()) + '\n')
+                for attr in attrs:
+                    f.write(attr + ' ' + ' '.join(f"{sum(per[st][attr]) / len(per[st][attr]):.6g}" for st in a.strategies.split()) + '\n')
+            summary['fig5'][panel] = {st: {x: sum(v) / len(v) for x, v in per[st].items()} for st in per}
+    # Fig. 6: sweep, mean accuracy at early, middle, late batches.
+    alphas, betas = a.sweep_alphas.split(), a.sweep_betas.split()
+    if alphas:
+        for phase in ['early', 'middle', 'late']:
+            grid = {}
+            for al in alphas:
+                for be in betas:
+                    curves = [read_csv(f'{a.root}/sweep/a{al}_b{be}/seed{s}/curve.csv') for s in a.sweep_seeds.split()]
+                    nb = min(len(c) for c in curves)
+                    b = {'early': 1 if nb > 1 else 0, 'middle': nb // 2, 'late': nb - 1}[phase]
+                    grid[(al, be)] = sum(float(c[b]['test_accuracy']) for c in curves) / len(curves)
+            with open(f'{a.out}/fig6_{phase}.dat', 'w') as f:
+                f.write('# alpha_index beta_index accuracy alpha beta\n')
+                for i, al in enumerate(alphas):
+                    for j, be in enumerate(betas):
+                        f.write(f'{i} {j} {grid[(al, be)]:.6g} {al} {be}\n')
+                    f.write('\n')
+            summary['fig6'][phase] = {f'a{al}_b{be}': v for (al, be), v in grid.items()}
+        summary['fig6_axes'] = {'alphas': alphas, 'betas': betas}
+    # Traces: an early and a late ITRS training trial of the same query, seed 1 of the first N=1 panel.
+    n1 = [p for p in a.panels.split() if p.endswith('_n1')]
+    if n1:
+        path = f'{a.root}/runs/{n1[0]}/itrs/seed{a.seeds.split()[0]}/trials.jsonl'
+        trials = [json.loads(l) for l in open(path)][1:]
+        trials = [t for t in trials if t.get('phase') == 'train']
+        if trials:
+            last = max(t['batch'] for t in trials)
+            early = [t for t in trials if t['batch'] <= 1]
+            late = [t for t in trials if t['batch'] == last]
+            pair = None
+            for e in early:
+                for l in late:
+                    if e['query'] == l['query'] and e['object'] == l['object']:
+                        pair = (e, l); break
+                if pair: break
+            if not pair:
+                for e in early:
+                    for l in late:
+                        if e['query'] == l['query']:
+                            pair = (e, l); break
+                    if pair: break
+            if pair: summary['traces'] = list(pair)
+    json.dump(summary, open(f'{a.out}/summary.json', 'w'), indent=1)
+
+if __name__ == '__main__':
+    main()
