@@ -131,9 +131,22 @@ fs::path CameraSource(const std::vector<fs::path>& inputs) {
   return inputs.front().parent_path();
 }
 
+// Version of each extractor's algorithm: bump it when a change alters its output, so cached
+// results of the old code are not reused.
+int AlgorithmVersion(Modality modality) {
+  switch (modality) {
+    case Modality::kColor: return 2;    // opened foreground mask
+    case Modality::kSurf: return 2;     // keypoints on object pixels
+    case Modality::kAudio:
+    case Modality::kVibro: return 2;    // per-channel spectra, mean removed, log of pooled |X|
+    case Modality::kFingers: return 2;  // final positions by default
+    default: return 1;
+  }
+}
+
 std::string ExtractorText(const ExtractOptions& o, Modality modality) {
   std::ostringstream t;
-  t << ModalityName(modality) << " v1 ";
+  t << ModalityName(modality) << " v" << AlgorithmVersion(modality) << ' ';
   switch (modality) {
     case Modality::kColor:
       t << "bins=" << o.color.bins_per_channel << " threshold=" << o.color.foreground_threshold << " open=" << o.color.open_radius
