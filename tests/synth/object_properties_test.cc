@@ -90,9 +90,15 @@ TEST(ObjectPropertiesTest, SampledObjectsAreConsistent) {
     EXPECT_LE(o.size_m, 0.11);
     EXPECT_GE(o.hardness, 0.0);
     EXPECT_LE(o.hardness, 1.0);
-    if (!o.container) EXPECT_EQ(o.fill, Fill::kEmpty);
-    if (o.fill == Fill::kEmpty) EXPECT_EQ(o.contents_mass_kg, 0.0);
-    if (o.material == Material::kFoam) EXPECT_FALSE(o.container);
+    if (!o.container) {
+      EXPECT_EQ(o.fill, Fill::kEmpty);
+    }
+    if (o.fill == Fill::kEmpty) {
+      EXPECT_EQ(o.contents_mass_kg, 0.0);
+    }
+    if (o.material == Material::kFoam) {
+      EXPECT_FALSE(o.container);
+    }
     EXPECT_GT(o.mass_kg(), 0.0);
   }
 }
