@@ -20,7 +20,9 @@ struct FoldPlan {
   int num_objects = 0;
 };
 
-FoldPlan PlanFolds(const BehaviorData& data, std::size_t a, const FoldOptions& options) {
+// Folds are shared by every attribute and behavior: one seeded deal of all objects, so the
+// training rows of a fold are the same for every attribute and share one kernel matrix.
+FoldPlan PlanFolds(const BehaviorData& data, std::size_t a, const std::map<std::string, int>& fold_of) {
   FoldPlan plan;
   std::map<std::string, bool> object_label;
   for (std::size_t i = 0; i < data.num_instances(); ++i) {
@@ -29,7 +31,6 @@ FoldPlan PlanFolds(const BehaviorData& data, std::size_t a, const FoldOptions& o
   }
   plan.num_objects = static_cast<int>(object_label.size());
   if (object_label.size() < 2) return plan;
-  const auto fold_of = AssignObjectFolds(object_label, options);
   plan.num_folds = CountFolds(fold_of);
   for (std::size_t i = 0; i < data.num_instances(); ++i) {
     if (data.labels[a][i] < 0) continue;
@@ -47,56 +48,61 @@ struct ContextPredictions {
                                                 // instances outside fold k, model w/o {k, own}
 };
 
-// Trains on the planned instances (present in modality m) whose fold is not excluded, and
-// predicts those for which `predict` holds.
-template <typename Excluded, typename Predict>
-void TrainAndPredict(const BehaviorData& data, std::size_t m, std::size_t a, const FoldPlan& plan,
-                     const SvmOptions& svm, Excluded excluded, Predict predict,
-                     std::vector<std::int8_t>* out) {
+// One exclusion set of folds (one fold: the outer CV; two folds: the nested weights) for one
+// context: the rows of the other folds fix one kernel; every attribute trains on its labeled
+// subset of them and predicts its labeled rows of the excluded folds.
+void PredictExclusion(const BehaviorData& data, std::size_t m, const std::vector<int>& instance_fold,
+                      const std::vector<int>& attribute_indices, const std::vector<FoldPlan>& plans,
+                      const SvmOptions& svm, int k, int j, std::vector<ContextPredictions>* out) {
+  auto excluded = [&](int fold) { return fold == k || fold == j; };
   const std::size_t width = data.widths[m];
-  std::vector<double> rows;
-  std::vector<bool> labels;
-  for (std::size_t k = 0; k < plan.instances.size(); ++k) {
-    const std::size_t i = plan.instances[k];
-    if (!data.present[m][i] || excluded(plan.fold[k])) continue;
+  std::vector<std::size_t> train_instances, query_instances;
+  std::vector<double> train_rows, query_rows;
+  for (std::size_t i = 0; i < data.num_instances(); ++i) {
+    if (!data.present[m][i] || instance_fold[i] < 0) continue;
     auto row = data.row(m, i);
-    rows.insert(rows.end(), row.begin(), row.end());
-    labels.push_back(data.labels[a][i] == 1);
+    if (excluded(instance_fold[i])) {
+      query_instances.push_back(i);
+      query_rows.insert(query_rows.end(), row.begin(), row.end());
+    } else {
+      train_instances.push_back(i);
+      train_rows.insert(train_rows.end(), row.begin(), row.end());
+    }
   }
-  if (labels.empty()) return;  // nothing to learn from: no predictions
-  const SvmClassifier classifier = SvmClassifier::Train(rows, width, labels, svm);
-  for (std::size_t k = 0; k < plan.instances.size(); ++k) {
-    const std::size_t i = plan.instances[k];
-    if (!data.present[m][i] || !predict(plan.fold[k])) continue;
-    (*out)[k] = classifier.Predict(data.row(m, i)) ? 1 : 0;
-  }
-}
-
-ContextPredictions PredictContext(const BehaviorData& data, std::size_t m, std::size_t a,
-                                  const FoldPlan& plan, const LearnOptions& options, bool nested) {
-  ContextPredictions p;
-  const std::size_t n = plan.instances.size();
-  p.single.assign(n, kNoPrediction);
-  for (int k = 0; k < plan.num_folds; ++k) {
-    TrainAndPredict(data, m, a, plan, options.svm, [k](int f) { return f == k; },
-                    [k](int f) { return f == k; }, &p.single);
-  }
-  if (!nested) return p;
-  p.pair.assign(plan.num_folds, std::vector<std::int8_t>(n, kNoPrediction));
-  for (int k = 0; k < plan.num_folds; ++k) {
-    for (int j = k + 1; j < plan.num_folds; ++j) {
-      // One model without folds {k, j} serves both: fold j's weight check when k is tested,
-      // and fold k's when j is tested.
-      std::vector<std::int8_t> both(n, kNoPrediction);
-      TrainAndPredict(data, m, a, plan, options.svm, [k, j](int f) { return f == k || f == j; },
-                      [k, j](int f) { return f == k || f == j; }, &both);
-      for (std::size_t q = 0; q < n; ++q) {
-        if (plan.fold[q] == j) p.pair[k][q] = both[q];
-        if (plan.fold[q] == k) p.pair[j][q] = both[q];
+  if (train_instances.empty() || query_instances.empty()) return;
+  SharedKernel kernel(train_rows, width, svm);
+  kernel.SetQueries(query_rows);
+  std::vector<int> query_index(data.num_instances(), -1);
+  for (std::size_t q = 0; q < query_instances.size(); ++q) query_index[query_instances[q]] = static_cast<int>(q);
+  for (std::size_t s = 0; s < attribute_indices.size(); ++s) {
+    const FoldPlan& plan = plans[s];
+    if (plan.num_folds < 2) continue;
+    const std::size_t a = attribute_indices[s];
+    std::vector<std::size_t> train;
+    std::vector<bool> labels;
+    for (std::size_t t = 0; t < train_instances.size(); ++t) {
+      const auto label = data.labels[a][train_instances[t]];
+      if (label < 0) continue;
+      train.push_back(t);
+      labels.push_back(label == 1);
+    }
+    if (train.empty()) continue;
+    const std::vector<double> decisions = kernel.TrainAndDecide(train, labels);
+    ContextPredictions& p = (*out)[s];
+    for (std::size_t q = 0; q < plan.instances.size(); ++q) {
+      const int index = query_index[plan.instances[q]];
+      if (index < 0) continue;
+      const std::int8_t prediction = decisions[index] > 0 ? 1 : 0;
+      const int fold = plan.fold[q];
+      if (j < 0) {
+        p.single[q] = prediction;
+      } else {
+        // Model without {k, j}: fold j's rows score context m for test fold k, and vice versa.
+        if (fold == j) p.pair[k][q] = prediction;
+        if (fold == k) p.pair[j][q] = prediction;
       }
     }
   }
-  return p;
 }
 
 Confusion Count(const BehaviorData& data, std::size_t a, const FoldPlan& plan,
@@ -172,55 +178,89 @@ void RunParallel(std::size_t count, int num_threads, Job job) {
 CrossValidationResult CrossValidate(const Dataset& dataset, const std::vector<int>& attribute_indices,
                                     const LearnOptions& options, const ProgressCallback& progress) {
   options.svm.Validate();
-  struct Job {
-    std::size_t b, m, a_slot;
-  };
   const std::size_t num_attributes = attribute_indices.size();
-  // Plans per (behavior, attribute slot).
+  for (int a : attribute_indices) {
+    ONRAL_CHECK(a >= 0 && a < static_cast<int>(dataset.attributes.size()));
+  }
+  // One deal of every object that has a label for any requested attribute.
+  std::map<std::string, bool> objects;
+  for (const auto& data : dataset.behaviors) {
+    for (std::size_t i = 0; i < data.num_instances(); ++i) {
+      for (int a : attribute_indices) {
+        if (data.labels[a][i] >= 0) {
+          objects.emplace(data.object[i], false);
+          break;
+        }
+      }
+    }
+  }
+  const std::map<std::string, int> fold_of =
+      objects.size() >= 2 ? AssignObjectFolds(objects, options.folds) : std::map<std::string, int>{};
+  const int num_folds = CountFolds(fold_of);
+
   std::vector<std::vector<FoldPlan>> plans(dataset.behaviors.size());
+  std::vector<std::vector<int>> instance_fold(dataset.behaviors.size());
+  struct Job {
+    std::size_t b, m;
+    int k, j;  // excluded folds (j = -1: one fold)
+  };
   std::vector<Job> jobs;
+  // predictions[b][m][s]
+  std::vector<std::vector<std::vector<ContextPredictions>>> predictions(dataset.behaviors.size());
   for (std::size_t b = 0; b < dataset.behaviors.size(); ++b) {
     const auto& data = dataset.behaviors[b];
-    for (std::size_t s = 0; s < num_attributes; ++s) {
-      ONRAL_CHECK(attribute_indices[s] >= 0 &&
-                  attribute_indices[s] < static_cast<int>(dataset.attributes.size()));
-      plans[b].push_back(PlanFolds(data, attribute_indices[s], options.folds));
+    for (std::size_t s = 0; s < num_attributes; ++s) plans[b].push_back(PlanFolds(data, attribute_indices[s], fold_of));
+    instance_fold[b].assign(data.num_instances(), -1);
+    for (std::size_t i = 0; i < data.num_instances(); ++i) {
+      auto it = fold_of.find(data.object[i]);
+      if (it != fold_of.end()) instance_fold[b][i] = it->second;
     }
-    for (std::size_t m = 0; m < data.modalities.size(); ++m)
-      for (std::size_t s = 0; s < num_attributes; ++s) jobs.push_back({b, m, s});
-  }
-  std::vector<ContextPredictions> predictions(jobs.size());
-  std::atomic<std::size_t> done{0};
-  RunParallel(jobs.size(), options.num_threads, [&](std::size_t j) {
-    const Job& job = jobs[j];
-    const auto& data = dataset.behaviors[job.b];
     const bool nested = options.nested_fusion_weights && data.modalities.size() > 1;
-    predictions[j] = PredictContext(data, job.m, attribute_indices[job.a_slot],
-                                    plans[job.b][job.a_slot], options, nested);
+    predictions[b].resize(data.modalities.size());
+    for (std::size_t m = 0; m < data.modalities.size(); ++m) {
+      for (std::size_t s = 0; s < num_attributes; ++s) {
+        ContextPredictions p;
+        const std::size_t n = plans[b][s].instances.size();
+        p.single.assign(n, kNoPrediction);
+        if (nested) p.pair.assign(std::max(num_folds, 0), std::vector<std::int8_t>(n, kNoPrediction));
+        predictions[b][m].push_back(std::move(p));
+      }
+      if (num_folds < 2) continue;
+      for (int k = 0; k < num_folds; ++k) {
+        jobs.push_back({b, m, k, -1});
+        if (!nested) continue;
+        for (int j = k + 1; j < num_folds; ++j) jobs.push_back({b, m, k, j});
+      }
+    }
+  }
+  std::atomic<std::size_t> done{0};
+  RunParallel(jobs.size(), options.num_threads, [&](std::size_t index) {
+    const Job& job = jobs[index];
+    PredictExclusion(dataset.behaviors[job.b], job.m, instance_fold[job.b], attribute_indices,
+                     plans[job.b], options.svm, job.k, job.j, &predictions[job.b][job.m]);
     const std::size_t finished = ++done;
     if (progress) progress(finished, jobs.size());
   });
 
   CrossValidationResult result;
-  std::size_t j = 0;
   std::vector<std::vector<std::vector<ContextPredictions*>>> by_ba(dataset.behaviors.size());
   for (std::size_t b = 0; b < dataset.behaviors.size(); ++b) {
     const auto& data = dataset.behaviors[b];
     by_ba[b].assign(num_attributes, {});
     for (std::size_t m = 0; m < data.modalities.size(); ++m) {
-      for (std::size_t s = 0; s < num_attributes; ++s, ++j) {
+      for (std::size_t s = 0; s < num_attributes; ++s) {
         const std::size_t a = attribute_indices[s];
         const FoldPlan& plan = plans[b][s];
         Score score;
         score.behavior = data.behavior;
         score.context = data.context(m);
         score.attribute = dataset.attributes[a];
-        score.confusion = Count(data, a, plan, predictions[j].single);
+        score.confusion = Count(data, a, plan, predictions[b][m][s].single);
         score.kappa = score.confusion.Kappa();
         score.n = static_cast<int>(score.confusion.Total());
         score.num_objects = plan.num_objects;
         result.contexts.push_back(score);
-        by_ba[b][s].push_back(&predictions[j]);
+        by_ba[b][s].push_back(&predictions[b][m][s]);
       }
     }
   }

@@ -1,5 +1,6 @@
 #include "learn/svm_classifier.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -7,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Dense>
 #include <libsvm/svm.h>
 
 #include "common/atomic_file.h"
@@ -197,6 +199,132 @@ SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
   if (svm_get_svm_type(impl->model) != C_SVC) throw InputError(model_path.string() + ": not a C-SVC model");
   impl->sign = impl->model->label[0] == 1 ? 1 : -1;
   return SvmClassifier(std::move(impl));
+}
+
+namespace {
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Kernel values between the rows of a and b (both standardised).
+RowMatrix KernelMatrix(const RowMatrix& a, const RowMatrix& b, const SvmOptions& options, double gamma) {
+  RowMatrix k = a * b.transpose();
+  if (options.kernel == KernelType::kRbf) {
+    const Eigen::VectorXd na = a.rowwise().squaredNorm();
+    const Eigen::VectorXd nb = b.rowwise().squaredNorm();
+    for (Eigen::Index i = 0; i < k.rows(); ++i)
+      for (Eigen::Index j = 0; j < k.cols(); ++j)
+        k(i, j) = std::exp(-gamma * std::max(0.0, na(i) + nb(j) - 2.0 * k(i, j)));
+  }
+  return k;
+}
+
+// One libsvm precomputed-kernel row: 0:id, 1:K(x, x1) ... n:K(x, xn), terminator.
+void AppendKernelNodes(const RowMatrix& k, Eigen::Index row, double id, std::vector<svm_node>* nodes) {
+  nodes->push_back({0, id});
+  for (Eigen::Index j = 0; j < k.cols(); ++j) nodes->push_back({static_cast<int>(j + 1), k(row, j)});
+  nodes->push_back({-1, 0.0});
+}
+}  // namespace
+
+struct SharedKernel::Impl {
+  SvmOptions options;
+  double gamma = 0;
+  std::size_t num_features = 0;
+  RowMatrix standardised;             // training rows
+  Eigen::VectorXd mean, inverse_std;
+  std::vector<svm_node> train_nodes;  // n rows of n + 2 nodes
+  std::vector<svm_node> query_nodes;  // q rows of n + 2 nodes
+  std::size_t num_queries = 0;
+
+  RowMatrix Standardise(std::span<const double> rows) const {
+    const Eigen::Index n = static_cast<Eigen::Index>(rows.size() / num_features);
+    Eigen::Map<const RowMatrix> raw(rows.data(), n, static_cast<Eigen::Index>(num_features));
+    return (raw.rowwise() - mean.transpose()).array().rowwise() * inverse_std.transpose().array();
+  }
+};
+
+SharedKernel::SharedKernel(std::span<const double> rows, std::size_t num_features,
+                           const SvmOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  options.Validate();
+  SilenceLibsvm();
+  ONRAL_CHECK(num_features > 0 && rows.size() % num_features == 0 && !rows.empty());
+  impl_->options = options;
+  impl_->num_features = num_features;
+  impl_->gamma = options.gamma > 0 ? options.gamma : 1.0 / static_cast<double>(num_features);
+  const Eigen::Index n = static_cast<Eigen::Index>(rows.size() / num_features);
+  Eigen::Map<const RowMatrix> raw(rows.data(), n, static_cast<Eigen::Index>(num_features));
+  impl_->mean = raw.colwise().mean().transpose();
+  const RowMatrix centred = raw.rowwise() - impl_->mean.transpose();
+  impl_->inverse_std = (centred.colwise().squaredNorm().transpose() / static_cast<double>(n)).cwiseSqrt();
+  for (Eigen::Index j = 0; j < impl_->inverse_std.size(); ++j) {
+    const double sd = impl_->inverse_std(j);
+    impl_->inverse_std(j) = sd > 1e-12 ? 1.0 / sd : 1.0;
+  }
+  impl_->standardised = centred.array().rowwise() * impl_->inverse_std.transpose().array();
+  const RowMatrix gram = KernelMatrix(impl_->standardised, impl_->standardised, options, impl_->gamma);
+  impl_->train_nodes.reserve(static_cast<std::size_t>(n * (n + 2)));
+  for (Eigen::Index i = 0; i < n; ++i) AppendKernelNodes(gram, i, static_cast<double>(i + 1), &impl_->train_nodes);
+}
+
+SharedKernel::~SharedKernel() = default;
+
+std::size_t SharedKernel::size() const { return static_cast<std::size_t>(impl_->standardised.rows()); }
+
+void SharedKernel::SetQueries(std::span<const double> rows) {
+  ONRAL_CHECK(rows.size() % impl_->num_features == 0);
+  impl_->query_nodes.clear();
+  impl_->num_queries = rows.size() / impl_->num_features;
+  if (impl_->num_queries == 0) return;
+  const RowMatrix k = KernelMatrix(impl_->Standardise(rows), impl_->standardised, impl_->options, impl_->gamma);
+  impl_->query_nodes.reserve(impl_->num_queries * (size() + 2));
+  for (Eigen::Index i = 0; i < k.rows(); ++i) AppendKernelNodes(k, i, 0.0, &impl_->query_nodes);
+}
+
+std::vector<double> SharedKernel::TrainAndDecide(const std::vector<std::size_t>& train,
+                                                 const std::vector<bool>& labels) const {
+  ONRAL_CHECK(train.size() == labels.size() && !train.empty());
+  const std::size_t positives = static_cast<std::size_t>(std::count(labels.begin(), labels.end(), true));
+  std::vector<double> decisions(impl_->num_queries);
+  if (positives == 0 || positives == labels.size()) {
+    std::fill(decisions.begin(), decisions.end(), positives == 0 ? -1.0 : 1.0);
+    return decisions;
+  }
+  const std::size_t stride = size() + 2;
+  std::vector<svm_node*> x(train.size());
+  std::vector<double> y(train.size());
+  for (std::size_t i = 0; i < train.size(); ++i) {
+    ONRAL_CHECK(train[i] < size());
+    // libsvm only reads the nodes; the cast drops the const of our own buffer.
+    x[i] = const_cast<svm_node*>(impl_->train_nodes.data() + train[i] * stride);
+    y[i] = labels[i] ? 1.0 : 0.0;
+  }
+  svm_problem problem{static_cast<int>(train.size()), y.data(), x.data()};
+  svm_parameter parameter{};
+  parameter.svm_type = C_SVC;
+  parameter.kernel_type = PRECOMPUTED;
+  parameter.cache_size = 16;
+  parameter.eps = impl_->options.tolerance;
+  parameter.C = impl_->options.c;
+  parameter.shrinking = 1;
+  int weight_label[2] = {1, 0};
+  double weight[2] = {1.0, 1.0};
+  const std::size_t n = labels.size();
+  if (impl_->options.balance_classes) {
+    weight[0] = static_cast<double>(n) / (2.0 * static_cast<double>(positives));
+    weight[1] = static_cast<double>(n) / (2.0 * static_cast<double>(n - positives));
+    parameter.nr_weight = 2;
+    parameter.weight_label = weight_label;
+    parameter.weight = weight;
+  }
+  svm_model* model = svm_train(&problem, &parameter);
+  const double sign = model->label[0] == 1 ? 1.0 : -1.0;
+  for (std::size_t q = 0; q < impl_->num_queries; ++q) {
+    double value = 0;
+    svm_predict_values(model, impl_->query_nodes.data() + q * stride, &value);
+    decisions[q] = sign * value;
+  }
+  svm_free_and_destroy_model(&model);
+  return decisions;
 }
 
 }  // namespace onral::learn

@@ -58,4 +58,32 @@ class SvmClassifier {
   std::unique_ptr<Impl> impl_;
 };
 
+/// C-SVCs that share one standardisation and one kernel matrix (libsvm's precomputed
+/// kernel): the cross-validation fast path. The rows given at construction (every trial of
+/// the training folds, labeled or not for a given attribute; never a test-fold trial) fix the
+/// standardisation and the Gram matrix once; each attribute then trains on its labeled subset
+/// and scores the query rows at the cost of kernel look-ups only.
+class SharedKernel {
+ public:
+  /// @throws std::invalid_argument for bad options.
+  SharedKernel(std::span<const double> rows, std::size_t num_features, const SvmOptions& options);
+  ~SharedKernel();
+  SharedKernel(const SharedKernel&) = delete;
+  SharedKernel& operator=(const SharedKernel&) = delete;
+
+  std::size_t size() const;
+  /// Sets the rows to score (row-major, num_features wide), standardised with this kernel's
+  /// statistics.
+  void SetQueries(std::span<const double> rows);
+  /// Trains on the rows `train` (indices into the construction rows) with `labels` and
+  /// returns one decision value per query row (> 0: the attribute holds). One class in
+  /// `labels` gives +1 or -1 for every query.
+  std::vector<double> TrainAndDecide(const std::vector<std::size_t>& train,
+                                     const std::vector<bool>& labels) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
 }  // namespace onral::learn

@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <memory>
+#include <mutex>
 
 #include <CLI/CLI.hpp>
 
@@ -56,11 +58,12 @@ int Run(const RunOptions& options) {
   }
   CrossValidationResult cv;
   {
-    onral::Progress progress("cross-validation", contexts * attributes.size(), onral::StderrIsTerminal(), 25);
+    std::unique_ptr<onral::Progress> progress;
     std::mutex mutex;
-    cv = CrossValidate(dataset, attributes, learn, [&](std::size_t, std::size_t) {
+    cv = CrossValidate(dataset, attributes, learn, [&](std::size_t, std::size_t total) {
       std::lock_guard<std::mutex> lock(mutex);
-      progress.Advance();
+      if (!progress) progress = std::make_unique<onral::Progress>("cross-validation", total, onral::StderrIsTerminal(), 25);
+      progress->Advance();
     });
   }
   WriteCrossValidation(dir / "cv", cv);
