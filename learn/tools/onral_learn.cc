@@ -78,7 +78,12 @@ int Run(const RunOptions& options) {
   if (options.write_models) {
     std::vector<int> selected_indices;
     for (const auto& name : selected) selected_indices.push_back(dataset.AttributeIndex(name));
-    SaveModels(TrainModels(dataset, selected_indices, cv, learn), dir / "models");
+    // A fresh folder renamed into place: no model of an attribute no longer selected stays.
+    const fs::path fresh = dir / ".models.new";
+    fs::remove_all(fresh);
+    SaveModels(TrainModels(dataset, selected_indices, cv, learn), fresh);
+    fs::remove_all(dir / "models");
+    fs::rename(fresh, dir / "models");
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::fprintf(stderr, "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, observation_model.csv%s in %.1f s\n",
@@ -142,7 +147,7 @@ int main(int argc, char** argv) {
     auto* run_cmd = app.add_subcommand("run", "cross-validate, select attributes, write Theta and final models");
     run_cmd->add_option("--dataset-dir", run.dataset_dir, "folder with features/ and labels.csv; outputs go there")->required();
     run_cmd->add_option("--attributes", run.attributes_file, "file of attributes to use (one a line) instead of selecting");
-    run_cmd->add_option("--kernel", run.kernel, "linear or rbf")->capture_default_str();
+    run_cmd->add_option("--kernel", run.kernel, "linear or rbf")->capture_default_str()->check(CLI::IsMember({"linear", "rbf"}));
     run_cmd->add_option("--c", run.learn.svm.c, "SVM C")->capture_default_str();
     run_cmd->add_option("--gamma", run.learn.svm.gamma, "RBF gamma (0: 1/num_features)")->capture_default_str();
     run_cmd->add_option("--folds", run.learn.folds.num_folds, "object-grouped folds (>= objects: leave-one-object-out)")->capture_default_str();
