@@ -83,3 +83,80 @@ TEST(SvmClassifierTest, LoadNamesTheMissingFile) {
 
 }  // namespace
 }  // namespace onral::learn
+
+namespace onral::learn {
+namespace {
+
+std::vector<double> Rows(std::mt19937_64* rng, int n, std::vector<bool>* labels) {
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<double> rows;
+  for (int i = 0; i < n; ++i) {
+    const bool y = i % 3 == 0;
+    rows.push_back((y ? 1.0 : -1.0) + noise(*rng));
+    rows.push_back(5.0 + 3.0 * noise(*rng));
+    rows.push_back(noise(*rng));
+    labels->push_back(y);
+  }
+  return rows;
+}
+
+// The shared-kernel path must give the same decisions as a classifier trained on the same
+// rows, for either kernel.
+TEST(SharedKernelTest, MatchesSvmClassifierOnTheSameRows) {
+  std::mt19937_64 rng(21);
+  std::vector<bool> labels;
+  const auto rows = Rows(&rng, 30, &labels);
+  std::vector<bool> unused;
+  const auto queries = Rows(&rng, 10, &unused);
+  for (KernelType kernel : {KernelType::kLinear, KernelType::kRbf}) {
+    SvmOptions options;
+    options.kernel = kernel;
+    options.c = 1.0;
+    SharedKernel shared(rows, 3, options);
+    shared.SetQueries(queries);
+    std::vector<std::size_t> all(30);
+    for (std::size_t i = 0; i < 30; ++i) all[i] = i;
+    const auto decisions = shared.TrainAndDecide(all, labels);
+    const auto classifier = SvmClassifier::Train(rows, 3, labels, options);
+    for (std::size_t q = 0; q < 10; ++q) {
+      const std::span<const double> row(queries.data() + 3 * q, 3);
+      EXPECT_NEAR(decisions[q], classifier.Decision(row), 1e-6) << ToString(kernel) << " query " << q;
+    }
+  }
+}
+
+// Scaling from the training rows only: a far outlier among the queries (the test fold) must
+// not move any other query's decision. With the queries in the statistics it would.
+TEST(SharedKernelTest, QueriesNeverEnterTheScaling) {
+  std::mt19937_64 rng(4);
+  std::vector<bool> labels;
+  const auto rows = Rows(&rng, 30, &labels);
+  std::vector<double> queries{0.5, 5.0, 0.0, -0.5, 4.0, 1.0};
+  SvmOptions options;
+  options.kernel = KernelType::kRbf;
+  SharedKernel shared(rows, 3, options);
+  std::vector<std::size_t> all(30);
+  for (std::size_t i = 0; i < 30; ++i) all[i] = i;
+  shared.SetQueries(queries);
+  const auto alone = shared.TrainAndDecide(all, labels);
+  auto with_outlier = queries;
+  with_outlier.insert(with_outlier.end(), {1e4, -1e4, 1e4});
+  shared.SetQueries(with_outlier);
+  const auto together = shared.TrainAndDecide(all, labels);
+  ASSERT_EQ(together.size(), 3u);
+  EXPECT_DOUBLE_EQ(together[0], alone[0]);
+  EXPECT_DOUBLE_EQ(together[1], alone[1]);
+}
+
+TEST(SharedKernelTest, OneClassSubsetGivesConstantDecisions) {
+  std::mt19937_64 rng(8);
+  std::vector<bool> labels;
+  const auto rows = Rows(&rng, 12, &labels);
+  SharedKernel shared(rows, 3, {});
+  shared.SetQueries(std::vector<double>{0, 0, 0, 1, 1, 1});
+  const auto decisions = shared.TrainAndDecide({1, 2, 4}, {false, false, false});
+  EXPECT_EQ(decisions, (std::vector<double>{-1.0, -1.0}));
+}
+
+}  // namespace
+}  // namespace onral::learn
