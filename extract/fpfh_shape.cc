@@ -87,7 +87,7 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
   for (const auto& p : cloud) {
     if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) points.push_back({p.x, p.y, p.z});
   }
-  if (points.empty()) throw std::runtime_error(path.string() + ": PCD file has no finite points");
+  if (points.empty()) throw std::runtime_error(path.string() + ": PCD file has no finite x y z points (fields missing or file broken)");
   return points;
 }
 

@@ -341,7 +341,7 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
         ++report.num_computed;
         rows.rows.emplace_back(&trial, std::move(result));
       } catch (const std::exception& error) {
-        report.errors.push_back(ErrorLine(inputs, trial.dir, error.what()));
+        report.errors.push_back(ErrorLine(inputs, trial.dir, error.what()) + " (" + context + ")");
         ++rows.failures;
       }
     }

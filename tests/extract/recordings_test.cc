@@ -128,6 +128,26 @@ TEST_F(RecordingsTest, BadInputIsOneLineAndNoPartialFile) {
   EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_rows(), 3u);  // other trials go on
 }
 
+TEST_F(RecordingsTest, BrokenVideoFramesAndCloudAreNamed) {
+  options_.modalities = {Modality::kColor, Modality::kFlow, Modality::kShape};
+  const fs::path video_trial = recordings_ / "red_cup" / "look" / "trial_1";
+  fs::remove_all(video_trial / "frames");
+  WriteFileAtomically(video_trial / "video.avi", "RIFF\x10\0\0\0AVI junk");
+  const fs::path bad_png = recordings_ / "blue_box" / "look" / "trial_1" / "frames" / "0002.png";
+  WriteFileAtomically(bad_png, "not a png");
+  WriteFileAtomically(recordings_ / "blue_box" / "look" / "trial_2" / "cloud.pcd", "VERSION 0.7\nFIELDS x y\n");
+  const ExtractReport report = ExtractRecordings(options_);
+  EXPECT_FALSE(report.ok());
+  EXPECT_TRUE(Contains(report.errors, (video_trial / "video.avi").string() + ": cannot open video"));
+  EXPECT_TRUE(Contains(report.errors, bad_png.string() + ": cannot read image"));
+  EXPECT_TRUE(Contains(report.errors, "cloud.pcd: PCD file has no finite x y z points")) << ::testing::PrintToString(report.errors);
+  EXPECT_TRUE(Contains(report.errors, "cannot open video (look_flow)"));
+  EXPECT_FALSE(fs::exists(out_ / "features" / "look_color.csv"));
+  EXPECT_FALSE(fs::exists(out_ / "features" / "look_shape.csv"));
+  // Trials with one frame have no flow input: skipped, not failed.
+  EXPECT_TRUE(Contains(report.skipped, "no flow input"));
+}
+
 TEST_F(RecordingsTest, BagOfWordsUsesCodebookObjects) {
   options_.modalities = {Modality::kSurf};
   options_.surf_pooling = SurfPooling::kBagOfWords;
