@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -10,6 +11,13 @@
 #include <fftw3.h>
 
 namespace onral::extract {
+
+namespace {
+std::mutex& PlannerMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+}  // namespace
 
 void AudioSpectrumOptions::Validate() const {
   auto fail = [](const char* what) { throw std::invalid_argument(std::string("AudioSpectrumOptions::") + what); };
@@ -41,7 +49,11 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
   }
   double* in = fftw_alloc_real(window);
   fftw_complex* out = fftw_alloc_complex(half);
-  fftw_plan plan = fftw_plan_dft_r2c_1d(window, in, out, FFTW_ESTIMATE);
+  fftw_plan plan;
+  {
+    std::lock_guard<std::mutex> lock(PlannerMutex());  // FFTW's planner is not thread-safe
+    plan = fftw_plan_dft_r2c_1d(window, in, out, FFTW_ESTIMATE);
+  }
   std::vector<int> band(half);
   std::vector<int> band_size(F, 0);
   for (int k = 0; k < half; ++k) {
@@ -74,9 +86,12 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
     ++frames_in_bin[t];
     for (int k = 0; k < F; ++k) grid[t * F + k] += band_size[k] > 0 ? frame_bands[k] / band_size[k] : 0.0;
   }
-  fftw_destroy_plan(plan);
-  fftw_free(in);
-  fftw_free(out);
+  {
+    std::lock_guard<std::mutex> lock(PlannerMutex());
+    fftw_destroy_plan(plan);
+    fftw_free(in);
+    fftw_free(out);
+  }
   for (int t = 0; t < T; ++t) {
     if (frames_in_bin[t] > 0) {
       for (int k = 0; k < F; ++k) grid[t * F + k] = std::log(grid[t * F + k] / frames_in_bin[t] + 1e-6);

@@ -1,6 +1,10 @@
 #include "extract/recordings.h"
 
 #include <algorithm>
+#include <atomic>
+#include <mutex>
+#include <thread>
+#include <tuple>
 #include <map>
 #include <optional>
 #include <set>
@@ -309,43 +313,80 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
       if (!ModalityInputs(trial, m).empty()) present[trial.behavior].insert(m);
     }
   }
-  std::map<std::string, ContextRows> contexts;  // "<behavior>_<modality>"
+  // One task per (trial, modality): taken from the cache, or computed below in parallel.
+  struct Task {
+    const Trial* trial = nullptr;
+    Modality modality = Modality::kColor;
+    std::string context, fingerprint, error;
+    std::vector<fs::path> inputs;
+    fs::path background, cache_file;
+    std::optional<CachedTrial> result;
+  };
+  std::vector<Task> tasks;
   const fs::path cache_root = options.out_dir / "extract_cache";
-  int done = 0;
   for (const Trial& trial : trials) {
     for (Modality m : present[trial.behavior]) {
-      const std::string context = trial.behavior + "_" + ModalityName(m);
-      ContextRows& rows = contexts[context];
-      std::vector<fs::path> inputs = ModalityInputs(trial, m);
-      if (inputs.empty()) {
+      Task task;
+      task.trial = &trial;
+      task.modality = m;
+      task.context = trial.behavior + "_" + ModalityName(m);
+      task.inputs = ModalityInputs(trial, m);
+      if (task.inputs.empty()) {
         report.skipped.push_back(trial.dir.string() + ": no " + ModalityName(m) + " input (" + ExpectedFiles(m) +
-                                 "), trial left out of features/" + context + ".csv");
+                                 "), trial left out of features/" + task.context + ".csv");
         continue;
       }
       const bool masked = m == Modality::kColor || (m == Modality::kSurf && options.surf_on_object_only);
-      const fs::path background = masked ? BackgroundFile(trial) : fs::path();
-      std::vector<fs::path> fingerprinted = inputs;
-      if (!background.empty()) fingerprinted.push_back(background);
-      const std::string fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));
-      const fs::path cache_file = cache_root / context / trial.object / ("trial_" + std::to_string(trial.number) + ".csv");
-      std::optional<CachedTrial> cached;
-      if (options.use_cache) cached = LoadCachedTrial(cache_file, fingerprint);
-      if (cached) {
-        ++report.num_cached;
-        rows.rows.emplace_back(&trial, std::move(*cached));
-        continue;
-      }
-      try {
-        CachedTrial result = Compute(options, m, inputs, background);
-        StoreCachedTrial(cache_file, fingerprint, result);
-        ++report.num_computed;
-        rows.rows.emplace_back(&trial, std::move(result));
-      } catch (const std::exception& error) {
-        report.errors.push_back(ErrorLine(inputs, trial.dir, error.what()) + " (" + context + ")");
-        ++rows.failures;
-      }
+      if (masked) task.background = BackgroundFile(trial);
+      std::vector<fs::path> fingerprinted = task.inputs;
+      if (!task.background.empty()) fingerprinted.push_back(task.background);
+      task.fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));
+      task.cache_file = cache_root / task.context / trial.object / ("trial_" + std::to_string(trial.number) + ".csv");
+      if (options.use_cache) task.result = LoadCachedTrial(task.cache_file, task.fingerprint);
+      if (task.result) ++report.num_cached;
+      tasks.push_back(std::move(task));
     }
-    if (progress) progress(trial.dir, ++done, static_cast<int>(trials.size()));
+  }
+  std::vector<Task*> to_compute;
+  for (Task& task : tasks) {
+    if (!task.result) to_compute.push_back(&task);
+  }
+  std::atomic<std::size_t> next{0};
+  std::mutex progress_mutex;
+  int done = 0;
+  auto worker = [&] {
+    for (std::size_t i = next++; i < to_compute.size(); i = next++) {
+      Task& task = *to_compute[i];
+      try {
+        CachedTrial result = Compute(options, task.modality, task.inputs, task.background);
+        StoreCachedTrial(task.cache_file, task.fingerprint, result);
+        task.result = std::move(result);
+      } catch (const std::exception& error) {
+        task.error = ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
+      }
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      ++done;
+      if (progress) progress(task.trial->dir, done, static_cast<int>(to_compute.size()));
+    }
+  };
+  const int num_threads = std::max(1, std::min<int>(options.num_threads > 0 ? options.num_threads
+                                                                            : static_cast<int>(std::thread::hardware_concurrency()),
+                                                    static_cast<int>(to_compute.size())));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < num_threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& thread : pool) thread.join();
+
+  std::map<std::string, ContextRows> contexts;  // "<behavior>_<modality>", rows in trial order
+  for (Task& task : tasks) {
+    ContextRows& rows = contexts[task.context];
+    if (!task.result) {
+      report.errors.push_back(task.error);
+      ++rows.failures;
+      continue;
+    }
+    if (std::find(to_compute.begin(), to_compute.end(), &task) != to_compute.end()) ++report.num_computed;
+    rows.rows.emplace_back(task.trial, std::move(*task.result));
   }
 
   for (auto& [context, rows] : contexts) {

@@ -32,6 +32,7 @@ struct ExtractOptions {
   std::vector<Modality> modalities = AllModalities();
   std::vector<std::string> behaviors;    // only these (empty = all found)
   bool use_cache = true;
+  int num_threads = 0;                   // trials extracted at once (0 = hardware threads)
 
   ColorHistogramOptions color;
   int color_max_frames = 30;             // evenly spaced frames per trial (0 = all)
@@ -62,7 +63,8 @@ struct ExtractReport {
   bool ok() const { return errors.empty(); }
 };
 
-/// Called after each trial folder with its path and the count done so far.
+/// Called after each computed (trial, modality) result with the trial's folder, the count
+/// done and the count to compute (cached results are not reported). Calls are serialised.
 using ExtractProgress = std::function<void(const std::filesystem::path& trial_dir, int done, int total)>;
 
 /// Walks the recordings, extracts every (behavior, modality) present and writes

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
     app.add_option("--modalities", modalities, "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
     app.add_option("--behaviors", behaviors, "comma list (default all found)");
     app.add_flag("--no-cache", no_cache, "recompute every trial");
+    app.add_option("--threads", options.num_threads, "trials extracted at once (0 = hardware threads)")->capture_default_str();
     app.add_option("--color-bins", options.color.bins_per_channel, "bins per RGB channel: 8 (512) or 4 (64)")->capture_default_str();
     app.add_option("--color-threshold", options.color.foreground_threshold, "object pixel: sum |frame - background| above")->capture_default_str();
     app.add_option("--color-frames", options.color_max_frames, "frames per trial (0 = all)")->capture_default_str();
