@@ -104,7 +104,11 @@ int main(int argc, char** argv) {
     background->add_option("--out", background_out, "output image (png)")->required();
     app.add_option("--surf-object-only", surf_object_only, "1: with a background image, SURF keypoints on object pixels only")
         ->capture_default_str();
-    app.parse(argc, argv);
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::Success& success) {  // --help: RunTool would report it as a usage error
+      return app.exit(success);
+    }
 
     if (background->parsed()) {
       std::vector<ex::Image> images;
