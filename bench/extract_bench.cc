@@ -113,7 +113,7 @@ Timing TimeSift(const std::vector<cv::Mat>& images, int rounds) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int rounds = argc > 1 ? std::max(1, std::atoi(argv[1])) : 5;
+  const int rounds = argc > 1 ? std::max(1, std::atoi(argv[1])) : 3;  // extract_bench [rounds]
   const std::vector<cv::Mat> photos = LoadPhotos();
   std::vector<ex::Image> images;
   for (const auto& m : photos) images.push_back(FromMat(m));
