@@ -10,7 +10,8 @@
 namespace onral::learn {
 
 ObservationModel BuildObservationModel(const Dataset& dataset, const CrossValidationResult& cv,
-                                       const std::vector<std::string>& attributes) {
+                                       const std::vector<std::string>& attributes,
+                                       const ObservationModelOptions& options) {
   ObservationModel model;
   for (const auto& attribute : attributes) {
     const int a = dataset.AttributeIndex(attribute);
@@ -19,7 +20,14 @@ ObservationModel BuildObservationModel(const Dataset& dataset, const CrossValida
       ObservationModelEntry entry;
       entry.attribute = attribute;
       entry.behavior = score.behavior;
-      const Confusion smoothed = score.confusion.Smoothed();
+      Confusion counts = score.confusion;
+      const double n = counts.Total();
+      if (options.chance_floor && score.kappa <= 0 && n > 0) {
+        const double positives = counts.tp + counts.fn, predicted = counts.tp + counts.fp;
+        counts = {positives * predicted / n, (n - positives) * predicted / n,
+                  positives * (n - predicted) / n, (n - positives) * (n - predicted) / n};
+      }
+      const Confusion smoothed = counts.Smoothed();
       entry.tp = smoothed.tp, entry.fp = smoothed.fp, entry.fn = smoothed.fn, entry.tn = smoothed.tn;
       entry.kappa = score.kappa;
       entry.n_labeled = a < 0 ? 0 : dataset.NumLabeled(dataset.BehaviorIndex(score.behavior), a);

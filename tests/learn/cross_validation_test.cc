@@ -73,6 +73,26 @@ TEST(CrossValidationTest, FoldWithOneClassGivesSmoothedMatrix) {
   EXPECT_EQ(theta.entries[0].n_labeled, 12);
 }
 
+TEST(ObservationModelTest, ChanceFloorRemovesReverseEvidence) {
+  Dataset dataset = testing::MakeDataset(2, 1, 1, [](int o) { return o == 0; }, [](int, int, std::size_t) { return 0.0; });
+  CrossValidationResult cv;
+  Score score;
+  score.behavior = "look";
+  score.attribute = "a";
+  score.confusion = {2, 8, 8, 2};  // kappa -0.6: predictions anti-correlated with the truth
+  score.kappa = score.confusion.Kappa();
+  cv.behaviors.push_back(score);
+  const auto floored = BuildObservationModel(dataset, cv, {"a"});
+  // Independent truth and prediction: 10 * 10 / 20 = 5 each, plus one.
+  EXPECT_DOUBLE_EQ(floored.entries[0].tp, 6);
+  EXPECT_DOUBLE_EQ(floored.entries[0].fp, 6);
+  EXPECT_DOUBLE_EQ(floored.entries[0].Probability(true, true), floored.entries[0].Probability(false, true));
+  EXPECT_DOUBLE_EQ(floored.entries[0].kappa, score.kappa);  // the file still says what CV saw
+  const auto raw = BuildObservationModel(dataset, cv, {"a"}, {.chance_floor = false});
+  EXPECT_DOUBLE_EQ(raw.entries[0].tp, 3);
+  EXPECT_DOUBLE_EQ(raw.entries[0].fn, 9);
+}
+
 TEST(CrossValidationTest, SingleLabeledObjectGivesEmptyCounts) {
   Dataset dataset = testing::MakeDataset(
       3, 2, 1, [](int) { return true; }, [](int o, int, std::size_t) { return o; });
