@@ -10,9 +10,20 @@
 
 namespace onral {
 
+void ParseCommandLine(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& error) {
+    const int status = app.exit(error);
+    throw ExitRequest{status == 0 ? 0 : 2};
+  }
+}
+
 int RunTool(const char* tool_name, const std::function<int()>& body) {
   try {
     return body();
+  } catch (const ExitRequest& request) {
+    return request.status;
   } catch (const CLI::ParseError& error) {
     std::fprintf(stderr, "%s: usage error: %s (see --help)\n", tool_name, error.what());
     return 2;

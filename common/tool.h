@@ -12,6 +12,24 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Thrown by ParseCommandLine() after --help (status 0) or a parse error (status 2) has been
+/// printed; RunTool() returns the status.
+struct ExitRequest {
+  int status = 0;
+};
+
+}  // namespace onral
+
+namespace CLI {
+class App;
+}
+
+namespace onral {
+
+/// Parses argv into `app`. --help prints the help and a bad command line prints CLI11's
+/// message, each then ends the tool through ExitRequest (status 0 or 2).
+void ParseCommandLine(CLI::App& app, int argc, char** argv);
+
 /// The one catch site of every binary: runs `body`, prints "<tool>: error: <what>" on stderr
 /// and returns 1 for errors (2 for UsageError and CLI11 parse errors). `body` returns the
 /// exit status.

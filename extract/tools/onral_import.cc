@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
     app.add_option("dataset", dataset, "cy101 or ispy32")->required();
     app.add_option("--source", source, "folder of the published files (default $DATA_DIR/<dataset>)");
     app.add_option("--out", out, "output folder (default $OUT_DIR/<dataset>)");
-    app.parse(argc, argv);
+    onral::ParseCommandLine(app, argc, argv);
     onral::extract::ImportOptions options;
     options.dataset = onral::extract::PublishedDatasetFromString(dataset);
     options.source_dir = source.empty() ? onral::EnvOr("DATA_DIR", "data/datasets") + "/" + dataset : source;

@@ -163,7 +163,7 @@ int main(int argc, char** argv) {
     auto* predict_cmd = app.add_subcommand("predict", "predict every selected attribute for each row of a features file");
     predict_cmd->add_option("--models", models_dir, "models/ folder written by run")->required();
     predict_cmd->add_option("--features", features_file, "<behavior>_<modality>.csv")->required();
-    app.parse(argc, argv);
+    onral::ParseCommandLine(app, argc, argv);
     if (*run_cmd) {
       run.learn.nested_fusion_weights = !no_nested;
       run.write_models = !no_models;
