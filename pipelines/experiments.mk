@@ -10,6 +10,10 @@ PIPELINES := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 # Datasets whose published files are present in DATA_DIR.
 DATASETS := $(foreach d,cy101 ispy32,$(if $(wildcard $(DATA_DIR)/$(d)/labels.csv $(DATA_DIR)/$(d)/cy101_labels.csv),$(d)))
 
+# The synthetic dataset "synth" (issue 5: generated recordings -> onral-extract), always run;
+# pipelines/synth.mk appends it to DATASETS and defines its generate and extract rules.
+-include $(PIPELINES)/synth.mk
+
 # Per-dataset learn settings (docs/learn.md: why these thresholds).
 LEARN_ARGS_cy101 := --min-positive 15 --min-negative 15
 LEARN_ARGS_ispy32 := --min-positive 4 --min-negative 4
