@@ -1,6 +1,7 @@
 # onral_test(NAME SOURCES... LIBS libs...): one GoogleTest binary registered with ctest.
-# Tests get ONRAL_SHARED_DATASETS (../shared/datasets beside the checkout, if any) and
-# ONRAL_TEST_TMP (a scratch folder inside the build tree) as environment variables.
+# Tests get ONRAL_TEST_TMP (a scratch folder inside the build tree) as an environment variable
+# and ONRAL_SOURCE_DIR / ONRAL_BINARY_DIR as compile definitions; the published datasets are
+# found through DATA_DIR or else ONRAL_SOURCE_DIR/../shared/datasets (tests skip without them).
 function(onral_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})

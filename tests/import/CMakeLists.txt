@@ -1,1 +1,1 @@
-onral_test(import_test SOURCES dataset_import_test.cc feature_table_test.cc LIBS onral_extract_core)
+onral_test(import_test SOURCES dataset_import_test.cc feature_table_test.cc published_datasets_test.cc LIBS onral_extract_core)
