@@ -5,9 +5,11 @@
 #include <iostream>
 #include <memory>
 #include <mutex>
+#include <sstream>
 
 #include <CLI/CLI.hpp>
 
+#include "common/atomic_file.h"
 #include "common/csv.h"
 #include "common/progress.h"
 #include "common/tool.h"
@@ -15,6 +17,7 @@
 #include "learn/artefacts.h"
 #include "learn/attribute_selection.h"
 #include "learn/cross_validation.h"
+#include "learn/learn_cache.h"
 #include "learn/models.h"
 
 namespace {
@@ -26,6 +29,7 @@ struct RunOptions {
   onral::learn::LearnOptions learn;
   onral::learn::SelectionOptions selection;
   bool write_models = true;
+  bool use_cache = true;  // learn_cache/: reuse the results of behaviors whose inputs are unchanged
 };
 
 int Run(const RunOptions& options) {
@@ -56,16 +60,24 @@ int Run(const RunOptions& options) {
                              " positive and >= " + std::to_string(options.selection.min_negative_objects) +
                              " negative objects (see --min-positive, --min-negative)");
   }
-  CrossValidationResult cv;
+  const fs::path cache_dir = dir / "learn_cache";
+  CachedCrossValidation cached;
   {
     std::unique_ptr<onral::Progress> progress;
     std::mutex mutex;
-    cv = CrossValidate(dataset, attributes, learn, [&](std::size_t, std::size_t total) {
+    const ProgressCallback advance = [&](std::size_t, std::size_t total) {
       std::lock_guard<std::mutex> lock(mutex);
       if (!progress) progress = std::make_unique<onral::Progress>("cross-validation", total, onral::StderrIsTerminal(), 25);
       progress->Advance();
-    });
+    };
+    if (options.use_cache) {
+      cached = CrossValidateCached(dataset, attributes, learn, cache_dir, advance);
+    } else {
+      cached.cv = CrossValidate(dataset, attributes, learn, advance);
+      for (const auto& b : dataset.behaviors) cached.changes.push_back({b.behavior, true, {}, {}, false});
+    }
   }
+  const CrossValidationResult& cv = cached.cv;
   WriteCrossValidation(dir / "cv", cv);
   std::vector<std::string> selected;
   if (!options.attributes_file.empty()) {
@@ -75,15 +87,31 @@ int Run(const RunOptions& options) {
   }
   WriteAttributes(dir / "attributes.txt", selected);
   WriteObservationModel(dir / "observation_model.csv", BuildObservationModel(dataset, cv, selected));
+  ModelReuse reuse;
   if (options.write_models) {
     std::vector<int> selected_indices;
     for (const auto& name : selected) selected_indices.push_back(dataset.AttributeIndex(name));
+    ModelSet models = options.use_cache
+                          ? TrainModelsCached(dataset, selected_indices, cached, learn, dir / "models", cache_dir, &reuse)
+                          : TrainModels(dataset, selected_indices, cv, learn);
+    if (!options.use_cache) for (const auto& b : dataset.behaviors) reuse.trained.push_back(b.behavior);
     // A fresh folder renamed into place: no model of an attribute no longer selected stays.
     const fs::path fresh = dir / ".models.new";
     fs::remove_all(fresh);
-    SaveModels(TrainModels(dataset, selected_indices, cv, learn), fresh);
+    SaveModels(models, fresh);
     fs::remove_all(dir / "models");
     fs::rename(fresh, dir / "models");
+    if (options.use_cache) RecordModels(models, cached.keys, cache_dir);
+  }
+  const std::string changes = FormatLearnChanges(cached, options.write_models ? &reuse : nullptr);
+  onral::WriteFileAtomically(dir / "learn_changes.txt", changes);
+  // The two summary lines on stderr (the rest is in learn_changes.txt).
+  {
+    std::istringstream lines(changes);
+    std::string line;
+    std::getline(lines, line);  // title
+    std::getline(lines, line);  // folds
+    for (int k = 0; k < 2 && std::getline(lines, line); ++k) std::fprintf(stderr, "onral-learn: %s\n", line.c_str());
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::fprintf(stderr, "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, observation_model.csv%s in %.1f s\n",
@@ -159,6 +187,8 @@ int main(int argc, char** argv) {
     bool no_nested = false, no_models = false;
     run_cmd->add_flag("--no-nested-weights", no_nested, "fusion weights from outer-CV kappa (faster, leaks)");
     run_cmd->add_flag("--no-models", no_models, "skip training and writing the final models");
+    bool no_cache = false;
+    run_cmd->add_flag("--no-cache", no_cache, "recompute every behavior (ignore and keep learn_cache/)");
     std::string models_dir, features_file;
     auto* predict_cmd = app.add_subcommand("predict", "predict every selected attribute for each row of a features file");
     predict_cmd->add_option("--models", models_dir, "models/ folder written by run")->required();
@@ -167,6 +197,7 @@ int main(int argc, char** argv) {
     if (*run_cmd) {
       run.learn.nested_fusion_weights = !no_nested;
       run.write_models = !no_models;
+      run.use_cache = !no_cache;
       return Run(run);
     }
     return Predict(models_dir, features_file);
