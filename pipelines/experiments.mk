@@ -1,12 +1,17 @@
 # The experiment pipeline, run by `make experiments` from the top-level Makefile:
 # published dataset -> onral-import -> onral-learn -> ...  Each step's target is the file it
 # writes last, so make reruns only what changed and resumes after an interruption.
-# Variables: DATA_DIR, OUT_DIR (see the Makefile), BIN (folder of the onral binaries).
+# Variables: DATA_DIR, OUT_DIR (see the Makefile), BIN (folder of the onral binaries), QUICK=1
+# (a small CI run), THREADS (per run; use make -j2 for runs side by side).
+# Sections: 1. datasets, import and learn; 2. the Fig. 4 panel runs; 3. the Fig. 6 sweep;
+# 4. aggregation, curve fits, figures and report; 5. timing.
 DATA_DIR ?= data/datasets
 OUT_DIR ?= out
 BIN ?= build/bin
 PIPELINES := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 
+# ---------------------------------------------------------------------------------------------
+# 1. Datasets, import and learn.
 # Datasets whose published files are present in DATA_DIR.
 DATASETS := $(foreach d,cy101 ispy32,$(if $(wildcard $(DATA_DIR)/$(d)/labels.csv $(DATA_DIR)/$(d)/cy101_labels.csv),$(d)))
 
@@ -14,17 +19,19 @@ DATASETS := $(foreach d,cy101 ispy32,$(if $(wildcard $(DATA_DIR)/$(d)/labels.csv
 # pipelines/synth.mk appends it to DATASETS and defines its generate and extract rules.
 -include $(PIPELINES)/synth.mk
 
-# Per-dataset learn settings (docs/learn.md: why these thresholds).
-LEARN_ARGS_cy101 := --min-positive 15 --min-negative 15
-LEARN_ARGS_ispy32 := --min-positive 4 --min-negative 4
+# Per-dataset learn settings, in their own file so that editing this one does not relearn.
+include $(PIPELINES)/configs/learn.mk
 
-.PHONY: experiments learn runs figures report
+.PHONY: experiments learn runs sweep figures fits report
+# When this make started (seconds): the timing line of section 5.
+EXPERIMENTS_START := $(shell date +%s)
 .DELETE_ON_ERROR:
 # Every artefact is kept: none is an intermediate for make to delete.
 .SECONDARY:
 
 experiments: learn report
 	@echo "experiments: done for: $(if $(DATASETS),$(EXP_DATASETS),no published dataset in $(DATA_DIR))$(if $(QUICK), (quick))"
+	@$(RECORD_TIMING)
 
 learn: $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/observation_model.csv)
 
@@ -35,14 +42,14 @@ $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import
 	@tail -n 1 $(OUT_DIR)/$*.import.log
 
 # Learn: cross-validation, attribute selection, Theta, final models.
-$(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/experiments.mk
+$(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/configs/learn.mk
 	$(BIN)/onral-learn run --dataset-dir $(OUT_DIR)/$* $(LEARN_ARGS_$*) > $(OUT_DIR)/$*/learn_summary.csv
 	@cat $(OUT_DIR)/$*/learn_summary.csv
 
 # ---------------------------------------------------------------------------------------------
-# The On-RAL runs (issue 4, docs/experiments.md). One run = one (dataset, N, strategy, seed);
-# its target is curve.csv, written last and atomically, so an interrupted run is simply rerun
-# and `make -j2` runs independent runs side by side. A run depends on its panel config, the
+# 2. The Fig. 4 panel runs (issue 4, docs/experiments.md). One run = one (dataset, N, strategy,
+# seed); its target is curve.csv, written last and atomically, so an interrupted run is simply
+# rerun and `make -j2` runs independent runs side by side. A run depends on its config, the
 # dataset's learn output and the binary: changing one config reruns only its runs.
 # QUICK=1: one dataset, N = 1, 2 seeds, 3 batches, 200 test trials, under $(OUT_DIR)/quick.
 STRATEGIES := random-legal repeated-assembly itrs
@@ -68,7 +75,7 @@ endif
 THREADS ?= 1
 PANELS := $(foreach d,$(EXP_DATASETS),$(foreach n,$(PANEL_NS),$(d)_n$(n)))
 
-# $(1) panel (<dataset>_n<N>), $(2) dataset, $(3) strategy, $(4) seed, $(5) run folder, $(6) extra args
+# $(1) config name, $(2) dataset, $(3) strategy, $(4) seed, $(5) run folder, $(6) extra args
 define RUN_RULE
 $(5)/curve.csv: $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/observation_model.csv $(BIN)/onral-experiment
 	@mkdir -p $(5)
@@ -78,27 +85,51 @@ RUN_CURVES :=
 $(foreach p,$(PANELS),$(foreach st,$(STRATEGIES),$(foreach s,$(SEEDS),\
   $(eval $(call RUN_RULE,$(p),$(firstword $(subst _, ,$(p))),$(st),$(s),$(ROOT)/runs/$(p)/$(st)/seed$(s),))\
   $(eval RUN_CURVES += $(ROOT)/runs/$(p)/$(st)/seed$(s)/curve.csv))))
-# Fig. 6: the alpha x beta sweep of ITRS on CY101, N = 1.
+
+runs: $(RUN_CURVES)
+
+# ---------------------------------------------------------------------------------------------
+# 3. Fig. 6: the alpha x beta sweep of ITRS on CY101, N = 1. Its own config (the panel config
+# without alpha and beta), so choosing the panels' alpha and beta does not rerun the sweep.
 SWEEP_CURVES :=
 ifneq ($(filter cy101,$(EXP_DATASETS)),)
 $(foreach a,$(SWEEP_ALPHAS),$(foreach b,$(SWEEP_BETAS),$(foreach s,$(SWEEP_SEEDS),\
-  $(eval $(call RUN_RULE,cy101_n1,cy101,itrs,$(s),$(ROOT)/sweep/a$(a)_b$(b)/seed$(s),--set alpha=$(a) --set beta=$(b)))\
+  $(eval $(call RUN_RULE,cy101_n1_sweep,cy101,itrs,$(s),$(ROOT)/sweep/a$(a)_b$(b)/seed$(s),--set alpha=$(a) --set beta=$(b)))\
   $(eval SWEEP_CURVES += $(ROOT)/sweep/a$(a)_b$(b)/seed$(s)/curve.csv))))
 endif
 
-runs: $(RUN_CURVES) $(SWEEP_CURVES)
+sweep: $(SWEEP_CURVES)
 
-# Aggregation (mean and 95% intervals), gnuplot figures (PNG + SVG), Ceres fits, report.
+# ---------------------------------------------------------------------------------------------
+# 4. Aggregation (mean and 95% intervals), Ceres fits of the mean curves, gnuplot figures (PNG +
+# SVG), report.
 $(ROOT)/figures/summary.json: $(RUN_CURVES) $(SWEEP_CURVES) $(PIPELINES)/aggregate.py
 	python3 $(PIPELINES)/aggregate.py --root $(ROOT) --panels "$(PANELS)" --strategies "$(STRATEGIES)" --seeds "$(SEEDS)" --sweep-alphas "$(if $(SWEEP_CURVES),$(SWEEP_ALPHAS))" --sweep-betas "$(SWEEP_BETAS)" --sweep-seeds "$(SWEEP_SEEDS)" --out $(ROOT)/figures
 
-$(ROOT)/figures/done.txt: $(ROOT)/figures/summary.json $(wildcard $(PIPELINES)/*.gp)
+# mean_curves.csv is written by aggregate.py with summary.json.
+$(ROOT)/figures/fits.csv: $(ROOT)/figures/summary.json $(BIN)/onral-curve-fit
+	$(BIN)/onral-curve-fit --curves $(ROOT)/figures/mean_curves.csv --out $@
+
+fits: $(ROOT)/figures/fits.csv
+
+$(ROOT)/figures/done.txt: $(ROOT)/figures/summary.json $(wildcard $(PIPELINES)/*.gp) $(PIPELINES)/plot.sh
 	bash $(PIPELINES)/plot.sh $(ROOT)/figures
 	@date > $@
 
 figures: $(ROOT)/figures/done.txt
 
-$(ROOT)/report.md: $(ROOT)/figures/done.txt $(PIPELINES)/report.py
+$(ROOT)/report.md: $(ROOT)/figures/done.txt $(ROOT)/figures/fits.csv $(PIPELINES)/report.py
 	python3 $(PIPELINES)/report.py --figures $(ROOT)/figures --out $@
 
 report: $(ROOT)/report.md
+
+# ---------------------------------------------------------------------------------------------
+# 5. Timing: when this make rebuilt the report, one line `finished,seconds,makeflags` is appended
+# to $(ROOT)/timing.csv (the wall time of this make invocation; read by bench/experiment_bench).
+define RECORD_TIMING
+if [ -f $(ROOT)/report.md ] && [ $$(stat -c %Y $(ROOT)/report.md) -ge $(EXPERIMENTS_START) ]; then \
+  [ -f $(ROOT)/timing.csv ] || echo "finished,seconds,makeflags" > $(ROOT)/timing.csv; \
+  echo "$$(date -Iseconds),$$(( $$(date +%s) - $(EXPERIMENTS_START) )),$(subst $(comma),;,$(MAKEFLAGS))" >> $(ROOT)/timing.csv; \
+  echo "experiments: $$(( $$(date +%s) - $(EXPERIMENTS_START) )) s (timing in $(ROOT)/timing.csv)"; fi
+endef
+comma := ,

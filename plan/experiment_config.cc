@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "common/csv.h"
+#include "plan/onral_model.h"
 
 namespace onral::plan {
 namespace {
@@ -83,7 +84,7 @@ ExperimentConfig ParseExperimentConfig(const nlohmann::json& json, const std::st
   if (json.contains("costs")) {
     Get(json, "costs", name, &loop.costs);
   } else {
-    loop.costs = ReadCostsCsv(config.dataset_dir / "costs.csv");
+    loop.costs = ReadActionCosts(config.dataset_dir / "costs.csv");
   }
   if (json.contains("solver")) {
     const auto& s = json.at("solver");
@@ -106,22 +107,6 @@ ExperimentConfig ParseExperimentConfig(const nlohmann::json& json, const std::st
     throw InputError(name + ": " + e.what());
   }
   return config;
-}
-
-std::map<std::string, double> ReadCostsCsv(const std::filesystem::path& path) {
-  auto reader = CsvReader::FromFile(path);
-  std::map<std::string, double> costs;
-  if (!reader.Next() || reader.size() < 2 || Trim(reader.field(0)) != "behavior" || Trim(reader.field(1)) != "cost") {
-    reader.Fail("expected header 'behavior,cost'");
-  }
-  while (reader.Next()) {
-    if (reader.size() == 1 && Trim(reader.field(0)).empty()) continue;
-    if (reader.size() < 2) reader.Fail("expected 'behavior,cost'");
-    const double cost = reader.Number(1, "cost");
-    if (cost < 0) reader.Fail("cost must be >= 0");
-    costs[std::string(Trim(reader.field(0)))] = cost;
-  }
-  return costs;
 }
 
 }  // namespace onral::plan

@@ -36,8 +36,4 @@ void ApplyOverrides(nlohmann::json* json, const std::vector<std::string>& overri
 /// `name` and the key on unknown keys or wrong types.
 ExperimentConfig ParseExperimentConfig(const nlohmann::json& json, const std::string& name);
 
-/// `costs.csv` as the importer writes it: header `behavior,cost`, seconds.
-/// @throws onral::InputError naming file:line.
-std::map<std::string, double> ReadCostsCsv(const std::filesystem::path& path);
-
 }  // namespace onral::plan

@@ -37,6 +37,25 @@ std::string FormatAttributeCsv(const LoopResult& result, const nlohmann::json& p
   return out.str();
 }
 
+std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::json& provenance) {
+  std::ostringstream out;
+  out << "# " << provenance.dump() << '\n';
+  out << "batch,attribute,behavior,theta_tp,theta_fp,theta_fn,theta_tn,theta_accuracy,theta_kappa,n_labeled,"
+         "test_tp,test_fp,test_fn,test_tn,test_accuracy\n";
+  for (const auto& p : result.curve) {
+    for (const auto& c : p.observation_checks) {
+      const auto& e = c.theta;
+      const int tests = c.test_tp + c.test_fp + c.test_fn + c.test_tn;
+      out << p.batch << ',' << e.attribute << ',' << e.behavior << ',' << FormatDouble(e.tp) << ','
+          << FormatDouble(e.fp) << ',' << FormatDouble(e.fn) << ',' << FormatDouble(e.tn) << ','
+          << FormatDouble((e.tp + e.tn) / (e.tp + e.fp + e.fn + e.tn)) << ',' << FormatDouble(e.kappa) << ','
+          << e.n_labeled << ',' << c.test_tp << ',' << c.test_fp << ',' << c.test_fn << ',' << c.test_tn << ','
+          << (tests > 0 ? FormatDouble(static_cast<double>(c.test_tp + c.test_tn) / tests) : "") << '\n';
+    }
+  }
+  return out.str();
+}
+
 std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& provenance) {
   std::ostringstream out;
   out << nlohmann::json{{"provenance", provenance}}.dump() << '\n';
@@ -59,6 +78,9 @@ std::string FormatRunJson(const LoopResult& result, const nlohmann::json& proven
                        {"training_cost_hours", p.training_cost_hours},
                        {"test_accuracy", p.test_accuracy},
                        {"num_solves", p.num_solves},
+                       {"mean_lower_bound", p.mean_lower_bound},
+                       {"mean_upper_bound", p.mean_upper_bound},
+                       {"num_unconverged", p.num_unconverged},
                        {"learn_seconds", p.learn_seconds},
                        {"solve_seconds", p.solve_seconds},
                        {"trial_seconds", p.trial_seconds}});
@@ -70,6 +92,7 @@ std::string FormatRunJson(const LoopResult& result, const nlohmann::json& proven
                       {"training_objects", result.training_objects},
                       {"testing_objects", result.testing_objects},
                       {"pretraining_cost_hours", result.pretraining_cost_hours},
+                      {"majority_rate", result.majority_rate},
                       {"simulated_steps", result.num_simulated_steps},
                       {"final_instances", result.final_instances},
                       {"batches", batches}};

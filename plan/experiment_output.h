@@ -16,6 +16,12 @@ nlohmann::json Provenance(const nlohmann::json& config, std::uint64_t seed);
 std::string FormatCurveCsv(const LoopResult& result, const nlohmann::json& provenance);
 /// attribute_accuracy.csv: '#' provenance line, then batch,training_cost_hours,attribute,accuracy.
 std::string FormatAttributeCsv(const LoopResult& result, const nlohmann::json& provenance);
+/// observation_check.csv: '#' provenance line, then per batch and (attribute, behavior) the
+/// planner's Theta (smoothed counts, accuracy P(z = y), kappa, n_labeled) beside the test
+/// trials' confusion counts and accuracy:
+/// batch,attribute,behavior,theta_tp,theta_fp,theta_fn,theta_tn,theta_accuracy,theta_kappa,
+/// n_labeled,test_tp,test_fp,test_fn,test_tn,test_accuracy (empty when no test observation).
+std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::json& provenance);
 /// trials.jsonl: a {"provenance": ...} line, then one JSON object per trial.
 std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& provenance);
 /// run.json: provenance, object split, pretraining cost, timings per batch (not

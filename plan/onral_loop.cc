@@ -251,7 +251,7 @@ class Loop {
   }
 
   // Builds (and for POMDP strategies solves) the policies of `queries` not cached yet.
-  int PreparePolicies(const std::vector<TrialDraw>& draws, double* seconds) {
+  int PreparePolicies(const std::vector<TrialDraw>& draws, double* seconds, CurvePoint* point = nullptr) {
     std::vector<std::vector<int>> missing;
     for (const auto& d : draws) {
       if (!policies_.count(d.query) && std::find(missing.begin(), missing.end(), d.query) == missing.end()) {
@@ -261,6 +261,7 @@ class Loop {
     std::sort(missing.begin(), missing.end());
     auto start = Clock::now();
     std::vector<QueryPolicy> built(missing.size());
+    std::vector<SolverResult> solved(missing.size());
     ParallelFor(static_cast<int>(missing.size()), options_.num_threads, [&](int k) {
       OnralModelOptions model;
       for (int a : missing[k]) model.attributes.push_back(attributes_[a]);
@@ -272,9 +273,17 @@ class Loop {
       model.itrs = options_.itrs;
       built[k].pomdp = std::make_unique<Pomdp>(BuildOnralModel(theta_, model));
       if (options_.strategy != Strategy::kRandomLegal) {
-        built[k].policy = SolvePomdp(*built[k].pomdp, options_.solver).policy;
+        solved[k] = SolvePomdp(*built[k].pomdp, options_.solver);
+        built[k].policy = std::move(solved[k].policy);
       }
     });
+    if (point != nullptr && options_.strategy != Strategy::kRandomLegal && !missing.empty()) {
+      for (const auto& r : solved) {
+        point->mean_lower_bound += r.lower_bound / missing.size();
+        point->mean_upper_bound += r.upper_bound / missing.size();
+        point->num_unconverged += r.termination != Termination::kConverged;
+      }
+    }
     for (std::size_t k = 0; k < missing.size(); ++k) policies_[missing[k]] = std::move(built[k]);
     *seconds += SecondsSince(start);
     return static_cast<int>(missing.size());
@@ -438,7 +447,7 @@ class Loop {
       draws[t] = DrawQuery(testing_objects_, &rng);
       seeds[t] = DeriveSeed(options_.seed, kTestStream + 16 * (batch + 1), t);
     }
-    point->num_solves = PreparePolicies(draws, &point->solve_seconds);
+    point->num_solves = PreparePolicies(draws, &point->solve_seconds, point);
     auto start = Clock::now();
     std::vector<TrialLog> logs(count);
     std::vector<long> steps(count, 0);
@@ -465,6 +474,39 @@ class Loop {
       point->attribute_accuracy.push_back(asked[a] > 0 ? static_cast<double>(right[a]) / asked[a]
                                                        : std::numeric_limits<double>::quiet_NaN());
     }
+    // Theta beside the test observations; the majority-class rate of the test queries.
+    std::map<std::pair<int, std::string>, std::size_t> check_index;
+    for (std::size_t a = 0; a < attributes_.size(); ++a) {
+      for (const auto& behavior : behaviors_) {
+        const auto* entry = theta_.Find(attributes_[a], behavior);
+        if (entry == nullptr) continue;
+        check_index[{static_cast<int>(a), behavior}] = point->observation_checks.size();
+        point->observation_checks.push_back({*entry});
+      }
+    }
+    std::map<std::vector<int>, std::map<int, int>> truth_counts;
+    for (int t = 0; t < count; ++t) {
+      const TrialLog& log = logs[t];
+      ++truth_counts[draws[t].query][log.truth];
+      for (std::size_t k = 0; k < log.observations.size(); ++k) {
+        if (log.recorded_trials[k] < 0) continue;
+        const std::string& z = log.observations[k];  // z_<bits>, bit i at position 2 + i
+        for (int i = 0; i < n_; ++i) {
+          auto it = check_index.find({draws[t].query[i], log.actions[k]});
+          if (it == check_index.end()) continue;
+          auto& c = point->observation_checks[it->second];
+          const bool zi = z[2 + i] == '1', yi = (log.truth >> i) & 1;
+          (yi ? (zi ? c.test_tp : c.test_fn) : (zi ? c.test_fp : c.test_tn))++;
+        }
+      }
+    }
+    int majority = 0;
+    for (const auto& [query, counts] : truth_counts) {
+      int best = 0;
+      for (const auto& [y, c] : counts) best = std::max(best, c);
+      majority += best;
+    }
+    result->majority_rate = count > 0 ? static_cast<double>(majority) / count : 0;
     if (options_.keep_test_trials) {
       for (int t = 0; t < count; ++t) {
         logs[t].phase = "test";

@@ -8,6 +8,7 @@
 
 #include "learn/cross_validation.h"
 #include "learn/dataset.h"
+#include "learn/observation_model.h"
 #include "plan/itrs_reward.h"
 #include "plan/solver.h"
 
@@ -77,7 +78,20 @@ struct CurvePoint {
   /// Accuracy of the test trials that queried each attribute (N = 1: per attribute; N = 2:
   /// each trial counts for both of its attributes). NaN when none did.
   std::vector<double> attribute_accuracy;
+  /// Theta of this batch (what the planner believes) beside what the classifiers did on the
+  /// test trials: per (attribute, behavior), the confusion counts (truth x observation) of the
+  /// test trials' successful actions. N = 1: each observation counts once; N = 2: once per
+  /// queried attribute (its bit of z).
+  struct ObservationCheck {
+    learn::ObservationModelEntry theta;
+    int test_tp = 0, test_fp = 0, test_fn = 0, test_tn = 0;
+  };
+  std::vector<ObservationCheck> observation_checks;
   int num_solves = 0;  // POMDPs solved for this batch's policies
+  /// Mean over this batch's solves of the solver's bounds on V(b0) and solves that stopped
+  /// at the iteration limit (unconverged).
+  double mean_lower_bound = 0, mean_upper_bound = 0;
+  int num_unconverged = 0;
   double learn_seconds = 0, solve_seconds = 0, trial_seconds = 0;
 };
 
@@ -86,6 +100,9 @@ struct LoopResult {
   std::vector<std::string> behaviors;  // the POMDP's exploratory actions
   std::vector<std::string> pretraining_objects, training_objects, testing_objects;
   double pretraining_cost_hours = 0;
+  /// Accuracy of always answering each attribute's most frequent value among the test trials
+  /// (N > 1: per query, the most frequent joint value): the majority-class rate.
+  double majority_rate = 0;
   std::vector<CurvePoint> curve;  // num_batches + 1 points
   std::vector<TrialLog> trials;   // every training trial, then (if kept) the test trials
   long num_simulated_steps = 0;

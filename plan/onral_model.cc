@@ -63,12 +63,19 @@ std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path)
   }
   auto reader = CsvReader::FromString(text, path.string(), comma ? ',' : ' ');
   std::map<std::string, double> costs;
+  bool first = true;
   while (reader.Next()) {
     std::vector<std::string_view> fields;
     for (auto f : reader.fields()) {
       if (!Trim(f).empty()) fields.push_back(Trim(f));
     }
     if (fields.empty()) continue;
+    // The importer's costs.csv starts with the header `behavior,cost`.
+    if (first && fields.size() == 2 && fields[0] == "behavior" && fields[1] == "cost") {
+      first = false;
+      continue;
+    }
+    first = false;
     if (fields.size() < 2) reader.Fail("expected 'behavior cost'");
     double cost;
     if (!ParseDouble(fields[1], &cost) || cost < 0) {

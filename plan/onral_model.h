@@ -33,7 +33,8 @@ bool IsKnownRole(const std::string& role);
 
 /// CY101 costs in seconds (DESIGN.md), keyed by role.
 std::map<std::string, double> Cy101Costs();
-/// An action_costs.txt: `behavior cost` or `behavior,cost_a,cost_b` (the second column).
+/// An action_costs.txt: `behavior cost` or `behavior,cost_a,cost_b` (the second column), or the
+/// importer's costs.csv (header `behavior,cost`).
 /// @throws onral::InputError naming file:line.
 std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path);
 

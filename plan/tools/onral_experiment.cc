@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
     const std::filesystem::path out(out_dir);
     WriteFileAtomically(out / "trials.jsonl", FormatTrialsJsonl(result, provenance));
     WriteFileAtomically(out / "attribute_accuracy.csv", FormatAttributeCsv(result, provenance));
+    WriteFileAtomically(out / "observation_check.csv", FormatObservationCheckCsv(result, provenance));
     WriteFileAtomically(out / "run.json", FormatRunJson(result, provenance));
     // Written last: the make target of a run.
     WriteFileAtomically(out / "curve.csv", FormatCurveCsv(result, provenance));

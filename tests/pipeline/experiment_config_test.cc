@@ -8,6 +8,7 @@
 #include "common/atomic_file.h"
 #include "common/csv.h"
 #include "plan/experiment_simulator.h"
+#include "plan/onral_model.h"
 
 namespace onral::plan {
 namespace {
@@ -49,15 +50,15 @@ TEST(ExperimentConfig, NamesUnknownKeysAndBadValues) {
   EXPECT_THROW(ApplyOverrides(&j, {"novalue"}), std::invalid_argument);
 }
 
-TEST(ExperimentConfig, ReadsImporterCosts) {
+TEST(ExperimentConfig, ReadActionCostsReadsImporterCosts) {
   const auto path = TmpDir() / "costs.csv";
   WriteFileAtomically(path, "behavior,cost\nlook,0.5\npress,22\n");
-  const auto costs = ReadCostsCsv(path);
+  const auto costs = ReadActionCosts(path);
   EXPECT_EQ(costs.size(), 2u);
   EXPECT_EQ(costs.at("press"), 22.0);
   WriteFileAtomically(path, "behavior,cost\nlook,fast\n");
   try {
-    ReadCostsCsv(path);
+    ReadActionCosts(path);
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("costs.csv:2"), std::string::npos) << e.what();
