@@ -160,6 +160,37 @@ void DrawFingers(cv::Mat& image, const ObjectProperties& o, const MotionSample& 
   }
 }
 
+// Wall and table with a gradient across the light direction.
+cv::Mat EmptyScene(const CameraOptions& options, const Lighting& light, bool color, double table_y) {
+  cv::Mat image(options.height, options.width, CV_8UC3);
+  const int table_row = static_cast<int>(table_y);
+  for (int y = 0; y < options.height; ++y) {
+    cv::Vec3b* row = image.ptr<cv::Vec3b>(y);
+    // Wall and table gray levels sit mid-bin of an 8-level histogram, so lighting changes
+    // move the object's colors rather than the whole background between bins.
+    const double base = y < table_row ? 0.565 : 0.44;
+    for (int x = 0; x < options.width; ++x) {
+      const double across = (x / static_cast<double>(options.width) - 0.5) * light.direction;
+      const cv::Scalar v = Shade({base, base, base * 0.97}, 1.0 + 0.1 * across, light, color);
+      row[x] = cv::Vec3b(static_cast<uchar>(v[0]), static_cast<uchar>(v[1]), static_cast<uchar>(v[2]));
+    }
+  }
+  return image;
+}
+
+std::string EncodePng(const cv::Mat& image, bool color, int compression) {
+  cv::Mat out = image;
+  if (!color) cv::extractChannel(image, out, 0);
+  std::vector<uchar> buffer;
+  if (!cv::imencode(".png", out, buffer, {cv::IMWRITE_PNG_COMPRESSION, compression})) {
+    throw std::runtime_error("OpenCV: cannot encode a PNG frame");
+  }
+  return std::string(buffer.begin(), buffer.end());
+}
+
+// Table line of the look close-up and of the workspace camera.
+double TableRow(const CameraOptions& options, bool look) { return (look ? 0.85 : 0.8) * options.height; }
+
 }  // namespace
 
 std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperties& o, Random& random,
@@ -176,40 +207,28 @@ std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperti
   const bool look = motion.behavior == Behavior::kLook;
   const double scale = look ? std::min(0.75 * options.height / o.height_m, 0.7 * options.width / o.size_m)
                             : options.width / 0.75;  // pixels per meter
-  const double table_y = (look ? 0.85 : 0.8) * options.height;
+  const double table_y = TableRow(options, look);
   const int count = look ? options.look_frames : options.frames;
-  const std::vector<int> png_options = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression};
   std::vector<std::string> frames;
   for (int k = 0; k < count; ++k) {
     const double t = (k + 0.5) / count * motion.duration_s;
     const MotionSample s = motion.At(t);
     Lighting frame_light = light;
     frame_light.gain *= 1.0 + random.Normal(0.0, 0.01);  // flicker
-    cv::Mat image(options.height, options.width, CV_8UC3);
-    const int table_row = static_cast<int>(table_y);
-    // Wall and table with a gradient across the light direction.
-    for (int y = 0; y < options.height; ++y) {
-      cv::Vec3b* row = image.ptr<cv::Vec3b>(y);
-      // Wall and table gray levels sit mid-bin of an 8-level histogram, so lighting changes
-      // move the object's colors rather than the whole background between bins.
-      const double base = y < table_row ? 0.565 : 0.44;
-      for (int x = 0; x < options.width; ++x) {
-        const double across = (x / static_cast<double>(options.width) - 0.5) * light.direction;
-        const cv::Scalar v = Shade({base, base, base * 0.97}, 1.0 + 0.1 * across, frame_light, color);
-        row[x] = cv::Vec3b(static_cast<uchar>(v[0]), static_cast<uchar>(v[1]), static_cast<uchar>(v[2]));
-      }
-    }
+    cv::Mat image = EmptyScene(options, frame_light, color, table_y);
     DrawObject(image, o, s, frame_light, color, scale, table_y);
     if (!color) DrawFingers(image, o, s, scale, table_y, frame_light);
-    cv::Mat out = image;
-    if (!color) cv::extractChannel(image, out, 0);
-    std::vector<uchar> buffer;
-    if (!cv::imencode(".png", out, buffer, png_options)) {
-      throw std::runtime_error("OpenCV: cannot encode a PNG frame");
-    }
-    frames.emplace_back(buffer.begin(), buffer.end());
+    frames.push_back(EncodePng(image, color, options.png_compression));
   }
   return frames;
+}
+
+std::string RenderBackground(const CameraOptions& options, bool look) {
+  if (options.width < 16 || options.height < 16) {
+    throw std::invalid_argument("CameraOptions: frames must be at least 16x16 pixels");
+  }
+  const Lighting neutral;  // gain 1, no tint, light from the front
+  return EncodePng(EmptyScene(options, neutral, look, TableRow(options, look)), look, options.png_compression);
 }
 
 }  // namespace onral::synth

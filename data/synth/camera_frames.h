@@ -28,4 +28,10 @@ struct CameraOptions {
 std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperties& object,
                                       Random& random, const CameraOptions& options, bool color);
 
+/// The empty scene as a PNG file (bytes), under neutral lighting: `look` the color close-up
+/// of look (the same for every object: the wall and table fill it at any zoom), otherwise
+/// the monochrome workspace camera. onral-extract uses it as `background.png`, so its color
+/// histogram and SURF keep object pixels only.
+std::string RenderBackground(const CameraOptions& options, bool look);
+
 }  // namespace onral::synth

@@ -128,17 +128,20 @@ double Volume(const ObjectProperties& o) {
   return 0.0;
 }
 
+constexpr double kMaxCavity_m3 = 0.0004;  // 0.4 l inner vessel
+
 double CavityVolume(const ObjectProperties& o) { return o.container ? 0.85 * Volume(o) : 0.0; }
 
 void UpdateMasses(ObjectProperties& o) {
   const MaterialInfo& info = Info(o.material);
+  // Shells of every material weigh little next to the ballast and the contents, so weight is
+  // not a function of size, shape or material (which look, grasp, tap and press perceive).
+  const double wall = info.wall_m * (0.5 + o.solid_fraction);
+  o.body_mass_kg = info.density * SurfaceArea(o) * wall + o.ballast_kg;
   if (o.container) {
-    const double wall = info.wall_m * (0.5 + o.solid_fraction);
-    o.body_mass_kg = info.density * SurfaceArea(o) * wall;
     const double contents_density = o.contents == ContentsKind::kGrains ? 750.0 : 1000.0;
-    o.contents_mass_kg = o.fill_fraction() * CavityVolume(o) * contents_density;
+    o.contents_mass_kg = o.fill_fraction() * std::min(CavityVolume(o), kMaxCavity_m3) * contents_density;
   } else {
-    o.body_mass_kg = info.density * Volume(o) * o.solid_fraction;
     o.contents_mass_kg = 0.0;
   }
   o.body_mass_kg = std::clamp(o.body_mass_kg, 0.02, 2.0);
@@ -177,6 +180,8 @@ ObjectProperties SampleObject(std::uint64_t master_seed, const std::string& name
   if (!o.container) o.fill = Fill::kEmpty;
   o.solid_fraction = random.Uniform(0.3, 1.0);
   o.texture_phase = random.Uniform();
+  const double u = random.Uniform();
+  o.ballast_kg = 0.6 * u * u * u;  // median 0.075 kg; above 0.25 kg for a quarter of objects
   UpdateMasses(o);
   return o;
 }

@@ -30,8 +30,9 @@ struct ObjectProperties {
   bool container = false;             // hollow with a closed cavity
   Fill fill = Fill::kEmpty;
   ContentsKind contents = ContentsKind::kGrains;
-  double solid_fraction = 0.5;        // solid objects: filled share of the volume; containers:
-                                      // wall thickness factor
+  double solid_fraction = 0.5;        // wall thickness factor (0.5 + solid_fraction) x material wall
+  double ballast_kg = 0.0;            // hidden weight inside (sampled: independent of every
+                                      // visible property, so only weighing reveals it)
   double body_mass_kg = 0.1;
   double contents_mass_kg = 0.0;
   double texture_phase = 0.0;         // where the label stripe sits (per object)
@@ -62,7 +63,9 @@ std::vector<std::pair<std::string, bool>> AttributesOf(const ObjectProperties& o
 /// how many other objects exist, so adding objects later keeps the earlier ones.
 ObjectProperties SampleObject(std::uint64_t master_seed, const std::string& name);
 
-/// Recomputes the masses from size, shape, material, solid fraction and fill.
+/// Recomputes the masses: every object is a closed shell (material density x surface x wall)
+/// plus its hidden ballast; a container adds its contents, fill x cavity (0.85 of the volume,
+/// at most 0.4 l: an inner vessel) x contents density.
 void UpdateMasses(ObjectProperties& object);
 
 /// "obj_001" for index 1.

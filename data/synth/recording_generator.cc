@@ -1,5 +1,6 @@
 #include "data/synth/recording_generator.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <exception>
@@ -227,6 +228,19 @@ GeneratorResult GenerateRecordings(const GeneratorOptions& options,
   }
   if (first_error) std::rethrow_exception(first_error);
 
+  // The empty scenes (data/recording_layout.md, "camera"): the fixed workspace camera for
+  // every manipulation behavior, and per object the look close-up, nearest to look's trials.
+  const bool has_look = std::find(options.behaviors.begin(), options.behaviors.end(), Behavior::kLook) != options.behaviors.end();
+  if (has_look) {
+    const std::string look_background = RenderBackground(options.render.camera, true);
+    for (const ObjectProperties& object : result.objects) {
+      if (WriteIfChanged(out / object.name / ToString(Behavior::kLook) / "background.png", look_background)) ++result.files_written;
+    }
+  }
+  if (options.behaviors.size() > (has_look ? 1u : 0u) &&
+      WriteIfChanged(out / "background.png", RenderBackground(options.render.camera, false))) {
+    ++result.files_written;
+  }
   if (WriteIfChanged(out / "labels.csv", FormatLabelsCsv(result.objects, options.rules))) ++result.files_written;
   if (WriteIfChanged(out / "properties.csv", FormatPropertiesCsv(result.objects))) ++result.files_written;
   return result;

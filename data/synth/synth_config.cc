@@ -10,7 +10,7 @@ namespace onral::synth {
 namespace {
 
 // Bump when a physical model changes the bytes for the same seed and options.
-constexpr int kModelVersion = 1;
+constexpr int kModelVersion = 2;  // 2: hidden ballast, shells, 0.4 l vessel; backgrounds
 
 using Json = nlohmann::json;
 
@@ -55,6 +55,8 @@ ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& opti
   Read(entry, "hardness", o.hardness, here);
   Read(entry, "container", o.container, here);
   Read(entry, "solid_fraction", o.solid_fraction, here);
+  Read(entry, "ballast_kg", o.ballast_kg, here);
+  if (o.ballast_kg < 0.0 || o.ballast_kg > 1.5) throw std::runtime_error(here + ": ballast_kg must be in [0, 1.5]");
   if (o.size_m <= 0.01 || o.size_m > 0.14) throw std::runtime_error(here + ": size_m must be in (0.01, 0.14]");
   if (o.height_m <= 0.01 || o.height_m > 0.3) throw std::runtime_error(here + ": height_m must be in (0.01, 0.3]");
   if (o.hardness < 0.0 || o.hardness > 1.0) throw std::runtime_error(here + ": hardness must be in [0, 1]");

@@ -51,9 +51,13 @@ TEST(GeneratorTest, SameSeedGivesIdenticalBytesWithAnyThreadCount) {
   const auto a = Snapshot(one.out_dir), b = Snapshot(three.out_dir);
   EXPECT_EQ(a.size(), b.size());
   EXPECT_TRUE(a == b);
-  // 3 objects x (look 3 frames + cloud; grasp 6 frames + 4; shake, drop 6 + 3) x 2 trials + 3.
-  EXPECT_EQ(a.size(), 3u * 2u * (4u + 10u + 9u + 9u) + 3u);
+  // 3 objects x (look 3 frames + cloud; grasp 6 frames + 4; shake, drop 6 + 3) x 2 trials
+  // + 3 (labels, properties, synth.json) + the backgrounds: one per object for look, one for
+  // the workspace camera.
+  EXPECT_EQ(a.size(), 3u * 2u * (4u + 10u + 9u + 9u) + 3u + 3u + 1u);
   EXPECT_TRUE(a.count("obj_002/grasp/trial_2/fingers.csv"));
+  EXPECT_TRUE(a.count("background.png"));
+  EXPECT_TRUE(a.count("obj_003/look/background.png"));
   EXPECT_TRUE(a.count("labels.csv"));
 
   // Another seed changes the recordings.

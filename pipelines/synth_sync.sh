@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# synth_sync.sh STAGING DEST: brings DEST/features/*.csv and DEST/labels.csv in line with what
+# onral-extract wrote to STAGING, touching only files whose content changed, and keeps
+# DEST/extract.sha256 (one hash of every feature file and the labels) changed only when one
+# of them changed. So make sees new timestamps only when the recordings brought new content,
+# and a rerun with nothing new starts no learn/run/figure work.
+set -euo pipefail
+staging=$1
+dest=$2
+mkdir -p "$dest/features"
+changed=()
+for file in "$staging"/features/*.csv; do
+  name=$(basename "$file")
+  if ! cmp -s "$file" "$dest/features/$name"; then
+    cp "$file" "$dest/features/$name.tmp" && mv "$dest/features/$name.tmp" "$dest/features/$name"
+    changed+=("features/$name")
+  fi
+done
+for file in "$dest"/features/*.csv; do
+  [ -e "$file" ] || continue
+  name=$(basename "$file")
+  if [ ! -e "$staging/features/$name" ]; then
+    rm -f "$file"
+    changed+=("removed features/$name")
+  fi
+done
+if ! cmp -s "$staging/labels.csv" "$dest/labels.csv"; then
+  cp "$staging/labels.csv" "$dest/labels.csv.tmp" && mv "$dest/labels.csv.tmp" "$dest/labels.csv"
+  changed+=("labels.csv")
+fi
+hash=$(cd "$dest" && sha256sum features/*.csv labels.csv)
+if [ "$hash" != "$(cat "$dest/extract.sha256" 2>/dev/null)" ]; then
+  printf '%s\n' "$hash" > "$dest/extract.sha256.tmp" && mv "$dest/extract.sha256.tmp" "$dest/extract.sha256"
+fi
+if [ ${#changed[@]} -eq 0 ]; then
+  echo "synth: features and labels unchanged"
+else
+  echo "synth: changed: ${changed[*]}"
+fi
