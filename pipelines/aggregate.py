@@ -35,7 +35,8 @@ def main():
         ap.add_argument('--' + k, default='')
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
-    summary = {'panels': {}, 'fig5': {}, 'fig6': {}, 'traces': []}
+    summary = {'panels': {}, 'fig5': {}, 'fig5_ci': {}, 'fig6': {}, 'fig6_mean': {}, 'traces': []}
+    mean_curve_rows = []
     for panel in a.panels.split():
         summary['panels'][panel] = {}
         for st in a.strategies.split():
@@ -51,7 +52,23 @@ def main():
                 f.write('# batch hours accuracy lo hi mean_test_cost_seconds\n')
                 for r in rows:
                     f.write(f"{r['batch']} {r['hours']:.6g} {r['accuracy']:.6g} {r['lo']:.6g} {r['hi']:.6g} {r['cost']:.6g}\n")
-            summary['panels'][panel][st] = {'rows': rows, 'seeds': len(curves)}
+            runs = [json.load(open(f'{a.root}/runs/{panel}/{st}/seed{s}/run.json')) for s in a.seeds.split()]
+            start = mean_ci([float(c[0]['test_accuracy']) for c in curves])
+            majority = mean_ci([r.get('majority_rate', float('nan')) for r in runs])
+            # Theta (what the planner believes) beside the observations' accuracy on test objects,
+            # weighted by how often the policy used each (attribute, behavior), at the last batch.
+            theta = test = weight = 0.0
+            for s in a.seeds.split():
+                path = f'{a.root}/runs/{panel}/{st}/seed{s}/observation_check.csv'
+                if not os.path.exists(path): continue
+                for r in read_csv(path):
+                    if int(r['batch']) != nb - 1 or not r.get('test_accuracy'): continue
+                    n = sum(int(r[k]) for k in ['test_tp', 'test_fp', 'test_fn', 'test_tn'])
+                    theta += n * float(r['theta_accuracy']); test += n * float(r['test_accuracy']); weight += n
+            check = {'theta_accuracy': theta / weight, 'test_accuracy': test / weight} if weight else None
+            mean_curve_rows.extend((panel, st, r['hours'], r['accuracy']) for r in rows)
+            summary['panels'][panel][st] = {'rows': rows, 'seeds': len(curves), 'start_ci': start,
+                                            'majority': majority, 'observation_check': check}
         # Fig. 5: per-attribute accuracy at the first batch reaching 2 training hours (or the last).
         if panel.endswith('_n1'):
             per = {}
@@ -71,6 +88,7 @@ def main():
                 for attr in attrs:
                     f.write(attr + ' ' + ' '.join(f"{sum(per[st][attr]) / len(per[st][attr]):.6g}" for st in a.strategies.split()) + '\n')
             summary['fig5'][panel] = {st: {x: sum(v) / len(v) for x, v in per[st].items()} for st in per}
+            summary['fig5_ci'][panel] = {st: {x: mean_ci(v) for x, v in per[st].items()} for st in per}
     # Fig. 6: sweep, mean accuracy at early, middle, late batches.
     alphas, betas = a.sweep_alphas.split(), a.sweep_betas.split()
     if alphas:
@@ -89,6 +107,13 @@ def main():
                         f.write(f'{i} {j} {grid[(al, be)]:.6g} {al} {be}\n')
                     f.write('\n')
             summary['fig6'][phase] = {f'a{al}_b{be}': v for (al, be), v in grid.items()}
+        # The mean over every batch and seed of each cell (the area under its curve): the
+        # number the panels' alpha and beta are chosen by (docs/experiments.md).
+        for al in alphas:
+            for be in betas:
+                curves = [read_csv(f'{a.root}/sweep/a{al}_b{be}/seed{s}/curve.csv') for s in a.sweep_seeds.split()]
+                summary['fig6_mean'][f'a{al}_b{be}'] = mean_ci(
+                    [sum(float(r['test_accuracy']) for r in c) / len(c) for c in curves])
         summary['fig6_axes'] = {'alphas': alphas, 'betas': betas}
     # Traces: an early and a late ITRS training trial of the same query, seed 1 of the first N=1 panel.
     n1 = [p for p in a.panels.split() if p.endswith('_n1')]
@@ -113,6 +138,10 @@ def main():
                             pair = (e, l); break
                     if pair: break
             if pair: summary['traces'] = list(pair)
+    with open(f'{a.out}/mean_curves.csv', 'w') as f:
+        f.write('panel,strategy,hours,accuracy\n')
+        for panel, st, h, acc in mean_curve_rows:
+            f.write(f'{panel},{st},{h:.6g},{acc:.6g}\n')
     json.dump(summary, open(f'{a.out}/summary.json', 'w'), indent=1)
 
 if __name__ == '__main__':

@@ -17,7 +17,10 @@ DATASETS := $(foreach d,cy101 ispy32,$(if $(wildcard $(DATA_DIR)/$(d)/labels.csv
 
 # The synthetic dataset "synth" (issue 5: generated recordings -> onral-extract), always run;
 # pipelines/synth.mk appends it to DATASETS and defines its generate and extract rules.
+# SYNTH=0 leaves it out (e.g. to time the published datasets alone).
+ifneq ($(SYNTH),0)
 -include $(PIPELINES)/synth.mk
+endif
 
 # Per-dataset learn settings, in their own file so that editing this one does not relearn.
 include $(PIPELINES)/configs/learn.mk
@@ -68,7 +71,7 @@ EXP_DATASETS := $(DATASETS)
 SEEDS := 1 2 3 4 5 6 7 8 9 10
 PANEL_NS := 1 2
 RUN_ARGS :=
-SWEEP_ALPHAS := 0 1 4 16
+SWEEP_ALPHAS := 0 1 4
 SWEEP_BETAS := 0 10 40 160
 SWEEP_SEEDS := 1 2 3
 endif

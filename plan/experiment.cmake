@@ -13,3 +13,14 @@ onral_tool(onral-experiment ${CMAKE_CURRENT_LIST_DIR}/tools/onral_experiment.cc 
 if(ONRAL_BUILD_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/experiment_bench.cc)
   onral_bench(experiment_bench SOURCES ${CMAKE_SOURCE_DIR}/bench/experiment_bench.cc LIBS onral_experiment)
 endif()
+# The saturating fit of the mean learning curves (Ceres stays inside experiment_curve_fit.cc).
+find_package(Ceres QUIET)
+if(Ceres_FOUND)
+  add_library(onral_experiment_fit STATIC ${CMAKE_CURRENT_LIST_DIR}/experiment_curve_fit.cc)
+  target_include_directories(onral_experiment_fit PUBLIC ${CMAKE_SOURCE_DIR})
+  target_link_libraries(onral_experiment_fit PRIVATE Ceres::ceres)
+  onral_tool(onral-curve-fit ${CMAKE_CURRENT_LIST_DIR}/tools/onral_curve_fit.cc
+             LIBS onral_experiment_fit onral_common CLI11::CLI11)
+else()
+  message(STATUS "Ceres not found: onral-curve-fit is not built")
+endif()

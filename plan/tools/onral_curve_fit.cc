@@ -1,0 +1,59 @@
+// onral-curve-fit: fits each mean learning curve to acc(h) = a - (a - a0) exp(-h / tau) (Ceres).
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <map>
+#include <sstream>
+#include <utility>
+#include <vector>
+
+#include "common/atomic_file.h"
+#include "common/csv.h"
+#include "common/tool.h"
+#include "plan/experiment_curve_fit.h"
+
+int main(int argc, char** argv) {
+  return onral::RunTool("onral-curve-fit", [&] {
+    using namespace onral;
+    CLI::App app{"onral-curve-fit: fits every (panel, strategy) curve of a mean_curves.csv "
+                 "(panel,strategy,hours,accuracy) to a saturating model and writes fits.csv "
+                 "(panel,strategy,asymptote,initial,tau_hours,hours_to_95,rms,num_points,converged)"};
+    std::string curves_path, out_path;
+    app.add_option("--curves", curves_path, "mean curves (aggregate.py's mean_curves.csv)")
+        ->required()->check(CLI::ExistingFile);
+    app.add_option("--out", out_path, "fits.csv to write")->required();
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      return app.exit(e);
+    }
+    auto reader = CsvReader::FromFile(curves_path);
+    if (!reader.Next() || reader.size() != 4 || reader.field(0) != "panel" || reader.field(1) != "strategy" ||
+        reader.field(2) != "hours" || reader.field(3) != "accuracy") {
+      reader.Fail("expected header 'panel,strategy,hours,accuracy'");
+    }
+    std::vector<std::pair<std::string, std::string>> order;
+    std::map<std::pair<std::string, std::string>, std::pair<std::vector<double>, std::vector<double>>> curves;
+    while (reader.Next()) {
+      if (reader.size() == 1 && Trim(reader.field(0)).empty()) continue;
+      if (reader.size() != 4) reader.Fail("expected 4 fields");
+      const std::pair<std::string, std::string> key{std::string(reader.field(0)), std::string(reader.field(1))};
+      if (!curves.count(key)) order.push_back(key);
+      curves[key].first.push_back(reader.Number(2, "hours"));
+      curves[key].second.push_back(reader.Number(3, "accuracy"));
+    }
+    std::ostringstream out;
+    out << "panel,strategy,asymptote,initial,tau_hours,hours_to_95,rms,num_points,converged\n";
+    for (const auto& key : order) {
+      const auto& [x, y] = curves.at(key);
+      const plan::SaturatingFit fit = plan::FitSaturatingCurve(x, y);
+      out << key.first << ',' << key.second << ',' << FormatDouble(fit.asymptote) << ',' << FormatDouble(fit.initial)
+          << ',' << FormatDouble(fit.tau) << ',' << FormatDouble(fit.x_to_95) << ',' << FormatDouble(fit.rms) << ','
+          << fit.num_points << ',' << (fit.converged ? 1 : 0) << '\n';
+      std::fprintf(stderr, "onral-curve-fit: %s %s: a %.4f a0 %.4f tau %.3f h, 95%% at %.3f h, rms %.4f\n",
+                   key.first.c_str(), key.second.c_str(), fit.asymptote, fit.initial, fit.tau, fit.x_to_95, fit.rms);
+    }
+    WriteFileAtomically(out_path, out.str());
+    return 0;
+  });
+}
