@@ -1,8 +1,10 @@
 // plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
-// diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), the
-// baseline being the same solver without the fully observable split (one belief over all
-// states); and the parse time of the N=5 .pomdp file.
-// Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60).
+// diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), each next
+// to the previous algorithm (general sawtooth, trials through self-loops) in the same run;
+// a harder N=2 model (every diagonal 0.75); the fully observable split against one belief
+// over all states; and the parse time of the N=5 .pomdp file.
+// Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
+// ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -20,7 +22,7 @@ namespace {
 using namespace onral;
 using namespace onral::plan;
 
-Pomdp MakeModel(int n, std::uint64_t seed) {
+Pomdp MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> diagonal(0.55, 0.95);
   const std::vector<std::string> behaviors = {"look", "grasp", "lift", "hold", "shake",
@@ -31,6 +33,7 @@ Pomdp MakeModel(int n, std::uint64_t seed) {
     options.attributes.push_back("attribute" + std::to_string(i));
     for (const auto& b : behaviors) {
       double d = diagonal(rng);
+      if (fixed_diagonal > 0) d = fixed_diagonal;
       learn::ObservationModelEntry e;
       e.attribute = options.attributes.back();
       e.behavior = b;
@@ -48,11 +51,20 @@ struct Run {
   SolverResult result;
 };
 
-Run Solve(const Pomdp& pomdp, double target, double cap, bool exploit) {
+// The solver before the factored sawtooth and the self-loop rule.
+SolverOptions Previous(SolverOptions options) {
+  options.factored_upper_bound = false;
+  options.skip_self_loops = false;
+  options.lower_backup_on_descent = true;
+  return options;
+}
+
+Run Solve(const Pomdp& pomdp, double target, double cap, bool exploit, bool previous = false) {
   SolverOptions options;
   options.target_gap = target;
   options.max_seconds = cap;
   options.exploit_observable = exploit;
+  if (previous) options = Previous(options);
   Run run;
   run.result = SolvePomdp(pomdp, options, [&](const SolverProgress& p) {
     if (run.seconds_to_1e2 < 0 && p.gap <= 1e-2) run.seconds_to_1e2 = p.seconds;
@@ -75,18 +87,30 @@ int main() {
   const char* cap_env = std::getenv("ONRAL_BENCH_CAP");
   const int max_n = max_n_env ? std::atoi(max_n_env) : 5;
   const double cap = cap_env ? std::atof(cap_env) : 60.0;
-  std::printf("On-RAL models, seed 7, target gaps relative to |V(b0)|, cap %.0f s per run\n", cap);
-  std::printf("%2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s\n", "N", "states", "actions", "obs",
-              "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap", "vectors", "points");
-  for (int n = 1; n <= max_n; ++n) {
-    Pomdp pomdp = MakeModel(n, 7);
-    Run run = Solve(pomdp, n <= 4 ? 1e-3 : 1e-2, cap, true);
+  const char* baseline_env = std::getenv("ONRAL_BENCH_BASELINE");
+  const bool baseline = !(baseline_env && std::string(baseline_env) == "0");
+  std::printf("On-RAL models, seed 7, target 1e-3 relative to |V(b0)|, cap %.0f s per run; 'prev' rows:\n"
+              "the previous algorithm in the same run\n", cap);
+  std::printf("%-5s %2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s %8s\n", "run", "N", "states", "actions", "obs",
+              "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap", "vectors", "points", "trials");
+  auto row = [&](const char* name, const Pomdp& pomdp, const char* n, const Run& run) {
     const SolverResult& r = run.result;
-    std::printf("%2d %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d\n", n, pomdp.num_states(),
+    std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld\n", name, n, pomdp.num_states(),
                 pomdp.num_actions(), pomdp.num_observations(), Seconds(run.seconds_to_1e2, cap).c_str(),
                 Seconds(run.seconds_to_1e3, cap).c_str(), r.lower_bound, r.upper_bound, r.gap, r.num_vectors,
-                r.num_belief_points);
+                r.num_belief_points, r.iterations);
     std::fflush(stdout);
+  };
+  for (int n = 1; n <= max_n; ++n) {
+    Pomdp pomdp = MakeModel(n, 7);
+    const std::string label = std::to_string(n);
+    row("new", pomdp, label.c_str(), Solve(pomdp, 1e-3, cap, true));
+    if (baseline) row("prev", pomdp, label.c_str(), Solve(pomdp, 1e-3, cap, true, true));
+  }
+  {
+    Pomdp hard = MakeModel(2, 7, 0.75);
+    row("new", hard, "2h", Solve(hard, 1e-3, cap, true));
+    if (baseline) row("prev", hard, "2h", Solve(hard, 1e-3, cap, true, true));
   }
   // Baseline: one belief over all states (no split of the observable x), same solver.
   for (int n = 1; n <= std::min(2, max_n); ++n) {

@@ -22,6 +22,7 @@ struct Entry {
 struct Branch {
   int observation = 0;
   int next_group = 0;
+  bool keeps_belief = false;  // leads back to the same belief (a failed action observing none)
   std::vector<Entry> entries;
 };
 struct GroupAction {
@@ -31,6 +32,9 @@ struct GroupAction {
 };
 struct UpperPoint {
   std::vector<double> belief;
+  // Factored groups: per bit i, 1 / c_i and 1 / (1 - c_i) of the belief's marginals c (a
+  // huge number for 0, which only makes phi smaller: still valid).
+  std::vector<double> inverse_marginals;
   double delta = 0;  // v - belief . corner (< 0)
   mutable int uses = 1;  // times it gave the bound since the last prune
 };
@@ -48,6 +52,10 @@ struct Group {
   std::vector<double> corner;
   std::vector<UpperPoint> points;
   int points_after_prune = 0;
+  // Factored groups (states {0,1}^N, beliefs always products): the sawtooth works on the
+  // per-bit marginals.
+  bool factored = false;
+  std::vector<double> marginals;  // scratch
   int size() const { return static_cast<int>(states.size()); }
   int num_alpha() const { return static_cast<int>(alpha_action.size()); }
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
@@ -70,6 +78,7 @@ class Solver {
     gamma_ = pomdp.discount();
     BuildGroups();
     BuildBranches();
+    DetectFactored();
   }
 
   SolverResult Run(const SolverCallback& callback);
@@ -77,6 +86,7 @@ class Solver {
  private:
   void BuildGroups();
   void BuildBranches();
+  void DetectFactored();
   bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
   void InitLower();
   void InitUpper();
@@ -98,8 +108,55 @@ class Solver {
     }
     return best_value;
   }
-  // Sawtooth upper bound; b may be unnormalized (the bound is homogeneous of degree 1).
+  // Marginals p_i = P(bit i of the local state) of b, into g.marginals; returns sum(b).
+  double Marginals(const Group& g, const double* b) const {
+    const int n = g.size(), dims = static_cast<int>(g.marginals.size());
+    double* p = const_cast<double*>(g.marginals.data());
+    std::fill(p, p + dims, 0.0);
+    double mass = 0;
+    for (int y = 0; y < n; ++y) {
+      mass += b[y];
+      for (int i = 0; i < dims; ++i) {
+        if ((y >> i) & 1) p[i] += b[y];
+      }
+    }
+    if (mass > 0) {
+      for (int i = 0; i < dims; ++i) p[i] = std::min(1.0, p[i] / mass);
+    }
+    return mass;
+  }
+  // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1).
   double Upper(const Group& g, const double* b) const {
+    if (g.factored) {
+      double mass = Marginals(g, b);
+      if (mass <= 0) return 0.0;
+      return ProductSawtooth(g, b, mass);
+    }
+    return Sawtooth(g, b);
+  }
+  // The sawtooth for product beliefs: min_y b(y) / c(y) = mass * prod_i min over the bit
+  // values of p_i(v) / c_i(v), N operations per point instead of 2^N. Needs g.marginals of b.
+  double ProductSawtooth(const Group& g, const double* b, double mass) const {
+    const int dims = static_cast<int>(g.marginals.size());
+    const double* p = g.marginals.data();
+    double best = 0;
+    const UpperPoint* best_point = nullptr;
+    for (const UpperPoint& pt : g.points) {
+      if (pt.delta >= best) continue;
+      const double* inverse = pt.inverse_marginals.data();
+      double phi = mass;
+      for (int i = 0; i < dims && phi * pt.delta < best; ++i) {
+        phi *= std::min(p[i] * inverse[2 * i], (1 - p[i]) * inverse[2 * i + 1]);
+      }
+      if (phi * pt.delta < best) {
+        best = phi * pt.delta;
+        best_point = &pt;
+      }
+    }
+    if (best_point) ++best_point->uses;
+    return Dot(g.corner.data(), b, g.size()) + best;
+  }
+  double Sawtooth(const Group& g, const double* b) const {
     const int n = g.size();
     double base = Dot(g.corner.data(), b, n);
     double best = 0;  // min over points of phi * delta, <= 0
@@ -137,7 +194,8 @@ class Solver {
     std::vector<double> alpha;
     int alpha_action = 0;
   };
-  Backup DoBackup(int gi, const std::vector<double>& b);
+  // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
+  Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
   void Update(int gi, const std::vector<double>& b, const Backup& backup);
   void AddAlpha(Group& g, const std::vector<double>& v, int action);
   void PruneUnused();
@@ -150,6 +208,8 @@ class Solver {
   std::vector<Group> groups_;
   std::vector<std::vector<char>> group_legal_;
   int root_group_ = 0;
+  std::vector<int> factored_dims_;  // per group: N when factored, else -1
+  // per group: N when factored, else -1
   std::vector<double> root_belief_;
   std::vector<double> tau_;  // scratch
   int scratch_best_ = 0;
@@ -249,13 +309,105 @@ void Solver::BuildBranches() {
             br.entries.push_back({i, local_[t.state], p});
           }
         }
-        if (!br.entries.empty()) ga.branches.push_back(std::move(br));
+        if (br.entries.empty()) continue;
+        // The same group, every state to itself with one likelihood: tau(b, a, z) = b.
+        if (br.next_group == gi && static_cast<int>(br.entries.size()) == g.size()) {
+          std::vector<char> seen(g.size(), 0);
+          br.keeps_belief = true;
+          for (const Entry& e : br.entries) {
+            if (e.from != e.to || seen[e.from] || std::abs(e.p - br.entries[0].p) > 1e-12) br.keeps_belief = false;
+            seen[e.from] = 1;
+          }
+        }
+        ga.branches.push_back(std::move(br));
       }
       g.actions.push_back(std::move(ga));
     }
     ONRAL_CHECK(!g.actions.empty());
   }
   scale_ = std::max(1.0, max_abs / (1 - gamma_));
+}
+
+// A group is factored when its size is 2^N and every branch into it comes from a factored
+// group of the same size, keeps the local state (y static) and has a likelihood over y that
+// is a product of per-bit factors (O = prod_i Theta_i); the initial belief, if in it, is a
+// product too. Then every reachable belief in it is a product of per-bit marginals.
+void Solver::DetectFactored() {
+  if (!options_.factored_upper_bound) return;
+  const int num_groups = static_cast<int>(groups_.size());
+  std::vector<int> dims(num_groups, -1);
+  for (int gi = 0; gi < num_groups; ++gi) {
+    const int n = groups_[gi].size();
+    if (n < 2 || (n & (n - 1)) != 0) continue;
+    int d = 0;
+    while ((1 << d) < n) ++d;
+    if (d >= options_.min_factored_dims && d <= options_.max_factored_dims) dims[gi] = d;
+  }
+  auto rank_one = [](const std::vector<double>& l, int d) {
+    double total = 0, largest = 0;
+    for (double x : l) {
+      total += x;
+      largest = std::max(largest, std::abs(x));
+    }
+    if (total <= 0) return false;
+    std::vector<double> f(d, 0.0);
+    for (std::size_t y = 0; y < l.size(); ++y) {
+      for (int i = 0; i < d; ++i) {
+        if ((y >> i) & 1) f[i] += l[y];
+      }
+    }
+    for (std::size_t y = 0; y < l.size(); ++y) {
+      double product = total;
+      for (int i = 0; i < d; ++i) product *= ((y >> i) & 1) ? f[i] / total : 1 - f[i] / total;
+      if (std::abs(product - l[y]) > 1e-9 * largest) return false;
+    }
+    return true;
+  };
+  // Groups that b0 cannot reach do not constrain the others.
+  std::vector<char> reachable(num_groups, 0);
+  std::vector<int> stack{root_group_};
+  reachable[root_group_] = 1;
+  while (!stack.empty()) {
+    const int gi = stack.back();
+    stack.pop_back();
+    for (const GroupAction& ga : groups_[gi].actions) {
+      for (const Branch& br : ga.branches) {
+        if (!reachable[br.next_group]) {
+          reachable[br.next_group] = 1;
+          stack.push_back(br.next_group);
+        }
+      }
+    }
+  }
+  for (bool changed = true; changed;) {
+    changed = false;
+    if (dims[root_group_] >= 0 && !rank_one(root_belief_, dims[root_group_])) {
+      dims[root_group_] = -1;
+      changed = true;
+    }
+    for (int gi = 0; gi < num_groups; ++gi) {
+      if (!reachable[gi]) continue;
+      for (const GroupAction& ga : groups_[gi].actions) {
+        for (const Branch& br : ga.branches) {
+          const int next = br.next_group;
+          if (dims[next] < 0) continue;
+          bool ok = dims[gi] == dims[next];
+          std::vector<double> l(groups_[next].size(), 0.0);
+          for (const Entry& e : br.entries) {
+            if (e.from != e.to) ok = false;
+            if (ok) l[e.from] += e.p;
+          }
+          if (ok && rank_one(l, dims[next])) continue;
+          dims[next] = -1;
+          changed = true;
+        }
+      }
+    }
+  }
+  for (int gi = 0; gi < num_groups; ++gi) {
+    if (!reachable[gi]) dims[gi] = -1;
+  }
+  factored_dims_ = dims;
 }
 
 void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action) {
@@ -449,10 +601,14 @@ void Solver::InitUpper() {
     for (const auto& qa : q[gi]) {
       for (int i = 0; i < g.size(); ++i) g.corner[i] = std::max(g.corner[i], qa[i]);
     }
+    if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
+      g.factored = true;
+      g.marginals.assign(factored_dims_[gi], 0.0);
+    }
   }
 }
 
-Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b) {
+Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_lower) {
   const Group& g = groups_[gi];
   const int n = g.size();
   Backup result;
@@ -472,13 +628,14 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b) {
       }
       int best = 0;
       if (p > 0) {
-        Lower(next, tau_.data(), &best);
+        if (with_lower) Lower(next, tau_.data(), &best);
         upper += gamma_ * Upper(next, tau_.data());
       }
+      if (!with_lower) continue;
       const double* w = next.vec(best);
       for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
     }
-    double lower = Dot(alpha.data(), b.data(), n);
+    double lower = with_lower ? Dot(alpha.data(), b.data(), n) : result.lower;
     if (lower > result.lower) {
       result.lower = lower;
       result.alpha = alpha;
@@ -495,7 +652,9 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b) {
 void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {
   Group& g = groups_[gi];
   const double eps = 1e-12 * scale_;
-  if (backup.lower > Lower(g, b.data()) + eps) AddAlpha(g, backup.alpha, backup.alpha_action);
+  if (!backup.alpha.empty() && backup.lower > Lower(g, b.data()) + eps) {
+    AddAlpha(g, backup.alpha, backup.alpha_action);
+  }
   if (backup.upper < Upper(g, b.data()) - eps) {
     int support = 0, at = -1;
     for (int i = 0; i < g.size(); ++i) {
@@ -519,6 +678,13 @@ void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) 
       UpperPoint pt;
       pt.belief = b;
       pt.delta = backup.upper - Dot(g.corner.data(), b.data(), g.size());
+      if (g.factored) {
+        Marginals(g, b.data());
+        for (double c : g.marginals) {
+          pt.inverse_marginals.push_back(c > 0 ? 1 / c : 1e300);
+          pt.inverse_marginals.push_back(c < 1 ? 1 / (1 - c) : 1e300);
+        }
+      }
       if (pt.delta < 0) g.points.push_back(std::move(pt));
     }
   }
@@ -531,6 +697,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   InitUpper();
   SolverResult result;
   result.num_groups = static_cast<int>(groups_.size());
+  for (const Group& g : groups_) result.num_factored_groups += g.factored ? 1 : 0;
   double lower = Lower(groups_[root_group_], root_belief_.data());
   double upper = Upper(groups_[root_group_], root_belief_.data());
   auto relative = [](double lo, double up) {
@@ -570,7 +737,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     double threshold = epsilon;
     for (int depth = 0; depth < options_.max_depth; ++depth) {
       Node& node = path.back();
-      Backup backup = DoBackup(node.group, node.belief);
+      Backup backup = DoBackup(node.group, node.belief, options_.lower_backup_on_descent);
       Update(node.group, node.belief, backup);
       const Group& g = groups_[node.group];
       double width = Upper(g, node.belief.data()) - Lower(g, node.belief.data());
@@ -589,7 +756,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
           tau[e.to] += w;
           p += w;
         }
-        if (p <= 1e-300) continue;
+        // A branch back to the same belief gains nothing from a deeper trial: its node's
+        // backup already accounts for it.
+        if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
         double excess = (Upper(next, tau.data()) - Lower(next, tau.data())) - p * threshold;
         if (excess > best_score) {
           best_score = excess;
@@ -657,6 +826,9 @@ void SolverOptions::Validate() const {
   if (max_depth < 1) throw std::invalid_argument("SolverOptions::max_depth must be >= 1");
   if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
+  }
+  if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
+    throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");
   }
 }
 

@@ -17,6 +17,18 @@ struct SolverOptions {
   /// Split the states into the finest groups that the observations always reveal (the
   /// fully observable x of On-RAL) and keep beliefs per group; false: one group.
   bool exploit_observable = true;
+  /// Groups whose states are {0,1}^N with y static and a product observation likelihood
+  /// (On-RAL: O = prod_i Theta_i) keep only product beliefs: their sawtooth is evaluated on
+  /// the N marginals (N operations per point instead of 2^N). Detected from the model; other
+  /// groups (e.g. Tiger) keep the general sawtooth.
+  bool factored_upper_bound = true;
+  /// Group sizes 2^N it pays for (measured: N <= 2 is as fast with the general sawtooth).
+  int min_factored_dims = 3, max_factored_dims = 16;
+  /// Back up the lower bound on a trial's way down too (always on the way back up).
+  bool lower_backup_on_descent = true;
+  /// Trials never descend into a branch that returns to the same belief (a failed action
+  /// observing none): the node's own backup already accounts for it.
+  bool skip_self_loops = true;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// @throws std::invalid_argument naming the field.
@@ -42,6 +54,7 @@ struct SolverResult {
   double lower_bound = 0, upper_bound = 0;
   double gap = 0;  // relative
   int num_vectors = 0, num_belief_points = 0, num_groups = 0;
+  int num_factored_groups = 0;  // groups whose beliefs are products over {0,1}^N
   long iterations = 0;
   double seconds = 0;
   std::string message;  // one readable line

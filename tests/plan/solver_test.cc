@@ -85,6 +85,93 @@ TEST(Solver, FileModelAndSingleGroupAgree) {
   }
 }
 
+// N=3 On-RAL model with two behaviors (look, push: x2..x4 are never reached): small enough
+// for a long solve in a test.
+Pomdp OnralN3Small() {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy"};
+  o.costs = Cy101Costs();
+  return BuildOnralModel(UniformTheta(o.attributes, {"look", "push"}, 0.95), o);
+}
+
+TEST(Solver, FactoredGroupsAreDetectedFromTheModel) {
+  SolverOptions options;
+  options.max_iterations = 1;
+  options.min_factored_dims = 1;
+  EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 2);  // x0, x1 (reachable)
+  // From the file alone too.
+  EXPECT_EQ(SolvePomdp(ParsePomdp(FormatPomdp(OnralN2()), "n2.pomdp"), options).num_factored_groups, 5);
+  // Tiger's open actions reset the state: not static, not factored.
+  EXPECT_EQ(SolvePomdp(ParsePomdp(kTigerPomdp, "tiger"), options).num_factored_groups, 0);
+  // Default sizes: N = 2 keeps the general sawtooth.
+  options.min_factored_dims = 3;
+  EXPECT_EQ(SolvePomdp(OnralN2(), options).num_factored_groups, 0);
+  options.factored_upper_bound = false;
+  EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 0);
+}
+
+TEST(Solver, CorrelatedInitialBeliefIsNotFactored) {
+  PomdpSpec spec = OnralN2().spec();
+  spec.initial_belief.assign(spec.states.size(), 0.0);
+  // y = 00, 10, 01, 11 in x0: a product of P(bit0) = 0.7 and P(bit1) = 0.2 first.
+  const double p0 = 0.7, p1 = 0.2;
+  spec.initial_belief[0] = (1 - p0) * (1 - p1);
+  spec.initial_belief[1] = p0 * (1 - p1);
+  spec.initial_belief[2] = (1 - p0) * p1;
+  spec.initial_belief[3] = p0 * p1;
+  SolverOptions options;
+  options.max_iterations = 1;
+  options.min_factored_dims = 1;
+  EXPECT_EQ(SolvePomdp(Pomdp(spec), options).num_factored_groups, 5);
+  spec.initial_belief = std::vector<double>(spec.states.size(), 0.0);
+  spec.initial_belief[0] = spec.initial_belief[3] = 0.4;  // correlated bits
+  spec.initial_belief[1] = spec.initial_belief[2] = 0.1;
+  // x0 is not factored; every other x is reached from x0, so none is.
+  EXPECT_EQ(SolvePomdp(Pomdp(spec), options).num_factored_groups, 0);
+}
+
+TEST(Solver, FactoredAndGeneralSawtoothAgree) {
+  for (const Pomdp& p : {OnralN2(), OnralN3Small()}) {
+    SolverOptions options;
+    options.target_gap = 1e-2;
+    options.max_seconds = 30;
+    options.min_factored_dims = 1;
+    SolverResult factored = SolvePomdp(p, options);
+    options.factored_upper_bound = false;
+    SolverResult general = SolvePomdp(p, options);
+    EXPECT_GT(factored.num_factored_groups, 0);
+    EXPECT_EQ(general.num_factored_groups, 0);
+    EXPECT_EQ(factored.termination, Termination::kConverged);
+    EXPECT_EQ(general.termination, Termination::kConverged);
+    EXPECT_LE(factored.lower_bound, general.upper_bound + 1e-9);
+    EXPECT_LE(general.lower_bound, factored.upper_bound + 1e-9);
+  }
+}
+
+TEST(Solver, EarlyBoundsBracketALongSolve) {
+  Pomdp p = OnralN3Small();
+  SolverOptions reference_options;
+  reference_options.target_gap = 1e-4;
+  reference_options.max_seconds = 60;
+  reference_options.factored_upper_bound = false;
+  SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  for (long iterations : {1, 5, 20}) {
+    for (bool skip : {false, true}) {
+      SolverOptions options;
+      options.max_iterations = iterations;
+      options.skip_self_loops = skip;
+      options.lower_backup_on_descent = !skip;
+      SolverResult r = SolvePomdp(p, options);
+      EXPECT_EQ(r.num_factored_groups, 2);
+      EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
+      EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
+      // The policy achieves its bound (its value at b0 is the lower bound).
+      EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
+    }
+  }
+}
+
 TEST(Solver, OptionsValidateThemselves) {
   SolverOptions options;
   options.max_seconds = 0;
@@ -95,6 +182,10 @@ TEST(Solver, OptionsValidateThemselves) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "SolverOptions::max_seconds must be > 0");
   }
+  options = SolverOptions();
+  options.min_factored_dims = 4;
+  options.max_factored_dims = 3;
+  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
 }
 
 }  // namespace
