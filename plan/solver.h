@@ -22,8 +22,9 @@ struct SolverOptions {
   /// the N marginals (N operations per point instead of 2^N). Detected from the model; other
   /// groups (e.g. Tiger) keep the general sawtooth.
   bool factored_upper_bound = true;
-  /// Group sizes 2^N it pays for (measured: N <= 2 is as fast with the general sawtooth).
-  int min_factored_dims = 3, max_factored_dims = 16;
+  /// Group sizes 2^N it pays for (measured: for N <= 3 the general sawtooth, which often
+  /// rejects a point after one state, is as fast).
+  int min_factored_dims = 4, max_factored_dims = 16;
   /// Back up the lower bound on a trial's way down too (always on the way back up).
   bool lower_backup_on_descent = true;
   /// Trials never descend into a branch that returns to the same belief (a failed action

@@ -103,9 +103,9 @@ TEST(Solver, FactoredGroupsAreDetectedFromTheModel) {
   EXPECT_EQ(SolvePomdp(ParsePomdp(FormatPomdp(OnralN2()), "n2.pomdp"), options).num_factored_groups, 5);
   // Tiger's open actions reset the state: not static, not factored.
   EXPECT_EQ(SolvePomdp(ParsePomdp(kTigerPomdp, "tiger"), options).num_factored_groups, 0);
-  // Default sizes: N = 2 keeps the general sawtooth.
-  options.min_factored_dims = 3;
-  EXPECT_EQ(SolvePomdp(OnralN2(), options).num_factored_groups, 0);
+  // Default sizes: N = 3 keeps the general sawtooth.
+  options.min_factored_dims = SolverOptions().min_factored_dims;
+  EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 0);
   options.factored_upper_bound = false;
   EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 0);
 }
@@ -160,6 +160,7 @@ TEST(Solver, EarlyBoundsBracketALongSolve) {
     for (bool skip : {false, true}) {
       SolverOptions options;
       options.max_iterations = iterations;
+      options.min_factored_dims = 1;
       options.skip_self_loops = skip;
       options.lower_backup_on_descent = !skip;
       SolverResult r = SolvePomdp(p, options);
