@@ -29,8 +29,10 @@ include $(PIPELINES)/configs/learn.mk
 # When this make started (seconds): the timing line of section 5.
 EXPERIMENTS_START := $(shell date +%s)
 .DELETE_ON_ERROR:
-# Every artefact is kept: none is an intermediate for make to delete.
-.SECONDARY:
+# No `.SECONDARY:` with no prerequisites: it makes every target secondary, and make then does
+# not redo a missing run whose report is up to date (a deleted or interrupted run would be
+# skipped; tests/pipeline/pipeline_cache_test.sh). Pattern-rule outputs are kept instead:
+.PRECIOUS: $(OUT_DIR)/%/labels.csv $(OUT_DIR)/%/observation_model.csv
 
 experiments: learn report
 	@echo "experiments: done for: $(if $(DATASETS),$(EXP_DATASETS),no published dataset in $(DATA_DIR))$(if $(QUICK), (quick))"

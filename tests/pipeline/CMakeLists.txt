@@ -5,6 +5,14 @@ if(TARGET onral_experiment)
 endif()
 if(TARGET onral_experiment_fit)
   onral_test(experiment_curve_fit_test SOURCES experiment_curve_fit_test.cc LIBS onral_experiment_fit)
+  # make -j2, no work the second time, resume after an interruption (stub binaries, real fit).
+  find_program(ONRAL_PYTHON3 python3)
+  find_program(ONRAL_GNUPLOT gnuplot)
+  if(ONRAL_PYTHON3 AND ONRAL_GNUPLOT)
+    add_test(NAME pipeline_cache_test
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_cache_test.sh ${CMAKE_SOURCE_DIR}
+                     $<TARGET_FILE:onral-curve-fit> ${CMAKE_BINARY_DIR}/test_tmp/pipeline_cache)
+  endif()
 endif()
 # End to end on generated recordings with the real binaries (issue 5, tests/pipeline/synth_e2e_test.cc).
 if(TARGET onral-synth AND TARGET onral-extract AND TARGET onral-learn AND TARGET onral-experiment)

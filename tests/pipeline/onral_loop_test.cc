@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <map>
 #include <set>
 
@@ -73,6 +74,51 @@ TEST(OnralLoop, SplitsObjectsIntoDisjointThirds) {
   }
   EXPECT_EQ(r.trials.size(), 24u);
   EXPECT_NEAR(r.curve.back().training_cost_hours, seconds / 3600, 1e-9);
+}
+
+// observation_checks count exactly the test trials' sensed observations by truth and z; the
+// majority rate is that of the test queries' truths; Theta is the batch's (smoothed counts).
+TEST(OnralLoop, ObservationChecksCountTheTestObservations) {
+  for (int n : {1, 2}) {
+    LoopOptions o = SmallOptions(Strategy::kRepeatedAssembly, n);
+    o.keep_test_trials = true;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    for (const auto& point : r.curve) {
+      std::map<std::pair<std::string, std::string>, std::array<int, 4>> expected;  // tp fp fn tn
+      std::map<std::vector<std::string>, std::map<int, int>> truths;
+      int tests = 0;
+      for (const auto& t : r.trials) {
+        if (t.phase != "test" || t.batch != point.batch) continue;
+        ++tests;
+        ++truths[t.query][t.truth];
+        for (std::size_t k = 0; k < t.observations.size(); ++k) {
+          if (t.recorded_trials[k] < 0) continue;
+          for (int i = 0; i < n; ++i) {
+            const bool y = (t.truth >> i) & 1, z = t.observations[k][2 + i] == '1';
+            ++expected[{t.query[i], t.actions[k]}][y ? (z ? 0 : 2) : (z ? 1 : 3)];
+          }
+        }
+      }
+      ASSERT_EQ(tests, o.num_test_trials);
+      EXPECT_EQ(point.observation_checks.size(), kAttributes.size() * 5) << "every (attribute, behavior)";
+      for (const auto& c : point.observation_checks) {
+        EXPECT_GE(c.theta.tp, 1) << "smoothed";
+        const std::array<int, 4> got{c.test_tp, c.test_fp, c.test_fn, c.test_tn};
+        const auto it = expected.find({c.theta.attribute, c.theta.behavior});
+        const std::array<int, 4> want = it == expected.end() ? std::array<int, 4>{0, 0, 0, 0} : it->second;
+        EXPECT_EQ(got, want)
+            << c.theta.attribute << " " << c.theta.behavior << " N=" << n;
+      }
+      int majority = 0;
+      for (const auto& [query, counts] : truths) {
+        int best = 0;
+        for (const auto& [y, count] : counts) best = std::max(best, count);
+        majority += best;
+      }
+      EXPECT_DOUBLE_EQ(r.majority_rate, static_cast<double>(majority) / tests);
+    }
+    EXPECT_GT(r.majority_rate, 0.25);
+  }
 }
 
 // Checks that the instances after pretraining are the training trials' sensed trials, in order,

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# The caching of pipelines/experiments.mk (issue 4): `make -j2` runs independent runs side by
+# side, a second `make experiments` does no work (`make -q` and `make -n`), an interrupted
+# make resumes with only the unfinished runs, and touching one config reruns only its runs.
+# The onral binaries are stubs that write valid run files (the real loop is tested by
+# onral_loop_test); aggregate.py, plot.sh, report.py and the real onral-curve-fit run.
+# Usage: pipeline_cache_test.sh SOURCE_DIR CURVE_FIT_BINARY WORK_DIR
+set -euo pipefail
+src=$1 fit=$2 work=$3
+rm -rf "$work" && mkdir -p "$work/bin" "$work/data/cy101" "$work/out"
+cp -r "$src/pipelines" "$work/pipelines"
+cp "$fit" "$work/bin/onral-curve-fit"
+echo "stub" > "$work/data/cy101/labels.csv"
+cat > "$work/bin/onral-import" <<'STUB'
+#!/usr/bin/env bash
+out=${@: -1}; mkdir -p "$out"; echo "x" > "$out/labels.csv"; echo "onral-import: stub" >&2
+STUB
+cat > "$work/bin/onral-learn" <<'STUB'
+#!/usr/bin/env bash
+dir=$3; echo "x" > "$dir/observation_model.csv"; echo "attribute,best_context"
+STUB
+cat > "$work/bin/onral-experiment" <<'STUB'
+#!/usr/bin/env bash
+# Writes curve.csv last, like the real tool; logs start and end for the concurrency check.
+while [ $# -gt 0 ]; do case $1 in --out) out=$2; shift;; --seed) seed=$2; shift;; esac; shift; done
+echo "start $(date +%s.%N)" >> "$STUB_LOG"
+sleep "${STUB_SLEEP:-0.3}"
+acc() { echo "0.$((70 + $1 + seed))"; }
+{ echo "batch,training_cost_hours,attribute,accuracy"; for b in 0 1 2 3; do echo "$b,$b,soft,$(acc $b)"; done; } > "$out/attribute_accuracy.csv"
+echo '{"majority_rate": 0.6}' > "$out/run.json"
+{ echo '{"provenance":{}}'; echo '{"phase":"train","batch":0,"query":["soft"],"object":"o","truth":0,"answer":0,"correct":true,"cost":1,"actions":["look","report_0"],"observations":["z_0"],"beliefs":[[0.5,0.5],[0.8,0.2]]}'; } > "$out/trials.jsonl"
+{ echo "# stub"; echo "batch,training_cost_hours,test_accuracy,mean_test_cost_seconds"; for b in 0 1 2 3; do echo "$b,$(awk "BEGIN{print $b * 0.3}"),$(acc $b),20"; done; } > "$out/curve.csv.tmp"
+mv "$out/curve.csv.tmp" "$out/curve.csv"
+echo "end $(date +%s.%N)" >> "$STUB_LOG"
+STUB
+chmod +x "$work/bin/"*
+export STUB_LOG="$work/stub.log"
+mk() { make --no-print-directory -f "$work/pipelines/experiments.mk" BIN="$work/bin" DATA_DIR="$work/data" OUT_DIR="$work/out" SYNTH=0 QUICK=1 "$@"; }
+runs() { grep -c "/onral-experiment " || true; }
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# 1. A fresh run with -j2: 6 panel runs + 2 sweep runs, at most and at least 2 at once.
+mk -j2 experiments > "$work/first.log" 2>&1 || { cat "$work/first.log"; fail "first make"; }
+[ -f "$work/out/quick/report.md" ] && [ -f "$work/out/quick/figures/fits.csv" ] || fail "no report or fits"
+[ "$(grep -c '^start' "$STUB_LOG")" = 8 ] || fail "expected 8 runs, got $(grep -c '^start' "$STUB_LOG")"
+max=$(sort -k2 -n "$STUB_LOG" | awk '$1=="start"{n++} $1=="end"{n--} n>m{m=n} END{print m}')
+[ "$max" = 2 ] || fail "expected 2 runs side by side with -j2, saw $max"
+
+# 2. Nothing changed: make -q says up to date, make -n would run nothing.
+mk -q "$work/out/quick/report.md" || fail "make -q: report not up to date"
+[ "$(mk -n experiments | grep -cE 'onral-|python3|plot.sh')" = 0 ] || { mk -n experiments; fail "second make would do work"; }
+
+# 3. An interrupted make (killed mid-run): only the unfinished runs are redone.
+rm -f "$work/out/quick/runs/cy101_n1/itrs/seed"*/curve.csv
+rm -f "$work/out/quick/runs/cy101_n1/repeated-assembly/seed"*/curve.csv
+STUB_SLEEP=3 setsid make --no-print-directory -f "$work/pipelines/experiments.mk" BIN="$work/bin" DATA_DIR="$work/data" \
+  OUT_DIR="$work/out" SYNTH=0 QUICK=1 -j2 experiments > "$work/killed.log" 2>&1 &
+pid=$!
+sleep 1.5
+kill -TERM -- -"$pid" 2>/dev/null || true
+wait "$pid" 2>/dev/null || true
+pending=$(mk -n experiments | runs)
+[ "$pending" = 4 ] || { mk -n experiments; fail "after the interruption expected 4 runs pending, got $pending"; }
+mk -j2 experiments > "$work/resume.log" 2>&1 || { cat "$work/resume.log"; fail "resume"; }
+[ "$(runs < "$work/resume.log")" = 4 ] || fail "resume ran $(runs < "$work/resume.log") runs, expected 4"
+[ "$(mk -n experiments | runs)" = 0 ] || fail "work left after resuming"
+
+# 4. Touching the sweep's config reruns the 2 sweep runs only; the panel's the 6 panel runs.
+sleep 1; touch "$work/pipelines/configs/cy101_n1_sweep.json"
+[ "$(mk -n experiments | runs)" = 2 ] || fail "sweep config: expected 2 runs"
+mk -j2 experiments > /dev/null 2>&1
+sleep 1; touch "$work/pipelines/configs/cy101_n1.json"
+[ "$(mk -n experiments | runs)" = 6 ] || fail "panel config: expected 6 runs"
+echo "pipeline_cache_test: OK"
