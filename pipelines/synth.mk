@@ -2,12 +2,17 @@
 # after DATASETS is defined: always run, with or without the published datasets.
 #   onral-synth -> $(OUT_DIR)/synth/recordings/      (generated once; SYNTH_OBJECTS=40 or
 #                                                     SYNTH_TRIALS=6 on the command line adds)
-#   onral-extract -> $(OUT_DIR)/synth/extract/       (staging: features/, labels.csv, cache)
+#   onral-extract -> $(OUT_DIR)/synth/extract_look/, extract/  (staging: features/, labels.csv,
+#                                                     cache): as in CY101, color and shape only
+#                                                     for look (the other behaviors' camera is
+#                                                     monochrome: docs/synth.md)
 #   synth_sync.sh -> $(OUT_DIR)/synth/features/, labels.csv, extract.sha256 (content changes only)
 #   onral-learn (experiments.mk's rule, with its per-behavior cache) -> cv/, models/, Theta
 # Extraction runs on every `make experiments` (0.7 s for 900 cached trials) so recordings added
 # by hand are seen; only changed content gets new timestamps, so nothing downstream reruns
 # when nothing changed.
+# SYNTH=0 leaves it out (published datasets only).
+ifneq ($(SYNTH),0)
 DATASETS += synth
 
 SYNTH_OBJECTS ?= 30
@@ -16,8 +21,11 @@ SYNTH_SEED ?= 1
 SYNTH_THREADS ?= 2
 SYNTH_DIR := $(OUT_DIR)/synth
 SYNTH_RECORDINGS := $(SYNTH_DIR)/recordings
-# onral-extract settings: CY101's widths (DESIGN.md); every modality the recordings have.
+# onral-extract settings: CY101's widths (DESIGN.md) and modalities per behavior.
 SYNTH_EXTRACT_ARGS ?= --threads $(SYNTH_THREADS)
+SYNTH_LOOK_MODALITIES ?= color,surf,shape
+SYNTH_OTHER_MODALITIES ?= surf,flow,audio,vibro,haptics,fingers
+SYNTH_OTHER_BEHAVIORS := grasp,lift,hold,shake,drop,push,tap,poke,press
 # 30 objects: ISPY32's thresholds (a color or a fill level has 4-8 positive objects).
 LEARN_ARGS_synth := --min-positive 4 --min-negative 4
 
@@ -34,9 +42,11 @@ $(SYNTH_RECORDINGS)/synth.json:
 
 # Extract (cached per trial), then bring features/ and labels.csv up to date by content.
 $(SYNTH_DIR)/labels.csv: $(SYNTH_RECORDINGS)/synth.json $(BIN)/onral-extract synth-force
-	$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract.log || { cat $(SYNTH_DIR)/extract.log >&2; exit 1; }
+	$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract_look --behaviors look --modalities $(SYNTH_LOOK_MODALITIES) $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract_look.log || { cat $(SYNTH_DIR)/extract_look.log >&2; exit 1; }
+	@tail -n 1 $(SYNTH_DIR)/extract_look.log
+	$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract --behaviors $(SYNTH_OTHER_BEHAVIORS) --modalities $(SYNTH_OTHER_MODALITIES) $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract.log || { cat $(SYNTH_DIR)/extract.log >&2; exit 1; }
 	@tail -n 1 $(SYNTH_DIR)/extract.log
-	@bash $(PIPELINES)/synth_sync.sh $(SYNTH_DIR)/extract $(SYNTH_DIR)
+	@bash $(PIPELINES)/synth_sync.sh $(SYNTH_DIR) $(SYNTH_DIR)/extract_look $(SYNTH_DIR)/extract
 
 $(SYNTH_DIR)/extract.sha256: $(SYNTH_DIR)/labels.csv ;
 
@@ -50,3 +60,4 @@ $(SYNTH_DIR)/costs.csv: $(PIPELINES)/synth_costs.csv
 $(SYNTH_DIR)/observation_model.csv: $(SYNTH_DIR)/extract.sha256 $(SYNTH_DIR)/costs.csv $(PIPELINES)/synth.mk
 
 synth-force:
+endif
