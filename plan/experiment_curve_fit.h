@@ -10,6 +10,9 @@ struct CurveFitOptions {
   /// tau is searched in [min_tau, max_tau] (same unit as the x values): a curve that never
   /// bends is reported with tau at a bound rather than diverging.
   double min_tau = 1e-3, max_tau = 1e3;
+  /// Bounds of the asymptote (and of the initial value): accuracies are in [0, 1], and a curve
+  /// that still rises linearly would otherwise fit a far-away asymptote with tau at max_tau.
+  double min_value = -1e300, max_value = 1e300;
 };
 
 /// acc(h) = asymptote - (asymptote - initial) * exp(-h / tau), fitted by least squares.

@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
     out << "panel,strategy,asymptote,initial,tau_hours,hours_to_95,rms,num_points,converged\n";
     for (const auto& key : order) {
       const auto& [x, y] = curves.at(key);
-      const plan::SaturatingFit fit = plan::FitSaturatingCurve(x, y);
+      // Accuracies: asymptote and start in [0, 1].
+      const plan::SaturatingFit fit = plan::FitSaturatingCurve(x, y, {.min_value = 0, .max_value = 1});
       out << key.first << ',' << key.second << ',' << FormatDouble(fit.asymptote) << ',' << FormatDouble(fit.initial)
           << ',' << FormatDouble(fit.tau) << ',' << FormatDouble(fit.x_to_95) << ',' << FormatDouble(fit.rms) << ','
           << fit.num_points << ',' << (fit.converged ? 1 : 0) << '\n';

@@ -47,6 +47,19 @@ TEST(FitSaturatingCurve, FlatOrDecreasingCurveReachesItsLevelAtOnce) {
   EXPECT_NEAR(fit.asymptote, 0.78, 0.01);
 }
 
+TEST(FitSaturatingCurve, BoundedAsymptoteOfALinearCurve) {
+  // A straight line 0.8 + 0.02 h never saturates: with the asymptote bounded by 1 it stays 1.
+  std::vector<double> x, y;
+  for (int i = 0; i <= 10; ++i) x.push_back(0.3 * i), y.push_back(0.8 + 0.02 * x.back());
+  const SaturatingFit fit = FitSaturatingCurve(x, y, {.min_value = 0, .max_value = 1});
+  EXPECT_LE(fit.asymptote, 1.0);
+  EXPECT_NEAR(fit.asymptote, 1.0, 1e-6);
+  // An exponential with a = 1 and tau of several hours follows the line closely on [0, 3] h.
+  EXPECT_GT(fit.tau, 5.0);
+  EXPECT_LT(fit.rms, 0.002);
+  EXPECT_NEAR(fit.initial, 0.8, 0.002);
+}
+
 TEST(FitSaturatingCurve, RejectsBadInput) {
   EXPECT_THROW(FitSaturatingCurve({0, 1}, {0.5, 0.6}), std::invalid_argument);
   EXPECT_THROW(FitSaturatingCurve({0, 1, 2}, {0.5, 0.6}), std::invalid_argument);
