@@ -415,11 +415,12 @@ std::string FormatLearnChanges(const CachedCrossValidation& cv, const ModelReuse
     out << "models trained: " << join(models->trained) << '\n';
     out << "models reused: " << join(models->reused) << '\n';
   }
+  std::vector<std::string> first_time;
+  for (const auto& c : cv.changes)
+    if (!c.had_cache) first_time.push_back(c.behavior);
+  if (!first_time.empty()) out << "not in the cache before: " << join(first_time) << '\n';
   for (const auto& c : cv.changes) {
-    if (!c.had_cache) {
-      out << c.behavior << ": no previous run\n";
-      continue;
-    }
+    if (!c.had_cache) continue;
     if (c.new_trials.empty() && c.removed_trials.empty()) continue;
     out << c.behavior << ": " << c.new_trials.size() << " new trial" << (c.new_trials.size() == 1 ? "" : "s");
     for (std::size_t i = 0; i < c.new_trials.size() && i < 8; ++i) {

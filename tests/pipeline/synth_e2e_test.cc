@@ -152,8 +152,8 @@ TEST_F(SynthEndToEnd, ItrsImprovesTestAccuracyOverTraining) {
   const fs::path out = root_ / "itrs";
   ASSERT_EQ(RunCommand((kBin / "onral-experiment").string() + " --config " +
                     (kSource / "pipelines" / "configs" / "synth_n1.json").string() + " --dataset-dir " +
-                    dataset.string() + " --set strategy=itrs --seed 1 --threads 2 --set num_batches=4" +
-                    " --set num_test_trials=300 --out " + out.string(),
+                    dataset.string() + " --set strategy=itrs --seed 1 --threads 2 --set num_batches=4 --set trials_per_batch=40" +
+                    " --set learn.num_folds=5 --set num_test_trials=300 --out " + out.string(),
                 root_ / "experiment.log"),
             0)
       << ReadText(root_ / "experiment.log");
