@@ -22,7 +22,12 @@ namespace {
 using namespace onral;
 using namespace onral::plan;
 
-Pomdp MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
+struct Model {
+  Pomdp pomdp;
+  std::vector<AttributeRelaxation> relaxations;
+};
+
+Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> diagonal(0.55, 0.95);
   const std::vector<std::string> behaviors = {"look", "grasp", "lift", "hold", "shake",
@@ -43,7 +48,7 @@ Pomdp MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
     }
   }
   options.costs = Cy101Costs();
-  return BuildOnralModel(theta, options);
+  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options)};
 }
 
 struct Run {
@@ -51,16 +56,17 @@ struct Run {
   SolverResult result;
 };
 
-// The solver before the factored sawtooth and the self-loop rule.
+// The solver before the decomposition upper bound and the transformed lower backups.
 SolverOptions Previous(SolverOptions options) {
-  options.factored_upper_bound = false;
-  options.skip_self_loops = false;
-  options.lower_backup_on_descent = true;
+  options.relaxations.clear();
+  options.transform_lower_backups = false;
   return options;
 }
 
-Run Solve(const Pomdp& pomdp, double target, double cap, bool exploit, bool previous = false) {
+Run Solve(const Model& model, double target, double cap, bool exploit, bool previous = false) {
+  const Pomdp& pomdp = model.pomdp;
   SolverOptions options;
+  options.relaxations = model.relaxations;
   options.target_gap = target;
   options.max_seconds = cap;
   options.exploit_observable = exploit;
@@ -91,30 +97,34 @@ int main() {
   const bool baseline = !(baseline_env && std::string(baseline_env) == "0");
   std::printf("On-RAL models, seed 7, target 1e-3 relative to |V(b0)|, cap %.0f s per run; 'prev' rows:\n"
               "the previous algorithm in the same run\n", cap);
-  std::printf("%-5s %2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s %8s\n", "run", "N", "states", "actions", "obs",
-              "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap", "vectors", "points", "trials");
+  std::printf("%-5s %2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s %8s %10s\n", "run", "N", "states", "actions", "obs",
+              "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap", "vectors", "points", "trials", "decomposed");
   auto row = [&](const char* name, const Pomdp& pomdp, const char* n, const Run& run) {
     const SolverResult& r = run.result;
-    std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld\n", name, n, pomdp.num_states(),
+    std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld %10d\n", name, n, pomdp.num_states(),
                 pomdp.num_actions(), pomdp.num_observations(), Seconds(run.seconds_to_1e2, cap).c_str(),
                 Seconds(run.seconds_to_1e3, cap).c_str(), r.lower_bound, r.upper_bound, r.gap, r.num_vectors,
-                r.num_belief_points, r.iterations);
+                r.num_belief_points, r.iterations, r.num_decomposed_groups);
     std::fflush(stdout);
   };
+  const char* only_env = std::getenv("ONRAL_BENCH_ONLY");  // e.g. "3": that N only
+  const int only = only_env ? std::atoi(only_env) : 0;
   for (int n = 1; n <= max_n; ++n) {
-    Pomdp pomdp = MakeModel(n, 7);
+    if (only > 0 && n != only) continue;
+    Model model = MakeModel(n, 7);
     const std::string label = std::to_string(n);
-    row("new", pomdp, label.c_str(), Solve(pomdp, 1e-3, cap, true));
-    if (baseline) row("prev", pomdp, label.c_str(), Solve(pomdp, 1e-3, cap, true, true));
+    row("new", model.pomdp, label.c_str(), Solve(model, 1e-3, cap, true));
+    if (baseline) row("prev", model.pomdp, label.c_str(), Solve(model, 1e-3, cap, true, true));
   }
-  {
-    Pomdp hard = MakeModel(2, 7, 0.75);
-    row("new", hard, "2h", Solve(hard, 1e-3, cap, true));
-    if (baseline) row("prev", hard, "2h", Solve(hard, 1e-3, cap, true, true));
+  if (only == 0) {
+    Model hard = MakeModel(2, 7, 0.75);
+    row("new", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true));
+    if (baseline) row("prev", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true, true));
   }
+  if (only > 0) return 0;
   // Baseline: one belief over all states (no split of the observable x), same solver.
   for (int n = 1; n <= std::min(2, max_n); ++n) {
-    Pomdp pomdp = MakeModel(n, 7);
+    Model pomdp = MakeModel(n, 7);
     Run split = Solve(pomdp, 1e-2, cap, true);
     Run single = Solve(pomdp, 1e-2, cap, false);
     double a = split.result.seconds, b = single.result.seconds;
@@ -122,7 +132,7 @@ int main() {
                 split.result.gap, b, single.result.gap, b / std::max(a, 1e-6));
   }
   // Parse time of the N=5 file: median of 7.
-  Pomdp model = MakeModel(std::min(5, std::max(1, max_n)), 7);
+  Pomdp model = MakeModel(std::min(5, std::max(1, max_n)), 7).pomdp;
   std::string text = FormatPomdp(model);
   std::vector<double> times;
   for (int k = 0; k < 7; ++k) {

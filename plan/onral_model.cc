@@ -1,6 +1,8 @@
 #include "plan/onral_model.h"
 
 #include <algorithm>
+#include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
@@ -200,6 +202,41 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
     }
   }
   return Pomdp(std::move(spec));
+}
+
+std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
+                                                       const OnralModelOptions& options) {
+  const Pomdp joint = BuildOnralModel(theta, options);
+  const int n = static_cast<int>(options.attributes.size()), Y = 1 << n;
+  const int S = joint.num_states(), A = joint.num_actions(), Z = joint.num_observations();
+  const int B = A - Y;  // behaviors come first, then report_<y>
+  std::vector<AttributeRelaxation> relaxations;
+  for (int i = 0; i < n; ++i) {
+    OnralModelOptions single = options;
+    single.attributes = {options.attributes[i]};
+    if (single.behaviors.empty()) {
+      for (int b = 0; b < B; ++b) single.behaviors.push_back(joint.action_name(b));
+    }
+    PomdpSpec spec = BuildOnralModel(theta, single).spec();
+    AttributeRelaxation r;
+    r.state_map.resize(S);
+    for (int s = 0; s < S; ++s) r.state_map[s] = s == S - 1 ? kNumX * 2 : (s / Y) * 2 + (((s % Y) >> i) & 1);
+    r.action_map.resize(A);
+    for (int a = 0; a < A; ++a) r.action_map[a] = a < B ? a : B + (((a - B) >> i) & 1);
+    r.observation_map.resize(Z);
+    for (int z = 0; z < Z; ++z) r.observation_map[z] = z == Y ? 2 : ((z >> i) & 1);
+    // Each reward: the largest joint reward mapping to it.
+    for (auto& row : spec.rewards) std::fill(row.begin(), row.end(), -std::numeric_limits<double>::infinity());
+    for (int s = 0; s < S; ++s) {
+      for (int a = 0; a < A; ++a) {
+        double& target = spec.rewards[r.action_map[a]][r.state_map[s]];
+        target = std::max(target, joint.reward(s, a));
+      }
+    }
+    r.pomdp = std::make_shared<const Pomdp>(std::move(spec));
+    relaxations.push_back(std::move(r));
+  }
+  return relaxations;
 }
 
 }  // namespace onral::plan

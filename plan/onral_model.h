@@ -8,6 +8,7 @@
 #include "learn/observation_model.h"
 #include "plan/itrs_reward.h"
 #include "plan/pomdp.h"
+#include "plan/solver.h"
 
 namespace onral::plan {
 
@@ -44,5 +45,13 @@ std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path)
 /// illegal_cost_factor * report_reward.
 /// @throws std::invalid_argument naming a missing Theta entry, cost or unknown role.
 Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options);
+
+/// One single-attribute relaxation per queried attribute, for SolverOptions::relaxations: the
+/// model of that attribute alone (same behaviors, costs, failures, discount), each reward the
+/// largest of the joint model's rewards that map to it (so with ITRS shaping too, the joint
+/// reward is dominated), with the maps from the joint model's states, actions, observations.
+/// @throws as BuildOnralModel().
+std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
+                                                       const OnralModelOptions& options);
 
 }  // namespace onral::plan

@@ -39,6 +39,37 @@ struct UpperPoint {
   mutable int uses = 1;  // times it gave the bound since the last prune
 };
 
+// A relaxation's 1-D upper bound: per relaxation group (1 or 2 states) the values on a grid of
+// P(local state 1): 0, then `points` probabilities uniform in log-odds over [-range, range],
+// then 1. Between grid points the chord: V is convex, so the chord of upper values is an
+// upper bound (the sawtooth argument in 1-D).
+struct GridBound {
+  int points = 0;
+  double range = 24, step = 0;
+  std::vector<double> probability;          // points + 2
+  std::vector<std::vector<double>> values;  // per relaxation group: 1 or points + 2 values
+  // Upper bound at the (unnormalised) belief (q0, q1) over the group's local states.
+  double Eval(int group, double q0, double q1) const {
+    const std::vector<double>& v = values[group];
+    const double mass = q0 + q1;
+    if (v.size() == 1) return mass * v[0];
+    if (mass <= 0) return 0;
+    if (q1 <= 0) return mass * v.front();
+    if (q0 <= 0) return mass * v.back();
+    const double x = (std::log(q1 / q0) + range) / step;
+    const int j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
+    const double p = q1 / mass;
+    const double w = std::clamp((p - probability[j]) / (probability[j + 1] - probability[j]), 0.0, 1.0);
+    return mass * (v[j] + w * (v[j + 1] - v[j]));
+  }
+};
+
+// Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
+// relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
+struct DecompositionTerm {
+  int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
+};
+
 // One group of states that the observations reveal: beliefs live on its states only.
 struct Group {
   std::vector<int> states;
@@ -56,6 +87,8 @@ struct Group {
   // per-bit marginals.
   bool factored = false;
   std::vector<double> marginals;  // scratch
+  // Product groups bounded by relaxations too: Upper = min(sawtooth, min over terms of U_i).
+  std::vector<DecompositionTerm> decomposition;
   int size() const { return static_cast<int>(states.size()); }
   int num_alpha() const { return static_cast<int>(alpha_action.size()); }
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
@@ -90,6 +123,10 @@ class Solver {
   bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
   void InitLower();
   void InitUpper();
+  // Checks relaxation `index` against the model, computes its grid bound and adds its terms
+  // to the product groups; false (and nothing added) when a check fails.
+  bool AddRelaxation(int index, Clock::time_point deadline);
+  static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
 
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     double best_value = -std::numeric_limits<double>::infinity();
@@ -127,12 +164,24 @@ class Solver {
   }
   // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1).
   double Upper(const Group& g, const double* b) const {
+    double mass = 0, upper;
     if (g.factored) {
-      double mass = Marginals(g, b);
+      mass = Marginals(g, b);
       if (mass <= 0) return 0.0;
-      return ProductSawtooth(g, b, mass);
+      upper = ProductSawtooth(g, b, mass);
+    } else {
+      upper = Sawtooth(g, b);
+      if (g.decomposition.empty()) return upper;
+      mass = Marginals(g, b);
+      if (mass <= 0) return 0.0;
     }
-    return Sawtooth(g, b);
+    for (const DecompositionTerm& term : g.decomposition) {
+      const double p = g.marginals[term.bit];
+      const double q1 = mass * p, q0 = mass - q1;
+      const GridBound& grid = grids_[term.relaxation];
+      upper = std::min(upper, term.local0 == 0 ? grid.Eval(term.group, q0, q1) : grid.Eval(term.group, q1, q0));
+    }
+    return upper;
   }
   // The sawtooth for product beliefs: min_y b(y) / c(y) = mass * prod_i min over the bit
   // values of p_i(v) / c_i(v), N operations per point instead of 2^N. Needs g.marginals of b.
@@ -208,8 +257,8 @@ class Solver {
   std::vector<Group> groups_;
   std::vector<std::vector<char>> group_legal_;
   int root_group_ = 0;
-  std::vector<int> factored_dims_;  // per group: N when factored, else -1
-  // per group: N when factored, else -1
+  std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
+  std::vector<GridBound> grids_;    // per relaxation (unused ones stay empty)
   std::vector<double> root_belief_;
   std::vector<double> tau_;  // scratch
   int scratch_best_ = 0;
@@ -333,7 +382,7 @@ void Solver::BuildBranches() {
 // is a product of per-bit factors (O = prod_i Theta_i); the initial belief, if in it, is a
 // product too. Then every reachable belief in it is a product of per-bit marginals.
 void Solver::DetectFactored() {
-  if (!options_.factored_upper_bound) return;
+  if (!options_.factored_upper_bound && options_.relaxations.empty()) return;
   const int num_groups = static_cast<int>(groups_.size());
   std::vector<int> dims(num_groups, -1);
   for (int gi = 0; gi < num_groups; ++gi) {
@@ -341,7 +390,7 @@ void Solver::DetectFactored() {
     if (n < 2 || (n & (n - 1)) != 0) continue;
     int d = 0;
     while ((1 << d) < n) ++d;
-    if (d >= options_.min_factored_dims && d <= options_.max_factored_dims) dims[gi] = d;
+    if (d <= options_.max_factored_dims) dims[gi] = d;
   }
   auto rank_one = [](const std::vector<double>& l, int d) {
     double total = 0, largest = 0;
@@ -602,9 +651,198 @@ void Solver::InitUpper() {
       for (int i = 0; i < g.size(); ++i) g.corner[i] = std::max(g.corner[i], qa[i]);
     }
     if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
-      g.factored = true;
+      g.factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
       g.marginals.assign(factored_dims_[gi], 0.0);
     }
+  }
+}
+
+// The decomposition upper bound. Let G be a product group (states {0,1}^N, y static, every
+// reachable belief a product of its N marginals) and R_i = relaxation i with state map m,
+// action map m_A and observation map m_Z. AddRelaxation() checks, for every legal (s, a):
+// (1) m_A(a) is legal in m(s) and R(s, a) <= R_i(m(s), m_A(a)); (2) T and O project exactly:
+// sum over s' with m(s') = t of T(s, a, s') = T_i(m(s), m_A(a), t), and the same for O over the
+// observations with m_Z(z) = z'; (3) in G, m(s) depends on one bit k of the local state only,
+// and every branch (a, z) out of G, with likelihood l_z(y), satisfies
+// l_z(y) q(y^k) = l_z(y^k) q(y) where q(y) = P_i(m_Z(z) | m(s_y), m_A(a)) and y^k flips bit k:
+// so l_z(y) = q(y_k) h_z(y_-k), the rest of the observation is independent of y_k given z';
+// (4) branches out of G lead into product groups or singletons, and singletons only into
+// singletons. Claim: V(b) <= V_i(b_k) for every product belief b in G. Proof: take any policy
+// pi of the model. In R_i, run the randomised policy that keeps b_-k (the other marginals,
+// independent of y_k since b is a product), and at each step samples the rest of the
+// observation from h_z(y_-k) given z' (by (3) a law independent of y_k), updates b_-k, and
+// acts as pi on the joint history, mapped by m_A. By (2) and (3), the law of
+// (m(s_t), m_A(a_t), m_Z(z_t)) is the same in both processes (induction over t: the joint
+// belief stays b_k(t) x b_-k(t), and the projected transition and observation laws match),
+// so by (1) pi's value in the model is at most the randomised policy's value in R_i, which is
+// at most V_i(b_k). Hence V(b) <= min_i V_i(b_k(i)) <= min_i U_i, U_i the grid bound below;
+// the bound is homogeneous of degree 1, as the sawtooth is, for unnormalised b.
+// On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_i}'s reward in
+// R_i; the costs are the same behaviors'.
+bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
+  const AttributeRelaxation& r = options_.relaxations[index];
+  if (!r.pomdp) return false;
+  const Pomdp& q = *r.pomdp;
+  const int S = pomdp_.num_states(), A = pomdp_.num_actions(), Z = pomdp_.num_observations();
+  if (static_cast<int>(r.state_map.size()) != S || static_cast<int>(r.action_map.size()) != A ||
+      static_cast<int>(r.observation_map.size()) != Z || q.discount() != gamma_) {
+    return false;
+  }
+  for (int t : r.state_map) {
+    if (t < 0 || t >= q.num_states()) return false;
+  }
+  for (int b : r.action_map) {
+    if (b < 0 || b >= q.num_actions()) return false;
+  }
+  for (int z : r.observation_map) {
+    if (z < 0 || z >= q.num_observations()) return false;
+  }
+  SolverOptions sub_options;
+  sub_options.factored_upper_bound = false;
+  sub_options.max_seconds = options_.max_seconds;
+  Solver sub(q, sub_options);
+  for (const Group& g : sub.groups_) {
+    if (g.size() > 2) return false;
+  }
+  constexpr double kTolerance = 1e-9;
+  const double reward_tolerance = 1e-9 * scale_;
+  std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
+  for (int s = 0; s < S; ++s) {
+    const int t = r.state_map[s];
+    for (int a = 0; a < A; ++a) {
+      if (!GroupLegal(s, a)) continue;
+      const int b = r.action_map[a];
+      if (!sub.GroupLegal(t, b) || pomdp_.reward(s, a) > q.reward(t, b) + reward_tolerance) return false;
+      for (const Transition& tr : pomdp_.transitions(a, s)) projection[r.state_map[tr.state]] += tr.probability;
+      for (const Transition& tr : q.transitions(b, t)) projection[tr.state] -= tr.probability;
+      for (double& x : projection) {
+        if (std::abs(x) > kTolerance) return false;
+        x = 0;
+      }
+      for (const Transition& tr : pomdp_.transitions(a, s)) {
+        for (int z = 0; z < Z; ++z) projection[r.observation_map[z]] += pomdp_.observation_probability(a, tr.state, z);
+        const int u = r.state_map[tr.state];
+        for (int z = 0; z < q.num_observations(); ++z) projection[z] -= q.observation_probability(b, u, z);
+        for (double& x : projection) {
+          if (std::abs(x) > kTolerance) return false;
+          x = 0;
+        }
+      }
+    }
+  }
+  std::vector<DecompositionTerm> terms(groups_.size());
+  std::vector<char> has_term(groups_.size(), 0);
+  std::vector<int> singletons;  // reached from product groups
+  std::vector<char> seen(groups_.size(), 0);
+  for (int gi = 0; gi < static_cast<int>(groups_.size()); ++gi) {
+    const Group& g = groups_[gi];
+    if (factored_dims_[gi] < 0) continue;
+    const int dims = factored_dims_[gi];
+    const int t0 = r.state_map[g.states[0]];
+    int bit = 0;
+    while (bit < dims && r.state_map[g.states[1 << bit]] == t0) ++bit;
+    if (bit == dims) return false;
+    const int t1 = r.state_map[g.states[1 << bit]];
+    for (int y = 0; y < g.size(); ++y) {
+      if (r.state_map[g.states[y]] != (((y >> bit) & 1) ? t1 : t0)) return false;
+    }
+    if (sub.group_of_[t0] != sub.group_of_[t1]) return false;
+    terms[gi] = {index, bit, sub.group_of_[t0], sub.local_[t0], sub.local_[t1]};
+    has_term[gi] = 1;
+    std::vector<double> l(g.size()), p(g.size());
+    for (const GroupAction& ga : g.actions) {
+      const int b = r.action_map[ga.action];
+      for (const Branch& br : ga.branches) {
+        const int next = br.next_group;
+        if (factored_dims_[next] < 0) {
+          if (groups_[next].size() != 1) return false;
+          if (!seen[next]) singletons.push_back(next);
+          seen[next] = 1;
+        }
+        std::fill(l.begin(), l.end(), 0.0);
+        for (const Entry& e : br.entries) l[e.from] += e.p;
+        const int z = r.observation_map[br.observation];
+        for (int y = 0; y < g.size(); ++y) {
+          p[y] = 0;
+          for (const Transition& tr : q.transitions(b, r.state_map[g.states[y]])) {
+            p[y] += tr.probability * q.observation_probability(b, tr.state, z);
+          }
+        }
+        for (int y = 0; y < g.size(); ++y) {
+          const int flipped = y ^ (1 << bit);
+          if (std::abs(l[y] * p[flipped] - l[flipped] * p[y]) > kTolerance) return false;
+        }
+      }
+    }
+  }
+  while (!singletons.empty()) {
+    const int gi = singletons.back();
+    singletons.pop_back();
+    for (const GroupAction& ga : groups_[gi].actions) {
+      for (const Branch& br : ga.branches) {
+        if (groups_[br.next_group].size() != 1) return false;
+        if (!seen[br.next_group]) singletons.push_back(br.next_group);
+        seen[br.next_group] = 1;
+      }
+    }
+  }
+  SolveGrid(sub, options_.relaxation_grid_points, deadline, &grids_[index]);
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    if (has_term[gi]) groups_[gi].decomposition.push_back(terms[gi]);
+  }
+  return true;
+}
+
+// Value iteration on the grid from the chord of the fast informed bound's corners (valid: V
+// is convex), Gauss-Seidel, each value the min of itself and its backup (so always valid),
+// until the largest change is below 1e-9 of the value scale or the deadline.
+void Solver::SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid) {
+  sub.InitUpper();
+  grid->points = points;
+  grid->step = 2 * grid->range / (points - 1);
+  grid->probability.assign(points + 2, 0.0);
+  grid->probability.back() = 1;
+  for (int j = 1; j <= points; ++j) {
+    grid->probability[j] = 1 / (1 + std::exp(grid->range - (j - 1) * grid->step));
+  }
+  grid->values.resize(sub.groups_.size());
+  for (std::size_t gi = 0; gi < sub.groups_.size(); ++gi) {
+    const Group& g = sub.groups_[gi];
+    auto& v = grid->values[gi];
+    if (g.size() == 1) {
+      v = {g.corner[0]};
+    } else {
+      v.resize(points + 2);
+      for (int j = 0; j < points + 2; ++j) {
+        v[j] = (1 - grid->probability[j]) * g.corner[0] + grid->probability[j] * g.corner[1];
+      }
+    }
+  }
+  const double tolerance = 1e-9 * sub.scale_;
+  for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
+    double change = 0;
+    for (std::size_t gi = 0; gi < sub.groups_.size(); ++gi) {
+      const Group& g = sub.groups_[gi];
+      auto& v = grid->values[gi];
+      for (std::size_t j = 0; j < v.size(); ++j) {
+        const double b[2] = {g.size() == 1 ? 1.0 : 1 - grid->probability[j], grid->probability[j]};
+        double best = -std::numeric_limits<double>::infinity();
+        for (const GroupAction& ga : g.actions) {
+          double value = ga.reward[0] * b[0] + (g.size() == 2 ? ga.reward[1] * b[1] : 0.0);
+          for (const Branch& br : ga.branches) {
+            double tau[2] = {0, 0};
+            for (const Entry& e : br.entries) tau[e.to] += b[e.from] * e.p;
+            value += sub.gamma_ * grid->Eval(br.next_group, tau[0], tau[1]);
+          }
+          best = std::max(best, value);
+        }
+        if (best < v[j]) {
+          change = std::max(change, v[j] - best);
+          v[j] = best;
+        }
+      }
+    }
+    if (change < tolerance) break;
   }
 }
 
@@ -696,8 +934,18 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   InitLower();
   InitUpper();
   SolverResult result;
+  grids_.resize(options_.relaxations.size());
+  const auto relaxation_deadline =
+      start + std::chrono::duration_cast<Clock::duration>(
+                  std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
+  for (int k = 0; k < static_cast<int>(options_.relaxations.size()); ++k) {
+    if (!factored_dims_.empty() && AddRelaxation(k, relaxation_deadline)) ++result.num_relaxations_used;
+  }
   result.num_groups = static_cast<int>(groups_.size());
-  for (const Group& g : groups_) result.num_factored_groups += g.factored ? 1 : 0;
+  for (const Group& g : groups_) {
+    result.num_factored_groups += g.factored ? 1 : 0;
+    result.num_decomposed_groups += g.decomposition.empty() ? 0 : 1;
+  }
   double lower = Lower(groups_[root_group_], root_belief_.data());
   double upper = Upper(groups_[root_group_], root_belief_.data());
   auto relative = [](double lo, double up) {
@@ -826,6 +1074,10 @@ void SolverOptions::Validate() const {
   if (max_depth < 1) throw std::invalid_argument("SolverOptions::max_depth must be >= 1");
   if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
+  }
+  if (relaxation_grid_points < 2) throw std::invalid_argument("SolverOptions::relaxation_grid_points must be >= 2");
+  if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
+    throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
   }
   if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
     throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");

@@ -1,12 +1,25 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "plan/alpha_vectors.h"
 #include "plan/pomdp.h"
 
 namespace onral::plan {
+
+/// A single-attribute relaxation of a POMDP whose groups hold product beliefs over {0,1}^N
+/// (On-RAL: BuildOnralRelaxations()). SolvePomdp() checks it against the model (rewards
+/// dominated, T and O project exactly, the other bits' likelihood independent of this bit)
+/// and ignores it when a check fails; then V(b) <= V_i(b_i) (solver.cc proves it).
+struct AttributeRelaxation {
+  std::shared_ptr<const Pomdp> pomdp;  // every group of at most 2 states
+  std::vector<int> state_map;          // model state -> relaxation state
+  std::vector<int> action_map;         // model action -> relaxation action
+  std::vector<int> observation_map;    // model observation -> relaxation observation
+};
 
 /// Options of SolvePomdp(): an anytime point-based solver of the HSVI2 family.
 struct SolverOptions {
@@ -30,6 +43,16 @@ struct SolverOptions {
   /// Trials never descend into a branch that returns to the same belief (a failed action
   /// observing none): the node's own backup already accounts for it.
   bool skip_self_loops = true;
+  /// Decomposition upper bound: in product groups, min(sawtooth, min_i U_i(marginal i)),
+  /// U_i a 1-D grid upper bound of relaxation i (computed first, at most
+  /// relaxation_seconds_fraction of max_seconds). Empty: the plain sawtooth.
+  std::vector<AttributeRelaxation> relaxations;
+  int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
+  double relaxation_seconds_fraction = 0.1;
+  /// Lower-bound backups in product groups evaluate every alpha vector on all 2^N
+  /// observations of an action at once by per-bit transforms (N 2^(N+1) operations instead
+  /// of 4^N), from the relaxations' likelihood factors.
+  bool transform_lower_backups = true;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// @throws std::invalid_argument naming the field.
@@ -56,6 +79,8 @@ struct SolverResult {
   double gap = 0;  // relative
   int num_vectors = 0, num_belief_points = 0, num_groups = 0;
   int num_factored_groups = 0;  // groups whose beliefs are products over {0,1}^N
+  int num_decomposed_groups = 0;  // groups bounded by the relaxations too
+  int num_relaxations_used = 0;   // relaxations that passed the checks
   long iterations = 0;
   double seconds = 0;
   std::string message;  // one readable line

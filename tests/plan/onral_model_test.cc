@@ -69,6 +69,31 @@ TEST(OnralModel, StatesActionsObservationsLegality) {
   EXPECT_DOUBLE_EQ(p.initial_belief()[p.FindState("x0_00")], 0.25);
 }
 
+TEST(OnralModel, RelaxationsMapEachAttribute) {
+  OnralModelOptions o = Options(2);
+  const Pomdp joint = BuildOnralModel(UniformTheta(o.attributes, kBehaviors, 0.8), o);
+  const auto relaxations = BuildOnralRelaxations(UniformTheta(o.attributes, kBehaviors, 0.8), o);
+  ASSERT_EQ(relaxations.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const AttributeRelaxation& r = relaxations[i];
+    const Pomdp& q = *r.pomdp;
+    EXPECT_EQ(q.num_states(), 11);  // x0..x4 x {0,1}, term
+    EXPECT_EQ(q.num_actions(), 8);  // 6 behaviors, report_0, report_1
+    EXPECT_EQ(q.num_observations(), 3);
+    // x3_01 (bit 0 = 0, bit 1 = 1) -> x3_<bit i>.
+    const int s = joint.FindState("x3_01");
+    EXPECT_EQ(q.state_name(r.state_map[s]), i == 0 ? "x3_0" : "x3_1");
+    EXPECT_EQ(q.state_name(r.state_map[joint.FindState("term")]), "term");
+    EXPECT_EQ(q.action_name(r.action_map[joint.FindAction("report_10")]), i == 0 ? "report_1" : "report_0");
+    EXPECT_EQ(q.action_name(r.action_map[joint.FindAction("shake")]), "shake");
+    EXPECT_EQ(q.observation_name(r.observation_map[joint.FindObservation("z_01")]), i == 0 ? "z_0" : "z_1");
+    EXPECT_EQ(q.observation_name(r.observation_map[joint.FindObservation("none")]), "none");
+    // Rewards: a right bit pays 300 (the joint pays it only when both are right), costs equal.
+    EXPECT_EQ(q.reward(r.state_map[s], q.FindAction(i == 0 ? "report_0" : "report_1")), 300);
+    EXPECT_EQ(q.reward(r.state_map[s], q.FindAction("shake")), -Cy101Costs()["shake"]);
+  }
+}
+
 TEST(OnralModel, ShapingVanishesWithZeroWeights) {
   auto theta = UniformTheta({"a0"}, kBehaviors, 0.8, 50);
   OnralModelOptions plain = Options(1);

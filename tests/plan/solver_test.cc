@@ -173,6 +173,113 @@ TEST(Solver, EarlyBoundsBracketALongSolve) {
   }
 }
 
+OnralModelOptions N3SmallOptions() {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy"};
+  o.costs = Cy101Costs();
+  return o;
+}
+
+// The decomposition bound is an upper bound: after 1 trial and after convergence it lies
+// above a long solve's lower bound (without relaxations) and above the run's own lower bound.
+TEST(Solver, DecompositionUpperBoundIsValid) {
+  OnralModelOptions n2;
+  n2.attributes = {"red", "empty"};
+  n2.costs = Cy101Costs();
+  const auto theta2 = UniformTheta(n2.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9);
+  OnralModelOptions n3 = N3SmallOptions();
+  const auto theta3 = UniformTheta(n3.attributes, {"look", "push"}, 0.95);
+  OnralModelOptions n3_shaped = n3;  // rewards depend on y: the relaxation takes their maxima
+  n3_shaped.itrs.alpha = 5;
+  n3_shaped.itrs.beta = 2;
+  struct Case {
+    const learn::ObservationModel* theta;
+    const OnralModelOptions* options;
+    int decomposed_groups;
+  };
+  for (const Case& c : {Case{&theta2, &n2, 5}, Case{&theta3, &n3, 2}, Case{&theta3, &n3_shaped, 2}}) {
+    const Pomdp p = BuildOnralModel(*c.theta, *c.options);
+    SolverOptions reference_options;
+    reference_options.target_gap = 1e-4;
+    reference_options.max_seconds = 60;
+    const SolverResult reference = SolvePomdp(p, reference_options);
+    ASSERT_EQ(reference.termination, Termination::kConverged);
+    SolverOptions options;
+    options.relaxations = BuildOnralRelaxations(*c.theta, *c.options);
+    for (long iterations : {1, 5, 0}) {
+      options.max_iterations = iterations;
+      options.target_gap = 1e-4;
+      options.max_seconds = 60;
+      std::vector<SolverProgress> history;
+      const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
+      EXPECT_EQ(r.num_relaxations_used, static_cast<int>(c.options->attributes.size()));
+      EXPECT_EQ(r.num_decomposed_groups, c.decomposed_groups);
+      EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
+      EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
+      for (const SolverProgress& s : history) EXPECT_LE(s.lower_bound, s.upper_bound);
+      if (iterations == 0) EXPECT_EQ(r.termination, Termination::kConverged);
+    }
+  }
+}
+
+// The relaxation's bound alone, before any trial, is tighter than the sawtooth's corners
+// (300) and still above the optimum.
+TEST(Solver, DecompositionBoundBeforeAnyTrial) {
+  const Pomdp p = OnralN2();
+  SolverOptions options;
+  options.max_iterations = 1;
+  options.max_depth = 1;  // one backup at b0
+  const SolverResult plain = SolvePomdp(p, options);
+  OnralModelOptions o;
+  o.attributes = {"red", "empty"};
+  o.costs = Cy101Costs();
+  options.relaxations =
+      BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
+  const SolverResult decomposed = SolvePomdp(p, options);
+  options = SolverOptions();
+  options.target_gap = 1e-4;
+  const SolverResult reference = SolvePomdp(p, options);
+  EXPECT_LT(decomposed.upper_bound, plain.upper_bound - 1);
+  EXPECT_GE(decomposed.upper_bound, reference.lower_bound);
+}
+
+TEST(Solver, InvalidRelaxationsAreIgnored) {
+  OnralModelOptions o = N3SmallOptions();
+  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions options;
+  options.max_iterations = 2;
+  // A relaxation paying less for a right report does not dominate the model's rewards.
+  OnralModelOptions cheaper = o;
+  cheaper.report_reward = 200;
+  auto lower_reward = BuildOnralRelaxations(theta, o);
+  lower_reward[0].pomdp = BuildOnralRelaxations(theta, cheaper)[0].pomdp;
+  // A relaxation whose Theta differs from the model's does not project O.
+  auto other_theta = BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "push"}, 0.8), o);
+  // Wrong map sizes (the Tiger's relaxation for an On-RAL model).
+  auto wrong_maps = BuildOnralRelaxations(theta, o);
+  wrong_maps[0].state_map.pop_back();
+  // Bit of the wrong attribute.
+  auto swapped = BuildOnralRelaxations(theta, o);
+  std::swap(swapped[0].state_map, swapped[1].state_map);
+  for (const auto* relaxations : {&lower_reward, &other_theta, &wrong_maps, &swapped}) {
+    options.relaxations = {(*relaxations)[0]};
+    EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 0);
+  }
+  options.relaxations = {BuildOnralRelaxations(theta, o)[0]};
+  EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 1);
+  // Tiger: no product group, the relaxation is not used and Tiger's bounds are unchanged.
+  Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
+  SolverOptions tiger_options;
+  tiger_options.max_iterations = 30;
+  const SolverResult plain = SolvePomdp(tiger, tiger_options);
+  tiger_options.relaxations = options.relaxations;
+  const SolverResult with = SolvePomdp(tiger, tiger_options);
+  EXPECT_EQ(with.num_relaxations_used, 0);
+  EXPECT_EQ(with.lower_bound, plain.lower_bound);
+  EXPECT_EQ(with.upper_bound, plain.upper_bound);
+}
+
 TEST(Solver, OptionsValidateThemselves) {
   SolverOptions options;
   options.max_seconds = 0;
