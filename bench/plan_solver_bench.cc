@@ -1,10 +1,10 @@
 // plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
 // diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), each next
-// to the previous algorithm (general sawtooth, trials through self-loops) in the same run;
+// to the previous algorithm (no relaxations: sawtooth only) in the same run;
 // a harder N=2 model (every diagonal 0.75); the fully observable split against one belief
 // over all states; and the parse time of the N=5 .pomdp file.
 // Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
-// ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs.
+// ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs, ONRAL_BENCH_ONLY=N runs that N only.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -56,10 +56,9 @@ struct Run {
   SolverResult result;
 };
 
-// The solver before the decomposition upper bound and the transformed lower backups.
+// The solver before the decomposition upper bound (no relaxations: factored sawtooth only).
 SolverOptions Previous(SolverOptions options) {
   options.relaxations.clear();
-  options.transform_lower_backups = false;
   return options;
 }
 

@@ -49,10 +49,6 @@ struct SolverOptions {
   std::vector<AttributeRelaxation> relaxations;
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
   double relaxation_seconds_fraction = 0.1;
-  /// Lower-bound backups in product groups evaluate every alpha vector on all 2^N
-  /// observations of an action at once by per-bit transforms (N 2^(N+1) operations instead
-  /// of 4^N), from the relaxations' likelihood factors.
-  bool transform_lower_backups = true;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// @throws std::invalid_argument naming the field.
