@@ -248,7 +248,7 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
       const double x0 = -0.16;
       const double travel_end = random.Uniform(0.05, 0.09) - radius;
       const double speed = (travel_end - x0) / (stop - start);
-      const double friction = random.Uniform(0.02, 0.06);
+      const double friction = random.Uniform(0.005, 0.015);  // a smooth (glass) table: 0.02-0.06 let push classify full (kappa 0.34)
       const double roll_time = 0.4;
       const bool rolls = o.shape == Shape::kSphere;
       const double hand_z = std::min(0.5 * height, 0.03);

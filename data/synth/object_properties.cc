@@ -24,11 +24,14 @@ struct MaterialInfo {
 };
 
 constexpr MaterialInfo kMaterials[] = {
-    {Material::kMetal, "metal", 2700.0, 0.0008, 0.90, 1.00, 0.75, 0.25},
-    {Material::kPlastic, "plastic", 1000.0, 0.0020, 0.35, 0.80, 0.75, 0.30},
-    {Material::kWood, "wood", 650.0, 0.0060, 0.70, 0.85, 0.50, 0.15},
-    {Material::kFoam, "foam", 60.0, 0.0100, 0.05, 0.25, 0.00, 0.15},
-    {Material::kFabric, "fabric", 300.0, 0.0020, 0.02, 0.15, 0.35, 0.15},
+    // Container probability is the same for every material (model version 3): with 0.75 for
+    // metal and 0 for foam, tap and press (which sense material) classified full with kappa
+    // 0.3-0.42 on some seeds. A foam container is a foam case with a cavity.
+    {Material::kMetal, "metal", 2700.0, 0.0008, 0.90, 1.00, 0.6, 0.25},
+    {Material::kPlastic, "plastic", 1000.0, 0.0020, 0.35, 0.80, 0.6, 0.30},
+    {Material::kWood, "wood", 650.0, 0.0060, 0.70, 0.85, 0.6, 0.15},
+    {Material::kFoam, "foam", 60.0, 0.0100, 0.05, 0.25, 0.6, 0.15},
+    {Material::kFabric, "fabric", 300.0, 0.0020, 0.02, 0.15, 0.6, 0.15},
 };
 
 const MaterialInfo& Info(Material material) {
@@ -128,9 +131,8 @@ double Volume(const ObjectProperties& o) {
   return 0.0;
 }
 
-constexpr double kMaxCavity_m3 = 0.0004;  // 0.4 l inner vessel
+constexpr double kVessel_m3 = 0.0003;  // 0.3 l inner vessel of every container
 
-double CavityVolume(const ObjectProperties& o) { return o.container ? 0.85 * Volume(o) : 0.0; }
 
 void UpdateMasses(ObjectProperties& o) {
   const MaterialInfo& info = Info(o.material);
@@ -140,7 +142,10 @@ void UpdateMasses(ObjectProperties& o) {
   o.body_mass_kg = info.density * SurfaceArea(o) * wall + o.ballast_kg;
   if (o.container) {
     const double contents_density = o.contents == ContentsKind::kGrains ? 750.0 : 1000.0;
-    o.contents_mass_kg = o.fill_fraction() * std::min(CavityVolume(o), kMaxCavity_m3) * contents_density;
+    // The contents sit in an inner vessel of one capacity (0.3 l), whatever the outer size:
+    // with a cavity of 0.85 x the volume, small containers were never heavy and the fingers'
+    // closure (size) classified heavy with kappa 0.5 on some seeds.
+    o.contents_mass_kg = o.fill_fraction() * kVessel_m3 * contents_density;
   } else {
     o.contents_mass_kg = 0.0;
   }

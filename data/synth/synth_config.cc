@@ -10,7 +10,7 @@ namespace onral::synth {
 namespace {
 
 // Bump when a physical model changes the bytes for the same seed and options.
-constexpr int kModelVersion = 2;  // 2: hidden ballast, shells, 0.4 l vessel; backgrounds
+constexpr int kModelVersion = 3;  // 2: hidden ballast, shells, backgrounds; 3: 0.3 l vessel, containers of any material
 
 using Json = nlohmann::json;
 

@@ -34,8 +34,10 @@ ObjectProperties RedMetalCan() {
 
 TEST(ObjectPropertiesTest, LabelsFollowTheProperties) {
   const ObjectProperties can = RedMetalCan();
-  // Liquid: 0.85 * pi * 0.033^2 * 0.12 m^3 * 1000 kg/m^3 = 0.349 kg.
-  EXPECT_NEAR(can.contents_mass_kg, 0.85 * 3.14159265 * 0.033 * 0.033 * 0.12 * 1000.0, 1e-4);
+  // Liquid in the 0.3 l inner vessel: 0.0003 m^3 * 1000 kg/m^3 = 0.3 kg; the shell:
+  // 2700 kg/m^3 * (pi * 0.066 * 0.12 + 2 * pi * 0.033^2) m^2 * 0.0008 m * (0.5 + 0.5) = 0.0883 kg.
+  EXPECT_NEAR(can.contents_mass_kg, 0.3, 1e-12);
+  EXPECT_NEAR(can.body_mass_kg, 2700.0 * (3.14159265 * 0.066 * 0.12 + 2 * 3.14159265 * 0.033 * 0.033) * 0.0008, 1e-3);
   auto labels = Labels(can);
   EXPECT_TRUE(labels["red"]);
   EXPECT_FALSE(labels["blue"]);
@@ -96,9 +98,8 @@ TEST(ObjectPropertiesTest, SampledObjectsAreConsistent) {
     if (o.fill == Fill::kEmpty) {
       EXPECT_EQ(o.contents_mass_kg, 0.0);
     }
-    if (o.material == Material::kFoam) {
-      EXPECT_FALSE(o.container);
-    }
+    EXPECT_GE(o.body_mass_kg, o.ballast_kg);
+    EXPECT_LE(o.ballast_kg, 0.6);
     EXPECT_GT(o.mass_kg(), 0.0);
   }
 }
