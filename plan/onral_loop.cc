@@ -273,11 +273,7 @@ class Loop {
       model.itrs = options_.itrs;
       built[k].pomdp = std::make_unique<Pomdp>(BuildOnralModel(theta_, model));
       if (options_.strategy != Strategy::kRandomLegal) {
-        SolverOptions solver = options_.solver;
-        // Single-attribute relaxations bound multi-attribute queries from above (docs/plan.md):
-        // valid bounds, many fewer trials to the same gap.
-        if (model.attributes.size() > 1) solver.relaxations = BuildOnralRelaxations(theta_, model);
-        solved[k] = SolvePomdp(*built[k].pomdp, solver);
+        solved[k] = SolvePomdp(*built[k].pomdp, options_.solver);
         built[k].policy = std::move(solved[k].policy);
       }
     });
