@@ -123,8 +123,8 @@ $(ROOT)/figures/done.txt: $(ROOT)/figures/summary.json $(wildcard $(PIPELINES)/*
 
 figures: $(ROOT)/figures/done.txt
 
-$(ROOT)/report.md: $(ROOT)/figures/done.txt $(ROOT)/figures/fits.csv $(PIPELINES)/report.py
-	python3 $(PIPELINES)/report.py --figures $(ROOT)/figures --out $@
+$(ROOT)/report.md: $(ROOT)/figures/done.txt $(ROOT)/figures/fits.csv $(PIPELINES)/report.py $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/observation_model.csv)
+	python3 $(PIPELINES)/report.py --figures $(ROOT)/figures --out $@ --datasets-root $(OUT_DIR) --datasets "$(DATASETS)"
 
 report: $(ROOT)/report.md
 

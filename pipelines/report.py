@@ -10,6 +10,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--figures', required=True)
     ap.add_argument('--out', required=True)
+    ap.add_argument('--datasets-root', default='', help='OUT_DIR: its <dataset>/learn_changes.txt are shown')
+    ap.add_argument('--datasets', default='', help='space-separated dataset names')
     a = ap.parse_args()
     s = json.load(open(os.path.join(a.figures, 'summary.json')))
     rel = os.path.relpath(a.figures, os.path.dirname(os.path.abspath(a.out)))
@@ -116,7 +118,19 @@ def main():
                 L.append(f"| {i} | {act} | {obs} | {' '.join(f'{p:.3f}' for p in t['beliefs'][i])} |")
             L.append('')
     L += ['## Agreement with the paper', ''] + claims + ['']
-    open(a.out, 'w').write('\n'.join(L) + '\n')
+    changes = []
+    for d in a.datasets.split():
+        path = os.path.join(a.datasets_root, d, 'learn_changes.txt')
+        if a.datasets_root and os.path.exists(path):
+            changes += [f'### {d}', '', '```'] + open(path).read().rstrip('\n').split('\n') + ['```', '']
+    if changes:
+        L += ['## What the last learn step changed', '',
+              'From each dataset\'s learn_changes.txt (onral-learn): behaviors recomputed or reused from',
+              'learn_cache/, and the new trials per behavior.', ''] + changes
+    # Written under a temporary name and renamed: an interrupted run leaves no half report.
+    tmp = a.out + '.tmp'
+    open(tmp, 'w').write('\n'.join(L) + '\n')
+    os.replace(tmp, a.out)
 
 if __name__ == '__main__':
     main()
