@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 namespace {
@@ -64,8 +66,21 @@ std::map<std::string, double> ContextKappas(const fs::path& file) {
 // Generated, extracted and learned once for the suite: the chain is the expensive part.
 class SynthEndToEnd : public ::testing::Test {
  protected:
+  // Exceptions become a failing status: an exception escaping SetUpTestSuite() would make
+  // GoogleTest mark the tests skipped, which ctest would report as a skip, not a failure.
   static void SetUpTestSuite() {
-    root_ = Scratch("synth_e2e");
+    try {
+      RunChain();
+    } catch (const std::exception& error) {
+      status_ = -1;
+      error_ = error.what();
+    }
+  }
+
+  static void RunChain() {
+    // ctest runs each test of the suite in its own process, possibly side by side (-j2):
+    // one folder per process.
+    root_ = Scratch("synth_e2e_" + std::to_string(::getpid()));
     fs::remove_all(root_);
     fs::create_directories(root_ / "dataset");
     const std::string behaviors = "look,grasp,lift,shake,push,tap,poke,press";
@@ -94,8 +109,14 @@ class SynthEndToEnd : public ::testing::Test {
                   root_ / "learn.log");
   }
 
+  static void TearDownTestSuite() {
+    // Keep the folder (and its logs) only when something failed.
+    const auto* suite = ::testing::UnitTest::GetInstance()->current_test_suite();
+    if (status_ == 0 && suite != nullptr && suite->Passed()) fs::remove_all(root_);
+  }
+
   void SetUp() override {
-    ASSERT_EQ(status_, 0) << "the chain failed; logs in " << root_ << ":\n"
+    ASSERT_EQ(status_, 0) << "the chain failed (" << error_ << "); logs in " << root_ << ":\n"
                           << ReadText(root_ / "synth.log") << ReadText(root_ / "extract_look.log") << ReadText(root_ / "extract.log")
                           << ReadText(root_ / "learn.log");
   }
@@ -119,6 +140,7 @@ class SynthEndToEnd : public ::testing::Test {
 
   static inline fs::path root_;
   static inline int status_ = -1;
+  static inline std::string error_;
 };
 
 TEST_F(SynthEndToEnd, PropertyCarryingContextsClassifyTheirAttribute) {
