@@ -167,12 +167,17 @@ class Loop {
 
  private:
   void Split(LoopResult* result) {
+    // Objects with at least N labeled attributes take part (ISPY32 labels only some attributes
+    // of each object); their queries are drawn among their labeled attributes.
     for (const auto& [object, truth] : library_.truth) {
-      bool labeled = true;
-      for (int index : recorded_attribute_) labeled = labeled && truth[index] >= 0;
-      if (labeled) objects_.push_back(object);
+      int labeled = 0;
+      for (int index : recorded_attribute_) labeled += truth[index] >= 0;
+      if (labeled >= n_) objects_.push_back(object);
     }
-    if (objects_.size() < 3) throw std::invalid_argument("RunOnralLoop: fewer than 3 fully labeled objects");
+    if (objects_.size() < 3) {
+      throw std::invalid_argument("RunOnralLoop: fewer than 3 objects with " + std::to_string(n_) +
+                                  " labeled attributes");
+    }
     std::mt19937_64 rng(DeriveSeed(options_.seed, kSplitStream, 0));
     std::shuffle(objects_.begin(), objects_.end(), rng);
     const std::size_t third = objects_.size() / 3;
@@ -292,8 +297,12 @@ class Loop {
   TrialDraw DrawQuery(const std::vector<std::string>& objects, std::mt19937_64* rng) const {
     TrialDraw d;
     d.object = objects[std::uniform_int_distribution<std::size_t>(0, objects.size() - 1)(*rng)];
-    std::vector<int> slots(attributes_.size());
-    for (std::size_t a = 0; a < slots.size(); ++a) slots[a] = static_cast<int>(a);
+    const auto& truth = library_.truth.at(d.object);
+    std::vector<int> slots;
+    for (std::size_t a = 0; a < attributes_.size(); ++a) {
+      if (truth[recorded_attribute_[a]] >= 0) slots.push_back(static_cast<int>(a));
+    }
+    ONRAL_CHECK(static_cast<int>(slots.size()) >= n_);
     for (int i = 0; i < n_; ++i) {
       std::uniform_int_distribution<std::size_t> pick(i, slots.size() - 1);
       std::swap(slots[i], slots[pick(*rng)]);
