@@ -229,6 +229,31 @@ TEST(OnralLoop, PolicyStrategiesReportAndLearn) {
   }
 }
 
+// ISPY32 labels only some attributes of each object: such objects take part, and their
+// queries are drawn among the attributes they have labels for.
+TEST(OnralLoop, PartiallyLabeledObjectsAreQueriedOnTheirLabeledAttributes) {
+  auto recorded = testing::SmallRecordedDataset();
+  const std::set<std::string> no_red = {"obj10", "obj11", "obj12", "obj13", "obj14", "obj15"};
+  for (auto& data : recorded.behaviors) {
+    for (std::size_t i = 0; i < data.num_instances(); ++i) {
+      if (no_red.count(data.object[i])) data.labels[1][i] = -1;  // "red" unknown
+    }
+  }
+  for (int n : {1, 2}) {
+    LoopOptions o = SmallOptions(Strategy::kRandomLegal, n);
+    o.keep_test_trials = true;
+    const auto r = RunOnralLoop(recorded, kAttributes, o);
+    EXPECT_EQ(r.pretraining_objects.size() + r.training_objects.size() + r.testing_objects.size(), 18u);
+    int on_partial = 0;
+    for (const auto& t : r.trials) {
+      if (!no_red.count(t.object)) continue;
+      ++on_partial;
+      EXPECT_EQ(std::count(t.query.begin(), t.query.end(), "red"), 0) << t.object << " has no red label";
+    }
+    EXPECT_GT(on_partial, 0) << "partially labeled objects take part";
+  }
+}
+
 TEST(OnralLoop, RejectsBadInput) {
   LoopOptions o = SmallOptions(Strategy::kItrs, 1);
   EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), {"heavy", "purple"}, o), std::invalid_argument);
