@@ -49,7 +49,7 @@ ExperimentConfig ParseExperimentConfig(const nlohmann::json& json, const std::st
             {"dataset", "dataset_dir", "strategy", "attributes_per_query", "num_batches", "trials_per_batch",
              "num_test_trials", "budget_seconds", "max_steps", "max_trial_seconds", "discount",
              "failure_probability", "report_reward", "alpha", "beta", "delta", "costs", "seeds", "solver",
-             "learn", "keep_test_trials", "comment"},
+             "learn", "keep_test_trials", "merge_repeated_recordings", "comment"},
             name);
   ExperimentConfig config;
   config.json = json;
@@ -72,6 +72,7 @@ ExperimentConfig ParseExperimentConfig(const nlohmann::json& json, const std::st
   Get(json, "num_test_trials", name, &loop.num_test_trials);
   Get(json, "budget_seconds", name, &loop.budget_seconds);
   Get(json, "max_steps", name, &loop.max_steps);
+  Get(json, "merge_repeated_recordings", name, &loop.merge_repeated_recordings);
   Get(json, "max_trial_seconds", name, &loop.max_trial_seconds);
   Get(json, "discount", name, &loop.discount);
   Get(json, "failure_probability", name, &loop.failure_probability);

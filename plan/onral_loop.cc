@@ -200,6 +200,18 @@ class Loop {
 
   void AddCollected(const std::string& object, const Collected& c, const std::vector<std::int8_t>& labels) {
     const auto& data = recorded_.behaviors[c.behavior];
+    if (options_.merge_repeated_recordings) {
+      const auto key = std::make_tuple(c.behavior, object, data.trial[c.instance]);
+      const auto it = instance_of_.find(key);
+      if (it != instance_of_.end()) {
+        auto& robot = robot_.behaviors[c.behavior];
+        for (std::size_t a = 0; a < labels.size(); ++a) {
+          if (labels[a] >= 0) robot.labels[a][it->second] = labels[a];
+        }
+        return;
+      }
+      instance_of_[key] = robot_.behaviors[c.behavior].num_instances();
+    }
     std::vector<std::span<const double>> rows(data.modalities.size());
     for (std::size_t m = 0; m < data.modalities.size(); ++m) {
       if (data.present[m][c.instance]) rows[m] = data.row(m, c.instance);
@@ -536,6 +548,8 @@ class Loop {
   std::vector<std::size_t> recorded_behavior_;  // POMDP behavior -> recorded index
   std::vector<std::string> objects_, training_objects_, testing_objects_;
   learn::Dataset robot_;
+  // (behavior, object, recorded trial) -> robot instance, for merge_repeated_recordings.
+  std::map<std::tuple<std::size_t, std::string, int>, std::size_t> instance_of_;
   std::vector<std::shared_ptr<learn::ModelSet>> owners_;  // [slot]: set holding its classifiers
   std::vector<std::vector<const learn::FusedClassifier*>> classifiers_;  // [slot][behavior]
   std::vector<std::vector<learn::Score>> scores_;                         // [slot]: behavior-level

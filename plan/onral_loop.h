@@ -46,6 +46,11 @@ struct LoopOptions {
   int num_threads = 1;           // trials, solves and learning; any count gives the same result
   bool keep_test_trials = false;  // also return the evaluation trials (large)
   bool keep_dataset = false;      // return the robot's final dataset (tests)
+  /// The simulator can only replay an object's few recorded trials: performing a behavior
+  /// again on the same recording updates that instance's labels instead of adding a copy
+  /// (so IE counts distinct labeled recordings). Off: every performed behavior is a new
+  /// instance, as the paper counts them.
+  bool merge_repeated_recordings = true;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };

@@ -29,6 +29,7 @@ LoopOptions SmallOptions(Strategy strategy, int n) {
   o.learn.folds.num_folds = 3;
   o.learn.nested_fusion_weights = false;
   o.seed = 5;
+  o.merge_repeated_recordings = false;  // the checks below follow every sensed instance
   return o;
 }
 
@@ -252,6 +253,33 @@ TEST(OnralLoop, PartiallyLabeledObjectsAreQueriedOnTheirLabeledAttributes) {
     }
     EXPECT_GT(on_partial, 0) << "partially labeled objects take part";
   }
+}
+
+TEST(OnralLoop, RepeatedRecordingsMergeIntoOneLabeledInstance) {
+  LoopOptions o = SmallOptions(Strategy::kRandomLegal, 1);
+  o.keep_dataset = true;
+  o.merge_repeated_recordings = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  const auto recorded = testing::SmallRecordedDataset();
+  std::size_t sensed = 0;
+  for (const auto& t : r.trials) {
+    for (std::size_t k = 0; k < t.recorded_trials.size(); ++k) {
+      if (t.recorded_trials[k] < 0) continue;
+      ++sensed;
+      const int b = r.dataset.BehaviorIndex(t.actions[k]);
+      const auto& data = r.dataset.behaviors[b];
+      const int trial = recorded.behaviors[b].trial[t.recorded_trials[k]];
+      int copies = 0;
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        if (data.object[i] != t.object || data.trial[i] != trial) continue;
+        ++copies;
+        const int a = static_cast<int>(std::find(kAttributes.begin(), kAttributes.end(), t.query[0]) - kAttributes.begin());
+        EXPECT_EQ(data.labels[a][i], t.truth & 1) << "the feedback reaches the merged instance";
+      }
+      EXPECT_EQ(copies, 1) << t.object << " " << t.actions[k] << " trial " << trial;
+    }
+  }
+  EXPECT_LT(r.final_instances, 5u * 6u + sensed) << "Random Legal repeats recordings; they merge";
 }
 
 TEST(OnralLoop, RejectsBadInput) {
