@@ -177,11 +177,12 @@ void RunParallel(std::size_t count, int num_threads, Job job) {
 
 CrossValidationResult CrossValidate(const Dataset& dataset, const std::vector<int>& attribute_indices,
                                     const LearnOptions& options, const ProgressCallback& progress) {
-  options.svm.Validate();
-  const std::size_t num_attributes = attribute_indices.size();
-  for (int a : attribute_indices) {
-    ONRAL_CHECK(a >= 0 && a < static_cast<int>(dataset.attributes.size()));
-  }
+  return CrossValidateWithFolds(dataset, attribute_indices, SharedFolds(dataset, attribute_indices, options.folds),
+                                options, progress);
+}
+
+std::map<std::string, int> SharedFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
+                                       const FoldOptions& options) {
   // One deal of every object that has a label for any requested attribute.
   std::map<std::string, bool> objects;
   for (const auto& data : dataset.behaviors) {
@@ -194,8 +195,17 @@ CrossValidationResult CrossValidate(const Dataset& dataset, const std::vector<in
       }
     }
   }
-  const std::map<std::string, int> fold_of =
-      objects.size() >= 2 ? AssignObjectFolds(objects, options.folds) : std::map<std::string, int>{};
+  return objects.size() >= 2 ? AssignObjectFolds(objects, options) : std::map<std::string, int>{};
+}
+
+CrossValidationResult CrossValidateWithFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
+                                             const std::map<std::string, int>& fold_of,
+                                             const LearnOptions& options, const ProgressCallback& progress) {
+  options.svm.Validate();
+  const std::size_t num_attributes = attribute_indices.size();
+  for (int a : attribute_indices) {
+    ONRAL_CHECK(a >= 0 && a < static_cast<int>(dataset.attributes.size()));
+  }
   const int num_folds = CountFolds(fold_of);
 
   std::vector<std::vector<FoldPlan>> plans(dataset.behaviors.size());

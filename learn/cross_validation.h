@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -47,5 +48,16 @@ using ProgressCallback = std::function<void(std::size_t done, std::size_t total)
 /// class trains a constant classifier; fewer than two labeled objects give empty counts.
 CrossValidationResult CrossValidate(const Dataset& dataset, const std::vector<int>& attribute_indices,
                                     const LearnOptions& options, const ProgressCallback& progress = {});
+
+/// The fold assignment CrossValidate() deals: every object labeled for any of
+/// `attribute_indices`, in one seeded deal (empty with fewer than two objects).
+std::map<std::string, int> SharedFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
+                                       const FoldOptions& options);
+
+/// CrossValidate() with a given fold assignment (object -> fold; it must hold every labeled
+/// object of `dataset`), so a run over some behaviors deals exactly as a run over all of them.
+CrossValidationResult CrossValidateWithFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
+                                             const std::map<std::string, int>& fold_of,
+                                             const LearnOptions& options, const ProgressCallback& progress = {});
 
 }  // namespace onral::learn

@@ -18,9 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr const char* kCacheFormat = "onral-learn-cache 1";
-// The behavior that carries every labeled object into a partial CrossValidate() run, so its
-// deal equals the full run's; it has no modality, so it costs nothing and is dropped.
-constexpr const char* kFoldAnchor = "~fold-anchor";
 
 // Two FNV-1a 64 streams with different offsets: a 128-bit content hash (not cryptographic;
 // it tells our own previous inputs from the current ones).
@@ -154,23 +151,6 @@ Dataset Subset(const Dataset& dataset, const std::set<std::string>& names) {
 
 }  // namespace
 
-std::map<std::string, int> SharedFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
-                                       const FoldOptions& options) {
-  // As CrossValidate(): one deal of every object that has a label for any requested attribute.
-  std::map<std::string, bool> objects;
-  for (const auto& data : dataset.behaviors) {
-    for (std::size_t i = 0; i < data.num_instances(); ++i) {
-      for (int a : attribute_indices) {
-        if (data.labels[a][i] >= 0) {
-          objects.emplace(data.object[i], false);
-          break;
-        }
-      }
-    }
-  }
-  return objects.size() >= 2 ? AssignObjectFolds(objects, options) : std::map<std::string, int>{};
-}
-
 std::string BehaviorKey(const Dataset& dataset, std::size_t b, const std::vector<int>& attribute_indices,
                         const std::map<std::string, int>& folds, const LearnOptions& options) {
   const BehaviorData& data = dataset.behaviors[b];
@@ -257,22 +237,8 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
 
   CrossValidationResult computed;
   if (!to_compute.empty()) {
-    Dataset subset = Subset(dataset, to_compute);
-    // The anchor: one instance per dealt object with its labels, no modality.
-    BehaviorData anchor;
-    anchor.behavior = kFoldAnchor;
-    anchor.labels.assign(dataset.attributes.size(), {});
-    std::set<std::string> anchored;
-    for (const auto& data : dataset.behaviors) {
-      for (std::size_t i = 0; i < data.num_instances(); ++i) {
-        if (!folds.count(data.object[i]) || !anchored.insert(data.object[i]).second) continue;
-        anchor.object.push_back(data.object[i]);
-        anchor.trial.push_back(1);
-        for (std::size_t a = 0; a < dataset.attributes.size(); ++a) anchor.labels[a].push_back(data.labels[a][i]);
-      }
-    }
-    subset.behaviors.push_back(std::move(anchor));
-    computed = CrossValidate(subset, attribute_indices, options, progress);
+    // The full run's deal, so the recomputed behaviors score exactly as in a full run.
+    computed = CrossValidateWithFolds(Subset(dataset, to_compute), attribute_indices, folds, options, progress);
   }
 
   // Merge in dataset order (CrossValidate's order: per behavior, contexts then the votes).

@@ -21,11 +21,6 @@ namespace onral::learn {
 //   <behavior>.trials.csv   object,trial of its instances (to report new trials)
 //   models.csv              attribute,behavior,key of the models in models/ (written after them)
 
-/// The fold assignment CrossValidate() deals: every object labeled for any of
-/// `attribute_indices` in any behavior, dealt by AssignObjectFolds with `options`.
-std::map<std::string, int> SharedFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
-                                       const FoldOptions& options);
-
 /// Hash of everything behavior `b`'s CV scores and models depend on.
 std::string BehaviorKey(const Dataset& dataset, std::size_t b, const std::vector<int>& attribute_indices,
                         const std::map<std::string, int>& folds, const LearnOptions& options);
