@@ -162,36 +162,42 @@ class Solver {
     }
     return mass;
   }
-  // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1).
+  // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1). The
+  // decomposition bound (N grid lookups) comes first: the sawtooth then only has to beat it,
+  // and its points, kept in increasing order of delta, are scanned only while they can.
   double Upper(const Group& g, const double* b) const {
-    double mass = 0, upper;
-    if (g.factored) {
+    const int n = g.size();
+    double mass = 0;
+    if (g.factored || !g.decomposition.empty()) {
       mass = Marginals(g, b);
-      if (mass <= 0) return 0.0;
-      upper = ProductSawtooth(g, b, mass);
     } else {
-      upper = Sawtooth(g, b);
-      if (g.decomposition.empty()) return upper;
-      mass = Marginals(g, b);
-      if (mass <= 0) return 0.0;
+      for (int i = 0; i < n; ++i) mass += b[i];
     }
+    if (mass <= 0) return 0.0;
+    double decomposition = std::numeric_limits<double>::infinity();
     for (const DecompositionTerm& term : g.decomposition) {
       const double p = g.marginals[term.bit];
       const double q1 = mass * p, q0 = mass - q1;
       const GridBound& grid = grids_[term.relaxation];
-      upper = std::min(upper, term.local0 == 0 ? grid.Eval(term.group, q0, q1) : grid.Eval(term.group, q1, q0));
+      decomposition = std::min(
+          decomposition, term.local0 == 0 ? grid.Eval(term.group, q0, q1) : grid.Eval(term.group, q1, q0));
     }
-    return upper;
+    const double base = Dot(g.corner.data(), b, n);
+    const double start = std::min(0.0, decomposition - base);
+    const double excess = g.factored ? ProductSawtooth(g, mass, start) : Sawtooth(g, b, mass, start);
+    return std::min(base + excess, decomposition);
   }
-  // The sawtooth for product beliefs: min_y b(y) / c(y) = mass * prod_i min over the bit
-  // values of p_i(v) / c_i(v), N operations per point instead of 2^N. Needs g.marginals of b.
-  double ProductSawtooth(const Group& g, const double* b, double mass) const {
+  // min(start, min over points of phi * delta) (<= 0), phi = min_y b(y) / c(y) <= mass. For
+  // product beliefs phi = mass * prod_i min over the bit values of p_i(v) / c_i(v), N
+  // operations per point instead of 2^N; needs g.marginals of b. Points are sorted by delta
+  // (most negative first): once mass * delta >= best no later point can do better.
+  double ProductSawtooth(const Group& g, double mass, double start) const {
     const int dims = static_cast<int>(g.marginals.size());
     const double* p = g.marginals.data();
-    double best = 0;
+    double best = start;
     const UpperPoint* best_point = nullptr;
     for (const UpperPoint& pt : g.points) {
-      if (pt.delta >= best) continue;
+      if (mass * pt.delta >= best) break;
       const double* inverse = pt.inverse_marginals.data();
       double phi = mass;
       for (int i = 0; i < dims && phi * pt.delta < best; ++i) {
@@ -203,15 +209,14 @@ class Solver {
       }
     }
     if (best_point) ++best_point->uses;
-    return Dot(g.corner.data(), b, g.size()) + best;
+    return best;
   }
-  double Sawtooth(const Group& g, const double* b) const {
+  double Sawtooth(const Group& g, const double* b, double mass, double start) const {
     const int n = g.size();
-    double base = Dot(g.corner.data(), b, n);
-    double best = 0;  // min over points of phi * delta, <= 0
+    double best = start;
     const UpperPoint* best_point = nullptr;
     for (const UpperPoint& pt : g.points) {
-      if (pt.delta >= best) continue;  // phi <= sum(b): cannot beat best... scaled below
+      if (mass * pt.delta >= best) break;
       double phi = std::numeric_limits<double>::infinity();
       const double* c = pt.belief.data();
       bool useless = false;
@@ -233,7 +238,11 @@ class Solver {
       }
     }
     if (best_point) ++best_point->uses;
-    return base + best;
+    return best;
+  }
+  static void SortPoints(Group& g) {
+    std::stable_sort(g.points.begin(), g.points.end(),
+                     [](const UpperPoint& a, const UpperPoint& b) { return a.delta < b.delta; });
   }
 
   struct Backup {
@@ -912,6 +921,7 @@ void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) 
         if (g.points[k].delta < 0) kept.push_back(std::move(g.points[k]));
       }
       g.points = std::move(kept);
+      SortPoints(g);
     } else {
       UpperPoint pt;
       pt.belief = b;
@@ -923,7 +933,11 @@ void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) 
           pt.inverse_marginals.push_back(c < 1 ? 1 / (1 - c) : 1e300);
         }
       }
-      if (pt.delta < 0) g.points.push_back(std::move(pt));
+      if (pt.delta < 0) {
+        auto at = std::upper_bound(g.points.begin(), g.points.end(), pt.delta,
+                                   [](double d, const UpperPoint& q) { return d < q.delta; });
+        g.points.insert(at, std::move(pt));
+      }
     }
   }
 }
