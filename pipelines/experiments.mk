@@ -32,7 +32,7 @@ EXPERIMENTS_START := $(shell date +%s)
 # No `.SECONDARY:` with no prerequisites: it makes every target secondary, and make then does
 # not redo a missing run whose report is up to date (a deleted or interrupted run would be
 # skipped; tests/pipeline/pipeline_cache_test.sh). Pattern-rule outputs are kept instead:
-.PRECIOUS: $(OUT_DIR)/%/labels.csv $(OUT_DIR)/%/observation_model.csv
+.PRECIOUS: $(OUT_DIR)/%/labels.csv $(OUT_DIR)/%/observation_model.csv $(OUT_DIR)/%/run_inputs.sha256
 
 experiments: learn report
 	@echo "experiments: done for: $(if $(DATASETS),$(EXP_DATASETS),no published dataset in $(DATA_DIR))$(if $(QUICK), (quick))"
@@ -50,12 +50,21 @@ $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import
 $(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/configs/learn.mk
 	$(BIN)/onral-learn run --dataset-dir $(OUT_DIR)/$* $(LEARN_ARGS_$*) > $(OUT_DIR)/$*/learn_summary.csv
 	@cat $(OUT_DIR)/$*/learn_summary.csv
+	@bash $(PIPELINES)/content_stamp.sh $(OUT_DIR)/$*/run_inputs.sha256 $(OUT_DIR)/$* attributes.txt labels.csv costs.csv features
+
+# What a run reads (the selected attributes, labels, costs, features; it retrains and computes
+# its own Theta), by content: written by the learn recipe only when it changed, so a relearn
+# that selects the same attributes from the same data (another dataset's LEARN_ARGS edited,
+# onral-learn rebuilt) reruns no run. Make re-reads its time after the learn recipe. (After
+# such a relearn `make -n` still lists the runs, which a real make then skips.)
+$(OUT_DIR)/%/run_inputs.sha256: $(OUT_DIR)/%/observation_model.csv
+	@[ -e $@ ] || bash $(PIPELINES)/content_stamp.sh $@ $(OUT_DIR)/$* attributes.txt labels.csv costs.csv features
 
 # ---------------------------------------------------------------------------------------------
 # 2. The Fig. 4 panel runs (issue 4, docs/experiments.md). One run = one (dataset, N, strategy,
 # seed); its target is curve.csv, written last and atomically, so an interrupted run is simply
 # rerun and `make -j2` runs independent runs side by side. A run depends on its config, the
-# dataset's learn output and the binary: changing one config reruns only its runs.
+# content of the dataset's run inputs and the binary: changing one config reruns only its runs.
 # QUICK=1: one dataset, N = 1, 2 seeds, 3 batches, 200 test trials, under $(OUT_DIR)/quick.
 STRATEGIES := random-legal repeated-assembly itrs
 ifdef QUICK
@@ -82,7 +91,7 @@ PANELS := $(foreach d,$(EXP_DATASETS),$(foreach n,$(PANEL_NS),$(d)_n$(n)))
 
 # $(1) config name, $(2) dataset, $(3) strategy, $(4) seed, $(5) run folder, $(6) extra args
 define RUN_RULE
-$(5)/curve.csv: $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/observation_model.csv $(BIN)/onral-experiment
+$(5)/curve.csv: $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/run_inputs.sha256 $(BIN)/onral-experiment
 	@mkdir -p $(5)
 	$(BIN)/onral-experiment --config $(PIPELINES)/configs/$(1).json --dataset-dir $(OUT_DIR)/$(2) --set strategy=$(3) --seed $(4) --threads $(THREADS) $(RUN_ARGS) $(6) --out $(5) 2> $(5)/log.txt || { cat $(5)/log.txt >&2; exit 1; }
 endef

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The caching of pipelines/experiments.mk (issue 4): `make -j2` runs independent runs side by
 # side, a second `make experiments` does no work (`make -q` and `make -n`), an interrupted
-# make resumes with only the unfinished runs, and touching one config reruns only its runs.
+# make resumes with only the unfinished runs, touching one config reruns only its runs, and a
+# relearn reruns the runs only when what they read changed.
 # The onral binaries are stubs that write valid run files (the real loop is tested by
 # onral_loop_test); aggregate.py, plot.sh, report.py and the real onral-curve-fit run.
 # Usage: pipeline_cache_test.sh SOURCE_DIR CURVE_FIT_BINARY WORK_DIR
@@ -17,7 +18,7 @@ out=${@: -1}; mkdir -p "$out"; echo "x" > "$out/labels.csv"; echo "onral-import:
 STUB
 cat > "$work/bin/onral-learn" <<'STUB'
 #!/usr/bin/env bash
-dir=$3; echo "x" > "$dir/observation_model.csv"; echo "attribute,best_context"
+dir=$3; echo "x" > "$dir/observation_model.csv"; echo "${STUB_ATTRIBUTES:-soft}" > "$dir/attributes.txt"; echo "attribute,best_context"
 STUB
 cat > "$work/bin/onral-experiment" <<'STUB'
 #!/usr/bin/env bash
@@ -71,4 +72,15 @@ sleep 1; touch "$work/pipelines/configs/cy101_n1_sweep.json"
 mk -j2 experiments > /dev/null 2>&1
 sleep 1; touch "$work/pipelines/configs/cy101_n1.json"
 [ "$(mk -n experiments | runs)" = 6 ] || fail "panel config: expected 6 runs"
+mk -j2 experiments > /dev/null 2>&1
+
+# 5. A relearn (learn.mk touched) that selects the same attributes from the same data reruns
+# no run; one that selects others reruns all 8.
+sleep 1; touch "$work/pipelines/configs/learn.mk"
+mk -j2 experiments > "$work/relearn.log" 2>&1 || { cat "$work/relearn.log"; fail "relearn"; }
+grep -q "/onral-learn " "$work/relearn.log" || fail "learn.mk touched: learn did not rerun"
+[ "$(runs < "$work/relearn.log")" = 0 ] || fail "same run inputs: $(runs < "$work/relearn.log") runs reran, expected 0"
+sleep 1; touch "$work/pipelines/configs/learn.mk"
+STUB_ATTRIBUTES=hard mk -j2 experiments > "$work/relearn2.log" 2>&1 || { cat "$work/relearn2.log"; fail "relearn 2"; }
+[ "$(runs < "$work/relearn2.log")" = 8 ] || fail "new attributes: $(runs < "$work/relearn2.log") runs reran, expected 8"
 echo "pipeline_cache_test: OK"
