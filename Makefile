@@ -35,11 +35,14 @@ bench: build
 data:
 	@bash data/download.sh $(DATA_DIR)
 
+# The runs are independent: JOBS of them side by side unless make was given its own -j.
+RUN_JOBS = $(if $(filter -j%,$(MAKEFLAGS)),,-j$(JOBS))
+
 experiments: build
-	@$(MAKE) --no-print-directory -f pipelines/experiments.mk BIN=$(abspath $(BIN)) experiments
+	@$(MAKE) --no-print-directory $(RUN_JOBS) -f pipelines/experiments.mk BIN=$(abspath $(BIN)) experiments
 
 experiments-quick: build
-	@$(MAKE) --no-print-directory -f pipelines/experiments.mk BIN=$(abspath $(BIN)) QUICK=1 experiments
+	@$(MAKE) --no-print-directory $(RUN_JOBS) -f pipelines/experiments.mk BIN=$(abspath $(BIN)) QUICK=1 experiments
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cc')
