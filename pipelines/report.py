@@ -6,6 +6,15 @@ import argparse, json, os, subprocess
 
 NAMES = {'random-legal': 'Random Legal', 'repeated-assembly': 'Repeated Assembly', 'itrs': 'ITRS'}
 
+def interpolate(rows, hours):
+    """A mean curve's accuracy at a training cost, linear between its batches; None outside."""
+    for a, b in zip(rows, rows[1:]):
+        if a['hours'] <= hours <= b['hours']:
+            w = 0.0 if b['hours'] == a['hours'] else (hours - a['hours']) / (b['hours'] - a['hours'])
+            return a['accuracy'] + w * (b['accuracy'] - a['accuracy'])
+    return None
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--figures', required=True)
@@ -63,8 +72,20 @@ def main():
             nb = min(len(per[o]['rows']) for o in per)
             above = [b for b in range(nb) if all(it[b]['accuracy'] > per[o]['rows'][b]['accuracy'] for o in per if o != 'itrs')]
             sig = [b for b in range(nb) if all(it[b]['lo'] > per[o]['rows'][b]['hi'] for o in per if o != 'itrs')]
+            # The paper's x-axis is the training cost: compare ITRS's mean at each of its points
+            # with each baseline's mean curve interpolated at the same cumulative cost (points
+            # outside a baseline's cost range are not compared).
+            compared = above_cost = 0
+            for row in it:
+                vals = [interpolate(per[o]['rows'], row['hours']) for o in per if o != 'itrs']
+                if any(v is None for v in vals):
+                    continue
+                compared += 1
+                above_cost += all(row['accuracy'] > v for v in vals)
             claims.append(f"- {panel}: ITRS above both baselines along the whole curve (paper: yes): "
-                          f"**{'yes' if len(above) == nb else 'no'}**, mean above both at {len(above)} of {nb} batches, "
+                          f"**{'yes' if len(above) == nb and above_cost == compared else 'no'}**; at equal training cost "
+                          f"(the paper's x-axis) mean above both at {above_cost} of {compared} ITRS points within the "
+                          f"baselines' cost ranges; by batch above both at {len(above)} of {nb} batches, "
                           f"intervals separated at {len(sig)}. Final: " +
                           ', '.join(f"{NAMES.get(o, o)} {per[o]['rows'][-1]['accuracy']:.3f} "
                                     f"[{per[o]['rows'][-1]['lo']:.3f}, {per[o]['rows'][-1]['hi']:.3f}]" for o in per))
