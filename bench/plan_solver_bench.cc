@@ -1,6 +1,6 @@
 // plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
 // diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), each next
-// to the previous algorithm (no relaxations: sawtooth only) in the same run;
+// to the previous algorithm (single-attribute relaxations only, no pair relaxations) in the same run;
 // a harder N=2 model (every diagonal 0.75); the fully observable split against one belief
 // over all states; and the parse time of the N=5 .pomdp file.
 // Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
@@ -48,7 +48,8 @@ Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
     }
   }
   options.costs = Cy101Costs();
-  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options)};
+  const char* subset = std::getenv("ONRAL_BENCH_SUBSET");  // largest relaxation (default 2: pairs)
+  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 2)};
 }
 
 struct Run {
@@ -56,9 +57,10 @@ struct Run {
   SolverResult result;
 };
 
-// The solver before the decomposition upper bound (no relaxations: factored sawtooth only).
+// The solver before the pair relaxations: single-attribute relaxations only (their models have
+// 2 states per x, 5 x and term: 11 states).
 SolverOptions Previous(SolverOptions options) {
-  options.relaxations.clear();
+  std::erase_if(options.relaxations, [](const AttributeRelaxation& r) { return r.pomdp->num_states() > 11; });
   return options;
 }
 

@@ -46,12 +46,14 @@ std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path)
 /// @throws std::invalid_argument naming a missing Theta entry, cost or unknown role.
 Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options);
 
-/// One single-attribute relaxation per queried attribute, for SolverOptions::relaxations: the
-/// model of that attribute alone (same behaviors, costs, failures, discount), each reward the
-/// largest of the joint model's rewards that map to it (so with ITRS shaping too, the joint
-/// reward is dominated), with the maps from the joint model's states, actions, observations.
+/// Relaxations for SolverOptions::relaxations: one per queried attribute, the model of that
+/// attribute alone (same behaviors, costs, failures, discount), each reward the largest of
+/// the joint model's rewards that map to it (so with ITRS shaping too, the joint reward is
+/// dominated), with the maps from the joint model's states, actions, observations; and with
+/// max_subset >= 2 and N >= 3, one per pair of attributes likewise (bounded by a 2-D grid:
+/// tight where the other attributes are nearly known).
 /// @throws as BuildOnralModel().
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
-                                                       const OnralModelOptions& options);
+                                                       const OnralModelOptions& options, int max_subset = 2);
 
 }  // namespace onral::plan

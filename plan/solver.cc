@@ -3,8 +3,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
+#include <memory>
 #include <numeric>
+#include <random>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
@@ -48,6 +52,22 @@ struct GridBound {
   double range = 24, step = 0;
   std::vector<double> probability;          // points + 2
   std::vector<std::vector<double>> values;  // per relaxation group: 1 or points + 2 values
+  // The grid cell [probability[j], probability[j + 1]] holding P(state 1) = q1 / (q0 + q1) and
+  // the weight w of its right end (q0 + q1 > 0).
+  void Locate(double q0, double q1, int* j, double* w) const {
+    if (q1 <= 0) {
+      *j = 0, *w = 0;
+      return;
+    }
+    if (q0 <= 0) {
+      *j = points, *w = 1;
+      return;
+    }
+    const double x = (std::log(q1 / q0) + range) / step;
+    *j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
+    const double p = q1 / (q0 + q1);
+    *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
+  }
   // Upper bound at the (unnormalised) belief (q0, q1) over the group's local states.
   double Eval(int group, double q0, double q1) const {
     const std::vector<double>& v = values[group];
@@ -70,6 +90,36 @@ struct DecompositionTerm {
   int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
 };
 
+// A pair relaxation's 2-D upper bound: per relaxation group of 4 states (product beliefs over
+// bits 0 and 1 of the local state) the values on the tensor grid of `axis`'s probabilities;
+// between grid points the bilinear interpolation in (p0, p1). That is an upper bound: a
+// product belief inside a cell is the convex combination of the cell's 4 vertex beliefs with
+// the bilinear weights, and V is convex. Singleton groups have one value.
+struct PairGrid {
+  GridBound axis;  // probabilities and the cell lookup (its values unused)
+  int side = 0;    // axis.points + 2
+  std::vector<std::vector<double>> values;  // per group: 1 or side * side (bit 0 fastest)
+  double Eval(int group, const double* b) const {
+    const std::vector<double>& v = values[group];
+    if (v.size() == 1) return (b[0]) * v[0];
+    const double mass = b[0] + b[1] + b[2] + b[3];
+    if (mass <= 0) return 0;
+    int j0, j1;
+    double w0, w1;
+    axis.Locate(b[0] + b[2], b[1] + b[3], &j0, &w0);
+    axis.Locate(b[0] + b[1], b[2] + b[3], &j1, &w1);
+    const double* r = v.data() + static_cast<std::size_t>(j1) * side + j0;
+    return mass * ((1 - w1) * ((1 - w0) * r[0] + w0 * r[1]) + w1 * ((1 - w0) * r[side] + w0 * r[side + 1]));
+  }
+};
+
+// Where a product group's belief meets a relaxation over several bits: its local state y maps
+// to local[y] in the relaxation's group `group` (the projection of a product belief).
+struct SubsetTerm {
+  int relaxation = 0, group = 0, size = 0;  // size: states of that group
+  std::vector<int> local;
+};
+
 // One group of states that the observations reveal: beliefs live on its states only.
 struct Group {
   std::vector<int> states;
@@ -89,6 +139,7 @@ struct Group {
   std::vector<double> marginals;  // scratch
   // Product groups bounded by relaxations too: Upper = min(sawtooth, min over terms of U_i).
   std::vector<DecompositionTerm> decomposition;
+  std::vector<SubsetTerm> subsets;  // relaxations over several bits, solved by child solvers
   int size() const { return static_cast<int>(states.size()); }
   int num_alpha() const { return static_cast<int>(alpha_action.size()); }
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
@@ -127,6 +178,8 @@ class Solver {
   // to the product groups; false (and nothing added) when a check fails.
   bool AddRelaxation(int index, Clock::time_point deadline);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
+  // false when a group of `sub` is neither a product group over 2 bits nor a singleton.
+  static bool SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, PairGrid* grid);
 
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     double best_value = -std::numeric_limits<double>::infinity();
@@ -165,7 +218,8 @@ class Solver {
   // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1). The
   // decomposition bound (N grid lookups) comes first: the sawtooth then only has to beat it,
   // and its points, kept in increasing order of delta, are scanned only while they can.
-  double Upper(const Group& g, const double* b) const {
+  double Upper(const Group& g, const double* b,
+               double cap = std::numeric_limits<double>::infinity()) const {
     const int n = g.size();
     double mass = 0;
     if (g.factored || !g.decomposition.empty()) {
@@ -174,13 +228,19 @@ class Solver {
       for (int i = 0; i < n; ++i) mass += b[i];
     }
     if (mass <= 0) return 0.0;
-    double decomposition = std::numeric_limits<double>::infinity();
+    double decomposition = cap;
     for (const DecompositionTerm& term : g.decomposition) {
       const double p = g.marginals[term.bit];
       const double q1 = mass * p, q0 = mass - q1;
       const GridBound& grid = grids_[term.relaxation];
       decomposition = std::min(
           decomposition, term.local0 == 0 ? grid.Eval(term.group, q0, q1) : grid.Eval(term.group, q1, q0));
+    }
+    for (const SubsetTerm& term : g.subsets) {
+      std::vector<double>& c = projection_;
+      c.assign(term.size, 0.0);
+      for (int y = 0; y < n; ++y) c[term.local[y]] += b[y];
+      decomposition = std::min(decomposition, pair_grids_[term.relaxation].Eval(term.group, c.data()));
     }
     const double base = Dot(g.corner.data(), b, n);
     const double start = std::min(0.0, decomposition - base);
@@ -268,6 +328,8 @@ class Solver {
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
   std::vector<GridBound> grids_;    // per relaxation (unused ones stay empty)
+  std::vector<PairGrid> pair_grids_;  // per relaxation over two bits (unused ones stay empty)
+  mutable std::vector<double> projection_;         // scratch of Upper()
   std::vector<double> root_belief_;
   std::vector<double> tau_;  // scratch
   int scratch_best_ = 0;
@@ -671,22 +733,23 @@ void Solver::InitUpper() {
 // action map m_A and observation map m_Z. AddRelaxation() checks, for every legal (s, a):
 // (1) m_A(a) is legal in m(s) and R(s, a) <= R_i(m(s), m_A(a)); (2) T and O project exactly:
 // sum over s' with m(s') = t of T(s, a, s') = T_i(m(s), m_A(a), t), and the same for O over the
-// observations with m_Z(z) = z'; (3) in G, m(s) depends on one bit k of the local state only,
-// and every branch (a, z) out of G, with likelihood l_z(y), satisfies
-// l_z(y) q(y^k) = l_z(y^k) q(y) where q(y) = P_i(m_Z(z) | m(s_y), m_A(a)) and y^k flips bit k:
-// so l_z(y) = q(y_k) h_z(y_-k), the rest of the observation is independent of y_k given z';
-// (4) branches out of G lead into product groups or singletons, and singletons only into
-// singletons. Claim: V(b) <= V_i(b_k) for every product belief b in G. Proof: take any policy
-// pi of the model. In R_i, run the randomised policy that keeps b_-k (the other marginals,
-// independent of y_k since b is a product), and at each step samples the rest of the
-// observation from h_z(y_-k) given z' (by (3) a law independent of y_k), updates b_-k, and
-// acts as pi on the joint history, mapped by m_A. By (2) and (3), the law of
-// (m(s_t), m_A(a_t), m_Z(z_t)) is the same in both processes (induction over t: the joint
-// belief stays b_k(t) x b_-k(t), and the projected transition and observation laws match),
-// so by (1) pi's value in the model is at most the randomised policy's value in R_i, which is
-// at most V_i(b_k). Hence V(b) <= min_i V_i(b_k(i)) <= min_i U_i, U_i the grid bound below;
-// the bound is homogeneous of degree 1, as the sawtooth is, for unnormalised b.
-// On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_i}'s reward in
+// observations with m_Z(z) = z'; (3) in G, m(s) is a one-to-one function of the bits K of the
+// local state (one bit or two), into one group of R_i, and every branch (a, z) out of G, with
+// likelihood l_z(y), satisfies l_z(y) q(y') = l_z(y') q(y) for y' differing from y in bits of
+// K only, where q(y) = P_i(m_Z(z) | m(s_y), m_A(a)): so l_z(y) = q(y_K) h_z(y_-K), the rest of
+// the observation is independent of y_K given z'; (4) branches out of G lead into product
+// groups or singletons, and singletons only into singletons. Claim: V(b) <= V_i(b_K) for every
+// product belief b in G. Proof: take any policy pi of the model. In R_i, run the randomised
+// policy that keeps b_-K (the other marginals, independent of y_K since b is a product), and
+// at each step samples the rest of the observation from h_z(y_-K) given z' (by (3) a law
+// independent of y_K), updates b_-K, and acts as pi on the joint history, mapped by m_A. By
+// (2) and (3), the law of (m(s_t), m_A(a_t), m_Z(z_t)) is the same in both processes
+// (induction over t: the joint belief stays b_K(t) x b_-K(t), and the projected transition
+// and observation laws match), so by (1) pi's value in the model is at most the randomised
+// policy's value in R_i, which is at most V_i(b_K). Hence V(b) <= min_i V_i(b_K(i)) <=
+// min_i U_i, U_i the grid bounds below; the bound is homogeneous of degree 1, as the
+// sawtooth is, for unnormalised b.
+// On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_K}'s reward in
 // R_i; the costs are the same behaviors'.
 bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
   const AttributeRelaxation& r = options_.relaxations[index];
@@ -706,13 +769,13 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
   for (int z : r.observation_map) {
     if (z < 0 || z >= q.num_observations()) return false;
   }
+  // One bit: a 1-D grid bound of `sub`; two: a 2-D grid bound.
+  bool single = true;
+  for (const Group& g : Solver(q, SolverOptions{}).groups_) single = single && g.size() <= 2;
   SolverOptions sub_options;
-  sub_options.factored_upper_bound = false;
+  sub_options.factored_upper_bound = !single;  // the pair grid needs sub's product groups
   sub_options.max_seconds = options_.max_seconds;
   Solver sub(q, sub_options);
-  for (const Group& g : sub.groups_) {
-    if (g.size() > 2) return false;
-  }
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -740,6 +803,7 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
     }
   }
   std::vector<DecompositionTerm> terms(groups_.size());
+  std::vector<SubsetTerm> subset_terms(groups_.size());
   std::vector<char> has_term(groups_.size(), 0);
   std::vector<int> singletons;  // reached from product groups
   std::vector<char> seen(groups_.size(), 0);
@@ -747,16 +811,40 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
     const Group& g = groups_[gi];
     if (factored_dims_[gi] < 0) continue;
     const int dims = factored_dims_[gi];
+    // K (as a mask): the bits the state map depends on; the map must be a one-to-one function
+    // of y & K into one group of the relaxation, of 2^|K| states.
     const int t0 = r.state_map[g.states[0]];
-    int bit = 0;
-    while (bit < dims && r.state_map[g.states[1 << bit]] == t0) ++bit;
-    if (bit == dims) return false;
-    const int t1 = r.state_map[g.states[1 << bit]];
-    for (int y = 0; y < g.size(); ++y) {
-      if (r.state_map[g.states[y]] != (((y >> bit) & 1) ? t1 : t0)) return false;
+    int mask = 0;
+    for (int bit = 0; bit < dims; ++bit) {
+      if (r.state_map[g.states[1 << bit]] != t0) mask |= 1 << bit;
     }
-    if (sub.group_of_[t0] != sub.group_of_[t1]) return false;
-    terms[gi] = {index, bit, sub.group_of_[t0], sub.local_[t0], sub.local_[t1]};
+    if (mask == 0) return false;
+    const int target_group = sub.group_of_[t0];
+    std::vector<int> local(g.size());
+    std::vector<int> owner(sub.groups_[target_group].size(), -1);
+    int count = 0;
+    for (int y = 0; y < g.size(); ++y) {
+      const int t = r.state_map[g.states[y]];
+      if (t != r.state_map[g.states[y & mask]] || sub.group_of_[t] != target_group) return false;
+      local[y] = sub.local_[t];
+      if (owner[local[y]] < 0) {
+        owner[local[y]] = y & mask;
+        ++count;
+      } else if (owner[local[y]] != (y & mask)) {
+        return false;
+      }
+    }
+    if (count != sub.groups_[target_group].size() || count != (single ? 2 : 4)) {
+      return false;
+    }
+    if (single) {
+      int bit = 0;
+      while (!((mask >> bit) & 1)) ++bit;
+      terms[gi] = {index, bit, target_group, sub.local_[r.state_map[g.states[0]]],
+                   sub.local_[r.state_map[g.states[1 << bit]]]};
+    } else {
+      subset_terms[gi] = {index, target_group, count, local};
+    }
     has_term[gi] = 1;
     std::vector<double> l(g.size()), p(g.size());
     for (const GroupAction& ga : g.actions) {
@@ -777,9 +865,12 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
             p[y] += tr.probability * q.observation_probability(b, tr.state, z);
           }
         }
+        // (3): within each fiber (same bits outside K) l is proportional to q.
         for (int y = 0; y < g.size(); ++y) {
-          const int flipped = y ^ (1 << bit);
-          if (std::abs(l[y] * p[flipped] - l[flipped] * p[y]) > kTolerance) return false;
+          for (int v = (y & mask); v > 0; v = (v - 1) & mask) {
+            const int other = (y & ~mask) | ((y & mask) ^ v);
+            if (std::abs(l[y] * p[other] - l[other] * p[y]) > kTolerance) return false;
+          }
         }
       }
     }
@@ -795,9 +886,152 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
       }
     }
   }
-  SolveGrid(sub, options_.relaxation_grid_points, deadline, &grids_[index]);
+  if (single) {
+    SolveGrid(sub, options_.relaxation_grid_points, deadline, &grids_[index]);
+  } else {
+    // Its share of the time left for relaxations (each iterate of the grid is valid).
+    const auto left = deadline - Clock::now();
+    const int remaining = static_cast<int>(options_.relaxations.size()) - index;
+    const auto share = Clock::now() + left / std::max(1, remaining);
+    if (!SolvePairGrid(sub, options_.pair_grid_points, share, &pair_grids_[index])) return false;
+  }
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-    if (has_term[gi]) groups_[gi].decomposition.push_back(terms[gi]);
+    if (!has_term[gi]) continue;
+    if (single) {
+      groups_[gi].decomposition.push_back(terms[gi]);
+    } else {
+      groups_[gi].subsets.push_back(std::move(subset_terms[gi]));
+    }
+  }
+  return true;
+}
+
+// The pair grid by value iteration, as SolveGrid(): from the chord of the fast informed
+// bound's corners (valid: V is convex), Gauss-Seidel, each value the min of itself and its
+// backup. Every vertex is a product belief and every branch into a product group multiplies it
+// by a rank-one likelihood c f_0(y_0) f_1(y_1) (DetectFactored() checked it), so a vertex's
+// successor is the product of per-axis updates: tabulated once per (branch, axis, grid index).
+bool Solver::SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, PairGrid* grid) {
+  const int num_groups = static_cast<int>(sub.groups_.size());
+  for (int gi = 0; gi < num_groups; ++gi) {
+    const int size = sub.groups_[gi].size();
+    if (size != 1 && !(size == 4 && !sub.factored_dims_.empty() && sub.factored_dims_[gi] == 2)) return false;
+  }
+  sub.InitUpper();
+  GridBound& axis = grid->axis;
+  axis.points = points;
+  axis.step = 2 * axis.range / (points - 1);
+  axis.probability.assign(points + 2, 0.0);
+  axis.probability.back() = 1;
+  for (int j = 1; j <= points; ++j) axis.probability[j] = 1 / (1 + std::exp(axis.range - (j - 1) * axis.step));
+  const int side = points + 2;
+  grid->side = side;
+  const std::vector<double>& prob = axis.probability;
+  grid->values.assign(num_groups, {});
+  for (int gi = 0; gi < num_groups; ++gi) {
+    const Group& g = sub.groups_[gi];
+    auto& v = grid->values[gi];
+    if (g.size() == 1) {
+      v = {g.corner[0]};
+      continue;
+    }
+    v.resize(static_cast<std::size_t>(side) * side);
+    for (int j1 = 0; j1 < side; ++j1) {
+      for (int j0 = 0; j0 < side; ++j0) {
+        const double p0 = prob[j0], p1 = prob[j1];
+        const double b[4] = {(1 - p0) * (1 - p1), p0 * (1 - p1), (1 - p0) * p1, p0 * p1};
+        v[static_cast<std::size_t>(j1) * side + j0] = Dot(g.corner.data(), b, 4);
+      }
+    }
+  }
+  // Per (group, action, branch): into a product group, per axis and grid index the mass factor
+  // m = (1 - p) f(0) + p f(1), the successor's cell and weight; into a singleton, the
+  // likelihood per local state.
+  struct Axis {
+    std::vector<double> mass, weight;
+    std::vector<int> cell;
+  };
+  struct PairBranch {
+    int next = 0;
+    bool product = false;
+    double scale = 0;  // c
+    Axis axis[2];
+    double likelihood[4] = {0, 0, 0, 0};
+  };
+  std::vector<std::vector<std::vector<PairBranch>>> table(num_groups);
+  for (int gi = 0; gi < num_groups; ++gi) {
+    const Group& g = sub.groups_[gi];
+    if (g.size() != 4) continue;
+    table[gi].resize(g.actions.size());
+    for (std::size_t k = 0; k < g.actions.size(); ++k) {
+      for (const Branch& br : g.actions[k].branches) {
+        PairBranch pb;
+        pb.next = br.next_group;
+        for (const Entry& e : br.entries) pb.likelihood[e.from] += e.p;
+        pb.product = sub.groups_[br.next_group].size() == 4;
+        if (pb.product) {
+          for (const Entry& e : br.entries) {
+            if (e.from != e.to) return false;
+          }
+          const double* l = pb.likelihood;
+          pb.scale = l[0] + l[1] + l[2] + l[3];
+          if (pb.scale <= 0) continue;
+          const double f1[2] = {(l[1] + l[3]) / pb.scale, (l[2] + l[3]) / pb.scale};
+          for (int d = 0; d < 2; ++d) {
+            Axis& ax = pb.axis[d];
+            ax.mass.resize(side);
+            ax.weight.resize(side);
+            ax.cell.resize(side);
+            for (int j = 0; j < side; ++j) {
+              const double q1 = prob[j] * f1[d], q0 = (1 - prob[j]) * (1 - f1[d]);
+              ax.mass[j] = q0 + q1;
+              if (q0 + q1 > 0) axis.Locate(q0, q1, &ax.cell[j], &ax.weight[j]);
+            }
+          }
+        }
+        table[gi][k].push_back(std::move(pb));
+      }
+    }
+  }
+  const double tolerance = 1e-8 * sub.scale_;  // a few 1e-4 for +-300: each sweep then changes nothing visible
+  for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
+    double change = 0;
+    for (int gi = 0; gi < num_groups; ++gi) {
+      const Group& g = sub.groups_[gi];
+      if (g.size() != 4) continue;
+      auto& v = grid->values[gi];
+      for (int j1 = 0; j1 < side; ++j1) {
+        for (int j0 = 0; j0 < side; ++j0) {
+          const double p0 = prob[j0], p1 = prob[j1];
+          const double b[4] = {(1 - p0) * (1 - p1), p0 * (1 - p1), (1 - p0) * p1, p0 * p1};
+          double best = -std::numeric_limits<double>::infinity();
+          for (std::size_t k = 0; k < g.actions.size(); ++k) {
+            double value = Dot(g.actions[k].reward.data(), b, 4);
+            for (const PairBranch& pb : table[gi][k]) {
+              const auto& nv = grid->values[pb.next];
+              if (!pb.product) {
+                value += sub.gamma_ * Dot(pb.likelihood, b, 4) * nv[0];
+                continue;
+              }
+              const double mass = pb.scale * pb.axis[0].mass[j0] * pb.axis[1].mass[j1];
+              if (mass <= 0) continue;
+              const int c0 = pb.axis[0].cell[j0], c1 = pb.axis[1].cell[j1];
+              const double w0 = pb.axis[0].weight[j0], w1 = pb.axis[1].weight[j1];
+              const double* r = nv.data() + static_cast<std::size_t>(c1) * side + c0;
+              value += sub.gamma_ * mass *
+                       ((1 - w1) * ((1 - w0) * r[0] + w0 * r[1]) + w1 * ((1 - w0) * r[side] + w0 * r[side + 1]));
+            }
+            best = std::max(best, value);
+          }
+          double& cur = v[static_cast<std::size_t>(j1) * side + j0];
+          if (best < cur) {
+            change = std::max(change, cur - best);
+            cur = best;
+          }
+        }
+      }
+    }
+    if (change < tolerance) break;
   }
   return true;
 }
@@ -949,6 +1183,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   InitUpper();
   SolverResult result;
   grids_.resize(options_.relaxations.size());
+  pair_grids_.resize(options_.relaxations.size());
   const auto relaxation_deadline =
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
@@ -958,7 +1193,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
     result.num_factored_groups += g.factored ? 1 : 0;
-    result.num_decomposed_groups += g.decomposition.empty() ? 0 : 1;
+    result.num_decomposed_groups += g.decomposition.empty() && g.subsets.empty() ? 0 : 1;
   }
   double lower = Lower(groups_[root_group_], root_belief_.data());
   double upper = Upper(groups_[root_group_], root_belief_.data());
@@ -974,6 +1209,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
   };
   long iteration = 0;
+  std::mt19937_64 rng(20261213);
   Termination termination = Termination::kIterationLimit;
   struct Node {
     int group;
@@ -995,6 +1231,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     ++iteration;
     const double target_abs = options_.target_gap * std::max(std::abs(lower), std::abs(upper));
     const double epsilon = std::max(0.5 * target_abs, options_.trial_gap_fraction * (upper - lower));
+    const bool sampled = options_.sampled_trial_period > 0 && iteration % options_.sampled_trial_period == 0;
     std::vector<Node> path{{root_group_, root_belief_}};
     double threshold = epsilon;
     for (int depth = 0; depth < options_.max_depth; ++depth) {
@@ -1005,10 +1242,20 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       double width = Upper(g, node.belief.data()) - Lower(g, node.belief.data());
       if (width <= threshold || elapsed() >= options_.max_seconds) break;
       threshold /= gamma_;
-      // The observation of largest weighted excess gap under the upper bound's action.
+      // The observation of largest weighted excess gap under the upper bound's action (or, in
+      // a sampled trial, one drawn by probability among those with excess gap).
       const GroupAction& ga = g.actions[backup.upper_action];
       double best_score = 0;
       Node child{-1, {}};
+      double draw = 0, cumulative = 0;
+      if (sampled) {
+        double eligible = 0;  // the branches a trial may enter
+        for (const Branch& br : ga.branches) {
+          if (br.keeps_belief && options_.skip_self_loops) continue;
+          for (const Entry& e : br.entries) eligible += node.belief[e.from] * e.p;
+        }
+        draw = std::uniform_real_distribution<double>(0, eligible)(rng);
+      }
       for (const Branch& br : ga.branches) {
         const Group& next = groups_[br.next_group];
         std::vector<double> tau(next.size(), 0.0);
@@ -1021,6 +1268,18 @@ SolverResult Solver::Run(const SolverCallback& callback) {
         // A branch back to the same belief gains nothing from a deeper trial: its node's
         // backup already accounts for it.
         if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
+        if (sampled) {
+          // The branch whose probability interval holds `draw`, entered while its own
+          // (normalised) gap is above the threshold.
+          const bool taken = cumulative <= draw && draw < cumulative + p;
+          cumulative += p;
+          if (!taken) continue;
+          if (Upper(next, tau.data()) - Lower(next, tau.data()) > p * threshold) {
+            for (double& x : tau) x /= p;
+            child = {br.next_group, std::move(tau)};
+          }
+          break;
+        }
         double excess = (Upper(next, tau.data()) - Lower(next, tau.data())) - p * threshold;
         if (excess > best_score) {
           best_score = excess;
@@ -1086,6 +1345,7 @@ void SolverOptions::Validate() const {
   if (!(max_seconds > 0)) throw std::invalid_argument("SolverOptions::max_seconds must be > 0");
   if (max_iterations < 0) throw std::invalid_argument("SolverOptions::max_iterations must be >= 0");
   if (max_depth < 1) throw std::invalid_argument("SolverOptions::max_depth must be >= 1");
+  if (sampled_trial_period < 0) throw std::invalid_argument("SolverOptions::sampled_trial_period must be >= 0");
   if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
   }

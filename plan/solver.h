@@ -10,12 +10,13 @@
 
 namespace onral::plan {
 
-/// A single-attribute relaxation of a POMDP whose groups hold product beliefs over {0,1}^N
-/// (On-RAL: BuildOnralRelaxations()). SolvePomdp() checks it against the model (rewards
-/// dominated, T and O project exactly, the other bits' likelihood independent of this bit)
-/// and ignores it when a check fails; then V(b) <= V_i(b_i) (solver.cc proves it).
+/// A relaxation of a POMDP whose groups hold product beliefs over {0,1}^N onto one bit or a
+/// pair of bits K (On-RAL: BuildOnralRelaxations(), one attribute or a pair). SolvePomdp()
+/// checks it against the model (rewards dominated, T and O project exactly, the other bits'
+/// likelihood independent of the bits in K) and ignores it when a check fails; then
+/// V(b) <= V_K(b_K) (solver.cc proves it), bounded above by a 1-D or 2-D grid.
 struct AttributeRelaxation {
-  std::shared_ptr<const Pomdp> pomdp;  // every group of at most 2 states
+  std::shared_ptr<const Pomdp> pomdp;  // every group of at most 2 (one bit) or 4 (a pair) states
   std::vector<int> state_map;          // model state -> relaxation state
   std::vector<int> action_map;         // model action -> relaxation action
   std::vector<int> observation_map;    // model observation -> relaxation observation
@@ -43,14 +44,21 @@ struct SolverOptions {
   /// Trials never descend into a branch that returns to the same belief (a failed action
   /// observing none): the node's own backup already accounts for it.
   bool skip_self_loops = true;
-  /// Decomposition upper bound: in product groups, min(sawtooth, min_i U_i(marginal i)),
-  /// U_i a 1-D grid upper bound of relaxation i (computed first, at most
-  /// relaxation_seconds_fraction of max_seconds). Empty: the plain sawtooth.
+  /// Decomposition upper bound: in product groups, min(sawtooth, min over relaxations K of
+  /// U_K(marginals of K)), U_K a 1-D (one bit) or 2-D (a pair) grid upper bound of
+  /// relaxation K (computed first, at most relaxation_seconds_fraction of max_seconds, shared
+  /// among the relaxations). Empty: the plain sawtooth.
   std::vector<AttributeRelaxation> relaxations;
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
+  int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, likewise
   double relaxation_seconds_fraction = 0.1;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
+  /// Every k-th trial (0: none) draws its observations by their probability (a fixed-seed
+  /// generator: runs stay deterministic) instead of taking the largest weighted excess gap,
+  /// so the lower bound is backed up where the policy is likely to go, not only where the
+  /// gap is largest.
+  int sampled_trial_period = 0;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };

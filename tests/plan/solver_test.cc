@@ -212,7 +212,8 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
       options.max_seconds = 60;
       std::vector<SolverProgress> history;
       const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
-      EXPECT_EQ(r.num_relaxations_used, static_cast<int>(c.options->attributes.size()));
+      const int n = static_cast<int>(c.options->attributes.size());
+      EXPECT_EQ(r.num_relaxations_used, n + (n >= 3 ? n * (n - 1) / 2 : 0));  // singles, pairs
       EXPECT_EQ(r.num_decomposed_groups, c.decomposed_groups);
       EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
       EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
@@ -243,6 +244,33 @@ TEST(Solver, DecompositionBoundBeforeAnyTrial) {
   EXPECT_GE(decomposed.upper_bound, reference.lower_bound);
 }
 
+// Pair relaxations (solved by a child solver with their own single-attribute relaxations)
+// tighten the bound where two attributes are still uncertain, and stay above the optimum.
+TEST(Solver, PairRelaxationsTightenTheBound) {
+  OnralModelOptions o = N3SmallOptions();
+  const auto theta = UniformTheta(o.attributes, {"look", "push", "tap"}, 0.85);
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions reference_options;
+  reference_options.target_gap = 1e-3;
+  reference_options.max_seconds = 60;
+  reference_options.relaxations = BuildOnralRelaxations(theta, o);  // its lower bound: alpha vectors
+  const SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  for (long iterations : {1, 10}) {
+    SolverOptions options;
+    options.max_iterations = iterations;
+    options.max_seconds = 60;
+    options.relaxations = BuildOnralRelaxations(theta, o, 1);
+    const SolverResult singles = SolvePomdp(p, options);
+    options.relaxations = BuildOnralRelaxations(theta, o);
+    const SolverResult pairs = SolvePomdp(p, options);
+    EXPECT_EQ(singles.num_relaxations_used, 3);
+    EXPECT_EQ(pairs.num_relaxations_used, 6);
+    EXPECT_LT(pairs.upper_bound, singles.upper_bound - 0.1) << iterations;
+    EXPECT_GE(pairs.upper_bound, reference.lower_bound - 1e-9) << iterations;
+  }
+}
+
 TEST(Solver, InvalidRelaxationsAreIgnored) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
@@ -267,6 +295,20 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
     EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 0);
   }
   options.relaxations = {BuildOnralRelaxations(theta, o)[0]};
+  EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 1);
+  // Pairs (relaxations 3..5: {0,1}, {0,2}, {1,2}): the pair of the wrong attributes, and a pair
+  // with a cheaper report, are ignored; a right pair alone is used.
+  auto pairs = BuildOnralRelaxations(theta, o);
+  ASSERT_EQ(pairs.size(), 6u);
+  auto swapped_pair = pairs[3];
+  swapped_pair.state_map = pairs[4].state_map;
+  auto cheaper_pair = pairs[3];
+  cheaper_pair.pomdp = BuildOnralRelaxations(theta, cheaper)[3].pomdp;
+  for (const auto& r : {swapped_pair, cheaper_pair}) {
+    options.relaxations = {r};
+    EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 0);
+  }
+  options.relaxations = {pairs[5]};
   EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 1);
   // Tiger: no product group, the relaxation is not used and Tiger's bounds are unchanged.
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
