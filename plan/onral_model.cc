@@ -262,6 +262,15 @@ std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationM
       for (int j = i + 1; j < n; ++j) relaxations.push_back(Project(joint, n, {i, j}, theta, options_for({i, j})));
     }
   }
+  if (max_subset >= 3 && n >= 4) {
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        for (int k = j + 1; k < n; ++k) {
+          relaxations.push_back(Project(joint, n, {i, j, k}, theta, options_for({i, j, k})));
+        }
+      }
+    }
+  }
   return relaxations;
 }
 

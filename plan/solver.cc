@@ -3,12 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <numeric>
-#include <random>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
@@ -90,26 +87,48 @@ struct DecompositionTerm {
   int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
 };
 
-// A pair relaxation's 2-D upper bound: per relaxation group of 4 states (product beliefs over
-// bits 0 and 1 of the local state) the values on the tensor grid of `axis`'s probabilities;
-// between grid points the bilinear interpolation in (p0, p1). That is an upper bound: a
-// product belief inside a cell is the convex combination of the cell's 4 vertex beliefs with
-// the bilinear weights, and V is convex. Singleton groups have one value.
-struct PairGrid {
+// A relaxation's k-D upper bound (k = 2 or 3 bits): per relaxation group of 2^k states (product
+// beliefs over the bits of the local state) the values on the tensor grid of `axis`'s
+// probabilities; between grid points the multilinear interpolation in the k marginals. That
+// is an upper bound: a product belief inside a cell is the convex combination of the cell's
+// 2^k vertex beliefs with the multilinear weights, and V is convex. Singletons: one value.
+struct ProductGrid {
   GridBound axis;  // probabilities and the cell lookup (its values unused)
-  int side = 0;    // axis.points + 2
-  std::vector<std::vector<double>> values;  // per group: 1 or side * side (bit 0 fastest)
+  int dims = 0, side = 0;  // side = axis.points + 2
+  std::vector<int> stride;  // side^d
+  std::vector<std::vector<double>> values;  // per group: 1 or side^dims (bit 0 fastest)
+  // Multilinear interpolation of v around base with per-axis weights w (dims <= 3).
+  double Interpolate(const double* v, const double* w) const {
+    double total = 0;
+    for (int corner = 0; corner < (1 << dims); ++corner) {
+      double weight = 1;
+      int offset = 0;
+      for (int d = 0; d < dims; ++d) {
+        const bool high = (corner >> d) & 1;
+        weight *= high ? w[d] : 1 - w[d];
+        offset += high ? stride[d] : 0;
+      }
+      total += weight * v[offset];
+    }
+    return total;
+  }
   double Eval(int group, const double* b) const {
     const std::vector<double>& v = values[group];
-    if (v.size() == 1) return (b[0]) * v[0];
-    const double mass = b[0] + b[1] + b[2] + b[3];
+    if (v.size() == 1) return b[0] * v[0];
+    const int n = 1 << dims;
+    double mass = 0;
+    for (int y = 0; y < n; ++y) mass += b[y];
     if (mass <= 0) return 0;
-    int j0, j1;
-    double w0, w1;
-    axis.Locate(b[0] + b[2], b[1] + b[3], &j0, &w0);
-    axis.Locate(b[0] + b[1], b[2] + b[3], &j1, &w1);
-    const double* r = v.data() + static_cast<std::size_t>(j1) * side + j0;
-    return mass * ((1 - w1) * ((1 - w0) * r[0] + w0 * r[1]) + w1 * ((1 - w0) * r[side] + w0 * r[side + 1]));
+    int base = 0;
+    double w[3];
+    for (int d = 0; d < dims; ++d) {
+      double q1 = 0;
+      for (int y = 0; y < n; ++y) q1 += ((y >> d) & 1) ? b[y] : 0;
+      int j;
+      axis.Locate(mass - q1, q1, &j, &w[d]);
+      base += j * stride[d];
+    }
+    return mass * Interpolate(v.data() + base, w);
   }
 };
 
@@ -179,7 +198,7 @@ class Solver {
   bool AddRelaxation(int index, Clock::time_point deadline);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
   // false when a group of `sub` is neither a product group over 2 bits nor a singleton.
-  static bool SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, PairGrid* grid);
+  static bool SolveProductGrid(Solver& sub, int dims, int points, Clock::time_point deadline, ProductGrid* grid);
 
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     double best_value = -std::numeric_limits<double>::infinity();
@@ -240,7 +259,7 @@ class Solver {
       std::vector<double>& c = projection_;
       c.assign(term.size, 0.0);
       for (int y = 0; y < n; ++y) c[term.local[y]] += b[y];
-      decomposition = std::min(decomposition, pair_grids_[term.relaxation].Eval(term.group, c.data()));
+      decomposition = std::min(decomposition, product_grids_[term.relaxation].Eval(term.group, c.data()));
     }
     const double base = Dot(g.corner.data(), b, n);
     const double start = std::min(0.0, decomposition - base);
@@ -328,7 +347,7 @@ class Solver {
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
   std::vector<GridBound> grids_;    // per relaxation (unused ones stay empty)
-  std::vector<PairGrid> pair_grids_;  // per relaxation over two bits (unused ones stay empty)
+  std::vector<ProductGrid> product_grids_;  // per relaxation over 2 or 3 bits (unused: empty)
   mutable std::vector<double> projection_;         // scratch of Upper()
   std::vector<double> root_belief_;
   std::vector<double> tau_;  // scratch
@@ -769,9 +788,12 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
   for (int z : r.observation_map) {
     if (z < 0 || z >= q.num_observations()) return false;
   }
-  // One bit: a 1-D grid bound of `sub`; two: a 2-D grid bound.
-  bool single = true;
-  for (const Group& g : Solver(q, SolverOptions{}).groups_) single = single && g.size() <= 2;
+  // One bit: a 1-D grid bound of `sub`; two or three: a product grid.
+  int largest = 0;
+  for (const Group& g : Solver(q, SolverOptions{}).groups_) largest = std::max(largest, g.size());
+  const bool single = largest <= 2;
+  if (largest != 2 && largest != 4 && largest != 8) return false;
+  const int grid_dims = largest == 8 ? 3 : largest == 4 ? 2 : 1;
   SolverOptions sub_options;
   sub_options.factored_upper_bound = !single;  // the pair grid needs sub's product groups
   sub_options.max_seconds = options_.max_seconds;
@@ -834,7 +856,7 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
         return false;
       }
     }
-    if (count != sub.groups_[target_group].size() || count != (single ? 2 : 4)) {
+    if (count != sub.groups_[target_group].size() || count != largest) {
       return false;
     }
     if (single) {
@@ -893,7 +915,8 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
     const auto left = deadline - Clock::now();
     const int remaining = static_cast<int>(options_.relaxations.size()) - index;
     const auto share = Clock::now() + left / std::max(1, remaining);
-    if (!SolvePairGrid(sub, options_.pair_grid_points, share, &pair_grids_[index])) return false;
+    const int points = grid_dims == 2 ? options_.pair_grid_points : options_.triple_grid_points;
+    if (!SolveProductGrid(sub, grid_dims, points, share, &product_grids_[index])) return false;
   }
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
     if (!has_term[gi]) continue;
@@ -906,16 +929,16 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
   return true;
 }
 
-// The pair grid by value iteration, as SolveGrid(): from the chord of the fast informed
+// The product grid by value iteration, as SolveGrid(): from the chord of the fast informed
 // bound's corners (valid: V is convex), Gauss-Seidel, each value the min of itself and its
 // backup. Every vertex is a product belief and every branch into a product group multiplies it
-// by a rank-one likelihood c f_0(y_0) f_1(y_1) (DetectFactored() checked it), so a vertex's
+// by a rank-one likelihood c prod_d f_d(y_d) (DetectFactored() checked it), so a vertex's
 // successor is the product of per-axis updates: tabulated once per (branch, axis, grid index).
-bool Solver::SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, PairGrid* grid) {
-  const int num_groups = static_cast<int>(sub.groups_.size());
+bool Solver::SolveProductGrid(Solver& sub, int dims, int points, Clock::time_point deadline, ProductGrid* grid) {
+  const int num_groups = static_cast<int>(sub.groups_.size()), n = 1 << dims;
   for (int gi = 0; gi < num_groups; ++gi) {
     const int size = sub.groups_[gi].size();
-    if (size != 1 && !(size == 4 && !sub.factored_dims_.empty() && sub.factored_dims_[gi] == 2)) return false;
+    if (size != 1 && !(size == n && !sub.factored_dims_.empty() && sub.factored_dims_[gi] == dims)) return false;
   }
   sub.InitUpper();
   GridBound& axis = grid->axis;
@@ -925,8 +948,23 @@ bool Solver::SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, 
   axis.probability.back() = 1;
   for (int j = 1; j <= points; ++j) axis.probability[j] = 1 / (1 + std::exp(axis.range - (j - 1) * axis.step));
   const int side = points + 2;
+  grid->dims = dims;
   grid->side = side;
+  grid->stride.assign(dims, 1);
+  for (int d = 1; d < dims; ++d) grid->stride[d] = grid->stride[d - 1] * side;
+  const int vertices = grid->stride[dims - 1] * side;
   const std::vector<double>& prob = axis.probability;
+  // Vertex v: index j_d = (v / stride_d) % side per axis; its product belief.
+  auto vertex_belief = [&](int v, double* b, int* j) {
+    for (int d = 0; d < dims; ++d) j[d] = (v / grid->stride[d]) % side;
+    for (int y = 0; y < n; ++y) {
+      double x = 1;
+      for (int d = 0; d < dims; ++d) x *= ((y >> d) & 1) ? prob[j[d]] : 1 - prob[j[d]];
+      b[y] = x;
+    }
+  };
+  std::vector<double> b(n);
+  int jv[3];
   grid->values.assign(num_groups, {});
   for (int gi = 0; gi < num_groups; ++gi) {
     const Group& g = sub.groups_[gi];
@@ -935,13 +973,10 @@ bool Solver::SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, 
       v = {g.corner[0]};
       continue;
     }
-    v.resize(static_cast<std::size_t>(side) * side);
-    for (int j1 = 0; j1 < side; ++j1) {
-      for (int j0 = 0; j0 < side; ++j0) {
-        const double p0 = prob[j0], p1 = prob[j1];
-        const double b[4] = {(1 - p0) * (1 - p1), p0 * (1 - p1), (1 - p0) * p1, p0 * p1};
-        v[static_cast<std::size_t>(j1) * side + j0] = Dot(g.corner.data(), b, 4);
-      }
+    v.resize(vertices);
+    for (int k = 0; k < vertices; ++k) {
+      vertex_belief(k, b.data(), jv);
+      v[k] = Dot(g.corner.data(), b.data(), n);
     }
   }
   // Per (group, action, branch): into a product group, per axis and grid index the mass factor
@@ -951,39 +986,43 @@ bool Solver::SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, 
     std::vector<double> mass, weight;
     std::vector<int> cell;
   };
-  struct PairBranch {
+  struct ProductBranch {
     int next = 0;
     bool product = false;
     double scale = 0;  // c
-    Axis axis[2];
-    double likelihood[4] = {0, 0, 0, 0};
+    std::vector<Axis> axes;
+    std::vector<double> likelihood;
   };
-  std::vector<std::vector<std::vector<PairBranch>>> table(num_groups);
+  std::vector<std::vector<std::vector<ProductBranch>>> table(num_groups);
   for (int gi = 0; gi < num_groups; ++gi) {
     const Group& g = sub.groups_[gi];
-    if (g.size() != 4) continue;
+    if (g.size() != n) continue;
     table[gi].resize(g.actions.size());
     for (std::size_t k = 0; k < g.actions.size(); ++k) {
       for (const Branch& br : g.actions[k].branches) {
-        PairBranch pb;
+        ProductBranch pb;
         pb.next = br.next_group;
+        pb.likelihood.assign(n, 0.0);
         for (const Entry& e : br.entries) pb.likelihood[e.from] += e.p;
-        pb.product = sub.groups_[br.next_group].size() == 4;
+        pb.product = sub.groups_[br.next_group].size() == n;
         if (pb.product) {
           for (const Entry& e : br.entries) {
             if (e.from != e.to) return false;
           }
-          const double* l = pb.likelihood;
-          pb.scale = l[0] + l[1] + l[2] + l[3];
+          const std::vector<double>& l = pb.likelihood;
+          for (double x : l) pb.scale += x;
           if (pb.scale <= 0) continue;
-          const double f1[2] = {(l[1] + l[3]) / pb.scale, (l[2] + l[3]) / pb.scale};
-          for (int d = 0; d < 2; ++d) {
-            Axis& ax = pb.axis[d];
+          pb.axes.resize(dims);
+          for (int d = 0; d < dims; ++d) {
+            double f1 = 0;
+            for (int y = 0; y < n; ++y) f1 += ((y >> d) & 1) ? l[y] : 0;
+            f1 /= pb.scale;
+            Axis& ax = pb.axes[d];
             ax.mass.resize(side);
             ax.weight.resize(side);
-            ax.cell.resize(side);
+            ax.cell.assign(side, 0);
             for (int j = 0; j < side; ++j) {
-              const double q1 = prob[j] * f1[d], q0 = (1 - prob[j]) * (1 - f1[d]);
+              const double q1 = prob[j] * f1, q0 = (1 - prob[j]) * (1 - f1);
               ax.mass[j] = q0 + q1;
               if (q0 + q1 > 0) axis.Locate(q0, q1, &ax.cell[j], &ax.weight[j]);
             }
@@ -993,41 +1032,41 @@ bool Solver::SolvePairGrid(Solver& sub, int points, Clock::time_point deadline, 
       }
     }
   }
-  const double tolerance = 1e-8 * sub.scale_;  // a few 1e-4 for +-300: each sweep then changes nothing visible
+  const double tolerance = 1e-8 * sub.scale_;  // a few 1e-4 for +-300
+  double w[3];
   for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
     double change = 0;
     for (int gi = 0; gi < num_groups; ++gi) {
       const Group& g = sub.groups_[gi];
-      if (g.size() != 4) continue;
+      if (g.size() != n) continue;
       auto& v = grid->values[gi];
-      for (int j1 = 0; j1 < side; ++j1) {
-        for (int j0 = 0; j0 < side; ++j0) {
-          const double p0 = prob[j0], p1 = prob[j1];
-          const double b[4] = {(1 - p0) * (1 - p1), p0 * (1 - p1), (1 - p0) * p1, p0 * p1};
-          double best = -std::numeric_limits<double>::infinity();
-          for (std::size_t k = 0; k < g.actions.size(); ++k) {
-            double value = Dot(g.actions[k].reward.data(), b, 4);
-            for (const PairBranch& pb : table[gi][k]) {
-              const auto& nv = grid->values[pb.next];
-              if (!pb.product) {
-                value += sub.gamma_ * Dot(pb.likelihood, b, 4) * nv[0];
-                continue;
-              }
-              const double mass = pb.scale * pb.axis[0].mass[j0] * pb.axis[1].mass[j1];
-              if (mass <= 0) continue;
-              const int c0 = pb.axis[0].cell[j0], c1 = pb.axis[1].cell[j1];
-              const double w0 = pb.axis[0].weight[j0], w1 = pb.axis[1].weight[j1];
-              const double* r = nv.data() + static_cast<std::size_t>(c1) * side + c0;
-              value += sub.gamma_ * mass *
-                       ((1 - w1) * ((1 - w0) * r[0] + w0 * r[1]) + w1 * ((1 - w0) * r[side] + w0 * r[side + 1]));
+      for (int k = 0; k < vertices; ++k) {
+        vertex_belief(k, b.data(), jv);
+        double best = -std::numeric_limits<double>::infinity();
+        for (std::size_t a = 0; a < g.actions.size(); ++a) {
+          double value = Dot(g.actions[a].reward.data(), b.data(), n);
+          for (const ProductBranch& pb : table[gi][a]) {
+            const auto& nv = grid->values[pb.next];
+            if (!pb.product) {
+              value += sub.gamma_ * Dot(pb.likelihood.data(), b.data(), n) * nv[0];
+              continue;
             }
-            best = std::max(best, value);
+            double mass = pb.scale;
+            int base = 0;
+            for (int d = 0; d < dims; ++d) {
+              const Axis& ax = pb.axes[d];
+              mass *= ax.mass[jv[d]];
+              base += ax.cell[jv[d]] * grid->stride[d];
+              w[d] = ax.weight[jv[d]];
+            }
+            if (mass <= 0) continue;
+            value += sub.gamma_ * mass * grid->Interpolate(nv.data() + base, w);
           }
-          double& cur = v[static_cast<std::size_t>(j1) * side + j0];
-          if (best < cur) {
-            change = std::max(change, cur - best);
-            cur = best;
-          }
+          best = std::max(best, value);
+        }
+        if (best < v[k]) {
+          change = std::max(change, v[k] - best);
+          v[k] = best;
         }
       }
     }
@@ -1183,7 +1222,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   InitUpper();
   SolverResult result;
   grids_.resize(options_.relaxations.size());
-  pair_grids_.resize(options_.relaxations.size());
+  product_grids_.resize(options_.relaxations.size());
   const auto relaxation_deadline =
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
@@ -1209,7 +1248,6 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
   };
   long iteration = 0;
-  std::mt19937_64 rng(20261213);
   Termination termination = Termination::kIterationLimit;
   struct Node {
     int group;
@@ -1231,7 +1269,6 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     ++iteration;
     const double target_abs = options_.target_gap * std::max(std::abs(lower), std::abs(upper));
     const double epsilon = std::max(0.5 * target_abs, options_.trial_gap_fraction * (upper - lower));
-    const bool sampled = options_.sampled_trial_period > 0 && iteration % options_.sampled_trial_period == 0;
     std::vector<Node> path{{root_group_, root_belief_}};
     double threshold = epsilon;
     for (int depth = 0; depth < options_.max_depth; ++depth) {
@@ -1242,20 +1279,10 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       double width = Upper(g, node.belief.data()) - Lower(g, node.belief.data());
       if (width <= threshold || elapsed() >= options_.max_seconds) break;
       threshold /= gamma_;
-      // The observation of largest weighted excess gap under the upper bound's action (or, in
-      // a sampled trial, one drawn by probability among those with excess gap).
+      // The observation of largest weighted excess gap under the upper bound's action.
       const GroupAction& ga = g.actions[backup.upper_action];
       double best_score = 0;
       Node child{-1, {}};
-      double draw = 0, cumulative = 0;
-      if (sampled) {
-        double eligible = 0;  // the branches a trial may enter
-        for (const Branch& br : ga.branches) {
-          if (br.keeps_belief && options_.skip_self_loops) continue;
-          for (const Entry& e : br.entries) eligible += node.belief[e.from] * e.p;
-        }
-        draw = std::uniform_real_distribution<double>(0, eligible)(rng);
-      }
       for (const Branch& br : ga.branches) {
         const Group& next = groups_[br.next_group];
         std::vector<double> tau(next.size(), 0.0);
@@ -1268,18 +1295,6 @@ SolverResult Solver::Run(const SolverCallback& callback) {
         // A branch back to the same belief gains nothing from a deeper trial: its node's
         // backup already accounts for it.
         if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
-        if (sampled) {
-          // The branch whose probability interval holds `draw`, entered while its own
-          // (normalised) gap is above the threshold.
-          const bool taken = cumulative <= draw && draw < cumulative + p;
-          cumulative += p;
-          if (!taken) continue;
-          if (Upper(next, tau.data()) - Lower(next, tau.data()) > p * threshold) {
-            for (double& x : tau) x /= p;
-            child = {br.next_group, std::move(tau)};
-          }
-          break;
-        }
         double excess = (Upper(next, tau.data()) - Lower(next, tau.data())) - p * threshold;
         if (excess > best_score) {
           best_score = excess;
@@ -1345,7 +1360,6 @@ void SolverOptions::Validate() const {
   if (!(max_seconds > 0)) throw std::invalid_argument("SolverOptions::max_seconds must be > 0");
   if (max_iterations < 0) throw std::invalid_argument("SolverOptions::max_iterations must be >= 0");
   if (max_depth < 1) throw std::invalid_argument("SolverOptions::max_depth must be >= 1");
-  if (sampled_trial_period < 0) throw std::invalid_argument("SolverOptions::sampled_trial_period must be >= 0");
   if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
   }

@@ -51,14 +51,11 @@ struct SolverOptions {
   std::vector<AttributeRelaxation> relaxations;
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, likewise
+  int triple_grid_points = 30;       // per axis of a triple's 3-D grid, likewise
   double relaxation_seconds_fraction = 0.1;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
-  /// Every k-th trial (0: none) draws its observations by their probability (a fixed-seed
-  /// generator: runs stay deterministic) instead of taking the largest weighted excess gap,
-  /// so the lower bound is backed up where the policy is likely to go, not only where the
-  /// gap is largest.
-  int sampled_trial_period = 0;
+
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };

@@ -271,6 +271,32 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   }
 }
 
+// Triples (BuildOnralRelaxations(..., 3), a 3-D grid each) are valid bounds too.
+TEST(Solver, TripleRelaxationsAreValid) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft"};
+  o.costs = Cy101Costs();
+  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.9);
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions reference_options;
+  reference_options.target_gap = 1e-3;
+  reference_options.max_seconds = 60;
+  reference_options.relaxations = BuildOnralRelaxations(theta, o);
+  const SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  SolverOptions options;
+  options.max_seconds = 60;
+  options.triple_grid_points = 12;
+  options.relaxations = BuildOnralRelaxations(theta, o, 3);
+  for (long iterations : {1, 10}) {
+    options.max_iterations = iterations;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(r.num_relaxations_used, 4 + 6 + 4);
+    EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
+    EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
+  }
+}
+
 TEST(Solver, InvalidRelaxationsAreIgnored) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
