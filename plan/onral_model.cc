@@ -274,4 +274,117 @@ std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationM
   return relaxations;
 }
 
+namespace {
+
+// Bits of a name "<prefix><0|1>*n" as y (character i is bit i), or -1.
+int ParseBits(const std::string& name, const std::string& prefix, int n) {
+  if (name.size() != prefix.size() + n || name.compare(0, prefix.size(), prefix) != 0) return -1;
+  int y = 0;
+  for (int i = 0; i < n; ++i) {
+    const char c = name[prefix.size() + i];
+    if (c != '0' && c != '1') return -1;
+    y |= (c == '1') << i;
+  }
+  return y;
+}
+
+}  // namespace
+
+std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset) {
+  // The layout of BuildOnralModel(): states x<k>_<y> (k = 0..4) then term; behaviors then
+  // report_<y>; observations z_<y> then none.
+  const int Z = joint.num_observations(), S = joint.num_states(), A = joint.num_actions();
+  int n = 0;
+  while ((1 << n) + 1 < Z) ++n;
+  const int Y = 1 << n, B = A - Y;
+  if (n < 1 || Z != Y + 1 || S != kNumX * Y + 1 || B < 1 || joint.state_name(S - 1) != "term" ||
+      joint.observation_name(Y) != "none") {
+    return {};
+  }
+  for (int z = 0; z < Y; ++z) {
+    if (ParseBits(joint.observation_name(z), "z_", n) != z) return {};
+  }
+  for (int s = 0; s + 1 < S; ++s) {
+    if (ParseBits(joint.state_name(s), "x" + std::to_string(s / Y) + "_", n) != s % Y) return {};
+  }
+  for (int a = 0; a < A; ++a) {
+    if ((a < B) == (joint.action_name(a).rfind("report_", 0) == 0)) return {};
+    if (a >= B && ParseBits(joint.action_name(a), "report_", n) != a - B) return {};
+  }
+  auto project = [&](const std::vector<int>& bits) {
+    const int k = static_cast<int>(bits.size()), Yk = 1 << k;
+    auto pack = [&](int y) {
+      int v = 0;
+      for (int j = 0; j < k; ++j) v |= ((y >> bits[j]) & 1) << j;
+      return v;
+    };
+    auto unpack = [&](int v) {  // the representative: other bits 0
+      int y = 0;
+      for (int j = 0; j < k; ++j) y |= ((v >> j) & 1) << bits[j];
+      return y;
+    };
+    const int Sk = kNumX * Yk + 1, Ak = B + Yk, Zk = Yk + 1;
+    AttributeRelaxation r;
+    r.state_map.resize(S);
+    for (int s = 0; s < S; ++s) r.state_map[s] = s == S - 1 ? Sk - 1 : (s / Y) * Yk + pack(s % Y);
+    r.action_map.resize(A);
+    for (int a = 0; a < A; ++a) r.action_map[a] = a < B ? a : B + pack(a - B);
+    r.observation_map.resize(Z);
+    for (int z = 0; z < Z; ++z) r.observation_map[z] = z == Y ? Zk - 1 : pack(z);
+    auto representative_state = [&](int t) { return t == Sk - 1 ? S - 1 : (t / Yk) * Y + unpack(t % Yk); };
+    auto representative_action = [&](int b) { return b < B ? b : B + unpack(b - B); };
+    PomdpSpec spec;
+    spec.discount = joint.discount();
+    for (int t = 0; t < Sk; ++t) {
+      spec.states.push_back(t == Sk - 1 ? "term" : "x" + std::to_string(t / Yk) + "_" + Bits(t % Yk, k));
+    }
+    for (int b = 0; b < Ak; ++b) spec.actions.push_back(b < B ? joint.action_name(b) : "report_" + Bits(b - B, k));
+    for (int z = 0; z < Yk; ++z) spec.observations.push_back("z_" + Bits(z, k));
+    spec.observations.push_back("none");
+    spec.transitions.assign(Ak, std::vector<std::vector<Transition>>(Sk));
+    spec.observation_probabilities.assign(Ak, std::vector<double>(Sk * Zk, 0.0));
+    spec.rewards.assign(Ak, std::vector<double>(Sk, -std::numeric_limits<double>::infinity()));
+    spec.initial_belief.assign(Sk, 0.0);
+    for (int s = 0; s < S; ++s) spec.initial_belief[r.state_map[s]] += joint.initial_belief()[s];
+    for (int s = 0; s < S; ++s) {
+      for (int a = 0; a < A; ++a) {
+        double& target = spec.rewards[r.action_map[a]][r.state_map[s]];
+        target = std::max(target, joint.reward(s, a));
+      }
+    }
+    // T and O from the representatives (SolvePomdp() checks that every state projects alike).
+    for (int b = 0; b < Ak; ++b) {
+      const int a = representative_action(b);
+      for (int t = 0; t < Sk; ++t) {
+        std::vector<double> row(Sk, 0.0);
+        for (const Transition& tr : joint.transitions(a, representative_state(t))) row[r.state_map[tr.state]] += tr.probability;
+        for (int u = 0; u < Sk; ++u) {
+          if (row[u] > 0) spec.transitions[b][t].push_back({u, row[u]});
+        }
+        const int end = representative_state(t);
+        for (int z = 0; z < Z; ++z) {
+          spec.observation_probabilities[b][t * Zk + r.observation_map[z]] += joint.observation_probability(a, end, z);
+        }
+      }
+    }
+    r.pomdp = std::make_shared<const Pomdp>(std::move(spec));
+    return r;
+  };
+  std::vector<AttributeRelaxation> relaxations;
+  for (int i = 0; i < n; ++i) relaxations.push_back(project({i}));
+  if (max_subset >= 2 && n >= 3) {
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) relaxations.push_back(project({i, j}));
+    }
+  }
+  if (max_subset >= 3 && n >= 4) {
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        for (int k = j + 1; k < n; ++k) relaxations.push_back(project({i, j, k}));
+      }
+    }
+  }
+  return relaxations;
+}
+
 }  // namespace onral::plan

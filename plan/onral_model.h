@@ -56,4 +56,12 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
                                                        const OnralModelOptions& options, int max_subset = 2);
 
+/// The same relaxations recovered from a model alone (e.g. a .pomdp file): when its state,
+/// action and observation names follow BuildOnralModel()'s layout (x<k>_<bits>, term;
+/// behaviors, report_<bits>; z_<bits>, none), each relaxation's T and O are the joint model's
+/// summed over the other bits (from one representative state; SolvePomdp() checks that all
+/// project alike and ignores a relaxation that does not) and its rewards the largest joint
+/// rewards mapping to them. Any other model: none.
+std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 2);
+
 }  // namespace onral::plan

@@ -100,6 +100,9 @@ int main(int argc, char** argv) {
     solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
     solve->add_option("--sarsop-policy", sarsop_path, "also write SARSOP .policy XML here");
     solve->add_flag("--single-group", single_group, "do not split off the fully observable part of the state");
+    bool no_relaxations = false;
+    solve->add_flag("--no-relaxations", no_relaxations,
+                    "do not bound On-RAL-named models by their single-attribute and pair relaxations");
 
     // simulate
     auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
@@ -143,7 +146,12 @@ int main(int argc, char** argv) {
     if (solve->parsed()) {
       solver_options.exploit_observable = !single_group;
       Pomdp pomdp = ReadPomdpFile(model_path);
+      if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp);
       SolverResult result = SolveAndReport(pomdp, solver_options);
+      if (!solver_options.relaxations.empty()) {
+        std::fprintf(stderr, "onral-plan: On-RAL names: %d of %zu attribute relaxations used\n",
+                     result.num_relaxations_used, solver_options.relaxations.size());
+      }
       if (!policy_path.empty()) WriteAlphaFile(policy_path, result.policy);
       if (!sarsop_path.empty()) WriteSarsopPolicy(sarsop_path, result.policy, model_path);
       std::printf("termination=%s iterations=%ld groups=%d\n", TerminationName(result.termination).c_str(),
@@ -158,6 +166,7 @@ int main(int argc, char** argv) {
     double lower = 0, upper = 0;
     bool solved = sim_policy.empty();
     if (solved) {
+      sim_solver.relaxations = RelaxationsFromNames(pomdp);
       SolverResult result = SolveAndReport(pomdp, sim_solver);
       policy = std::move(result.policy);
       lower = result.lower_bound;

@@ -6,7 +6,9 @@
 #include <fstream>
 
 #include "plan/cassandra_format.h"
+#include "plan/solver.h"
 #include "onral_test_model.h"
+#include "tiger.h"
 
 namespace onral::plan {
 namespace {
@@ -140,6 +142,47 @@ TEST(OnralModel, FileRoundTripKeepsTheModel) {
       }
     }
   }
+}
+
+// A .pomdp file of an On-RAL model gets its relaxations back from the names (the solver
+// accepts every one); in memory they equal the builder's; other files get none.
+TEST(OnralModel, RelaxationsFromNames) {
+  OnralModelOptions o = Options(3);
+  o.itrs.alpha = 2;  // shaped rewards depend on y: the relaxations take their maxima
+  o.itrs.beta = 1;
+  const auto theta = UniformTheta(o.attributes, kBehaviors, 0.8, 3);
+  const Pomdp p = BuildOnralModel(theta, o);
+  const auto built = BuildOnralRelaxations(theta, o);
+  const auto recovered = RelaxationsFromNames(p);
+  ASSERT_EQ(recovered.size(), built.size());
+  ASSERT_EQ(built.size(), 6u);
+  for (std::size_t k = 0; k < built.size(); ++k) {
+    EXPECT_EQ(recovered[k].state_map, built[k].state_map);
+    EXPECT_EQ(recovered[k].action_map, built[k].action_map);
+    EXPECT_EQ(recovered[k].observation_map, built[k].observation_map);
+    const Pomdp& a = *recovered[k].pomdp;
+    const Pomdp& b = *built[k].pomdp;
+    ASSERT_EQ(a.num_states(), b.num_states());
+    for (int act = 0; act < a.num_actions(); ++act) {
+      for (int t = 0; t < a.num_states(); ++t) {
+        if (!b.legal(t, act)) continue;  // the builder's illegal rows are self-loops too, unmasked here
+        EXPECT_NEAR(a.reward(t, act), b.reward(t, act), 1e-12);
+        for (int z = 0; z < a.num_observations(); ++z) {
+          EXPECT_NEAR(a.observation_probability(act, t, z), b.observation_probability(act, t, z), 1e-12);
+        }
+      }
+    }
+  }
+  const Pomdp file = ParsePomdp(FormatPomdp(p), "onral.pomdp");
+  SolverOptions options;
+  options.max_iterations = 5;
+  options.relaxations = RelaxationsFromNames(file);
+  EXPECT_EQ(SolvePomdp(file, options).num_relaxations_used, 6);
+  EXPECT_TRUE(RelaxationsFromNames(ParsePomdp(kTigerPomdp, "tiger")).empty());
+  // Renamed states: not the layout, no relaxations.
+  PomdpSpec spec = p.spec();
+  spec.states[1] = "x0_999";
+  EXPECT_TRUE(RelaxationsFromNames(Pomdp(spec)).empty());
 }
 
 TEST(OnralModel, ReadsActionCosts) {
