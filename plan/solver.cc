@@ -198,7 +198,8 @@ class Solver {
   bool AddRelaxation(int index, Clock::time_point deadline);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
   // false when a group of `sub` is neither a product group over 2 bits nor a singleton.
-  static bool SolveProductGrid(Solver& sub, int dims, int points, Clock::time_point deadline, ProductGrid* grid);
+  static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
+                               ProductGrid* grid);
 
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     double best_value = -std::numeric_limits<double>::infinity();
@@ -916,7 +917,9 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
     const int remaining = static_cast<int>(options_.relaxations.size()) - index;
     const auto share = Clock::now() + left / std::max(1, remaining);
     const int points = grid_dims == 2 ? options_.pair_grid_points : options_.triple_grid_points;
-    if (!SolveProductGrid(sub, grid_dims, points, share, &product_grids_[index])) return false;
+    if (!SolveProductGrid(sub, grid_dims, points, options_.product_grid_range, share, &product_grids_[index])) {
+      return false;
+    }
   }
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
     if (!has_term[gi]) continue;
@@ -934,7 +937,8 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
 // backup. Every vertex is a product belief and every branch into a product group multiplies it
 // by a rank-one likelihood c prod_d f_d(y_d) (DetectFactored() checked it), so a vertex's
 // successor is the product of per-axis updates: tabulated once per (branch, axis, grid index).
-bool Solver::SolveProductGrid(Solver& sub, int dims, int points, Clock::time_point deadline, ProductGrid* grid) {
+bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
+                              ProductGrid* grid) {
   const int num_groups = static_cast<int>(sub.groups_.size()), n = 1 << dims;
   for (int gi = 0; gi < num_groups; ++gi) {
     const int size = sub.groups_[gi].size();
@@ -942,6 +946,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, Clock::time_poi
   }
   sub.InitUpper();
   GridBound& axis = grid->axis;
+  axis.range = range;
   axis.points = points;
   axis.step = 2 * axis.range / (points - 1);
   axis.probability.assign(points + 2, 0.0);
@@ -1364,6 +1369,10 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
   }
   if (relaxation_grid_points < 2) throw std::invalid_argument("SolverOptions::relaxation_grid_points must be >= 2");
+  if (pair_grid_points < 2 || triple_grid_points < 2) {
+    throw std::invalid_argument("SolverOptions::pair_grid_points and triple_grid_points must be >= 2");
+  }
+  if (!(product_grid_range > 0)) throw std::invalid_argument("SolverOptions::product_grid_range must be > 0");
   if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
   }

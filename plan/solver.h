@@ -50,8 +50,9 @@ struct SolverOptions {
   /// among the relaxations). Empty: the plain sawtooth.
   std::vector<AttributeRelaxation> relaxations;
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
-  int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, likewise
-  int triple_grid_points = 30;       // per axis of a triple's 3-D grid, likewise
+  int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
+  int triple_grid_points = 30;       // log-odds over [-range, range] (plus 0 and 1); a triple's
+  double product_grid_range = 8;     // 3-D grid likewise (measured: 8 beats 24 and 12, ~ 5-6)
   double relaxation_seconds_fraction = 0.1;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;

@@ -362,6 +362,12 @@ TEST(Solver, OptionsValidateThemselves) {
   options.min_factored_dims = 4;
   options.max_factored_dims = 3;
   EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
+  options = SolverOptions();
+  options.product_grid_range = 0;
+  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
+  options = SolverOptions();
+  options.pair_grid_points = 1;
+  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
 }
 
 }  // namespace
