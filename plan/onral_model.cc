@@ -204,74 +204,9 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
   return Pomdp(std::move(spec));
 }
 
-namespace {
-
-// The relaxation of `joint` (an On-RAL model of BuildOnralModel() over `n` attributes) onto the
-// attributes `bits` (indices into its attribute list, in the relaxation's bit order): the
-// model of those attributes (`options` names them) with each reward the largest joint reward
-// that maps to it, and the maps of states, actions and observations.
-AttributeRelaxation Project(const Pomdp& joint, int n, const std::vector<int>& bits,
-                            const learn::ObservationModel& theta, const OnralModelOptions& options) {
-  const int Y = 1 << n, k = static_cast<int>(bits.size()), Yk = 1 << k;
-  const int S = joint.num_states(), A = joint.num_actions(), Z = joint.num_observations();
-  const int B = A - Y;  // behaviors come first, then report_<y>
-  auto pack = [&](int y) {
-    int v = 0;
-    for (int j = 0; j < k; ++j) v |= ((y >> bits[j]) & 1) << j;
-    return v;
-  };
-  PomdpSpec spec = BuildOnralModel(theta, options).spec();
-  AttributeRelaxation r;
-  r.state_map.resize(S);
-  for (int s = 0; s < S; ++s) r.state_map[s] = s == S - 1 ? kNumX * Yk : (s / Y) * Yk + pack(s % Y);
-  r.action_map.resize(A);
-  for (int a = 0; a < A; ++a) r.action_map[a] = a < B ? a : B + pack(a - B);
-  r.observation_map.resize(Z);
-  for (int z = 0; z < Z; ++z) r.observation_map[z] = z == Y ? Yk : pack(z);
-  for (auto& row : spec.rewards) std::fill(row.begin(), row.end(), -std::numeric_limits<double>::infinity());
-  for (int s = 0; s < S; ++s) {
-    for (int a = 0; a < A; ++a) {
-      double& target = spec.rewards[r.action_map[a]][r.state_map[s]];
-      target = std::max(target, joint.reward(s, a));
-    }
-  }
-  r.pomdp = std::make_shared<const Pomdp>(std::move(spec));
-  return r;
-}
-
-}  // namespace
-
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
                                                        const OnralModelOptions& options, int max_subset) {
-  const Pomdp joint = BuildOnralModel(theta, options);
-  const int n = static_cast<int>(options.attributes.size()), Y = 1 << n;
-  OnralModelOptions base = options;
-  if (base.behaviors.empty()) {
-    for (int b = 0; b < joint.num_actions() - Y; ++b) base.behaviors.push_back(joint.action_name(b));
-  }
-  auto options_for = [&](const std::vector<int>& bits) {
-    OnralModelOptions sub = base;
-    sub.attributes.clear();
-    for (int i : bits) sub.attributes.push_back(options.attributes[i]);
-    return sub;
-  };
-  std::vector<AttributeRelaxation> relaxations;
-  for (int i = 0; i < n; ++i) relaxations.push_back(Project(joint, n, {i}, theta, options_for({i})));
-  if (max_subset >= 2 && n >= 3) {
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) relaxations.push_back(Project(joint, n, {i, j}, theta, options_for({i, j})));
-    }
-  }
-  if (max_subset >= 3 && n >= 4) {
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) {
-        for (int k = j + 1; k < n; ++k) {
-          relaxations.push_back(Project(joint, n, {i, j, k}, theta, options_for({i, j, k})));
-        }
-      }
-    }
-  }
-  return relaxations;
+  return RelaxationsFromNames(BuildOnralModel(theta, options), max_subset);
 }
 
 namespace {
@@ -345,6 +280,12 @@ std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int ma
     spec.observation_probabilities.assign(Ak, std::vector<double>(Sk * Zk, 0.0));
     spec.rewards.assign(Ak, std::vector<double>(Sk, -std::numeric_limits<double>::infinity()));
     spec.initial_belief.assign(Sk, 0.0);
+    if (joint.has_legality_mask()) {  // in memory: the representatives' legality
+      spec.legal.assign(Sk, std::vector<char>(Ak, 0));
+      for (int t = 0; t < Sk; ++t) {
+        for (int b = 0; b < Ak; ++b) spec.legal[t][b] = joint.legal(representative_state(t), representative_action(b));
+      }
+    }
     for (int s = 0; s < S; ++s) spec.initial_belief[r.state_map[s]] += joint.initial_belief()[s];
     for (int s = 0; s < S; ++s) {
       for (int a = 0; a < A; ++a) {

@@ -51,7 +51,8 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 /// the joint model's rewards that map to it (so with ITRS shaping too, the joint reward is
 /// dominated), with the maps from the joint model's states, actions, observations; and with
 /// max_subset >= 2 and N >= 3, one per pair of attributes likewise (bounded by a 2-D grid:
-/// tight where the other attributes are nearly known).
+/// tight where the other attributes are nearly known); max_subset >= 3, N >= 4: triples too.
+/// RelaxationsFromNames() of the built model (which keeps its legality mask).
 /// @throws as BuildOnralModel().
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
                                                        const OnralModelOptions& options, int max_subset = 2);
@@ -61,7 +62,8 @@ std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationM
 /// behaviors, report_<bits>; z_<bits>, none), each relaxation's T and O are the joint model's
 /// summed over the other bits (from one representative state; SolvePomdp() checks that all
 /// project alike and ignores a relaxation that does not) and its rewards the largest joint
-/// rewards mapping to them. Any other model: none.
+/// rewards mapping to them; a legality mask (in memory) is projected from the representatives.
+/// Any other model: none.
 std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 2);
 
 }  // namespace onral::plan
