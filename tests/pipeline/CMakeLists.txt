@@ -12,6 +12,14 @@ if(TARGET onral_experiment_fit)
     add_test(NAME pipeline_cache_test
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_cache_test.sh ${CMAKE_SOURCE_DIR}
                      $<TARGET_FILE:onral-curve-fit> ${CMAKE_BINARY_DIR}/test_tmp/pipeline_cache)
+    # The quick experiments through experiments.mk with the real binaries (needs CY101 in
+    # DATA_DIR, which CI sets; without it the test reports itself skipped).
+    if(TARGET onral-import AND TARGET onral-learn AND TARGET onral-experiment)
+      add_test(NAME experiments_quick_test
+               COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/experiments_quick_test.sh ${CMAKE_SOURCE_DIR}
+                       ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test_tmp/experiments_quick)
+      set_tests_properties(experiments_quick_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+    endif()
   endif()
 endif()
 # End to end on generated recordings with the real binaries (issue 5, tests/pipeline/synth_e2e_test.cc).
