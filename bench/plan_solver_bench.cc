@@ -58,9 +58,10 @@ struct Run {
 };
 
 // The solver before the pair relaxations: single-attribute relaxations only (their models have
-// 2 states per x, 5 x and term: 11 states).
+// 2 states per x, 5 x and term: 11 states), no lower-bound trials.
 SolverOptions Previous(SolverOptions options) {
   std::erase_if(options.relaxations, [](const AttributeRelaxation& r) { return r.pomdp->num_states() > 11; });
+  options.lower_trial_period = 0;
   return options;
 }
 

@@ -40,7 +40,8 @@ struct LoopOptions {
   ItrsOptions itrs;  // alpha, beta, delta; only kItrs uses alpha and beta
   /// Inside the loop: an iteration limit (deterministic) and a loose gap; max_seconds is only
   /// a safety net (hitting it would make the run depend on the machine's speed).
-  SolverOptions solver{.target_gap = 0.02, .max_seconds = 30.0, .max_iterations = 30};
+  /// lower_trial_period 0: as the published runs were made (N <= 2 gains nothing from it).
+  SolverOptions solver{.target_gap = 0.02, .max_seconds = 30.0, .max_iterations = 30, .lower_trial_period = 0};
   learn::LearnOptions learn;  // fold seed is set from `seed`
   std::uint64_t seed = 1;
   int num_threads = 1;           // trials, solves and learning; any count gives the same result

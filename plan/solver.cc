@@ -329,6 +329,7 @@ class Solver {
     double lower = -std::numeric_limits<double>::infinity();
     double upper = -std::numeric_limits<double>::infinity();
     int upper_action = 0;  // index into group.actions
+    int lower_action = 0;  // index into group.actions
     std::vector<double> alpha;
     int alpha_action = 0;
   };
@@ -1165,6 +1166,7 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
       result.lower = lower;
       result.alpha = alpha;
       result.alpha_action = ga.action;
+      result.lower_action = static_cast<int>(k);
     }
     if (upper > result.upper) {
       result.upper = upper;
@@ -1285,7 +1287,11 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       if (width <= threshold || elapsed() >= options_.max_seconds) break;
       threshold /= gamma_;
       // The observation of largest weighted excess gap under the upper bound's action.
-      const GroupAction& ga = g.actions[backup.upper_action];
+      // Every lower_trial_period-th trial follows the lower bound's greedy action (the policy
+      // the solver returns) instead of the upper bound's, so that policy's beliefs get backed up.
+      const bool lower_trial = options_.lower_trial_period > 0 && iteration % options_.lower_trial_period == 0;
+      const bool by_lower = lower_trial && options_.lower_backup_on_descent && !backup.alpha.empty();
+      const GroupAction& ga = g.actions[by_lower ? backup.lower_action : backup.upper_action];
       double best_score = 0;
       Node child{-1, {}};
       for (const Branch& br : ga.branches) {
@@ -1373,6 +1379,7 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::pair_grid_points and triple_grid_points must be >= 2");
   }
   if (!(product_grid_range > 0)) throw std::invalid_argument("SolverOptions::product_grid_range must be > 0");
+  if (lower_trial_period < 0) throw std::invalid_argument("SolverOptions::lower_trial_period must be >= 0");
   if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
   }
