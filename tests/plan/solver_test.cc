@@ -368,6 +368,9 @@ TEST(Solver, OptionsValidateThemselves) {
   options = SolverOptions();
   options.pair_grid_points = 1;
   EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
+  options = SolverOptions();
+  options.lower_trial_period = -1;
+  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
 }
 
 }  // namespace
