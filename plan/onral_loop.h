@@ -22,6 +22,16 @@ Strategy StrategyFromString(const std::string& name);
 std::string StrategyName(Strategy strategy);
 
 /// Options of RunOnralLoop(): one run of Algorithm 1 (one strategy, one seed).
+/// The solver settings of LoopOptions::solver (see there).
+inline SolverOptions LoopSolverOptions() {
+  SolverOptions options;
+  options.target_gap = 0.02;
+  options.max_seconds = 30.0;
+  options.max_iterations = 30;
+  options.lower_trial_period = 0;
+  return options;
+}
+
 struct LoopOptions {
   Strategy strategy = Strategy::kItrs;
   int attributes_per_query = 1;  // N
@@ -41,7 +51,7 @@ struct LoopOptions {
   /// Inside the loop: an iteration limit (deterministic) and a loose gap; max_seconds is only
   /// a safety net (hitting it would make the run depend on the machine's speed).
   /// lower_trial_period 0: as the published runs were made (N <= 2 gains nothing from it).
-  SolverOptions solver{.target_gap = 0.02, .max_seconds = 30.0, .max_iterations = 30, .lower_trial_period = 0};
+  SolverOptions solver = LoopSolverOptions();
   learn::LearnOptions learn;  // fold seed is set from `seed`
   std::uint64_t seed = 1;
   int num_threads = 1;           // trials, solves and learning; any count gives the same result
