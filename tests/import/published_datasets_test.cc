@@ -13,7 +13,7 @@ namespace {
 
 std::filesystem::path DatasetsDir() {
   const char* data_dir = std::getenv("DATA_DIR");
-  for (const std::filesystem::path candidate :
+  for (const std::filesystem::path& candidate :
        {std::filesystem::path(data_dir ? data_dir : ""),
         std::filesystem::path(ONRAL_SOURCE_DIR) / ".." / "shared" / "datasets"}) {
     if (!candidate.empty() && std::filesystem::exists(candidate / "cy101" / "objects.txt")) return candidate;

@@ -218,7 +218,9 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
       EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
       EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
       for (const SolverProgress& s : history) EXPECT_LE(s.lower_bound, s.upper_bound);
-      if (iterations == 0) EXPECT_EQ(r.termination, Termination::kConverged);
+      if (iterations == 0) {
+        EXPECT_EQ(r.termination, Termination::kConverged);
+      }
     }
   }
 }
