@@ -53,7 +53,7 @@ struct SolverOptions {
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 30;       // log-odds over [-range, range] (plus 0 and 1); a triple's
   double product_grid_range = 8;     // 3-D grid likewise (measured: 8 beats 24 and 12, ~ 5-6)
-  double relaxation_seconds_fraction = 0.1;
+  double relaxation_seconds_fraction = 0.25;  // grids stop when converged; 0.1 starved them at 10 s (N=4)
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// Every k-th trial (0: none) follows the lower bound's greedy action, the policy returned,
