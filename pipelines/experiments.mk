@@ -46,11 +46,14 @@ $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import
 	$(BIN)/onral-import $* --source $(DATA_DIR)/$* --out $(OUT_DIR)/$* 2> $(OUT_DIR)/$*.import.log || { cat $(OUT_DIR)/$*.import.log >&2; exit 1; }
 	@tail -n 1 $(OUT_DIR)/$*.import.log
 
+# $(1) dataset: (re)writes its run_inputs.sha256 when the content of what a run reads changed.
+RUN_INPUTS_STAMP = bash $(PIPELINES)/content_stamp.sh $(OUT_DIR)/$(1)/run_inputs.sha256 $(OUT_DIR)/$(1) attributes.txt labels.csv costs.csv features
+
 # Learn: cross-validation, attribute selection, Theta, final models.
 $(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/configs/learn.mk
 	$(BIN)/onral-learn run --dataset-dir $(OUT_DIR)/$* $(LEARN_ARGS_$*) > $(OUT_DIR)/$*/learn_summary.csv
 	@cat $(OUT_DIR)/$*/learn_summary.csv
-	@bash $(PIPELINES)/content_stamp.sh $(OUT_DIR)/$*/run_inputs.sha256 $(OUT_DIR)/$* attributes.txt labels.csv costs.csv features
+	@$(call RUN_INPUTS_STAMP,$*)
 
 # What a run reads (the selected attributes, labels, costs, features; it retrains and computes
 # its own Theta), by content: written by the learn recipe only when it changed, so a relearn
@@ -58,7 +61,7 @@ $(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $
 # onral-learn rebuilt) reruns no run. Make re-reads its time after the learn recipe. (After
 # such a relearn `make -n` still lists the runs, which a real make then skips.)
 $(OUT_DIR)/%/run_inputs.sha256: $(OUT_DIR)/%/observation_model.csv
-	@[ -e $@ ] || bash $(PIPELINES)/content_stamp.sh $@ $(OUT_DIR)/$* attributes.txt labels.csv costs.csv features
+	@[ -e $@ ] || $(call RUN_INPUTS_STAMP,$*)
 
 # ---------------------------------------------------------------------------------------------
 # 2. The Fig. 4 panel runs (issue 4, docs/experiments.md). One run = one (dataset, N, strategy,

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <memory>
 #include <numeric>
 #include <stdexcept>
 
@@ -51,6 +50,15 @@ struct GridBound {
   std::vector<std::vector<double>> values;  // per relaxation group: 1 or points + 2 values
   // The grid cell [probability[j], probability[j + 1]] holding P(state 1) = q1 / (q0 + q1) and
   // the weight w of its right end (q0 + q1 > 0).
+  // The grid: `n` probabilities uniform in log-odds over [-r, r], between 0 and 1.
+  void SetAxis(int n, double r) {
+    points = n;
+    range = r;
+    step = 2 * range / (points - 1);
+    probability.assign(points + 2, 0.0);
+    probability.back() = 1;
+    for (int j = 1; j <= points; ++j) probability[j] = 1 / (1 + std::exp(range - (j - 1) * step));
+  }
   void Locate(double q0, double q1, int* j, double* w) const {
     if (q1 <= 0) {
       *j = 0, *w = 0;
@@ -71,12 +79,9 @@ struct GridBound {
     const double mass = q0 + q1;
     if (v.size() == 1) return mass * v[0];
     if (mass <= 0) return 0;
-    if (q1 <= 0) return mass * v.front();
-    if (q0 <= 0) return mass * v.back();
-    const double x = (std::log(q1 / q0) + range) / step;
-    const int j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
-    const double p = q1 / mass;
-    const double w = std::clamp((p - probability[j]) / (probability[j + 1] - probability[j]), 0.0, 1.0);
+    int j;
+    double w;
+    Locate(q0, q1, &j, &w);
     return mass * (v[j] + w * (v[j + 1] - v[j]));
   }
 };
@@ -158,7 +163,7 @@ struct Group {
   std::vector<double> marginals;  // scratch
   // Product groups bounded by relaxations too: Upper = min(sawtooth, min over terms of U_i).
   std::vector<DecompositionTerm> decomposition;
-  std::vector<SubsetTerm> subsets;  // relaxations over several bits, solved by child solvers
+  std::vector<SubsetTerm> subsets;  // relaxations over 2 or 3 bits (product grids)
   int size() const { return static_cast<int>(states.size()); }
   int num_alpha() const { return static_cast<int>(alpha_action.size()); }
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
@@ -197,7 +202,7 @@ class Solver {
   // to the product groups; false (and nothing added) when a check fails.
   bool AddRelaxation(int index, Clock::time_point deadline);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
-  // false when a group of `sub` is neither a product group over 2 bits nor a singleton.
+  // false when a group of `sub` is neither a product group over `dims` bits nor a singleton.
   static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
                                ProductGrid* grid);
 
@@ -791,15 +796,14 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
     if (z < 0 || z >= q.num_observations()) return false;
   }
   // One bit: a 1-D grid bound of `sub`; two or three: a product grid.
+  SolverOptions sub_options;  // product groups detected: the product grids need them
+  sub_options.max_seconds = options_.max_seconds;
+  Solver sub(q, sub_options);
   int largest = 0;
-  for (const Group& g : Solver(q, SolverOptions{}).groups_) largest = std::max(largest, g.size());
+  for (const Group& g : sub.groups_) largest = std::max(largest, g.size());
   const bool single = largest <= 2;
   if (largest != 2 && largest != 4 && largest != 8) return false;
   const int grid_dims = largest == 8 ? 3 : largest == 4 ? 2 : 1;
-  SolverOptions sub_options;
-  sub_options.factored_upper_bound = !single;  // the pair grid needs sub's product groups
-  sub_options.max_seconds = options_.max_seconds;
-  Solver sub(q, sub_options);
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -947,12 +951,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
   }
   sub.InitUpper();
   GridBound& axis = grid->axis;
-  axis.range = range;
-  axis.points = points;
-  axis.step = 2 * axis.range / (points - 1);
-  axis.probability.assign(points + 2, 0.0);
-  axis.probability.back() = 1;
-  for (int j = 1; j <= points; ++j) axis.probability[j] = 1 / (1 + std::exp(axis.range - (j - 1) * axis.step));
+  axis.SetAxis(points, range);
   const int side = points + 2;
   grid->dims = dims;
   grid->side = side;
@@ -1086,13 +1085,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
 // until the largest change is below 1e-9 of the value scale or the deadline.
 void Solver::SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid) {
   sub.InitUpper();
-  grid->points = points;
-  grid->step = 2 * grid->range / (points - 1);
-  grid->probability.assign(points + 2, 0.0);
-  grid->probability.back() = 1;
-  for (int j = 1; j <= points; ++j) {
-    grid->probability[j] = 1 / (1 + std::exp(grid->range - (j - 1) * grid->step));
-  }
+  grid->SetAxis(points, grid->range);
   grid->values.resize(sub.groups_.size());
   for (std::size_t gi = 0; gi < sub.groups_.size(); ++gi) {
     const Group& g = sub.groups_[gi];
