@@ -1,10 +1,13 @@
 // plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
 // diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), each next
-// to the previous algorithm (single-attribute relaxations only, no pair relaxations) in the same run;
+// to the previous algorithm (the same without the policy-graph lower bound) in the same run;
 // a harder N=2 model (every diagonal 0.75); the fully observable split against one belief
 // over all states; and the parse time of the N=5 .pomdp file.
 // Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
-// ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs, ONRAL_BENCH_ONLY=N runs that N only.
+// ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs, ONRAL_BENCH_ONLY=N runs that N only,
+// ONRAL_BENCH_SIMULATE=T also simulates T trials of each returned policy (seed 1) and prints
+// its mean discounted return: where V(b0) lies above the lower bound (V >= that mean, up to
+// its standard error).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -15,6 +18,7 @@
 
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
+#include "plan/simulator.h"
 #include "plan/solver.h"
 
 namespace {
@@ -57,11 +61,10 @@ struct Run {
   SolverResult result;
 };
 
-// The solver before the pair relaxations: single-attribute relaxations only (their models have
-// 2 states per x, 5 x and term: 11 states), no lower-bound trials.
+// The solver before the policy graph (SolverOptions::policy_graph_iteration): pair
+// relaxations and lower-bound trials as now, no policy-graph lower bound.
 SolverOptions Previous(SolverOptions options) {
-  std::erase_if(options.relaxations, [](const AttributeRelaxation& r) { return r.pomdp->num_states() > 11; });
-  options.lower_trial_period = 0;
+  options.policy_graph_iteration = 0;
   return options;
 }
 
@@ -107,6 +110,13 @@ int main() {
                 pomdp.num_actions(), pomdp.num_observations(), Seconds(run.seconds_to_1e2, cap).c_str(),
                 Seconds(run.seconds_to_1e3, cap).c_str(), r.lower_bound, r.upper_bound, r.gap, r.num_vectors,
                 r.num_belief_points, r.iterations, r.num_decomposed_groups);
+    if (const char* trials = std::getenv("ONRAL_BENCH_SIMULATE")) {
+      SimulationOptions sim;
+      sim.num_trials = std::atoi(trials);
+      SimulationResult s = Simulate(pomdp, r.policy, sim);
+      std::printf("      N=%s: the returned policy's simulated return %.3f +- %.3f (%d trials)\n", n,
+                  s.mean_discounted_return, s.standard_error, sim.num_trials);
+    }
     std::fflush(stdout);
   };
   const char* only_env = std::getenv("ONRAL_BENCH_ONLY");  // e.g. "3": that N only

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <string>
+#include <unordered_map>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
@@ -343,6 +345,8 @@ class Solver {
   void Update(int gi, const std::vector<double>& b, const Backup& backup);
   void AddAlpha(Group& g, const std::vector<double>& v, int action);
   void PruneUnused();
+  // See SolverOptions::policy_graph_mass.
+  void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
 
   const Pomdp& pomdp_;
   SolverOptions options_;
@@ -621,6 +625,148 @@ void Solver::PruneUnused() {
     g.points_after_prune = static_cast<int>(g.points.size());
   }
   Upper(groups_[root_group_], root_belief_.data());
+}
+
+// The lower bound's greedy policy (the action of the best vector at each belief) on the graph
+// of the beliefs it reaches from b0 with a discounted probability of at least min_mass
+// (equal beliefs merged); the others are leaves, valued by their best vector. Backups along
+// that graph, deepest first and repeated until they settle (a belief may be reached again:
+// a positive then a negative observation), give each node the vector of a plan: its action,
+// then per observation the plan of the child. Every such vector is a valid lower bound (made
+// of valid vectors only); a node keeps the better of its new and its previous vector at its
+// belief, so the values only rise. Vectors that beat a node's bound are added.
+void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline) {
+  struct Node {
+    int group = 0, action = -1;  // action: index into group.actions; -1: a leaf
+    std::size_t belief = 0;      // offset into beliefs
+    std::size_t alpha = 0;       // offset into alphas (expanded nodes)
+    int alpha_action = 0;        // the first action of the node's plan
+    int leaf_vector = 0;         // a leaf's best vector
+    double mass = 0, value = 0;
+    int first_child = 0, num_children = 0;
+  };
+  struct Child {
+    int node;
+    const Branch* branch;
+  };
+  std::vector<Node> nodes;
+  std::vector<double> beliefs, alphas;
+  std::vector<Child> children;
+  std::unordered_map<std::string, int> index;
+  std::string key;
+  auto find_or_add = [&](int gi, const double* b) {
+    const int n = groups_[gi].size();
+    key.assign(reinterpret_cast<const char*>(&gi), sizeof gi);
+    for (int i = 0; i < n; ++i) {
+      const long long q = std::llround(b[i] * 1e12);
+      key.append(reinterpret_cast<const char*>(&q), sizeof q);
+    }
+    auto [it, inserted] = index.emplace(key, static_cast<int>(nodes.size()));
+    if (!inserted) return it->second;
+    Node node;
+    node.group = gi;
+    node.belief = beliefs.size();
+    beliefs.insert(beliefs.end(), b, b + n);
+    nodes.push_back(node);
+    return it->second;
+  };
+  find_or_add(root_group_, root_belief_.data());
+  nodes[0].mass = 1;
+  std::vector<int> layer{0}, next;
+  std::vector<double> tau;
+  for (int depth = 0; depth < options_.max_depth && !layer.empty(); ++depth) {
+    next.clear();
+    for (int id : layer) {
+      if (nodes[id].action >= 0 || nodes[id].mass < min_mass) continue;
+      if (static_cast<long>(nodes.size()) >= max_nodes || Clock::now() >= deadline) break;
+      const int gi = nodes[id].group;
+      const Group& g = groups_[gi];
+      if (g.actions.empty() || g.num_alpha() == 0) continue;
+      int best = 0;
+      Lower(g, beliefs.data() + nodes[id].belief, &best);
+      int action = -1;
+      for (std::size_t k = 0; k < g.actions.size(); ++k) {
+        if (g.actions[k].action == g.alpha_action[best]) action = static_cast<int>(k);
+      }
+      if (action < 0) continue;
+      nodes[id].action = action;
+      nodes[id].first_child = static_cast<int>(children.size());
+      for (const Branch& br : g.actions[action].branches) {
+        tau.assign(groups_[br.next_group].size(), 0.0);
+        double p = 0;
+        for (const Entry& e : br.entries) {
+          const double w = beliefs[nodes[id].belief + e.from] * e.p;
+          tau[e.to] += w;
+          p += w;
+        }
+        if (p <= 0) continue;
+        for (double& x : tau) x /= p;
+        const std::size_t before = nodes.size();
+        const int child = find_or_add(br.next_group, tau.data());
+        children.push_back({child, &br});
+        ++nodes[id].num_children;
+        if (child == id) continue;
+        nodes[child].mass += nodes[id].mass * p * gamma_;
+        if (nodes.size() > before) next.push_back(child);
+      }
+    }
+    layer.swap(next);
+  }
+  // Start values: every node's best vector (leaves keep theirs).
+  for (Node& node : nodes) {
+    const Group& g = groups_[node.group];
+    const double* b = beliefs.data() + node.belief;
+    if (g.num_alpha() == 0) {
+      node.action = -1;
+      node.value = -std::numeric_limits<double>::infinity();
+      continue;
+    }
+    node.value = Lower(g, b, &node.leaf_vector);
+    if (node.action >= 0) {
+      node.alpha = alphas.size();
+      alphas.insert(alphas.end(), g.vec(node.leaf_vector), g.vec(node.leaf_vector) + g.size());
+      node.alpha_action = g.alpha_action[node.leaf_vector];
+    }
+  }
+  auto vector_of = [&](const Node& node) {
+    return node.action >= 0 ? alphas.data() + node.alpha : groups_[node.group].vec(node.leaf_vector);
+  };
+  std::vector<double> alpha;
+  for (int sweep = 0; sweep < 1000 && Clock::now() < deadline; ++sweep) {
+    double change = 0;
+    for (int id = static_cast<int>(nodes.size()) - 1; id >= 0; --id) {
+      Node& node = nodes[id];
+      if (node.action < 0) continue;
+      const Group& g = groups_[node.group];
+      const GroupAction& ga = g.actions[node.action];
+      alpha = ga.reward;
+      bool valid = true;
+      for (int c = node.first_child; c < node.first_child + node.num_children; ++c) {
+        const Node& child = nodes[children[c].node];
+        if (!std::isfinite(child.value)) valid = false;
+        const double* w = vector_of(child);
+        for (const Entry& e : children[c].branch->entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+      }
+      if (!valid) continue;
+      const double* b = beliefs.data() + node.belief;
+      const double value = Dot(alpha.data(), b, g.size());
+      if (value > node.value) {
+        change = std::max(change, value - node.value);
+        node.value = value;
+        std::copy(alpha.begin(), alpha.end(), alphas.begin() + static_cast<std::ptrdiff_t>(node.alpha));
+        node.alpha_action = ga.action;
+      }
+    }
+    if (change <= 1e-9 * scale_) break;
+  }
+  for (const Node& node : nodes) {
+    if (node.action < 0) continue;
+    Group& g = groups_[node.group];
+    const double* b = beliefs.data() + node.belief;
+    if (node.value > Lower(g, b) + 1e-6 * scale_) {
+      AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + g.size()), node.alpha_action);
+    }
+  }
 }
 
 void Solver::InitLower() {
@@ -1249,6 +1395,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   };
   long iteration = 0;
   Termination termination = Termination::kIterationLimit;
+  long next_graph = options_.policy_graph_iteration;
+  const auto deadline =
+      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.max_seconds));
   struct Node {
     int group;
     std::vector<double> belief;
@@ -1312,6 +1461,11 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     for (auto it = path.rbegin(); it != path.rend(); ++it) {
       Backup backup = DoBackup(it->group, it->belief);
       Update(it->group, it->belief, backup);
+    }
+    if (options_.policy_graph_iteration > 0 && iteration >= next_graph) {
+      EvaluatePolicyGraph(options_.policy_graph_mass, options_.policy_graph_max_nodes, deadline);
+      next_graph = std::max(next_graph + 1, static_cast<long>(std::ceil(static_cast<double>(next_graph) *
+                                                                         options_.policy_graph_growth)));
     }
     lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
     upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
@@ -1379,6 +1533,12 @@ void SolverOptions::Validate() const {
   if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
     throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");
   }
+  if (policy_graph_iteration < 0) throw std::invalid_argument("SolverOptions::policy_graph_iteration must be >= 0");
+  if (!(policy_graph_growth >= 1)) throw std::invalid_argument("SolverOptions::policy_graph_growth must be >= 1");
+  if (!(policy_graph_mass > 0 && policy_graph_mass <= 1)) {
+    throw std::invalid_argument("SolverOptions::policy_graph_mass must be in (0, 1]");
+  }
+  if (policy_graph_max_nodes < 1) throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
 }
 
 std::string TerminationName(Termination termination) {

@@ -60,6 +60,17 @@ struct SolverOptions {
   /// instead of the upper bound's (needs lower_backup_on_descent). Measured on the bench
   /// models: 3 is best at N >= 4 (N=4 after 20 s: gap 3.8e-2 against 4.2e-2), no change below.
   int lower_trial_period = 3;
+  /// Lower bound from the returned policy's belief graph: the beliefs the greedy policy of the
+  /// vectors reaches from b0 with a discounted probability >= policy_graph_mass (equal beliefs
+  /// merged, at most policy_graph_max_nodes), the others valued by their best vector, backed
+  /// up deepest first until settled: the vectors of plans as long as the policy's trials.
+  /// After the trials k, k * growth, k * growth^2, ... (k = policy_graph_iteration; 0: never;
+  /// by trial count, not time, so iteration-limited solves stay deterministic). Measured at
+  /// N=4 after 10 s: lower 228.5 -> 232.5 (docs/plan.md).
+  long policy_graph_iteration = 64;
+  double policy_graph_growth = 1.25;
+  double policy_graph_mass = 1e-4;
+  long policy_graph_max_nodes = 200000;
 
   /// @throws std::invalid_argument naming the field.
   void Validate() const;

@@ -350,6 +350,38 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
   EXPECT_EQ(with.upper_bound, plain.upper_bound);
 }
 
+// The policy graph (SolverOptions::policy_graph_iteration) only adds valid vectors: after the
+// same trials the lower bound is higher than without it, below a long solve's upper bound,
+// achieved by the returned policy at b0, and the simulated return of that policy is at least
+// the lower bound (within sampling error).
+TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy"};
+  o.costs = Cy101Costs();
+  Pomdp p = BuildOnralModel(UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
+  SolverOptions reference_options;
+  reference_options.target_gap = 2e-3;
+  reference_options.max_seconds = 60;
+  reference_options.relaxations = BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
+  SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  SolverOptions options;
+  options.max_iterations = 4;
+  options.policy_graph_iteration = 0;
+  SolverResult plain = SolvePomdp(p, options);
+  options.policy_graph_iteration = 4;  // after the 4th trial, the last
+  SolverResult graph = SolvePomdp(p, options);
+  EXPECT_GT(graph.lower_bound, plain.lower_bound + 1.0);
+  EXPECT_LE(graph.lower_bound, reference.upper_bound + 1e-9);
+  EXPECT_NEAR(PolicyValue(graph.policy, p.initial_belief()), graph.lower_bound, 1e-6);
+  SimulationOptions sim;
+  sim.num_trials = 10000;
+  sim.seed = 5;
+  SimulationResult s = Simulate(p, graph.policy, sim);
+  EXPECT_GE(s.mean_discounted_return, graph.lower_bound - 4 * s.standard_error);
+  EXPECT_LE(s.mean_discounted_return, reference.upper_bound + 4 * s.standard_error);
+}
+
 TEST(Solver, OptionsValidateThemselves) {
   SolverOptions options;
   options.max_seconds = 0;
@@ -372,6 +404,12 @@ TEST(Solver, OptionsValidateThemselves) {
   EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
   options = SolverOptions();
   options.lower_trial_period = -1;
+  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
+  options = SolverOptions();
+  options.policy_graph_growth = 0.5;
+  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
+  options = SolverOptions();
+  options.policy_graph_mass = 0;
   EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
 }
 
