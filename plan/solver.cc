@@ -712,8 +712,10 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     layer.swap(next);
   }
-  // Start values: every node's best vector (leaves keep theirs).
-  for (Node& node : nodes) {
+  // Start values: every node's best vector (leaves keep theirs). Out of time: nothing added.
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    if (k % 256 == 0 && Clock::now() >= deadline) return;
+    Node& node = nodes[k];
     const Group& g = groups_[node.group];
     const double* b = beliefs.data() + node.belief;
     if (g.num_alpha() == 0) {
@@ -759,7 +761,10 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     if (change <= 1e-9 * scale_) break;
   }
-  for (const Node& node : nodes) {
+  // The root first, so a pass cut short by the deadline still keeps its bound.
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    if (k % 64 == 63 && Clock::now() >= deadline) break;
+    const Node& node = nodes[k];
     if (node.action < 0) continue;
     Group& g = groups_[node.group];
     const double* b = beliefs.data() + node.belief;
