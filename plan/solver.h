@@ -66,7 +66,7 @@ struct SolverOptions {
   /// up deepest first until settled: the vectors of plans as long as the policy's trials.
   /// After the trials k, k * growth, k * growth^2, ... (k = policy_graph_iteration; 0: never;
   /// by trial count, not time, so iteration-limited solves stay deterministic). Measured at
-  /// N=4 after 10 s: lower 228.5 -> 232.5 (docs/plan.md).
+  /// N=4 after 10 s: lower 228.2 -> 232.3 (docs/plan.md).
   long policy_graph_iteration = 64;
   double policy_graph_growth = 1.25;
   double policy_graph_mass = 1e-4;
