@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
 #include "plan/simulator.h"
@@ -392,25 +394,24 @@ TEST(Solver, OptionsValidateThemselves) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "SolverOptions::max_seconds must be > 0");
   }
-  options = SolverOptions();
-  options.min_factored_dims = 4;
-  options.max_factored_dims = 3;
-  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
-  options = SolverOptions();
-  options.product_grid_range = 0;
-  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
-  options = SolverOptions();
-  options.pair_grid_points = 1;
-  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
-  options = SolverOptions();
-  options.lower_trial_period = -1;
-  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
-  options = SolverOptions();
-  options.policy_graph_growth = 0.5;
-  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
-  options = SolverOptions();
-  options.policy_graph_mass = 0;
-  EXPECT_THROW(SolvePomdp(tiger, options), std::invalid_argument);
+  // Each bad field is rejected with an error naming it.
+  auto rejects = [&](const char* field, auto set) {
+    SolverOptions bad;
+    set(bad);
+    try {
+      SolvePomdp(tiger, bad);
+      ADD_FAILURE() << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  rejects("min_factored_dims", [](SolverOptions& o) { o.min_factored_dims = 4, o.max_factored_dims = 3; });
+  rejects("product_grid_range", [](SolverOptions& o) { o.product_grid_range = 0; });
+  rejects("pair_grid_points", [](SolverOptions& o) { o.pair_grid_points = 1; });
+  rejects("lower_trial_period", [](SolverOptions& o) { o.lower_trial_period = -1; });
+  rejects("policy_graph_growth", [](SolverOptions& o) { o.policy_graph_growth = 0.5; });
+  rejects("policy_graph_mass", [](SolverOptions& o) { o.policy_graph_mass = 0; });
+  rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
 }
 
 }  // namespace
