@@ -646,7 +646,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     int first_child = 0, num_children = 0;
   };
   struct Child {
-    int node;
+    int node;  // -1: a branch the node's belief cannot take (its vector: the group's first)
     const Branch* branch;
   };
   std::vector<Node> nodes;
@@ -699,7 +699,12 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
           tau[e.to] += w;
           p += w;
         }
-        if (p <= 0) continue;
+        if (p <= 0) {
+          // Still part of the plan for the states outside the belief's support.
+          children.push_back({-1, &br});
+          ++nodes[id].num_children;
+          continue;
+        }
         for (double& x : tau) x /= p;
         const std::size_t before = nodes.size();
         const int child = find_or_add(br.next_group, tau.data());
@@ -743,11 +748,19 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       const GroupAction& ga = g.actions[node.action];
       alpha = ga.reward;
       bool valid = true;
-      for (int c = node.first_child; c < node.first_child + node.num_children; ++c) {
-        const Node& child = nodes[children[c].node];
-        if (!std::isfinite(child.value)) valid = false;
-        const double* w = vector_of(child);
-        for (const Entry& e : children[c].branch->entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+      for (int c = node.first_child; c < node.first_child + node.num_children && valid; ++c) {
+        const Branch& br = *children[c].branch;
+        const double* w = nullptr;
+        if (children[c].node < 0) {
+          if (groups_[br.next_group].num_alpha() > 0) w = groups_[br.next_group].vec(0);
+        } else if (std::isfinite(nodes[children[c].node].value)) {
+          w = vector_of(nodes[children[c].node]);
+        }
+        if (!w) {
+          valid = false;
+          break;
+        }
+        for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
       }
       if (!valid) continue;
       const double* b = beliefs.data() + node.belief;
