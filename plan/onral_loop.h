@@ -21,7 +21,6 @@ enum class Strategy { kRandomLegal, kRepeatedAssembly, kItrs };
 Strategy StrategyFromString(const std::string& name);
 std::string StrategyName(Strategy strategy);
 
-/// Options of RunOnralLoop(): one run of Algorithm 1 (one strategy, one seed).
 /// The solver settings of LoopOptions::solver (see there).
 inline SolverOptions LoopSolverOptions() {
   SolverOptions options;
@@ -32,6 +31,7 @@ inline SolverOptions LoopSolverOptions() {
   return options;
 }
 
+/// Options of RunOnralLoop(): one run of Algorithm 1 (one strategy, one seed).
 struct LoopOptions {
   Strategy strategy = Strategy::kItrs;
   int attributes_per_query = 1;  // N

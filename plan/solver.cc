@@ -641,7 +641,8 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     std::size_t belief = 0;      // offset into beliefs
     std::size_t alpha = 0;       // offset into alphas (expanded nodes)
     int alpha_action = 0;        // the first action of the node's plan
-    int leaf_vector = 0;         // a leaf's best vector
+    int leaf_vector = 0;         // the best vector at the start (a leaf keeps it)
+    bool scanned = false;        // leaf_vector and value set
     double mass = 0, value = 0;
     int first_child = 0, num_children = 0;
   };
@@ -683,7 +684,9 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       const Group& g = groups_[gi];
       if (g.actions.empty() || g.num_alpha() == 0) continue;
       int best = 0;
-      Lower(g, beliefs.data() + nodes[id].belief, &best);
+      nodes[id].value = Lower(g, beliefs.data() + nodes[id].belief, &best);
+      nodes[id].leaf_vector = best;
+      nodes[id].scanned = true;
       int action = -1;
       for (std::size_t k = 0; k < g.actions.size(); ++k) {
         if (g.actions[k].action == g.alpha_action[best]) action = static_cast<int>(k);
@@ -728,7 +731,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       node.value = -std::numeric_limits<double>::infinity();
       continue;
     }
-    node.value = Lower(g, b, &node.leaf_vector);
+    if (!node.scanned) node.value = Lower(g, b, &node.leaf_vector);
     if (node.action >= 0) {
       node.alpha = alphas.size();
       alphas.insert(alphas.end(), g.vec(node.leaf_vector), g.vec(node.leaf_vector) + g.size());
@@ -748,7 +751,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       const GroupAction& ga = g.actions[node.action];
       alpha = ga.reward;
       bool valid = true;
-      for (int c = node.first_child; c < node.first_child + node.num_children && valid; ++c) {
+      for (int c = node.first_child; c < node.first_child + node.num_children; ++c) {
         const Branch& br = *children[c].branch;
         const double* w = nullptr;
         if (children[c].node < 0) {
