@@ -90,6 +90,8 @@ struct GridBound {
 
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
+constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
+
 struct DecompositionTerm {
   int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
 };
@@ -139,6 +141,48 @@ struct ProductGrid {
   }
 };
 
+// A branch into a product group as SolveProductGrid() tabulates it: the likelihood is
+// scale * prod_d f_d(y_d) with f_d normalised; per axis d and grid index j the mass factor
+// m = (1 - p_j) f_d(0) + p_j f_d(1) and the successor's cell and weight. Into a singleton:
+// the likelihood per local state.
+struct ProductAxis {
+  double f1 = 0.5;  // f_d(1)
+  std::vector<double> mass, weight;
+  std::vector<int> cell;
+};
+struct ProductBranch {
+  int next = 0;
+  bool product = false;
+  double scale = 0;
+  std::vector<ProductAxis> axes;
+  std::vector<double> likelihood;
+};
+
+// A product grid's backup as tensor products. At vertex j (a product belief) a branch of
+// likelihood scale * prod_d f_d(y_d) contributes scale * prod_d m_d(j_d) times the
+// multilinear interpolation at the successor, whose per-axis cells and weights depend on j_d
+// only: sum_c V[c] prod_d B_d[j_d][c_d], B_d[j][cell] = m_d(j) (1 - w), B_d[j][cell + 1] =
+// m_d(j) w. Over all vertices that is (B_0 x ... x B_{k-1}) V: k passes along one axis each,
+// 2 entries a row. When an action's branches into a group are all combinations of per-axis
+// components (On-RAL: observation z = (z_1 .. z_k), likelihood prod_d Theta_d(y_d, z_d)), their
+// sum is a single tensor product of A_d = sum_t sigma_dt B_dt: k passes with 2T entries a row
+// (T = 2) for all 2^k observations together, instead of 2^k interpolations of 2^k corners at
+// every vertex.
+struct AxisOperator {
+  int width = 0;  // entries per row
+  std::vector<int> column;
+  std::vector<double> value;
+};
+struct TensorTerm {  // sum of branches into group `next`: (A_0 x ... x A_{k-1}) V_next
+  int next = 0;
+  std::vector<AxisOperator> axes;
+};
+struct SeparableAction {
+  std::vector<double> constant;  // per vertex: reward and branches into singletons
+  std::vector<TensorTerm> terms;
+  std::vector<std::pair<int, double>> stays;  // (next, factor): the successor is the vertex itself
+};
+
 // Where a product group's belief meets a relaxation over several bits: its local state y maps
 // to local[y] in the relaxation's group `group` (the projection of a product belief).
 struct SubsetTerm {
@@ -177,6 +221,176 @@ double Dot(const double* a, const double* b, int n) {
   return s;
 }
 
+// One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
+// f_d(1), `rep` gives each component's tabulated axis) weighted by sigma_dt.
+AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
+                              int side) {
+  AxisOperator op;
+  op.width = 2 * static_cast<int>(rep.size());
+  op.column.assign(static_cast<std::size_t>(side) * op.width, 0);
+  op.value.assign(op.column.size(), 0.0);
+  for (int j = 0; j < side; ++j) {
+    for (std::size_t t = 0; t < rep.size(); ++t) {
+      const ProductAxis& ax = *rep[t];
+      const std::size_t at = static_cast<std::size_t>(j) * op.width + 2 * t;
+      const double m = sigma[t] * ax.mass[j];
+      op.column[at] = ax.cell[j];
+      op.column[at + 1] = std::min(ax.cell[j] + 1, side - 1);
+      op.value[at] = m * (1 - ax.weight[j]);
+      op.value[at + 1] = m * ax.weight[j];
+    }
+  }
+  return op;
+}
+
+// The branches of one action into one product group as tensor terms: one term for all when
+// they are the combinations of per-axis components with scales prod_d sigma_d(t_d), else one
+// term per branch (always possible: each likelihood is rank one).
+void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims, int side,
+                    std::vector<TensorTerm>* terms) {
+  constexpr double kSame = 1e-12;
+  std::vector<std::vector<const ProductAxis*>> components(dims);
+  std::vector<std::vector<int>> tuple(branches.size(), std::vector<int>(dims));
+  long combinations = 1;
+  for (int d = 0; d < dims; ++d) {
+    for (std::size_t b = 0; b < branches.size(); ++b) {
+      const ProductAxis& ax = branches[b]->axes[d];
+      int t = 0;
+      while (t < static_cast<int>(components[d].size()) && std::abs(components[d][t]->f1 - ax.f1) > kSame) ++t;
+      if (t == static_cast<int>(components[d].size())) components[d].push_back(&ax);
+      tuple[b][d] = t;
+    }
+    combinations *= static_cast<long>(components[d].size());
+  }
+  bool cartesian = combinations == static_cast<long>(branches.size());
+  if (cartesian) {
+    std::vector<std::vector<int>> sorted = tuple;
+    std::sort(sorted.begin(), sorted.end());
+    cartesian = std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end();
+  }
+  std::vector<std::vector<double>> sigma(dims);
+  if (cartesian) {
+    // sigma from the branches that differ from branch 0 in one axis; then every scale checked.
+    for (int d = 0; d < dims; ++d) {
+      sigma[d].assign(components[d].size(), 1.0);
+      for (std::size_t t = 0; t < components[d].size(); ++t) {
+        std::vector<int> other = tuple[0];
+        other[d] = static_cast<int>(t);
+        const auto at = std::find(tuple.begin(), tuple.end(), other) - tuple.begin();
+        sigma[d][t] = branches[at]->scale / branches[0]->scale;
+      }
+    }
+    for (double& x : sigma[0]) x *= branches[0]->scale;
+    for (std::size_t b = 0; b < branches.size() && cartesian; ++b) {
+      double product = 1;
+      for (int d = 0; d < dims; ++d) product *= sigma[d][tuple[b][d]];
+      cartesian = std::abs(product - branches[b]->scale) <= 1e-9 * branches[b]->scale;
+    }
+  }
+  if (cartesian) {
+    TensorTerm term;
+    term.next = branches[0]->next;
+    for (int d = 0; d < dims; ++d) term.axes.push_back(MakeAxisOperator(components[d], sigma[d], side));
+    terms->push_back(std::move(term));
+    return;
+  }
+  for (const ProductBranch* b : branches) {
+    TensorTerm term;
+    term.next = b->next;
+    for (int d = 0; d < dims; ++d) {
+      term.axes.push_back(MakeAxisOperator({&b->axes[d]}, {d == 0 ? b->scale : 1.0}, side));
+    }
+    terms->push_back(std::move(term));
+  }
+}
+
+// out = A applied along axis d of in (side^dims values, axis d of stride `inner`).
+void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in, double* out) {
+  const int block = inner * side;
+  for (int o = 0; o < vertices; o += block) {
+    for (int j = 0; j < side; ++j) {
+      const int* col = op.column.data() + static_cast<std::size_t>(j) * op.width;
+      const double* val = op.value.data() + static_cast<std::size_t>(j) * op.width;
+      double* dst = out + o + j * inner;
+      if (inner == 1) {
+        double sum = 0;
+        for (int e = 0; e < op.width; ++e) sum += val[e] * in[o + col[e]];
+        *dst = sum;
+        continue;
+      }
+      if (op.width == 4) {  // the usual case (two observations per axis), in one pass
+        const double a0 = val[0], a1 = val[1], a2 = val[2], a3 = val[3];
+        const double* s0 = in + o + col[0] * inner;
+        const double* s1 = in + o + col[1] * inner;
+        const double* s2 = in + o + col[2] * inner;
+        const double* s3 = in + o + col[3] * inner;
+        for (int i = 0; i < inner; ++i) dst[i] = a0 * s0[i] + a1 * s1[i] + a2 * s2[i] + a3 * s3[i];
+        continue;
+      }
+      std::fill(dst, dst + inner, 0.0);
+      for (int e = 0; e < op.width; ++e) {
+        const double a = val[e];
+        const double* src = in + o + col[e] * inner;
+        for (int i = 0; i < inner; ++i) dst[i] += a * src[i];
+      }
+    }
+  }
+}
+
+// sum_y c[y] b_v(y) at every vertex v of a tensor grid (b_v the product belief of the grid
+// probabilities `prob` along each axis; bit d of y is axis d, bit 0 fastest), axis by axis:
+// (2, .., 2) -> (side, 2, .., 2) -> ... -> (side, .., side). Into *out, with *scratch (both
+// reused: no allocation when large enough).
+void MultilinearOnGrid(const std::vector<double>& c, const std::vector<double>& prob, int dims,
+                       std::vector<double>* out, std::vector<double>* scratch) {
+  const int side = static_cast<int>(prob.size());
+  // The last pass writes *out: start in whichever buffer makes that so.
+  std::vector<double>* current = dims % 2 == 0 ? out : scratch;
+  std::vector<double>* next = dims % 2 == 0 ? scratch : out;
+  current->assign(c.begin(), c.end());
+  int low = 1;  // product of the expanded axes' sizes
+  for (int d = 0; d < dims; ++d) {
+    const int high = static_cast<int>(current->size()) / (low * 2);
+    next->resize(static_cast<std::size_t>(low) * side * high);
+    for (int h = 0; h < high; ++h) {
+      const double* zero = current->data() + static_cast<std::size_t>(h) * 2 * low;
+      const double* one = zero + low;
+      for (int j = 0; j < side; ++j) {
+        double* to = next->data() + (static_cast<std::size_t>(h) * side + j) * low;
+        for (int l = 0; l < low; ++l) to[l] = (1 - prob[j]) * zero[l] + prob[j] * one[l];
+      }
+    }
+    std::swap(current, next);
+    low *= side;
+  }
+}
+
+// A product grid's bound in one group at the vertices of a finer tensor grid with the axis
+// probabilities `prob`: the multilinear interpolation axis by axis, as ProductGrid::Eval().
+std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob) {
+  const int side = static_cast<int>(prob.size()), from = coarse.side;
+  std::vector<int> cell(side);
+  std::vector<double> weight(side);
+  for (int j = 0; j < side; ++j) coarse.axis.Locate(1 - prob[j], prob[j], &cell[j], &weight[j]);
+  std::vector<double> current = coarse.values[group], next;
+  int low = 1;
+  for (int d = 0; d < coarse.dims; ++d) {
+    const int high = static_cast<int>(current.size()) / (low * from);
+    next.resize(static_cast<std::size_t>(low) * side * high);
+    for (int h = 0; h < high; ++h) {
+      for (int j = 0; j < side; ++j) {
+        const double* left = current.data() + (static_cast<std::size_t>(h) * from + cell[j]) * low;
+        const double* right = left + (cell[j] + 1 < from ? low : 0);
+        double* out = next.data() + (static_cast<std::size_t>(h) * side + j) * low;
+        for (int l = 0; l < low; ++l) out[l] = (1 - weight[j]) * left[l] + weight[j] * right[l];
+      }
+    }
+    current.swap(next);
+    low *= side;
+  }
+  return current;
+}
+
 int FindRoot(std::vector<int>& parent, int x) {
   while (parent[x] != x) x = parent[x] = parent[parent[x]];
   return x;
@@ -207,6 +421,10 @@ class Solver {
   // false when a group of `sub` is neither a product group over `dims` bits nor a singleton.
   static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
                                ProductGrid* grid);
+  // SolveProductGrid()'s value iteration with tensor-product backups (TensorTerm).
+  static void TensorSweeps(const Solver& sub, ProductGrid& grid,
+                           const std::vector<std::vector<std::vector<ProductBranch>>>& table, double tolerance,
+                           Clock::time_point deadline);
 
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     double best_value = -std::numeric_limits<double>::infinity();
@@ -965,6 +1183,7 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
   // One bit: a 1-D grid bound of `sub`; two or three: a product grid.
   SolverOptions sub_options;  // product groups detected: the product grids need them
   sub_options.max_seconds = options_.max_seconds;
+  sub_options.tensor_grid_backups = options_.tensor_grid_backups;
   Solver sub(q, sub_options);
   int largest = 0;
   for (const Group& g : sub.groups_) largest = std::max(largest, g.size());
@@ -1117,6 +1336,11 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     if (size != 1 && !(size == n && !sub.factored_dims_.empty() && sub.factored_dims_[gi] == dims)) return false;
   }
   sub.InitUpper();
+  // A grid half as fine first: its bound at the vertices starts this one near its values (from
+  // the chord of the corners a fine grid needs 30-40 sweeps, from the coarse grid's bound ~20).
+  ProductGrid coarse;
+  const bool have_coarse = sub.options_.tensor_grid_backups && points >= 2 * kMinCoarseGridPoints &&
+                           SolveProductGrid(sub, dims, points / 2, range, deadline, &coarse);
   GridBound& axis = grid->axis;
   axis.SetAxis(points, range);
   const int side = points + 2;
@@ -1135,7 +1359,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
       b[y] = x;
     }
   };
-  std::vector<double> b(n);
+  std::vector<double> b(n), scratch;
   int jv[3];
   grid->values.assign(num_groups, {});
   for (int gi = 0; gi < num_groups; ++gi) {
@@ -1145,26 +1369,15 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
       v = {g.corner[0]};
       continue;
     }
-    v.resize(vertices);
-    for (int k = 0; k < vertices; ++k) {
-      vertex_belief(k, b.data(), jv);
-      v[k] = Dot(g.corner.data(), b.data(), n);
+    MultilinearOnGrid(g.corner, prob, dims, &v, &scratch);
+    if (have_coarse) {
+      const std::vector<double> start = InterpolateOnGrid(coarse, gi, prob);
+      for (int k = 0; k < vertices; ++k) v[k] = std::min(v[k], start[k]);
     }
   }
   // Per (group, action, branch): into a product group, per axis and grid index the mass factor
   // m = (1 - p) f(0) + p f(1), the successor's cell and weight; into a singleton, the
   // likelihood per local state.
-  struct Axis {
-    std::vector<double> mass, weight;
-    std::vector<int> cell;
-  };
-  struct ProductBranch {
-    int next = 0;
-    bool product = false;
-    double scale = 0;  // c
-    std::vector<Axis> axes;
-    std::vector<double> likelihood;
-  };
   std::vector<std::vector<std::vector<ProductBranch>>> table(num_groups);
   for (int gi = 0; gi < num_groups; ++gi) {
     const Group& g = sub.groups_[gi];
@@ -1189,7 +1402,8 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
             double f1 = 0;
             for (int y = 0; y < n; ++y) f1 += ((y >> d) & 1) ? l[y] : 0;
             f1 /= pb.scale;
-            Axis& ax = pb.axes[d];
+            ProductAxis& ax = pb.axes[d];
+            ax.f1 = f1;
             ax.mass.resize(side);
             ax.weight.resize(side);
             ax.cell.assign(side, 0);
@@ -1205,6 +1419,10 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     }
   }
   const double tolerance = 1e-8 * sub.scale_;  // a few 1e-4 for +-300
+  if (sub.options_.tensor_grid_backups) {
+    TensorSweeps(sub, *grid, table, tolerance, deadline);
+    return true;
+  }
   double w[3];
   for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
     double change = 0;
@@ -1226,7 +1444,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
             double mass = pb.scale;
             int base = 0;
             for (int d = 0; d < dims; ++d) {
-              const Axis& ax = pb.axes[d];
+              const ProductAxis& ax = pb.axes[d];
               mass *= ax.mass[jv[d]];
               base += ax.cell[jv[d]] * grid->stride[d];
               w[d] = ax.weight[jv[d]];
@@ -1245,6 +1463,113 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     if (change < tolerance) break;
   }
   return true;
+}
+
+// Per product group: the best constant action (all branches into singletons: reports) per
+// vertex, and per other action its constant part and tensor terms; then block Gauss-Seidel
+// over the groups (last first: On-RAL's x4 .. x0, against the order of the steps), each
+// group's vertices at once from the values before its update, every value the min of itself
+// and its backup (valid as in SolveGrid()).
+void Solver::TensorSweeps(const Solver& sub, ProductGrid& grid,
+                          const std::vector<std::vector<std::vector<ProductBranch>>>& table, double tolerance,
+                          Clock::time_point deadline) {
+  const int dims = grid.dims, side = grid.side, n = 1 << dims;
+  const int vertices = grid.stride[dims - 1] * side;
+  const int num_groups = static_cast<int>(sub.groups_.size());
+  const std::vector<double>& prob = grid.axis.probability;
+  std::vector<std::vector<double>> constant_best(num_groups);
+  std::vector<std::vector<SeparableAction>> actions(num_groups);
+  std::vector<double> scratch0, scratch1;
+  for (int gi = 0; gi < num_groups; ++gi) {
+    const Group& g = sub.groups_[gi];
+    if (g.size() != n) continue;
+    constant_best[gi].assign(vertices, -std::numeric_limits<double>::infinity());
+    for (std::size_t a = 0; a < g.actions.size(); ++a) {
+      std::vector<const ProductBranch*> singles;
+      std::vector<std::vector<const ProductBranch*>> into(num_groups);
+      SeparableAction sa;
+      for (const ProductBranch& pb : table[gi][a]) {
+        if (!pb.product) {
+          singles.push_back(&pb);
+          continue;
+        }
+        bool stays = true;
+        for (const ProductAxis& ax : pb.axes) stays = stays && std::abs(ax.f1 - 0.5) <= 1e-12;
+        if (stays) {
+          sa.stays.emplace_back(pb.next, pb.scale / n);
+        } else {
+          into[pb.next].push_back(&pb);
+        }
+      }
+      const bool constant_action = sa.stays.empty() &&
+          std::all_of(into.begin(), into.end(), [](const auto& v) { return v.empty(); });
+      std::vector<double> c = g.actions[a].reward;  // reward and branches into singletons: linear in b
+      for (const ProductBranch* pb : singles) {
+        for (int y = 0; y < n; ++y) c[y] += sub.gamma_ * pb->likelihood[y] * grid.values[pb->next][0];
+      }
+      MultilinearOnGrid(c, prob, dims, constant_action ? &scratch0 : &sa.constant, &scratch1);
+      if (constant_action) {
+        for (int v = 0; v < vertices; ++v) constant_best[gi][v] = std::max(constant_best[gi][v], scratch0[v]);
+        continue;
+      }
+      for (const auto& branches : into) {
+        if (!branches.empty()) AddTensorTerms(branches, dims, side, &sa.terms);
+      }
+      actions[gi].push_back(std::move(sa));
+    }
+  }
+  std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices);
+  for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
+    double change = 0;
+    for (int gi = num_groups - 1; gi >= 0; --gi) {
+      if (constant_best[gi].empty()) continue;
+      best = constant_best[gi];
+      for (const SeparableAction& sa : actions[gi]) {
+        // value = constant + gamma (sum of the terms + sum of the stays); the usual one term
+        // and at most one stay in a single pass with the max.
+        const double* partial = sa.constant.data();
+        bool done = false;
+        for (const TensorTerm& term : sa.terms) {
+          const double* in = grid.values[term.next].data();
+          double* out = buffer0.data();
+          for (int d = 0; d < dims; ++d) {
+            ApplyAlongAxis(term.axes[d], side, grid.stride[d], vertices, in, out);
+            in = out;
+            out = out == buffer0.data() ? buffer1.data() : buffer0.data();
+          }
+          const double gamma = sub.gamma_;
+          if (&term == &sa.terms.back() && sa.stays.size() <= 1) {
+            if (sa.stays.empty()) {
+              for (int v = 0; v < vertices; ++v) best[v] = std::max(best[v], partial[v] + gamma * in[v]);
+            } else {
+              const double* nv = grid.values[sa.stays[0].first].data();
+              const double f = sa.stays[0].second;
+              for (int v = 0; v < vertices; ++v) best[v] = std::max(best[v], partial[v] + gamma * (in[v] + f * nv[v]));
+            }
+            done = true;
+            break;
+          }
+          for (int v = 0; v < vertices; ++v) value[v] = partial[v] + gamma * in[v];
+          partial = value.data();
+        }
+        if (done) continue;
+        if (partial != value.data()) value.assign(partial, partial + vertices);
+        for (const auto& [next, factor] : sa.stays) {
+          const std::vector<double>& nv = grid.values[next];
+          for (int v = 0; v < vertices; ++v) value[v] += sub.gamma_ * factor * nv[v];
+        }
+        for (int v = 0; v < vertices; ++v) best[v] = std::max(best[v], value[v]);
+      }
+      std::vector<double>& current = grid.values[gi];
+      for (int v = 0; v < vertices; ++v) {
+        if (best[v] < current[v]) {
+          change = std::max(change, current[v] - best[v]);
+          current[v] = best[v];
+        }
+      }
+    }
+    if (change < tolerance) break;
+  }
 }
 
 // Value iteration on the grid from the chord of the fast informed bound's corners (valid: V

@@ -53,6 +53,10 @@ struct SolverOptions {
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 30;       // log-odds over [-range, range] (plus 0 and 1); a triple's
   double product_grid_range = 8;     // 3-D grid likewise (measured: 8 beats 24 and 12, ~ 5-6)
+  /// Product grids back up all vertices at once as tensor products along the axes (a few
+  /// passes with 4 entries a row instead of 2^k interpolations of 2^k corners per vertex);
+  /// false: vertex by vertex (the same fixed point; kept to test one against the other).
+  bool tensor_grid_backups = true;
   double relaxation_seconds_fraction = 0.25;  // grids stop when converged; 0.1 starved them at 10 s (N=4)
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;

@@ -301,6 +301,59 @@ TEST(Solver, TripleRelaxationsAreValid) {
   }
 }
 
+// Product grids backed up as tensor products along the axes reach the same values as vertex
+// by vertex: bounds after one trial agree, with ITRS shaping (rewards over y), Thetas that
+// differ per attribute and behavior, pairs and triples, and relaxations recovered from a
+// written file.
+TEST(Solver, TensorAndVertexGridBackupsAgree) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft"};
+  o.costs = Cy101Costs();
+  o.itrs.alpha = 3;
+  o.itrs.beta = 1;
+  learn::ObservationModel theta;
+  double d = 0.6;
+  for (const auto& a : o.attributes) {
+    for (const char* b : {"look", "grasp", "lift", "hold", "push"}) {
+      learn::ObservationModelEntry e;
+      e.attribute = a;
+      e.behavior = b;
+      d = d > 0.9 ? d - 0.33 : d + 0.07;
+      e.tp = 10 * d;
+      e.fn = 10 * (1 - d);
+      e.tn = 10 * (d + 0.02);
+      e.fp = 10 * (0.98 - d);
+      e.n_labeled = 3;
+      theta.entries.push_back(e);
+    }
+  }
+  const Pomdp p = BuildOnralModel(theta, o);
+  const Pomdp from_file = ParsePomdp(FormatPomdp(p), "n4.pomdp");
+  struct Case {
+    const Pomdp* model;
+    std::vector<AttributeRelaxation> relaxations;
+    int used;
+  };
+  const Case cases[] = {{&p, BuildOnralRelaxations(theta, o), 4 + 6},
+                        {&p, BuildOnralRelaxations(theta, o, 3), 4 + 6 + 4},
+                        {&from_file, RelaxationsFromNames(from_file, 3), 4 + 6 + 4}};
+  for (const Case& c : cases) {
+    SolverOptions options;
+    options.max_iterations = 1;
+    options.max_seconds = 120;
+    options.pair_grid_points = 30;
+    options.triple_grid_points = 10;
+    options.relaxations = c.relaxations;
+    const SolverResult tensor = SolvePomdp(*c.model, options);
+    options.tensor_grid_backups = false;
+    const SolverResult vertex = SolvePomdp(*c.model, options);
+    EXPECT_EQ(tensor.num_relaxations_used, c.used);
+    EXPECT_EQ(vertex.num_relaxations_used, c.used);
+    EXPECT_NEAR(tensor.upper_bound, vertex.upper_bound, 1e-4);
+    EXPECT_NEAR(tensor.lower_bound, vertex.lower_bound, 1e-9);
+  }
+}
+
 TEST(Solver, InvalidRelaxationsAreIgnored) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
