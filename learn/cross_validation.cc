@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <atomic>
 #include <map>
-#include <thread>
 
 #include "common/check.h"
+#include "common/parallel.h"
 
 namespace onral::learn {
 namespace {
@@ -157,20 +157,6 @@ std::vector<std::int8_t> FusedPredictions(const BehaviorData& data, std::size_t 
     }
   }
   return fused;
-}
-
-template <typename Job>
-void RunParallel(std::size_t count, int num_threads, Job job) {
-  int threads = num_threads > 0 ? num_threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::max(1, std::min<int>(threads, static_cast<int>(count)));
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t i = next++; i < count; i = next++) job(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& thread : pool) thread.join();
 }
 
 }  // namespace

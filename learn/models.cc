@@ -1,13 +1,12 @@
 #include "learn/models.h"
 
 #include <algorithm>
-#include <atomic>
 #include <map>
 #include <sstream>
-#include <thread>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/parallel.h"
 
 namespace onral::learn {
 
@@ -70,32 +69,22 @@ ModelSet TrainModels(const Dataset& dataset, const std::vector<int>& attribute_i
       }
     }
   }
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t j = next++; j < jobs.size(); j = next++) {
-      const auto& job = jobs[j];
-      const auto& data = dataset.behaviors[job.b];
-      const int a = attribute_indices[job.s];
-      std::vector<double> rows;
-      std::vector<bool> labels;
-      for (std::size_t i = 0; i < data.num_instances(); ++i) {
-        if (data.labels[a][i] < 0 || !data.present[job.m][i]) continue;
-        auto row = data.row(job.m, i);
-        rows.insert(rows.end(), row.begin(), row.end());
-        labels.push_back(data.labels[a][i] == 1);
-      }
-      if (labels.empty()) continue;
-      models.fused[job.b][job.s].contexts[job.m] =
-          SvmClassifier::Train(rows, data.widths[job.m], labels, options.svm);
+  RunParallel(jobs.size(), options.num_threads, [&](std::size_t j) {
+    const auto& job = jobs[j];
+    const auto& data = dataset.behaviors[job.b];
+    const int a = attribute_indices[job.s];
+    std::vector<double> rows;
+    std::vector<bool> labels;
+    for (std::size_t i = 0; i < data.num_instances(); ++i) {
+      if (data.labels[a][i] < 0 || !data.present[job.m][i]) continue;
+      auto row = data.row(job.m, i);
+      rows.insert(rows.end(), row.begin(), row.end());
+      labels.push_back(data.labels[a][i] == 1);
     }
-  };
-  int threads = options.num_threads > 0 ? options.num_threads
-                                        : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::max(1, std::min<int>(threads, static_cast<int>(jobs.size())));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& thread : pool) thread.join();
+    if (labels.empty()) return;
+    models.fused[job.b][job.s].contexts[job.m] =
+        SvmClassifier::Train(rows, data.widths[job.m], labels, options.svm);
+  });
   return models;
 }
 

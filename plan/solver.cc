@@ -6,11 +6,13 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
 #include "common/check.h"
+#include "common/parallel.h"
 
 namespace onral::plan {
 namespace {
@@ -414,9 +416,19 @@ class Solver {
   bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
   void InitLower();
   void InitUpper();
-  // Checks relaxation `index` against the model, computes its grid bound and adds its terms
-  // to the product groups; false (and nothing added) when a check fails.
-  bool AddRelaxation(int index, Clock::time_point deadline);
+  // What a relaxation adds to the product groups (AttachRelaxation()).
+  struct RelaxationTerms {
+    bool single = false;
+    std::vector<char> has_term;
+    std::vector<DecompositionTerm> terms;
+    std::vector<SubsetTerm> subset_terms;
+  };
+  // Checks relaxation `index` against the model and computes its grid bound (within its share
+  // of the time to `deadline` when `parallel` relaxations run side by side); false when a
+  // check fails. Reads the model and writes only the relaxation's own grid, so relaxations
+  // can be prepared on several threads.
+  bool PrepareRelaxation(int index, int parallel, Clock::time_point deadline, RelaxationTerms* out);
+  void AttachRelaxation(RelaxationTerms& prepared);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
   // false when a group of `sub` is neither a product group over `dims` bits nor a singleton.
   static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
@@ -1141,7 +1153,7 @@ void Solver::InitUpper() {
 
 // The decomposition upper bound. Let G be a product group (states {0,1}^N, y static, every
 // reachable belief a product of its N marginals) and R_i = relaxation i with state map m,
-// action map m_A and observation map m_Z. AddRelaxation() checks, for every legal (s, a):
+// action map m_A and observation map m_Z. PrepareRelaxation() checks, for every legal (s, a):
 // (1) m_A(a) is legal in m(s) and R(s, a) <= R_i(m(s), m_A(a)); (2) T and O project exactly:
 // sum over s' with m(s') = t of T(s, a, s') = T_i(m(s), m_A(a), t), and the same for O over the
 // observations with m_Z(z) = z'; (3) in G, m(s) is a one-to-one function of the bits K of the
@@ -1162,7 +1174,7 @@ void Solver::InitUpper() {
 // sawtooth is, for unnormalised b.
 // On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_K}'s reward in
 // R_i; the costs are the same behaviors'.
-bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
+bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadline, RelaxationTerms* out) {
   const AttributeRelaxation& r = options_.relaxations[index];
   if (!r.pomdp) return false;
   const Pomdp& q = *r.pomdp;
@@ -1216,9 +1228,13 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
       }
     }
   }
-  std::vector<DecompositionTerm> terms(groups_.size());
-  std::vector<SubsetTerm> subset_terms(groups_.size());
-  std::vector<char> has_term(groups_.size(), 0);
+  std::vector<DecompositionTerm>& terms = out->terms;
+  std::vector<SubsetTerm>& subset_terms = out->subset_terms;
+  std::vector<char>& has_term = out->has_term;
+  terms.assign(groups_.size(), {});
+  subset_terms.assign(groups_.size(), {});
+  has_term.assign(groups_.size(), 0);
+  out->single = single;
   std::vector<int> singletons;  // reached from product groups
   std::vector<char> seen(groups_.size(), 0);
   for (int gi = 0; gi < static_cast<int>(groups_.size()); ++gi) {
@@ -1305,22 +1321,25 @@ bool Solver::AddRelaxation(int index, Clock::time_point deadline) {
   } else {
     // Its share of the time left for relaxations (each iterate of the grid is valid).
     const auto left = deadline - Clock::now();
-    const int remaining = static_cast<int>(options_.relaxations.size()) - index;
+    const int remaining = (static_cast<int>(options_.relaxations.size()) - index + parallel - 1) / parallel;
     const auto share = Clock::now() + left / std::max(1, remaining);
     const int points = grid_dims == 2 ? options_.pair_grid_points : options_.triple_grid_points;
     if (!SolveProductGrid(sub, grid_dims, points, options_.product_grid_range, share, &product_grids_[index])) {
       return false;
     }
   }
+  return true;
+}
+
+void Solver::AttachRelaxation(RelaxationTerms& prepared) {
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-    if (!has_term[gi]) continue;
-    if (single) {
-      groups_[gi].decomposition.push_back(terms[gi]);
+    if (!prepared.has_term[gi]) continue;
+    if (prepared.single) {
+      groups_[gi].decomposition.push_back(prepared.terms[gi]);
     } else {
-      groups_[gi].subsets.push_back(std::move(subset_terms[gi]));
+      groups_[gi].subsets.push_back(std::move(prepared.subset_terms[gi]));
     }
   }
-  return true;
 }
 
 // The product grid by value iteration, as SolveGrid(): from the chord of the fast informed
@@ -1718,8 +1737,21 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   const auto relaxation_deadline =
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
-  for (int k = 0; k < static_cast<int>(options_.relaxations.size()); ++k) {
-    if (!factored_dims_.empty() && AddRelaxation(k, relaxation_deadline)) ++result.num_relaxations_used;
+  if (!factored_dims_.empty()) {
+    // Side by side (each grid is the same whichever thread computes it), attached in order.
+    const std::size_t count = options_.relaxations.size();
+    const int parallel = std::max(1, std::min<int>(static_cast<int>(count),
+        options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency())));
+    std::vector<RelaxationTerms> prepared(count);
+    std::vector<char> ok(count, 0);
+    RunParallel(count, parallel, [&](std::size_t k) {
+      ok[k] = PrepareRelaxation(static_cast<int>(k), parallel, relaxation_deadline, &prepared[k]);
+    });
+    for (std::size_t k = 0; k < count; ++k) {
+      if (!ok[k]) continue;
+      AttachRelaxation(prepared[k]);
+      ++result.num_relaxations_used;
+    }
   }
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
@@ -1885,6 +1917,7 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::policy_graph_mass must be in (0, 1]");
   }
   if (policy_graph_max_nodes < 1) throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
+  if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
 }
 
 std::string TerminationName(Termination termination) {

@@ -53,6 +53,9 @@ struct SolverOptions {
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 30;       // log-odds over [-range, range] (plus 0 and 1); a triple's
   double product_grid_range = 8;     // 3-D grid likewise (measured: 8 beats 24 and 12, ~ 5-6)
+  /// Threads for the relaxations' grids (0: one per core); the rest of the solve is
+  /// sequential. Converged grids are the same with any thread count.
+  int threads = 0;
   /// Product grids back up all vertices at once as tensor products along the axes (a few
   /// passes with 4 entries a row instead of 2^k interpolations of 2^k corners per vertex);
   /// false: vertex by vertex (the same fixed point; kept to test one against the other).

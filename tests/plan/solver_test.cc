@@ -351,6 +351,14 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
     EXPECT_EQ(vertex.num_relaxations_used, c.used);
     EXPECT_NEAR(tensor.upper_bound, vertex.upper_bound, 1e-4);
     EXPECT_NEAR(tensor.lower_bound, vertex.lower_bound, 1e-9);
+    // The grids are computed side by side: the same bounds with one thread or three.
+    options.tensor_grid_backups = true;
+    for (int threads : {1, 3}) {
+      options.threads = threads;
+      const SolverResult r = SolvePomdp(*c.model, options);
+      EXPECT_EQ(r.upper_bound, tensor.upper_bound) << threads;
+      EXPECT_EQ(r.lower_bound, tensor.lower_bound) << threads;
+    }
   }
 }
 
@@ -465,6 +473,7 @@ TEST(Solver, OptionsValidateThemselves) {
   rejects("policy_graph_growth", [](SolverOptions& o) { o.policy_graph_growth = 0.5; });
   rejects("policy_graph_mass", [](SolverOptions& o) { o.policy_graph_mass = 0; });
   rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
+  rejects("threads", [](SolverOptions& o) { o.threads = -1; });
 }
 
 }  // namespace
