@@ -1,6 +1,6 @@
 // plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
 // diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), each next
-// to the previous algorithm (the same without the policy-graph lower bound) in the same run;
+// to the previous algorithm (the same without triple relaxations) in the same run;
 // a harder N=2 model (every diagonal 0.75); the fully observable split against one belief
 // over all states; and the parse time of the N=5 .pomdp file.
 // Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
@@ -29,6 +29,7 @@ using namespace onral::plan;
 struct Model {
   Pomdp pomdp;
   std::vector<AttributeRelaxation> relaxations;
+  std::vector<AttributeRelaxation> pairs;  // at most pairs: the previous algorithm's
 };
 
 Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
@@ -52,8 +53,9 @@ Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
     }
   }
   options.costs = Cy101Costs();
-  const char* subset = std::getenv("ONRAL_BENCH_SUBSET");  // largest relaxation (default 2: pairs)
-  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 2)};
+  const char* subset = std::getenv("ONRAL_BENCH_SUBSET");  // largest relaxation (default 3: triples)
+  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 3),
+          BuildOnralRelaxations(theta, options, 2)};
 }
 
 struct Run {
@@ -61,10 +63,12 @@ struct Run {
   SolverResult result;
 };
 
-// The solver before the policy graph (SolverOptions::policy_graph_iteration): pair
-// relaxations and lower-bound trials as now, no policy-graph lower bound.
-SolverOptions Previous(SolverOptions options) {
-  options.policy_graph_iteration = 0;
+// The solver before the triple relaxations: singles and pairs only, their grids backed up
+// vertex by vertex on one thread.
+SolverOptions Previous(SolverOptions options, const Model& model) {
+  options.relaxations = model.pairs;
+  options.tensor_grid_backups = false;
+  options.threads = 1;
   return options;
 }
 
@@ -75,7 +79,7 @@ Run Solve(const Model& model, double target, double cap, bool exploit, bool prev
   options.target_gap = target;
   options.max_seconds = cap;
   options.exploit_observable = exploit;
-  if (previous) options = Previous(options);
+  if (previous) options = Previous(options, model);
   Run run;
   run.result = SolvePomdp(pomdp, options, [&](const SolverProgress& p) {
     if (run.seconds_to_1e2 < 0 && p.gap <= 1e-2) run.seconds_to_1e2 = p.seconds;
@@ -142,6 +146,25 @@ int main() {
     double a = split.result.seconds, b = single.result.seconds;
     std::printf("N=%d to gap 1e-2: split x %.3f s (gap %.2e), single belief %.3f s (gap %.2e), ratio %.1fx\n", n, a,
                 split.result.gap, b, single.result.gap, b / std::max(a, 1e-6));
+  }
+  // The relaxations' grids of the N=4 model (40 points per triple axis, one trial): tensor
+  // backups on every core against vertex by vertex on one thread.
+  if (max_n >= 4) {
+    const Model m4 = MakeModel(4, 7);
+    SolverOptions options;
+    options.relaxations = m4.relaxations;
+    options.max_iterations = 1;
+    options.max_seconds = 600;
+    options.relaxation_seconds_fraction = 0.99;
+    options.triple_grid_points = 40;
+    const SolverResult tensor = SolvePomdp(m4.pomdp, options);
+    options.tensor_grid_backups = false;
+    options.threads = 1;
+    const SolverResult vertex = SolvePomdp(m4.pomdp, options);
+    std::printf("N=4 grids (%d relaxations, triples 40 per axis): tensor %.2f s (upper %.4f), vertex by vertex "
+                "%.2f s (upper %.4f), ratio %.1fx\n",
+                tensor.num_relaxations_used, tensor.seconds, tensor.upper_bound, vertex.seconds, vertex.upper_bound,
+                vertex.seconds / std::max(tensor.seconds, 1e-6));
   }
   // Parse time of the N=5 file: median of 7.
   Pomdp model = MakeModel(std::min(5, std::max(1, max_n)), 7).pomdp;

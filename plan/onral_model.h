@@ -51,11 +51,12 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 /// the joint model's rewards that map to it (so with ITRS shaping too, the joint reward is
 /// dominated), with the maps from the joint model's states, actions, observations; and with
 /// max_subset >= 2 and N >= 3, one per pair of attributes likewise (bounded by a 2-D grid:
-/// tight where the other attributes are nearly known); max_subset >= 3, N >= 4: triples too.
+/// tight where the other attributes are nearly known); max_subset >= 3 and N >= 4, one per
+/// triple (a 3-D grid; from N=4 the pairs ignore two or more uncertain attributes).
 /// RelaxationsFromNames() of the built model (which keeps its legality mask).
 /// @throws as BuildOnralModel().
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
-                                                       const OnralModelOptions& options, int max_subset = 2);
+                                                       const OnralModelOptions& options, int max_subset = 3);
 
 /// The same relaxations recovered from a model alone (e.g. a .pomdp file): when its state,
 /// action and observation names follow BuildOnralModel()'s layout (x<k>_<bits>, term;
@@ -64,6 +65,6 @@ std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationM
 /// project alike and ignores a relaxation that does not) and its rewards the largest joint
 /// rewards mapping to them; a legality mask (in memory) is projected from the representatives.
 /// Any other model: none.
-std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 2);
+std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 3);
 
 }  // namespace onral::plan

@@ -275,7 +275,8 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   }
 }
 
-// Triples (BuildOnralRelaxations(..., 3), a 3-D grid each) are valid bounds too.
+// Triples (BuildOnralRelaxations(..., 3), the default, a 3-D grid each) are valid bounds too,
+// and before any trial tighter than the pairs: from N=4 the pairs ignore two uncertain bits.
 TEST(Solver, TripleRelaxationsAreValid) {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy", "soft"};
@@ -285,13 +286,12 @@ TEST(Solver, TripleRelaxationsAreValid) {
   SolverOptions reference_options;
   reference_options.target_gap = 1e-3;
   reference_options.max_seconds = 60;
-  reference_options.relaxations = BuildOnralRelaxations(theta, o);
+  reference_options.relaxations = BuildOnralRelaxations(theta, o, 2);
   const SolverResult reference = SolvePomdp(p, reference_options);
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.max_seconds = 60;
-  options.triple_grid_points = 12;
-  options.relaxations = BuildOnralRelaxations(theta, o, 3);
+  options.relaxations = BuildOnralRelaxations(theta, o);
   for (long iterations : {1, 10}) {
     options.max_iterations = iterations;
     const SolverResult r = SolvePomdp(p, options);
@@ -299,6 +299,11 @@ TEST(Solver, TripleRelaxationsAreValid) {
     EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
     EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
   }
+  options.max_iterations = 1;
+  const SolverResult triples = SolvePomdp(p, options);
+  options.relaxations = BuildOnralRelaxations(theta, o, 2);
+  const SolverResult pairs = SolvePomdp(p, options);
+  EXPECT_LT(triples.upper_bound, pairs.upper_bound - 0.1);
 }
 
 // Product grids backed up as tensor products along the axes reach the same values as vertex
@@ -334,7 +339,7 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
     std::vector<AttributeRelaxation> relaxations;
     int used;
   };
-  const Case cases[] = {{&p, BuildOnralRelaxations(theta, o), 4 + 6},
+  const Case cases[] = {{&p, BuildOnralRelaxations(theta, o, 2), 4 + 6},
                         {&p, BuildOnralRelaxations(theta, o, 3), 4 + 6 + 4},
                         {&from_file, RelaxationsFromNames(from_file, 3), 4 + 6 + 4}};
   for (const Case& c : cases) {
