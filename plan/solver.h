@@ -52,7 +52,7 @@ struct SolverOptions {
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 60;       // log-odds over [-range, range] (plus 0 and 1); a triple's
-  double product_grid_range = 8;     // 3-D grid likewise (docs/plan.md: points and range measured)
+  double product_grid_range = 6;     // 3-D grid likewise (docs/plan.md: points and range measured)
   /// Threads for the relaxations' grids (0: one per core); the rest of the solve is
   /// sequential. Converged grids are the same with any thread count.
   int threads = 0;
