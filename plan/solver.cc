@@ -1357,9 +1357,15 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
   sub.InitUpper();
   // A grid half as fine first: its bound at the vertices starts this one near its values (from
   // the chord of the corners a fine grid needs 30-40 sweeps, from the coarse grid's bound ~20).
+  // Out of time: the coarse grid as it is (valid), or none at all (false: not used).
   ProductGrid coarse;
   const bool have_coarse = sub.options_.tensor_grid_backups && points >= 2 * kMinCoarseGridPoints &&
                            SolveProductGrid(sub, dims, points / 2, range, deadline, &coarse);
+  if (Clock::now() >= deadline) {
+    if (!have_coarse) return false;
+    *grid = std::move(coarse);
+    return true;
+  }
   GridBound& axis = grid->axis;
   axis.SetAxis(points, range);
   const int side = points + 2;

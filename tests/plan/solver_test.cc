@@ -367,6 +367,26 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
   }
 }
 
+// A short time limit holds with many relaxations: grids that run out of time are used as far
+// as they got (a coarser grid) or not at all. N=5: 5 singles, 10 pairs, 10 triples of 60
+// points per axis take about 3 s; with 0.2 s the solve ends near 0.2 s with valid bounds.
+TEST(Solver, RelaxationsKeepTheTimeLimit) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft", "tall"};
+  o.costs = Cy101Costs();
+  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions options;
+  options.max_seconds = 0.2;
+  options.relaxations = BuildOnralRelaxations(theta, o);
+  ASSERT_EQ(options.relaxations.size(), 25u);
+  const SolverResult r = SolvePomdp(p, options);
+  EXPECT_EQ(r.termination, Termination::kTimeLimit);
+  EXPECT_LT(r.seconds, 1.0);  // generous for a loaded machine; 3 s before grids kept the limit
+  EXPECT_LT(r.num_relaxations_used, 25);
+  EXPECT_LE(r.lower_bound, r.upper_bound);
+}
+
 TEST(Solver, InvalidRelaxationsAreIgnored) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
