@@ -1343,10 +1343,12 @@ void Solver::AttachRelaxation(RelaxationTerms& prepared) {
 }
 
 // The product grid by value iteration, as SolveGrid(): from the chord of the fast informed
-// bound's corners (valid: V is convex), Gauss-Seidel, each value the min of itself and its
-// backup. Every vertex is a product belief and every branch into a product group multiplies it
-// by a rank-one likelihood c prod_d f_d(y_d) (DetectFactored() checked it), so a vertex's
-// successor is the product of per-axis updates: tabulated once per (branch, axis, grid index).
+// bound's corners (valid: V is convex), each value the min of itself and its backup; vertex
+// by vertex (Gauss-Seidel) or, with tensor_grid_backups, all vertices of a group at once
+// (TensorSweeps()). Every vertex is a product belief and every branch into a product group
+// multiplies it by a rank-one likelihood c prod_d f_d(y_d) (DetectFactored() checked it), so
+// a vertex's successor is the product of per-axis updates: tabulated once per (branch, axis,
+// grid index).
 bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
                               ProductGrid* grid) {
   const int num_groups = static_cast<int>(sub.groups_.size()), n = 1 << dims;
