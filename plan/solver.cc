@@ -438,22 +438,30 @@ class Solver {
                            const std::vector<std::vector<std::vector<ProductBranch>>>& table, double tolerance,
                            Clock::time_point deadline);
 
-  double Lower(const Group& g, const double* b, int* best = nullptr) const {
+  // The best vector at b (the first of equals) and its value; touches nothing, so threads can
+  // share it.
+  double BestVector(const Group& g, const double* b, int* best) const {
     double best_value = -std::numeric_limits<double>::infinity();
     const int n = g.size();
-    int best_k = 0;
+    *best = 0;
     for (int k = 0; k < g.num_alpha(); ++k) {
       double v = Dot(g.vec(k), b, n);
       if (v > best_value) {
         best_value = v;
-        best_k = k;
+        *best = k;
       }
     }
+    return best_value;
+  }
+  // The lower bound at b; with `best`, also the best vector, counted as used (pruning).
+  double Lower(const Group& g, const double* b, int* best = nullptr) const {
+    int best_k = 0;
+    const double value = BestVector(g, b, &best_k);
     if (best) {
       *best = best_k;
       ++g.alpha_uses[best_k];
     }
-    return best_value;
+    return value;
   }
   // Marginals p_i = P(bit i of the local state) of b, into g.marginals; returns sum(b).
   double Marginals(const Group& g, const double* b) const {
@@ -950,18 +958,33 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     layer.swap(next);
   }
-  // Start values: every node's best vector (leaves keep theirs). Out of time: nothing added.
+  // Start values: every node's best vector (leaves keep theirs), the scans side by side (the
+  // same vectors on any thread count), then counted as used in node order. Out of time:
+  // nothing added.
+  constexpr std::size_t kChunk = 256;
+  std::vector<char> late((nodes.size() + kChunk - 1) / kChunk, 0);
+  RunParallel(late.size(), options_.threads, [&](std::size_t chunk) {
+    if (Clock::now() >= deadline) {
+      late[chunk] = 1;
+      return;
+    }
+    for (std::size_t k = chunk * kChunk; k < std::min(nodes.size(), (chunk + 1) * kChunk); ++k) {
+      Node& node = nodes[k];
+      const Group& g = groups_[node.group];
+      if (node.scanned || g.num_alpha() == 0) continue;
+      node.value = BestVector(g, beliefs.data() + node.belief, &node.leaf_vector);
+    }
+  });
+  if (std::find(late.begin(), late.end(), 1) != late.end()) return;
   for (std::size_t k = 0; k < nodes.size(); ++k) {
-    if (k % 256 == 0 && Clock::now() >= deadline) return;
     Node& node = nodes[k];
     const Group& g = groups_[node.group];
-    const double* b = beliefs.data() + node.belief;
     if (g.num_alpha() == 0) {
       node.action = -1;
       node.value = -std::numeric_limits<double>::infinity();
       continue;
     }
-    if (!node.scanned) node.value = Lower(g, b, &node.leaf_vector);
+    if (!node.scanned) ++g.alpha_uses[node.leaf_vector];
     if (node.action >= 0) {
       node.alpha = alphas.size();
       alphas.insert(alphas.end(), g.vec(node.leaf_vector), g.vec(node.leaf_vector) + g.size());

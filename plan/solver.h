@@ -53,8 +53,9 @@ struct SolverOptions {
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 60;       // log-odds over [-range, range] (plus 0 and 1); a triple's
   double product_grid_range = 6;     // 3-D grid likewise (docs/plan.md: points and range measured)
-  /// Threads for the relaxations' grids (0: one per core); the rest of the solve is
-  /// sequential. Converged grids are the same with any thread count.
+  /// Threads for the relaxations' grids and the policy graph's vector scans (0: one per
+  /// core); the rest of the solve is sequential. Converged grids and the graph are the same
+  /// with any thread count.
   int threads = 0;
   /// Product grids back up all vertices at once as tensor products along the axes (a few
   /// passes with 4 entries a row instead of 2^k interpolations of 2^k corners per vertex);

@@ -468,6 +468,13 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   SimulationResult s = Simulate(p, graph.policy, sim);
   EXPECT_GE(s.mean_discounted_return, graph.lower_bound - 4 * s.standard_error);
   EXPECT_LE(s.mean_discounted_return, reference.upper_bound + 4 * s.standard_error);
+  // The graph's scans run side by side: the same policy with one thread or three.
+  for (int threads : {1, 3}) {
+    options.threads = threads;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(r.lower_bound, graph.lower_bound) << threads;
+    EXPECT_EQ(r.num_vectors, graph.num_vectors) << threads;
+  }
 }
 
 TEST(Solver, OptionsValidateThemselves) {
