@@ -97,12 +97,14 @@ int main(int argc, char** argv) {
     solve->add_option("model", model_path, "the .pomdp file")->required();
     solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|")->capture_default_str();
     solve->add_option("--time-limit", solver_options.max_seconds, "seconds")->capture_default_str();
+    solve->add_option("--threads", solver_options.threads, "threads for the relaxations and the policy graph (0: one per core)")
+        ->capture_default_str()->check(CLI::Range(0, 256));
     solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
     solve->add_option("--sarsop-policy", sarsop_path, "also write SARSOP .policy XML here");
     solve->add_flag("--single-group", single_group, "do not split off the fully observable part of the state");
     bool no_relaxations = false;
     solve->add_flag("--no-relaxations", no_relaxations,
-                    "do not bound On-RAL-named models by their single-attribute and pair relaxations");
+                    "do not bound On-RAL-named models by their single-attribute, pair and triple relaxations");
 
     // simulate
     auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
@@ -117,6 +119,8 @@ int main(int argc, char** argv) {
     simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")->capture_default_str();
     simulate->add_option("--gap", sim_solver.target_gap, "when solving: target relative gap")->capture_default_str();
     simulate->add_option("--time-limit", sim_solver.max_seconds, "when solving: seconds")->capture_default_str();
+    simulate->add_option("--threads", sim_solver.threads, "when solving: threads (0: one per core)")
+        ->capture_default_str()->check(CLI::Range(0, 256));
 
     try {
       app.parse(argc, argv);
