@@ -1,12 +1,12 @@
 #include "plan/solver.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <string>
-#include <thread>
 #include <unordered_map>
 #include <stdexcept>
 
@@ -90,10 +90,10 @@ struct GridBound {
   }
 };
 
-// Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
-// relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
 constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
 
+// Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
+// relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
 struct DecompositionTerm {
   int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
 };
@@ -430,7 +430,8 @@ class Solver {
   bool PrepareRelaxation(int index, int parallel, Clock::time_point deadline, RelaxationTerms* out);
   void AttachRelaxation(RelaxationTerms& prepared);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
-  // false when a group of `sub` is neither a product group over `dims` bits nor a singleton.
+  // Both need sub.InitUpper() first. SolveProductGrid(): false when a group of `sub` is
+  // neither a product group over `dims` bits nor a singleton, or no grid fits the deadline.
   static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
                                ProductGrid* grid);
   // SolveProductGrid()'s value iteration with tensor-product backups (TensorTerm).
@@ -962,10 +963,10 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   // same vectors on any thread count), then counted as used in node order. Out of time:
   // nothing added.
   constexpr std::size_t kChunk = 256;
-  std::vector<char> late((nodes.size() + kChunk - 1) / kChunk, 0);
-  RunParallel(late.size(), options_.threads, [&](std::size_t chunk) {
-    if (Clock::now() >= deadline) {
-      late[chunk] = 1;
+  std::atomic<bool> late{false};
+  RunParallel((nodes.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
+    if (late || Clock::now() >= deadline) {
+      late = true;
       return;
     }
     for (std::size_t k = chunk * kChunk; k < std::min(nodes.size(), (chunk + 1) * kChunk); ++k) {
@@ -975,7 +976,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       node.value = BestVector(g, beliefs.data() + node.belief, &node.leaf_vector);
     }
   });
-  if (std::find(late.begin(), late.end(), 1) != late.end()) return;
+  if (late) return;
   for (std::size_t k = 0; k < nodes.size(); ++k) {
     Node& node = nodes[k];
     const Group& g = groups_[node.group];
@@ -1339,6 +1340,7 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
       }
     }
   }
+  sub.InitUpper();  // the grids start from its corners
   if (single) {
     SolveGrid(sub, options_.relaxation_grid_points, deadline, &grids_[index]);
   } else {
@@ -1379,7 +1381,6 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     const int size = sub.groups_[gi].size();
     if (size != 1 && !(size == n && !sub.factored_dims_.empty() && sub.factored_dims_[gi] == dims)) return false;
   }
-  sub.InitUpper();
   // A grid half as fine first: its bound at the vertices starts this one near its values (from
   // the chord of the corners a fine grid needs 30-40 sweeps, from the coarse grid's bound ~20).
   // Out of time: the coarse grid as it is (valid), or none at all (false: not used).
@@ -1626,7 +1627,6 @@ void Solver::TensorSweeps(const Solver& sub, ProductGrid& grid,
 // is convex), Gauss-Seidel, each value the min of itself and its backup (so always valid),
 // until the largest change is below 1e-9 of the value scale or the deadline.
 void Solver::SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid) {
-  sub.InitUpper();
   grid->SetAxis(points, grid->range);
   grid->values.resize(sub.groups_.size());
   for (std::size_t gi = 0; gi < sub.groups_.size(); ++gi) {
@@ -1771,8 +1771,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   if (!factored_dims_.empty()) {
     // Side by side (each grid is the same whichever thread computes it), attached in order.
     const std::size_t count = options_.relaxations.size();
-    const int parallel = std::max(1, std::min<int>(static_cast<int>(count),
-        options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency())));
+    const int parallel = ParallelThreads(count, options_.threads);
     std::vector<RelaxationTerms> prepared(count);
     std::vector<char> ok(count, 0);
     RunParallel(count, parallel, [&](std::size_t k) {
