@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -440,19 +441,97 @@ class Solver {
                            Clock::time_point deadline);
 
   // The best vector at b (the first of equals) and its value; touches nothing, so threads can
-  // share it.
+  // share it. Four vectors at a time, each sum over the states in order (the bits of Dot()):
+  // four independent sums instead of one chain of additions.
   double BestVector(const Group& g, const double* b, int* best) const {
     double best_value = -std::numeric_limits<double>::infinity();
-    const int n = g.size();
+    const int n = g.size(), m = g.num_alpha();
     *best = 0;
-    for (int k = 0; k < g.num_alpha(); ++k) {
-      double v = Dot(g.vec(k), b, n);
+    int k = 0;
+    for (; k + 4 <= m; k += 4) {
+      const double* a = g.vec(k);
+      double s[4] = {0, 0, 0, 0};
+      for (int i = 0; i < n; ++i) {
+        const double bi = b[i];
+        s[0] += a[i] * bi;
+        s[1] += a[n + i] * bi;
+        s[2] += a[2 * n + i] * bi;
+        s[3] += a[3 * n + i] * bi;
+      }
+      for (int j = 0; j < 4; ++j) {
+        if (s[j] > best_value) {
+          best_value = s[j];
+          *best = k + j;
+        }
+      }
+    }
+    for (; k < m; ++k) {
+      const double v = Dot(g.vec(k), b, n);
       if (v > best_value) {
         best_value = v;
         *best = k;
       }
     }
     return best_value;
+  }
+  // BestVector() at up to kB beliefs at once: column j of `t` (t[i * kB + j], state i) is
+  // belief j; best[j] and value[j] are what BestVector() gives for it, bit for bit.
+  template <int kB>
+  void BestVectors(const Group& g, const double* t, int count, int* best, double* value) const {
+    const int n = g.size(), m = g.num_alpha();
+    for (int j = 0; j < count; ++j) {
+      best[j] = 0;
+      value[j] = -std::numeric_limits<double>::infinity();
+    }
+    // Lanes of two columns (GCC/Clang vector extensions, the width of SSE2; each lane a
+    // multiply then an add, as in Dot()).
+    typedef double Lanes __attribute__((vector_size(16)));
+    constexpr int kL = kB / 2;
+    for (int k = 0; k < m; ++k) {
+      const double* a = g.vec(k);
+      Lanes acc[kL];
+      for (int l = 0; l < kL; ++l) acc[l] = Lanes{0, 0};
+      for (int i = 0; i < n; ++i) {
+        const Lanes av = {a[i], a[i]};
+        const double* row = t + static_cast<std::size_t>(i) * kB;
+        for (int l = 0; l < kL; ++l) {
+          Lanes r;
+          std::memcpy(&r, row + 2 * l, sizeof r);
+          acc[l] += av * r;
+        }
+      }
+      double s[kB];
+      std::memcpy(s, acc, sizeof s);
+      for (int j = 0; j < count; ++j) {
+        if (s[j] > value[j]) {
+          value[j] = s[j];
+          best[j] = k;
+        }
+      }
+    }
+  }
+  // BestVector() at `count` beliefs b[0..count) of one group, bit for bit, in batches of up to
+  // 16 (`scratch` holds a batch); touches nothing else, so threads can share it.
+  void BestVectorsAt(const Group& g, const double* const* b, int count, int* best, double* value,
+                     std::vector<double>* scratch) const {
+    const int n = g.size();
+    for (int first = 0; first < count;) {
+      const int left = count - first;
+      if (left == 1) {
+        value[first] = BestVector(g, b[first], best + first);
+        break;
+      }
+      const int width = left > 8 ? 16 : left > 4 ? 8 : 4;
+      const int take = std::min(left, width);
+      scratch->assign(static_cast<std::size_t>(n) * width, 0.0);
+      for (int j = 0; j < take; ++j) {
+        for (int i = 0; i < n; ++i) (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
+      }
+      if (width == 16) BestVectors<16>(g, scratch->data(), take, best + first, value + first);
+      if (width == 8) BestVectors<8>(g, scratch->data(), take, best + first, value + first);
+      if (width == 4) BestVectors<4>(g, scratch->data(), take, best + first, value + first);
+      first += take;
+    }
   }
   // The lower bound at b; with `best`, also the best vector, counted as used (pruning).
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
@@ -600,7 +679,12 @@ class Solver {
   std::vector<ProductGrid> product_grids_;  // per relaxation over 2 or 3 bits (unused: empty)
   mutable std::vector<double> projection_;         // scratch of Upper()
   std::vector<double> root_belief_;
-  std::vector<double> tau_;  // scratch
+  // Scratch of DoBackup().
+  std::vector<double> taus_, scan_;
+  std::vector<std::size_t> branch_offset_;
+  std::vector<int> branch_best_, branch_live_, batch_branch_, batch_best_;
+  std::vector<double> branch_value_;
+  std::vector<const double*> batch_;
   int scratch_best_ = 0;
 };
 
@@ -969,11 +1053,29 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       late = true;
       return;
     }
-    for (std::size_t k = chunk * kChunk; k < std::min(nodes.size(), (chunk + 1) * kChunk); ++k) {
-      Node& node = nodes[k];
-      const Group& g = groups_[node.group];
-      if (node.scanned || g.num_alpha() == 0) continue;
-      node.value = BestVector(g, beliefs.data() + node.belief, &node.leaf_vector);
+    // The chunk's unscanned nodes group by group, in batches (BestVectorsAt()).
+    std::vector<int> ids, best;
+    std::vector<const double*> at;
+    std::vector<double> value, scratch;
+    const std::size_t end = std::min(nodes.size(), (chunk + 1) * kChunk);
+    for (int gi = 0; gi < static_cast<int>(groups_.size()); ++gi) {
+      const Group& g = groups_[gi];
+      if (g.num_alpha() == 0) continue;
+      ids.clear();
+      at.clear();
+      for (std::size_t k = chunk * kChunk; k < end; ++k) {
+        if (nodes[k].group != gi || nodes[k].scanned) continue;
+        ids.push_back(static_cast<int>(k));
+        at.push_back(beliefs.data() + nodes[k].belief);
+      }
+      if (ids.empty()) continue;
+      best.resize(ids.size());
+      value.resize(ids.size());
+      BestVectorsAt(g, at.data(), static_cast<int>(ids.size()), best.data(), value.data(), &scratch);
+      for (std::size_t j = 0; j < ids.size(); ++j) {
+        nodes[ids[j]].value = value[j];
+        nodes[ids[j]].leaf_vector = best[j];
+      }
     }
   });
   if (late) return;
@@ -1678,23 +1780,59 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     const GroupAction& ga = g.actions[k];
     alpha = ga.reward;
     double upper = Dot(ga.reward.data(), b.data(), n);
-    for (const Branch& br : ga.branches) {
-      const Group& next = groups_[br.next_group];
-      tau_.assign(next.size(), 0.0);
+    // Every branch's unnormalised successor, then the best vectors of each next group's
+    // successors in one batch.
+    const int num_branches = static_cast<int>(ga.branches.size());
+    branch_offset_.resize(num_branches);
+    branch_best_.assign(num_branches, 0);
+    branch_value_.resize(num_branches);
+    std::size_t total = 0;
+    for (int c = 0; c < num_branches; ++c) {
+      branch_offset_[c] = total;
+      total += groups_[ga.branches[c].next_group].size();
+    }
+    taus_.assign(total, 0.0);
+    branch_live_.assign(num_branches, 0);
+    for (int c = 0; c < num_branches; ++c) {
+      const Branch& br = ga.branches[c];
+      double* tau = taus_.data() + branch_offset_[c];
       double p = 0;
       for (const Entry& e : br.entries) {
         double w = b[e.from] * e.p;
-        tau_[e.to] += w;
+        tau[e.to] += w;
         p += w;
       }
-      int best = 0;
       if (p > 0) {
-        if (with_lower) Lower(next, tau_.data(), &best);
-        upper += gamma_ * Upper(next, tau_.data());
+        branch_live_[c] = 1;
+        upper += gamma_ * Upper(groups_[br.next_group], tau);
       }
-      if (!with_lower) continue;
-      const double* w = next.vec(best);
-      for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+    }
+    if (with_lower) {
+      for (int c = 0; c < num_branches; ++c) {
+        if (branch_live_[c] != 1) continue;
+        const int next = ga.branches[c].next_group;
+        batch_.clear();
+        batch_branch_.clear();
+        for (int d = c; d < num_branches; ++d) {
+          if (branch_live_[d] == 1 && ga.branches[d].next_group == next) {
+            batch_.push_back(taus_.data() + branch_offset_[d]);
+            batch_branch_.push_back(d);
+            branch_live_[d] = 2;
+          }
+        }
+        const int count = static_cast<int>(batch_.size());
+        batch_best_.resize(count);
+        BestVectorsAt(groups_[next], batch_.data(), count, batch_best_.data(), branch_value_.data(), &scan_);
+        for (int j = 0; j < count; ++j) {
+          branch_best_[batch_branch_[j]] = batch_best_[j];
+          ++groups_[next].alpha_uses[batch_best_[j]];
+        }
+      }
+      for (int c = 0; c < num_branches; ++c) {
+        const Branch& br = ga.branches[c];
+        const double* w = groups_[br.next_group].vec(branch_best_[c]);
+        for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+      }
     }
     double lower = with_lower ? Dot(alpha.data(), b.data(), n) : result.lower;
     if (lower > result.lower) {
