@@ -224,6 +224,85 @@ double Dot(const double* a, const double* b, int n) {
   return s;
 }
 
+// The best of m vectors (n values each, contiguous) at up to kB beliefs given as columns
+// (t[i * kB + j]: belief j at state i): best[j], value[j] as a scan with Dot() would give, bit
+// for bit (each sum a multiply then an add per state, in state order, from 0). Lanes are GCC /
+// Clang vector extensions of Width doubles; on x86-64 with AVX2 (checked at run time) lanes of
+// four, else of two (SSE2). AVX2 brings no fused multiply-add, so the bits are the same on
+// every machine.
+template <int kWidth>
+struct LaneType;
+template <>
+struct LaneType<2> {
+  typedef double type __attribute__((vector_size(16)));
+};
+template <>
+struct LaneType<4> {
+  typedef double type __attribute__((vector_size(32)));
+};
+
+template <int kB, int kWidth>
+__attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, int m, int n, const double* t,
+                                                           int count, int* best, double* value) {
+  typedef typename LaneType<kWidth>::type Lanes;
+  constexpr int kL = kB / kWidth;
+  for (int j = 0; j < count; ++j) {
+    best[j] = 0;
+    value[j] = -std::numeric_limits<double>::infinity();
+  }
+  for (int k = 0; k < m; ++k) {
+    const double* a = alpha + static_cast<std::size_t>(k) * n;
+    Lanes acc[kL];
+    for (int l = 0; l < kL; ++l) acc[l] = Lanes{} * 0.0;
+    for (int i = 0; i < n; ++i) {
+      Lanes av;
+      for (int w = 0; w < kWidth; ++w) av[w] = a[i];
+      const double* row = t + static_cast<std::size_t>(i) * kB;
+      for (int l = 0; l < kL; ++l) {
+        Lanes r;
+        std::memcpy(&r, row + kWidth * l, sizeof r);
+        acc[l] += av * r;
+      }
+    }
+    double s[kB];
+    std::memcpy(s, acc, sizeof s);
+    for (int j = 0; j < count; ++j) {
+      if (s[j] > value[j]) {
+        value[j] = s[j];
+        best[j] = k;
+      }
+    }
+  }
+}
+
+template <int kB>
+void ScanColumnsSse2(const double* alpha, int m, int n, const double* t, int count, int* best, double* value) {
+  ScanColumnsBody<kB, 2>(alpha, m, n, t, count, best, value);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+template <int kB>
+__attribute__((target("avx2"))) void ScanColumnsAvx2(const double* alpha, int m, int n, const double* t, int count,
+                                                     int* best, double* value) {
+  ScanColumnsBody<kB, 4>(alpha, m, n, t, count, best, value);
+}
+bool HasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2");
+  return has;
+}
+#endif
+
+template <int kB>
+void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best, double* value) {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (kB >= 4 && HasAvx2()) {
+    ScanColumnsAvx2<kB>(alpha, m, n, t, count, best, value);
+    return;
+  }
+#endif
+  ScanColumnsSse2<kB>(alpha, m, n, t, count, best, value);
+}
+
 // One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
 // f_d(1), `rep` gives each component's tabulated axis) weighted by sigma_dt.
 AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
@@ -478,37 +557,7 @@ class Solver {
   // belief j; best[j] and value[j] are what BestVector() gives for it, bit for bit.
   template <int kB>
   void BestVectors(const Group& g, const double* t, int count, int* best, double* value) const {
-    const int n = g.size(), m = g.num_alpha();
-    for (int j = 0; j < count; ++j) {
-      best[j] = 0;
-      value[j] = -std::numeric_limits<double>::infinity();
-    }
-    // Lanes of two columns (GCC/Clang vector extensions, the width of SSE2; each lane a
-    // multiply then an add, as in Dot()).
-    typedef double Lanes __attribute__((vector_size(16)));
-    constexpr int kL = kB / 2;
-    for (int k = 0; k < m; ++k) {
-      const double* a = g.vec(k);
-      Lanes acc[kL];
-      for (int l = 0; l < kL; ++l) acc[l] = Lanes{0, 0};
-      for (int i = 0; i < n; ++i) {
-        const Lanes av = {a[i], a[i]};
-        const double* row = t + static_cast<std::size_t>(i) * kB;
-        for (int l = 0; l < kL; ++l) {
-          Lanes r;
-          std::memcpy(&r, row + 2 * l, sizeof r);
-          acc[l] += av * r;
-        }
-      }
-      double s[kB];
-      std::memcpy(s, acc, sizeof s);
-      for (int j = 0; j < count; ++j) {
-        if (s[j] > value[j]) {
-          value[j] = s[j];
-          best[j] = k;
-        }
-      }
-    }
+    ScanColumns<kB>(g.alpha.data(), g.num_alpha(), g.size(), t, count, best, value);
   }
   // BestVector() at `count` beliefs b[0..count) of one group, bit for bit, in batches of up to
   // 16 (`scratch` holds a batch); touches nothing else, so threads can share it.
