@@ -559,6 +559,44 @@ class Solver {
   void BestVectors(const Group& g, const double* t, int count, int* best, double* value) const {
     ScanColumns<kB>(g.alpha.data(), g.num_alpha(), g.size(), t, count, best, value);
   }
+  // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
+  // options_.threads, each chunk group by group in batches (BestVectorsAt()): the same best
+  // vectors and values as one by one, on any thread count. Counts nothing as used.
+  template <typename GroupOf>
+  void ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at, std::vector<int>* best,
+                   std::vector<double>* value, GroupOf group_of) const {
+    best->assign(ids.size(), 0);
+    value->assign(ids.size(), -std::numeric_limits<double>::infinity());
+    constexpr std::size_t kChunk = 256;
+    RunParallel((ids.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
+      const std::size_t begin = chunk * kChunk, end = std::min(ids.size(), begin + kChunk);
+      std::vector<std::size_t> order(end - begin);
+      std::iota(order.begin(), order.end(), begin);
+      std::stable_sort(order.begin(), order.end(),
+                       [&](std::size_t a, std::size_t b) { return group_of(ids[a]) < group_of(ids[b]); });
+      std::vector<const double*> batch;
+      std::vector<int> batch_best;
+      std::vector<double> batch_value, scratch;
+      for (std::size_t r = 0; r < order.size();) {
+        const int gi = group_of(ids[order[r]]);
+        std::size_t e = r;
+        batch.clear();
+        while (e < order.size() && group_of(ids[order[e]]) == gi) batch.push_back(at[order[e++]]);
+        const Group& g = groups_[gi];
+        if (g.num_alpha() > 0) {
+          const int count = static_cast<int>(batch.size());
+          batch_best.resize(count);
+          batch_value.resize(count);
+          BestVectorsAt(g, batch.data(), count, batch_best.data(), batch_value.data(), &scratch);
+          for (int j = 0; j < count; ++j) {
+            (*best)[order[r + j]] = batch_best[j];
+            (*value)[order[r + j]] = batch_value[j];
+          }
+        }
+        r = e;
+      }
+    });
+  }
   // BestVector() at `count` beliefs b[0..count) of one group, bit for bit, in batches of up to
   // 16 (`scratch` holds a batch); touches nothing else, so threads can share it.
   void BestVectorsAt(const Group& g, const double* const* b, int count, int* best, double* value,
@@ -710,7 +748,9 @@ class Solver {
   // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
   Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
   void Update(int gi, const std::vector<double>& b, const Backup& backup);
-  void AddAlpha(Group& g, const std::vector<double>& v, int action);
+  // better_somewhere: v is known to beat every vector of g at some belief (so none dominates
+  // it); the check is skipped.
+  void AddAlpha(Group& g, const std::vector<double>& v, int action, bool better_somewhere = false);
   void PruneUnused();
   // See SolverOptions::policy_graph_mass.
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
@@ -932,10 +972,10 @@ void Solver::DetectFactored() {
   factored_dims_ = dims;
 }
 
-void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action) {
+void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool better_somewhere) {
   const int n = g.size();
   // Skip if an existing vector dominates it pointwise; drop those it dominates.
-  for (int k = 0; k < g.num_alpha(); ++k) {
+  for (int k = 0; k < g.num_alpha() && !better_somewhere; ++k) {
     const double* w = g.vec(k);
     bool dominates_new = true;
     for (int i = 0; i < n && dominates_new; ++i) dominates_new = w[i] >= v[i];
@@ -1015,7 +1055,9 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     int alpha_action = 0;        // the first action of the node's plan
     int leaf_vector = 0;         // the best vector at the start (a leaf keeps it)
     bool scanned = false;        // leaf_vector and value set
-    double mass = 0, value = 0;
+    bool prescanned = false;     // pre_vector and pre_value set (ScanBeliefs())
+    int pre_vector = 0;
+    double mass = 0, value = 0, pre_value = 0;
     int first_child = 0, num_children = 0;
   };
   struct Child {
@@ -1047,8 +1089,29 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   nodes[0].mass = 1;
   std::vector<int> layer{0}, next;
   std::vector<double> tau;
+  std::vector<int> scan_ids;
+  std::vector<const double*> scan_beliefs;
+  std::vector<int> scan_best;
+  std::vector<double> scan_value;
   for (int depth = 0; depth < options_.max_depth && !layer.empty(); ++depth) {
     next.clear();
+    // The best vectors of the layer's nodes to expand, side by side (nothing changes the
+    // vectors during the expansion, so these are what Lower() would give one by one).
+    scan_ids.clear();
+    scan_beliefs.clear();
+    for (int id : layer) {
+      const Node& node = nodes[id];
+      if (node.action >= 0 || node.mass < min_mass || groups_[node.group].actions.empty()) continue;
+      scan_ids.push_back(id);
+      scan_beliefs.push_back(beliefs.data() + node.belief);
+    }
+    ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+    for (std::size_t j = 0; j < scan_ids.size(); ++j) {
+      Node& node = nodes[scan_ids[j]];
+      node.prescanned = true;
+      node.pre_vector = scan_best[j];
+      node.pre_value = scan_value[j];
+    }
     for (int id : layer) {
       if (nodes[id].action >= 0 || nodes[id].mass < min_mass) continue;
       if (static_cast<long>(nodes.size()) >= max_nodes || Clock::now() >= deadline) break;
@@ -1056,7 +1119,13 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       const Group& g = groups_[gi];
       if (g.actions.empty() || g.num_alpha() == 0) continue;
       int best = 0;
-      nodes[id].value = Lower(g, beliefs.data() + nodes[id].belief, &best);
+      if (nodes[id].prescanned) {
+        best = nodes[id].pre_vector;
+        nodes[id].value = nodes[id].pre_value;
+        ++g.alpha_uses[best];  // as Lower(g, b, &best)
+      } else {
+        nodes[id].value = Lower(g, beliefs.data() + nodes[id].belief, &best);
+      }
       nodes[id].leaf_vector = best;
       nodes[id].scanned = true;
       int action = -1;
@@ -1182,15 +1251,33 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     if (change <= 1e-9 * scale_) break;
   }
-  // The root first, so a pass cut short by the deadline still keeps its bound.
+  // The root first, so a pass cut short by the deadline still keeps its bound. The bound at a
+  // node is the best of the vectors there before this loop (scanned side by side) and of those
+  // this loop has added so far: the same value as a scan of the current set, since a vector
+  // AddAlpha() drops is dominated by one it keeps.
+  scan_ids.clear();
+  scan_beliefs.clear();
   for (std::size_t k = 0; k < nodes.size(); ++k) {
-    if (k % 64 == 63 && Clock::now() >= deadline) break;
-    const Node& node = nodes[k];
-    if (node.action < 0) continue;
+    if (nodes[k].action < 0) continue;
+    scan_ids.push_back(static_cast<int>(k));
+    scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
+  }
+  ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+  std::vector<std::vector<double>> added(groups_.size());
+  for (std::size_t j = 0, k = 0; j < scan_ids.size(); ++j) {
+    for (; k <= static_cast<std::size_t>(scan_ids[j]); ++k) {
+      if (k % 64 == 63 && Clock::now() >= deadline) return;
+    }
+    const Node& node = nodes[scan_ids[j]];
     Group& g = groups_[node.group];
+    const int n = g.size();
     const double* b = beliefs.data() + node.belief;
-    if (node.value > Lower(g, b) + 1e-6 * scale_) {
-      AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + g.size()), node.alpha_action);
+    double bound = scan_value[j];
+    const std::vector<double>& mine = added[node.group];
+    for (std::size_t v = 0; v < mine.size(); v += n) bound = std::max(bound, Dot(mine.data() + v, b, n));
+    if (node.value > bound + 1e-6 * scale_) {
+      AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
+      added[node.group].insert(added[node.group].end(), vector_of(node), vector_of(node) + n);
     }
   }
 }
@@ -1902,7 +1989,7 @@ void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) 
   Group& g = groups_[gi];
   const double eps = 1e-12 * scale_;
   if (!backup.alpha.empty() && backup.lower > Lower(g, b.data()) + eps) {
-    AddAlpha(g, backup.alpha, backup.alpha_action);
+    AddAlpha(g, backup.alpha, backup.alpha_action, true);  // it beats every vector at b
   }
   if (backup.upper < Upper(g, b.data()) - eps) {
     int support = 0, at = -1;
