@@ -769,10 +769,10 @@ class Solver {
   mutable std::vector<double> projection_;         // scratch of Upper()
   std::vector<double> root_belief_;
   // Scratch of DoBackup().
-  std::vector<double> taus_, scan_;
+  std::vector<double> taus_, scan_, action_upper_, batch_value_;
   std::vector<std::size_t> branch_offset_;
-  std::vector<int> branch_best_, branch_live_, batch_branch_, batch_best_;
-  std::vector<double> branch_value_;
+  std::vector<int> branch_best_, batch_best_, same_as_;
+  std::vector<std::pair<int, std::size_t>> branch_order_;  // (next group, branch)
   std::vector<const double*> batch_;
   int scratch_best_ = 0;
 };
@@ -1911,26 +1911,21 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   const Group& g = groups_[gi];
   const int n = g.size();
   Backup result;
-  std::vector<double> alpha(n);
-  for (std::size_t k = 0; k < g.actions.size(); ++k) {
-    const GroupAction& ga = g.actions[k];
-    alpha = ga.reward;
-    double upper = Dot(ga.reward.data(), b.data(), n);
-    // Every branch's unnormalised successor, then the best vectors of each next group's
-    // successors in one batch.
-    const int num_branches = static_cast<int>(ga.branches.size());
-    branch_offset_.resize(num_branches);
-    branch_best_.assign(num_branches, 0);
-    branch_value_.resize(num_branches);
-    std::size_t total = 0;
-    for (int c = 0; c < num_branches; ++c) {
-      branch_offset_[c] = total;
-      total += groups_[ga.branches[c].next_group].size();
+  // Every branch of every action: its unnormalised successor and the upper bound there.
+  branch_offset_.clear();
+  std::size_t total = 0;
+  for (const GroupAction& ga : g.actions) {
+    for (const Branch& br : ga.branches) {
+      branch_offset_.push_back(total);
+      total += groups_[br.next_group].size();
     }
-    taus_.assign(total, 0.0);
-    branch_live_.assign(num_branches, 0);
-    for (int c = 0; c < num_branches; ++c) {
-      const Branch& br = ga.branches[c];
+  }
+  taus_.assign(total, 0.0);
+  action_upper_.resize(g.actions.size());
+  for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
+    const GroupAction& ga = g.actions[k];
+    double upper = Dot(ga.reward.data(), b.data(), n);
+    for (const Branch& br : ga.branches) {
       double* tau = taus_.data() + branch_offset_[c];
       double p = 0;
       for (const Entry& e : br.entries) {
@@ -1939,37 +1934,64 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
         p += w;
       }
       if (p > 0) {
-        branch_live_[c] = 1;
         upper += gamma_ * Upper(groups_[br.next_group], tau);
+        branch_order_.push_back({br.next_group, c});
       }
+      ++c;
     }
-    if (with_lower) {
-      for (int c = 0; c < num_branches; ++c) {
-        if (branch_live_[c] != 1) continue;
-        const int next = ga.branches[c].next_group;
-        batch_.clear();
-        batch_branch_.clear();
-        for (int d = c; d < num_branches; ++d) {
-          if (branch_live_[d] == 1 && ga.branches[d].next_group == next) {
-            batch_.push_back(taus_.data() + branch_offset_[d]);
-            batch_branch_.push_back(d);
-            branch_live_[d] = 2;
-          }
+    action_upper_[k] = upper;
+  }
+  // The best vector at every live successor, the successors of one group in batches (one
+  // equal to an earlier successor of the same group, such as every action's failure branch,
+  // is not scanned again); other branches take the group's first vector.
+  const std::size_t num_branches = branch_offset_.size();
+  branch_best_.assign(num_branches, 0);
+  if (with_lower) {
+    std::stable_sort(branch_order_.begin(), branch_order_.end(),
+                     [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (std::size_t r = 0; r < branch_order_.size();) {
+      const int next = branch_order_[r].first;
+      const std::size_t bytes = sizeof(double) * groups_[next].size();
+      batch_.clear();
+      same_as_.clear();
+      std::size_t e = r;
+      for (; e < branch_order_.size() && branch_order_[e].first == next; ++e) {
+        const double* tau = taus_.data() + branch_offset_[branch_order_[e].second];
+        int same = -1;
+        for (std::size_t u = 0; u < batch_.size() && same < 0; ++u) {
+          if (std::memcmp(batch_[u], tau, bytes) == 0) same = static_cast<int>(u);
         }
-        const int count = static_cast<int>(batch_.size());
-        batch_best_.resize(count);
-        BestVectorsAt(groups_[next], batch_.data(), count, batch_best_.data(), branch_value_.data(), &scan_);
-        for (int j = 0; j < count; ++j) {
-          branch_best_[batch_branch_[j]] = batch_best_[j];
-          ++groups_[next].alpha_uses[batch_best_[j]];
+        if (same < 0) {
+          same = static_cast<int>(batch_.size());
+          batch_.push_back(tau);
         }
+        same_as_.push_back(same);
       }
-      for (int c = 0; c < num_branches; ++c) {
-        const Branch& br = ga.branches[c];
-        const double* w = groups_[br.next_group].vec(branch_best_[c]);
+      const int count = static_cast<int>(batch_.size());
+      batch_best_.resize(count);
+      batch_value_.resize(count);
+      BestVectorsAt(groups_[next], batch_.data(), count, batch_best_.data(), batch_value_.data(), &scan_);
+      for (std::size_t j = r; j < e; ++j) {
+        const int best = batch_best_[same_as_[j - r]];
+        branch_best_[branch_order_[j].second] = best;
+        ++groups_[next].alpha_uses[best];  // as Lower(next, tau, &best) per branch
+      }
+      r = e;
+    }
+  }
+  branch_order_.clear();
+  std::vector<double> alpha(n);
+  for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
+    const GroupAction& ga = g.actions[k];
+    if (with_lower) {
+      alpha = ga.reward;
+      for (std::size_t d = 0; d < ga.branches.size(); ++d) {
+        const Branch& br = ga.branches[d];
+        const double* w = groups_[br.next_group].vec(branch_best_[c + d]);
         for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
       }
     }
+    c += ga.branches.size();
     double lower = with_lower ? Dot(alpha.data(), b.data(), n) : result.lower;
     if (lower > result.lower) {
       result.lower = lower;
@@ -1977,8 +1999,8 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
       result.alpha_action = ga.action;
       result.lower_action = static_cast<int>(k);
     }
-    if (upper > result.upper) {
-      result.upper = upper;
+    if (action_upper_[k] > result.upper) {
+      result.upper = action_upper_[k];
       result.upper_action = static_cast<int>(k);
     }
   }
