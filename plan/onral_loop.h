@@ -28,6 +28,7 @@ inline SolverOptions LoopSolverOptions() {
   options.max_seconds = 30.0;
   options.max_iterations = 30;
   options.lower_trial_period = 0;
+  options.prune_backup_actions = false;  // its published runs (the vectors kept depend on it)
   return options;
 }
 

@@ -771,8 +771,14 @@ class Solver {
   // Scratch of DoBackup().
   std::vector<double> taus_, scan_, action_upper_, batch_value_;
   std::vector<std::size_t> branch_offset_;
-  std::vector<int> branch_best_, batch_best_, same_as_;
-  std::vector<std::pair<int, std::size_t>> branch_order_;  // (next group, branch)
+  std::vector<int> branch_best_, branch_scanned_, batch_best_, batch_group_, batch_branch_;
+  std::vector<int> action_order_, action_first_branch_;
+  struct SeenSuccessor {
+    int group;
+    const double* tau;
+    int best;
+  };
+  std::vector<SeenSuccessor> seen_;
   std::vector<const double*> batch_;
   int scratch_best_ = 0;
 };
@@ -1933,75 +1939,91 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
         tau[e.to] += w;
         p += w;
       }
-      if (p > 0) {
-        upper += gamma_ * Upper(groups_[br.next_group], tau);
-        branch_order_.push_back({br.next_group, c});
-      }
+      if (p > 0) upper += gamma_ * Upper(groups_[br.next_group], tau);
       ++c;
     }
     action_upper_[k] = upper;
   }
-  // The best vector at every live successor, the successors of one group in batches (one
-  // equal to an earlier successor of the same group, such as every action's failure branch,
-  // is not scanned again); other branches take the group's first vector.
-  const std::size_t num_branches = branch_offset_.size();
-  branch_best_.assign(num_branches, 0);
-  if (with_lower) {
-    std::stable_sort(branch_order_.begin(), branch_order_.end(),
-                     [](const auto& x, const auto& y) { return x.first < y.first; });
-    for (std::size_t r = 0; r < branch_order_.size();) {
-      const int next = branch_order_[r].first;
-      const std::size_t bytes = sizeof(double) * groups_[next].size();
-      batch_.clear();
-      same_as_.clear();
-      std::size_t e = r;
-      for (; e < branch_order_.size() && branch_order_[e].first == next; ++e) {
-        const double* tau = taus_.data() + branch_offset_[branch_order_[e].second];
-        int same = -1;
-        for (std::size_t u = 0; u < batch_.size() && same < 0; ++u) {
-          if (std::memcmp(batch_[u], tau, bytes) == 0) same = static_cast<int>(u);
-        }
-        if (same < 0) {
-          same = static_cast<int>(batch_.size());
-          batch_.push_back(tau);
-        }
-        same_as_.push_back(same);
-      }
-      const int count = static_cast<int>(batch_.size());
-      batch_best_.resize(count);
-      batch_value_.resize(count);
-      BestVectorsAt(groups_[next], batch_.data(), count, batch_best_.data(), batch_value_.data(), &scan_);
-      for (std::size_t j = r; j < e; ++j) {
-        const int best = batch_best_[same_as_[j - r]];
-        branch_best_[branch_order_[j].second] = best;
-        ++groups_[next].alpha_uses[best];  // as Lower(next, tau, &best) per branch
-      }
-      r = e;
-    }
-  }
-  branch_order_.clear();
-  std::vector<double> alpha(n);
-  for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
-    const GroupAction& ga = g.actions[k];
-    if (with_lower) {
-      alpha = ga.reward;
-      for (std::size_t d = 0; d < ga.branches.size(); ++d) {
-        const Branch& br = ga.branches[d];
-        const double* w = groups_[br.next_group].vec(branch_best_[c + d]);
-        for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
-      }
-    }
-    c += ga.branches.size();
-    double lower = with_lower ? Dot(alpha.data(), b.data(), n) : result.lower;
-    if (lower > result.lower) {
-      result.lower = lower;
-      result.alpha = alpha;
-      result.alpha_action = ga.action;
-      result.lower_action = static_cast<int>(k);
-    }
+  for (std::size_t k = 0; k < g.actions.size(); ++k) {
     if (action_upper_[k] > result.upper) {
       result.upper = action_upper_[k];
       result.upper_action = static_cast<int>(k);
+    }
+  }
+  if (!with_lower) return result;
+  // The lower bound's backup, actions in order of their upper bounds: an action whose upper
+  // bound is below the best lower value so far cannot be the best (ties go to the first
+  // action), so with prune_backup_actions its successors are not scanned. An action's
+  // successors are scanned in batches per group; one equal to an earlier action's failure
+  // branch (the same belief, scaled alike) reuses its best vector.
+  action_order_.resize(g.actions.size());
+  std::iota(action_order_.begin(), action_order_.end(), 0);
+  std::stable_sort(action_order_.begin(), action_order_.end(),
+                   [&](int x, int y) { return action_upper_[x] > action_upper_[y]; });
+  action_first_branch_.assign(g.actions.size() + 1, 0);
+  for (std::size_t k = 0; k < g.actions.size(); ++k) {
+    action_first_branch_[k + 1] = action_first_branch_[k] + static_cast<int>(g.actions[k].branches.size());
+  }
+  seen_.clear();
+  std::vector<double> alpha(n);
+  int best_k = -1;
+  for (int k : action_order_) {
+    if (options_.prune_backup_actions && best_k >= 0 && action_upper_[k] < result.lower) break;
+    const GroupAction& ga = g.actions[k];
+    const int num_branches = static_cast<int>(ga.branches.size());
+    batch_.clear();
+    batch_group_.clear();
+    batch_branch_.clear();
+    branch_best_.assign(num_branches, 0);
+    branch_scanned_.assign(num_branches, 0);
+    for (int d = 0; d < num_branches; ++d) {
+      const Branch& br = ga.branches[d];
+      const int m = groups_[br.next_group].size();
+      const double* tau = taus_.data() + branch_offset_[action_first_branch_[k] + d];
+      double p = 0;
+      for (int i = 0; i < m; ++i) p += tau[i];
+      if (!(p > 0)) continue;  // the group's first vector, not counted as used
+      branch_scanned_[d] = 1;
+      bool cached = false;
+      for (std::size_t u = 0; u < seen_.size() && !cached; ++u) {
+        if (seen_[u].group == br.next_group && std::memcmp(seen_[u].tau, tau, sizeof(double) * m) == 0) {
+          branch_best_[d] = seen_[u].best;
+          cached = true;
+        }
+      }
+      if (cached) continue;
+      batch_.push_back(tau);
+      batch_group_.push_back(br.next_group);
+      batch_branch_.push_back(d);
+    }
+    batch_best_.resize(batch_.size());
+    batch_value_.resize(batch_.size());
+    for (std::size_t u = 0; u < batch_.size();) {
+      std::size_t e = u;
+      while (e < batch_.size() && batch_group_[e] == batch_group_[u]) ++e;
+      BestVectorsAt(groups_[batch_group_[u]], batch_.data() + u, static_cast<int>(e - u), batch_best_.data() + u,
+                    batch_value_.data() + u, &scan_);
+      u = e;
+    }
+    for (std::size_t u = 0; u < batch_.size(); ++u) {
+      const int d = batch_branch_[u];
+      branch_best_[d] = batch_best_[u];
+      if (ga.branches[d].keeps_belief) seen_.push_back({batch_group_[u], batch_[u], batch_best_[u]});
+    }
+    alpha = ga.reward;
+    for (int d = 0; d < num_branches; ++d) {
+      const Branch& br = ga.branches[d];
+      if (branch_scanned_[d]) ++groups_[br.next_group].alpha_uses[branch_best_[d]];  // as Lower(next, tau, &best)
+      const double* w = groups_[br.next_group].vec(branch_best_[d]);
+      for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+    }
+    const double lower = Dot(alpha.data(), b.data(), n);
+    if (best_k < 0 || lower > result.lower || (lower == result.lower && k < best_k)) {
+      best_k = k;
+      result.lower = lower;
+      result.alpha = alpha;
+      result.alpha_action = ga.action;
+      result.lower_action = k;
     }
   }
   return result;

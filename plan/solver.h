@@ -68,6 +68,11 @@ struct SolverOptions {
   /// instead of the upper bound's (needs lower_backup_on_descent). Measured on the bench
   /// models: 3 is best at N >= 4 (N=4 after 20 s: gap 3.8e-2 against 4.2e-2), no change below.
   int lower_trial_period = 3;
+  /// A backup skips the lower bound's scans for an action whose upper bound is below the best
+  /// lower value found (actions taken in order of their upper bounds): the same vector, fewer
+  /// scans (N=4 after 10 s: gap 1.36e-2 against 1.44e-2). The vectors it skips are not counted
+  /// as used, so pruning keeps other vectors than without it.
+  bool prune_backup_actions = true;
   /// Lower bound from the returned policy's belief graph: the beliefs the greedy policy of the
   /// vectors reaches from b0 with a discounted probability >= policy_graph_mass (equal beliefs
   /// merged, at most policy_graph_max_nodes), the others valued by their best vector, backed

@@ -175,6 +175,34 @@ TEST(Solver, EarlyBoundsBracketALongSolve) {
   }
 }
 
+// A backup that skips the scans of actions its upper bounds rule out finds the same vectors:
+// the same bounds while no pruning has run (pruning keeps what was counted as used, which
+// differs), and valid bounds after.
+TEST(Solver, PrunedBackupActionsKeepTheBounds) {
+  Pomdp p = OnralN3Small();
+  SolverOptions reference_options;
+  reference_options.target_gap = 1e-4;
+  reference_options.max_seconds = 60;
+  SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  for (long iterations : {1, 3, 8}) {
+    SolverOptions options;
+    options.max_iterations = iterations;
+    options.prune_backup_actions = false;
+    const SolverResult all = SolvePomdp(p, options);
+    options.prune_backup_actions = true;
+    const SolverResult pruned = SolvePomdp(p, options);
+    EXPECT_EQ(pruned.lower_bound, all.lower_bound) << iterations;
+    EXPECT_EQ(pruned.upper_bound, all.upper_bound) << iterations;
+  }
+  SolverOptions options;
+  options.max_iterations = 200;
+  const SolverResult r = SolvePomdp(p, options);
+  EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
+  EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
+  EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
+}
+
 OnralModelOptions N3SmallOptions() {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy"};
