@@ -747,7 +747,9 @@ class Solver {
   };
   // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
   Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
-  void Update(int gi, const std::vector<double>& b, const Backup& backup);
+  // Adds the backup's vector and upper value where they improve the bounds at b; returns the
+  // lower bound at b after.
+  double Update(int gi, const std::vector<double>& b, const Backup& backup);
   // better_somewhere: v is known to beat every vector of g at some belief (so none dominates
   // it); the check is skipped.
   void AddAlpha(Group& g, const std::vector<double>& v, int action, bool better_somewhere = false);
@@ -2029,11 +2031,13 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   return result;
 }
 
-void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {
+double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {
   Group& g = groups_[gi];
   const double eps = 1e-12 * scale_;
-  if (!backup.alpha.empty() && backup.lower > Lower(g, b.data()) + eps) {
+  double lower = Lower(g, b.data());
+  if (!backup.alpha.empty() && backup.lower > lower + eps) {
     AddAlpha(g, backup.alpha, backup.alpha_action, true);  // it beats every vector at b
+    lower = backup.lower;  // what a scan now gives: the other vectors are below it at b
   }
   if (backup.upper < Upper(g, b.data()) - eps) {
     int support = 0, at = -1;
@@ -2073,6 +2077,7 @@ void Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) 
       }
     }
   }
+  return lower;
 }
 
 SolverResult Solver::Run(const SolverCallback& callback) {
@@ -2149,9 +2154,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     for (int depth = 0; depth < options_.max_depth; ++depth) {
       Node& node = path.back();
       Backup backup = DoBackup(node.group, node.belief, options_.lower_backup_on_descent);
-      Update(node.group, node.belief, backup);
+      const double lower_here = Update(node.group, node.belief, backup);
       const Group& g = groups_[node.group];
-      double width = Upper(g, node.belief.data()) - Lower(g, node.belief.data());
+      double width = Upper(g, node.belief.data()) - lower_here;
       if (width <= threshold || elapsed() >= options_.max_seconds) break;
       threshold /= gamma_;
       // The observation of largest weighted excess gap under the upper bound's action.
@@ -2160,25 +2165,44 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       const bool lower_trial = options_.lower_trial_period > 0 && iteration % options_.lower_trial_period == 0;
       const bool by_lower = lower_trial && options_.lower_backup_on_descent && !backup.alpha.empty();
       const GroupAction& ga = g.actions[by_lower ? backup.lower_action : backup.upper_action];
-      double best_score = 0;
-      Node child{-1, {}};
+      // A branch back to the same belief gains nothing from a deeper trial: its node's
+      // backup already accounts for it. The lower bounds of the others in batches per group.
+      std::vector<std::vector<double>> taus;
+      std::vector<double> probability;
+      std::vector<const Branch*> branches;
       for (const Branch& br : ga.branches) {
-        const Group& next = groups_[br.next_group];
-        std::vector<double> tau(next.size(), 0.0);
+        std::vector<double> tau(groups_[br.next_group].size(), 0.0);
         double p = 0;
         for (const Entry& e : br.entries) {
           double w = node.belief[e.from] * e.p;
           tau[e.to] += w;
           p += w;
         }
-        // A branch back to the same belief gains nothing from a deeper trial: its node's
-        // backup already accounts for it.
         if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
-        double excess = (Upper(next, tau.data()) - Lower(next, tau.data())) - p * threshold;
+        taus.push_back(std::move(tau));
+        probability.push_back(p);
+        branches.push_back(&br);
+      }
+      std::vector<double> lowers(taus.size());
+      std::vector<int> ignored(taus.size());
+      std::vector<const double*> at;
+      for (std::size_t c = 0; c < taus.size(); ++c) {
+        if (c > 0 && branches[c]->next_group == branches[c - 1]->next_group) continue;
+        at.clear();
+        std::size_t e = c;
+        for (; e < taus.size() && branches[e]->next_group == branches[c]->next_group; ++e) at.push_back(taus[e].data());
+        BestVectorsAt(groups_[branches[c]->next_group], at.data(), static_cast<int>(at.size()), ignored.data() + c,
+                      lowers.data() + c, &scan_);
+      }
+      double best_score = 0;
+      Node child{-1, {}};
+      for (std::size_t c = 0; c < taus.size(); ++c) {
+        const int next = branches[c]->next_group;
+        double excess = (Upper(groups_[next], taus[c].data()) - lowers[c]) - probability[c] * threshold;
         if (excess > best_score) {
           best_score = excess;
-          for (double& x : tau) x /= p;
-          child = {br.next_group, std::move(tau)};
+          for (double& x : taus[c]) x /= probability[c];
+          child = {next, std::move(taus[c])};
         }
       }
       if (child.group < 0) break;
