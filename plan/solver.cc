@@ -227,7 +227,7 @@ double Dot(const double* a, const double* b, int n) {
 // The best of m vectors (n values each, contiguous) at up to kB beliefs given as columns
 // (t[i * kB + j]: belief j at state i): best[j], value[j] as a scan with Dot() would give, bit
 // for bit (each sum a multiply then an add per state, in state order, from 0). Lanes are GCC /
-// Clang vector extensions of Width doubles; on x86-64 with AVX2 (checked at run time) lanes of
+// Clang vector extensions of kWidth doubles; on x86-64 with AVX2 (checked at run time) lanes of
 // four, else of two (SSE2). AVX2 brings no fused multiply-add, so the bits are the same on
 // every machine.
 template <int kWidth>
@@ -253,7 +253,7 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
   for (int k = 0; k < m; ++k) {
     const double* a = alpha + static_cast<std::size_t>(k) * n;
     Lanes acc[kL];
-    for (int l = 0; l < kL; ++l) acc[l] = Lanes{} * 0.0;
+    for (int l = 0; l < kL; ++l) acc[l] = Lanes{};
     for (int i = 0; i < n; ++i) {
       Lanes av;
       for (int w = 0; w < kWidth; ++w) av[w] = a[i];
@@ -561,14 +561,21 @@ class Solver {
   }
   // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
   // options_.threads, each chunk group by group in batches (BestVectorsAt()): the same best
-  // vectors and values as one by one, on any thread count. Counts nothing as used.
+  // vectors and values as one by one, on any thread count. Counts nothing as used. False when
+  // the deadline passed before every chunk was done (the values are then incomplete).
   template <typename GroupOf>
-  void ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at, std::vector<int>* best,
-                   std::vector<double>* value, GroupOf group_of) const {
+  bool ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at, std::vector<int>* best,
+                   std::vector<double>* value, GroupOf group_of,
+                   Clock::time_point deadline = Clock::time_point::max()) const {
     best->assign(ids.size(), 0);
     value->assign(ids.size(), -std::numeric_limits<double>::infinity());
     constexpr std::size_t kChunk = 256;
+    std::atomic<bool> late{false};
     RunParallel((ids.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
+      if (late || Clock::now() >= deadline) {
+        late = true;
+        return;
+      }
       const std::size_t begin = chunk * kChunk, end = std::min(ids.size(), begin + kChunk);
       std::vector<std::size_t> order(end - begin);
       std::iota(order.begin(), order.end(), begin);
@@ -596,6 +603,7 @@ class Solver {
         r = e;
       }
     });
+    return !late;
   }
   // BestVector() at `count` beliefs b[0..count) of one group, bit for bit, in batches of up to
   // 16 (`scratch` holds a batch); touches nothing else, so threads can share it.
@@ -1172,39 +1180,21 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   // Start values: every node's best vector (leaves keep theirs), the scans side by side (the
   // same vectors on any thread count), then counted as used in node order. Out of time:
   // nothing added.
-  constexpr std::size_t kChunk = 256;
-  std::atomic<bool> late{false};
-  RunParallel((nodes.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
-    if (late || Clock::now() >= deadline) {
-      late = true;
-      return;
-    }
-    // The chunk's unscanned nodes group by group, in batches (BestVectorsAt()).
-    std::vector<int> ids, best;
-    std::vector<const double*> at;
-    std::vector<double> value, scratch;
-    const std::size_t end = std::min(nodes.size(), (chunk + 1) * kChunk);
-    for (int gi = 0; gi < static_cast<int>(groups_.size()); ++gi) {
-      const Group& g = groups_[gi];
-      if (g.num_alpha() == 0) continue;
-      ids.clear();
-      at.clear();
-      for (std::size_t k = chunk * kChunk; k < end; ++k) {
-        if (nodes[k].group != gi || nodes[k].scanned) continue;
-        ids.push_back(static_cast<int>(k));
-        at.push_back(beliefs.data() + nodes[k].belief);
-      }
-      if (ids.empty()) continue;
-      best.resize(ids.size());
-      value.resize(ids.size());
-      BestVectorsAt(g, at.data(), static_cast<int>(ids.size()), best.data(), value.data(), &scratch);
-      for (std::size_t j = 0; j < ids.size(); ++j) {
-        nodes[ids[j]].value = value[j];
-        nodes[ids[j]].leaf_vector = best[j];
-      }
-    }
-  });
-  if (late) return;
+  scan_ids.clear();
+  scan_beliefs.clear();
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    if (nodes[k].scanned) continue;
+    scan_ids.push_back(static_cast<int>(k));
+    scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
+  }
+  if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+                   deadline)) {
+    return;
+  }
+  for (std::size_t j = 0; j < scan_ids.size(); ++j) {
+    nodes[scan_ids[j]].value = scan_value[j];
+    nodes[scan_ids[j]].leaf_vector = scan_best[j];
+  }
   for (std::size_t k = 0; k < nodes.size(); ++k) {
     Node& node = nodes[k];
     const Group& g = groups_[node.group];
