@@ -8,6 +8,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <tuple>
 #include <unordered_map>
 #include <stdexcept>
 
@@ -1075,6 +1076,8 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     int pre_vector = 0;
     double mass = 0, value = 0, pre_value = 0;
     int first_child = 0, num_children = 0;
+    // A second plan (policy_graph_lookahead_mass): its action and children.
+    int alt_action = -1, alt_first_child = 0, alt_num_children = 0;
   };
   struct Child {
     int node;  // -1: a branch the node's belief cannot take (its vector: the group's first)
@@ -1103,8 +1106,40 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   };
   find_or_add(root_group_, root_belief_.data());
   nodes[0].mass = 1;
-  std::vector<int> layer{0}, next;
+  std::vector<int> layer{0};
+  // Adds the children of node id under group action `action` (beliefs merged with equal ones)
+  // and their masses; new ones go to the next layer. Returns (first child, count); `nodes`
+  // may grow, so no references into it.
+  std::vector<int> next;
   std::vector<double> tau;
+  auto expand = [&](int id, int action) {
+    const Group& g = groups_[nodes[id].group];
+    const int first_child = static_cast<int>(children.size());
+    int num_children = 0;
+    for (const Branch& br : g.actions[action].branches) {
+      tau.assign(groups_[br.next_group].size(), 0.0);
+      double p = 0;
+      for (const Entry& e : br.entries) {
+        const double w = beliefs[nodes[id].belief + e.from] * e.p;
+        tau[e.to] += w;
+        p += w;
+      }
+      ++num_children;
+      if (p <= 0) {
+        // Still part of the plan for the states outside the belief's support.
+        children.push_back({-1, &br});
+        continue;
+      }
+      for (double& x : tau) x /= p;
+      const std::size_t before = nodes.size();
+      const int child = find_or_add(br.next_group, tau.data());
+      children.push_back({child, &br});
+      if (child == id) continue;
+      nodes[child].mass += nodes[id].mass * p * gamma_;
+      if (nodes.size() > before) next.push_back(child);
+    }
+    return std::pair<int, int>{first_child, num_children};
+  };
   std::vector<int> scan_ids;
   std::vector<const double*> scan_beliefs;
   std::vector<int> scan_best;
@@ -1150,29 +1185,19 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       }
       if (action < 0) continue;
       nodes[id].action = action;
-      nodes[id].first_child = static_cast<int>(children.size());
-      for (const Branch& br : g.actions[action].branches) {
-        tau.assign(groups_[br.next_group].size(), 0.0);
-        double p = 0;
-        for (const Entry& e : br.entries) {
-          const double w = beliefs[nodes[id].belief + e.from] * e.p;
-          tau[e.to] += w;
-          p += w;
+      std::tie(nodes[id].first_child, nodes[id].num_children) = expand(id, action);
+      // A node of large mass also gets the action of a full backup at its belief (one step of
+      // lookahead over the vectors), where that differs; the sweeps keep the better plan.
+      if (nodes[id].mass >= options_.policy_graph_lookahead_mass) {
+        std::vector<double> b(beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief),
+                              beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief) + g.size());
+        const Backup backup = DoBackup(gi, b);
+        if (!backup.alpha.empty() && backup.lower_action != action) {
+          nodes[id].alt_action = backup.lower_action;
+          const auto [first, count] = expand(id, backup.lower_action);
+          nodes[id].alt_first_child = first;
+          nodes[id].alt_num_children = count;
         }
-        if (p <= 0) {
-          // Still part of the plan for the states outside the belief's support.
-          children.push_back({-1, &br});
-          ++nodes[id].num_children;
-          continue;
-        }
-        for (double& x : tau) x /= p;
-        const std::size_t before = nodes.size();
-        const int child = find_or_add(br.next_group, tau.data());
-        children.push_back({child, &br});
-        ++nodes[id].num_children;
-        if (child == id) continue;
-        nodes[child].mass += nodes[id].mass * p * gamma_;
-        if (nodes.size() > before) next.push_back(child);
       }
     }
     layer.swap(next);
@@ -1220,31 +1245,37 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       Node& node = nodes[id];
       if (node.action < 0) continue;
       const Group& g = groups_[node.group];
-      const GroupAction& ga = g.actions[node.action];
-      alpha = ga.reward;
-      bool valid = true;
-      for (int c = node.first_child; c < node.first_child + node.num_children; ++c) {
-        const Branch& br = *children[c].branch;
-        const double* w = nullptr;
-        if (children[c].node < 0) {
-          if (groups_[br.next_group].num_alpha() > 0) w = groups_[br.next_group].vec(0);
-        } else if (std::isfinite(nodes[children[c].node].value)) {
-          w = vector_of(nodes[children[c].node]);
+      for (int option = 0; option < 2; ++option) {
+        const int action = option == 0 ? node.action : node.alt_action;
+        if (action < 0) break;
+        const int first = option == 0 ? node.first_child : node.alt_first_child;
+        const int count = option == 0 ? node.num_children : node.alt_num_children;
+        const GroupAction& ga = g.actions[action];
+        alpha = ga.reward;
+        bool valid = true;
+        for (int c = first; c < first + count; ++c) {
+          const Branch& br = *children[c].branch;
+          const double* w = nullptr;
+          if (children[c].node < 0) {
+            if (groups_[br.next_group].num_alpha() > 0) w = groups_[br.next_group].vec(0);
+          } else if (std::isfinite(nodes[children[c].node].value)) {
+            w = vector_of(nodes[children[c].node]);
+          }
+          if (!w) {
+            valid = false;
+            break;
+          }
+          for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
         }
-        if (!w) {
-          valid = false;
-          break;
+        if (!valid) continue;
+        const double* b = beliefs.data() + node.belief;
+        const double value = Dot(alpha.data(), b, g.size());
+        if (value > node.value) {
+          change = std::max(change, value - node.value);
+          node.value = value;
+          std::copy(alpha.begin(), alpha.end(), alphas.begin() + static_cast<std::ptrdiff_t>(node.alpha));
+          node.alpha_action = ga.action;
         }
-        for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
-      }
-      if (!valid) continue;
-      const double* b = beliefs.data() + node.belief;
-      const double value = Dot(alpha.data(), b, g.size());
-      if (value > node.value) {
-        change = std::max(change, value - node.value);
-        node.value = value;
-        std::copy(alpha.begin(), alpha.end(), alphas.begin() + static_cast<std::ptrdiff_t>(node.alpha));
-        node.alpha_action = ga.action;
       }
     }
     if (change <= 1e-9 * scale_) break;
@@ -2279,6 +2310,9 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::policy_graph_mass must be in (0, 1]");
   }
   if (policy_graph_max_nodes < 1) throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
+  if (!(policy_graph_lookahead_mass >= 0)) {
+    throw std::invalid_argument("SolverOptions::policy_graph_lookahead_mass must be >= 0");
+  }
   if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
 }
 

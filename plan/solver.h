@@ -84,6 +84,11 @@ struct SolverOptions {
   double policy_graph_growth = 1.25;
   double policy_graph_mass = 1e-4;
   long policy_graph_max_nodes = 200000;
+  /// Graph nodes of at least this discounted mass also expand the action of a full backup at
+  /// their belief where it differs from their best vector's, and keep the better plan (N=4
+  /// after 10 s: gap 1.27e-2 against 1.35e-2; N=5 after 60 s: 7.6e-2 against 7.9e-2). Above
+  /// 1: never.
+  double policy_graph_lookahead_mass = 1e-3;
 
   /// @throws std::invalid_argument naming the field.
   void Validate() const;

@@ -486,8 +486,18 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   options.policy_graph_iteration = 0;
   SolverResult plain = SolvePomdp(p, options);
   options.policy_graph_iteration = 4;  // after the 4th trial, the last
+  options.policy_graph_lookahead_mass = 2;  // never
+  const SolverResult best_vectors_only = SolvePomdp(p, options);
+  options.policy_graph_lookahead_mass = 0;  // at every node
+  const SolverResult everywhere = SolvePomdp(p, options);
+  options.policy_graph_lookahead_mass = SolverOptions().policy_graph_lookahead_mass;
   SolverResult graph = SolvePomdp(p, options);
   EXPECT_GT(graph.lower_bound, plain.lower_bound + 1.0);
+  // One pass over the same vectors: a second plan per node can only raise the bound.
+  EXPECT_GE(graph.lower_bound, best_vectors_only.lower_bound - 1e-9);
+  EXPECT_GE(everywhere.lower_bound, best_vectors_only.lower_bound - 1e-9);
+  EXPECT_LE(everywhere.lower_bound, reference.upper_bound + 1e-9);
+  EXPECT_NEAR(PolicyValue(everywhere.policy, p.initial_belief()), everywhere.lower_bound, 1e-6);
   EXPECT_LE(graph.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_NEAR(PolicyValue(graph.policy, p.initial_belief()), graph.lower_bound, 1e-6);
   SimulationOptions sim;
@@ -534,6 +544,7 @@ TEST(Solver, OptionsValidateThemselves) {
   rejects("policy_graph_mass", [](SolverOptions& o) { o.policy_graph_mass = 0; });
   rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
   rejects("threads", [](SolverOptions& o) { o.threads = -1; });
+  rejects("policy_graph_lookahead_mass", [](SolverOptions& o) { o.policy_graph_lookahead_mass = -1; });
 }
 
 }  // namespace
