@@ -554,12 +554,6 @@ class Solver {
     }
     return best_value;
   }
-  // BestVector() at up to kB beliefs at once: column j of `t` (t[i * kB + j], state i) is
-  // belief j; best[j] and value[j] are what BestVector() gives for it, bit for bit.
-  template <int kB>
-  void BestVectors(const Group& g, const double* t, int count, int* best, double* value) const {
-    ScanColumns<kB>(g.alpha.data(), g.num_alpha(), g.size(), t, count, best, value);
-  }
   // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
   // options_.threads, each chunk group by group in batches (BestVectorsAt()): the same best
   // vectors and values as one by one, on any thread count. Counts nothing as used. False when
@@ -582,26 +576,17 @@ class Solver {
       std::iota(order.begin(), order.end(), begin);
       std::stable_sort(order.begin(), order.end(),
                        [&](std::size_t a, std::size_t b) { return group_of(ids[a]) < group_of(ids[b]); });
-      std::vector<const double*> batch;
-      std::vector<int> batch_best;
-      std::vector<double> batch_value, scratch;
-      for (std::size_t r = 0; r < order.size();) {
-        const int gi = group_of(ids[order[r]]);
-        std::size_t e = r;
-        batch.clear();
-        while (e < order.size() && group_of(ids[order[e]]) == gi) batch.push_back(at[order[e++]]);
-        const Group& g = groups_[gi];
-        if (g.num_alpha() > 0) {
-          const int count = static_cast<int>(batch.size());
-          batch_best.resize(count);
-          batch_value.resize(count);
-          BestVectorsAt(g, batch.data(), count, batch_best.data(), batch_value.data(), &scratch);
-          for (int j = 0; j < count; ++j) {
-            (*best)[order[r + j]] = batch_best[j];
-            (*value)[order[r + j]] = batch_value[j];
-          }
-        }
-        r = e;
+      std::vector<const double*> sorted(order.size());
+      std::vector<int> groups(order.size()), sorted_best(order.size(), 0);
+      std::vector<double> sorted_value(order.size(), -std::numeric_limits<double>::infinity()), scratch;
+      for (std::size_t r = 0; r < order.size(); ++r) {
+        sorted[r] = at[order[r]];
+        groups[r] = group_of(ids[order[r]]);
+      }
+      BestVectorsInRuns(sorted.data(), groups.data(), order.size(), sorted_best.data(), sorted_value.data(), &scratch);
+      for (std::size_t r = 0; r < order.size(); ++r) {
+        (*best)[order[r]] = sorted_best[r];
+        (*value)[order[r]] = sorted_value[r];
       }
     });
     return !late;
@@ -623,10 +608,24 @@ class Solver {
       for (int j = 0; j < take; ++j) {
         for (int i = 0; i < n; ++i) (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
       }
-      if (width == 16) BestVectors<16>(g, scratch->data(), take, best + first, value + first);
-      if (width == 8) BestVectors<8>(g, scratch->data(), take, best + first, value + first);
-      if (width == 4) BestVectors<4>(g, scratch->data(), take, best + first, value + first);
+      const double* t = scratch->data();
+      const int m = g.num_alpha();
+      if (width == 16) ScanColumns<16>(g.alpha.data(), m, n, t, take, best + first, value + first);
+      if (width == 8) ScanColumns<8>(g.alpha.data(), m, n, t, take, best + first, value + first);
+      if (width == 4) ScanColumns<4>(g.alpha.data(), m, n, t, take, best + first, value + first);
       first += take;
+    }
+  }
+  // BestVectorsAt() over runs: entries [u, e) with one group (group[u] == ... == group[e - 1])
+  // are scanned together; groups without vectors leave their entries as they are.
+  void BestVectorsInRuns(const double* const* at, const int* group, std::size_t count, int* best, double* value,
+                         std::vector<double>* scratch) const {
+    for (std::size_t u = 0; u < count;) {
+      std::size_t e = u;
+      while (e < count && group[e] == group[u]) ++e;
+      const Group& g = groups_[group[u]];
+      if (g.num_alpha() > 0) BestVectorsAt(g, at + u, static_cast<int>(e - u), best + u, value + u, scratch);
+      u = e;
     }
   }
   // The lower bound at b; with `best`, also the best vector, counted as used (pruning).
@@ -782,7 +781,7 @@ class Solver {
   // Scratch of DoBackup().
   std::vector<double> taus_, scan_, action_upper_, batch_value_;
   std::vector<std::size_t> branch_offset_;
-  std::vector<int> branch_best_, branch_scanned_, batch_best_, batch_group_, batch_branch_;
+  std::vector<int> branch_best_, branch_live_, branch_scanned_, batch_best_, batch_group_, batch_branch_;
   std::vector<int> action_order_, action_first_branch_;
   struct SeenSuccessor {
     int group;
@@ -1072,9 +1071,8 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     int alpha_action = 0;        // the first action of the node's plan
     int leaf_vector = 0;         // the best vector at the start (a leaf keeps it)
     bool scanned = false;        // leaf_vector and value set
-    bool prescanned = false;     // pre_vector and pre_value set (ScanBeliefs())
-    int pre_vector = 0;
-    double mass = 0, value = 0, pre_value = 0;
+    bool prescanned = false;     // leaf_vector and value set before expanding, not yet counted
+    double mass = 0, value = 0;
     int first_child = 0, num_children = 0;
     // A second plan (policy_graph_lookahead_mass): its action and children.
     int alt_action = -1, alt_first_child = 0, alt_num_children = 0;
@@ -1160,8 +1158,8 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     for (std::size_t j = 0; j < scan_ids.size(); ++j) {
       Node& node = nodes[scan_ids[j]];
       node.prescanned = true;
-      node.pre_vector = scan_best[j];
-      node.pre_value = scan_value[j];
+      node.leaf_vector = scan_best[j];
+      node.value = scan_value[j];
     }
     for (int id : layer) {
       if (nodes[id].action >= 0 || nodes[id].mass < min_mass) continue;
@@ -1171,8 +1169,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       if (g.actions.empty() || g.num_alpha() == 0) continue;
       int best = 0;
       if (nodes[id].prescanned) {
-        best = nodes[id].pre_vector;
-        nodes[id].value = nodes[id].pre_value;
+        best = nodes[id].leaf_vector;
         ++g.alpha_uses[best];  // as Lower(g, b, &best)
       } else {
         nodes[id].value = Lower(g, beliefs.data() + nodes[id].belief, &best);
@@ -1293,10 +1290,8 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   }
   ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
   std::vector<std::vector<double>> added(groups_.size());
-  for (std::size_t j = 0, k = 0; j < scan_ids.size(); ++j) {
-    for (; k <= static_cast<std::size_t>(scan_ids[j]); ++k) {
-      if (k % 64 == 63 && Clock::now() >= deadline) return;
-    }
+  for (std::size_t j = 0; j < scan_ids.size(); ++j) {
+    if (j % 64 == 63 && Clock::now() >= deadline) return;
     const Node& node = nodes[scan_ids[j]];
     Group& g = groups_[node.group];
     const int n = g.size();
@@ -1940,15 +1935,19 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   const Group& g = groups_[gi];
   const int n = g.size();
   Backup result;
-  // Every branch of every action: its unnormalised successor and the upper bound there.
+  // Every branch of every action (action k's from action_first_branch_[k]): its unnormalised
+  // successor, whether it can happen, and the upper bound there.
   branch_offset_.clear();
+  action_first_branch_.assign(1, 0);
   std::size_t total = 0;
   for (const GroupAction& ga : g.actions) {
     for (const Branch& br : ga.branches) {
       branch_offset_.push_back(total);
       total += groups_[br.next_group].size();
     }
+    action_first_branch_.push_back(static_cast<int>(branch_offset_.size()));
   }
+  branch_live_.assign(branch_offset_.size(), 0);
   taus_.assign(total, 0.0);
   action_upper_.resize(g.actions.size());
   for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
@@ -1962,7 +1961,10 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
         tau[e.to] += w;
         p += w;
       }
-      if (p > 0) upper += gamma_ * Upper(groups_[br.next_group], tau);
+      if (p > 0) {
+        branch_live_[c] = 1;
+        upper += gamma_ * Upper(groups_[br.next_group], tau);
+      }
       ++c;
     }
     action_upper_[k] = upper;
@@ -1983,10 +1985,6 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   std::iota(action_order_.begin(), action_order_.end(), 0);
   std::stable_sort(action_order_.begin(), action_order_.end(),
                    [&](int x, int y) { return action_upper_[x] > action_upper_[y]; });
-  action_first_branch_.assign(g.actions.size() + 1, 0);
-  for (std::size_t k = 0; k < g.actions.size(); ++k) {
-    action_first_branch_[k + 1] = action_first_branch_[k] + static_cast<int>(g.actions[k].branches.size());
-  }
   seen_.clear();
   std::vector<double> alpha(n);
   int best_k = -1;
@@ -2001,15 +1999,13 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     branch_scanned_.assign(num_branches, 0);
     for (int d = 0; d < num_branches; ++d) {
       const Branch& br = ga.branches[d];
-      const int m = groups_[br.next_group].size();
       const double* tau = taus_.data() + branch_offset_[action_first_branch_[k] + d];
-      double p = 0;
-      for (int i = 0; i < m; ++i) p += tau[i];
-      if (!(p > 0)) continue;  // the group's first vector, not counted as used
+      if (!branch_live_[action_first_branch_[k] + d]) continue;  // the group's first vector, not counted as used
       branch_scanned_[d] = 1;
       bool cached = false;
-      for (std::size_t u = 0; u < seen_.size() && !cached; ++u) {
-        if (seen_[u].group == br.next_group && std::memcmp(seen_[u].tau, tau, sizeof(double) * m) == 0) {
+      const std::size_t bytes = sizeof(double) * groups_[br.next_group].size();
+      for (std::size_t u = 0; u < seen_.size() && br.keeps_belief && !cached; ++u) {
+        if (seen_[u].group == br.next_group && std::memcmp(seen_[u].tau, tau, bytes) == 0) {
           branch_best_[d] = seen_[u].best;
           cached = true;
         }
@@ -2019,15 +2015,10 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
       batch_group_.push_back(br.next_group);
       batch_branch_.push_back(d);
     }
-    batch_best_.resize(batch_.size());
+    batch_best_.assign(batch_.size(), 0);
     batch_value_.resize(batch_.size());
-    for (std::size_t u = 0; u < batch_.size();) {
-      std::size_t e = u;
-      while (e < batch_.size() && batch_group_[e] == batch_group_[u]) ++e;
-      BestVectorsAt(groups_[batch_group_[u]], batch_.data() + u, static_cast<int>(e - u), batch_best_.data() + u,
-                    batch_value_.data() + u, &scan_);
-      u = e;
-    }
+    BestVectorsInRuns(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data(),
+                      &scan_);
     for (std::size_t u = 0; u < batch_.size(); ++u) {
       const int d = batch_branch_[u];
       branch_best_[d] = batch_best_[u];
@@ -2190,7 +2181,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       // backup already accounts for it. The lower bounds of the others in batches per group.
       std::vector<std::vector<double>> taus;
       std::vector<double> probability;
-      std::vector<const Branch*> branches;
+      std::vector<int> next_group;
       for (const Branch& br : ga.branches) {
         std::vector<double> tau(groups_[br.next_group].size(), 0.0);
         double p = 0;
@@ -2202,23 +2193,17 @@ SolverResult Solver::Run(const SolverCallback& callback) {
         if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
         taus.push_back(std::move(tau));
         probability.push_back(p);
-        branches.push_back(&br);
+        next_group.push_back(br.next_group);
       }
-      std::vector<double> lowers(taus.size());
-      std::vector<int> ignored(taus.size());
       std::vector<const double*> at;
-      for (std::size_t c = 0; c < taus.size(); ++c) {
-        if (c > 0 && branches[c]->next_group == branches[c - 1]->next_group) continue;
-        at.clear();
-        std::size_t e = c;
-        for (; e < taus.size() && branches[e]->next_group == branches[c]->next_group; ++e) at.push_back(taus[e].data());
-        BestVectorsAt(groups_[branches[c]->next_group], at.data(), static_cast<int>(at.size()), ignored.data() + c,
-                      lowers.data() + c, &scan_);
-      }
+      for (const auto& tau : taus) at.push_back(tau.data());
+      std::vector<double> lowers(taus.size(), -std::numeric_limits<double>::infinity());
+      std::vector<int> ignored(taus.size(), 0);
+      BestVectorsInRuns(at.data(), next_group.data(), taus.size(), ignored.data(), lowers.data(), &scan_);
       double best_score = 0;
       Node child{-1, {}};
       for (std::size_t c = 0; c < taus.size(); ++c) {
-        const int next = branches[c]->next_group;
+        const int next = next_group[c];
         double excess = (Upper(groups_[next], taus[c].data()) - lowers[c]) - probability[c] * threshold;
         if (excess > best_score) {
           best_score = excess;
