@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <numeric>
@@ -202,6 +203,8 @@ struct Group {
   std::vector<double> alpha;
   std::vector<int> alpha_action;
   mutable std::vector<int> alpha_uses;  // times chosen as the best vector since the last prune
+  std::vector<long> alpha_serial;       // increasing: the order vectors were added (the scan cache)
+  long next_serial = 0;
   int alpha_after_prune = 0;
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
@@ -523,11 +526,13 @@ class Solver {
   // The best vector at b (the first of equals) and its value; touches nothing, so threads can
   // share it. Four vectors at a time, each sum over the states in order (the bits of Dot()):
   // four independent sums instead of one chain of additions.
-  double BestVector(const Group& g, const double* b, int* best) const {
+  double BestVector(const Group& g, const double* b, int* best) const { return BestVectorFrom(g, b, 0, best); }
+  // BestVector() among the vectors from index `first` on (-infinity when there are none).
+  double BestVectorFrom(const Group& g, const double* b, int first, int* best) const {
     double best_value = -std::numeric_limits<double>::infinity();
     const int n = g.size(), m = g.num_alpha();
-    *best = 0;
-    int k = 0;
+    *best = first;
+    int k = first;
     for (; k + 4 <= m; k += 4) {
       const double* a = g.vec(k);
       double s[4] = {0, 0, 0, 0};
@@ -555,15 +560,19 @@ class Solver {
     return best_value;
   }
   // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
-  // options_.threads, each chunk group by group in batches (BestVectorsAt()): the same best
-  // vectors and values as one by one, on any thread count. Counts nothing as used. False when
-  // the deadline passed before every chunk was done (the values are then incomplete).
+  // options_.threads, each chunk group by group in batches (BestVectorsAt()), beliefs the scan
+  // cache has scanning only the newer vectors: the same best vectors and values as one by one,
+  // on any thread count. Counts nothing as used; the cache is written after the chunks, in
+  // order. False when the deadline passed before every chunk was done (the values are then
+  // incomplete).
   template <typename GroupOf>
   bool ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at, std::vector<int>* best,
                    std::vector<double>* value, GroupOf group_of,
-                   Clock::time_point deadline = Clock::time_point::max()) const {
+                   Clock::time_point deadline = Clock::time_point::max()) {
     best->assign(ids.size(), 0);
     value->assign(ids.size(), -std::numeric_limits<double>::infinity());
+    std::vector<std::uint64_t> keys(ids.size(), 0);
+    std::vector<char> remember(ids.size(), 0);
     constexpr std::size_t kChunk = 256;
     std::atomic<bool> late{false};
     RunParallel((ids.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
@@ -572,8 +581,15 @@ class Solver {
         return;
       }
       const std::size_t begin = chunk * kChunk, end = std::min(ids.size(), begin + kChunk);
-      std::vector<std::size_t> order(end - begin);
-      std::iota(order.begin(), order.end(), begin);
+      std::vector<std::size_t> order;
+      for (std::size_t j = begin; j < end; ++j) {
+        const int gi = group_of(ids[j]);
+        if (groups_[gi].num_alpha() == 0) continue;
+        keys[j] = BeliefKey(gi, at[j]);
+        if (CachedBest(gi, keys[j], at[j], &(*best)[j], &(*value)[j])) continue;
+        remember[j] = 1;
+        order.push_back(j);
+      }
       std::stable_sort(order.begin(), order.end(),
                        [&](std::size_t a, std::size_t b) { return group_of(ids[a]) < group_of(ids[b]); });
       std::vector<const double*> sorted(order.size());
@@ -589,7 +605,11 @@ class Solver {
         (*value)[order[r]] = sorted_value[r];
       }
     });
-    return !late;
+    if (late) return false;
+    for (std::size_t j = 0; j < ids.size(); ++j) {
+      if (remember[j]) Remember(group_of(ids[j]), keys[j], (*best)[j], (*value)[j]);
+    }
+    return true;
   }
   // BestVector() at `count` beliefs b[0..count) of one group, bit for bit, in batches of up to
   // 16 (`scratch` holds a batch); touches nothing else, so threads can share it.
@@ -627,6 +647,105 @@ class Solver {
       if (g.num_alpha() > 0) BestVectorsAt(g, at + u, static_cast<int>(e - u), best + u, value + u, scratch);
       u = e;
     }
+  }
+  // The scan cache (SolverOptions::scan_cache_entries): per slot the key of a belief, the
+  // serial of its best vector and the first serial added after that scan. Direct-mapped: a
+  // newer belief takes the slot. A hit is exact: the vectors kept since are in the same order
+  // and still below the remembered one there (the first of equals), so only the vectors added
+  // since can beat it. (Were two beliefs ever to share a key, the vector found would be a
+  // valid plan all the same, only not the best one.)
+  static constexpr long kCacheScanRatio = 4;
+  struct CacheEntry {
+    std::uint64_t key = 0;
+    long best_serial = -1;
+    long watermark = 0;
+    double value = 0;  // the best vector's value at the belief
+  };
+  std::uint64_t BeliefKey(int gi, const double* b) const {
+    std::uint64_t h = 0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(gi + 1);
+    for (int i = 0, n = groups_[gi].size(); i < n; ++i) {
+      std::uint64_t x;
+      std::memcpy(&x, b + i, sizeof x);
+      h = (h ^ x) * 0xBF58476D1CE4E5B9ull;
+      h ^= h >> 31;
+    }
+    return h;
+  }
+  // The best vector at b (and its value) when the cache has b; touches nothing. When the
+  // remembered vector was dropped since, the older vectors kept are still at most its value
+  // there, so a newer vector above that value is the best.
+  bool CachedBest(int gi, std::uint64_t key, const double* b, int* best, double* value) const {
+    if (cache_.empty()) return false;
+    const CacheEntry& e = cache_[key & cache_mask_];
+    if (e.key != key || e.best_serial < 0) return false;
+    const Group& g = groups_[gi];
+    const auto first = std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), e.watermark);
+    const auto it = std::lower_bound(g.alpha_serial.begin(), first, e.best_serial);
+    const bool kept = it != first && *it == e.best_serial;
+    const int newer = static_cast<int>(first - g.alpha_serial.begin());
+    // A scan of the newer vectors alone, one belief at a time, is slower than a full scan in a
+    // batch (BestVectorsAt()) unless they are few.
+    if (static_cast<long>(g.num_alpha() - newer) * kCacheScanRatio > g.num_alpha()) return false;
+    int newer_best = newer;
+    const double newer_value =
+        newer < g.num_alpha() ? BestVectorFrom(g, b, newer, &newer_best) : -std::numeric_limits<double>::infinity();
+    if (!kept) {
+      if (!(newer_value > e.value)) return false;
+      *best = newer_best;
+      *value = newer_value;
+      return true;
+    }
+    *best = static_cast<int>(it - g.alpha_serial.begin());
+    *value = e.value;
+    if (newer_value > *value) {
+      *value = newer_value;
+      *best = newer_best;
+    }
+    return true;
+  }
+  void Remember(int gi, std::uint64_t key, int best, double value) {
+    if (cache_.empty()) return;
+    const Group& g = groups_[gi];
+    cache_[key & cache_mask_] = {key, g.alpha_serial[best], g.next_serial, value};
+  }
+  // BestVectorsInRuns() through the cache: beliefs seen before scan only the newer vectors,
+  // the others are scanned in runs of one group and remembered.
+  void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
+    miss_at_.clear();
+    miss_group_.clear();
+    miss_index_.clear();
+    miss_key_.clear();
+    for (std::size_t u = 0; u < count; ++u) {
+      if (groups_[group[u]].num_alpha() == 0) continue;
+      const std::uint64_t key = BeliefKey(group[u], at[u]);
+      if (CachedBest(group[u], key, at[u], best + u, value + u)) continue;
+      miss_at_.push_back(at[u]);
+      miss_group_.push_back(group[u]);
+      miss_index_.push_back(u);
+      miss_key_.push_back(key);
+    }
+    if (miss_at_.empty()) return;
+    miss_best_.assign(miss_at_.size(), 0);
+    miss_value_.assign(miss_at_.size(), -std::numeric_limits<double>::infinity());
+    BestVectorsInRuns(miss_at_.data(), miss_group_.data(), miss_at_.size(), miss_best_.data(), miss_value_.data(),
+                      &scan_);
+    for (std::size_t r = 0; r < miss_at_.size(); ++r) {
+      best[miss_index_[r]] = miss_best_[r];
+      value[miss_index_[r]] = miss_value_[r];
+      Remember(miss_group_[r], miss_key_[r], miss_best_[r], miss_value_[r]);
+    }
+  }
+  // Lower() through the cache.
+  double LowerCached(int gi, const double* b) {
+    const Group& g = groups_[gi];
+    if (g.num_alpha() == 0) return -std::numeric_limits<double>::infinity();
+    const std::uint64_t key = BeliefKey(gi, b);
+    int best = 0;
+    double value = 0;
+    if (CachedBest(gi, key, b, &best, &value)) return value;
+    value = BestVector(g, b, &best);
+    Remember(gi, key, best, value);
+    return value;
   }
   // The lower bound at b; with `best`, also the best vector, counted as used (pruning).
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
@@ -791,6 +910,13 @@ class Solver {
   std::vector<SeenSuccessor> seen_;
   std::vector<const double*> batch_;
   int scratch_best_ = 0;
+  std::vector<CacheEntry> cache_;
+  std::uint64_t cache_mask_ = 0;
+  std::vector<const double*> miss_at_;  // scratch of BestVectorsCached()
+  std::vector<int> miss_group_, miss_best_;
+  std::vector<std::size_t> miss_index_;
+  std::vector<std::uint64_t> miss_key_;
+  std::vector<double> miss_value_;
 };
 
 void Solver::BuildGroups() {
@@ -1007,15 +1133,18 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool b
       std::copy(w, w + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
       g.alpha_action[kept] = g.alpha_action[k];
       g.alpha_uses[kept] = g.alpha_uses[k];
+      g.alpha_serial[kept] = g.alpha_serial[k];
     }
     ++kept;
   }
   g.alpha.resize(static_cast<std::size_t>(kept) * n);
   g.alpha_action.resize(kept);
   g.alpha_uses.resize(kept);
+  g.alpha_serial.resize(kept);
   g.alpha.insert(g.alpha.end(), v.begin(), v.end());
   g.alpha_action.push_back(action);
   g.alpha_uses.push_back(1);
+  g.alpha_serial.push_back(g.next_serial++);
 }
 
 // Drops vectors that no backup chose since the last prune (SARSOP prunes vectors that are
@@ -1032,11 +1161,13 @@ void Solver::PruneUnused() {
       if (kept != k) {
         std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
         g.alpha_action[kept] = g.alpha_action[k];
+        g.alpha_serial[kept] = g.alpha_serial[k];
       }
       ++kept;
     }
     g.alpha.resize(static_cast<std::size_t>(kept) * n);
     g.alpha_action.resize(kept);
+    g.alpha_serial.resize(kept);
     g.alpha_uses.assign(kept, 0);
     g.alpha_after_prune = kept;
   }
@@ -1289,7 +1420,9 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
   }
   ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
-  std::vector<std::vector<double>> added(groups_.size());
+  // The vectors this loop adds are those from serial start[group] on.
+  std::vector<long> start(groups_.size());
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) start[gi] = groups_[gi].next_serial;
   for (std::size_t j = 0; j < scan_ids.size(); ++j) {
     if (j % 64 == 63 && Clock::now() >= deadline) return;
     const Node& node = nodes[scan_ids[j]];
@@ -1297,11 +1430,14 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     const int n = g.size();
     const double* b = beliefs.data() + node.belief;
     double bound = scan_value[j];
-    const std::vector<double>& mine = added[node.group];
-    for (std::size_t v = 0; v < mine.size(); v += n) bound = std::max(bound, Dot(mine.data() + v, b, n));
+    const int first = static_cast<int>(
+        std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), start[node.group]) - g.alpha_serial.begin());
+    if (first < g.num_alpha()) {
+      int ignored = 0;
+      bound = std::max(bound, BestVectorFrom(g, b, first, &ignored));
+    }
     if (node.value > bound + 1e-6 * scale_) {
       AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
-      added[node.group].insert(added[node.group].end(), vector_of(node), vector_of(node) + n);
     }
   }
 }
@@ -2017,8 +2153,7 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     }
     batch_best_.assign(batch_.size(), 0);
     batch_value_.resize(batch_.size());
-    BestVectorsInRuns(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data(),
-                      &scan_);
+    BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data());
     for (std::size_t u = 0; u < batch_.size(); ++u) {
       const int d = batch_branch_[u];
       branch_best_[d] = batch_best_[u];
@@ -2046,7 +2181,7 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
 double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {
   Group& g = groups_[gi];
   const double eps = 1e-12 * scale_;
-  double lower = Lower(g, b.data());
+  double lower = LowerCached(gi, b.data());
   if (!backup.alpha.empty() && backup.lower > lower + eps) {
     AddAlpha(g, backup.alpha, backup.alpha_action, true);  // it beats every vector at b
     lower = backup.lower;  // what a scan now gives: the other vectors are below it at b
@@ -2095,6 +2230,12 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
 SolverResult Solver::Run(const SolverCallback& callback) {
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  if (options_.scan_cache_entries > 0) {
+    std::size_t size = 1;
+    while (size < static_cast<std::size_t>(options_.scan_cache_entries)) size *= 2;
+    cache_.assign(size, CacheEntry{});
+    cache_mask_ = size - 1;
+  }
   InitLower();
   InitUpper();
   SolverResult result;
@@ -2199,7 +2340,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       for (const auto& tau : taus) at.push_back(tau.data());
       std::vector<double> lowers(taus.size(), -std::numeric_limits<double>::infinity());
       std::vector<int> ignored(taus.size(), 0);
-      BestVectorsInRuns(at.data(), next_group.data(), taus.size(), ignored.data(), lowers.data(), &scan_);
+      BestVectorsCached(at.data(), next_group.data(), taus.size(), ignored.data(), lowers.data());
       double best_score = 0;
       Node child{-1, {}};
       for (std::size_t c = 0; c < taus.size(); ++c) {
@@ -2299,6 +2440,7 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::policy_graph_lookahead_mass must be >= 0");
   }
   if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
+  if (scan_cache_entries < 0) throw std::invalid_argument("SolverOptions::scan_cache_entries must be >= 0");
 }
 
 std::string TerminationName(Termination termination) {

@@ -89,6 +89,11 @@ struct SolverOptions {
   /// after 10 s: gap 1.27e-2 against 1.35e-2; N=5 after 60 s: 7.6e-2 against 7.9e-2). Above
   /// 1: never.
   double policy_graph_lookahead_mass = 1e-3;
+  /// Entries (rounded up to a power of two; 0: off) of a cache of the best vector at the
+  /// beliefs scanned before (keyed by a hash of the belief's bits): a belief seen again scans
+  /// only the vectors added since, while the one it found is still there. The same vectors as
+  /// a full scan (the first of equals), so the bounds do not depend on it; 24 bytes an entry.
+  long scan_cache_entries = 1L << 20;
 
   /// @throws std::invalid_argument naming the field.
   void Validate() const;

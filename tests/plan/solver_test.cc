@@ -203,6 +203,50 @@ TEST(Solver, PrunedBackupActionsKeepTheBounds) {
   EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
 }
 
+// The scan cache only saves work: with it, without it, and with a cache so small that beliefs
+// keep taking each other's slots, the same bounds and the same vectors, through trials,
+// pruning and policy graph passes (150 trials: passes after 64, 80, 100 and 125).
+TEST(Solver, ScanCacheGivesTheSameVectors) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft"};
+  o.costs = Cy101Costs();
+  onral::learn::ObservationModel theta;
+  int k = 0;
+  for (const auto& a : o.attributes) {
+    for (const std::string b : {"look", "grasp", "lift", "shake", "drop", "push", "press"}) {
+      onral::learn::ObservationModelEntry e;
+      e.attribute = a;
+      e.behavior = b;
+      const double d = 0.6 + 0.03 * ((7 * k++) % 12);
+      e.tp = 10 * d;
+      e.fn = 10 * (1 - d);
+      e.tn = 10 * (d - 0.02);
+      e.fp = 10 * (1.02 - d);
+      theta.entries.push_back(e);
+    }
+  }
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions options;
+  options.max_iterations = 150;
+  options.max_seconds = 600;
+  options.relaxations = BuildOnralRelaxations(theta, o, 2);
+  options.scan_cache_entries = 0;
+  const SolverResult reference = SolvePomdp(p, options);
+  for (long entries : {8L, 1L << 20}) {
+    options.scan_cache_entries = entries;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(r.lower_bound, reference.lower_bound) << entries;
+    EXPECT_EQ(r.upper_bound, reference.upper_bound) << entries;
+    ASSERT_EQ(r.policy.vectors.size(), reference.policy.vectors.size()) << entries;
+    for (std::size_t v = 0; v < r.policy.vectors.size(); ++v) {
+      EXPECT_EQ(r.policy.vectors[v].action, reference.policy.vectors[v].action) << entries << " " << v;
+      EXPECT_EQ(r.policy.vectors[v].values, reference.policy.vectors[v].values) << entries << " " << v;
+    }
+  }
+  options.scan_cache_entries = -1;
+  EXPECT_THROW(SolvePomdp(p, options), std::invalid_argument);
+}
+
 OnralModelOptions N3SmallOptions() {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy"};
