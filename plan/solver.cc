@@ -7,8 +7,10 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <numeric>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <unordered_map>
 #include <stdexcept>
@@ -791,7 +793,7 @@ class Solver {
     for (const DecompositionTerm& term : g.decomposition) {
       const double p = g.marginals[term.bit];
       const double q1 = mass * p, q0 = mass - q1;
-      const GridBound& grid = grids_[term.relaxation];
+      const GridBound& grid = (*grids_)[term.relaxation];
       decomposition = std::min(
           decomposition, term.local0 == 0 ? grid.Eval(term.group, q0, q1) : grid.Eval(term.group, q1, q0));
     }
@@ -799,7 +801,7 @@ class Solver {
       std::vector<double>& c = projection_;
       c.assign(term.size, 0.0);
       for (int y = 0; y < n; ++y) c[term.local[y]] += b[y];
-      decomposition = std::min(decomposition, product_grids_[term.relaxation].Eval(term.group, c.data()));
+      decomposition = std::min(decomposition, (*product_grids_)[term.relaxation].Eval(term.group, c.data()));
     }
     const double base = Dot(g.corner.data(), b, n);
     const double start = std::min(0.0, decomposition - base);
@@ -893,8 +895,10 @@ class Solver {
   std::vector<std::vector<char>> group_legal_;
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
-  std::vector<GridBound> grids_;    // per relaxation (unused ones stay empty)
-  std::vector<ProductGrid> product_grids_;  // per relaxation over 2 or 3 bits (unused: empty)
+  // Per relaxation (unused ones stay empty); set up once, then only read, so a copy of the
+  // solver (the policy graph's, BackgroundGraph) shares them.
+  std::shared_ptr<std::vector<GridBound>> grids_ = std::make_shared<std::vector<GridBound>>();
+  std::shared_ptr<std::vector<ProductGrid>> product_grids_ = std::make_shared<std::vector<ProductGrid>>();
   mutable std::vector<double> projection_;         // scratch of Upper()
   std::vector<double> root_belief_;
   // Scratch of DoBackup().
@@ -1285,7 +1289,10 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       scan_ids.push_back(id);
       scan_beliefs.push_back(beliefs.data() + node.belief);
     }
-    ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+    if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+                     deadline)) {
+      return;  // out of time: nothing added
+    }
     for (std::size_t j = 0; j < scan_ids.size(); ++j) {
       Node& node = nodes[scan_ids[j]];
       node.prescanned = true;
@@ -1419,7 +1426,12 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     scan_ids.push_back(static_cast<int>(k));
     scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
   }
-  ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+  if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+                   deadline)) {
+    scan_ids.resize(std::min<std::size_t>(scan_ids.size(), 1));  // out of time: the root only
+    scan_beliefs.resize(scan_ids.size());
+    ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+  }
   // The vectors this loop adds are those from serial start[group] on.
   std::vector<long> start(groups_.size());
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) start[gi] = groups_[gi].next_serial;
@@ -1740,14 +1752,14 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
   }
   sub.InitUpper();  // the grids start from its corners
   if (single) {
-    SolveGrid(sub, options_.relaxation_grid_points, deadline, &grids_[index]);
+    SolveGrid(sub, options_.relaxation_grid_points, deadline, &(*grids_)[index]);
   } else {
     // Its share of the time left for relaxations (each iterate of the grid is valid).
     const auto left = deadline - Clock::now();
     const int remaining = (static_cast<int>(options_.relaxations.size()) - index + parallel - 1) / parallel;
     const auto share = Clock::now() + left / std::max(1, remaining);
     const int points = grid_dims == 2 ? options_.pair_grid_points : options_.triple_grid_points;
-    if (!SolveProductGrid(sub, grid_dims, points, options_.product_grid_range, share, &product_grids_[index])) {
+    if (!SolveProductGrid(sub, grid_dims, points, options_.product_grid_range, share, &(*product_grids_)[index])) {
       return false;
     }
   }
@@ -2239,8 +2251,8 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   InitLower();
   InitUpper();
   SolverResult result;
-  grids_.resize(options_.relaxations.size());
-  product_grids_.resize(options_.relaxations.size());
+  grids_->resize(options_.relaxations.size());
+  product_grids_->resize(options_.relaxations.size());
   const auto relaxation_deadline =
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
@@ -2282,6 +2294,112 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   long next_graph = options_.policy_graph_iteration;
   const auto deadline =
       start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.max_seconds));
+  // The policy graph runs on a copy of the solver taken at the start of a pass (vectors,
+  // points; the grids shared), on a thread of its own where there are two, while the trials
+  // go on; its vectors (and the uses of the vectors it chose, for pruning) are merged at the
+  // end of the pass. With an iteration limit the passes start at the trials of the schedule
+  // and are merged at the next one (waiting if need be; on one thread the pass runs then),
+  // so the result does not depend on the thread count or the machine's speed. Without one
+  // (a time limit only) a pass is merged as soon as it is done and the next one starts; one
+  // that the last pass's time would take past the limit gets a larger mass threshold in
+  // proportion (fewer nodes), so that it ends in time instead of being cut short.
+  struct PendingGraph {
+    double min_mass = 0;
+    double seconds = 0;  // the pass's time
+    std::unique_ptr<Solver> copy;
+    std::vector<long> serials;  // per group: the copy's vectors below these are the snapshot's
+    std::thread thread;
+    std::atomic<bool> done{false};
+    std::exception_ptr error;
+    ~PendingGraph() {
+      if (thread.joinable()) thread.join();
+    }
+  };
+  std::unique_ptr<PendingGraph> pending;
+  const bool concurrent = ParallelThreads(2, options_.threads) >= 2;
+  const bool free_running = concurrent && options_.max_iterations == 0;
+  double last_pass_seconds = 0;
+  auto run_graph = [this, deadline](PendingGraph* graph) {
+    const auto begin = Clock::now();
+    try {
+      graph->copy->EvaluatePolicyGraph(graph->min_mass, options_.policy_graph_max_nodes, deadline);
+    } catch (...) {
+      graph->error = std::current_exception();
+    }
+    graph->seconds = std::chrono::duration<double>(Clock::now() - begin).count();
+    graph->done = true;
+  };
+  auto start_graph = [&] {
+    pending = std::make_unique<PendingGraph>();
+    pending->min_mass = options_.policy_graph_mass;
+    if (free_running) {
+      const double left = options_.max_seconds - elapsed(), need = 1.25 * last_pass_seconds;
+      if (need > left) pending->min_mass = std::min(1.0, options_.policy_graph_mass * need / std::max(left, 1e-3));
+    }
+    std::vector<CacheEntry> cache;
+    cache.swap(cache_);  // not copied: the copy gets a smaller one of its own
+    pending->copy = std::make_unique<Solver>(*this);
+    cache.swap(cache_);
+    Solver& copy = *pending->copy;
+    copy.options_.threads = concurrent ? 1 : options_.threads;
+    for (Group& g : copy.groups_) {
+      std::fill(g.alpha_uses.begin(), g.alpha_uses.end(), 0);
+      pending->serials.push_back(g.next_serial);
+    }
+    if (!cache_.empty()) {
+      copy.cache_.assign(std::min<std::size_t>(cache_.size(), std::size_t{1} << 18), CacheEntry{});
+      copy.cache_mask_ = copy.cache_.size() - 1;
+    }
+    if (concurrent) pending->thread = std::thread(run_graph, pending.get());
+  };
+  auto finish_graph = [&] {
+    if (!pending) return;
+    if (pending->thread.joinable()) {
+      pending->thread.join();
+    } else {
+      run_graph(pending.get());
+    }
+    if (pending->error) std::rethrow_exception(pending->error);
+    last_pass_seconds = pending->seconds;
+    // Merged by serial numbers, in O(vectors): the snapshot's vectors the copy dropped
+    // (dominated by what the graph added) go, the trials' vectors since the snapshot stay, the
+    // graph's vectors come last with new serials; the copy's uses are added to main's.
+    const Solver& copy = *pending->copy;
+    for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+      Group& g = groups_[gi];
+      const Group& c = copy.groups_[gi];
+      const long snapshot = pending->serials[gi];
+      const int n = g.size();
+      int kept = 0, j = 0;
+      for (int k = 0; k < g.num_alpha(); ++k) {
+        const long serial = g.alpha_serial[k];
+        int uses = g.alpha_uses[k];
+        if (serial < snapshot) {
+          while (j < c.num_alpha() && c.alpha_serial[j] < serial) ++j;
+          if (j == c.num_alpha() || c.alpha_serial[j] != serial) continue;
+          uses += c.alpha_uses[j];
+        }
+        if (kept != k) std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::ptrdiff_t>(kept) * n);
+        g.alpha_action[kept] = g.alpha_action[k];
+        g.alpha_uses[kept] = uses;
+        g.alpha_serial[kept] = serial;
+        ++kept;
+      }
+      g.alpha.resize(static_cast<std::size_t>(kept) * n);
+      g.alpha_action.resize(kept);
+      g.alpha_uses.resize(kept);
+      g.alpha_serial.resize(kept);
+      const int first_added = static_cast<int>(
+          std::lower_bound(c.alpha_serial.begin(), c.alpha_serial.end(), snapshot) - c.alpha_serial.begin());
+      for (int k = first_added; k < c.num_alpha(); ++k) {
+        g.alpha.insert(g.alpha.end(), c.vec(k), c.vec(k) + n);
+        g.alpha_action.push_back(c.alpha_action[k]);
+        g.alpha_uses.push_back(c.alpha_uses[k]);
+        g.alpha_serial.push_back(g.next_serial++);
+      }
+    }
+    pending.reset();
+  };
   struct Node {
     int group;
     std::vector<double> belief;
@@ -2359,10 +2477,16 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       Backup backup = DoBackup(it->group, it->belief);
       Update(it->group, it->belief, backup);
     }
-    if (options_.policy_graph_iteration > 0 && iteration >= next_graph) {
-      EvaluatePolicyGraph(options_.policy_graph_mass, options_.policy_graph_max_nodes, deadline);
-      next_graph = std::max(next_graph + 1, static_cast<long>(std::ceil(static_cast<double>(next_graph) *
-                                                                         options_.policy_graph_growth)));
+    if (options_.policy_graph_iteration > 0) {
+      if (free_running) {
+        if (pending && pending->done) finish_graph();
+        if (!pending && iteration >= options_.policy_graph_iteration) start_graph();
+      } else if (iteration >= next_graph) {
+        finish_graph();
+        start_graph();
+        next_graph = std::max(next_graph + 1, static_cast<long>(std::ceil(static_cast<double>(next_graph) *
+                                                                           options_.policy_graph_growth)));
+      }
     }
     lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
     upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
@@ -2376,6 +2500,13 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       counts(&progress.num_vectors, &progress.num_belief_points);
       progress.seconds = elapsed();
       callback(progress);
+    }
+  }
+  if (pending) {
+    finish_graph();
+    lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
+    if (termination != Termination::kConverged && relative(lower, upper) <= options_.target_gap) {
+      termination = Termination::kConverged;
     }
   }
   // The policy over the full state space: entries outside a vector's group get a value below

@@ -92,7 +92,7 @@ struct SolverOptions {
   /// Entries (rounded up to a power of two; 0: off) of a cache of the best vector at the
   /// beliefs scanned before (keyed by a hash of the belief's bits): a belief seen again scans
   /// only the vectors added since, while the one it found is still there. The same vectors as
-  /// a full scan (the first of equals), so the bounds do not depend on it; 24 bytes an entry.
+  /// a full scan (the first of equals), so the bounds do not depend on it; 32 bytes an entry.
   long scan_cache_entries = 1L << 20;
 
   /// @throws std::invalid_argument naming the field.

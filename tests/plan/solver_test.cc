@@ -559,6 +559,40 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   }
 }
 
+// Under a time limit only, on two threads, the policy graph runs beside the trials and is
+// merged when a pass is done: the bounds stay valid, the limit holds, and the returned
+// policy is worth its lower bound.
+TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy"};
+  o.costs = Cy101Costs();
+  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
+  Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions reference_options;
+  reference_options.target_gap = 2e-3;
+  reference_options.max_seconds = 60;
+  reference_options.relaxations = BuildOnralRelaxations(theta, o);
+  const SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  SolverOptions options;
+  options.threads = 2;
+  options.max_seconds = 1.5;
+  options.target_gap = 1e-6;  // not reached: the time limit ends it, a pass may be running
+  options.policy_graph_iteration = 8;
+  SolverResult r = SolvePomdp(p, options);
+  EXPECT_EQ(r.termination, Termination::kTimeLimit);
+  EXPECT_LT(r.seconds, 1.5 + 0.5);
+  EXPECT_GT(r.iterations, 8);
+  EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
+  EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
+  EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
+  SimulationOptions sim;
+  sim.num_trials = 2000;
+  sim.seed = 9;
+  const SimulationResult s = Simulate(p, r.policy, sim);
+  EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
+}
+
 TEST(Solver, OptionsValidateThemselves) {
   SolverOptions options;
   options.max_seconds = 0;
