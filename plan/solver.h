@@ -65,9 +65,11 @@ struct SolverOptions {
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// Every k-th trial (0: none) follows the lower bound's greedy action, the policy returned,
-  /// instead of the upper bound's (needs lower_backup_on_descent). Measured on the bench
-  /// models: 3 is best at N >= 4 (N=4 after 20 s: gap 3.8e-2 against 4.2e-2), no change below.
-  int lower_trial_period = 3;
+  /// instead of the upper bound's (needs lower_backup_on_descent). 3 was best at N >= 4 while
+  /// the policy graph ran between the trials; with the graph on a thread of its own every
+  /// trial is worth more to the upper bound (N=4 after 10 s: gap 1.11e-2 against 1.17e-2;
+  /// N=5 after 60 s: 7.0e-2 against 7.6e-2; docs/plan.md).
+  int lower_trial_period = 0;
   /// A backup skips the lower bound's scans for an action whose upper bound is below the best
   /// lower value found (actions taken in order of their upper bounds): the same vector, fewer
   /// scans (N=4 after 10 s: gap 1.36e-2 against 1.44e-2). The vectors it skips are not counted
