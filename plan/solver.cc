@@ -709,6 +709,17 @@ class Solver {
     if (cache_.empty()) return;
     const Group& g = groups_[gi];
     cache_[key & cache_mask_] = {key, g.alpha_serial[best], g.next_serial, value};
+    if (++cache_writes_ > 2 * cache_.size() && cache_.size() < cache_limit_) ResetCache(4 * cache_.size());
+  }
+  // An empty cache of min(size, cache_limit_) slots (a power of two). It starts small and
+  // grows (emptied: it is only a cache) as beliefs are written, by a count of writes, so the
+  // same solve does the same; a large table up front cost 0.1 s of page faults in a 7-trial
+  // solve.
+  void ResetCache(std::size_t size) {
+    size = std::min(size, cache_limit_);
+    cache_.assign(size, CacheEntry{});
+    cache_mask_ = size - 1;
+    cache_writes_ = 0;
   }
   // BestVectorsInRuns() through the cache: beliefs seen before scan only the newer vectors,
   // the others are scanned in runs of one group and remembered.
@@ -916,6 +927,7 @@ class Solver {
   int scratch_best_ = 0;
   std::vector<CacheEntry> cache_;
   std::uint64_t cache_mask_ = 0;
+  std::size_t cache_limit_ = 0, cache_writes_ = 0;
   std::vector<const double*> miss_at_;  // scratch of BestVectorsCached()
   std::vector<int> miss_group_, miss_best_;
   std::vector<std::size_t> miss_index_;
@@ -2243,10 +2255,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   const auto start = Clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   if (options_.scan_cache_entries > 0) {
-    std::size_t size = 1;
-    while (size < static_cast<std::size_t>(options_.scan_cache_entries)) size *= 2;
-    cache_.assign(size, CacheEntry{});
-    cache_mask_ = size - 1;
+    cache_limit_ = 1;
+    while (cache_limit_ < static_cast<std::size_t>(options_.scan_cache_entries)) cache_limit_ *= 2;
+    ResetCache(4096);
   }
   InitLower();
   InitUpper();
@@ -2347,8 +2358,8 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       pending->serials.push_back(g.next_serial);
     }
     if (!cache_.empty()) {
-      copy.cache_.assign(std::min<std::size_t>(cache_.size(), std::size_t{1} << 18), CacheEntry{});
-      copy.cache_mask_ = copy.cache_.size() - 1;
+      copy.cache_limit_ = std::min<std::size_t>(cache_limit_, std::size_t{1} << 18);
+      copy.ResetCache(4096);
     }
     if (concurrent) pending->thread = std::thread(run_graph, pending.get());
   };
