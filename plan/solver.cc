@@ -578,7 +578,7 @@ class Solver {
     constexpr std::size_t kChunk = 256;
     std::atomic<bool> late{false};
     RunParallel((ids.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
-      if (late || Clock::now() >= deadline) {
+      if (late || Late(deadline)) {
         late = true;
         return;
       }
@@ -715,6 +715,8 @@ class Solver {
   // grows (emptied: it is only a cache) as beliefs are written, by a count of writes, so the
   // same solve does the same; a large table up front cost 0.1 s of page faults in a 7-trial
   // solve.
+  // Past the deadline, or told to stop (a policy graph pass whose solve ended early).
+  bool Late(Clock::time_point deadline) const { return Clock::now() >= deadline || (stop_ && *stop_); }
   void ResetCache(std::size_t size) {
     size = std::min(size, cache_limit_);
     cache_.assign(size, CacheEntry{});
@@ -928,6 +930,7 @@ class Solver {
   std::vector<CacheEntry> cache_;
   std::uint64_t cache_mask_ = 0;
   std::size_t cache_limit_ = 0, cache_writes_ = 0;
+  const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
   std::vector<const double*> miss_at_;  // scratch of BestVectorsCached()
   std::vector<int> miss_group_, miss_best_;
   std::vector<std::size_t> miss_index_;
@@ -1313,7 +1316,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     for (int id : layer) {
       if (nodes[id].action >= 0 || nodes[id].mass < min_mass) continue;
-      if (static_cast<long>(nodes.size()) >= max_nodes || Clock::now() >= deadline) break;
+      if (static_cast<long>(nodes.size()) >= max_nodes || Late(deadline)) break;
       const int gi = nodes[id].group;
       const Group& g = groups_[gi];
       if (g.actions.empty() || g.num_alpha() == 0) continue;
@@ -1386,7 +1389,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     return node.action >= 0 ? alphas.data() + node.alpha : groups_[node.group].vec(node.leaf_vector);
   };
   std::vector<double> alpha;
-  for (int sweep = 0; sweep < 1000 && Clock::now() < deadline; ++sweep) {
+  for (int sweep = 0; sweep < 1000 && !Late(deadline); ++sweep) {
     double change = 0;
     for (int id = static_cast<int>(nodes.size()) - 1; id >= 0; --id) {
       Node& node = nodes[id];
@@ -1448,7 +1451,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   std::vector<long> start(groups_.size());
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) start[gi] = groups_[gi].next_serial;
   for (std::size_t j = 0; j < scan_ids.size(); ++j) {
-    if (j % 64 == 63 && Clock::now() >= deadline) return;
+    if (j % 64 == 63 && Late(deadline)) return;
     const Node& node = nodes[scan_ids[j]];
     Group& g = groups_[node.group];
     const int n = g.size();
@@ -2322,7 +2325,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     std::thread thread;
     std::atomic<bool> done{false};
     std::exception_ptr error;
-    ~PendingGraph() {
+    std::atomic<bool> stop{false};
+    ~PendingGraph() {  // not merged (an exception): stop it soon
+      stop = true;
       if (thread.joinable()) thread.join();
     }
   };
@@ -2353,6 +2358,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     cache.swap(cache_);
     Solver& copy = *pending->copy;
     copy.options_.threads = concurrent ? 1 : options_.threads;
+    copy.stop_ = &pending->stop;
     for (Group& g : copy.groups_) {
       std::fill(g.alpha_uses.begin(), g.alpha_uses.end(), 0);
       pending->serials.push_back(g.next_serial);
