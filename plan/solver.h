@@ -87,10 +87,10 @@ struct SolverOptions {
   double policy_graph_mass = 1e-4;
   long policy_graph_max_nodes = 200000;
   /// Graph nodes of at least this discounted mass also expand the action of a full backup at
-  /// their belief where it differs from their best vector's, and keep the better plan (N=4
-  /// after 10 s: gap 1.27e-2 against 1.35e-2; N=5 after 60 s: 7.6e-2 against 7.9e-2). Above
-  /// 1: never.
-  double policy_graph_lookahead_mass = 1e-3;
+  /// their belief where it differs from their best vector's, and keep the better plan. Above
+  /// 1: never. With the graph beside the trials, 6e-3 rather than 1e-3 (N=4 after 10 s: gap
+  /// 1.06-1.08e-2 against 1.10-1.15e-2; flat from 3e-3 to 2e-2; docs/plan.md).
+  double policy_graph_lookahead_mass = 6e-3;
   /// Entries (rounded up to a power of two; 0: off) of a cache of the best vector at the
   /// beliefs scanned before (keyed by a hash of the belief's bits): a belief seen again scans
   /// only the vectors added since, while the one it found is still there. The same vectors as
