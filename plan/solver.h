@@ -79,9 +79,13 @@ struct SolverOptions {
   /// vectors reaches from b0 with a discounted probability >= policy_graph_mass (equal beliefs
   /// merged, at most policy_graph_max_nodes), the others valued by their best vector, backed
   /// up deepest first until settled: the vectors of plans as long as the policy's trials.
-  /// After the trials k, k * growth, k * growth^2, ... (k = policy_graph_iteration; 0: never;
-  /// by trial count, not time, so iteration-limited solves stay deterministic). Measured at
-  /// N=4 after 10 s: lower 228.2 -> 232.3 (docs/plan.md).
+  /// A pass runs on a copy of the solver, on a thread of its own when `threads` allows two,
+  /// beside the trials, and its vectors are merged when it ends. With max_iterations > 0 the
+  /// passes start after the trials k, k * growth, k * growth^2, ... (k =
+  /// policy_graph_iteration; 0: never) and are merged at the next of them (by trial count, not
+  /// time: the same result on any thread count); with a time limit only, from trial k on, one
+  /// pass after the other. Measured at N=4 after 10 s: lower 228.2 -> 232.3 when it came, 2.5x
+  /// the trials when it moved to its own thread (docs/plan.md).
   long policy_graph_iteration = 64;
   double policy_graph_growth = 1.25;
   double policy_graph_mass = 1e-4;
