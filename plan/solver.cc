@@ -711,12 +711,12 @@ class Solver {
     cache_[key & cache_mask_] = {key, g.alpha_serial[best], g.next_serial, value};
     if (++cache_writes_ > 2 * cache_.size() && cache_.size() < cache_limit_) ResetCache(4 * cache_.size());
   }
+  // Past the deadline, or told to stop (a policy graph pass whose solve ended early).
+  bool Late(Clock::time_point deadline) const { return Clock::now() >= deadline || (stop_ && *stop_); }
   // An empty cache of min(size, cache_limit_) slots (a power of two). It starts small and
   // grows (emptied: it is only a cache) as beliefs are written, by a count of writes, so the
   // same solve does the same; a large table up front cost 0.1 s of page faults in a 7-trial
   // solve.
-  // Past the deadline, or told to stop (a policy graph pass whose solve ended early).
-  bool Late(Clock::time_point deadline) const { return Clock::now() >= deadline || (stop_ && *stop_); }
   void ResetCache(std::size_t size) {
     size = std::min(size, cache_limit_);
     cache_.assign(size, CacheEntry{});
@@ -909,7 +909,7 @@ class Solver {
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
   // Per relaxation (unused ones stay empty); set up once, then only read, so a copy of the
-  // solver (the policy graph's, BackgroundGraph) shares them.
+  // solver (the policy graph's, in Run()) shares them.
   std::shared_ptr<std::vector<GridBound>> grids_ = std::make_shared<std::vector<GridBound>>();
   std::shared_ptr<std::vector<ProductGrid>> product_grids_ = std::make_shared<std::vector<ProductGrid>>();
   mutable std::vector<double> projection_;         // scratch of Upper()
