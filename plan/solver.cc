@@ -224,6 +224,36 @@ struct Group {
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
 };
 
+// Keeps the vectors k of g for which keep(k) holds (keep may still change g.alpha_uses[k]),
+// in their order: the scan cache relies on the order of the serials.
+template <typename Keep>
+void KeepVectors(Group& g, Keep keep) {
+  const int n = g.size();
+  int kept = 0;
+  for (int k = 0; k < g.num_alpha(); ++k) {
+    if (!keep(k)) continue;
+    if (kept != k) {
+      std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::ptrdiff_t>(kept) * n);
+      g.alpha_action[kept] = g.alpha_action[k];
+      g.alpha_uses[kept] = g.alpha_uses[k];
+      g.alpha_serial[kept] = g.alpha_serial[k];
+    }
+    ++kept;
+  }
+  g.alpha.resize(static_cast<std::size_t>(kept) * n);
+  g.alpha_action.resize(kept);
+  g.alpha_uses.resize(kept);
+  g.alpha_serial.resize(kept);
+}
+
+// Appends vector v (g.size() values) with the next serial.
+void AppendVector(Group& g, const double* v, int action, int uses) {
+  g.alpha.insert(g.alpha.end(), v, v + g.size());
+  g.alpha_action.push_back(action);
+  g.alpha_uses.push_back(uses);
+  g.alpha_serial.push_back(g.next_serial++);
+}
+
 double Dot(const double* a, const double* b, int n) {
   double s = 0;
   for (int i = 0; i < n; ++i) s += a[i] * b[i];
@@ -583,29 +613,13 @@ class Solver {
         return;
       }
       const std::size_t begin = chunk * kChunk, end = std::min(ids.size(), begin + kChunk);
-      std::vector<std::size_t> order;
-      for (std::size_t j = begin; j < end; ++j) {
-        const int gi = group_of(ids[j]);
-        if (groups_[gi].num_alpha() == 0) continue;
-        keys[j] = BeliefKey(gi, at[j]);
-        if (CachedBest(gi, keys[j], at[j], &(*best)[j], &(*value)[j])) continue;
-        remember[j] = 1;
-        order.push_back(j);
-      }
-      std::stable_sort(order.begin(), order.end(),
-                       [&](std::size_t a, std::size_t b) { return group_of(ids[a]) < group_of(ids[b]); });
-      std::vector<const double*> sorted(order.size());
-      std::vector<int> groups(order.size()), sorted_best(order.size(), 0);
-      std::vector<double> sorted_value(order.size(), -std::numeric_limits<double>::infinity()), scratch;
-      for (std::size_t r = 0; r < order.size(); ++r) {
-        sorted[r] = at[order[r]];
-        groups[r] = group_of(ids[order[r]]);
-      }
-      BestVectorsInRuns(sorted.data(), groups.data(), order.size(), sorted_best.data(), sorted_value.data(), &scratch);
-      for (std::size_t r = 0; r < order.size(); ++r) {
-        (*best)[order[r]] = sorted_best[r];
-        (*value)[order[r]] = sorted_value[r];
-      }
+      std::vector<int> groups(end - begin);
+      for (std::size_t j = begin; j < end; ++j) groups[j - begin] = group_of(ids[j]);
+      std::vector<std::size_t> missed;
+      CacheScratch scratch;
+      ScanThroughCache(at.data() + begin, groups.data(), end - begin, best->data() + begin, value->data() + begin,
+                       keys.data() + begin, &missed, &scratch);
+      for (std::size_t u : missed) remember[begin + u] = 1;
     });
     if (late) return false;
     for (std::size_t j = 0; j < ids.size(); ++j) {
@@ -723,32 +737,48 @@ class Solver {
     cache_mask_ = size - 1;
     cache_writes_ = 0;
   }
-  // BestVectorsInRuns() through the cache: beliefs seen before scan only the newer vectors,
-  // the others are scanned in runs of one group and remembered.
-  void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
-    miss_at_.clear();
-    miss_group_.clear();
-    miss_index_.clear();
-    miss_key_.clear();
+  // Scratch of ScanThroughCache().
+  struct CacheScratch {
+    std::vector<std::size_t> order;
+    std::vector<const double*> at;
+    std::vector<int> group, best;
+    std::vector<double> value, scan;
+  };
+  // The best vectors at at[0..count) (belief u in group group[u]) through the scan cache, read
+  // only (threads can share it): beliefs it has scan only the newer vectors, the others
+  // (`missed`, their keys in keys[u]) are scanned in runs of one group, for Remember().
+  void ScanThroughCache(const double* const* at, const int* group, std::size_t count, int* best, double* value,
+                        std::uint64_t* keys, std::vector<std::size_t>* missed, CacheScratch* scratch) const {
+    missed->clear();
     for (std::size_t u = 0; u < count; ++u) {
       if (groups_[group[u]].num_alpha() == 0) continue;
-      const std::uint64_t key = BeliefKey(group[u], at[u]);
-      if (CachedBest(group[u], key, at[u], best + u, value + u)) continue;
-      miss_at_.push_back(at[u]);
-      miss_group_.push_back(group[u]);
-      miss_index_.push_back(u);
-      miss_key_.push_back(key);
+      keys[u] = BeliefKey(group[u], at[u]);
+      if (!CachedBest(group[u], keys[u], at[u], best + u, value + u)) missed->push_back(u);
     }
-    if (miss_at_.empty()) return;
-    miss_best_.assign(miss_at_.size(), 0);
-    miss_value_.assign(miss_at_.size(), -std::numeric_limits<double>::infinity());
-    BestVectorsInRuns(miss_at_.data(), miss_group_.data(), miss_at_.size(), miss_best_.data(), miss_value_.data(),
-                      &scan_);
-    for (std::size_t r = 0; r < miss_at_.size(); ++r) {
-      best[miss_index_[r]] = miss_best_[r];
-      value[miss_index_[r]] = miss_value_[r];
-      Remember(miss_group_[r], miss_key_[r], miss_best_[r], miss_value_[r]);
+    if (missed->empty()) return;
+    std::vector<std::size_t>& order = scratch->order;
+    order = *missed;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return group[a] < group[b]; });
+    scratch->at.resize(order.size());
+    scratch->group.resize(order.size());
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      scratch->at[r] = at[order[r]];
+      scratch->group[r] = group[order[r]];
     }
+    scratch->best.assign(order.size(), 0);
+    scratch->value.assign(order.size(), -std::numeric_limits<double>::infinity());
+    BestVectorsInRuns(scratch->at.data(), scratch->group.data(), order.size(), scratch->best.data(),
+                      scratch->value.data(), &scratch->scan);
+    for (std::size_t r = 0; r < order.size(); ++r) {
+      best[order[r]] = scratch->best[r];
+      value[order[r]] = scratch->value[r];
+    }
+  }
+  // ScanThroughCache(), then the scanned beliefs remembered.
+  void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
+    cache_keys_.resize(count);
+    ScanThroughCache(at, group, count, best, value, cache_keys_.data(), &cache_missed_, &cache_scratch_);
+    for (std::size_t u : cache_missed_) Remember(group[u], cache_keys_[u], best[u], value[u]);
   }
   // Lower() through the cache.
   double LowerCached(int gi, const double* b) {
@@ -917,25 +947,18 @@ class Solver {
   // Scratch of DoBackup().
   std::vector<double> taus_, scan_, action_upper_, batch_value_;
   std::vector<std::size_t> branch_offset_;
-  std::vector<int> branch_best_, branch_live_, branch_scanned_, batch_best_, batch_group_, batch_branch_;
+  std::vector<int> branch_best_, branch_live_, batch_best_, batch_group_, batch_branch_;
   std::vector<int> action_order_, action_first_branch_;
-  struct SeenSuccessor {
-    int group;
-    const double* tau;
-    int best;
-  };
-  std::vector<SeenSuccessor> seen_;
   std::vector<const double*> batch_;
   int scratch_best_ = 0;
   std::vector<CacheEntry> cache_;
   std::uint64_t cache_mask_ = 0;
   std::size_t cache_limit_ = 0, cache_writes_ = 0;
   const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
-  std::vector<const double*> miss_at_;  // scratch of BestVectorsCached()
-  std::vector<int> miss_group_, miss_best_;
-  std::vector<std::size_t> miss_index_;
-  std::vector<std::uint64_t> miss_key_;
-  std::vector<double> miss_value_;
+  // Scratch of BestVectorsCached().
+  std::vector<std::uint64_t> cache_keys_;
+  std::vector<std::size_t> cache_missed_;
+  CacheScratch cache_scratch_;
 };
 
 void Solver::BuildGroups() {
@@ -1142,28 +1165,13 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool b
     for (int i = 0; i < n && dominates_new; ++i) dominates_new = w[i] >= v[i];
     if (dominates_new) return;
   }
-  int kept = 0;
-  for (int k = 0; k < g.num_alpha(); ++k) {
+  KeepVectors(g, [&](int k) {
     const double* w = g.vec(k);
     bool dominated = true;
     for (int i = 0; i < n && dominated; ++i) dominated = v[i] >= w[i];
-    if (dominated) continue;
-    if (kept != k) {
-      std::copy(w, w + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
-      g.alpha_action[kept] = g.alpha_action[k];
-      g.alpha_uses[kept] = g.alpha_uses[k];
-      g.alpha_serial[kept] = g.alpha_serial[k];
-    }
-    ++kept;
-  }
-  g.alpha.resize(static_cast<std::size_t>(kept) * n);
-  g.alpha_action.resize(kept);
-  g.alpha_uses.resize(kept);
-  g.alpha_serial.resize(kept);
-  g.alpha.insert(g.alpha.end(), v.begin(), v.end());
-  g.alpha_action.push_back(action);
-  g.alpha_uses.push_back(1);
-  g.alpha_serial.push_back(g.next_serial++);
+    return !dominated;
+  });
+  AppendVector(g, v.data(), action, 1);
 }
 
 // Drops vectors that no backup chose since the last prune (SARSOP prunes vectors that are
@@ -1173,22 +1181,9 @@ void Solver::PruneUnused() {
   Lower(groups_[root_group_], root_belief_.data(), &scratch_best_);
   for (Group& g : groups_) {
     if (g.num_alpha() < std::max(64, 2 * g.alpha_after_prune)) continue;
-    const int n = g.size();
-    int kept = 0;
-    for (int k = 0; k < g.num_alpha(); ++k) {
-      if (g.alpha_uses[k] == 0) continue;
-      if (kept != k) {
-        std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::size_t>(kept) * n);
-        g.alpha_action[kept] = g.alpha_action[k];
-        g.alpha_serial[kept] = g.alpha_serial[k];
-      }
-      ++kept;
-    }
-    g.alpha.resize(static_cast<std::size_t>(kept) * n);
-    g.alpha_action.resize(kept);
-    g.alpha_serial.resize(kept);
-    g.alpha_uses.assign(kept, 0);
-    g.alpha_after_prune = kept;
+    KeepVectors(g, [&](int k) { return g.alpha_uses[k] != 0; });
+    g.alpha_uses.assign(g.num_alpha(), 0);
+    g.alpha_after_prune = g.num_alpha();
   }
   // Sawtooth points likewise; the root's bound may rise, but the reported one never does.
   for (Group& g : groups_) {
@@ -2142,13 +2137,12 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   // The lower bound's backup, actions in order of their upper bounds: an action whose upper
   // bound is below the best lower value so far cannot be the best (ties go to the first
   // action), so with prune_backup_actions its successors are not scanned. An action's
-  // successors are scanned in batches per group; one equal to an earlier action's failure
-  // branch (the same belief, scaled alike) reuses its best vector.
+  // successors are scanned in batches per group, through the scan cache: the failure branch
+  // (the same belief for every action) is scanned once.
   action_order_.resize(g.actions.size());
   std::iota(action_order_.begin(), action_order_.end(), 0);
   std::stable_sort(action_order_.begin(), action_order_.end(),
                    [&](int x, int y) { return action_upper_[x] > action_upper_[y]; });
-  seen_.clear();
   std::vector<double> alpha(n);
   int best_k = -1;
   for (int k : action_order_) {
@@ -2158,38 +2152,24 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     batch_.clear();
     batch_group_.clear();
     batch_branch_.clear();
-    branch_best_.assign(num_branches, 0);
-    branch_scanned_.assign(num_branches, 0);
+    branch_best_.assign(num_branches, 0);  // a branch that cannot happen: the group's first vector
     for (int d = 0; d < num_branches; ++d) {
-      const Branch& br = ga.branches[d];
-      const double* tau = taus_.data() + branch_offset_[action_first_branch_[k] + d];
-      if (!branch_live_[action_first_branch_[k] + d]) continue;  // the group's first vector, not counted as used
-      branch_scanned_[d] = 1;
-      bool cached = false;
-      const std::size_t bytes = sizeof(double) * groups_[br.next_group].size();
-      for (std::size_t u = 0; u < seen_.size() && br.keeps_belief && !cached; ++u) {
-        if (seen_[u].group == br.next_group && std::memcmp(seen_[u].tau, tau, bytes) == 0) {
-          branch_best_[d] = seen_[u].best;
-          cached = true;
-        }
-      }
-      if (cached) continue;
-      batch_.push_back(tau);
-      batch_group_.push_back(br.next_group);
+      const int c = action_first_branch_[k] + d;
+      if (!branch_live_[c]) continue;
+      batch_.push_back(taus_.data() + branch_offset_[c]);
+      batch_group_.push_back(ga.branches[d].next_group);
       batch_branch_.push_back(d);
     }
     batch_best_.assign(batch_.size(), 0);
     batch_value_.resize(batch_.size());
     BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data());
     for (std::size_t u = 0; u < batch_.size(); ++u) {
-      const int d = batch_branch_[u];
-      branch_best_[d] = batch_best_[u];
-      if (ga.branches[d].keeps_belief) seen_.push_back({batch_group_[u], batch_[u], batch_best_[u]});
+      branch_best_[batch_branch_[u]] = batch_best_[u];
+      ++groups_[batch_group_[u]].alpha_uses[batch_best_[u]];  // as Lower(next, tau, &best)
     }
     alpha = ga.reward;
     for (int d = 0; d < num_branches; ++d) {
       const Branch& br = ga.branches[d];
-      if (branch_scanned_[d]) ++groups_[br.next_group].alpha_uses[branch_best_[d]];  // as Lower(next, tau, &best)
       const double* w = groups_[br.next_group].vec(branch_best_[d]);
       for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
     }
@@ -2386,34 +2366,18 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       Group& g = groups_[gi];
       const Group& c = copy.groups_[gi];
       const long snapshot = pending->serials[gi];
-      const int n = g.size();
-      int kept = 0, j = 0;
-      for (int k = 0; k < g.num_alpha(); ++k) {
+      int j = 0;
+      KeepVectors(g, [&](int k) {
         const long serial = g.alpha_serial[k];
-        int uses = g.alpha_uses[k];
-        if (serial < snapshot) {
-          while (j < c.num_alpha() && c.alpha_serial[j] < serial) ++j;
-          if (j == c.num_alpha() || c.alpha_serial[j] != serial) continue;
-          uses += c.alpha_uses[j];
-        }
-        if (kept != k) std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::ptrdiff_t>(kept) * n);
-        g.alpha_action[kept] = g.alpha_action[k];
-        g.alpha_uses[kept] = uses;
-        g.alpha_serial[kept] = serial;
-        ++kept;
-      }
-      g.alpha.resize(static_cast<std::size_t>(kept) * n);
-      g.alpha_action.resize(kept);
-      g.alpha_uses.resize(kept);
-      g.alpha_serial.resize(kept);
+        if (serial >= snapshot) return true;
+        while (j < c.num_alpha() && c.alpha_serial[j] < serial) ++j;
+        if (j == c.num_alpha() || c.alpha_serial[j] != serial) return false;
+        g.alpha_uses[k] += c.alpha_uses[j];
+        return true;
+      });
       const int first_added = static_cast<int>(
           std::lower_bound(c.alpha_serial.begin(), c.alpha_serial.end(), snapshot) - c.alpha_serial.begin());
-      for (int k = first_added; k < c.num_alpha(); ++k) {
-        g.alpha.insert(g.alpha.end(), c.vec(k), c.vec(k) + n);
-        g.alpha_action.push_back(c.alpha_action[k]);
-        g.alpha_uses.push_back(c.alpha_uses[k]);
-        g.alpha_serial.push_back(g.next_serial++);
-      }
+      for (int k = first_added; k < c.num_alpha(); ++k) AppendVector(g, c.vec(k), c.alpha_action[k], c.alpha_uses[k]);
     }
     pending.reset();
   };
