@@ -211,6 +211,9 @@ struct Group {
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
   std::vector<UpperPoint> points;
+  // Factored groups: per point, in the order of `points`, its delta and then its
+  // inverse_marginals (1 + 2 N doubles): the sawtooth's scan reads one array.
+  std::vector<double> point_rows;
   int points_after_prune = 0;
   // Factored groups (states {0,1}^N, beliefs always products): the sawtooth works on the
   // per-bit marginals.
@@ -337,6 +340,52 @@ void ScanColumns(const double* alpha, int m, int n, const double* t, int count, 
   }
 #endif
   ScanColumnsSse2<kB>(alpha, m, n, t, count, best, value);
+}
+
+// dominated[k] = 1 where v >= w_k entry by entry, for the m vectors w_k (n values each,
+// contiguous); returns how many. Without branches, kWidth entries at a time: after a backup
+// few vectors are dominated, but a test that stops at the first entry where w_k > v mispredicts
+// where it stops. Comparisons are exact: the same on every machine.
+template <int kWidth>
+__attribute__((always_inline)) inline int DominatedBody(const double* v, const double* alpha, int m, int n,
+                                                        char* dominated) {
+  typedef typename LaneType<kWidth>::type Lanes;
+  const int whole = n / kWidth * kWidth;
+  int count = 0;
+  for (int k = 0; k < m; ++k) {
+    const double* w = alpha + static_cast<std::size_t>(k) * n;
+    Lanes a, b;
+    decltype(a >= b) above{};  // lanes where v >= w fails
+    for (int i = 0; i < whole; i += kWidth) {
+      std::memcpy(&a, v + i, sizeof a);
+      std::memcpy(&b, w + i, sizeof b);
+      above |= ~(a >= b);
+    }
+    bool all = true;
+    for (int l = 0; l < kWidth; ++l) all &= above[l] == 0;
+    for (int i = whole; i < n; ++i) all &= v[i] >= w[i];
+    dominated[k] = all;
+    count += all;
+  }
+  return count;
+}
+
+int DominatedSse2(const double* v, const double* alpha, int m, int n, char* dominated) {
+  return DominatedBody<2>(v, alpha, m, n, dominated);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) int DominatedAvx2(const double* v, const double* alpha, int m, int n,
+                                                  char* dominated) {
+  return DominatedBody<4>(v, alpha, m, n, dominated);
+}
+#endif
+
+int Dominated(const double* v, const double* alpha, int m, int n, char* dominated) {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (HasAvx2()) return DominatedAvx2(v, alpha, m, n, dominated);
+#endif
+  return DominatedSse2(v, alpha, m, n, dominated);
 }
 
 // One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
@@ -858,21 +907,25 @@ class Solver {
   double ProductSawtooth(const Group& g, double mass, double start) const {
     const int dims = static_cast<int>(g.marginals.size());
     const double* p = g.marginals.data();
+    const int stride = 1 + 2 * dims;
+    const std::size_t count = g.points.size();
+    const double* row = g.point_rows.data();
     double best = start;
-    const UpperPoint* best_point = nullptr;
-    for (const UpperPoint& pt : g.points) {
-      if (mass * pt.delta >= best) break;
-      const double* inverse = pt.inverse_marginals.data();
+    std::size_t best_point = count;
+    for (std::size_t k = 0; k < count; ++k, row += stride) {
+      const double delta = row[0];
+      if (mass * delta >= best) break;
+      const double* inverse = row + 1;
       double phi = mass;
-      for (int i = 0; i < dims && phi * pt.delta < best; ++i) {
+      for (int i = 0; i < dims && phi * delta < best; ++i) {
         phi *= std::min(p[i] * inverse[2 * i], (1 - p[i]) * inverse[2 * i + 1]);
       }
-      if (phi * pt.delta < best) {
-        best = phi * pt.delta;
-        best_point = &pt;
+      if (phi * delta < best) {
+        best = phi * delta;
+        best_point = k;
       }
     }
-    if (best_point) ++best_point->uses;
+    if (best_point < count) ++g.points[best_point].uses;
     return best;
   }
   double Sawtooth(const Group& g, const double* b, double mass, double start) const {
@@ -907,6 +960,17 @@ class Solver {
   static void SortPoints(Group& g) {
     std::stable_sort(g.points.begin(), g.points.end(),
                      [](const UpperPoint& a, const UpperPoint& b) { return a.delta < b.delta; });
+    IndexPoints(g);
+  }
+  // g.point_rows from g.points (factored groups).
+  static void IndexPoints(Group& g) {
+    g.point_rows.clear();
+    if (!g.factored) return;
+    for (const UpperPoint& pt : g.points) AppendRow(&g.point_rows, pt);
+  }
+  static void AppendRow(std::vector<double>* rows, const UpperPoint& pt) {
+    rows->push_back(pt.delta);
+    rows->insert(rows->end(), pt.inverse_marginals.begin(), pt.inverse_marginals.end());
   }
 
   struct Backup {
@@ -959,6 +1023,7 @@ class Solver {
   std::vector<std::uint64_t> cache_keys_;
   std::vector<std::size_t> cache_missed_;
   CacheScratch cache_scratch_;
+  std::vector<char> dominated_;  // AddAlpha()'s
 };
 
 void Solver::BuildGroups() {
@@ -1165,12 +1230,10 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool b
     for (int i = 0; i < n && dominates_new; ++i) dominates_new = w[i] >= v[i];
     if (dominates_new) return;
   }
-  KeepVectors(g, [&](int k) {
-    const double* w = g.vec(k);
-    bool dominated = true;
-    for (int i = 0; i < n && dominated; ++i) dominated = v[i] >= w[i];
-    return !dominated;
-  });
+  dominated_.resize(g.num_alpha());
+  if (Dominated(v.data(), g.alpha.data(), g.num_alpha(), n, dominated_.data()) > 0) {
+    KeepVectors(g, [&](int k) { return !dominated_[k]; });
+  }
   AppendVector(g, v.data(), action, 1);
 }
 
@@ -1195,6 +1258,7 @@ void Solver::PruneUnused() {
       kept.push_back(std::move(pt));
     }
     g.points = std::move(kept);
+    IndexPoints(g);
     g.points_after_prune = static_cast<int>(g.points.size());
   }
   Upper(groups_[root_group_], root_belief_.data());
@@ -2227,6 +2291,12 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
       if (pt.delta < 0) {
         auto at = std::upper_bound(g.points.begin(), g.points.end(), pt.delta,
                                    [](double d, const UpperPoint& q) { return d < q.delta; });
+        if (g.factored) {
+          std::vector<double> row;
+          AppendRow(&row, pt);
+          g.point_rows.insert(g.point_rows.begin() + (at - g.points.begin()) * static_cast<std::ptrdiff_t>(row.size()),
+                              row.begin(), row.end());
+        }
         g.points.insert(at, std::move(pt));
       }
     }
