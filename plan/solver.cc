@@ -664,11 +664,11 @@ class Solver {
       const std::size_t begin = chunk * kChunk, end = std::min(ids.size(), begin + kChunk);
       std::vector<int> groups(end - begin);
       for (std::size_t j = begin; j < end; ++j) groups[j - begin] = group_of(ids[j]);
-      std::vector<std::size_t> missed;
+      std::vector<std::size_t> scanned;
       CacheScratch scratch;
       ScanThroughCache(at.data() + begin, groups.data(), end - begin, best->data() + begin, value->data() + begin,
-                       keys.data() + begin, &missed, &scratch);
-      for (std::size_t u : missed) remember[begin + u] = 1;
+                       keys.data() + begin, &scanned, &scratch);
+      for (std::size_t u : scanned) remember[begin + u] = 1;
     });
     if (late) return false;
     for (std::size_t j = 0; j < ids.size(); ++j) {
@@ -676,15 +676,16 @@ class Solver {
     }
     return true;
   }
-  // BestVector() at `count` beliefs b[0..count) of one group, bit for bit, in batches of up to
-  // 16 (`scratch` holds a batch); touches nothing else, so threads can share it.
+  // BestVectorFrom(g, b[j], from) at `count` beliefs b[0..count) of one group, bit for bit, in
+  // batches of up to 16 (`scratch` holds a batch); touches nothing else, so threads can share
+  // it.
   void BestVectorsAt(const Group& g, const double* const* b, int count, int* best, double* value,
-                     std::vector<double>* scratch) const {
+                     std::vector<double>* scratch, int from = 0) const {
     const int n = g.size();
     for (int first = 0; first < count;) {
       const int left = count - first;
       if (left == 1) {
-        value[first] = BestVector(g, b[first], best + first);
+        value[first] = BestVectorFrom(g, b[first], from, best + first);
         break;
       }
       const int width = left > 8 ? 16 : left > 4 ? 8 : 4;
@@ -694,10 +695,12 @@ class Solver {
         for (int i = 0; i < n; ++i) (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
       }
       const double* t = scratch->data();
-      const int m = g.num_alpha();
-      if (width == 16) ScanColumns<16>(g.alpha.data(), m, n, t, take, best + first, value + first);
-      if (width == 8) ScanColumns<8>(g.alpha.data(), m, n, t, take, best + first, value + first);
-      if (width == 4) ScanColumns<4>(g.alpha.data(), m, n, t, take, best + first, value + first);
+      const int m = g.num_alpha() - from;
+      const double* alpha = g.vec(from);
+      if (width == 16) ScanColumns<16>(alpha, m, n, t, take, best + first, value + first);
+      if (width == 8) ScanColumns<8>(alpha, m, n, t, take, best + first, value + first);
+      if (width == 4) ScanColumns<4>(alpha, m, n, t, take, best + first, value + first);
+      for (int j = first; j < first + take; ++j) best[j] += from;
       first += take;
     }
   }
@@ -740,32 +743,49 @@ class Solver {
   // remembered vector was dropped since, the older vectors kept are still at most its value
   // there, so a newer vector above that value is the best.
   bool CachedBest(int gi, std::uint64_t key, const double* b, int* best, double* value) const {
+    CacheHit hit;
+    if (!CacheLookup(gi, key, &hit)) return false;
+    const Group& g = groups_[gi];
+    // A scan of the newer vectors alone, one belief at a time, is slower than a full scan in a
+    // batch (BestVectorsAt()) unless they are few.
+    if (static_cast<long>(g.num_alpha() - hit.first) * kCacheScanRatio > g.num_alpha()) return false;
+    int newer_best = hit.first;
+    const double newer_value = hit.first < g.num_alpha() ? BestVectorFrom(g, b, hit.first, &newer_best)
+                                                         : -std::numeric_limits<double>::infinity();
+    return Resolve(hit, newer_best, newer_value, best, value);
+  }
+  // What the cache has for a belief: the index of the first vector added since (`first`), the
+  // remembered vector's index (-1: dropped since) and its value there.
+  struct CacheHit {
+    std::size_t u = 0;  // ScanThroughCache()'s belief
+    int first = 0, kept = -1;
+    double value = 0;
+  };
+  bool CacheLookup(int gi, std::uint64_t key, CacheHit* hit) const {
     if (cache_.empty()) return false;
     const CacheEntry& e = cache_[key & cache_mask_];
     if (e.key != key || e.best_serial < 0) return false;
     const Group& g = groups_[gi];
     const auto first = std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), e.watermark);
     const auto it = std::lower_bound(g.alpha_serial.begin(), first, e.best_serial);
-    const bool kept = it != first && *it == e.best_serial;
-    const int newer = static_cast<int>(first - g.alpha_serial.begin());
-    // A scan of the newer vectors alone, one belief at a time, is slower than a full scan in a
-    // batch (BestVectorsAt()) unless they are few.
-    if (static_cast<long>(g.num_alpha() - newer) * kCacheScanRatio > g.num_alpha()) return false;
-    int newer_best = newer;
-    const double newer_value =
-        newer < g.num_alpha() ? BestVectorFrom(g, b, newer, &newer_best) : -std::numeric_limits<double>::infinity();
-    if (!kept) {
-      if (!(newer_value > e.value)) return false;
-      *best = newer_best;
-      *value = newer_value;
+    hit->first = static_cast<int>(first - g.alpha_serial.begin());
+    hit->kept = it != first && *it == e.best_serial ? static_cast<int>(it - g.alpha_serial.begin()) : -1;
+    hit->value = e.value;
+    return true;
+  }
+  // The best vector from a hit and the best of a scan that covered the newer vectors (and
+  // perhaps some older ones: those are below the remembered value, or equal to it after it);
+  // false when that is not known without a full scan (the remembered vector was dropped and
+  // nothing newer beats its value).
+  static bool Resolve(const CacheHit& hit, int scan_best, double scan_value, int* best, double* value) {
+    if (scan_value > hit.value) {
+      *best = scan_best;
+      *value = scan_value;
       return true;
     }
-    *best = static_cast<int>(it - g.alpha_serial.begin());
-    *value = e.value;
-    if (newer_value > *value) {
-      *value = newer_value;
-      *best = newer_best;
-    }
+    if (hit.kept < 0) return false;
+    *best = hit.kept;
+    *value = hit.value;
     return true;
   }
   void Remember(int gi, std::uint64_t key, int best, double value) {
@@ -792,42 +812,108 @@ class Solver {
     std::vector<const double*> at;
     std::vector<int> group, best;
     std::vector<double> value, scan;
+    std::vector<CacheHit> hits;
   };
   // The best vectors at at[0..count) (belief u in group group[u]) through the scan cache, read
-  // only (threads can share it): beliefs it has scan only the newer vectors, the others
-  // (`missed`, their keys in keys[u]) are scanned in runs of one group, for Remember().
+  // only (threads can share it). Beliefs it has scan only the vectors added since: in batches
+  // of up to 16 of one group from the earliest of them where that costs less (a policy graph
+  // pass finds most of its beliefs with the same mark, the last pass's), else one by one. The
+  // others are scanned in full, in runs of one group. `scanned`: the beliefs scanned (their
+  // keys in keys[u]), for Remember().
   void ScanThroughCache(const double* const* at, const int* group, std::size_t count, int* best, double* value,
-                        std::uint64_t* keys, std::vector<std::size_t>* missed, CacheScratch* scratch) const {
-    missed->clear();
+                        std::uint64_t* keys, std::vector<std::size_t>* scanned, CacheScratch* scratch) const {
+    scanned->clear();
+    std::vector<std::size_t>& missed = scratch->order;
+    missed.clear();
+    std::vector<CacheHit>& hits = scratch->hits;
+    hits.clear();
     for (std::size_t u = 0; u < count; ++u) {
-      if (groups_[group[u]].num_alpha() == 0) continue;
+      const Group& g = groups_[group[u]];
+      if (g.num_alpha() == 0) continue;
       keys[u] = BeliefKey(group[u], at[u]);
-      if (!CachedBest(group[u], keys[u], at[u], best + u, value + u)) missed->push_back(u);
+      CacheHit hit;
+      hit.u = u;
+      if (!CacheLookup(group[u], keys[u], &hit)) {
+        missed.push_back(u);
+      } else if (hit.first < g.num_alpha()) {
+        hits.push_back(hit);
+      } else if (!Resolve(hit, 0, -std::numeric_limits<double>::infinity(), best + u, value + u)) {
+        missed.push_back(u);
+      }
     }
-    if (missed->empty()) return;
-    std::vector<std::size_t>& order = scratch->order;
-    order = *missed;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return group[a] < group[b]; });
-    scratch->at.resize(order.size());
-    scratch->group.resize(order.size());
-    for (std::size_t r = 0; r < order.size(); ++r) {
-      scratch->at[r] = at[order[r]];
-      scratch->group[r] = group[order[r]];
+    std::stable_sort(hits.begin(), hits.end(), [&](const CacheHit& a, const CacheHit& b) {
+      return group[a.u] != group[b.u] ? group[a.u] < group[b.u] : a.first < b.first;
+    });
+    // Costs in single-belief vector scans: a batch of w beliefs costs w / 4 of them per
+    // vector (lanes of four), a belief in a full batch m / 4 (kCacheScanRatio).
+    int batch_best[16];
+    double batch_value[16];
+    const double* batch_at[16];
+    for (std::size_t i = 0; i < hits.size();) {
+      const int gi = group[hits[i].u];
+      const Group& g = groups_[gi];
+      const long m = g.num_alpha();
+      std::size_t j = i;
+      while (j < hits.size() && j < i + 16 && group[hits[j].u] == gi) ++j;
+      const long take = static_cast<long>(j - i), width = take > 8 ? 16 : take > 4 ? 8 : 4;
+      long alone = 0;
+      for (std::size_t k = i; k < j; ++k) alone += std::min(m - hits[k].first, m / kCacheScanRatio);
+      const bool batch = take > 1 && width / 4 * (m - hits[i].first) <= alone;
+      for (std::size_t k = i; k < j; ++k) {
+        const CacheHit& hit = hits[k];
+        batch_at[k - i] = at[hit.u];
+        if (batch) continue;
+        if ((m - hit.first) * kCacheScanRatio > m) {
+          missed.push_back(hit.u);
+          continue;
+        }
+        BestVectorsAt(g, batch_at + (k - i), 1, batch_best, batch_value, &scratch->scan, hit.first);
+        if (Resolve(hit, batch_best[0], batch_value[0], best + hit.u, value + hit.u)) {
+          scanned->push_back(hit.u);
+        } else {
+          missed.push_back(hit.u);
+        }
+      }
+      if (batch) {
+        BestVectorsAt(g, batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
+        for (std::size_t k = i; k < j; ++k) {
+          const CacheHit& hit = hits[k];
+          if (Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)) {
+            scanned->push_back(hit.u);
+          } else {
+            missed.push_back(hit.u);
+          }
+        }
+      }
+      i = j;
     }
-    scratch->best.assign(order.size(), 0);
-    scratch->value.assign(order.size(), -std::numeric_limits<double>::infinity());
-    BestVectorsInRuns(scratch->at.data(), scratch->group.data(), order.size(), scratch->best.data(),
-                      scratch->value.data(), &scratch->scan);
-    for (std::size_t r = 0; r < order.size(); ++r) {
-      best[order[r]] = scratch->best[r];
-      value[order[r]] = scratch->value[r];
+    if (!missed.empty()) {
+      std::sort(missed.begin(), missed.end());
+      std::stable_sort(missed.begin(), missed.end(),
+                       [&](std::size_t a, std::size_t b) { return group[a] < group[b]; });
+      scratch->at.resize(missed.size());
+      scratch->group.resize(missed.size());
+      for (std::size_t r = 0; r < missed.size(); ++r) {
+        scratch->at[r] = at[missed[r]];
+        scratch->group[r] = group[missed[r]];
+      }
+      scratch->best.assign(missed.size(), 0);
+      scratch->value.assign(missed.size(), -std::numeric_limits<double>::infinity());
+      BestVectorsInRuns(scratch->at.data(), scratch->group.data(), missed.size(), scratch->best.data(),
+                        scratch->value.data(), &scratch->scan);
+      for (std::size_t r = 0; r < missed.size(); ++r) {
+        best[missed[r]] = scratch->best[r];
+        value[missed[r]] = scratch->value[r];
+        scanned->push_back(missed[r]);
+      }
     }
+    std::sort(scanned->begin(), scanned->end());
   }
   // ScanThroughCache(), then the scanned beliefs remembered.
   void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
     cache_keys_.resize(count);
-    ScanThroughCache(at, group, count, best, value, cache_keys_.data(), &cache_missed_, &cache_scratch_);
-    for (std::size_t u : cache_missed_) Remember(group[u], cache_keys_[u], best[u], value[u]);
+    ScanThroughCache(at, group, count, best, value, cache_keys_.data(), &cache_scanned_, &cache_scratch_);
+    for (std::size_t u : cache_scanned_) Remember(group[u], cache_keys_[u], best[u], value[u]);
   }
   // Lower() through the cache.
   double LowerCached(int gi, const double* b) {
@@ -1021,7 +1107,7 @@ class Solver {
   const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
   // Scratch of BestVectorsCached().
   std::vector<std::uint64_t> cache_keys_;
-  std::vector<std::size_t> cache_missed_;
+  std::vector<std::size_t> cache_scanned_;
   CacheScratch cache_scratch_;
   std::vector<char> dominated_;  // AddAlpha()'s
 };
@@ -2382,6 +2468,13 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
   };
   std::unique_ptr<PendingGraph> pending;
+  // The graph's scan cache, handed from pass to pass: a pass's graph is mostly the last one's
+  // (95% of the nodes at N=4), so its scans find their beliefs there and scan only the vectors
+  // added since. Its entries are valid here too: a pass remembers scans only before it adds
+  // vectors (so their serials are main's), and what main dropped since is handled as in any
+  // hit.
+  std::vector<CacheEntry> graph_cache;
+  std::size_t graph_cache_writes = 0;
   const bool concurrent = ParallelThreads(2, options_.threads) >= 2;
   const bool free_running = concurrent && options_.max_iterations == 0;
   double last_pass_seconds = 0;
@@ -2415,7 +2508,13 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
     if (!cache_.empty()) {
       copy.cache_limit_ = std::min<std::size_t>(cache_limit_, std::size_t{1} << 18);
-      copy.ResetCache(4096);
+      if (graph_cache.empty()) {
+        copy.ResetCache(4096);
+      } else {
+        copy.cache_.swap(graph_cache);
+        copy.cache_mask_ = copy.cache_.size() - 1;
+        copy.cache_writes_ = graph_cache_writes;
+      }
     }
     if (concurrent) pending->thread = std::thread(run_graph, pending.get());
   };
@@ -2431,7 +2530,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     // Merged by serial numbers, in O(vectors): the snapshot's vectors the copy dropped
     // (dominated by what the graph added) go, the trials' vectors since the snapshot stay, the
     // graph's vectors come last with new serials; the copy's uses are added to main's.
-    const Solver& copy = *pending->copy;
+    Solver& copy = *pending->copy;
+    graph_cache.swap(copy.cache_);
+    graph_cache_writes = copy.cache_writes_;
     for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
       Group& g = groups_[gi];
       const Group& c = copy.groups_[gi];
