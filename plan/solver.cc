@@ -211,9 +211,10 @@ struct Group {
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
   std::vector<UpperPoint> points;
-  // Factored groups: per point, in the order of `points`, its delta and then its
-  // inverse_marginals (1 + 2 N doubles): the sawtooth's scan reads one array.
-  std::vector<double> point_rows;
+  // Factored groups: the points' deltas (column 0) and inverse_marginals (column 1 + j: entry
+  // j), in the order of `points`, a column each: the sawtooth's scan takes four points at a
+  // time.
+  std::vector<std::vector<double>> point_columns;
   int points_after_prune = 0;
   // Factored groups (states {0,1}^N, beliefs always products): the sawtooth works on the
   // per-bit marginals.
@@ -386,6 +387,84 @@ int Dominated(const double* v, const double* alpha, int m, int n, char* dominate
   if (HasAvx2()) return DominatedAvx2(v, alpha, m, n, dominated);
 #endif
   return DominatedSse2(v, alpha, m, n, dominated);
+}
+
+// The factored sawtooth over points in columns (column 0: delta < 0, increasing; column
+// 1 + 2i / 2 + 2i: 1 / c_i and 1 / (1 - c_i) of each point's marginals c), at marginals p and
+// mass: min(start, min over points of phi * delta), phi = mass * prod_i min(p_i / c_i,
+// (1 - p_i) / (1 - c_i)); *best_point the point that gave it (else unchanged). The scan stops
+// at the first point with mass * delta >= best. kWidth points at a time, each product in the
+// order of i; a point is taken where every partial product times delta is below the best so
+// far, in point order: the choice (and the bits) of a scan that stops a point's product as
+// soon as it cannot win, one point at a time.
+template <int kWidth>
+__attribute__((always_inline)) inline double SawtoothBody(const std::vector<std::vector<double>>& columns, int dims,
+                                                           std::size_t count, const double* p, double mass,
+                                                           double start, std::size_t* best_point) {
+  typedef typename LaneType<kWidth>::type Lanes;
+  const double* delta = columns[0].data();
+  double best = start;
+  for (std::size_t k = 0; k < count; k += kWidth) {
+    const std::size_t take = std::min<std::size_t>(kWidth, count - k);
+    if (take < kWidth) {  // the last points, one at a time
+      for (std::size_t j = k; j < count; ++j) {
+        if (mass * delta[j] >= best) return best;
+        double f = mass, top = mass * delta[j];
+        for (int i = 0; i < dims; ++i) {
+          f *= std::min(p[i] * columns[1 + 2 * i][j], (1 - p[i]) * columns[2 + 2 * i][j]);
+          top = std::max(top, f * delta[j]);
+        }
+        if (top < best) {
+          best = f * delta[j];
+          *best_point = j;
+        }
+      }
+      return best;
+    }
+    Lanes d, a, b;
+    std::memcpy(&d, delta + k, sizeof d);
+    Lanes phi = Lanes{} + mass, value;
+    Lanes worst = phi * d;
+    for (int i = 0; i < dims; ++i) {
+      std::memcpy(&a, columns[1 + 2 * i].data() + k, sizeof a);
+      std::memcpy(&b, columns[2 + 2 * i].data() + k, sizeof b);
+      const Lanes pa = p[i] * a, pb = (1 - p[i]) * b;
+      phi *= pb < pa ? pb : pa;  // std::min(pa, pb)
+      value = phi * d;
+      worst = worst > value ? worst : value;
+    }
+    value = phi * d;
+    for (int l = 0; l < kWidth; ++l) {
+      if (mass * delta[k + l] >= best) return best;
+      if (worst[l] < best) {
+        best = value[l];
+        *best_point = k + l;
+      }
+    }
+  }
+  return best;
+}
+
+double SawtoothSse2(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
+                    double mass, double start, std::size_t* best_point) {
+  return SawtoothBody<2>(columns, dims, count, p, mass, start, best_point);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) double SawtoothAvx2(const std::vector<std::vector<double>>& columns, int dims,
+                                                    std::size_t count, const double* p, double mass, double start,
+                                                    std::size_t* best_point) {
+  return SawtoothBody<4>(columns, dims, count, p, mass, start, best_point);
+}
+#endif
+
+double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
+                       double mass, double start, std::size_t* best_point) {
+  if (count == 0) return start;
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (HasAvx2()) return SawtoothAvx2(columns, dims, count, p, mass, start, best_point);
+#endif
+  return SawtoothSse2(columns, dims, count, p, mass, start, best_point);
 }
 
 // One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
@@ -992,26 +1071,10 @@ class Solver {
   // (most negative first): once mass * delta >= best no later point can do better.
   double ProductSawtooth(const Group& g, double mass, double start) const {
     const int dims = static_cast<int>(g.marginals.size());
-    const double* p = g.marginals.data();
-    const int stride = 1 + 2 * dims;
-    const std::size_t count = g.points.size();
-    const double* row = g.point_rows.data();
-    double best = start;
-    std::size_t best_point = count;
-    for (std::size_t k = 0; k < count; ++k, row += stride) {
-      const double delta = row[0];
-      if (mass * delta >= best) break;
-      const double* inverse = row + 1;
-      double phi = mass;
-      for (int i = 0; i < dims && phi * delta < best; ++i) {
-        phi *= std::min(p[i] * inverse[2 * i], (1 - p[i]) * inverse[2 * i + 1]);
-      }
-      if (phi * delta < best) {
-        best = phi * delta;
-        best_point = k;
-      }
-    }
-    if (best_point < count) ++g.points[best_point].uses;
+    std::size_t best_point = g.points.size();
+    const double best = SawtoothColumns(g.point_columns, dims, g.points.size(), g.marginals.data(), mass, start,
+                                        &best_point);
+    if (best_point < g.points.size()) ++g.points[best_point].uses;
     return best;
   }
   double Sawtooth(const Group& g, const double* b, double mass, double start) const {
@@ -1048,15 +1111,21 @@ class Solver {
                      [](const UpperPoint& a, const UpperPoint& b) { return a.delta < b.delta; });
     IndexPoints(g);
   }
-  // g.point_rows from g.points (factored groups).
+  // g.point_columns from g.points (factored groups).
   static void IndexPoints(Group& g) {
-    g.point_rows.clear();
+    g.point_columns.clear();
     if (!g.factored) return;
-    for (const UpperPoint& pt : g.points) AppendRow(&g.point_rows, pt);
+    g.point_columns.assign(1 + 2 * g.marginals.size(), {});
+    for (std::size_t k = 0; k < g.points.size(); ++k) InsertColumns(g, k, g.points[k]);
   }
-  static void AppendRow(std::vector<double>* rows, const UpperPoint& pt) {
-    rows->push_back(pt.delta);
-    rows->insert(rows->end(), pt.inverse_marginals.begin(), pt.inverse_marginals.end());
+  // Point pt into g.point_columns at position k.
+  static void InsertColumns(Group& g, std::size_t k, const UpperPoint& pt) {
+    const auto at = static_cast<std::ptrdiff_t>(k);
+    if (g.point_columns.empty()) g.point_columns.assign(1 + pt.inverse_marginals.size(), {});
+    g.point_columns[0].insert(g.point_columns[0].begin() + at, pt.delta);
+    for (std::size_t j = 0; j < pt.inverse_marginals.size(); ++j) {
+      g.point_columns[1 + j].insert(g.point_columns[1 + j].begin() + at, pt.inverse_marginals[j]);
+    }
   }
 
   struct Backup {
@@ -2377,12 +2446,7 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
       if (pt.delta < 0) {
         auto at = std::upper_bound(g.points.begin(), g.points.end(), pt.delta,
                                    [](double d, const UpperPoint& q) { return d < q.delta; });
-        if (g.factored) {
-          std::vector<double> row;
-          AppendRow(&row, pt);
-          g.point_rows.insert(g.point_rows.begin() + (at - g.points.begin()) * static_cast<std::ptrdiff_t>(row.size()),
-                              row.begin(), row.end());
-        }
+        if (g.factored) InsertColumns(g, static_cast<std::size_t>(at - g.points.begin()), pt);
         g.points.insert(at, std::move(pt));
       }
     }
