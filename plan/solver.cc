@@ -82,6 +82,30 @@ struct GridBound {
     const double p = q1 / (q0 + q1);
     *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
   }
+  // Locate() from p = P(state 1) and its log-odds lo = log(p / (1 - p)).
+  void LocateOdds(double p, double lo, int* j, double* w) const {
+    if (p <= 0) {
+      *j = 0, *w = 0;
+      return;
+    }
+    if (p >= 1) {
+      *j = points, *w = 1;
+      return;
+    }
+    const double x = (lo + range) / step;
+    *j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
+    *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
+  }
+  // Eval() at mass * (1 - p, p), lo the log-odds of p.
+  double EvalOdds(int group, double mass, double p, double lo) const {
+    const std::vector<double>& v = values[group];
+    if (v.size() == 1) return mass * v[0];
+    if (mass <= 0) return 0;
+    int j;
+    double w;
+    LocateOdds(p, lo, &j, &w);
+    return mass * (v[j] + w * (v[j + 1] - v[j]));
+  }
   // Upper bound at the (unnormalised) belief (q0, q1) over the group's local states.
   double Eval(int group, double q0, double q1) const {
     const std::vector<double>& v = values[group];
@@ -113,20 +137,36 @@ struct ProductGrid {
   int dims = 0, side = 0;  // side = axis.points + 2
   std::vector<int> stride;  // side^d
   std::vector<std::vector<double>> values;  // per group: 1 or side^dims (bit 0 fastest)
-  // Multilinear interpolation of v around base with per-axis weights w (dims <= 3).
+  // Multilinear interpolation of v around base with per-axis weights w (dims <= 3). A corner's
+  // weight is the product of its axes' factors in axis order, built up axis by axis (the same
+  // products, shared between corners); the corners summed in order.
   double Interpolate(const double* v, const double* w) const {
-    double total = 0;
-    for (int corner = 0; corner < (1 << dims); ++corner) {
-      double weight = 1;
-      int offset = 0;
-      for (int d = 0; d < dims; ++d) {
-        const bool high = (corner >> d) & 1;
-        weight *= high ? w[d] : 1 - w[d];
-        offset += high ? stride[d] : 0;
+    double weight[8] = {1};
+    int offset[8] = {0};
+    for (int d = 0, count = 1; d < dims; ++d, count *= 2) {
+      for (int c = 0; c < count; ++c) {
+        weight[count + c] = weight[c] * w[d];
+        offset[count + c] = offset[c] + stride[d];
+        weight[c] *= 1 - w[d];
       }
-      total += weight * v[offset];
     }
+    double total = 0;
+    for (int corner = 0; corner < (1 << dims); ++corner) total += weight[corner] * v[offset[corner]];
     return total;
+  }
+  // Eval() at a belief of the given mass whose axis d has P(1) = p[d] (log-odds lo[d]).
+  double EvalOdds(int group, double mass, const double* p, const double* lo) const {
+    const std::vector<double>& v = values[group];
+    if (v.size() == 1) return mass * v[0];
+    if (mass <= 0) return 0;
+    int base = 0;
+    double w[3];
+    for (int d = 0; d < dims; ++d) {
+      int j;
+      axis.LocateOdds(p[d], lo[d], &j, &w[d]);
+      base += j * stride[d];
+    }
+    return mass * Interpolate(v.data() + base, w);
   }
   double Eval(int group, const double* b) const {
     const std::vector<double>& v = values[group];
@@ -138,8 +178,10 @@ struct ProductGrid {
     int base = 0;
     double w[3];
     for (int d = 0; d < dims; ++d) {
-      double q1 = 0;
-      for (int y = 0; y < n; ++y) q1 += ((y >> d) & 1) ? b[y] : 0;
+      double q1 = 0;  // the same sum as adding zeros for the other states
+      for (int y = 0; y < n; ++y) {
+        if ((y >> d) & 1) q1 += b[y];
+      }
       int j;
       axis.Locate(mass - q1, q1, &j, &w[d]);
       base += j * stride[d];
@@ -195,7 +237,36 @@ struct SeparableAction {
 struct SubsetTerm {
   int relaxation = 0, group = 0, size = 0;  // size: states of that group
   std::vector<int> local;
+  // Where the relaxation's axis d is bit axis_bit[d] of y (complemented where axis_flip[d]),
+  // for every y (On-RAL: always), the grid reads the group's marginals instead of the
+  // projection: the same quantities, the log-odds of each bit taken once per Upper().
+  bool by_bits = false;
+  std::vector<int> axis_bit;
+  std::vector<char> axis_flip;
 };
+
+// Sets term->by_bits, axis_bit and axis_flip from term->local (`dims` bits of y).
+void MapAxesToBits(int dims, SubsetTerm* term) {
+  int k = 0;
+  while ((1 << k) < term->size) ++k;
+  term->axis_bit.assign(k, -1);
+  term->axis_flip.assign(k, 0);
+  const int n = static_cast<int>(term->local.size());
+  for (int d = 0; d < k; ++d) {
+    for (int i = 0; i < dims && term->axis_bit[d] < 0; ++i) {
+      for (int flip = 0; flip < 2 && term->axis_bit[d] < 0; ++flip) {
+        bool same = true;
+        for (int y = 0; y < n && same; ++y) same = ((term->local[y] >> d) & 1) == (((y >> i) & 1) ^ flip);
+        if (same) {
+          term->axis_bit[d] = i;
+          term->axis_flip[d] = static_cast<char>(flip);
+        }
+      }
+    }
+    if (term->axis_bit[d] < 0) return;
+  }
+  term->by_bits = true;
+}
 
 // One group of states that the observations reveal: beliefs live on its states only.
 struct Group {
@@ -1047,18 +1118,39 @@ class Solver {
     }
     if (mass <= 0) return 0.0;
     double decomposition = cap;
+    // Per bit of the local state: P(1) and its log-odds, and both for the complement.
+    const int dims = static_cast<int>(g.marginals.size());
+    double* odds = odds_.data();  // p, lo, 1 - p, -lo per bit
+    for (int i = 0; i < dims; ++i) {
+      const double p = g.marginals[i];
+      const double lo = p > 0 && p < 1 ? std::log(p / (1 - p)) : 0.0;
+      odds[4 * i] = p;
+      odds[4 * i + 1] = lo;
+      odds[4 * i + 2] = 1 - p;
+      odds[4 * i + 3] = -lo;
+    }
     for (const DecompositionTerm& term : g.decomposition) {
-      const double p = g.marginals[term.bit];
-      const double q1 = mass * p, q0 = mass - q1;
-      const GridBound& grid = (*grids_)[term.relaxation];
-      decomposition = std::min(
-          decomposition, term.local0 == 0 ? grid.Eval(term.group, q0, q1) : grid.Eval(term.group, q1, q0));
+      const double* o = odds + 4 * term.bit + (term.local0 == 0 ? 0 : 2);
+      decomposition = std::min(decomposition, (*grids_)[term.relaxation].EvalOdds(term.group, mass, o[0], o[1]));
     }
     for (const SubsetTerm& term : g.subsets) {
-      std::vector<double>& c = projection_;
-      c.assign(term.size, 0.0);
-      for (int y = 0; y < n; ++y) c[term.local[y]] += b[y];
-      decomposition = std::min(decomposition, (*product_grids_)[term.relaxation].Eval(term.group, c.data()));
+      const ProductGrid& grid = (*product_grids_)[term.relaxation];
+      double u;
+      if (term.by_bits) {
+        double p[3], lo[3];
+        for (int d = 0; d < static_cast<int>(term.axis_bit.size()); ++d) {
+          const double* o = odds + 4 * term.axis_bit[d] + (term.axis_flip[d] ? 2 : 0);
+          p[d] = o[0];
+          lo[d] = o[1];
+        }
+        u = grid.EvalOdds(term.group, mass, p, lo);
+      } else {
+        std::vector<double>& c = projection_;
+        c.assign(term.size, 0.0);
+        for (int y = 0; y < n; ++y) c[term.local[y]] += b[y];
+        u = grid.Eval(term.group, c.data());
+      }
+      decomposition = std::min(decomposition, u);
     }
     const double base = Dot(g.corner.data(), b, n);
     const double start = std::min(0.0, decomposition - base);
@@ -1162,6 +1254,7 @@ class Solver {
   std::shared_ptr<std::vector<GridBound>> grids_ = std::make_shared<std::vector<GridBound>>();
   std::shared_ptr<std::vector<ProductGrid>> product_grids_ = std::make_shared<std::vector<ProductGrid>>();
   mutable std::vector<double> projection_;         // scratch of Upper()
+  mutable std::vector<double> odds_;               // scratch of Upper(): 4 per bit
   std::vector<double> root_belief_;
   // Scratch of DoBackup().
   std::vector<double> taus_, scan_, action_upper_, batch_value_;
@@ -1810,6 +1903,7 @@ void Solver::InitUpper() {
     if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
       g.factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
       g.marginals.assign(factored_dims_[gi], 0.0);
+      odds_.resize(std::max(odds_.size(), 4 * g.marginals.size()));
     }
   }
 }
@@ -1936,7 +2030,8 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
       terms[gi] = {index, bit, target_group, sub.local_[r.state_map[g.states[0]]],
                    sub.local_[r.state_map[g.states[1 << bit]]]};
     } else {
-      subset_terms[gi] = {index, target_group, count, local};
+      subset_terms[gi] = {index, target_group, count, local, false, {}, {}};
+      MapAxesToBits(dims, &subset_terms[gi]);
     }
     has_term[gi] = 1;
     std::vector<double> l(g.size()), p(g.size());
