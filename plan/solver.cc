@@ -277,6 +277,7 @@ struct Group {
   std::vector<int> alpha_action;
   mutable std::vector<int> alpha_uses;  // times chosen as the best vector since the last prune
   std::vector<long> alpha_serial;       // increasing: the order vectors were added (the scan cache)
+  std::vector<double> alpha_sum, alpha_max;  // each vector's entries summed in order, and its largest
   long next_serial = 0;
   int alpha_after_prune = 0;
   // Upper bound: corner values and sawtooth points.
@@ -312,6 +313,8 @@ void KeepVectors(Group& g, Keep keep) {
       g.alpha_action[kept] = g.alpha_action[k];
       g.alpha_uses[kept] = g.alpha_uses[k];
       g.alpha_serial[kept] = g.alpha_serial[k];
+      g.alpha_sum[kept] = g.alpha_sum[k];
+      g.alpha_max[kept] = g.alpha_max[k];
     }
     ++kept;
   }
@@ -319,7 +322,18 @@ void KeepVectors(Group& g, Keep keep) {
   g.alpha_action.resize(kept);
   g.alpha_uses.resize(kept);
   g.alpha_serial.resize(kept);
+  g.alpha_sum.resize(kept);
+  g.alpha_max.resize(kept);
 }
+
+// v[0] + ... + v[n-1] left to right, and the largest entry. Rounding is monotone, so where
+// v >= w entry by entry both are at least w's: AddAlpha()'s test reads them first.
+double SumInOrder(const double* v, int n) {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += v[i];
+  return s;
+}
+double Largest(const double* v, int n) { return *std::max_element(v, v + n); }
 
 // Appends vector v (g.size() values) with the next serial.
 void AppendVector(Group& g, const double* v, int action, int uses) {
@@ -327,6 +341,8 @@ void AppendVector(Group& g, const double* v, int action, int uses) {
   g.alpha_action.push_back(action);
   g.alpha_uses.push_back(uses);
   g.alpha_serial.push_back(g.next_serial++);
+  g.alpha_sum.push_back(SumInOrder(v, g.size()));
+  g.alpha_max.push_back(Largest(v, g.size()));
 }
 
 double Dot(const double* a, const double* b, int n) {
@@ -415,16 +431,20 @@ void ScanColumns(const double* alpha, int m, int n, const double* t, int count, 
 }
 
 // dominated[k] = 1 where v >= w_k entry by entry, for the m vectors w_k (n values each,
-// contiguous); returns how many. Without branches, kWidth entries at a time: after a backup
-// few vectors are dominated, but a test that stops at the first entry where w_k > v mispredicts
-// where it stops. Comparisons are exact: the same on every machine.
+// contiguous; sums[k] and largest[k] theirs, v_sum and v_largest v's); returns how many. A
+// vector whose sum or largest entry is above v's is not (89% of them at N=4); the others are
+// compared without branches, kWidth entries at a time: a test that stops at the first entry
+// where w_k > v mispredicts where it stops. Comparisons are exact: the same on every machine.
 template <int kWidth>
-__attribute__((always_inline)) inline int DominatedBody(const double* v, const double* alpha, int m, int n,
-                                                        char* dominated) {
+__attribute__((always_inline)) inline int DominatedBody(const double* v, double v_sum, double v_largest,
+                                                        const double* alpha, const double* sums,
+                                                        const double* largest, int m, int n, char* dominated) {
   typedef typename LaneType<kWidth>::type Lanes;
   const int whole = n / kWidth * kWidth;
   int count = 0;
+  for (int k = 0; k < m; ++k) dominated[k] = (sums[k] <= v_sum) & (largest[k] <= v_largest);
   for (int k = 0; k < m; ++k) {
+    if (!dominated[k]) continue;
     const double* w = alpha + static_cast<std::size_t>(k) * n;
     Lanes a, b;
     decltype(a >= b) above{};  // lanes where v >= w fails
@@ -442,22 +462,25 @@ __attribute__((always_inline)) inline int DominatedBody(const double* v, const d
   return count;
 }
 
-int DominatedSse2(const double* v, const double* alpha, int m, int n, char* dominated) {
-  return DominatedBody<2>(v, alpha, m, n, dominated);
+int DominatedSse2(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
+                  const double* largest, int m, int n, char* dominated) {
+  return DominatedBody<2>(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2"))) int DominatedAvx2(const double* v, const double* alpha, int m, int n,
-                                                  char* dominated) {
-  return DominatedBody<4>(v, alpha, m, n, dominated);
+__attribute__((target("avx2"))) int DominatedAvx2(const double* v, double v_sum, double v_largest,
+                                                  const double* alpha, const double* sums, const double* largest,
+                                                  int m, int n, char* dominated) {
+  return DominatedBody<4>(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 }
 #endif
 
-int Dominated(const double* v, const double* alpha, int m, int n, char* dominated) {
+int Dominated(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
+              const double* largest, int m, int n, char* dominated) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (HasAvx2()) return DominatedAvx2(v, alpha, m, n, dominated);
+  if (HasAvx2()) return DominatedAvx2(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 #endif
-  return DominatedSse2(v, alpha, m, n, dominated);
+  return DominatedSse2(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 }
 
 // The factored sawtooth over points in columns (column 0: delta < 0, increasing; column
@@ -1479,7 +1502,8 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool b
     if (dominates_new) return;
   }
   dominated_.resize(g.num_alpha());
-  if (Dominated(v.data(), g.alpha.data(), g.num_alpha(), n, dominated_.data()) > 0) {
+  if (Dominated(v.data(), SumInOrder(v.data(), n), Largest(v.data(), n), g.alpha.data(), g.alpha_sum.data(),
+                g.alpha_max.data(), g.num_alpha(), n, dominated_.data()) > 0) {
     KeepVectors(g, [&](int k) { return !dominated_[k]; });
   }
   AppendVector(g, v.data(), action, 1);
