@@ -57,8 +57,6 @@ struct GridBound {
   double range = 24, step = 0;
   std::vector<double> probability;          // points + 2
   std::vector<std::vector<double>> values;  // per relaxation group: 1 or points + 2 values
-  // The grid cell [probability[j], probability[j + 1]] holding P(state 1) = q1 / (q0 + q1) and
-  // the weight w of its right end (q0 + q1 > 0).
   // The grid: `n` probabilities uniform in log-odds over [-r, r], between 0 and 1.
   void SetAxis(int n, double r) {
     points = n;
@@ -68,6 +66,8 @@ struct GridBound {
     probability.back() = 1;
     for (int j = 1; j <= points; ++j) probability[j] = 1 / (1 + std::exp(range - (j - 1) * step));
   }
+  // The grid cell [probability[j], probability[j + 1]] holding P(state 1) = q1 / (q0 + q1) and
+  // the weight w of its right end (q0 + q1 > 0).
   void Locate(double q0, double q1, int* j, double* w) const {
     if (q1 <= 0) {
       *j = 0, *w = 0;
@@ -77,10 +77,7 @@ struct GridBound {
       *j = points, *w = 1;
       return;
     }
-    const double x = (std::log(q1 / q0) + range) / step;
-    *j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
-    const double p = q1 / (q0 + q1);
-    *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
+    Cell(std::log(q1 / q0), q1 / (q0 + q1), j, w);
   }
   // Locate() from p = P(state 1) and its log-odds lo = log(p / (1 - p)).
   void LocateOdds(double p, double lo, int* j, double* w) const {
@@ -92,11 +89,16 @@ struct GridBound {
       *j = points, *w = 1;
       return;
     }
+    Cell(lo, p, j, w);
+  }
+  // The cell of an interior p (log-odds lo).
+  void Cell(double lo, double p, int* j, double* w) const {
     const double x = (lo + range) / step;
     *j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
     *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
   }
-  // Eval() at mass * (1 - p, p), lo the log-odds of p.
+  // Upper bound at the (unnormalised) belief mass * (1 - p, p) over the group's local states,
+  // lo the log-odds of p.
   double EvalOdds(int group, double mass, double p, double lo) const {
     const std::vector<double>& v = values[group];
     if (v.size() == 1) return mass * v[0];
@@ -106,7 +108,7 @@ struct GridBound {
     LocateOdds(p, lo, &j, &w);
     return mass * (v[j] + w * (v[j + 1] - v[j]));
   }
-  // Upper bound at the (unnormalised) belief (q0, q1) over the group's local states.
+  // The same at the (unnormalised) belief (q0, q1) over the group's local states.
   double Eval(int group, double q0, double q1) const {
     const std::vector<double>& v = values[group];
     const double mass = q0 + q1;
