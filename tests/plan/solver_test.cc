@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
@@ -245,6 +248,64 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
   }
   options.scan_cache_entries = -1;
   EXPECT_THROW(SolvePomdp(p, options), std::invalid_argument);
+}
+
+// Every vector a backup adds drops those it dominates (and is never dominated itself: it beats
+// them all at its belief), so without the policy graph's merges no vector of a group is at
+// least another one at every state. The test that finds them reads each vector's sum and
+// largest entry first; a wrong filter leaves dominated vectors behind.
+TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft"};
+  o.costs = Cy101Costs();
+  onral::learn::ObservationModel theta;
+  int k = 0;
+  for (const auto& a : o.attributes) {
+    for (const std::string b : {"look", "grasp", "lift", "shake", "drop", "push", "press"}) {
+      onral::learn::ObservationModelEntry e;
+      e.attribute = a;
+      e.behavior = b;
+      const double d = 0.6 + 0.03 * ((5 * k++) % 12);
+      e.tp = 10 * d;
+      e.fn = 10 * (1 - d);
+      e.tn = 10 * (d - 0.02);
+      e.fp = 10 * (1.02 - d);
+      theta.entries.push_back(e);
+    }
+  }
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions options;
+  options.max_iterations = 120;
+  options.max_seconds = 600;
+  options.policy_graph_iteration = 0;
+  options.relaxations = BuildOnralRelaxations(theta, o, 2);
+  const SolverResult r = SolvePomdp(p, options);
+  // A vector's group: the states where it is above the filler of the others (the smallest entry).
+  double fill = 0;
+  for (const auto& v : r.policy.vectors) fill = std::min(fill, *std::min_element(v.values.begin(), v.values.end()));
+  std::map<std::vector<int>, std::vector<const AlphaVector*>> groups;
+  for (const auto& v : r.policy.vectors) {
+    std::vector<int> support;
+    for (std::size_t s = 0; s < v.values.size(); ++s) {
+      if (v.values[s] > fill) support.push_back(static_cast<int>(s));
+    }
+    groups[support].push_back(&v);
+  }
+  std::size_t largest = 0, pairs = 0;
+  for (const auto& [support, vectors] : groups) {
+    largest = std::max(largest, vectors.size());
+    for (const AlphaVector* v : vectors) {
+      for (const AlphaVector* w : vectors) {
+        if (v == w) continue;
+        bool dominates = true;
+        for (int s : support) dominates = dominates && v->values[s] >= w->values[s];
+        EXPECT_FALSE(dominates) << "a vector of " << vectors.size() << " dominates another";
+        ++pairs;
+      }
+    }
+  }
+  EXPECT_GT(largest, 200u);  // enough vectors for the test to mean something
+  EXPECT_GT(pairs, 100000u);
 }
 
 OnralModelOptions N3SmallOptions() {
