@@ -97,8 +97,9 @@ struct SolverOptions {
   double policy_graph_lookahead_mass = 6e-3;
   /// Entries (rounded up to a power of two; 0: off) of a cache of the best vector at the
   /// beliefs scanned before (keyed by a hash of the belief's bits): a belief seen again scans
-  /// only the vectors added since, while the one it found is still there. The same vectors as
-  /// a full scan (the first of equals), so the bounds do not depend on it; 32 bytes an entry.
+  /// only the vectors added since. The same vectors as a full scan (the first of equals), so
+  /// the bounds do not depend on it; 32 bytes an entry. The policy graph's passes keep one of
+  /// their own (at most 2^18 entries), handed from pass to pass.
   long scan_cache_entries = 1L << 20;
 
   /// @throws std::invalid_argument naming the field.
