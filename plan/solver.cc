@@ -41,9 +41,6 @@ struct GroupAction {
 };
 struct UpperPoint {
   std::vector<double> belief;
-  // Factored groups: per bit i, 1 / c_i and 1 / (1 - c_i) of the belief's marginals c (a
-  // huge number for 0, which only makes phi smaller: still valid).
-  std::vector<double> inverse_marginals;
   double delta = 0;  // v - belief . corner (< 0)
   mutable int uses = 1;  // times it gave the bound since the last prune
 };
@@ -100,23 +97,21 @@ struct GridBound {
   // Upper bound at the (unnormalised) belief mass * (1 - p, p) over the group's local states,
   // lo the log-odds of p.
   double EvalOdds(int group, double mass, double p, double lo) const {
-    const std::vector<double>& v = values[group];
-    if (v.size() == 1) return mass * v[0];
-    if (mass <= 0) return 0;
-    int j;
-    double w;
-    LocateOdds(p, lo, &j, &w);
-    return mass * (v[j] + w * (v[j + 1] - v[j]));
+    return Chord(group, mass, [&](int* j, double* w) { LocateOdds(p, lo, j, w); });
   }
-  // The same at the (unnormalised) belief (q0, q1) over the group's local states.
+  // The same at the (unnormalised) belief (q0, q1).
   double Eval(int group, double q0, double q1) const {
+    return Chord(group, q0 + q1, [&](int* j, double* w) { Locate(q0, q1, j, w); });
+  }
+  // mass times the chord of the group's values in the cell `locate` finds.
+  template <typename LocateCell>
+  double Chord(int group, double mass, LocateCell locate) const {
     const std::vector<double>& v = values[group];
-    const double mass = q0 + q1;
     if (v.size() == 1) return mass * v[0];
     if (mass <= 0) return 0;
     int j;
     double w;
-    Locate(q0, q1, &j, &w);
+    locate(&j, &w);
     return mass * (v[j] + w * (v[j + 1] - v[j]));
   }
 };
@@ -285,9 +280,9 @@ struct Group {
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
   std::vector<UpperPoint> points;
-  // Factored groups: the points' deltas (column 0) and inverse_marginals (column 1 + j: entry
-  // j), in the order of `points`, a column each: the sawtooth's scan takes four points at a
-  // time.
+  // Factored groups: the points' deltas (column 0) and per bit i 1 / c_i and 1 / (1 - c_i) of
+  // their marginals c (columns 1 + 2i, 2 + 2i), in the order of `points`: the sawtooth's scan
+  // takes four points at a time.
   std::vector<std::vector<double>> point_columns;
   int points_after_prune = 0;
   // Factored groups (states {0,1}^N, beliefs always products): the sawtooth works on the
@@ -919,15 +914,7 @@ class Solver {
   // there, so a newer vector above that value is the best.
   bool CachedBest(int gi, std::uint64_t key, const double* b, int* best, double* value) const {
     CacheHit hit;
-    if (!CacheLookup(gi, key, &hit)) return false;
-    const Group& g = groups_[gi];
-    // A scan of the newer vectors alone, one belief at a time, is slower than a full scan in a
-    // batch (BestVectorsAt()) unless they are few.
-    if (static_cast<long>(g.num_alpha() - hit.first) * kCacheScanRatio > g.num_alpha()) return false;
-    int newer_best = hit.first;
-    const double newer_value = hit.first < g.num_alpha() ? BestVectorFrom(g, b, hit.first, &newer_best)
-                                                         : -std::numeric_limits<double>::infinity();
-    return Resolve(hit, newer_best, newer_value, best, value);
+    return CacheLookup(gi, key, &hit) && ScanNewer(groups_[gi], b, hit, best, value);
   }
   // What the cache has for a belief: the index of the first vector added since (`first`), the
   // remembered vector's index (-1: dropped since) and its value there.
@@ -962,6 +949,15 @@ class Solver {
     *best = hit.kept;
     *value = hit.value;
     return true;
+  }
+  // A hit resolved by a scan of the newer vectors at b alone; false where that is slower than
+  // a full scan in a batch (BestVectorsAt(): unless they are few) or does not settle it.
+  bool ScanNewer(const Group& g, const double* b, const CacheHit& hit, int* best, double* value) const {
+    if (static_cast<long>(g.num_alpha() - hit.first) * kCacheScanRatio > g.num_alpha()) return false;
+    int newer_best = hit.first;
+    const double newer_value = hit.first < g.num_alpha() ? BestVectorFrom(g, b, hit.first, &newer_best)
+                                                         : -std::numeric_limits<double>::infinity();
+    return Resolve(hit, newer_best, newer_value, best, value);
   }
   void Remember(int gi, std::uint64_t key, int best, double value) {
     if (cache_.empty()) return;
@@ -1034,38 +1030,22 @@ class Solver {
       long alone = 0;
       for (std::size_t k = i; k < j; ++k) alone += std::min(m - hits[k].first, m / kCacheScanRatio);
       const bool batch = take > 1 && width / 4 * (m - hits[i].first) <= alone;
+      if (batch) {
+        for (std::size_t k = i; k < j; ++k) batch_at[k - i] = at[hits[k].u];
+        BestVectorsAt(g, batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
+      }
       for (std::size_t k = i; k < j; ++k) {
         const CacheHit& hit = hits[k];
-        batch_at[k - i] = at[hit.u];
-        if (batch) continue;
-        if ((m - hit.first) * kCacheScanRatio > m) {
-          missed.push_back(hit.u);
-          continue;
-        }
-        BestVectorsAt(g, batch_at + (k - i), 1, batch_best, batch_value, &scratch->scan, hit.first);
-        if (Resolve(hit, batch_best[0], batch_value[0], best + hit.u, value + hit.u)) {
-          scanned->push_back(hit.u);
-        } else {
-          missed.push_back(hit.u);
-        }
-      }
-      if (batch) {
-        BestVectorsAt(g, batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
-        for (std::size_t k = i; k < j; ++k) {
-          const CacheHit& hit = hits[k];
-          if (Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)) {
-            scanned->push_back(hit.u);
-          } else {
-            missed.push_back(hit.u);
-          }
-        }
+        const bool settled = batch ? Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)
+                                   : ScanNewer(g, at[hit.u], hit, best + hit.u, value + hit.u);
+        (settled ? scanned : &missed)->push_back(hit.u);
       }
       i = j;
     }
     if (!missed.empty()) {
-      std::sort(missed.begin(), missed.end());
-      std::stable_sort(missed.begin(), missed.end(),
-                       [&](std::size_t a, std::size_t b) { return group[a] < group[b]; });
+      std::sort(missed.begin(), missed.end(), [&](std::size_t a, std::size_t b) {
+        return group[a] != group[b] ? group[a] < group[b] : a < b;
+      });
       scratch->at.resize(missed.size());
       scratch->group.resize(missed.size());
       for (std::size_t r = 0; r < missed.size(); ++r) {
@@ -1132,8 +1112,7 @@ class Solver {
   // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1). The
   // decomposition bound (N grid lookups) comes first: the sawtooth then only has to beat it,
   // and its points, kept in increasing order of delta, are scanned only while they can.
-  double Upper(const Group& g, const double* b,
-               double cap = std::numeric_limits<double>::infinity()) const {
+  double Upper(const Group& g, const double* b) const {
     const int n = g.size();
     double mass = 0;
     if (g.factored || !g.decomposition.empty()) {
@@ -1142,7 +1121,7 @@ class Solver {
       for (int i = 0; i < n; ++i) mass += b[i];
     }
     if (mass <= 0) return 0.0;
-    double decomposition = cap;
+    double decomposition = std::numeric_limits<double>::infinity();
     // Per bit of the local state: P(1) and its log-odds, and both for the complement.
     const int dims = static_cast<int>(g.marginals.size());
     double* odds = odds_.data();  // p, lo, 1 - p, -lo per bit
@@ -1223,25 +1202,29 @@ class Solver {
     if (best_point) ++best_point->uses;
     return best;
   }
-  static void SortPoints(Group& g) {
+  void SortPoints(Group& g) const {
     std::stable_sort(g.points.begin(), g.points.end(),
                      [](const UpperPoint& a, const UpperPoint& b) { return a.delta < b.delta; });
     IndexPoints(g);
   }
   // g.point_columns from g.points (factored groups).
-  static void IndexPoints(Group& g) {
+  void IndexPoints(Group& g) const {
     g.point_columns.clear();
     if (!g.factored) return;
-    g.point_columns.assign(1 + 2 * g.marginals.size(), {});
     for (std::size_t k = 0; k < g.points.size(); ++k) InsertColumns(g, k, g.points[k]);
   }
-  // Point pt into g.point_columns at position k.
-  static void InsertColumns(Group& g, std::size_t k, const UpperPoint& pt) {
+  // Point pt into g.point_columns at position k: its delta and the inverses of its marginals
+  // (a huge number for 0, which only makes phi smaller: still valid).
+  void InsertColumns(Group& g, std::size_t k, const UpperPoint& pt) const {
     const auto at = static_cast<std::ptrdiff_t>(k);
-    if (g.point_columns.empty()) g.point_columns.assign(1 + pt.inverse_marginals.size(), {});
+    const int dims = static_cast<int>(g.marginals.size());
+    Marginals(g, pt.belief.data());
+    if (g.point_columns.empty()) g.point_columns.assign(1 + 2 * dims, {});
     g.point_columns[0].insert(g.point_columns[0].begin() + at, pt.delta);
-    for (std::size_t j = 0; j < pt.inverse_marginals.size(); ++j) {
-      g.point_columns[1 + j].insert(g.point_columns[1 + j].begin() + at, pt.inverse_marginals[j]);
+    for (int i = 0; i < dims; ++i) {
+      const double c = g.marginals[i];
+      g.point_columns[1 + 2 * i].insert(g.point_columns[1 + 2 * i].begin() + at, c > 0 ? 1 / c : 1e300);
+      g.point_columns[2 + 2 * i].insert(g.point_columns[2 + 2 * i].begin() + at, c < 1 ? 1 / (1 - c) : 1e300);
     }
   }
 
@@ -2557,13 +2540,6 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
       UpperPoint pt;
       pt.belief = b;
       pt.delta = backup.upper - Dot(g.corner.data(), b.data(), g.size());
-      if (g.factored) {
-        Marginals(g, b.data());
-        for (double c : g.marginals) {
-          pt.inverse_marginals.push_back(c > 0 ? 1 / c : 1e300);
-          pt.inverse_marginals.push_back(c < 1 ? 1 / (1 - c) : 1e300);
-        }
-      }
       if (pt.delta < 0) {
         auto at = std::upper_bound(g.points.begin(), g.points.end(), pt.delta,
                                    [](double d, const UpperPoint& q) { return d < q.delta; });

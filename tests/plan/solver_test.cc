@@ -206,29 +206,35 @@ TEST(Solver, PrunedBackupActionsKeepTheBounds) {
   EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
 }
 
+// An N=4 On-RAL model whose Thetas differ by attribute and behavior (diagonals 0.6 + 0.03 *
+// ((step * k) % 12) over the 28 pairs k, slightly asymmetric), its options and Theta.
+Pomdp N4DistinctThetas(int step, OnralModelOptions* o, onral::learn::ObservationModel* theta) {
+  o->attributes = {"red", "empty", "heavy", "soft"};
+  o->costs = Cy101Costs();
+  int k = 0;
+  for (const auto& a : o->attributes) {
+    for (const std::string b : {"look", "grasp", "lift", "shake", "drop", "push", "press"}) {
+      onral::learn::ObservationModelEntry e;
+      e.attribute = a;
+      e.behavior = b;
+      const double d = 0.6 + 0.03 * ((step * k++) % 12);
+      e.tp = 10 * d;
+      e.fn = 10 * (1 - d);
+      e.tn = 10 * (d - 0.02);
+      e.fp = 10 * (1.02 - d);
+      theta->entries.push_back(e);
+    }
+  }
+  return BuildOnralModel(*theta, *o);
+}
+
 // The scan cache only saves work: with it, without it, and with a cache so small that beliefs
 // keep taking each other's slots, the same bounds and the same vectors, through trials,
 // pruning and policy graph passes (150 trials: passes after 64, 80, 100 and 125).
 TEST(Solver, ScanCacheGivesTheSameVectors) {
   OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy", "soft"};
-  o.costs = Cy101Costs();
   onral::learn::ObservationModel theta;
-  int k = 0;
-  for (const auto& a : o.attributes) {
-    for (const std::string b : {"look", "grasp", "lift", "shake", "drop", "push", "press"}) {
-      onral::learn::ObservationModelEntry e;
-      e.attribute = a;
-      e.behavior = b;
-      const double d = 0.6 + 0.03 * ((7 * k++) % 12);
-      e.tp = 10 * d;
-      e.fn = 10 * (1 - d);
-      e.tn = 10 * (d - 0.02);
-      e.fp = 10 * (1.02 - d);
-      theta.entries.push_back(e);
-    }
-  }
-  const Pomdp p = BuildOnralModel(theta, o);
+  const Pomdp p = N4DistinctThetas(7, &o, &theta);
   SolverOptions options;
   options.max_iterations = 150;
   options.max_seconds = 600;
@@ -256,24 +262,8 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
 // largest entry first; a wrong filter leaves dominated vectors behind.
 TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy", "soft"};
-  o.costs = Cy101Costs();
   onral::learn::ObservationModel theta;
-  int k = 0;
-  for (const auto& a : o.attributes) {
-    for (const std::string b : {"look", "grasp", "lift", "shake", "drop", "push", "press"}) {
-      onral::learn::ObservationModelEntry e;
-      e.attribute = a;
-      e.behavior = b;
-      const double d = 0.6 + 0.03 * ((5 * k++) % 12);
-      e.tp = 10 * d;
-      e.fn = 10 * (1 - d);
-      e.tn = 10 * (d - 0.02);
-      e.fp = 10 * (1.02 - d);
-      theta.entries.push_back(e);
-    }
-  }
-  const Pomdp p = BuildOnralModel(theta, o);
+  const Pomdp p = N4DistinctThetas(5, &o, &theta);
   SolverOptions options;
   options.max_iterations = 120;
   options.max_seconds = 600;
