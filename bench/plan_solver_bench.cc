@@ -1,7 +1,8 @@
 // plan_solver_bench: the solver on On-RAL models with N = 1..5 queried attributes (Theta
 // diagonals drawn with a fixed seed in [0.55, 0.95], CY101 costs, rewards +-300), each next
 // to the previous algorithm (the same without triple relaxations) in the same run;
-// a harder N=2 model (every diagonal 0.75); the fully observable split against one belief
+// a harder N=2 model (every diagonal 0.75) and N=3 model (the N=5 model's last three
+// attributes); the fully observable split against one belief
 // over all states; and the parse time of the N=5 .pomdp file.
 // Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
 // ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs, ONRAL_BENCH_ONLY=N runs that N only,
@@ -32,18 +33,20 @@ struct Model {
   std::vector<AttributeRelaxation> pairs;  // at most pairs: the previous algorithm's
 };
 
-Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
+// The first n + skip attributes of the seed's draws, without the first `skip` of them.
+Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0, int skip = 0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> diagonal(0.55, 0.95);
   const std::vector<std::string> behaviors = {"look", "grasp", "lift", "hold", "shake",
                                               "drop", "push",  "tap",  "poke", "press"};
   learn::ObservationModel theta;
   OnralModelOptions options;
-  for (int i = 0; i < n; ++i) {
-    options.attributes.push_back("attribute" + std::to_string(i));
+  for (int i = 0; i < n + skip; ++i) {
+    if (i >= skip) options.attributes.push_back("attribute" + std::to_string(i));
     for (const auto& b : behaviors) {
       double d = diagonal(rng);
       if (fixed_diagonal > 0) d = fixed_diagonal;
+      if (i < skip) continue;
       learn::ObservationModelEntry e;
       e.attribute = options.attributes.back();
       e.behavior = b;
@@ -54,8 +57,14 @@ Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0) {
   }
   options.costs = Cy101Costs();
   const char* subset = std::getenv("ONRAL_BENCH_SUBSET");  // largest relaxation (default 3: triples)
-  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 3),
-          BuildOnralRelaxations(theta, options, 2)};
+  Model model{BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 3),
+              BuildOnralRelaxations(theta, options, 2)};
+  if (n >= 2) {  // the previous algorithm had no grid of the model itself (all n bits)
+    std::erase_if(model.pairs, [&](const AttributeRelaxation& r) {
+      return r.pomdp->num_states() == model.pomdp.num_states();
+    });
+  }
+  return model;
 }
 
 struct Run {
@@ -63,8 +72,8 @@ struct Run {
   SolverResult result;
 };
 
-// The solver before the triple relaxations: singles and pairs only, their grids backed up
-// vertex by vertex on one thread.
+// The solver before the triple relaxations: singles and pairs only (no grid of the whole
+// model at N = 2, 3), their grids backed up vertex by vertex on one thread.
 SolverOptions Previous(SolverOptions options, const Model& model) {
   options.relaxations = model.pairs;
   options.tensor_grid_backups = false;
@@ -136,6 +145,11 @@ int main() {
     Model hard = MakeModel(2, 7, 0.75);
     row("new", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true));
     if (baseline) row("prev", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true, true));
+    // The N=5 model's attributes 2, 3, 4 (its best behaviors for them 0.82, 0.91, 0.94, the
+    // cheap look 0.80, 0.75, 0.61): long policies, the hardest of its triples.
+    Model hard3 = MakeModel(3, 7, 0, 2);
+    row("new", hard3.pomdp, "3h", Solve(hard3, 1e-3, cap, true));
+    if (baseline) row("prev", hard3.pomdp, "3h", Solve(hard3, 1e-3, cap, true, true));
   }
   if (only > 0) return 0;
   // Baseline: one belief over all states (no split of the observable x), same solver.

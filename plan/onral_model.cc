@@ -313,12 +313,12 @@ std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int ma
   };
   std::vector<AttributeRelaxation> relaxations;
   for (int i = 0; i < n; ++i) relaxations.push_back(project({i}));
-  if (max_subset >= 2 && n >= 3) {
+  if (max_subset >= 2 && n >= 2) {
     for (int i = 0; i < n; ++i) {
       for (int j = i + 1; j < n; ++j) relaxations.push_back(project({i, j}));
     }
   }
-  if (max_subset >= 3 && n >= 4) {
+  if (max_subset >= 3 && n >= 3) {
     for (int i = 0; i < n; ++i) {
       for (int j = i + 1; j < n; ++j) {
         for (int k = j + 1; k < n; ++k) relaxations.push_back(project({i, j, k}));

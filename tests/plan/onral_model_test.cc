@@ -75,7 +75,18 @@ TEST(OnralModel, RelaxationsMapEachAttribute) {
   OnralModelOptions o = Options(2);
   const Pomdp joint = BuildOnralModel(UniformTheta(o.attributes, kBehaviors, 0.8), o);
   const auto relaxations = BuildOnralRelaxations(UniformTheta(o.attributes, kBehaviors, 0.8), o);
-  ASSERT_EQ(relaxations.size(), 2u);
+  ASSERT_EQ(relaxations.size(), 3u);  // each attribute, then both: the model itself
+  {
+    const AttributeRelaxation& both = relaxations[2];
+    ASSERT_EQ(both.pomdp->num_states(), joint.num_states());
+    for (int s = 0; s < joint.num_states(); ++s) {
+      EXPECT_EQ(both.pomdp->state_name(both.state_map[s]), joint.state_name(s));
+    }
+    for (int a = 0; a < joint.num_actions(); ++a) {
+      EXPECT_EQ(both.pomdp->action_name(both.action_map[a]), joint.action_name(a));
+      for (int s = 0; s < joint.num_states(); ++s) EXPECT_EQ(both.pomdp->reward(s, a), joint.reward(s, a));
+    }
+  }
   for (int i = 0; i < 2; ++i) {
     const AttributeRelaxation& r = relaxations[i];
     const Pomdp& q = *r.pomdp;
@@ -155,7 +166,7 @@ TEST(OnralModel, RelaxationsFromNames) {
   const auto built = BuildOnralRelaxations(theta, o);
   const auto recovered = RelaxationsFromNames(p);
   ASSERT_EQ(recovered.size(), built.size());
-  ASSERT_EQ(built.size(), 6u);
+  ASSERT_EQ(built.size(), 7u);  // 3 singles, 3 pairs, all three
   for (std::size_t k = 0; k < built.size(); ++k) {
     EXPECT_EQ(recovered[k].state_map, built[k].state_map);
     EXPECT_EQ(recovered[k].action_map, built[k].action_map);
@@ -177,7 +188,7 @@ TEST(OnralModel, RelaxationsFromNames) {
   SolverOptions options;
   options.max_iterations = 5;
   options.relaxations = RelaxationsFromNames(file);
-  EXPECT_EQ(SolvePomdp(file, options).num_relaxations_used, 6);
+  EXPECT_EQ(SolvePomdp(file, options).num_relaxations_used, 7);
   EXPECT_TRUE(RelaxationsFromNames(ParsePomdp(kTigerPomdp, "tiger")).empty());
   // Renamed states: not the layout, no relaxations.
   PomdpSpec spec = p.spec();

@@ -338,7 +338,7 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
       std::vector<SolverProgress> history;
       const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
       const int n = static_cast<int>(c.options->attributes.size());
-      EXPECT_EQ(r.num_relaxations_used, n + (n >= 3 ? n * (n - 1) / 2 : 0));  // singles, pairs
+      EXPECT_EQ(r.num_relaxations_used, n + n * (n - 1) / 2 + (n == 3 ? 1 : 0));  // singles, pairs, triple
       EXPECT_EQ(r.num_decomposed_groups, c.decomposed_groups);
       EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9) << iterations;
       EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
@@ -389,12 +389,17 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
     options.max_seconds = 60;
     options.relaxations = BuildOnralRelaxations(theta, o, 1);
     const SolverResult singles = SolvePomdp(p, options);
-    options.relaxations = BuildOnralRelaxations(theta, o);
+    options.relaxations = BuildOnralRelaxations(theta, o, 2);
     const SolverResult pairs = SolvePomdp(p, options);
+    options.relaxations = BuildOnralRelaxations(theta, o);  // and the model itself on a 3-D grid
+    const SolverResult all = SolvePomdp(p, options);
     EXPECT_EQ(singles.num_relaxations_used, 3);
     EXPECT_EQ(pairs.num_relaxations_used, 6);
+    EXPECT_EQ(all.num_relaxations_used, 7);
     EXPECT_LT(pairs.upper_bound, singles.upper_bound - 0.1) << iterations;
+    EXPECT_LT(all.upper_bound, pairs.upper_bound) << iterations;
     EXPECT_GE(pairs.upper_bound, reference.lower_bound - 1e-9) << iterations;
+    EXPECT_GE(all.upper_bound, reference.lower_bound - 1e-9) << iterations;
   }
 }
 
@@ -537,7 +542,7 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
   EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 1);
   // Pairs (relaxations 3..5: {0,1}, {0,2}, {1,2}): the pair of the wrong attributes, and a pair
   // with a cheaper report, are ignored; a right pair alone is used.
-  auto pairs = BuildOnralRelaxations(theta, o);
+  auto pairs = BuildOnralRelaxations(theta, o, 2);
   ASSERT_EQ(pairs.size(), 6u);
   auto swapped_pair = pairs[3];
   swapped_pair.state_map = pairs[4].state_map;
