@@ -205,8 +205,9 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 }
 
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
-                                                       const OnralModelOptions& options, int max_subset) {
-  return RelaxationsFromNames(BuildOnralModel(theta, options), max_subset);
+                                                       const OnralModelOptions& options, int max_subset,
+                                                       bool whole_model) {
+  return RelaxationsFromNames(BuildOnralModel(theta, options), max_subset, whole_model);
 }
 
 namespace {
@@ -225,7 +226,7 @@ int ParseBits(const std::string& name, const std::string& prefix, int n) {
 
 }  // namespace
 
-std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset) {
+std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset, bool whole_model) {
   // The layout of BuildOnralModel(): states x<k>_<y> (k = 0..4) then term; behaviors then
   // report_<y>; observations z_<y> then none.
   const int Z = joint.num_observations(), S = joint.num_states(), A = joint.num_actions();
@@ -311,19 +312,26 @@ std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int ma
     r.pomdp = std::make_shared<const Pomdp>(std::move(spec));
     return r;
   };
+  // Every subset of up to max_subset (at most 4) bits, by size, each size in lexicographic
+  // order; then all n bits where that is at most 4 and not among them.
   std::vector<AttributeRelaxation> relaxations;
-  for (int i = 0; i < n; ++i) relaxations.push_back(project({i}));
-  if (max_subset >= 2 && n >= 2) {
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) relaxations.push_back(project({i, j}));
+  const int largest = std::min({max_subset, n, kMaxRelaxationBits});
+  for (int k = 1; k <= largest; ++k) {
+    std::vector<int> bits(k);
+    for (int j = 0; j < k; ++j) bits[j] = j;
+    while (true) {
+      relaxations.push_back(project(bits));
+      int j = k - 1;
+      while (j >= 0 && bits[j] == n - k + j) --j;
+      if (j < 0) break;
+      ++bits[j];
+      for (int l = j + 1; l < k; ++l) bits[l] = bits[l - 1] + 1;
     }
   }
-  if (max_subset >= 3 && n >= 3) {
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) {
-        for (int k = j + 1; k < n; ++k) relaxations.push_back(project({i, j, k}));
-      }
-    }
+  if (whole_model && n <= kMaxRelaxationBits && largest < n) {
+    std::vector<int> bits(n);
+    for (int j = 0; j < n; ++j) bits[j] = j;
+    relaxations.push_back(project(bits));
   }
   return relaxations;
 }

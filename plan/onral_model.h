@@ -50,13 +50,19 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 /// attribute alone (same behaviors, costs, failures, discount), each reward the largest of
 /// the joint model's rewards that map to it (so with ITRS shaping too, the joint reward is
 /// dominated), with the maps from the joint model's states, actions, observations; and with
-/// max_subset >= 2 and N >= 3, one per pair of attributes likewise (bounded by a 2-D grid:
-/// tight where the other attributes are nearly known); max_subset >= 3 and N >= 4, one per
-/// triple (a 3-D grid; from N=4 the pairs ignore two or more uncertain attributes).
+/// max_subset >= 2 and N >= 2, one per pair of attributes likewise (bounded by a 2-D grid:
+/// tight where the other attributes are nearly known); max_subset >= 3 and N >= 3, one per
+/// triple (a 3-D grid; from N=4 the pairs ignore two or more uncertain attributes);
+/// max_subset >= 4 and N >= 4, one per quadruple (a 4-D grid); in that order, by size, each
+/// size in lexicographic order of the attributes. With whole_model and N <= 4 the last is
+/// the model itself (all N attributes; added if max_subset < N): its grid bounds the model
+/// directly, since every belief in x0..x4 is a product of its marginals. N=5 quadruples: 5
+/// grids of about 55 MB each and 15 s to compute (docs/plan.md), hence max_subset 3.
 /// RelaxationsFromNames() of the built model (which keeps its legality mask).
 /// @throws as BuildOnralModel().
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
-                                                       const OnralModelOptions& options, int max_subset = 3);
+                                                       const OnralModelOptions& options, int max_subset = 3,
+                                                       bool whole_model = true);
 
 /// The same relaxations recovered from a model alone (e.g. a .pomdp file): when its state,
 /// action and observation names follow BuildOnralModel()'s layout (x<k>_<bits>, term;
@@ -65,6 +71,10 @@ std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationM
 /// project alike and ignores a relaxation that does not) and its rewards the largest joint
 /// rewards mapping to them; a legality mask (in memory) is projected from the representatives.
 /// Any other model: none.
-std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 3);
+std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 3,
+                                                      bool whole_model = true);
+
+/// The largest relaxation SolvePomdp() bounds by a grid: 4 bits.
+inline constexpr int kMaxRelaxationBits = 4;
 
 }  // namespace onral::plan

@@ -116,7 +116,8 @@ struct GridBound {
   }
 };
 
-constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
+constexpr int kMinCoarseGridPoints = 15;
+constexpr int kMaxGridDims = 4;  // product grids of up to 4 bits (pairs, triples, quads)  // SolveProductGrid() starts finer grids from a coarser one
 
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
@@ -124,7 +125,7 @@ struct DecompositionTerm {
   int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
 };
 
-// A relaxation's k-D upper bound (k = 2 or 3 bits): per relaxation group of 2^k states (product
+// A relaxation's k-D upper bound (k = 2, 3 or 4 bits): per relaxation group of 2^k states (product
 // beliefs over the bits of the local state) the values on the tensor grid of `axis`'s
 // probabilities; between grid points the multilinear interpolation in the k marginals. That
 // is an upper bound: a product belief inside a cell is the convex combination of the cell's
@@ -134,12 +135,12 @@ struct ProductGrid {
   int dims = 0, side = 0;  // side = axis.points + 2
   std::vector<int> stride;  // side^d
   std::vector<std::vector<double>> values;  // per group: 1 or side^dims (bit 0 fastest)
-  // Multilinear interpolation of v around base with per-axis weights w (dims <= 3). A corner's
+  // Multilinear interpolation of v around base with per-axis weights w (dims <= 4). A corner's
   // weight is the product of its axes' factors in axis order, built up axis by axis (the same
   // products, shared between corners); the corners summed in order.
   double Interpolate(const double* v, const double* w) const {
-    double weight[8] = {1};
-    int offset[8] = {0};
+    double weight[1 << kMaxGridDims] = {1};
+    int offset[1 << kMaxGridDims] = {0};
     for (int d = 0, count = 1; d < dims; ++d, count *= 2) {
       for (int c = 0; c < count; ++c) {
         weight[count + c] = weight[c] * w[d];
@@ -157,7 +158,7 @@ struct ProductGrid {
     if (v.size() == 1) return mass * v[0];
     if (mass <= 0) return 0;
     int base = 0;
-    double w[3];
+    double w[kMaxGridDims];
     for (int d = 0; d < dims; ++d) {
       int j;
       axis.LocateOdds(p[d], lo[d], &j, &w[d]);
@@ -173,7 +174,7 @@ struct ProductGrid {
     for (int y = 0; y < n; ++y) mass += b[y];
     if (mass <= 0) return 0;
     int base = 0;
-    double w[3];
+    double w[kMaxGridDims];
     for (int d = 0; d < dims; ++d) {
       double q1 = 0;  // the same sum as adding zeros for the other states
       for (int y = 0; y < n; ++y) {
@@ -1141,7 +1142,7 @@ class Solver {
       const ProductGrid& grid = (*product_grids_)[term.relaxation];
       double u;
       if (term.by_bits) {
-        double p[3], lo[3];
+        double p[kMaxGridDims], lo[kMaxGridDims];
         for (int d = 0; d < static_cast<int>(term.axis_bit.size()); ++d) {
           const double* o = odds + 4 * term.axis_bit[d] + (term.axis_flip[d] ? 2 : 0);
           p[d] = o[0];
@@ -1966,8 +1967,9 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
   int largest = 0;
   for (const Group& g : sub.groups_) largest = std::max(largest, g.size());
   const bool single = largest <= 2;
-  if (largest != 2 && largest != 4 && largest != 8) return false;
-  const int grid_dims = largest == 8 ? 3 : largest == 4 ? 2 : 1;
+  int grid_dims = 1;
+  while ((2 << grid_dims) <= largest) ++grid_dims;
+  if (largest != 1 << grid_dims || grid_dims > kMaxGridDims) return false;
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -2091,7 +2093,9 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
     const auto left = deadline - Clock::now();
     const int remaining = (static_cast<int>(options_.relaxations.size()) - index + parallel - 1) / parallel;
     const auto share = Clock::now() + left / std::max(1, remaining);
-    const int points = grid_dims == 2 ? options_.pair_grid_points : options_.triple_grid_points;
+    const int points = grid_dims == 2   ? options_.pair_grid_points
+                       : grid_dims == 3 ? options_.triple_grid_points
+                                        : options_.quad_grid_points;
     if (!SolveProductGrid(sub, grid_dims, points, options_.product_grid_range, share, &(*product_grids_)[index])) {
       return false;
     }
@@ -2154,7 +2158,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     }
   };
   std::vector<double> b(n), scratch;
-  int jv[3];
+  int jv[kMaxGridDims];
   grid->values.assign(num_groups, {});
   for (int gi = 0; gi < num_groups; ++gi) {
     const Group& g = sub.groups_[gi];
@@ -2217,7 +2221,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     TensorSweeps(sub, *grid, table, tolerance, deadline);
     return true;
   }
-  double w[3];
+  double w[kMaxGridDims];
   for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
     double change = 0;
     for (int gi = 0; gi < num_groups; ++gi) {
@@ -2863,8 +2867,8 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
   }
   if (relaxation_grid_points < 2) throw std::invalid_argument("SolverOptions::relaxation_grid_points must be >= 2");
-  if (pair_grid_points < 2 || triple_grid_points < 2) {
-    throw std::invalid_argument("SolverOptions::pair_grid_points and triple_grid_points must be >= 2");
+  if (pair_grid_points < 2 || triple_grid_points < 2 || quad_grid_points < 2) {
+    throw std::invalid_argument("SolverOptions::pair_grid_points, triple_grid_points and quad_grid_points must be >= 2");
   }
   if (!(product_grid_range > 0)) throw std::invalid_argument("SolverOptions::product_grid_range must be > 0");
   if (lower_trial_period < 0) throw std::invalid_argument("SolverOptions::lower_trial_period must be >= 0");

@@ -53,6 +53,7 @@ struct SolverOptions {
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 60;       // log-odds over [-range, range] (plus 0 and 1); a triple's
   double product_grid_range = 6;     // 3-D grid likewise (docs/plan.md: points and range measured)
+  int quad_grid_points = 24;         // a relaxation of 4 bits: a 4-D grid likewise
   /// Threads for the relaxations' grids and the policy graph's vector scans (0: one per
   /// core); the rest of the solve is sequential. Converged grids and the graph are the same
   /// with any thread count.

@@ -238,7 +238,7 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
   SolverOptions options;
   options.max_iterations = 150;
   options.max_seconds = 600;
-  options.relaxations = BuildOnralRelaxations(theta, o, 2);
+  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
   options.scan_cache_entries = 0;
   const SolverResult reference = SolvePomdp(p, options);
   for (long entries : {8L, 1L << 20}) {
@@ -268,7 +268,7 @@ TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   options.max_iterations = 120;
   options.max_seconds = 600;
   options.policy_graph_iteration = 0;
-  options.relaxations = BuildOnralRelaxations(theta, o, 2);
+  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
   const SolverResult r = SolvePomdp(p, options);
   // A vector's group: the states where it is above the filler of the others (the smallest entry).
   double fill = 0;
@@ -387,9 +387,9 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
     SolverOptions options;
     options.max_iterations = iterations;
     options.max_seconds = 60;
-    options.relaxations = BuildOnralRelaxations(theta, o, 1);
+    options.relaxations = BuildOnralRelaxations(theta, o, 1, false);
     const SolverResult singles = SolvePomdp(p, options);
-    options.relaxations = BuildOnralRelaxations(theta, o, 2);
+    options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
     const SolverResult pairs = SolvePomdp(p, options);
     options.relaxations = BuildOnralRelaxations(theta, o);  // and the model itself on a 3-D grid
     const SolverResult all = SolvePomdp(p, options);
@@ -403,8 +403,8 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   }
 }
 
-// Triples (BuildOnralRelaxations(..., 3), the default, a 3-D grid each) are valid bounds too,
-// and before any trial tighter than the pairs: from N=4 the pairs ignore two uncertain bits.
+// Triples (BuildOnralRelaxations(..., 3), a 3-D grid each) are valid bounds too, and before
+// any trial tighter than the pairs: from N=4 the pairs ignore two uncertain bits.
 TEST(Solver, TripleRelaxationsAreValid) {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy", "soft"};
@@ -419,7 +419,7 @@ TEST(Solver, TripleRelaxationsAreValid) {
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.max_seconds = 60;
-  options.relaxations = BuildOnralRelaxations(theta, o);
+  options.relaxations = BuildOnralRelaxations(theta, o, 3, false);
   for (long iterations : {1, 10}) {
     options.max_iterations = iterations;
     const SolverResult r = SolvePomdp(p, options);
@@ -429,15 +429,21 @@ TEST(Solver, TripleRelaxationsAreValid) {
   }
   options.max_iterations = 1;
   const SolverResult triples = SolvePomdp(p, options);
-  options.relaxations = BuildOnralRelaxations(theta, o, 2);
+  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
   const SolverResult pairs = SolvePomdp(p, options);
   EXPECT_LT(triples.upper_bound, pairs.upper_bound - 0.1);
+  // The default adds the model itself on a 4-D grid: tighter still, and valid.
+  options.relaxations = BuildOnralRelaxations(theta, o);
+  const SolverResult whole = SolvePomdp(p, options);
+  EXPECT_EQ(whole.num_relaxations_used, 4 + 6 + 4 + 1);
+  EXPECT_LT(whole.upper_bound, triples.upper_bound);
+  EXPECT_GE(whole.upper_bound, reference.lower_bound - 1e-9);
 }
 
 // Product grids backed up as tensor products along the axes reach the same values as vertex
 // by vertex: bounds after one trial agree, with ITRS shaping (rewards over y), Thetas that
-// differ per attribute and behavior, pairs and triples, and relaxations recovered from a
-// written file.
+// differ per attribute and behavior, pairs, triples and the model's own 4-D grid, and
+// relaxations recovered from a written file.
 TEST(Solver, TensorAndVertexGridBackupsAgree) {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy", "soft"};
@@ -467,15 +473,17 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
     std::vector<AttributeRelaxation> relaxations;
     int used;
   };
-  const Case cases[] = {{&p, BuildOnralRelaxations(theta, o, 2), 4 + 6},
-                        {&p, BuildOnralRelaxations(theta, o, 3), 4 + 6 + 4},
-                        {&from_file, RelaxationsFromNames(from_file, 3), 4 + 6 + 4}};
+  const Case cases[] = {{&p, BuildOnralRelaxations(theta, o, 2, false), 4 + 6},
+                        {&p, BuildOnralRelaxations(theta, o, 3, false), 4 + 6 + 4},
+                        {&p, BuildOnralRelaxations(theta, o), 4 + 6 + 4 + 1},
+                        {&from_file, RelaxationsFromNames(from_file, 4), 4 + 6 + 4 + 1}};
   for (const Case& c : cases) {
     SolverOptions options;
     options.max_iterations = 1;
     options.max_seconds = 120;
     options.pair_grid_points = 30;
     options.triple_grid_points = 10;
+    options.quad_grid_points = 6;  // the model itself, vertex by vertex: 16 corners a branch
     options.relaxations = c.relaxations;
     const SolverResult tensor = SolvePomdp(*c.model, options);
     options.tensor_grid_backups = false;
@@ -542,7 +550,7 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
   EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 1);
   // Pairs (relaxations 3..5: {0,1}, {0,2}, {1,2}): the pair of the wrong attributes, and a pair
   // with a cheaper report, are ignored; a right pair alone is used.
-  auto pairs = BuildOnralRelaxations(theta, o, 2);
+  auto pairs = BuildOnralRelaxations(theta, o, 2, false);
   ASSERT_EQ(pairs.size(), 6u);
   auto swapped_pair = pairs[3];
   swapped_pair.state_map = pairs[4].state_map;
