@@ -763,7 +763,10 @@ class Solver {
   // of the time to `deadline` when `parallel` relaxations run side by side); false when a
   // check fails. Reads the model and writes only the relaxation's own grid, so relaxations
   // can be prepared on several threads.
-  bool PrepareRelaxation(int index, int parallel, Clock::time_point deadline, RelaxationTerms* out);
+  // remaining: the relaxations left to prepare per thread, this one included (its share of
+  // the time to the deadline); grids of 4 bits have quad_deadline instead.
+  bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point quad_deadline,
+                         RelaxationTerms* out);
   void AttachRelaxation(RelaxationTerms& prepared);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
   // Both need sub.InitUpper() first. SolveProductGrid(): false when a group of `sub` is
@@ -1941,7 +1944,8 @@ void Solver::InitUpper() {
 // sawtooth is, for unnormalised b.
 // On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_K}'s reward in
 // R_i; the costs are the same behaviors'.
-bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadline, RelaxationTerms* out) {
+bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point quad_deadline,
+                               RelaxationTerms* out) {
   const AttributeRelaxation& r = options_.relaxations[index];
   if (!r.pomdp) return false;
   const Pomdp& q = *r.pomdp;
@@ -1970,6 +1974,10 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
   int grid_dims = 1;
   while ((2 << grid_dims) <= largest) ++grid_dims;
   if (largest != 1 << grid_dims || grid_dims > kMaxGridDims) return false;
+  if (grid_dims == 4) {  // all of its own time (on a thread of its own where there are several)
+    deadline = quad_deadline;
+    remaining = 1;
+  }
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -2091,7 +2099,6 @@ bool Solver::PrepareRelaxation(int index, int parallel, Clock::time_point deadli
   } else {
     // Its share of the time left for relaxations (each iterate of the grid is valid).
     const auto left = deadline - Clock::now();
-    const int remaining = (static_cast<int>(options_.relaxations.size()) - index + parallel - 1) / parallel;
     const auto share = Clock::now() + left / std::max(1, remaining);
     const int points = grid_dims == 2   ? options_.pair_grid_points
                        : grid_dims == 3 ? options_.triple_grid_points
@@ -2572,13 +2579,30 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
   if (!factored_dims_.empty()) {
-    // Side by side (each grid is the same whichever thread computes it), attached in order.
+    // Side by side (each grid is the same whichever thread computes it), the largest models
+    // first where there are several threads (a 4-D grid takes longer than all the others
+    // together), attached in order.
     const std::size_t count = options_.relaxations.size();
     const int parallel = ParallelThreads(count, options_.threads);
     std::vector<RelaxationTerms> prepared(count);
     std::vector<char> ok(count, 0);
-    RunParallel(count, parallel, [&](std::size_t k) {
-      ok[k] = PrepareRelaxation(static_cast<int>(k), parallel, relaxation_deadline, &prepared[k]);
+    std::vector<std::size_t> order(count);
+    for (std::size_t k = 0; k < count; ++k) order[k] = k;
+    auto states = [&](std::size_t k) {
+      const auto& q = options_.relaxations[k].pomdp;
+      return q ? q->num_states() : 0;
+    };
+    if (parallel > 1) {  // one thread: the largest last, after the others' shares
+      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return states(a) > states(b); });
+    }
+    const auto quad_deadline = std::max(
+        relaxation_deadline,
+        start + std::chrono::duration_cast<Clock::duration>(
+                    std::chrono::duration<double>(options_.quad_seconds_fraction * options_.max_seconds)));
+    RunParallel(count, parallel, [&](std::size_t position) {
+      const std::size_t k = order[position];
+      const int remaining = static_cast<int>((count - position + parallel - 1) / parallel);
+      ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, quad_deadline, &prepared[k]);
     });
     for (std::size_t k = 0; k < count; ++k) {
       if (!ok[k]) continue;
@@ -2874,6 +2898,9 @@ void SolverOptions::Validate() const {
   if (lower_trial_period < 0) throw std::invalid_argument("SolverOptions::lower_trial_period must be >= 0");
   if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
+  }
+  if (!(quad_seconds_fraction >= 0 && quad_seconds_fraction < 1)) {
+    throw std::invalid_argument("SolverOptions::quad_seconds_fraction must be in [0, 1)");
   }
   if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
     throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");

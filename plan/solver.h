@@ -53,7 +53,7 @@ struct SolverOptions {
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
   int triple_grid_points = 60;       // log-odds over [-range, range] (plus 0 and 1); a triple's
   double product_grid_range = 6;     // 3-D grid likewise (docs/plan.md: points and range measured)
-  int quad_grid_points = 24;         // a relaxation of 4 bits: a 4-D grid likewise
+  int quad_grid_points = 32;         // a relaxation of 4 bits: a 4-D grid likewise
   /// Threads for the relaxations' grids and the policy graph's vector scans (0: one per
   /// core); the rest of the solve is sequential. Converged grids and the graph are the same
   /// with any thread count.
@@ -63,6 +63,10 @@ struct SolverOptions {
   /// false: vertex by vertex (the same fixed point; kept to test one against the other).
   bool tensor_grid_backups = true;
   double relaxation_seconds_fraction = 0.25;  // grids stop when converged; 0.1 starved them at 10 s (N=4)
+  /// A grid of 4 bits (the N=4 model itself) may take up to this fraction instead: at 32
+  /// points per axis it takes about 4.5 s (N=4 after 10 s: gap 8.9e-3 against 1.06e-2
+  /// without it; 1.02e-2 with it under the 25%; docs/plan.md).
+  double quad_seconds_fraction = 0.5;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// Every k-th trial (0: none) follows the lower bound's greedy action, the policy returned,
