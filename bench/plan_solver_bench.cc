@@ -167,6 +167,9 @@ int main() {
     const Model m4 = MakeModel(4, 7);
     SolverOptions options;
     options.relaxations = m4.relaxations;
+    std::erase_if(options.relaxations, [&](const AttributeRelaxation& r) {  // not its own 4-D grid
+      return r.pomdp->num_states() == m4.pomdp.num_states();
+    });
     options.max_iterations = 1;
     options.max_seconds = 600;
     options.relaxation_seconds_fraction = 0.99;

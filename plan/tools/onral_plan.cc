@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
     solve->add_flag("--single-group", single_group, "do not split off the fully observable part of the state");
     bool no_relaxations = false;
     solve->add_flag("--no-relaxations", no_relaxations,
-                    "do not bound On-RAL-named models by their single-attribute, pair and triple relaxations");
+                    "do not bound On-RAL-named models by their relaxations (attributes, pairs, triples) and own grid (N <= 4)");
 
     // simulate
     auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
