@@ -116,8 +116,8 @@ struct GridBound {
   }
 };
 
-constexpr int kMinCoarseGridPoints = 15;
-constexpr int kMaxGridDims = 4;  // product grids of up to 4 bits (pairs, triples, quads)  // SolveProductGrid() starts finer grids from a coarser one
+constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
+constexpr int kMaxGridDims = 4;           // product grids of up to 4 bits (pairs, triples, quads)
 
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
@@ -759,14 +759,16 @@ class Solver {
     std::vector<DecompositionTerm> terms;
     std::vector<SubsetTerm> subset_terms;
   };
-  // Checks relaxation `index` against the model and computes its grid bound (within its share
-  // of the time to `deadline` when `parallel` relaxations run side by side); false when a
+  // Checks relaxation `index` against the model and computes its grid bound within its share
+  // of the time to `deadline`: 1 / `remaining`, the relaxations still to prepare per thread,
+  // this one included (a grid of 4 bits: all of the time to `quad_deadline`); false when a
   // check fails. Reads the model and writes only the relaxation's own grid, so relaxations
   // can be prepared on several threads.
-  // remaining: the relaxations left to prepare per thread, this one included (its share of
-  // the time to the deadline); grids of 4 bits have quad_deadline instead.
+  // With `defer`, a grid of 4 bits is not computed: *deferred is set and false returned. The
+  // grids' sweeps stop early where `cancel` is set.
   bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point quad_deadline,
-                         RelaxationTerms* out);
+                         RelaxationTerms* out, bool defer = false, bool* deferred = nullptr,
+                         const std::atomic<bool>* cancel = nullptr);
   void AttachRelaxation(RelaxationTerms& prepared);
   static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
   // Both need sub.InitUpper() first. SolveProductGrid(): false when a group of `sub` is
@@ -1945,7 +1947,7 @@ void Solver::InitUpper() {
 // On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_K}'s reward in
 // R_i; the costs are the same behaviors'.
 bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point quad_deadline,
-                               RelaxationTerms* out) {
+                               RelaxationTerms* out, bool defer, bool* deferred, const std::atomic<bool>* cancel) {
   const AttributeRelaxation& r = options_.relaxations[index];
   if (!r.pomdp) return false;
   const Pomdp& q = *r.pomdp;
@@ -1975,9 +1977,14 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   while ((2 << grid_dims) <= largest) ++grid_dims;
   if (largest != 1 << grid_dims || grid_dims > kMaxGridDims) return false;
   if (grid_dims == 4) {  // all of its own time (on a thread of its own where there are several)
+    if (defer) {
+      *deferred = true;
+      return false;
+    }
     deadline = quad_deadline;
     remaining = 1;
   }
+  sub.stop_ = cancel;
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -2141,7 +2148,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
   ProductGrid coarse;
   const bool have_coarse = sub.options_.tensor_grid_backups && points >= 2 * kMinCoarseGridPoints &&
                            SolveProductGrid(sub, dims, points / 2, range, deadline, &coarse);
-  if (Clock::now() >= deadline) {
+  if (sub.Late(deadline)) {
     if (!have_coarse) return false;
     *grid = std::move(coarse);
     return true;
@@ -2229,7 +2236,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     return true;
   }
   double w[kMaxGridDims];
-  for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
+  for (int sweep = 0; sweep < 100000 && !sub.Late(deadline); ++sweep) {
     double change = 0;
     for (int gi = 0; gi < num_groups; ++gi) {
       const Group& g = sub.groups_[gi];
@@ -2324,7 +2331,7 @@ void Solver::TensorSweeps(const Solver& sub, ProductGrid& grid,
     }
   }
   std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices);
-  for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
+  for (int sweep = 0; sweep < 100000 && !sub.Late(deadline); ++sweep) {
     double change = 0;
     for (int gi = num_groups - 1; gi >= 0; --gi) {
       if (constant_best[gi].empty()) continue;
@@ -2396,7 +2403,7 @@ void Solver::SolveGrid(Solver& sub, int points, Clock::time_point deadline, Grid
     }
   }
   const double tolerance = 1e-9 * sub.scale_;
-  for (int sweep = 0; sweep < 100000 && Clock::now() < deadline; ++sweep) {
+  for (int sweep = 0; sweep < 100000 && !sub.Late(deadline); ++sweep) {
     double change = 0;
     for (std::size_t gi = 0; gi < sub.groups_.size(); ++gi) {
       const Group& g = sub.groups_[gi];
@@ -2578,6 +2585,25 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   const auto relaxation_deadline =
       start + std::chrono::duration_cast<Clock::duration>(
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
+  const bool concurrent = ParallelThreads(2, options_.threads) >= 2;
+  const bool free_running = concurrent && options_.max_iterations == 0;
+  // Under a time limit only, on two threads or more, grids of 4 bits (the N=4 model's own,
+  // about 4.5 s) are computed on a thread of their own while the trials start with the others
+  // and attached when done: an easy model does not wait for them. With an iteration limit
+  // every grid comes first, so that the result does not depend on the machine's speed.
+  const bool background_grids = free_running;
+  struct LateGrids {
+    std::vector<int> indices;
+    std::vector<RelaxationTerms> prepared;
+    std::vector<char> ok;
+    std::thread thread;
+    std::atomic<bool> done{false}, stop{false};
+    std::exception_ptr error;
+    ~LateGrids() {  // the solve ended first: stop the sweeps
+      stop = true;
+      if (thread.joinable()) thread.join();
+    }
+  } late_grids;
   if (!factored_dims_.empty()) {
     // Side by side (each grid is the same whichever thread computes it), the largest models
     // first where there are several threads (a 4-D grid takes longer than all the others
@@ -2599,17 +2625,51 @@ SolverResult Solver::Run(const SolverCallback& callback) {
         relaxation_deadline,
         start + std::chrono::duration_cast<Clock::duration>(
                     std::chrono::duration<double>(options_.quad_seconds_fraction * options_.max_seconds)));
+    std::vector<char> deferred(count, 0);
     RunParallel(count, parallel, [&](std::size_t position) {
       const std::size_t k = order[position];
       const int remaining = static_cast<int>((count - position + parallel - 1) / parallel);
-      ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, quad_deadline, &prepared[k]);
+      bool later = false;
+      ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, quad_deadline, &prepared[k],
+                                background_grids, &later);
+      deferred[k] = later;
     });
     for (std::size_t k = 0; k < count; ++k) {
       if (!ok[k]) continue;
       AttachRelaxation(prepared[k]);
       ++result.num_relaxations_used;
     }
+    for (std::size_t k = 0; k < count; ++k) {
+      if (deferred[k]) late_grids.indices.push_back(static_cast<int>(k));
+    }
+    if (!late_grids.indices.empty()) {
+      late_grids.prepared.resize(late_grids.indices.size());
+      late_grids.ok.assign(late_grids.indices.size(), 0);
+      late_grids.thread = std::thread([this, &late_grids, quad_deadline] {
+        try {
+          for (std::size_t j = 0; j < late_grids.indices.size() && !late_grids.stop; ++j) {
+            late_grids.ok[j] = PrepareRelaxation(late_grids.indices[j], 1, quad_deadline, quad_deadline,
+                                                 &late_grids.prepared[j], false, nullptr, &late_grids.stop);
+          }
+        } catch (...) {
+          late_grids.error = std::current_exception();
+        }
+        late_grids.done = true;
+      });
+    }
   }
+  // Attaches the grids computed beside the trials once they are done (the upper bound only
+  // tightens: each is a valid bound of its own).
+  auto attach_late_grids = [&] {
+    late_grids.thread.join();
+    if (late_grids.error) std::rethrow_exception(late_grids.error);
+    for (std::size_t j = 0; j < late_grids.indices.size(); ++j) {
+      if (!late_grids.ok[j]) continue;
+      AttachRelaxation(late_grids.prepared[j]);
+      ++result.num_relaxations_used;
+    }
+    late_grids.indices.clear();
+  };
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
     result.num_factored_groups += g.factored ? 1 : 0;
@@ -2664,8 +2724,6 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   // hit.
   std::vector<CacheEntry> graph_cache;
   std::size_t graph_cache_writes = 0;
-  const bool concurrent = ParallelThreads(2, options_.threads) >= 2;
-  const bool free_running = concurrent && options_.max_iterations == 0;
   double last_pass_seconds = 0;
   auto run_graph = [this, deadline](PendingGraph* graph) {
     const auto begin = Clock::now();
@@ -2746,6 +2804,10 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     std::vector<double> belief;
   };
   while (true) {
+    if (!late_grids.indices.empty() && late_grids.done) {
+      attach_late_grids();
+      upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
+    }
     if (relative(lower, upper) <= options_.target_gap) {
       termination = Termination::kConverged;
       break;

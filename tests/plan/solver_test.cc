@@ -523,6 +523,47 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
   EXPECT_LE(r.lower_bound, r.upper_bound);
 }
 
+// Under a time limit on two threads the N=4 model's own 4-D grid is computed beside the
+// trials and attached when done: the bounds stay valid (they bracket a converged solve) and
+// the grid counts as used; a solve that converges first does not wait for it.
+TEST(Solver, FourBitGridBesideTheTrials) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft"};
+  o.costs = Cy101Costs();
+  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.9);
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions reference_options;
+  reference_options.target_gap = 1e-3;
+  reference_options.max_seconds = 60;
+  reference_options.relaxations = BuildOnralRelaxations(theta, o, 3, false);
+  const SolverResult reference = SolvePomdp(p, reference_options);
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  SolverOptions options;
+  options.threads = 2;
+  options.max_seconds = 4;
+  options.target_gap = 0;  // to the time limit
+  options.quad_grid_points = 10;
+  options.relaxations = BuildOnralRelaxations(theta, o);
+  std::vector<SolverProgress> history;
+  const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
+  EXPECT_EQ(r.termination, Termination::kTimeLimit);
+  EXPECT_EQ(r.num_relaxations_used, 4 + 6 + 4 + 1);
+  EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
+  EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
+  for (std::size_t k = 1; k < history.size(); ++k) {
+    EXPECT_LE(history[k].upper_bound, history[k - 1].upper_bound);
+    EXPECT_GE(history[k].lower_bound, history[k - 1].lower_bound);
+  }
+  // A 4-D grid of 40 points per axis takes seconds; a gap of 5% is reached long before.
+  options.max_seconds = 60;
+  options.target_gap = 5e-2;
+  options.quad_grid_points = 40;
+  const SolverResult early = SolvePomdp(p, options);
+  EXPECT_EQ(early.termination, Termination::kConverged);
+  EXPECT_EQ(early.num_relaxations_used, 4 + 6 + 4);
+  EXPECT_GE(early.upper_bound, reference.lower_bound - 1e-9);
+}
+
 TEST(Solver, InvalidRelaxationsAreIgnored) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
