@@ -225,7 +225,10 @@ struct TensorTerm {  // sum of branches into group `next`: (A_0 x ... x A_{k-1})
   std::vector<AxisOperator> axes;
 };
 struct SeparableAction {
-  std::vector<double> constant;  // per vertex: reward and branches into singletons
+  // Reward and branches into singletons, linear in the belief: per state y (the per-vertex
+  // values, multilinear in the vertex's probabilities, are expanded at every sweep: about 2
+  // operations a vertex, where storing them for every action cost more in page faults).
+  std::vector<double> c;
   std::vector<TensorTerm> terms;
   std::vector<std::pair<int, double>> stays;  // (next, factor): the successor is the vertex itself
 };
@@ -1976,7 +1979,10 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   int grid_dims = 1;
   while ((2 << grid_dims) <= largest) ++grid_dims;
   if (largest != 1 << grid_dims || grid_dims > kMaxGridDims) return false;
-  if (grid_dims == 4) {  // all of its own time (on a thread of its own where there are several)
+  // The model's own grid (all of its bits) and grids of 4 bits: all of their own time (on a
+  // thread of their own where there are several).
+  const bool whole = grid_dims >= 2 && grid_dims == *std::max_element(factored_dims_.begin(), factored_dims_.end());
+  if (grid_dims == 4 || whole) {
     if (defer) {
       *deferred = true;
       return false;
@@ -2319,18 +2325,19 @@ void Solver::TensorSweeps(const Solver& sub, ProductGrid& grid,
       for (const ProductBranch* pb : singles) {
         for (int y = 0; y < n; ++y) c[y] += sub.gamma_ * pb->likelihood[y] * grid.values[pb->next][0];
       }
-      MultilinearOnGrid(c, prob, dims, constant_action ? &scratch0 : &sa.constant, &scratch1);
       if (constant_action) {
+        MultilinearOnGrid(c, prob, dims, &scratch0, &scratch1);
         for (int v = 0; v < vertices; ++v) constant_best[gi][v] = std::max(constant_best[gi][v], scratch0[v]);
         continue;
       }
+      sa.c = std::move(c);
       for (const auto& branches : into) {
         if (!branches.empty()) AddTensorTerms(branches, dims, side, &sa.terms);
       }
       actions[gi].push_back(std::move(sa));
     }
   }
-  std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices);
+  std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices), constant;
   for (int sweep = 0; sweep < 100000 && !sub.Late(deadline); ++sweep) {
     double change = 0;
     for (int gi = num_groups - 1; gi >= 0; --gi) {
@@ -2339,7 +2346,8 @@ void Solver::TensorSweeps(const Solver& sub, ProductGrid& grid,
       for (const SeparableAction& sa : actions[gi]) {
         // value = constant + gamma (sum of the terms + sum of the stays); the usual one term
         // and at most one stay in a single pass with the max.
-        const double* partial = sa.constant.data();
+        MultilinearOnGrid(sa.c, prob, dims, &constant, &scratch1);
+        const double* partial = constant.data();
         bool done = false;
         for (const TensorTerm& term : sa.terms) {
           const double* in = grid.values[term.next].data();

@@ -10,13 +10,14 @@
 
 namespace onral::plan {
 
-/// A relaxation of a POMDP whose groups hold product beliefs over {0,1}^N onto one bit or a
-/// pair of bits K (On-RAL: BuildOnralRelaxations(), one attribute or a pair). SolvePomdp()
-/// checks it against the model (rewards dominated, T and O project exactly, the other bits'
-/// likelihood independent of the bits in K) and ignores it when a check fails; then
-/// V(b) <= V_K(b_K) (solver.cc proves it), bounded above by a 1-D or 2-D grid.
+/// A relaxation of a POMDP whose groups hold product beliefs over {0,1}^N onto a set K of 1
+/// to 4 bits (On-RAL: BuildOnralRelaxations(), attributes, pairs, triples, and the model
+/// itself where N <= 4). SolvePomdp() checks it against the model (rewards dominated, T and
+/// O project exactly, the other bits' likelihood independent of the bits in K) and ignores
+/// it when a check fails; then V(b) <= V_K(b_K) (solver.cc proves it), bounded above by a
+/// 1-D to 4-D grid.
 struct AttributeRelaxation {
-  std::shared_ptr<const Pomdp> pomdp;  // every group of at most 2 (one bit) or 4 (a pair) states
+  std::shared_ptr<const Pomdp> pomdp;  // every group of 1 or 2^|K| states
   std::vector<int> state_map;          // model state -> relaxation state
   std::vector<int> action_map;         // model action -> relaxation action
   std::vector<int> observation_map;    // model observation -> relaxation observation
@@ -45,9 +46,10 @@ struct SolverOptions {
   /// observing none): the node's own backup already accounts for it.
   bool skip_self_loops = true;
   /// Decomposition upper bound: in product groups, min(sawtooth, min over relaxations K of
-  /// U_K(marginals of K)), U_K a 1-D (one bit) or 2-D (a pair) grid upper bound of
-  /// relaxation K (computed first, at most relaxation_seconds_fraction of max_seconds, shared
-  /// among the relaxations). Empty: the plain sawtooth.
+  /// U_K(marginals of K)), U_K a 1-D to 4-D grid upper bound of relaxation K (computed
+  /// first, at most relaxation_seconds_fraction of max_seconds, shared among the
+  /// relaxations; a 4-D grid: quad_seconds_fraction, beside the trials under a time limit on
+  /// two threads). Empty: the plain sawtooth.
   std::vector<AttributeRelaxation> relaxations;
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
@@ -64,8 +66,9 @@ struct SolverOptions {
   bool tensor_grid_backups = true;
   double relaxation_seconds_fraction = 0.25;  // grids stop when converged; 0.1 starved them at 10 s (N=4)
   /// A grid of 4 bits (the N=4 model itself) may take up to this fraction instead: at 32
-  /// points per axis it takes about 4.5 s (N=4 after 10 s: gap 8.9e-3 against 1.06e-2
-  /// without it; 1.02e-2 with it under the 25%; docs/plan.md).
+  /// points per axis it takes about 4.5 s (N=4 after 10 s: gap 8.7e-3 against 1.02-1.06e-2
+  /// without it; 1.02-1.15e-2 with it under the 25%; docs/plan.md). Under a time limit only,
+  /// with two threads or more, it is computed beside the trials and attached when done.
   double quad_seconds_fraction = 0.5;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;

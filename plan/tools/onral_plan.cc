@@ -105,6 +105,10 @@ int main(int argc, char** argv) {
     bool no_relaxations = false;
     solve->add_flag("--no-relaxations", no_relaxations,
                     "do not bound On-RAL-named models by their relaxations (attributes, pairs, triples) and own grid (N <= 4)");
+    int relaxation_bits = 3;
+    solve->add_option("--relaxation-bits", relaxation_bits,
+                      "largest attribute subset bounded by a grid (4: also quadruples at N=5, about 4.5 s and 55 MB each)")
+        ->capture_default_str()->check(CLI::Range(1, 4));
 
     // simulate
     auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
@@ -150,7 +154,7 @@ int main(int argc, char** argv) {
     if (solve->parsed()) {
       solver_options.exploit_observable = !single_group;
       Pomdp pomdp = ReadPomdpFile(model_path);
-      if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp);
+      if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp, relaxation_bits);
       SolverResult result = SolveAndReport(pomdp, solver_options);
       if (!solver_options.relaxations.empty()) {
         std::fprintf(stderr, "onral-plan: On-RAL names: %d of %zu attribute relaxations used\n",
