@@ -2600,7 +2600,6 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   // and attached when done: an easy model does not wait for them. With an iteration limit
   // every grid comes first, so that the result does not depend on the machine's speed.
   const bool background_grids = free_running;
-  const bool three_threads = ParallelThreads(3, options_.threads) >= 3;
   struct LateGrids {
     std::vector<int> indices;
     std::vector<RelaxationTerms> prepared;
@@ -2892,12 +2891,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     if (options_.policy_graph_iteration > 0) {
       if (free_running) {
         if (pending && pending->done) finish_graph();
-        // With fewer than three threads, not while a grid is computed beside the trials: three
-        // threads on two cores slowed the trials (the real N=4 query to 1e-3 in 7.4-8.5 s
-        // against 6.0-6.3 s).
-        if (!pending && iteration >= options_.policy_graph_iteration && (late_grids.indices.empty() || three_threads)) {
-          start_graph();
-        }
+        if (!pending && iteration >= options_.policy_graph_iteration) start_graph();
       } else if (iteration >= next_graph) {
         finish_graph();
         start_graph();
