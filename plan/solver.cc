@@ -764,12 +764,12 @@ class Solver {
   };
   // Checks relaxation `index` against the model and computes its grid bound within its share
   // of the time to `deadline`: 1 / `remaining`, the relaxations still to prepare per thread,
-  // this one included (a grid of 4 bits: all of the time to `quad_deadline`); false when a
-  // check fails. Reads the model and writes only the relaxation's own grid, so relaxations
-  // can be prepared on several threads.
-  // With `defer`, a grid of 4 bits is not computed: *deferred is set and false returned. The
-  // grids' sweeps stop early where `cancel` is set.
-  bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point quad_deadline,
+  // this one included (the model's own grid or one of 4 bits: all of the time to
+  // `large_deadline`); false when a check fails. Reads the model and writes only the
+  // relaxation's own grid, so relaxations can be prepared on several threads. With `defer`,
+  // those large grids are not computed: *deferred is set and false returned. The grids'
+  // sweeps stop early where `cancel` is set.
+  bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
                          RelaxationTerms* out, bool defer = false, bool* deferred = nullptr,
                          const std::atomic<bool>* cancel = nullptr);
   void AttachRelaxation(RelaxationTerms& prepared);
@@ -1949,7 +1949,7 @@ void Solver::InitUpper() {
 // sawtooth is, for unnormalised b.
 // On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_K}'s reward in
 // R_i; the costs are the same behaviors'.
-bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point quad_deadline,
+bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
                                RelaxationTerms* out, bool defer, bool* deferred, const std::atomic<bool>* cancel) {
   const AttributeRelaxation& r = options_.relaxations[index];
   if (!r.pomdp) return false;
@@ -1987,7 +1987,7 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
       *deferred = true;
       return false;
     }
-    deadline = quad_deadline;
+    deadline = large_deadline;
     remaining = 1;
   }
   sub.stop_ = cancel;
@@ -2629,16 +2629,16 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     if (parallel > 1) {  // one thread: the largest last, after the others' shares
       std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return states(a) > states(b); });
     }
-    const auto quad_deadline = std::max(
+    const auto large_deadline = std::max(
         relaxation_deadline,
         start + std::chrono::duration_cast<Clock::duration>(
-                    std::chrono::duration<double>(options_.quad_seconds_fraction * options_.max_seconds)));
+                    std::chrono::duration<double>(options_.large_grid_seconds_fraction * options_.max_seconds)));
     std::vector<char> deferred(count, 0);
     RunParallel(count, parallel, [&](std::size_t position) {
       const std::size_t k = order[position];
       const int remaining = static_cast<int>((count - position + parallel - 1) / parallel);
       bool later = false;
-      ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, quad_deadline, &prepared[k],
+      ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, large_deadline, &prepared[k],
                                 background_grids, &later);
       deferred[k] = later;
     });
@@ -2653,10 +2653,10 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     if (!late_grids.indices.empty()) {
       late_grids.prepared.resize(late_grids.indices.size());
       late_grids.ok.assign(late_grids.indices.size(), 0);
-      late_grids.thread = std::thread([this, &late_grids, quad_deadline] {
+      late_grids.thread = std::thread([this, &late_grids, large_deadline] {
         try {
           for (std::size_t j = 0; j < late_grids.indices.size() && !late_grids.stop; ++j) {
-            late_grids.ok[j] = PrepareRelaxation(late_grids.indices[j], 1, quad_deadline, quad_deadline,
+            late_grids.ok[j] = PrepareRelaxation(late_grids.indices[j], 1, large_deadline, large_deadline,
                                                  &late_grids.prepared[j], false, nullptr, &late_grids.stop);
           }
         } catch (...) {
@@ -2969,8 +2969,8 @@ void SolverOptions::Validate() const {
   if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
   }
-  if (!(quad_seconds_fraction >= 0 && quad_seconds_fraction < 1)) {
-    throw std::invalid_argument("SolverOptions::quad_seconds_fraction must be in [0, 1)");
+  if (!(large_grid_seconds_fraction >= 0 && large_grid_seconds_fraction < 1)) {
+    throw std::invalid_argument("SolverOptions::large_grid_seconds_fraction must be in [0, 1)");
   }
   if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
     throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");

@@ -48,8 +48,8 @@ struct SolverOptions {
   /// Decomposition upper bound: in product groups, min(sawtooth, min over relaxations K of
   /// U_K(marginals of K)), U_K a 1-D to 4-D grid upper bound of relaxation K (computed
   /// first, at most relaxation_seconds_fraction of max_seconds, shared among the
-  /// relaxations; a 4-D grid: quad_seconds_fraction, beside the trials under a time limit on
-  /// two threads). Empty: the plain sawtooth.
+  /// relaxations; the model's own grid and 4-D grids: large_grid_seconds_fraction, beside the
+  /// trials under a time limit on two threads). Empty: the plain sawtooth.
   std::vector<AttributeRelaxation> relaxations;
   int relaxation_grid_points = 400;  // per 1-D belief, uniform in log-odds over [-24, 24]
   int pair_grid_points = 100;        // per axis of a pair relaxation's 2-D grid, uniform in
@@ -65,11 +65,12 @@ struct SolverOptions {
   /// false: vertex by vertex (the same fixed point; kept to test one against the other).
   bool tensor_grid_backups = true;
   double relaxation_seconds_fraction = 0.25;  // grids stop when converged; 0.1 starved them at 10 s (N=4)
-  /// A grid of 4 bits (the N=4 model itself) may take up to this fraction instead: at 32
-  /// points per axis it takes about 4.5 s (N=4 after 10 s: gap 8.7e-3 against 1.02-1.06e-2
-  /// without it; 1.02-1.15e-2 with it under the 25%; docs/plan.md). Under a time limit only,
-  /// with two threads or more, it is computed beside the trials and attached when done.
-  double quad_seconds_fraction = 0.5;
+  /// The model's own grid (N = 2..4: all of its bits) and any grid of 4 bits may take up to
+  /// this fraction instead: the N=4 model's, 32 points per axis, takes about 4.2 s (N=4 after
+  /// 10 s: gap 8.2-8.9e-3 against 1.02-1.06e-2 without it; 1.02-1.15e-2 with it under the
+  /// 25%; docs/plan.md). Under a time limit only, with two threads or more, these are
+  /// computed beside the trials and attached when done.
+  double large_grid_seconds_fraction = 0.5;
   /// A trial stops where the bound gap is below trial_gap_fraction * (root gap) / gamma^depth.
   double trial_gap_fraction = 0.5;
   /// Every k-th trial (0: none) follows the lower bound's greedy action, the policy returned,
