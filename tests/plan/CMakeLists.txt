@@ -5,8 +5,11 @@ if(TARGET onral_plan)
   onral_test(plan_solver_test SOURCES solver_test.cc LIBS onral_plan)
   onral_test(plan_alpha_vectors_test SOURCES alpha_vectors_test.cc LIBS onral_plan)
 endif()
-# onral-plan rejects a bad --threads with a message naming the option, and a non-zero exit.
+# onral-plan rejects a bad --threads or --relaxation-bits with a message naming the option,
+# and a non-zero exit.
 if(TARGET onral-plan)
   add_test(NAME onral_plan_rejects_bad_threads
            COMMAND bash -c "out=$($<TARGET_FILE:onral-plan> solve /dev/null --threads -1 2>&1); rc=$?; echo \"$out\"; [ $rc -ne 0 ] && echo \"$out\" | grep -q -- '--threads: Value -1 not in range 0 to 256'")
+  add_test(NAME onral_plan_rejects_bad_relaxation_bits
+           COMMAND bash -c "out=$($<TARGET_FILE:onral-plan> solve /dev/null --relaxation-bits 5 2>&1); rc=$?; echo \"$out\"; [ $rc -ne 0 ] && echo \"$out\" | grep -q -- '--relaxation-bits: Value 5 not in range 1 to 4'")
 endif()
