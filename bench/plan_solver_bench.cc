@@ -31,6 +31,7 @@ struct Model {
   Pomdp pomdp;
   std::vector<AttributeRelaxation> relaxations;
   std::vector<AttributeRelaxation> pairs;  // at most pairs: the previous algorithm's
+  std::vector<AttributeRelaxation> parts;  // up to triples, without the model's own grid
 };
 
 // The first n + skip attributes of the seed's draws, without the first `skip` of them.
@@ -57,14 +58,10 @@ Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0, int skip =
   }
   options.costs = Cy101Costs();
   const char* subset = std::getenv("ONRAL_BENCH_SUBSET");  // largest relaxation (default 3: triples)
-  Model model{BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 3),
-              BuildOnralRelaxations(theta, options, 2)};
-  if (n >= 2) {  // the previous algorithm had no grid of the model itself (all n bits)
-    std::erase_if(model.pairs, [&](const AttributeRelaxation& r) {
-      return r.pomdp->num_states() == model.pomdp.num_states();
-    });
-  }
-  return model;
+  // The previous algorithm had no grid of the model itself (all n bits).
+  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 3),
+          BuildOnralRelaxations(theta, options, std::clamp(n - 1, 1, 2), false),
+          BuildOnralRelaxations(theta, options, std::clamp(n - 1, 1, 3), false)};
 }
 
 struct Run {
@@ -166,10 +163,7 @@ int main() {
   if (max_n >= 4) {
     const Model m4 = MakeModel(4, 7);
     SolverOptions options;
-    options.relaxations = m4.relaxations;
-    std::erase_if(options.relaxations, [&](const AttributeRelaxation& r) {  // not its own 4-D grid
-      return r.pomdp->num_states() == m4.pomdp.num_states();
-    });
+    options.relaxations = m4.parts;  // not its own 4-D grid
     options.max_iterations = 1;
     options.max_seconds = 600;
     options.relaxation_seconds_fraction = 0.99;

@@ -2643,12 +2643,10 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       deferred[k] = later;
     });
     for (std::size_t k = 0; k < count; ++k) {
+      if (deferred[k]) late_grids.indices.push_back(static_cast<int>(k));
       if (!ok[k]) continue;
       AttachRelaxation(prepared[k]);
       ++result.num_relaxations_used;
-    }
-    for (std::size_t k = 0; k < count; ++k) {
-      if (deferred[k]) late_grids.indices.push_back(static_cast<int>(k));
     }
     if (!late_grids.indices.empty()) {
       late_grids.prepared.resize(late_grids.indices.size());

@@ -18,6 +18,15 @@ namespace {
 
 constexpr double kTigerValue = 19.3713;  // optimal V(b0) of Tiger at discount 0.95
 
+// A long solve of p to a relative gap of `gap` (60 s at most), the reference of a test.
+SolverResult LongSolve(const Pomdp& p, double gap, std::vector<AttributeRelaxation> relaxations = {}) {
+  SolverOptions options;
+  options.target_gap = gap;
+  options.max_seconds = 60;
+  options.relaxations = std::move(relaxations);
+  return SolvePomdp(p, options);
+}
+
 TEST(Solver, TigerBoundsBracketTheKnownValue) {
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
   SolverOptions options;
@@ -183,10 +192,7 @@ TEST(Solver, EarlyBoundsBracketALongSolve) {
 // differs), and valid bounds after.
 TEST(Solver, PrunedBackupActionsKeepTheBounds) {
   Pomdp p = OnralN3Small();
-  SolverOptions reference_options;
-  reference_options.target_gap = 1e-4;
-  reference_options.max_seconds = 60;
-  SolverResult reference = SolvePomdp(p, reference_options);
+  SolverResult reference = LongSolve(p, 1e-4);
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 3, 8}) {
     SolverOptions options;
@@ -324,10 +330,7 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
   };
   for (const Case& c : {Case{&theta2, &n2, 5}, Case{&theta3, &n3, 2}, Case{&theta3, &n3_shaped, 2}}) {
     const Pomdp p = BuildOnralModel(*c.theta, *c.options);
-    SolverOptions reference_options;
-    reference_options.target_gap = 1e-4;
-    reference_options.max_seconds = 60;
-    const SolverResult reference = SolvePomdp(p, reference_options);
+    const SolverResult reference = LongSolve(p, 1e-4);
     ASSERT_EQ(reference.termination, Termination::kConverged);
     SolverOptions options;
     options.relaxations = BuildOnralRelaxations(*c.theta, *c.options);
@@ -385,11 +388,7 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push", "tap"}, 0.85);
   const Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions reference_options;
-  reference_options.target_gap = 1e-3;
-  reference_options.max_seconds = 60;
-  reference_options.relaxations = BuildOnralRelaxations(theta, o);  // its lower bound: alpha vectors
-  const SolverResult reference = SolvePomdp(p, reference_options);
+  const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o));  // its lower bound: alpha vectors
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 10}) {
     SolverOptions options;
@@ -411,19 +410,22 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   }
 }
 
+// An N=4 On-RAL model of two behaviors, look and push, every diagonal of Theta 0.9; its
+// options and Theta.
+Pomdp N4LookPush(OnralModelOptions* o, learn::ObservationModel* theta) {
+  o->attributes = {"red", "empty", "heavy", "soft"};
+  o->costs = Cy101Costs();
+  *theta = UniformTheta(o->attributes, {"look", "push"}, 0.9);
+  return BuildOnralModel(*theta, *o);
+}
+
 // Triples (BuildOnralRelaxations(..., 3), a 3-D grid each) are valid bounds too, and before
 // any trial tighter than the pairs: from N=4 the pairs ignore two uncertain bits.
 TEST(Solver, TripleRelaxationsAreValid) {
   OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy", "soft"};
-  o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.9);
-  const Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions reference_options;
-  reference_options.target_gap = 1e-3;
-  reference_options.max_seconds = 60;
-  reference_options.relaxations = BuildOnralRelaxations(theta, o, 2);
-  const SolverResult reference = SolvePomdp(p, reference_options);
+  learn::ObservationModel theta;
+  const Pomdp p = N4LookPush(&o, &theta);
+  const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o, 2));
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.max_seconds = 60;
@@ -536,15 +538,9 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
 // the grid counts as used; a solve that converges first does not wait for it.
 TEST(Solver, FourBitGridBesideTheTrials) {
   OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy", "soft"};
-  o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.9);
-  const Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions reference_options;
-  reference_options.target_gap = 1e-3;
-  reference_options.max_seconds = 60;
-  reference_options.relaxations = BuildOnralRelaxations(theta, o, 3, false);
-  const SolverResult reference = SolvePomdp(p, reference_options);
+  learn::ObservationModel theta;
+  const Pomdp p = N4LookPush(&o, &theta);
+  const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o, 3, false));
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.threads = 2;
@@ -631,12 +627,9 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy"};
   o.costs = Cy101Costs();
-  Pomdp p = BuildOnralModel(UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
-  SolverOptions reference_options;
-  reference_options.target_gap = 2e-3;
-  reference_options.max_seconds = 60;
-  reference_options.relaxations = BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
-  SolverResult reference = SolvePomdp(p, reference_options);
+  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
+  Pomdp p = BuildOnralModel(theta, o);
+  SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.max_iterations = 4;
@@ -681,11 +674,7 @@ TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   o.costs = Cy101Costs();
   const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
   Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions reference_options;
-  reference_options.target_gap = 2e-3;
-  reference_options.max_seconds = 60;
-  reference_options.relaxations = BuildOnralRelaxations(theta, o);
-  const SolverResult reference = SolvePomdp(p, reference_options);
+  const SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.threads = 2;
