@@ -1256,6 +1256,8 @@ class Solver {
   void PruneUnused();
   // See SolverOptions::policy_graph_mass.
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
+  // See SolverOptions::controller_grid_points. Returns the number of vectors added.
+  long ControllerLowerBound(Clock::time_point deadline);
 
   const Pomdp& pomdp_;
   SolverOptions options_;
@@ -1792,6 +1794,291 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
     }
   }
+}
+
+long Solver::ControllerLowerBound(Clock::time_point deadline) {
+  const int G = options_.controller_grid_points;
+  const int num_groups = static_cast<int>(groups_.size());
+  if (G < 3 || factored_dims_.empty()) return 0;
+  const int D = factored_dims_[root_group_];
+  if (D < options_.controller_min_dims) return 0;
+  // Every group b0 reaches: a product group of D bits or a single state with a vector. The
+  // sweeps take them farthest from b0 first (breadth first order reversed), so that values
+  // flow towards b0 within one sweep.
+  std::vector<char> reachable(num_groups, 0);
+  std::vector<int> stack{root_group_}, product;
+  reachable[root_group_] = 1;
+  for (std::size_t head = 0; head < stack.size(); ++head) {
+    const int gi = stack[head];
+    if (groups_[gi].size() == 1) {
+      if (groups_[gi].num_alpha() == 0) return 0;
+      continue;
+    }
+    if (factored_dims_[gi] != D || groups_[gi].num_alpha() == 0) return 0;
+    product.push_back(gi);
+    for (const GroupAction& ga : groups_[gi].actions) {
+      for (const Branch& br : ga.branches) {
+        if (!reachable[br.next_group]) {
+          reachable[br.next_group] = 1;
+          stack.push_back(br.next_group);
+        }
+      }
+    }
+  }
+  std::reverse(product.begin(), product.end());
+  const int n = 1 << D;
+  long V = 1;
+  std::vector<long> stride(D);
+  for (int i = 0; i < D; ++i) {
+    stride[i] = V;
+    V *= G;
+    if (V > (1L << 22)) return 0;
+  }
+  if (static_cast<double>(V) * n * static_cast<double>(product.size()) * 2 > static_cast<double>(1L << 27)) return 0;
+  const double spacing = options_.controller_spacing;
+  std::vector<double> prob(G);
+  for (int j = 0; j < G; ++j) prob[j] = 1 / (1 + std::exp(-(j - G / 2) * spacing));
+  // Per group action and branch: into a product group, the posterior's shift per axis in grid
+  // steps (the likelihood is a product: the ratio of its bit-1 and bit-0 factors); into a single
+  // state, that state's best value.
+  struct Step {
+    std::vector<int> shift;  // per axis; empty: into a single state
+    double constant = 0;
+  };
+  std::vector<std::vector<std::vector<Step>>> steps(num_groups);
+  for (int gi : product) {
+    const Group& g = groups_[gi];
+    steps[gi].resize(g.actions.size());
+    for (std::size_t k = 0; k < g.actions.size(); ++k) {
+      for (const Branch& br : g.actions[k].branches) {
+        Step step;
+        const Group& next = groups_[br.next_group];
+        if (next.size() == 1) {
+          step.constant = -std::numeric_limits<double>::infinity();
+          for (int a = 0; a < next.num_alpha(); ++a) step.constant = std::max(step.constant, next.vec(a)[0]);
+        } else {
+          std::vector<double> l(n, 0.0);
+          for (const Entry& e : br.entries) l[e.from] += e.p;
+          const double total = SumInOrder(l.data(), n);
+          step.shift.assign(D, 0);
+          for (int i = 0; i < D && total > 0; ++i) {
+            double f = 0;
+            for (int y = 0; y < n; ++y) {
+              if ((y >> i) & 1) f += l[y];
+            }
+            if (f <= 0) {
+              step.shift[i] = -G;
+            } else if (f >= total) {
+              step.shift[i] = G;
+            } else {
+              const double s = std::log(f / (total - f)) / spacing;
+              step.shift[i] = static_cast<int>(std::clamp<long>(std::lround(s), -G, G));
+            }
+          }
+        }
+        steps[gi][k].push_back(std::move(step));
+      }
+    }
+  }
+  auto belief_of = [&](long v, double* b) {
+    b[0] = 1;
+    for (int i = 0, count = 1; i < D; ++i, count *= 2) {
+      const double p = prob[(v / stride[i]) % G];
+      for (int y = 0; y < count; ++y) {
+        b[count + y] = b[y] * p;
+        b[y] *= 1 - p;
+      }
+    }
+  };
+  auto successor = [&](long v, const std::vector<int>& shift) {
+    long u = 0;
+    for (int i = 0; i < D; ++i) u += std::clamp<long>((v / stride[i]) % G + shift[i], 0, G - 1) * stride[i];
+    return u;
+  };
+  // The vertex of b0 (its marginals' nearest) and the vertices any plan can reach from it
+  // (On-RAL: of the first group, b0's only; nearly all of the others), in order.
+  long root = 0;
+  for (int i = 0; i < D; ++i) {
+    double q = 0;
+    for (int y = 0; y < n; ++y) {
+      if ((y >> i) & 1) q += root_belief_[y];
+    }
+    const double odds = q <= 0 ? -1e9 : q >= 1 ? 1e9 : std::log(q / (1 - q)) / spacing;
+    root += (std::clamp<long>(std::lround(odds), -(G / 2), G / 2) + G / 2) * stride[i];
+  }
+  std::vector<std::vector<char>> seen(num_groups);
+  std::vector<std::vector<long>> live(num_groups);
+  for (int gi : product) seen[gi].assign(V, 0);
+  std::vector<std::pair<int, long>> queue{{root_group_, root}};
+  seen[root_group_][root] = 1;
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const auto [gi, v] = queue[head];
+    live[gi].push_back(v);
+    for (std::size_t k = 0; k < groups_[gi].actions.size(); ++k) {
+      for (std::size_t r = 0; r < steps[gi][k].size(); ++r) {
+        if (steps[gi][k][r].shift.empty()) continue;
+        const int next = groups_[gi].actions[k].branches[r].next_group;
+        const long u = successor(v, steps[gi][k][r].shift);
+        if (!seen[next][u]) {
+          seen[next][u] = 1;
+          queue.push_back({next, u});
+        }
+      }
+    }
+  }
+  seen.clear();
+  queue.clear();
+  for (int gi : product) std::sort(live[gi].begin(), live[gi].end());
+  // Start: each vertex's best vector of its group (a plan already). The sweeps take each
+  // group's live vertices in 64 chunks.
+  std::vector<std::vector<double>> value(num_groups);
+  std::vector<std::vector<int>> plan(num_groups);  // per vertex: index into group.actions, -1: its start vector
+  std::vector<std::vector<int>> start_action(num_groups);
+  const int threads = ParallelThreads(64, options_.threads);
+  auto chunk_of = [&](int gi, std::size_t c) {
+    const std::size_t count = live[gi].size(), size = (count + 63) / 64;
+    return std::pair<std::size_t, std::size_t>{std::min(count, c * size), std::min(count, (c + 1) * size)};
+  };
+  for (int gi : product) {
+    const Group& g = groups_[gi];
+    value[gi].resize(static_cast<std::size_t>(V) * n);
+    plan[gi].assign(V, -1);
+    start_action[gi].resize(V);
+    RunParallel(64, threads, [&](std::size_t c) {
+      std::vector<double> b(n);
+      const auto [first, last] = chunk_of(gi, c);
+      for (std::size_t at = first; at < last; ++at) {
+        const long v = live[gi][at];
+        belief_of(v, b.data());
+        int best = 0;
+        double best_value = -std::numeric_limits<double>::infinity();
+        for (int k = 0; k < g.num_alpha(); ++k) {
+          const double x = Dot(g.vec(k), b.data(), n);
+          if (x > best_value) best_value = x, best = k;
+        }
+        std::copy(g.vec(best), g.vec(best) + n, value[gi].begin() + v * n);
+        start_action[gi][v] = g.alpha_action[best];
+      }
+    });
+  }
+  // Value iteration: groups in order, each from the others' latest values and its own last
+  // ones, so the result is the same on any number of threads.
+  const double eps = 1e-9 * scale_;
+  std::vector<double> next_value;
+  for (int sweep = 0; sweep < 100000 && !Late(deadline); ++sweep) {
+    std::atomic<long> changed{0};
+    std::vector<double> rise(64, 0.0);  // per chunk: the largest rise of a vertex's value
+    for (int gi : product) {
+      const Group& g = groups_[gi];
+      next_value = value[gi];
+      RunParallel(64, threads, [&](std::size_t c) {
+        std::vector<double> b(n), candidate(n);
+        long local = 0;
+        const auto [first, last] = chunk_of(gi, c);
+        if (first == last) return;
+        const long low = live[gi][first], high = live[gi][last - 1];
+        for (std::size_t at = first; at < last; ++at) {
+          const long v = live[gi][at];
+          belief_of(v, b.data());
+          double* current = next_value.data() + v * n;
+          const double before = Dot(current, b.data(), n);
+          double best = before;
+          for (std::size_t k = 0; k < g.actions.size(); ++k) {
+            const GroupAction& ga = g.actions[k];
+            std::copy(ga.reward.begin(), ga.reward.end(), candidate.begin());
+            for (std::size_t r = 0; r < ga.branches.size(); ++r) {
+              const Branch& br = ga.branches[r];
+              const Step& step = steps[gi][k][r];
+              if (step.shift.empty()) {
+                for (const Entry& e : br.entries) candidate[e.from] += gamma_ * e.p * step.constant;
+                continue;
+              }
+              // Within the group, the chunk's own vertices from this sweep (Gauss-Seidel), the
+              // others' from the last: the same on any number of threads.
+              const long u = successor(v, step.shift);
+              const bool own = br.next_group == gi && u >= low && u <= high;
+              const double* w = (own ? next_value : value[br.next_group]).data() + u * n;
+              for (const Entry& e : br.entries) candidate[e.from] += gamma_ * e.p * w[e.to];
+            }
+            const double x = Dot(candidate.data(), b.data(), n);
+            if (x > best + eps) {
+              best = x;
+              std::copy(candidate.begin(), candidate.end(), current);
+              plan[gi][v] = static_cast<int>(k);
+              ++local;
+            }
+          }
+          rise[c] = std::max(rise[c], best - before);
+        }
+        changed += local;
+      });
+      value[gi].swap(next_value);
+    }
+    // Every iterate is a valid bound; stop where the values hardly move any more.
+    if (changed == 0 || *std::max_element(rise.begin(), rise.end()) <= 1e-6 * scale_) break;
+  }
+  // The nodes b0 reaches (its marginals' nearest vertex first), by discounted probability
+  // under the nodes' plans at their own beliefs.
+  std::vector<std::vector<double>> occupancy(num_groups), layer(num_groups), next_layer(num_groups);
+  for (int gi : product) {
+    occupancy[gi].assign(V, 0.0);
+    layer[gi].assign(V, 0.0);
+    next_layer[gi].assign(V, 0.0);
+  }
+  layer[root_group_][root] = 1;
+  const double cutoff = 0.01 * options_.controller_export_mass;
+  std::vector<double> b(n);
+  for (int depth = 0; depth < options_.max_depth; ++depth) {
+    bool any = false;
+    for (int gi : product) {
+      for (long v = 0; v < V; ++v) {
+        const double mass = layer[gi][v];
+        if (mass < cutoff) continue;
+        occupancy[gi][v] += mass;
+        const int k = plan[gi][v];
+        if (k < 0) continue;  // its start vector's plan: not followed
+        any = true;
+        belief_of(v, b.data());
+        const GroupAction& ga = groups_[gi].actions[k];
+        for (std::size_t r = 0; r < ga.branches.size(); ++r) {
+          const Step& step = steps[gi][k][r];
+          if (step.shift.empty()) continue;
+          double p = 0;
+          for (const Entry& e : ga.branches[r].entries) p += b[e.from] * e.p;
+          next_layer[ga.branches[r].next_group][successor(v, step.shift)] += gamma_ * p * mass;
+        }
+      }
+    }
+    for (int gi : product) {
+      layer[gi].swap(next_layer[gi]);
+      std::fill(next_layer[gi].begin(), next_layer[gi].end(), 0.0);
+    }
+    if (!any) break;
+  }
+  struct Pick {
+    double mass;
+    int group;
+    long vertex;
+  };
+  std::vector<Pick> picks;
+  for (int gi : product) {
+    for (long v = 0; v < V; ++v) {
+      if (occupancy[gi][v] >= options_.controller_export_mass) picks.push_back({occupancy[gi][v], gi, v});
+    }
+  }
+  std::sort(picks.begin(), picks.end(), [](const Pick& a, const Pick& b) {
+    if (a.mass != b.mass) return a.mass > b.mass;
+    return a.group != b.group ? a.group < b.group : a.vertex < b.vertex;
+  });
+  if (static_cast<long>(picks.size()) > options_.controller_max_vectors) picks.resize(options_.controller_max_vectors);
+  for (const Pick& pick : picks) {
+    Group& g = groups_[pick.group];
+    const int k = plan[pick.group][pick.vertex];
+    const int action = k < 0 ? start_action[pick.group][pick.vertex] : g.actions[k].action;
+    AppendVector(g, value[pick.group].data() + pick.vertex * n, action, 1);
+  }
+  for (int gi : product) groups_[gi].alpha_after_prune = groups_[gi].num_alpha();
+  return static_cast<long>(picks.size());
 }
 
 void Solver::InitLower() {
@@ -2676,6 +2963,10 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
     late_grids.indices.clear();
   };
+  if (options_.controller_grid_points > 0) {
+    ControllerLowerBound(Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                            options_.controller_seconds_fraction * options_.max_seconds)));
+  }
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
     result.num_factored_groups += g.factored ? 1 : 0;
@@ -2979,6 +3270,18 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::policy_graph_mass must be in (0, 1]");
   }
   if (policy_graph_max_nodes < 1) throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
+  if (controller_grid_points != 0 && (controller_grid_points < 3 || controller_grid_points % 2 == 0)) {
+    throw std::invalid_argument("SolverOptions::controller_grid_points must be 0 or odd and >= 3");
+  }
+  if (!(controller_spacing > 0)) throw std::invalid_argument("SolverOptions::controller_spacing must be > 0");
+  if (controller_min_dims < 1) throw std::invalid_argument("SolverOptions::controller_min_dims must be >= 1");
+  if (!(controller_seconds_fraction > 0 && controller_seconds_fraction <= 1)) {
+    throw std::invalid_argument("SolverOptions::controller_seconds_fraction must be in (0, 1]");
+  }
+  if (!(controller_export_mass > 0 && controller_export_mass <= 1)) {
+    throw std::invalid_argument("SolverOptions::controller_export_mass must be in (0, 1]");
+  }
+  if (controller_max_vectors < 1) throw std::invalid_argument("SolverOptions::controller_max_vectors must be >= 1");
   if (!(policy_graph_lookahead_mass >= 0)) {
     throw std::invalid_argument("SolverOptions::policy_graph_lookahead_mass must be >= 0");
   }

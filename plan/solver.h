@@ -104,6 +104,25 @@ struct SolverOptions {
   /// 1: never. With the graph beside the trials, 6e-3 rather than 1e-3 (N=4 after 10 s: gap
   /// 1.06-1.08e-2 against 1.10-1.15e-2; flat from 3e-3 to 2e-2; docs/plan.md).
   double policy_graph_lookahead_mass = 6e-3;
+  /// Lower bound of models whose groups hold product beliefs over at least controller_min_dims
+  /// bits (On-RAL with N >= 5, where the policy graph's leaves keep most of the mass): a
+  /// finite-state controller whose nodes are the vertices of a grid in each bit's log-odds
+  /// (controller_grid_points per axis, controller_spacing apart, 0 among them) in every such
+  /// group. A node's plan: an action, then per observation the plan of the vertex nearest the
+  /// posterior of the node's belief; value iteration over all nodes at once (each node takes
+  /// the best plan at its own belief given its successors') until no plan changes, at most
+  /// controller_seconds_fraction of max_seconds. Every node's vector is the value of a plan,
+  /// so a valid lower bound everywhere. The nodes the controller reaches from b0 with a
+  /// discounted probability of at least controller_export_mass (at most
+  /// controller_max_vectors, the most probable first) join the vectors. 0 points: off.
+  /// Measured on the bench's N=5 model: 221.1 at b0 where 60 s of trials and graph gave
+  /// 214.8; the spacing matters (1.1: 210.6, 1.4-1.6: 220-221.4, 1.9: 213.5; docs/plan.md).
+  int controller_grid_points = 9;
+  double controller_spacing = 1.5;
+  int controller_min_dims = 5;
+  double controller_seconds_fraction = 0.25;
+  double controller_export_mass = 1e-6;
+  long controller_max_vectors = 10000;
   /// Entries (rounded up to a power of two; 0: off) of a cache of the best vector at the
   /// beliefs scanned before (keyed by a hash of the belief's bits): a belief seen again scans
   /// only the vectors added since. The same vectors as a full scan (the first of equals), so

@@ -695,6 +695,56 @@ TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
 }
 
+// The controller's vectors (SolverOptions::controller_grid_points, on here from 3 bits) are
+// plans: after one trial the lower bound is far above the trial's alone, below a long
+// solve's upper bound, achieved by the returned policy at b0 and by its simulated return
+// (within sampling error); the same with one thread or three; off below controller_min_dims.
+TEST(Solver, ControllerLowerBoundIsValid) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy"};
+  o.costs = Cy101Costs();
+  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
+  Pomdp p = BuildOnralModel(theta, o);
+  const SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
+  ASSERT_EQ(reference.termination, Termination::kConverged);
+  SolverOptions options;
+  options.max_iterations = 1;
+  options.policy_graph_iteration = 0;
+  const SolverResult plain = SolvePomdp(p, options);  // N=3: below the default controller_min_dims
+  options.controller_grid_points = 0;
+  const SolverResult off = SolvePomdp(p, options);
+  EXPECT_EQ(plain.lower_bound, off.lower_bound);
+  EXPECT_EQ(plain.num_vectors, off.num_vectors);
+  options.controller_grid_points = SolverOptions().controller_grid_points;
+  options.controller_min_dims = 3;
+  const SolverResult controller = SolvePomdp(p, options);
+  EXPECT_GT(controller.lower_bound, plain.lower_bound + 10);
+  EXPECT_GT(controller.num_vectors, plain.num_vectors + 100);
+  EXPECT_LE(controller.lower_bound, reference.upper_bound + 1e-9);
+  EXPECT_GT(controller.lower_bound, reference.lower_bound - 0.05 * std::abs(reference.lower_bound));
+  EXPECT_NEAR(PolicyValue(controller.policy, p.initial_belief()), controller.lower_bound, 1e-6);
+  SimulationOptions sim;
+  sim.num_trials = 10000;
+  sim.seed = 11;
+  const SimulationResult s = Simulate(p, controller.policy, sim);
+  EXPECT_GE(s.mean_discounted_return, controller.lower_bound - 4 * s.standard_error);
+  EXPECT_LE(s.mean_discounted_return, reference.upper_bound + 4 * s.standard_error);
+  for (int threads : {1, 3}) {
+    options.threads = threads;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(r.lower_bound, controller.lower_bound) << threads;
+    EXPECT_EQ(r.num_vectors, controller.num_vectors) << threads;
+  }
+  // Finer and coarser grids are valid too.
+  options.threads = 0;
+  for (int points : {5, 15}) {
+    options.controller_grid_points = points;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << points;
+    EXPECT_GT(r.lower_bound, plain.lower_bound) << points;
+  }
+}
+
 TEST(Solver, OptionsValidateThemselves) {
   SolverOptions options;
   options.max_seconds = 0;
@@ -725,6 +775,13 @@ TEST(Solver, OptionsValidateThemselves) {
   rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
   rejects("threads", [](SolverOptions& o) { o.threads = -1; });
   rejects("policy_graph_lookahead_mass", [](SolverOptions& o) { o.policy_graph_lookahead_mass = -1; });
+  rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 8; });
+  rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 1; });
+  rejects("controller_spacing", [](SolverOptions& o) { o.controller_spacing = 0; });
+  rejects("controller_min_dims", [](SolverOptions& o) { o.controller_min_dims = 0; });
+  rejects("controller_seconds_fraction", [](SolverOptions& o) { o.controller_seconds_fraction = 0; });
+  rejects("controller_export_mass", [](SolverOptions& o) { o.controller_export_mass = 2; });
+  rejects("controller_max_vectors", [](SolverOptions& o) { o.controller_max_vectors = 0; });
 }
 
 }  // namespace
