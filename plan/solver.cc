@@ -1965,6 +1965,13 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   // ones, so the result is the same on any number of threads.
   const double eps = 1e-9 * scale_;
   std::vector<double> next_value;
+  // A controller cut short is a weak bound that only slows the scans: it is dropped where
+  // its first sweep says kMinSweeps would not fit in its time (the N=5 model settles in about 10
+  // sweeps of 0.65 s on two cores), or where the values still rose by more than 1e-4 * scale
+  // in the last sweep.
+  constexpr int kMinSweeps = 6;
+  const auto begin = Clock::now();
+  bool settled = false;
   for (int sweep = 0; sweep < 100000 && !Late(deadline); ++sweep) {
     std::atomic<long> changed{0};
     std::vector<double> rise(64, 0.0);  // per chunk: the largest rise of a vertex's value
@@ -2015,8 +2022,12 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
       value[gi].swap(next_value);
     }
     // Every iterate is a valid bound; stop where the values hardly move any more.
-    if (changed == 0 || *std::max_element(rise.begin(), rise.end()) <= 1e-6 * scale_) break;
+    const double largest_rise = *std::max_element(rise.begin(), rise.end());
+    settled = changed == 0 || largest_rise <= 1e-4 * scale_;
+    if (changed == 0 || largest_rise <= 1e-6 * scale_) break;
+    if (sweep == 0 && Clock::now() + (Clock::now() - begin) * (kMinSweeps - 1) > deadline) break;
   }
+  if (!settled) return 0;
   // The nodes b0 reaches (its marginals' nearest vertex first), by discounted probability
   // under the nodes' plans at their own beliefs.
   std::vector<std::vector<double>> occupancy(num_groups), layer(num_groups), next_layer(num_groups);

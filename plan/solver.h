@@ -122,7 +122,7 @@ struct SolverOptions {
   int controller_min_dims = 5;
   double controller_seconds_fraction = 0.25;
   double controller_export_mass = 1e-6;
-  long controller_max_vectors = 10000;
+  long controller_max_vectors = 30000;
   /// Entries (rounded up to a power of two; 0: off) of a cache of the best vector at the
   /// beliefs scanned before (keyed by a hash of the belief's bits): a belief seen again scans
   /// only the vectors added since. The same vectors as a full scan (the first of equals), so
