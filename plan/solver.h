@@ -115,8 +115,9 @@ struct SolverOptions {
   /// so a valid lower bound everywhere. The nodes the controller reaches from b0 with a
   /// discounted probability of at least controller_export_mass (at most
   /// controller_max_vectors, the most probable first) join the vectors. 0 points: off.
-  /// Measured on the bench's N=5 model: 221.1 at b0 where 60 s of trials and graph gave
-  /// 214.8; the spacing matters (1.1: 210.6, 1.4-1.6: 220-221.4, 1.9: 213.5; docs/plan.md).
+  /// Measured on the bench's N=5 model: 221.05 at b0 from the controller (about 7 s of
+  /// sweeps on two cores), 222.5 after 60 s where trials and graph alone gave 214.8; the
+  /// spacing matters (1.1: 210.6, 1.4-1.6: 220-221.4, 1.9: 213.5; docs/plan.md).
   int controller_grid_points = 9;
   double controller_spacing = 1.5;
   int controller_min_dims = 5;
