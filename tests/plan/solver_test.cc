@@ -619,17 +619,32 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
   EXPECT_EQ(with.upper_bound, plain.upper_bound);
 }
 
+// The N=3 model of look, grasp, lift, hold and push at diagonal 0.8 and its solve to 2e-3
+// with its relaxations: computed once, the reference of three tests.
+struct N3HoldCase {
+  Pomdp pomdp;
+  SolverResult reference;
+};
+const N3HoldCase& N3Hold() {
+  static const N3HoldCase c = [] {
+    OnralModelOptions o;
+    o.attributes = {"red", "empty", "heavy"};
+    o.costs = Cy101Costs();
+    const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
+    Pomdp p = BuildOnralModel(theta, o);
+    SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
+    return N3HoldCase{std::move(p), std::move(reference)};
+  }();
+  return c;
+}
+
 // The policy graph (SolverOptions::policy_graph_iteration) only adds valid vectors: after the
 // same trials the lower bound is higher than without it, below a long solve's upper bound,
 // achieved by the returned policy at b0, and the simulated return of that policy is at least
 // the lower bound (within sampling error).
 TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
-  OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy"};
-  o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
-  Pomdp p = BuildOnralModel(theta, o);
-  SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
+  const Pomdp& p = N3Hold().pomdp;
+  const SolverResult& reference = N3Hold().reference;
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.max_iterations = 4;
@@ -669,12 +684,8 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
 // merged when a pass is done: the bounds stay valid, the limit holds, and the returned
 // policy is worth its lower bound.
 TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
-  OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy"};
-  o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
-  Pomdp p = BuildOnralModel(theta, o);
-  const SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
+  const Pomdp& p = N3Hold().pomdp;
+  const SolverResult& reference = N3Hold().reference;
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.threads = 2;
@@ -700,12 +711,8 @@ TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
 // solve's upper bound, achieved by the returned policy at b0 and by its simulated return
 // (within sampling error); the same with one thread or three; off below controller_min_dims.
 TEST(Solver, ControllerLowerBoundIsValid) {
-  OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy"};
-  o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
-  Pomdp p = BuildOnralModel(theta, o);
-  const SolverResult reference = LongSolve(p, 2e-3, BuildOnralRelaxations(theta, o));
+  const Pomdp& p = N3Hold().pomdp;
+  const SolverResult& reference = N3Hold().reference;
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options;
   options.max_iterations = 1;
