@@ -1806,10 +1806,10 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   // sweeps take them farthest from b0 first (breadth first order reversed), so that values
   // flow towards b0 within one sweep.
   std::vector<char> reachable(num_groups, 0);
-  std::vector<int> stack{root_group_}, product;
+  std::vector<int> order{root_group_}, product;
   reachable[root_group_] = 1;
-  for (std::size_t head = 0; head < stack.size(); ++head) {
-    const int gi = stack[head];
+  for (std::size_t head = 0; head < order.size(); ++head) {
+    const int gi = order[head];
     if (groups_[gi].size() == 1) {
       if (groups_[gi].num_alpha() == 0) return 0;
       continue;
@@ -1820,12 +1820,14 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
       for (const Branch& br : ga.branches) {
         if (!reachable[br.next_group]) {
           reachable[br.next_group] = 1;
-          stack.push_back(br.next_group);
+          order.push_back(br.next_group);
         }
       }
     }
   }
   std::reverse(product.begin(), product.end());
+  // At most 2^22 vertices a group and 2^27 doubles of vectors (N=5: 59049 vertices, 15 MB of
+  // vectors a group and as much again for a sweep's copy).
   const int n = 1 << D;
   long V = 1;
   std::vector<long> stride(D);
