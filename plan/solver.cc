@@ -2977,8 +2977,9 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     late_grids.indices.clear();
   };
   if (options_.controller_grid_points > 0) {
-    ControllerLowerBound(Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                                            options_.controller_seconds_fraction * options_.max_seconds)));
+    result.controller_vectors = ControllerLowerBound(
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(options_.controller_seconds_fraction * options_.max_seconds)));
   }
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {

@@ -157,6 +157,7 @@ struct SolverResult {
   int num_factored_groups = 0;  // groups whose beliefs are products over {0,1}^N
   int num_decomposed_groups = 0;  // groups bounded by the relaxations too
   int num_relaxations_used = 0;   // relaxations that passed the checks
+  long controller_vectors = 0;    // vectors the controller lower bound added (0: not run, dropped)
   long iterations = 0;
   double seconds = 0;
   std::string message;  // one readable line

@@ -160,6 +160,9 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "onral-plan: On-RAL names: %d of %zu attribute relaxations used\n",
                      result.num_relaxations_used, solver_options.relaxations.size());
       }
+      if (result.controller_vectors > 0) {
+        std::fprintf(stderr, "onral-plan: controller lower bound: %ld vectors\n", result.controller_vectors);
+      }
       if (!policy_path.empty()) WriteAlphaFile(policy_path, result.policy);
       if (!sarsop_path.empty()) WriteSarsopPolicy(sarsop_path, result.policy, model_path);
       std::printf("termination=%s iterations=%ld groups=%d\n", TerminationName(result.termination).c_str(),

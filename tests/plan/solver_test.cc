@@ -727,6 +727,8 @@ TEST(Solver, ControllerLowerBoundIsValid) {
   const SolverResult controller = SolvePomdp(p, options);
   EXPECT_GT(controller.lower_bound, plain.lower_bound + 10);
   EXPECT_GT(controller.num_vectors, plain.num_vectors + 100);
+  EXPECT_GT(controller.controller_vectors, 100);
+  EXPECT_EQ(plain.controller_vectors, 0);
   EXPECT_LE(controller.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_GT(controller.lower_bound, reference.lower_bound - 0.05 * std::abs(reference.lower_bound));
   EXPECT_NEAR(PolicyValue(controller.policy, p.initial_belief()), controller.lower_bound, 1e-6);
