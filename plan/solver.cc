@@ -1914,6 +1914,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   std::vector<std::pair<int, long>> queue{{root_group_, root}};
   seen[root_group_][root] = 1;
   for (std::size_t head = 0; head < queue.size(); ++head) {
+    if (head % 4096 == 4095 && Late(deadline)) return 0;
     const auto [gi, v] = queue[head];
     live[gi].push_back(v);
     for (std::size_t k = 0; k < groups_[gi].actions.size(); ++k) {
@@ -1941,12 +1942,18 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     const std::size_t count = live[gi].size(), size = (count + 63) / 64;
     return std::pair<std::size_t, std::size_t>{std::min(count, c * size), std::min(count, (c + 1) * size)};
   };
+  // Out of time (checked per chunk, so the time limit holds at N=5 too): dropped.
+  std::atomic<bool> late{false};
   for (int gi : product) {
     const Group& g = groups_[gi];
     value[gi].resize(static_cast<std::size_t>(V) * n);
     plan[gi].assign(V, -1);
     start_action[gi].resize(V);
     RunParallel(64, threads, [&](std::size_t c) {
+      if (Late(deadline)) {
+        late = true;
+        return;
+      }
       std::vector<double> b(n);
       const auto [first, last] = chunk_of(gi, c);
       for (std::size_t at = first; at < last; ++at) {
@@ -1963,6 +1970,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
       }
     });
   }
+  if (late) return 0;
   // Value iteration: groups in order, each from the others' latest values and its own last
   // ones, so the result is the same on any number of threads.
   const double eps = 1e-9 * scale_;
@@ -1981,6 +1989,10 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
       const Group& g = groups_[gi];
       next_value = value[gi];
       RunParallel(64, threads, [&](std::size_t c) {
+        if (Late(deadline)) {  // the chunk keeps its last vectors (valid, but not settled)
+          late = true;
+          return;
+        }
         std::vector<double> b(n), candidate(n);
         long local = 0;
         const auto [first, last] = chunk_of(gi, c);
@@ -2025,7 +2037,8 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     }
     // Every iterate is a valid bound; stop where the values hardly move any more.
     const double largest_rise = *std::max_element(rise.begin(), rise.end());
-    settled = changed == 0 || largest_rise <= 1e-4 * scale_;
+    settled = !late && (changed == 0 || largest_rise <= 1e-4 * scale_);
+    if (late) break;
     if (changed == 0 || largest_rise <= 1e-6 * scale_) break;
     if (sweep == 0 && Clock::now() + (Clock::now() - begin) * (kMinSweeps - 1) > deadline) break;
   }

@@ -531,6 +531,7 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
   EXPECT_LT(r.seconds, 1.0);  // generous for a loaded machine; 3 s before grids kept the limit
   EXPECT_LT(r.num_relaxations_used, 25);
   EXPECT_LE(r.lower_bound, r.upper_bound);
+  EXPECT_EQ(r.controller_vectors, 0);  // N=5: its 0.05 s cannot settle it, so it is dropped
 }
 
 // Under a time limit on two threads the N=4 model's own 4-D grid is computed beside the
