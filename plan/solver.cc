@@ -2037,8 +2037,10 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     }
     // Every iterate is a valid bound; stop where the values hardly move any more.
     const double largest_rise = *std::max_element(rise.begin(), rise.end());
-    settled = !late && (changed == 0 || largest_rise <= 1e-4 * scale_);
+    // Cut short by the time limit: its vectors are valid, and whether it settled is the last
+    // whole sweep's say.
     if (late) break;
+    settled = changed == 0 || largest_rise <= 1e-4 * scale_;
     if (changed == 0 || largest_rise <= 1e-6 * scale_) break;
     if (sweep == 0 && Clock::now() + (Clock::now() - begin) * (kMinSweeps - 1) > deadline) break;
   }

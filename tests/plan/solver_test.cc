@@ -529,7 +529,8 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
   const SolverResult r = SolvePomdp(p, options);
   EXPECT_EQ(r.termination, Termination::kTimeLimit);
   EXPECT_LT(r.seconds, 1.0);  // generous for a loaded machine; 3 s before grids kept the limit
-  EXPECT_LT(r.num_relaxations_used, 25);
+  // (Whether every grid got an iterate in its 0.05 s depends on the machine's load: on an idle
+  // one all 25 do, so that is not asserted.)
   EXPECT_LE(r.lower_bound, r.upper_bound);
   EXPECT_EQ(r.controller_vectors, 0);  // N=5: its 0.05 s cannot settle it, so it is dropped
 }
@@ -753,6 +754,24 @@ TEST(Solver, ControllerLowerBoundIsValid) {
     EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << points;
     EXPECT_GT(r.lower_bound, plain.lower_bound) << points;
   }
+}
+
+// At N=5 under a time limit only, the controller (default options) that settles before its
+// time share ends keeps its vectors even when the limit cuts its last sweep short.
+TEST(Solver, ControllerCutShortAfterSettlingIsKept) {
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy", "soft", "tall"};
+  o.costs = Cy101Costs();
+  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.8);
+  const Pomdp p = BuildOnralModel(theta, o);
+  SolverOptions options;
+  // Its share, 4 s: settled after ~1.2 s on an idle machine (0.1 s a sweep), still sweeping at
+  // 4 s where the machine is twice as slow (two tests at once): cut short after settling.
+  options.max_seconds = 16;
+  options.target_gap = 1e-9;
+  const SolverResult r = SolvePomdp(p, options);
+  EXPECT_GT(r.controller_vectors, 100);
+  EXPECT_LE(r.lower_bound, r.upper_bound);
 }
 
 TEST(Solver, OptionsValidateThemselves) {
