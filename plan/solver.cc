@@ -1840,6 +1840,18 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   const double spacing = options_.controller_spacing;
   std::vector<double> prob(G);
   for (int j = 0; j < G; ++j) prob[j] = 1 / (1 + std::exp(-(j - G / 2) * spacing));
+  // Bit i's log-odds under weights l over the local states in grid steps, rounded and
+  // clamped to [-G, G] (+-G where one side has no weight).
+  auto odds_steps = [&](const double* l, int i) {
+    double total = 0, f = 0;
+    for (int y = 0; y < n; ++y) {
+      total += l[y];
+      if ((y >> i) & 1) f += l[y];
+    }
+    if (f <= 0) return -G;
+    if (f >= total) return G;
+    return static_cast<int>(std::clamp<long>(std::lround(std::log(f / (total - f)) / spacing), -G, G));
+  };
   // Per group action and branch: into a product group, the posterior's shift per axis in grid
   // steps (the likelihood is a product: the ratio of its bit-1 and bit-0 factors); into a single
   // state, that state's best value.
@@ -1861,67 +1873,54 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
         } else {
           std::vector<double> l(n, 0.0);
           for (const Entry& e : br.entries) l[e.from] += e.p;
-          const double total = SumInOrder(l.data(), n);
           step.shift.assign(D, 0);
-          for (int i = 0; i < D && total > 0; ++i) {
-            double f = 0;
-            for (int y = 0; y < n; ++y) {
-              if ((y >> i) & 1) f += l[y];
-            }
-            if (f <= 0) {
-              step.shift[i] = -G;
-            } else if (f >= total) {
-              step.shift[i] = G;
-            } else {
-              const double s = std::log(f / (total - f)) / spacing;
-              step.shift[i] = static_cast<int>(std::clamp<long>(std::lround(s), -G, G));
-            }
+          if (SumInOrder(l.data(), n) > 0) {
+            for (int i = 0; i < D; ++i) step.shift[i] = odds_steps(l.data(), i);
           }
         }
         steps[gi][k].push_back(std::move(step));
       }
     }
   }
-  auto belief_of = [&](long v, double* b) {
+  // A vertex's grid index per axis (its digits), its belief, and its successor under a shift.
+  auto digits_of = [&](long v, int* j) {
+    for (int i = 0; i < D; ++i) j[i] = static_cast<int>((v / stride[i]) % G);
+  };
+  auto belief_of = [&](const int* j, double* b) {
     b[0] = 1;
     for (int i = 0, count = 1; i < D; ++i, count *= 2) {
-      const double p = prob[(v / stride[i]) % G];
+      const double p = prob[j[i]];
       for (int y = 0; y < count; ++y) {
         b[count + y] = b[y] * p;
         b[y] *= 1 - p;
       }
     }
   };
-  auto successor = [&](long v, const std::vector<int>& shift) {
+  auto successor = [&](const int* j, const std::vector<int>& shift) {
     long u = 0;
-    for (int i = 0; i < D; ++i) u += std::clamp<long>((v / stride[i]) % G + shift[i], 0, G - 1) * stride[i];
+    for (int i = 0; i < D; ++i) u += std::clamp(j[i] + shift[i], 0, G - 1) * stride[i];
     return u;
   };
   // The vertex of b0 (its marginals' nearest) and the vertices any plan can reach from it
   // (On-RAL: of the first group, b0's only; nearly all of the others), in order.
   long root = 0;
-  for (int i = 0; i < D; ++i) {
-    double q = 0;
-    for (int y = 0; y < n; ++y) {
-      if ((y >> i) & 1) q += root_belief_[y];
-    }
-    const double odds = q <= 0 ? -1e9 : q >= 1 ? 1e9 : std::log(q / (1 - q)) / spacing;
-    root += (std::clamp<long>(std::lround(odds), -(G / 2), G / 2) + G / 2) * stride[i];
-  }
+  for (int i = 0; i < D; ++i) root += std::clamp(odds_steps(root_belief_.data(), i) + G / 2, 0, G - 1) * stride[i];
   std::vector<std::vector<char>> seen(num_groups);
   std::vector<std::vector<long>> live(num_groups);
   for (int gi : product) seen[gi].assign(V, 0);
   std::vector<std::pair<int, long>> queue{{root_group_, root}};
+  std::vector<int> digits(D);
   seen[root_group_][root] = 1;
   for (std::size_t head = 0; head < queue.size(); ++head) {
     if (head % 4096 == 4095 && Late(deadline)) return 0;
     const auto [gi, v] = queue[head];
     live[gi].push_back(v);
+    digits_of(v, digits.data());
     for (std::size_t k = 0; k < groups_[gi].actions.size(); ++k) {
       for (std::size_t r = 0; r < steps[gi][k].size(); ++r) {
         if (steps[gi][k][r].shift.empty()) continue;
         const int next = groups_[gi].actions[k].branches[r].next_group;
-        const long u = successor(v, steps[gi][k][r].shift);
+        const long u = successor(digits.data(), steps[gi][k][r].shift);
         if (!seen[next][u]) {
           seen[next][u] = 1;
           queue.push_back({next, u});
@@ -1955,10 +1954,12 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
         return;
       }
       std::vector<double> b(n);
+      std::vector<int> j(D);
       const auto [first, last] = chunk_of(gi, c);
       for (std::size_t at = first; at < last; ++at) {
         const long v = live[gi][at];
-        belief_of(v, b.data());
+        digits_of(v, j.data());
+        belief_of(j.data(), b.data());
         int best = 0;
         double best_value = -std::numeric_limits<double>::infinity();
         for (int k = 0; k < g.num_alpha(); ++k) {
@@ -1977,7 +1978,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   std::vector<double> next_value;
   // A controller cut short is a weak bound that only slows the scans: it is dropped where
   // its first sweep says kMinSweeps would not fit in its time (the N=5 model settles in about 10
-  // sweeps of 0.65 s on two cores), or where the values still rose by more than 1e-4 * scale
+  // sweeps of 0.6 s on two cores), or where the values still rose by more than 1e-4 * scale
   // in the last sweep.
   constexpr int kMinSweeps = 6;
   const auto begin = Clock::now();
@@ -1994,13 +1995,15 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
           return;
         }
         std::vector<double> b(n), candidate(n);
+        std::vector<int> j(D);
         long local = 0;
         const auto [first, last] = chunk_of(gi, c);
         if (first == last) return;
         const long low = live[gi][first], high = live[gi][last - 1];
         for (std::size_t at = first; at < last; ++at) {
           const long v = live[gi][at];
-          belief_of(v, b.data());
+          digits_of(v, j.data());
+          belief_of(j.data(), b.data());
           double* current = next_value.data() + v * n;
           const double before = Dot(current, b.data(), n);
           double best = before;
@@ -2016,7 +2019,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
               }
               // Within the group, the chunk's own vertices from this sweep (Gauss-Seidel), the
               // others' from the last: the same on any number of threads.
-              const long u = successor(v, step.shift);
+              const long u = successor(j.data(), step.shift);
               const bool own = br.next_group == gi && u >= low && u <= high;
               const double* w = (own ? next_value : value[br.next_group]).data() + u * n;
               for (const Entry& e : br.entries) candidate[e.from] += gamma_ * e.p * w[e.to];
@@ -2066,14 +2069,15 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
         const int k = plan[gi][v];
         if (k < 0) continue;  // its start vector's plan: not followed
         any = true;
-        belief_of(v, b.data());
+        digits_of(v, digits.data());
+        belief_of(digits.data(), b.data());
         const GroupAction& ga = groups_[gi].actions[k];
         for (std::size_t r = 0; r < ga.branches.size(); ++r) {
           const Step& step = steps[gi][k][r];
           if (step.shift.empty()) continue;
           double p = 0;
           for (const Entry& e : ga.branches[r].entries) p += b[e.from] * e.p;
-          next_layer[ga.branches[r].next_group][successor(v, step.shift)] += gamma_ * p * mass;
+          next_layer[ga.branches[r].next_group][successor(digits.data(), step.shift)] += gamma_ * p * mass;
         }
       }
     }

@@ -110,13 +110,14 @@ struct SolverOptions {
   /// (controller_grid_points per axis, controller_spacing apart, 0 among them) in every such
   /// group. A node's plan: an action, then per observation the plan of the vertex nearest the
   /// posterior of the node's belief; value iteration over all nodes at once (each node takes
-  /// the best plan at its own belief given its successors') until no plan changes, at most
-  /// controller_seconds_fraction of max_seconds. Every node's vector is the value of a plan,
-  /// so a valid lower bound everywhere. The nodes the controller reaches from b0 with a
-  /// discounted probability of at least controller_export_mass (at most
+  /// the best plan at its own belief given its successors') until the values hardly rise
+  /// (1e-6 * scale), at most controller_seconds_fraction of max_seconds; one that has not
+  /// settled by then (a rise above 1e-4 * scale) is dropped. Every node's vector is the value
+  /// of a plan, so a valid lower bound everywhere. The nodes the controller reaches from b0
+  /// with a discounted probability of at least controller_export_mass (at most
   /// controller_max_vectors, the most probable first) join the vectors. 0 points: off.
-  /// Measured on the bench's N=5 model: 221.05 at b0 from the controller (about 7 s of
-  /// sweeps on two cores), 222.5 after 60 s where trials and graph alone gave 214.8; the
+  /// Measured on the bench's N=5 model: 221.05 at b0 from the controller (its 15 s share of a
+  /// 60 s solve, on two cores), 222.5 after 60 s where trials and graph alone gave 214.8; the
   /// spacing matters (1.1: 210.6, 1.4-1.6: 220-221.4, 1.9: 213.5; docs/plan.md).
   int controller_grid_points = 9;
   double controller_spacing = 1.5;
