@@ -1268,6 +1268,9 @@ class Solver {
   std::vector<std::vector<char>> group_legal_;
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
+  // The controller's vectors are in: the policy graph snaps beliefs and goes deeper
+  // (SolverOptions::policy_graph_quantum).
+  bool graph_quantized_ = false;
   // Per relaxation (unused ones stay empty); set up once, then only read, so a copy of the
   // solver (the policy graph's, in Run()) shares them.
   std::shared_ptr<std::vector<GridBound>> grids_ = std::make_shared<std::vector<GridBound>>();
@@ -1563,8 +1566,34 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   std::vector<Child> children;
   std::unordered_map<std::string, int> index;
   std::string key;
+  // A belief snapped to the log-odds lattice (policy_graph_quantum) in product groups.
+  const double quantum = options_.policy_graph_quantum;
+  std::vector<double> snapped, marginal;
+  auto snap = [&](int gi, const double* b) {
+    const int n = groups_[gi].size();
+    const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
+    if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || n != (1 << dims)) return b;
+    marginal.assign(dims, 0.0);
+    for (int y = 0; y < n; ++y) {
+      for (int i = 0; i < dims; ++i) {
+        if ((y >> i) & 1) marginal[i] += b[y];
+      }
+    }
+    for (int i = 0; i < dims; ++i) {
+      const double p = marginal[i];
+      if (p <= 0 || p >= 1) continue;
+      const double steps = std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
+      marginal[i] = 1 / (1 + std::exp(-steps * quantum));
+    }
+    snapped.assign(n, 1.0);
+    for (int y = 0; y < n; ++y) {
+      for (int i = 0; i < dims; ++i) snapped[y] *= (y >> i) & 1 ? marginal[i] : 1 - marginal[i];
+    }
+    return static_cast<const double*>(snapped.data());
+  };
   auto find_or_add = [&](int gi, const double* b) {
     const int n = groups_[gi].size();
+    if (!nodes.empty()) b = snap(gi, b);
     key.assign(reinterpret_cast<const char*>(&gi), sizeof gi);
     for (int i = 0; i < n; ++i) {
       const long long q = std::llround(b[i] * 1e12);
@@ -2999,6 +3028,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     result.controller_vectors = ControllerLowerBound(
         Clock::now() + std::chrono::duration_cast<Clock::duration>(
                            std::chrono::duration<double>(options_.controller_seconds_fraction * options_.max_seconds)));
+    graph_quantized_ = result.controller_vectors > 0;
   }
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
@@ -3067,10 +3097,11 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   };
   auto start_graph = [&] {
     pending = std::make_unique<PendingGraph>();
-    pending->min_mass = options_.policy_graph_mass;
+    const double mass = graph_quantized_ ? options_.policy_graph_controller_mass : options_.policy_graph_mass;
+    pending->min_mass = mass;
     if (free_running) {
       const double left = options_.max_seconds - elapsed(), need = 1.25 * last_pass_seconds;
-      if (need > left) pending->min_mass = std::min(1.0, options_.policy_graph_mass * need / std::max(left, 1e-3));
+      if (need > left) pending->min_mass = std::min(1.0, mass * need / std::max(left, 1e-3));
     }
     std::vector<CacheEntry> cache;
     cache.swap(cache_);  // not copied: the copy gets a smaller one of its own
@@ -3317,6 +3348,12 @@ void SolverOptions::Validate() const {
   if (controller_max_vectors < 1) throw std::invalid_argument("SolverOptions::controller_max_vectors must be >= 1");
   if (!(policy_graph_lookahead_mass >= 0)) {
     throw std::invalid_argument("SolverOptions::policy_graph_lookahead_mass must be >= 0");
+  }
+  if (!(policy_graph_quantum >= 0 && policy_graph_quantum <= 10)) {
+    throw std::invalid_argument("SolverOptions::policy_graph_quantum must be in [0, 10]");
+  }
+  if (!(policy_graph_controller_mass > 0 && policy_graph_controller_mass <= 1)) {
+    throw std::invalid_argument("SolverOptions::policy_graph_controller_mass must be in (0, 1]");
   }
   if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
   if (scan_cache_entries < 0) throw std::invalid_argument("SolverOptions::scan_cache_entries must be >= 0");

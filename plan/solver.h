@@ -104,6 +104,18 @@ struct SolverOptions {
   /// 1: never. With the graph beside the trials, 6e-3 rather than 1e-3 (N=4 after 10 s: gap
   /// 1.06-1.08e-2 against 1.10-1.15e-2; flat from 3e-3 to 2e-2; docs/plan.md).
   double policy_graph_lookahead_mass = 6e-3;
+  /// Where the controller lower bound's vectors are in (below): in its product groups the
+  /// graph's beliefs other than b0 snap to the nearest point of a lattice in each bit's
+  /// log-odds, policy_graph_quantum apart (0: no snapping), so that nearly equal beliefs share
+  /// a node, and its passes go down to a discounted probability of policy_graph_controller_mass
+  /// instead of policy_graph_mass. A node's plan is still exact (its action, then its
+  /// children's plans), so every vector stays valid. Why: the controller values the leaves
+  /// better than the vectors of other beliefs, and a deeper graph makes plans from it; snapped,
+  /// the deeper graph has fewer nodes. Measured (N=5, 60 s): the real CY101 query to 1e-2 in
+  /// 56 s (1.02e-2 after 60 s before), the bench model's lower bound 223.2 against 222.6
+  /// (docs/plan.md).
+  double policy_graph_quantum = 0.25;
+  double policy_graph_controller_mass = 3e-5;
   /// Lower bound of models whose groups hold product beliefs over at least controller_min_dims
   /// bits (On-RAL with N >= 5, where the policy graph's leaves keep most of the mass): a
   /// finite-state controller whose nodes are the vertices of a grid in each bit's log-odds

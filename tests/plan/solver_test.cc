@@ -756,6 +756,39 @@ TEST(Solver, ControllerLowerBoundIsValid) {
   }
 }
 
+// With the controller's vectors in, the policy graph snaps its beliefs to a log-odds lattice and
+// goes deeper (policy_graph_quantum, policy_graph_controller_mass): its plans are still exact,
+// so the bound stays valid, and the same on any thread count.
+TEST(Solver, QuantizedPolicyGraphIsValid) {
+  const Pomdp& p = N3Hold().pomdp;
+  const SolverResult& reference = N3Hold().reference;
+  SolverOptions options;
+  options.max_iterations = 100;  // graph passes from trial 64
+  options.controller_min_dims = 3;
+  options.policy_graph_quantum = 0;
+  const SolverResult exact = SolvePomdp(p, options);
+  options.policy_graph_quantum = SolverOptions().policy_graph_quantum;
+  const SolverResult snapped = SolvePomdp(p, options);
+  ASSERT_GT(snapped.controller_vectors, 100);
+  // The snapping changes the graph (else this test would not check it).
+  EXPECT_TRUE(snapped.lower_bound != exact.lower_bound || snapped.num_vectors != exact.num_vectors);
+  for (const SolverResult* r : {&exact, &snapped}) {
+    EXPECT_LE(r->lower_bound, reference.upper_bound + 1e-9);
+    EXPECT_NEAR(PolicyValue(r->policy, p.initial_belief()), r->lower_bound, 1e-6);
+  }
+  SimulationOptions sim;
+  sim.num_trials = 10000;
+  sim.seed = 12;
+  const SimulationResult s = Simulate(p, snapped.policy, sim);
+  EXPECT_GE(s.mean_discounted_return, snapped.lower_bound - 4 * s.standard_error);
+  for (int threads : {1, 3}) {
+    options.threads = threads;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(r.lower_bound, snapped.lower_bound) << threads;
+    EXPECT_EQ(r.num_vectors, snapped.num_vectors) << threads;
+  }
+}
+
 // At N=5 under a time limit only, the controller (default options) that settles before its
 // time share ends keeps its vectors even when the limit cuts its last sweep short.
 TEST(Solver, ControllerCutShortAfterSettlingIsKept) {
@@ -804,6 +837,8 @@ TEST(Solver, OptionsValidateThemselves) {
   rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
   rejects("threads", [](SolverOptions& o) { o.threads = -1; });
   rejects("policy_graph_lookahead_mass", [](SolverOptions& o) { o.policy_graph_lookahead_mass = -1; });
+  rejects("policy_graph_quantum", [](SolverOptions& o) { o.policy_graph_quantum = -0.5; });
+  rejects("policy_graph_controller_mass", [](SolverOptions& o) { o.policy_graph_controller_mass = 0; });
   rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 8; });
   rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 1; });
   rejects("controller_spacing", [](SolverOptions& o) { o.controller_spacing = 0; });
