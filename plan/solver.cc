@@ -336,6 +336,18 @@ double SumInOrder(const double* v, int n) {
 }
 double Largest(const double* v, int n) { return *std::max_element(v, v + n); }
 
+// The product belief over the 2^dims local states of per-bit probabilities p (bit i of y set:
+// p[i], else 1 - p[i]), each entry's factors multiplied in the order of the bits.
+void ProductBelief(const double* p, int dims, double* b) {
+  b[0] = 1;
+  for (int i = 0, count = 1; i < dims; ++i, count *= 2) {
+    for (int y = 0; y < count; ++y) {
+      b[count + y] = b[y] * p[i];
+      b[y] *= 1 - p[i];
+    }
+  }
+}
+
 // Appends vector v (g.size() values) with the next serial.
 void AppendVector(Group& g, const double* v, int action, int uses) {
   g.alpha.insert(g.alpha.end(), v, v + g.size());
@@ -1566,29 +1578,28 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   std::vector<Child> children;
   std::unordered_map<std::string, int> index;
   std::string key;
-  // A belief snapped to the log-odds lattice (policy_graph_quantum) in product groups.
+  // A belief snapped to the log-odds lattice (policy_graph_quantum) in the controller's product
+  // groups: the product of its snapped marginals (summed here: Marginals(), which also
+  // normalizes into the group's scratch, made the bench's N=5 solve slower).
   const double quantum = options_.policy_graph_quantum;
   std::vector<double> snapped, marginal;
   auto snap = [&](int gi, const double* b) {
-    const int n = groups_[gi].size();
+    const Group& g = groups_[gi];
     const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
-    if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || n != (1 << dims)) return b;
+    if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || g.size() != (1 << dims)) return b;
     marginal.assign(dims, 0.0);
-    for (int y = 0; y < n; ++y) {
+    for (int y = 0; y < g.size(); ++y) {
       for (int i = 0; i < dims; ++i) {
         if ((y >> i) & 1) marginal[i] += b[y];
       }
     }
-    for (int i = 0; i < dims; ++i) {
-      const double p = marginal[i];
+    for (double& p : marginal) {
       if (p <= 0 || p >= 1) continue;
       const double steps = std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
-      marginal[i] = 1 / (1 + std::exp(-steps * quantum));
+      p = 1 / (1 + std::exp(-steps * quantum));
     }
-    snapped.assign(n, 1.0);
-    for (int y = 0; y < n; ++y) {
-      for (int i = 0; i < dims; ++i) snapped[y] *= (y >> i) & 1 ? marginal[i] : 1 - marginal[i];
-    }
+    snapped.resize(g.size());
+    ProductBelief(marginal.data(), dims, snapped.data());
     return static_cast<const double*>(snapped.data());
   };
   auto find_or_add = [&](int gi, const double* b) {
@@ -1857,6 +1868,8 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   std::reverse(product.begin(), product.end());
   // At most 2^22 vertices a group and 2^27 doubles of vectors (N=5: 59049 vertices, 15 MB of
   // vectors a group and as much again for a sweep's copy).
+  constexpr int kMaxControllerDims = 22;  // belief_of's array; the vertex limit below allows 13
+  if (D > kMaxControllerDims) return 0;
   const int n = 1 << D;
   long V = 1;
   std::vector<long> stride(D);
@@ -1916,14 +1929,9 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     for (int i = 0; i < D; ++i) j[i] = static_cast<int>((v / stride[i]) % G);
   };
   auto belief_of = [&](const int* j, double* b) {
-    b[0] = 1;
-    for (int i = 0, count = 1; i < D; ++i, count *= 2) {
-      const double p = prob[j[i]];
-      for (int y = 0; y < count; ++y) {
-        b[count + y] = b[y] * p;
-        b[y] *= 1 - p;
-      }
-    }
+    double p[kMaxControllerDims];
+    for (int i = 0; i < D; ++i) p[i] = prob[j[i]];
+    ProductBelief(p, D, b);
   };
   auto successor = [&](const int* j, const std::vector<int>& shift) {
     long u = 0;

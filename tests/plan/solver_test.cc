@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -622,7 +623,7 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
 }
 
 // The N=3 model of look, grasp, lift, hold and push at diagonal 0.8 and its solve to 2e-3
-// with its relaxations: computed once, the reference of three tests.
+// with its relaxations: computed once, the reference of the tests below.
 struct N3HoldCase {
   Pomdp pomdp;
   SolverResult reference;
@@ -638,6 +639,28 @@ const N3HoldCase& N3Hold() {
     return N3HoldCase{std::move(p), std::move(reference)};
   }();
   return c;
+}
+
+// `trials` simulated trials of r's policy return at least its lower bound (and at most `upper`
+// where given), within 4 standard errors.
+void ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r, std::uint64_t seed,
+                                 std::optional<double> upper = {}, int trials = 10000) {
+  SimulationOptions sim;
+  sim.num_trials = trials;
+  sim.seed = seed;
+  const SimulationResult s = Simulate(p, r.policy, sim);
+  EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
+  if (upper) EXPECT_LE(s.mean_discounted_return, *upper + 4 * s.standard_error);
+}
+
+// The same lower bound and vectors as r with one thread and with three.
+void ExpectSameOnThreads(const Pomdp& p, SolverOptions options, const SolverResult& r) {
+  for (int threads : {1, 3}) {
+    options.threads = threads;
+    const SolverResult other = SolvePomdp(p, options);
+    EXPECT_EQ(other.lower_bound, r.lower_bound) << threads;
+    EXPECT_EQ(other.num_vectors, r.num_vectors) << threads;
+  }
 }
 
 // The policy graph (SolverOptions::policy_graph_iteration) only adds valid vectors: after the
@@ -667,19 +690,9 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   EXPECT_NEAR(PolicyValue(everywhere.policy, p.initial_belief()), everywhere.lower_bound, 1e-6);
   EXPECT_LE(graph.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_NEAR(PolicyValue(graph.policy, p.initial_belief()), graph.lower_bound, 1e-6);
-  SimulationOptions sim;
-  sim.num_trials = 10000;
-  sim.seed = 5;
-  SimulationResult s = Simulate(p, graph.policy, sim);
-  EXPECT_GE(s.mean_discounted_return, graph.lower_bound - 4 * s.standard_error);
-  EXPECT_LE(s.mean_discounted_return, reference.upper_bound + 4 * s.standard_error);
+  ExpectSimulatedReturnWithin(p, graph, 5, reference.upper_bound);
   // The graph's scans run side by side: the same policy with one thread or three.
-  for (int threads : {1, 3}) {
-    options.threads = threads;
-    const SolverResult r = SolvePomdp(p, options);
-    EXPECT_EQ(r.lower_bound, graph.lower_bound) << threads;
-    EXPECT_EQ(r.num_vectors, graph.num_vectors) << threads;
-  }
+  ExpectSameOnThreads(p, options, graph);
 }
 
 // Under a time limit only, on two threads, the policy graph runs beside the trials and is
@@ -701,11 +714,7 @@ TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
   EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
-  SimulationOptions sim;
-  sim.num_trials = 2000;
-  sim.seed = 9;
-  const SimulationResult s = Simulate(p, r.policy, sim);
-  EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
+  ExpectSimulatedReturnWithin(p, r, 9, {}, 2000);
 }
 
 // The controller's vectors (SolverOptions::controller_grid_points, on here from 3 bits) are
@@ -734,20 +743,9 @@ TEST(Solver, ControllerLowerBoundIsValid) {
   EXPECT_LE(controller.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_GT(controller.lower_bound, reference.lower_bound - 0.05 * std::abs(reference.lower_bound));
   EXPECT_NEAR(PolicyValue(controller.policy, p.initial_belief()), controller.lower_bound, 1e-6);
-  SimulationOptions sim;
-  sim.num_trials = 10000;
-  sim.seed = 11;
-  const SimulationResult s = Simulate(p, controller.policy, sim);
-  EXPECT_GE(s.mean_discounted_return, controller.lower_bound - 4 * s.standard_error);
-  EXPECT_LE(s.mean_discounted_return, reference.upper_bound + 4 * s.standard_error);
-  for (int threads : {1, 3}) {
-    options.threads = threads;
-    const SolverResult r = SolvePomdp(p, options);
-    EXPECT_EQ(r.lower_bound, controller.lower_bound) << threads;
-    EXPECT_EQ(r.num_vectors, controller.num_vectors) << threads;
-  }
+  ExpectSimulatedReturnWithin(p, controller, 11, reference.upper_bound);
+  ExpectSameOnThreads(p, options, controller);
   // Finer and coarser grids are valid too.
-  options.threads = 0;
   for (int points : {5, 15}) {
     options.controller_grid_points = points;
     const SolverResult r = SolvePomdp(p, options);
@@ -776,17 +774,8 @@ TEST(Solver, QuantizedPolicyGraphIsValid) {
     EXPECT_LE(r->lower_bound, reference.upper_bound + 1e-9);
     EXPECT_NEAR(PolicyValue(r->policy, p.initial_belief()), r->lower_bound, 1e-6);
   }
-  SimulationOptions sim;
-  sim.num_trials = 10000;
-  sim.seed = 12;
-  const SimulationResult s = Simulate(p, snapped.policy, sim);
-  EXPECT_GE(s.mean_discounted_return, snapped.lower_bound - 4 * s.standard_error);
-  for (int threads : {1, 3}) {
-    options.threads = threads;
-    const SolverResult r = SolvePomdp(p, options);
-    EXPECT_EQ(r.lower_bound, snapped.lower_bound) << threads;
-    EXPECT_EQ(r.num_vectors, snapped.num_vectors) << threads;
-  }
+  ExpectSimulatedReturnWithin(p, snapped, 12);
+  ExpectSameOnThreads(p, options, snapped);
 }
 
 // At N=5 under a time limit only, the controller (default options) that settles before its
