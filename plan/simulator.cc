@@ -43,20 +43,29 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
   std::mt19937_64 rng(options.seed);
   std::vector<char> absorbing(pomdp.num_states());
   for (int s = 0; s < pomdp.num_states(); ++s) absorbing[s] = Absorbing(pomdp, s);
+  // The belief's mass outside absorbing states, below which a trial in an absorbing state ends.
+  constexpr double kOpenMass = 1e-12;
+  auto open_mass = [&](const std::vector<double>& belief) {
+    double mass = 0;
+    for (int s = 0; s < pomdp.num_states(); ++s) {
+      if (!absorbing[s]) mass += belief[s];
+    }
+    return mass;
+  };
   SimulationResult result;
-  double sum = 0, sum_squares = 0;
   std::vector<double> weights;
   for (int trial = 0; trial < options.num_trials; ++trial) {
     TrialResult out;
     std::vector<double> belief = pomdp.initial_belief();
     int state = Sample(belief, rng);
     double discount = 1;
-    for (int step = 0; step < options.max_steps && !absorbing[state]; ++step) {
+    for (int step = 0; step < options.max_steps && !(absorbing[state] && open_mass(belief) < kOpenMass); ++step) {
       TraceStep record;
       record.step = step + 1;
       record.state = state;
       record.action = BestAction(policy, belief);
       record.reward = pomdp.reward(state, record.action);
+      for (int s = 0; s < pomdp.num_states(); ++s) record.expected_reward += belief[s] * pomdp.reward(s, record.action);
       const auto& row = pomdp.transitions(record.action, state);
       weights.clear();
       for (const Transition& t : row) weights.push_back(t.probability);
@@ -68,6 +77,7 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
       record.observation = Sample(weights, rng);
       out.discounted_return += discount * record.reward;
       out.total_reward += record.reward;
+      out.expected_return += discount * record.expected_reward;
       discount *= pomdp.discount();
       std::vector<double> next_belief = UpdateBelief(pomdp, belief, record.action, record.observation);
       if (trial == 0) {
@@ -77,14 +87,19 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
       belief = std::move(next_belief);
       state = next;
     }
-    sum += out.discounted_return;
-    sum_squares += out.discounted_return * out.discounted_return;
     result.trials.push_back(std::move(out));
   }
+  // Mean and standard error of the mean in two passes (equal returns give exactly 0).
   const double n = options.num_trials;
-  result.mean_discounted_return = sum / n;
-  double variance = n > 1 ? std::max(0.0, (sum_squares - sum * sum / n) / (n - 1)) : 0.0;
-  result.standard_error = std::sqrt(variance / n);
+  auto estimate = [&](double TrialResult::*field, double* mean, double* error) {
+    double sum = 0, squares = 0;
+    for (const TrialResult& t : result.trials) sum += t.*field;
+    *mean = sum / n;
+    for (const TrialResult& t : result.trials) squares += (t.*field - *mean) * (t.*field - *mean);
+    *error = n > 1 ? std::sqrt(squares / (n - 1) / n) : 0.0;
+  };
+  estimate(&TrialResult::discounted_return, &result.mean_discounted_return, &result.standard_error);
+  estimate(&TrialResult::expected_return, &result.mean_expected_return, &result.expected_standard_error);
   return result;
 }
 

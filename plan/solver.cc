@@ -1278,6 +1278,10 @@ class Solver {
   std::vector<int> group_of_, local_;
   std::vector<Group> groups_;
   std::vector<std::vector<char>> group_legal_;
+  // Per group and action: it ends the episode from every state of the group (each transition
+  // into an absorbing state: zero reward and a self-loop under every legal action), so its
+  // vector R(., a) is exact and PruneUnused() keeps it (InitLower()).
+  std::vector<std::vector<char>> ends_episode_;
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
   // The controller's vectors are in: the policy graph snaps beliefs and goes deeper
@@ -1522,12 +1526,16 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool b
 
 // Drops vectors that no backup chose since the last prune (SARSOP prunes vectors that are
 // best at no sampled belief). Any subset of valid vectors is still a lower bound; the root's
-// best vector is kept, so the lower bound at b0 never decreases.
+// best vector is kept, so the lower bound at b0 never decreases. The vectors of actions that
+// end the episode are kept too: without them the returned policy, where it was sure of the
+// answer, took the best plan left instead of reporting (bench N=5: repeating hold in x3 at
+// P(y) = 1 until the trial's 500 steps ran out, in 1 trial of 300).
 void Solver::PruneUnused() {
   Lower(groups_[root_group_], root_belief_.data(), &scratch_best_);
-  for (Group& g : groups_) {
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& g = groups_[gi];
     if (g.num_alpha() < std::max(64, 2 * g.alpha_after_prune)) continue;
-    KeepVectors(g, [&](int k) { return g.alpha_uses[k] != 0; });
+    KeepVectors(g, [&](int k) { return g.alpha_uses[k] != 0 || ends_episode_[gi][g.alpha_action[k]]; });
     g.alpha_uses.assign(g.num_alpha(), 0);
     g.alpha_after_prune = g.num_alpha();
   }
@@ -2160,12 +2168,40 @@ void Solver::InitLower() {
   }
   const double worst = min_reward / (1 - gamma_);
   const double tolerance = 1e-10 * scale_;
-  // Blind policy "repeat a while legal (then anything)": a valid lower bound per action.
+  std::vector<char> absorbing(S, 1);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      if (!GroupLegal(s, a)) continue;
+      const auto& row = pomdp_.transitions(a, s);
+      if (pomdp_.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) absorbing[s] = 0;
+    }
+  }
+  ends_episode_.assign(groups_.size(), std::vector<char>(A, 0));
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    for (int a = 0; a < A; ++a) {
+      bool ends = group_legal_[gi][a] != 0;
+      for (int s : groups_[gi].states) {
+        if (absorbing[s]) ends = false;  // staying in an absorbing state ends nothing
+        for (const Transition& t : pomdp_.transitions(a, s)) ends = ends && absorbing[t.state];
+      }
+      ends_episode_[gi][a] = ends;
+    }
+  }
+  // Blind policy "repeat a while legal (then anything)": a valid lower bound per action (for
+  // an action that ends the episode, its exact value). An absorbing state is worth 0 whatever
+  // is done there.
   for (int a = 0; a < A; ++a) {
     std::vector<double> v(S, worst), next(S);
+    for (int s = 0; s < S; ++s) {
+      if (absorbing[s]) v[s] = 0;
+    }
     for (int iteration = 0; iteration < 100000; ++iteration) {
       double change = 0;
       for (int s = 0; s < S; ++s) {
+        if (absorbing[s]) {
+          next[s] = 0;
+          continue;
+        }
         if (!GroupLegal(s, a)) {
           next[s] = worst;
           continue;

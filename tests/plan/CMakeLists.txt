@@ -4,6 +4,7 @@ if(TARGET onral_plan)
   onral_test(plan_onral_model_test SOURCES onral_model_test.cc LIBS onral_plan)
   onral_test(plan_solver_test SOURCES solver_test.cc LIBS onral_plan)
   onral_test(plan_alpha_vectors_test SOURCES alpha_vectors_test.cc LIBS onral_plan)
+  onral_test(plan_simulator_test SOURCES simulator_test.cc LIBS onral_plan)
 endif()
 # onral-plan rejects a bad --threads or --relaxation-bits with a message naming the option,
 # and a non-zero exit.

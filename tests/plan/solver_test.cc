@@ -78,6 +78,8 @@ TEST(Solver, OnralSimulatedReturnLiesWithinBounds) {
   const double slack = 4 * s.standard_error;
   EXPECT_GE(s.mean_discounted_return, r.lower_bound - slack);
   EXPECT_LE(s.mean_discounted_return, r.upper_bound + slack);
+  EXPECT_GE(s.mean_expected_return, r.lower_bound - 4 * s.expected_standard_error);
+  EXPECT_LE(s.mean_expected_return, r.upper_bound + 4 * s.expected_standard_error);
   // The policy never chooses an illegal action.
   for (const TraceStep& step : s.trials[0].steps) EXPECT_TRUE(p.legal(step.state, step.action));
   // Same seed, same trials.
@@ -303,6 +305,33 @@ TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   }
   EXPECT_GT(largest, 200u);  // enough vectors for the test to mean something
   EXPECT_GT(pairs, 100000u);
+}
+
+// Where the returned policy is sure of the answer, it reports it: pruning keeps the vectors of
+// the actions that end the episode (before, a long solve had dropped some reports' vectors, and
+// at N=5 the policy repeated hold forever at a belief of 1 on one answer).
+TEST(Solver, CertainBeliefsAreReported) {
+  OnralModelOptions o;
+  onral::learn::ObservationModel theta;
+  const Pomdp p = N4DistinctThetas(5, &o, &theta);
+  SolverOptions options;
+  options.max_iterations = 150;
+  options.max_seconds = 600;
+  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
+  const SolverResult r = SolvePomdp(p, options);
+  ASSERT_GT(r.num_vectors, 2000);  // enough for the groups to have been pruned
+  int checked = 0;
+  for (int s = 0; s < p.num_states(); ++s) {
+    const std::string& name = p.state_name(s);
+    if (name == "term") continue;
+    std::vector<double> certain(p.num_states(), 0.0);
+    certain[s] = 1;
+    const std::string answer = "report_" + name.substr(name.find('_') + 1);
+    EXPECT_EQ(p.action_name(BestAction(r.policy, certain)), answer) << name;
+    EXPECT_NEAR(PolicyValue(r.policy, certain), o.report_reward, 1e-6) << name;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 5 * 16);
 }
 
 OnralModelOptions N3SmallOptions() {
@@ -642,7 +671,8 @@ const N3HoldCase& N3Hold() {
 }
 
 // `trials` simulated trials of r's policy return at least its lower bound (and at most `upper`
-// where given), within 4 standard errors.
+// where given), within 4 standard errors: both the returns and their expectations given the
+// histories (the same value, with a fraction of the error: the sharper check).
 void ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r, std::uint64_t seed,
                                  std::optional<double> upper = {}, int trials = 10000) {
   SimulationOptions sim;
@@ -650,7 +680,11 @@ void ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r, std::uin
   sim.seed = seed;
   const SimulationResult s = Simulate(p, r.policy, sim);
   EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
-  if (upper) EXPECT_LE(s.mean_discounted_return, *upper + 4 * s.standard_error);
+  EXPECT_GE(s.mean_expected_return, r.lower_bound - 4 * s.expected_standard_error);
+  if (upper) {
+    EXPECT_LE(s.mean_discounted_return, *upper + 4 * s.standard_error);
+    EXPECT_LE(s.mean_expected_return, *upper + 4 * s.expected_standard_error);
+  }
 }
 
 // The same lower bound and vectors as r with one thread and with three.
