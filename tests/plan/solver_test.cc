@@ -237,6 +237,16 @@ Pomdp N4DistinctThetas(int step, OnralModelOptions* o, onral::learn::Observation
   return BuildOnralModel(*theta, *o);
 }
 
+// `iterations` trials (no time limit to speak of) with the pair relaxations of theta: enough
+// for pruning and policy graph passes on an N4DistinctThetas() model.
+SolverOptions IterationLimited(long iterations, const learn::ObservationModel& theta, const OnralModelOptions& o) {
+  SolverOptions options;
+  options.max_iterations = iterations;
+  options.max_seconds = 600;
+  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
+  return options;
+}
+
 // The scan cache only saves work: with it, without it, and with a cache so small that beliefs
 // keep taking each other's slots, the same bounds and the same vectors, through trials,
 // pruning and policy graph passes (150 trials: passes after 64, 80, 100 and 125).
@@ -244,10 +254,7 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
   OnralModelOptions o;
   onral::learn::ObservationModel theta;
   const Pomdp p = N4DistinctThetas(7, &o, &theta);
-  SolverOptions options;
-  options.max_iterations = 150;
-  options.max_seconds = 600;
-  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
+  SolverOptions options = IterationLimited(150, theta, o);
   options.scan_cache_entries = 0;
   const SolverResult reference = SolvePomdp(p, options);
   for (long entries : {8L, 1L << 20}) {
@@ -273,11 +280,8 @@ TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   OnralModelOptions o;
   onral::learn::ObservationModel theta;
   const Pomdp p = N4DistinctThetas(5, &o, &theta);
-  SolverOptions options;
-  options.max_iterations = 120;
-  options.max_seconds = 600;
+  SolverOptions options = IterationLimited(120, theta, o);
   options.policy_graph_iteration = 0;
-  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
   const SolverResult r = SolvePomdp(p, options);
   // A vector's group: the states where it is above the filler of the others (the smallest entry).
   double fill = 0;
@@ -314,10 +318,7 @@ TEST(Solver, CertainBeliefsAreReported) {
   OnralModelOptions o;
   onral::learn::ObservationModel theta;
   const Pomdp p = N4DistinctThetas(5, &o, &theta);
-  SolverOptions options;
-  options.max_iterations = 150;
-  options.max_seconds = 600;
-  options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
+  SolverOptions options = IterationLimited(150, theta, o);
   const SolverResult r = SolvePomdp(p, options);
   ASSERT_GT(r.num_vectors, 2000);  // enough for the groups to have been pruned
   int checked = 0;
