@@ -765,6 +765,7 @@ class Solver {
   void BuildBranches();
   void DetectFactored();
   bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
+  std::vector<char> AbsorbingStates() const;
   void InitLower();
   void InitUpper();
   // What a relaxation adds to the product groups (AttachRelaxation()).
@@ -2158,6 +2159,20 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   return static_cast<long>(picks.size());
 }
 
+// Per state: every legal action is a self-loop with reward 0.
+std::vector<char> Solver::AbsorbingStates() const {
+  const int S = pomdp_.num_states(), A = pomdp_.num_actions();
+  std::vector<char> absorbing(S, 1);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a) {
+      if (!GroupLegal(s, a)) continue;
+      const auto& row = pomdp_.transitions(a, s);
+      if (pomdp_.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) absorbing[s] = 0;
+    }
+  }
+  return absorbing;
+}
+
 void Solver::InitLower() {
   const int S = pomdp_.num_states(), A = pomdp_.num_actions();
   double min_reward = std::numeric_limits<double>::infinity();
@@ -2168,14 +2183,7 @@ void Solver::InitLower() {
   }
   const double worst = min_reward / (1 - gamma_);
   const double tolerance = 1e-10 * scale_;
-  std::vector<char> absorbing(S, 1);
-  for (int s = 0; s < S; ++s) {
-    for (int a = 0; a < A; ++a) {
-      if (!GroupLegal(s, a)) continue;
-      const auto& row = pomdp_.transitions(a, s);
-      if (pomdp_.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) absorbing[s] = 0;
-    }
-  }
+  const std::vector<char> absorbing = AbsorbingStates();
   ends_episode_.assign(groups_.size(), std::vector<char>(A, 0));
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
     for (int a = 0; a < A; ++a) {
@@ -2228,15 +2236,12 @@ void Solver::InitUpper() {
   const int S = pomdp_.num_states(), A = pomdp_.num_actions();
   const double tolerance = 1e-10 * scale_;
   double max_reward = -std::numeric_limits<double>::infinity();
-  std::vector<char> absorbing(S, 1);  // every legal action: self-loop with reward 0
   for (int s = 0; s < S; ++s) {
     for (int a = 0; a < A; ++a) {
-      if (!GroupLegal(s, a)) continue;
-      max_reward = std::max(max_reward, pomdp_.reward(s, a));
-      const auto& row = pomdp_.transitions(a, s);
-      if (pomdp_.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) absorbing[s] = 0;
+      if (GroupLegal(s, a)) max_reward = std::max(max_reward, pomdp_.reward(s, a));
     }
   }
+  const std::vector<char> absorbing = AbsorbingStates();
   // MDP value iteration from above: each iterate is an upper bound.
   std::vector<double> v(S), next(S);
   for (int s = 0; s < S; ++s) v[s] = absorbing[s] ? 0.0 : max_reward / (1 - gamma_);
