@@ -6,8 +6,6 @@ if(TARGET onral_plan)
   onral_test(plan_alpha_vectors_test SOURCES alpha_vectors_test.cc LIBS onral_plan)
   onral_test(plan_simulator_test SOURCES simulator_test.cc LIBS onral_plan)
 endif()
-# onral-plan rejects a bad --threads or --relaxation-bits with a message naming the option,
-# and a non-zero exit.
 if(TARGET onral-plan)
   # build, solve and simulate end to end (the bounds checked with python3).
   find_program(ONRAL_PLAN_PYTHON3 python3)
@@ -16,6 +14,8 @@ if(TARGET onral-plan)
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/onral_plan_cli_test.sh $<TARGET_FILE:onral-plan>
                      ${CMAKE_BINARY_DIR}/test_tmp/onral_plan_cli)
   endif()
+  # onral-plan rejects a bad --threads or --relaxation-bits with a message naming the option,
+  # and a non-zero exit.
   add_test(NAME onral_plan_rejects_bad_threads
            COMMAND bash -c "out=$($<TARGET_FILE:onral-plan> solve /dev/null --threads -1 2>&1); rc=$?; echo \"$out\"; [ $rc -ne 0 ] && echo \"$out\" | grep -q -- '--threads: Value -1 not in range 0 to 256'")
   add_test(NAME onral_plan_rejects_bad_relaxation_bits
