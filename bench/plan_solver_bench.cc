@@ -124,9 +124,11 @@ int main() {
       SimulationOptions sim;
       sim.num_trials = std::atoi(trials);
       SimulationResult s = Simulate(pomdp, r.policy, sim);
-      std::printf("      N=%s: the returned policy's simulated return %.3f +- %.3f, expected given the histories %.3f +- %.3f (%d trials)\n",
-                  n, s.mean_discounted_return, s.standard_error, s.mean_expected_return, s.expected_standard_error,
-                  sim.num_trials);
+      std::printf(
+          "      N=%s: the returned policy's simulated return %.3f +- %.3f, expected given the histories %.3f +- %.3f "
+          "(%d trials, %d at the step limit)\n",
+          n, s.mean_discounted_return, s.standard_error, s.mean_expected_return, s.expected_standard_error,
+          sim.num_trials, s.trials_at_step_limit);
     }
     std::fflush(stdout);
   };

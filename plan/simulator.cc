@@ -86,7 +86,9 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
       }
       belief = std::move(next_belief);
       state = next;
+      ++out.num_steps;
     }
+    if (out.num_steps == options.max_steps) ++result.trials_at_step_limit;
     result.trials.push_back(std::move(out));
   }
   // Mean and standard error of the mean in two passes (equal returns give exactly 0).

@@ -33,6 +33,7 @@ struct TrialResult {
   /// sum_t gamma^t sum_s b_t(s) R(s, a_t) along the same trial: each reward replaced by its
   /// expectation given the actions and observations so far (b_t is exactly P(s_t | history)).
   double expected_return = 0;
+  int num_steps = 0;
 };
 
 struct SimulationResult {
@@ -45,6 +46,9 @@ struct SimulationResult {
   /// becomes 300 (2 b(y) - 1): about a quarter of the standard error at N=5 (docs/plan.md).
   double mean_expected_return = 0;
   double expected_standard_error = 0;
+  /// Trials that ran into options.max_steps: a policy that does not stop (a report it cannot
+  /// make, or a loop the model rewards) shows here first.
+  int trials_at_step_limit = 0;
 };
 
 /// Runs the greedy policy of `policy` from the initial belief: states and observations sampled

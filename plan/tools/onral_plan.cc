@@ -192,10 +192,12 @@ int main(int argc, char** argv) {
                   pomdp.observation_name(step.observation).c_str(), FormatDouble(step.reward).c_str(),
                   BeliefText(pomdp, step.belief).c_str());
     }
-    std::printf("trials=%d mean_discounted_return=%s standard_error=%s expected_return=%s expected_standard_error=%s",
-                sim_options.num_trials, FormatDouble(sim.mean_discounted_return).c_str(),
-                FormatDouble(sim.standard_error).c_str(), FormatDouble(sim.mean_expected_return).c_str(),
-                FormatDouble(sim.expected_standard_error).c_str());
+    std::printf(
+        "trials=%d mean_discounted_return=%s standard_error=%s expected_return=%s expected_standard_error=%s "
+        "at_step_limit=%d",
+        sim_options.num_trials, FormatDouble(sim.mean_discounted_return).c_str(), FormatDouble(sim.standard_error).c_str(),
+        FormatDouble(sim.mean_expected_return).c_str(), FormatDouble(sim.expected_standard_error).c_str(),
+        sim.trials_at_step_limit);
     if (solved) std::printf(" lower=%s upper=%s", FormatDouble(lower).c_str(), FormatDouble(upper).c_str());
     std::printf("\n");
     return 0;

@@ -27,7 +27,7 @@ python3 -c "import sys; l, u, g = map(float, sys.argv[1:]); assert l <= u and g 
 head -n 2 sim.out
 last=$(tail -n 1 sim.out)
 echo "$last"
-[[ $last =~ ^trials=4000\ mean_discounted_return=([^ ]+)\ standard_error=([^ ]+)\ expected_return=([^ ]+)\ expected_standard_error=([^ ]+)$ ]]
+[[ $last =~ ^trials=4000\ mean_discounted_return=([^ ]+)\ standard_error=([^ ]+)\ expected_return=([^ ]+)\ expected_standard_error=([^ ]+)\ at_step_limit=0$ ]]
 python3 - "$lower" "$upper" "${BASH_REMATCH[@]:1}" <<'PY'
 import sys
 lower, upper, mean, se, expected, expected_se = map(float, sys.argv[1:])

@@ -54,6 +54,9 @@ TEST(Simulator, ExpectedReturnOfAnOnralPolicyIsTheSameValueWithLessNoise) {
     EXPECT_DOUBLE_EQ(step.expected_reward, expected);
   }
   EXPECT_EQ(Simulate(p, r.policy, sim).mean_expected_return, s.mean_expected_return);  // same seed
+  // Every trial reports before the step limit; the first keeps all its steps.
+  EXPECT_EQ(s.trials_at_step_limit, 0);
+  EXPECT_EQ(s.trials[0].num_steps, static_cast<int>(s.trials[0].steps.size()));
 }
 
 TEST(Simulator, ExpectedReturnOnTigerWithoutAbsorbingStates) {
@@ -76,6 +79,7 @@ TEST(Simulator, ExpectedReturnOnTigerWithoutAbsorbingStates) {
   EXPECT_NEAR(listen.mean_expected_return, value, 1e-9);
   EXPECT_NEAR(listen.mean_discounted_return, value, 1e-9);
   EXPECT_EQ(listen.expected_standard_error, 0);
+  EXPECT_EQ(listen.trials_at_step_limit, 3);  // listening never ends
 }
 
 // `go` ends in the absorbing `done` with probability 1/2, unobserved: a trial whose true state
@@ -106,6 +110,7 @@ TEST(Simulator, ExpectedReturnGoesOnUntilTheBeliefIsAbsorbed) {
   EXPECT_LT(s.expected_standard_error, 1e-9);
   ExpectSameValue(s);
   EXPECT_EQ(s.trials[0].steps.size(), 40u);
+  EXPECT_EQ(s.trials_at_step_limit, 0);  // over after 40 of the 60 steps
 }
 
 }  // namespace
