@@ -64,6 +64,25 @@ Pomdp OnralN2() {
   return BuildOnralModel(UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
 }
 
+// `trials` simulated trials of r's policy return at least its lower bound (and at most `upper`
+// where given), within 4 standard errors: both the returns and their expectations given the
+// histories (the same value, with a fraction of the error: the sharper check). Returns the
+// simulation.
+SimulationResult ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r, std::uint64_t seed,
+                                             std::optional<double> upper = {}, int trials = 10000) {
+  SimulationOptions sim;
+  sim.num_trials = trials;
+  sim.seed = seed;
+  const SimulationResult s = Simulate(p, r.policy, sim);
+  EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
+  EXPECT_GE(s.mean_expected_return, r.lower_bound - 4 * s.expected_standard_error);
+  if (upper) {
+    EXPECT_LE(s.mean_discounted_return, *upper + 4 * s.standard_error);
+    EXPECT_LE(s.mean_expected_return, *upper + 4 * s.expected_standard_error);
+  }
+  return s;
+}
+
 TEST(Solver, OnralSimulatedReturnLiesWithinBounds) {
   Pomdp p = OnralN2();
   SolverOptions options;
@@ -71,18 +90,13 @@ TEST(Solver, OnralSimulatedReturnLiesWithinBounds) {
   SolverResult r = SolvePomdp(p, options);
   EXPECT_EQ(r.termination, Termination::kConverged);
   EXPECT_EQ(r.num_groups, 6);  // x0..x4 and term
-  SimulationOptions sim;
-  sim.num_trials = 10000;
-  sim.seed = 3;
-  SimulationResult s = Simulate(p, r.policy, sim);
-  const double slack = 4 * s.standard_error;
-  EXPECT_GE(s.mean_discounted_return, r.lower_bound - slack);
-  EXPECT_LE(s.mean_discounted_return, r.upper_bound + slack);
-  EXPECT_GE(s.mean_expected_return, r.lower_bound - 4 * s.expected_standard_error);
-  EXPECT_LE(s.mean_expected_return, r.upper_bound + 4 * s.expected_standard_error);
+  const SimulationResult s = ExpectSimulatedReturnWithin(p, r, 3, r.upper_bound);
   // The policy never chooses an illegal action.
   for (const TraceStep& step : s.trials[0].steps) EXPECT_TRUE(p.legal(step.state, step.action));
   // Same seed, same trials.
+  SimulationOptions sim;
+  sim.num_trials = 10000;
+  sim.seed = 3;
   EXPECT_EQ(Simulate(p, r.policy, sim).mean_discounted_return, s.mean_discounted_return);
 }
 
@@ -669,23 +683,6 @@ const N3HoldCase& N3Hold() {
     return N3HoldCase{std::move(p), std::move(reference)};
   }();
   return c;
-}
-
-// `trials` simulated trials of r's policy return at least its lower bound (and at most `upper`
-// where given), within 4 standard errors: both the returns and their expectations given the
-// histories (the same value, with a fraction of the error: the sharper check).
-void ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r, std::uint64_t seed,
-                                 std::optional<double> upper = {}, int trials = 10000) {
-  SimulationOptions sim;
-  sim.num_trials = trials;
-  sim.seed = seed;
-  const SimulationResult s = Simulate(p, r.policy, sim);
-  EXPECT_GE(s.mean_discounted_return, r.lower_bound - 4 * s.standard_error);
-  EXPECT_GE(s.mean_expected_return, r.lower_bound - 4 * s.expected_standard_error);
-  if (upper) {
-    EXPECT_LE(s.mean_discounted_return, *upper + 4 * s.standard_error);
-    EXPECT_LE(s.mean_expected_return, *upper + 4 * s.expected_standard_error);
-  }
 }
 
 // The same lower bound and vectors as r with one thread and with three.
