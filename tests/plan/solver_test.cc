@@ -816,12 +816,16 @@ TEST(Solver, ControllerCutShortAfterSettlingIsKept) {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy", "soft", "tall"};
   o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.8);
+  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.75);
   const Pomdp p = BuildOnralModel(theta, o);
   SolverOptions options;
-  // Its share, 4 s: settled after ~1.2 s on an idle machine (0.1 s a sweep), still sweeping at
-  // 4 s where the machine is twice as slow (two tests at once): cut short after settling.
+  // Its share, 12 s on one thread (so that tests beside it slow it less): settled (a rise below
+  // 1e-4 * scale) after ~6 s on an idle machine (sweep 16 of 0.35 s), its values still rising
+  // by more than 1e-6 * scale at 12 s (by 0.14 at sweep 38, against 0.03), so cut short after
+  // settling unless the machine is twice as slow (dropped: fails) or three times as fast.
   options.max_seconds = 16;
+  options.controller_seconds_fraction = 0.75;
+  options.threads = 1;
   options.target_gap = 1e-9;
   const SolverResult r = SolvePomdp(p, options);
   EXPECT_GT(r.controller_vectors, 100);
