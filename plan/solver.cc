@@ -386,11 +386,45 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
                                                            int count, int* best, double* value) {
   typedef typename LaneType<kWidth>::type Lanes;
   constexpr int kL = kB / kWidth;
-  for (int j = 0; j < count; ++j) {
-    best[j] = 0;
-    value[j] = -std::numeric_limits<double>::infinity();
+  // The best so far per belief and its vector's index (as a double: exact), kept in lanes;
+  // two vectors at a time, so that twice as many sums are under way (each still in state order).
+  Lanes top[kL], index[kL];
+  for (int l = 0; l < kL; ++l) {
+    for (int w = 0; w < kWidth; ++w) {
+      top[l][w] = -std::numeric_limits<double>::infinity();
+      index[l][w] = 0;
+    }
   }
-  for (int k = 0; k < m; ++k) {
+  auto keep = [&](const Lanes* acc, int k) {
+    Lanes at;
+    for (int w = 0; w < kWidth; ++w) at[w] = k;
+    for (int l = 0; l < kL; ++l) {
+      const auto better = acc[l] > top[l];  // the first of equals stays, as in a scan in order
+      top[l] = better ? acc[l] : top[l];
+      index[l] = better ? at : index[l];
+    }
+  };
+  int k = 0;
+  for (; k + 2 <= m; k += 2) {
+    const double* a0 = alpha + static_cast<std::size_t>(k) * n;
+    const double* a1 = a0 + n;
+    Lanes acc0[kL], acc1[kL];
+    for (int l = 0; l < kL; ++l) acc0[l] = acc1[l] = Lanes{};
+    for (int i = 0; i < n; ++i) {
+      Lanes av0, av1;
+      for (int w = 0; w < kWidth; ++w) av0[w] = a0[i], av1[w] = a1[i];
+      const double* row = t + static_cast<std::size_t>(i) * kB;
+      for (int l = 0; l < kL; ++l) {
+        Lanes r;
+        std::memcpy(&r, row + kWidth * l, sizeof r);
+        acc0[l] += av0 * r;
+        acc1[l] += av1 * r;
+      }
+    }
+    keep(acc0, k);
+    keep(acc1, k + 1);
+  }
+  if (k < m) {
     const double* a = alpha + static_cast<std::size_t>(k) * n;
     Lanes acc[kL];
     for (int l = 0; l < kL; ++l) acc[l] = Lanes{};
@@ -404,14 +438,11 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
         acc[l] += av * r;
       }
     }
-    double s[kB];
-    std::memcpy(s, acc, sizeof s);
-    for (int j = 0; j < count; ++j) {
-      if (s[j] > value[j]) {
-        value[j] = s[j];
-        best[j] = k;
-      }
-    }
+    keep(acc, k);
+  }
+  for (int j = 0; j < count; ++j) {
+    value[j] = top[j / kWidth][j % kWidth];
+    best[j] = static_cast<int>(index[j / kWidth][j % kWidth]);
   }
 }
 
@@ -658,6 +689,11 @@ void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims,
 }
 
 // out = A applied along axis d of in (side^dims values, axis d of stride `inner`).
+// On x86-64 also compiled for AVX2 (lanes of four instead of two, chosen at run time; no
+// fused multiply-add, so the same bits).
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target_clones("avx2", "default")))
+#endif
 void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in, double* out) {
   const int block = inner * side;
   for (int o = 0; o < vertices; o += block) {
@@ -667,7 +703,14 @@ void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, c
       double* dst = out + o + j * inner;
       if (inner == 1) {
         double sum = 0;
-        for (int e = 0; e < op.width; ++e) sum += val[e] * in[o + col[e]];
+        if (op.width == 4) {  // the usual case, unrolled: the same sum in the same order
+          sum += val[0] * in[o + col[0]];
+          sum += val[1] * in[o + col[1]];
+          sum += val[2] * in[o + col[2]];
+          sum += val[3] * in[o + col[3]];
+        } else {
+          for (int e = 0; e < op.width; ++e) sum += val[e] * in[o + col[e]];
+        }
         *dst = sum;
         continue;
       }
@@ -2777,13 +2820,22 @@ void Solver::TensorSweeps(const Solver& sub, ProductGrid& grid,
         }
         for (int v = 0; v < vertices; ++v) best[v] = std::max(best[v], value[v]);
       }
-      std::vector<double>& current = grid.values[gi];
-      for (int v = 0; v < vertices; ++v) {
-        if (best[v] < current[v]) {
-          change = std::max(change, current[v] - best[v]);
-          current[v] = best[v];
+      // current = min(current, best) and the largest decrease, without branches (four partial
+      // maxima, so that it vectorises; a max is exact in any order).
+      double* current = grid.values[gi].data();
+      double largest[4] = {change, change, change, change};
+      int v = 0;
+      for (; v + 4 <= vertices; v += 4) {
+        for (int w = 0; w < 4; ++w) {
+          largest[w] = std::max(largest[w], current[v + w] - best[v + w]);
+          current[v + w] = std::min(current[v + w], best[v + w]);
         }
       }
+      for (; v < vertices; ++v) {
+        largest[0] = std::max(largest[0], current[v] - best[v]);
+        current[v] = std::min(current[v], best[v]);
+      }
+      change = std::max(std::max(largest[0], largest[1]), std::max(largest[2], largest[3]));
     }
     if (change < tolerance) break;
   }
