@@ -118,6 +118,11 @@ struct GridBound {
 
 constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
 constexpr int kMaxGridDims = 4;           // product grids of up to 4 bits (pairs, triples, quads)
+// A grid computed beside the trials (a 4-D one under a time limit) is worth more soon than
+// settled: it stops where no value fell by more than this times the value scale in a sweep
+// (about 0.03 for +-300) instead of 1e-8. The bench's N=4 model (60 s cap) reached a gap of
+// 1e-2 after 7.9 / 8.2 / 8.4 s instead of 10.9 / 11.0 / 10.5 s (1e-5: 8.1 / 7.6 / 9.0 s).
+constexpr double kBesideTrialsGridTolerance = 1e-6;
 
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
@@ -1349,6 +1354,9 @@ class Solver {
   std::uint64_t cache_mask_ = 0;
   std::size_t cache_limit_ = 0, cache_writes_ = 0;
   const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
+  // Product grids stop where no value fell by more than this times scale_ in a sweep; grids
+  // computed beside the trials: kBesideTrialsGridTolerance.
+  double grid_tolerance_ = 1e-8;
   // Scratch of BestVectorsCached().
   std::vector<std::uint64_t> cache_keys_;
   std::vector<std::size_t> cache_scanned_;
@@ -2431,6 +2439,7 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
     remaining = 1;
   }
   sub.stop_ = cancel;
+  if (cancel) sub.grid_tolerance_ = kBesideTrialsGridTolerance;
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -2676,7 +2685,7 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
       }
     }
   }
-  const double tolerance = 1e-8 * sub.scale_;  // a few 1e-4 for +-300
+  const double tolerance = sub.grid_tolerance_ * sub.scale_;  // 1e-8: a few 1e-4 for +-300
   if (sub.options_.tensor_grid_backups) {
     TensorSweeps(sub, *grid, table, tolerance, deadline);
     return true;
