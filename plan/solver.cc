@@ -118,11 +118,14 @@ struct GridBound {
 
 constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
 constexpr int kMaxGridDims = 4;           // product grids of up to 4 bits (pairs, triples, quads)
-// A grid computed beside the trials (a 4-D one under a time limit) is worth more soon than
-// settled: it stops where no value fell by more than this times the value scale in a sweep
-// (about 0.03 for +-300) instead of 1e-8. The bench's N=4 model (60 s cap) reached a gap of
-// 1e-2 after 7.9 / 8.2 / 8.4 s instead of 10.9 / 11.0 / 10.5 s (1e-5: 8.1 / 7.6 / 9.0 s).
-constexpr double kBesideTrialsGridTolerance = 1e-6;
+// Under a time limit only, a grid is worth more soon than settled (the trials wait for it, or
+// it is computed beside them and attached when done): it stops where no value fell by more
+// than this times the value scale in a sweep (about 0.03 for +-300) instead of 1e-8. The
+// bench's N=4 model (60 s cap) to a gap of 1e-2: 10.79 -> 9.13 s with the 4-D grid beside the
+// trials at 1e-6 (medians of 4), then 8.15 -> 6.80 s with the others at 1e-6 too (medians of
+// 6, alternating); the gap after 60 s the same (6.19e-3 against 6.22e-3 with the 4-D grid at
+// 1e-8). Under an iteration limit the grids settle to 1e-8 as before.
+constexpr double kTimeLimitedGridTolerance = 1e-6;
 
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
@@ -1354,8 +1357,9 @@ class Solver {
   std::uint64_t cache_mask_ = 0;
   std::size_t cache_limit_ = 0, cache_writes_ = 0;
   const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
-  // Product grids stop where no value fell by more than this times scale_ in a sweep; grids
-  // computed beside the trials: kBesideTrialsGridTolerance.
+  // Product grids stop where no value fell by more than this times scale_ in a sweep; a
+  // relaxation's sub-solver gets it from Run() (kTimeLimitedGridTolerance under a time limit
+  // only).
   double grid_tolerance_ = 1e-8;
   // Scratch of BestVectorsCached().
   std::vector<std::uint64_t> cache_keys_;
@@ -2439,7 +2443,7 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
     remaining = 1;
   }
   sub.stop_ = cancel;
-  if (cancel) sub.grid_tolerance_ = kBesideTrialsGridTolerance;
+  sub.grid_tolerance_ = grid_tolerance_;
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
@@ -3053,6 +3057,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
   const bool concurrent = ParallelThreads(2, options_.threads) >= 2;
   const bool free_running = concurrent && options_.max_iterations == 0;
+  if (options_.max_iterations == 0) grid_tolerance_ = kTimeLimitedGridTolerance;
   // Under a time limit only, on two threads or more, grids of 4 bits (the N=4 model's own,
   // about 4.5 s) are computed on a thread of their own while the trials start with the others
   // and attached when done: an easy model does not wait for them. With an iteration limit
