@@ -3279,10 +3279,25 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     int group;
     std::vector<double> belief;
   };
+  // The bounds now, to the callback: after every trial, and where a grid or a graph pass
+  // merged between trials or at the end moved them (so that the last report is the result's).
+  auto report = [&] {
+    if (!callback) return;
+    SolverProgress progress;
+    progress.iteration = iteration;
+    progress.lower_bound = lower;
+    progress.upper_bound = upper;
+    progress.gap = relative(lower, upper);
+    counts(&progress.num_vectors, &progress.num_belief_points);
+    progress.seconds = elapsed();
+    callback(progress);
+  };
   while (true) {
     if (!late_grids.indices.empty() && late_grids.done) {
       attach_late_grids();
+      const double before = upper;
       upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
+      if (upper < before) report();
     }
     if (relative(lower, upper) <= options_.target_gap) {
       termination = Termination::kConverged;
@@ -3370,23 +3385,16 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
     upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
     PruneUnused();
-    if (callback) {
-      SolverProgress progress;
-      progress.iteration = iteration;
-      progress.lower_bound = lower;
-      progress.upper_bound = upper;
-      progress.gap = relative(lower, upper);
-      counts(&progress.num_vectors, &progress.num_belief_points);
-      progress.seconds = elapsed();
-      callback(progress);
-    }
+    report();
   }
   if (pending) {
     finish_graph();
+    const double before = lower;
     lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
     if (termination != Termination::kConverged && relative(lower, upper) <= options_.target_gap) {
       termination = Termination::kConverged;
     }
+    if (lower > before) report();
   }
   // The policy over the full state space: entries outside a vector's group get a value below
   // every other entry, so a belief inside one group always picks one of that group's vectors.

@@ -42,19 +42,29 @@ TEST(Solver, TigerBoundsBracketTheKnownValue) {
   EXPECT_EQ(r.num_groups, 1);
 }
 
+// The callback's last report is the result (a graph pass or a grid merged after the last
+// trial reported too).
+void ExpectLastReportIsTheResult(const std::vector<SolverProgress>& history, const SolverResult& r) {
+  ASSERT_FALSE(history.empty());
+  EXPECT_EQ(history.back().lower_bound, r.lower_bound);
+  EXPECT_EQ(history.back().upper_bound, r.upper_bound);
+  EXPECT_EQ(history.back().gap, r.gap);
+}
+
 TEST(Solver, BoundsAreMonotoneOverIterations) {
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
   SolverOptions options;
   options.target_gap = 1e-6;
   options.max_iterations = 200;
   std::vector<SolverProgress> history;
-  SolvePomdp(tiger, options, [&](const SolverProgress& p) { history.push_back(p); });
+  const SolverResult r = SolvePomdp(tiger, options, [&](const SolverProgress& p) { history.push_back(p); });
   ASSERT_GT(history.size(), 10u);
   for (std::size_t k = 1; k < history.size(); ++k) {
     EXPECT_GE(history[k].lower_bound, history[k - 1].lower_bound);
     EXPECT_LE(history[k].upper_bound, history[k - 1].upper_bound);
     EXPECT_LE(history[k].lower_bound, history[k].upper_bound);
   }
+  ExpectLastReportIsTheResult(history, r);
 }
 
 Pomdp OnralN2() {
@@ -605,6 +615,7 @@ TEST(Solver, FourBitGridBesideTheTrials) {
     EXPECT_LE(history[k].upper_bound, history[k - 1].upper_bound);
     EXPECT_GE(history[k].lower_bound, history[k - 1].lower_bound);
   }
+  ExpectLastReportIsTheResult(history, r);
   // A 4-D grid of 40 points per axis takes seconds; a gap of 5% is reached long before.
   options.max_seconds = 60;
   options.target_gap = 5e-2;
@@ -730,6 +741,21 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
 // Under a time limit only, on two threads, the policy graph runs beside the trials and is
 // merged when a pass is done: the bounds stay valid, the limit holds, and the returned
 // policy is worth its lower bound.
+// A graph pass that started after trial 100 (the last: passes start after 64, 80, 100) is
+// merged after it and raises the lower bound: the callback hears of that too.
+TEST(Solver, LastReportIsTheResult) {
+  const Pomdp& p = N3Hold().pomdp;
+  SolverOptions options;
+  options.max_iterations = 100;
+  options.target_gap = 1e-9;
+  std::vector<SolverProgress> history;
+  const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
+  ASSERT_EQ(r.iterations, 100);
+  ASSERT_EQ(history.size(), 101u);  // one per trial, then the last pass's merge
+  EXPECT_GT(history.back().lower_bound, history[99].lower_bound);
+  ExpectLastReportIsTheResult(history, r);
+}
+
 TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
