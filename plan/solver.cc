@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 #include <tuple>
+#include <type_traits>
 #include <unordered_map>
 #include <stdexcept>
 
@@ -412,41 +413,35 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
       index[l] = better ? at : index[l];
     }
   };
+  // The sums of kV vectors from a at the kB beliefs, side by side.
+  auto sums = [&](const double* a, auto vectors, Lanes (*acc)[kL]) {
+    constexpr int kV = decltype(vectors)::value;
+    for (int v = 0; v < kV; ++v) {
+      for (int l = 0; l < kL; ++l) acc[v][l] = Lanes{};
+    }
+    for (int i = 0; i < n; ++i) {
+      Lanes av[kV];
+      for (int v = 0; v < kV; ++v) {
+        for (int w = 0; w < kWidth; ++w) av[v][w] = a[static_cast<std::size_t>(v) * n + i];
+      }
+      const double* row = t + static_cast<std::size_t>(i) * kB;
+      for (int l = 0; l < kL; ++l) {
+        Lanes r;
+        std::memcpy(&r, row + kWidth * l, sizeof r);
+        for (int v = 0; v < kV; ++v) acc[v][l] += av[v] * r;
+      }
+    }
+  };
+  Lanes acc[2][kL];
   int k = 0;
   for (; k + 2 <= m; k += 2) {
-    const double* a0 = alpha + static_cast<std::size_t>(k) * n;
-    const double* a1 = a0 + n;
-    Lanes acc0[kL], acc1[kL];
-    for (int l = 0; l < kL; ++l) acc0[l] = acc1[l] = Lanes{};
-    for (int i = 0; i < n; ++i) {
-      Lanes av0, av1;
-      for (int w = 0; w < kWidth; ++w) av0[w] = a0[i], av1[w] = a1[i];
-      const double* row = t + static_cast<std::size_t>(i) * kB;
-      for (int l = 0; l < kL; ++l) {
-        Lanes r;
-        std::memcpy(&r, row + kWidth * l, sizeof r);
-        acc0[l] += av0 * r;
-        acc1[l] += av1 * r;
-      }
-    }
-    keep(acc0, k);
-    keep(acc1, k + 1);
+    sums(alpha + static_cast<std::size_t>(k) * n, std::integral_constant<int, 2>{}, acc);
+    keep(acc[0], k);
+    keep(acc[1], k + 1);
   }
   if (k < m) {
-    const double* a = alpha + static_cast<std::size_t>(k) * n;
-    Lanes acc[kL];
-    for (int l = 0; l < kL; ++l) acc[l] = Lanes{};
-    for (int i = 0; i < n; ++i) {
-      Lanes av;
-      for (int w = 0; w < kWidth; ++w) av[w] = a[i];
-      const double* row = t + static_cast<std::size_t>(i) * kB;
-      for (int l = 0; l < kL; ++l) {
-        Lanes r;
-        std::memcpy(&r, row + kWidth * l, sizeof r);
-        acc[l] += av * r;
-      }
-    }
-    keep(acc, k);
+    sums(alpha + static_cast<std::size_t>(k) * n, std::integral_constant<int, 1>{}, acc);
+    keep(acc[0], k);
   }
   for (int j = 0; j < count; ++j) {
     value[j] = top[j / kWidth][j % kWidth];

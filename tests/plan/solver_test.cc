@@ -738,9 +738,6 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   ExpectSameOnThreads(p, options, graph);
 }
 
-// Under a time limit only, on two threads, the policy graph runs beside the trials and is
-// merged when a pass is done: the bounds stay valid, the limit holds, and the returned
-// policy is worth its lower bound.
 // A graph pass that started after trial 100 (the last: passes start after 64, 80, 100) is
 // merged after it and raises the lower bound: the callback hears of that too.
 TEST(Solver, LastReportIsTheResult) {
@@ -756,6 +753,9 @@ TEST(Solver, LastReportIsTheResult) {
   ExpectLastReportIsTheResult(history, r);
 }
 
+// Under a time limit only, on two threads, the policy graph runs beside the trials and is
+// merged when a pass is done: the bounds stay valid, the limit holds, and the returned
+// policy is worth its lower bound.
 TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
