@@ -2,7 +2,8 @@
 # Needs only the common units and learn's observation-model contract.
 add_library(onral_plan STATIC
   pomdp.cc cassandra_format.cc itrs_reward.cc onral_model.cc belief.cc alpha_vectors.cc
-  solver.cc simulator.cc)
+  solver.cc solver_kernels.cc solver_relaxations.cc solver_policy_graph.cc solver_controller.cc
+  simulator.cc)
 target_include_directories(onral_plan PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(onral_plan PUBLIC onral_common onral_learn_core)
 

@@ -1,0 +1,980 @@
+// The solver's parts (SolvePomdp() in solver.h is the interface): the groups, bounds and
+// grids it keeps, the scan and grid kernels, and the Solver that runs the trials. One
+// translation unit per part: solver.cc (groups, bounds, backups, trials),
+// solver_kernels.cc, solver_relaxations.cc (the decomposition upper bound's grids),
+// solver_policy_graph.cc and solver_controller.cc (lower bounds). Not installed: internal.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/parallel.h"
+#include "plan/solver.h"
+
+namespace onral::plan::solver_internal {
+
+using Clock = std::chrono::steady_clock;
+
+struct Entry {
+  int from, to;  // local indices in the group and in the next group
+  double p;      // T(s, a, s') O(z | a, s')
+};
+struct Branch {
+  int observation = 0;
+  int next_group = 0;
+  bool keeps_belief = false;  // leads back to the same belief (a failed action observing none)
+  std::vector<Entry> entries;
+};
+struct GroupAction {
+  int action = 0;
+  std::vector<double> reward;
+  std::vector<Branch> branches;
+};
+struct UpperPoint {
+  std::vector<double> belief;
+  double delta = 0;  // v - belief . corner (< 0)
+  mutable int uses = 1;  // times it gave the bound since the last prune
+};
+
+// A relaxation's 1-D upper bound: per relaxation group (1 or 2 states) the values on a grid of
+// P(local state 1): 0, then `points` probabilities uniform in log-odds over [-range, range],
+// then 1. Between grid points the chord: V is convex, so the chord of upper values is an
+// upper bound (the sawtooth argument in 1-D).
+struct GridBound {
+  int points = 0;
+  double range = 24, step = 0;
+  std::vector<double> probability;          // points + 2
+  std::vector<std::vector<double>> values;  // per relaxation group: 1 or points + 2 values
+  // The grid: `n` probabilities uniform in log-odds over [-r, r], between 0 and 1.
+  void SetAxis(int n, double r) {
+    points = n;
+    range = r;
+    step = 2 * range / (points - 1);
+    probability.assign(points + 2, 0.0);
+    probability.back() = 1;
+    for (int j = 1; j <= points; ++j) probability[j] = 1 / (1 + std::exp(range - (j - 1) * step));
+  }
+  // The grid cell [probability[j], probability[j + 1]] holding P(state 1) = q1 / (q0 + q1) and
+  // the weight w of its right end (q0 + q1 > 0).
+  void Locate(double q0, double q1, int* j, double* w) const {
+    if (q1 <= 0) {
+      *j = 0, *w = 0;
+      return;
+    }
+    if (q0 <= 0) {
+      *j = points, *w = 1;
+      return;
+    }
+    Cell(std::log(q1 / q0), q1 / (q0 + q1), j, w);
+  }
+  // Locate() from p = P(state 1) and its log-odds lo = log(p / (1 - p)).
+  void LocateOdds(double p, double lo, int* j, double* w) const {
+    if (p <= 0) {
+      *j = 0, *w = 0;
+      return;
+    }
+    if (p >= 1) {
+      *j = points, *w = 1;
+      return;
+    }
+    Cell(lo, p, j, w);
+  }
+  // The cell of an interior p (log-odds lo).
+  void Cell(double lo, double p, int* j, double* w) const {
+    const double x = (lo + range) / step;
+    *j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
+    *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
+  }
+  // Upper bound at the (unnormalised) belief mass * (1 - p, p) over the group's local states,
+  // lo the log-odds of p.
+  double EvalOdds(int group, double mass, double p, double lo) const {
+    return Chord(group, mass, [&](int* j, double* w) { LocateOdds(p, lo, j, w); });
+  }
+  // The same at the (unnormalised) belief (q0, q1).
+  double Eval(int group, double q0, double q1) const {
+    return Chord(group, q0 + q1, [&](int* j, double* w) { Locate(q0, q1, j, w); });
+  }
+  // mass times the chord of the group's values in the cell `locate` finds.
+  template <typename LocateCell>
+  double Chord(int group, double mass, LocateCell locate) const {
+    const std::vector<double>& v = values[group];
+    if (v.size() == 1) return mass * v[0];
+    if (mass <= 0) return 0;
+    int j;
+    double w;
+    locate(&j, &w);
+    return mass * (v[j] + w * (v[j + 1] - v[j]));
+  }
+};
+
+constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
+constexpr int kMaxGridDims = 4;           // product grids of up to 4 bits (pairs, triples, quads)
+// Under a time limit only, a grid is worth more soon than settled (the trials wait for it, or
+// it is computed beside them and attached when done): it stops where no value fell by more
+// than this times the value scale in a sweep (about 0.03 for +-300) instead of 1e-8. The
+// bench's N=4 model (60 s cap) to a gap of 1e-2: 10.79 -> 9.13 s with the 4-D grid beside the
+// trials at 1e-6 (medians of 4), then 8.15 -> 6.80 s with the others at 1e-6 too (medians of
+// 6, alternating); the gap after 60 s the same (6.19e-3 against 6.22e-3 with the 4-D grid at
+// 1e-8). Under an iteration limit the grids settle to 1e-8 as before.
+constexpr double kTimeLimitedGridTolerance = 1e-6;
+
+// Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
+// relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
+struct DecompositionTerm {
+  int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
+};
+
+// A relaxation's k-D upper bound (k = 2, 3 or 4 bits): per relaxation group of 2^k states (product
+// beliefs over the bits of the local state) the values on the tensor grid of `axis`'s
+// probabilities; between grid points the multilinear interpolation in the k marginals. That
+// is an upper bound: a product belief inside a cell is the convex combination of the cell's
+// 2^k vertex beliefs with the multilinear weights, and V is convex. Singletons: one value.
+struct ProductGrid {
+  GridBound axis;  // probabilities and the cell lookup (its values unused)
+  int dims = 0, side = 0;  // side = axis.points + 2
+  std::vector<int> stride;  // side^d
+  std::vector<std::vector<double>> values;  // per group: 1 or side^dims (bit 0 fastest)
+  // Multilinear interpolation of v around base with per-axis weights w (dims <= 4). A corner's
+  // weight is the product of its axes' factors in axis order, built up axis by axis (the same
+  // products, shared between corners); the corners summed in order.
+  double Interpolate(const double* v, const double* w) const {
+    double weight[1 << kMaxGridDims] = {1};
+    int offset[1 << kMaxGridDims] = {0};
+    for (int d = 0, count = 1; d < dims; ++d, count *= 2) {
+      for (int c = 0; c < count; ++c) {
+        weight[count + c] = weight[c] * w[d];
+        offset[count + c] = offset[c] + stride[d];
+        weight[c] *= 1 - w[d];
+      }
+    }
+    double total = 0;
+    for (int corner = 0; corner < (1 << dims); ++corner) total += weight[corner] * v[offset[corner]];
+    return total;
+  }
+  // Eval() at a belief of the given mass whose axis d has P(1) = p[d] (log-odds lo[d]).
+  double EvalOdds(int group, double mass, const double* p, const double* lo) const {
+    const std::vector<double>& v = values[group];
+    if (v.size() == 1) return mass * v[0];
+    if (mass <= 0) return 0;
+    int base = 0;
+    double w[kMaxGridDims];
+    for (int d = 0; d < dims; ++d) {
+      int j;
+      axis.LocateOdds(p[d], lo[d], &j, &w[d]);
+      base += j * stride[d];
+    }
+    return mass * Interpolate(v.data() + base, w);
+  }
+  double Eval(int group, const double* b) const {
+    const std::vector<double>& v = values[group];
+    if (v.size() == 1) return b[0] * v[0];
+    const int n = 1 << dims;
+    double mass = 0;
+    for (int y = 0; y < n; ++y) mass += b[y];
+    if (mass <= 0) return 0;
+    int base = 0;
+    double w[kMaxGridDims];
+    for (int d = 0; d < dims; ++d) {
+      double q1 = 0;  // the same sum as adding zeros for the other states
+      for (int y = 0; y < n; ++y) {
+        if ((y >> d) & 1) q1 += b[y];
+      }
+      int j;
+      axis.Locate(mass - q1, q1, &j, &w[d]);
+      base += j * stride[d];
+    }
+    return mass * Interpolate(v.data() + base, w);
+  }
+};
+
+// A branch into a product group as SolveProductGrid() tabulates it: the likelihood is
+// scale * prod_d f_d(y_d) with f_d normalised; per axis d and grid index j the mass factor
+// m = (1 - p_j) f_d(0) + p_j f_d(1) and the successor's cell and weight. Into a singleton:
+// the likelihood per local state.
+struct ProductAxis {
+  double f1 = 0.5;  // f_d(1)
+  std::vector<double> mass, weight;
+  std::vector<int> cell;
+};
+struct ProductBranch {
+  int next = 0;
+  bool product = false;
+  double scale = 0;
+  std::vector<ProductAxis> axes;
+  std::vector<double> likelihood;
+};
+
+// A product grid's backup as tensor products. At vertex j (a product belief) a branch of
+// likelihood scale * prod_d f_d(y_d) contributes scale * prod_d m_d(j_d) times the
+// multilinear interpolation at the successor, whose per-axis cells and weights depend on j_d
+// only: sum_c V[c] prod_d B_d[j_d][c_d], B_d[j][cell] = m_d(j) (1 - w), B_d[j][cell + 1] =
+// m_d(j) w. Over all vertices that is (B_0 x ... x B_{k-1}) V: k passes along one axis each,
+// 2 entries a row. When an action's branches into a group are all combinations of per-axis
+// components (On-RAL: observation z = (z_1 .. z_k), likelihood prod_d Theta_d(y_d, z_d)), their
+// sum is a single tensor product of A_d = sum_t sigma_dt B_dt: k passes with 2T entries a row
+// (T = 2) for all 2^k observations together, instead of 2^k interpolations of 2^k corners at
+// every vertex.
+struct AxisOperator {
+  int width = 0;  // entries per row
+  std::vector<int> column;
+  std::vector<double> value;
+};
+struct TensorTerm {  // sum of branches into group `next`: (A_0 x ... x A_{k-1}) V_next
+  int next = 0;
+  std::vector<AxisOperator> axes;
+};
+struct SeparableAction {
+  // Reward and branches into singletons, linear in the belief: per state y (the per-vertex
+  // values, multilinear in the vertex's probabilities, are expanded at every sweep: about 2
+  // operations a vertex, where storing them for every action cost more in page faults).
+  std::vector<double> c;
+  std::vector<TensorTerm> terms;
+  std::vector<std::pair<int, double>> stays;  // (next, factor): the successor is the vertex itself
+};
+
+// Where a product group's belief meets a relaxation over several bits: its local state y maps
+// to local[y] in the relaxation's group `group` (the projection of a product belief).
+struct SubsetTerm {
+  int relaxation = 0, group = 0, size = 0;  // size: states of that group
+  std::vector<int> local;
+  // Where the relaxation's axis d is bit axis_bit[d] of y (complemented where axis_flip[d]),
+  // for every y (On-RAL: always), the grid reads the group's marginals instead of the
+  // projection: the same quantities, the log-odds of each bit taken once per Upper().
+  bool by_bits = false;
+  std::vector<int> axis_bit;
+  std::vector<char> axis_flip;
+};
+
+
+// One group of states that the observations reveal: beliefs live on its states only.
+struct Group {
+  std::vector<int> states;
+  std::vector<GroupAction> actions;
+  // Lower bound: alpha vectors, n values each, stored contiguously.
+  std::vector<double> alpha;
+  std::vector<int> alpha_action;
+  mutable std::vector<int> alpha_uses;  // times chosen as the best vector since the last prune
+  std::vector<long> alpha_serial;       // increasing: the order vectors were added (the scan cache)
+  std::vector<double> alpha_sum, alpha_max;  // each vector's entries summed in order, and its largest
+  long next_serial = 0;
+  int alpha_after_prune = 0;
+  // Upper bound: corner values and sawtooth points.
+  std::vector<double> corner;
+  std::vector<UpperPoint> points;
+  // Factored groups: the points' deltas (column 0) and per bit i 1 / c_i and 1 / (1 - c_i) of
+  // their marginals c (columns 1 + 2i, 2 + 2i), in the order of `points`: the sawtooth's scan
+  // takes four points at a time.
+  std::vector<std::vector<double>> point_columns;
+  int points_after_prune = 0;
+  // Factored groups (states {0,1}^N, beliefs always products): the sawtooth works on the
+  // per-bit marginals.
+  bool factored = false;
+  std::vector<double> marginals;  // scratch
+  // Product groups bounded by relaxations too: Upper = min(sawtooth, min over terms of U_i).
+  std::vector<DecompositionTerm> decomposition;
+  std::vector<SubsetTerm> subsets;  // relaxations over 2 or 3 bits (product grids)
+  int size() const { return static_cast<int>(states.size()); }
+  int num_alpha() const { return static_cast<int>(alpha_action.size()); }
+  const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
+};
+
+// Keeps the vectors k of g for which keep(k) holds (keep may still change g.alpha_uses[k]),
+// in their order: the scan cache relies on the order of the serials.
+template <typename Keep>
+void KeepVectors(Group& g, Keep keep) {
+  const int n = g.size();
+  int kept = 0;
+  for (int k = 0; k < g.num_alpha(); ++k) {
+    if (!keep(k)) continue;
+    if (kept != k) {
+      std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::ptrdiff_t>(kept) * n);
+      g.alpha_action[kept] = g.alpha_action[k];
+      g.alpha_uses[kept] = g.alpha_uses[k];
+      g.alpha_serial[kept] = g.alpha_serial[k];
+      g.alpha_sum[kept] = g.alpha_sum[k];
+      g.alpha_max[kept] = g.alpha_max[k];
+    }
+    ++kept;
+  }
+  g.alpha.resize(static_cast<std::size_t>(kept) * n);
+  g.alpha_action.resize(kept);
+  g.alpha_uses.resize(kept);
+  g.alpha_serial.resize(kept);
+  g.alpha_sum.resize(kept);
+  g.alpha_max.resize(kept);
+}
+
+// v[0] + ... + v[n-1] left to right, and the largest entry. Rounding is monotone, so where
+// v >= w entry by entry both are at least w's: AddAlpha()'s test reads them first.
+inline double SumInOrder(const double* v, int n) {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += v[i];
+  return s;
+}
+inline double Largest(const double* v, int n) { return *std::max_element(v, v + n); }
+
+// The product belief over the 2^dims local states of per-bit probabilities p (bit i of y set:
+// p[i], else 1 - p[i]), each entry's factors multiplied in the order of the bits.
+inline void ProductBelief(const double* p, int dims, double* b) {
+  b[0] = 1;
+  for (int i = 0, count = 1; i < dims; ++i, count *= 2) {
+    for (int y = 0; y < count; ++y) {
+      b[count + y] = b[y] * p[i];
+      b[y] *= 1 - p[i];
+    }
+  }
+}
+
+// Appends vector v (g.size() values) with the next serial.
+inline void AppendVector(Group& g, const double* v, int action, int uses) {
+  g.alpha.insert(g.alpha.end(), v, v + g.size());
+  g.alpha_action.push_back(action);
+  g.alpha_uses.push_back(uses);
+  g.alpha_serial.push_back(g.next_serial++);
+  g.alpha_sum.push_back(SumInOrder(v, g.size()));
+  g.alpha_max.push_back(Largest(v, g.size()));
+}
+
+inline double Dot(const double* a, const double* b, int n) {
+  double s = 0;
+  for (int i = 0; i < n; ++i) s += a[i] * b[i];
+  return s;
+}
+
+// Sets term->by_bits, axis_bit and axis_flip from term->local (`dims` bits of y).
+void MapAxesToBits(int dims, SubsetTerm* term);
+
+// The best of m vectors (n values each, contiguous) at up to kB beliefs given as columns
+// (t[i * kB + j]: belief j at state i): best[j], value[j] as a scan with Dot() would give, bit
+// for bit (each sum a multiply then an add per state, in state order, from 0). Lanes are GCC /
+// Clang vector extensions of kWidth doubles; on x86-64 with AVX2 (checked at run time) lanes of
+// four, else of two (SSE2). AVX2 brings no fused multiply-add, so the bits are the same on
+// every machine.
+// Instantiated for kB = 4, 8 and 16.
+template <int kB>
+void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best, double* value);
+
+// dominated[k] = 1 where v >= w_k entry by entry, for the m vectors w_k (n values each,
+// contiguous; sums[k] and largest[k] theirs, v_sum and v_largest v's); returns how many. A
+// vector whose sum or largest entry is above v's is not (89% of them at N=4); the others are
+// compared without branches, kWidth entries at a time: a test that stops at the first entry
+// where w_k > v mispredicts where it stops. Comparisons are exact: the same on every machine.
+int Dominated(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
+              const double* largest, int m, int n, char* dominated);
+
+// The factored sawtooth over points in columns (column 0: delta < 0, increasing; column
+// 1 + 2i / 2 + 2i: 1 / c_i and 1 / (1 - c_i) of each point's marginals c), at marginals p and
+// mass: min(start, min over points of phi * delta), phi = mass * prod_i min(p_i / c_i,
+// (1 - p_i) / (1 - c_i)); *best_point the point that gave it (else unchanged). The scan stops
+// at the first point with mass * delta >= best. kWidth points at a time, each product in the
+// order of i; a point is taken where every partial product times delta is below the best so
+// far, in point order: the choice (and the bits) of a scan that stops a point's product as
+// soon as it cannot win, one point at a time.
+double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
+                       double mass, double start, std::size_t* best_point);
+
+// One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
+// f_d(1), `rep` gives each component's tabulated axis) weighted by sigma_dt.
+AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
+                              int side);
+
+// The branches of one action into one product group as tensor terms: one term for all when
+// they are the combinations of per-axis components with scales prod_d sigma_d(t_d), else one
+// term per branch (always possible: each likelihood is rank one).
+void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims, int side,
+                    std::vector<TensorTerm>* terms);
+
+// out = A applied along axis d of in (side^dims values, axis d of stride `inner`).
+void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in, double* out);
+
+// sum_y c[y] b_v(y) at every vertex v of a tensor grid (b_v the product belief of the grid
+// probabilities `prob` along each axis; bit d of y is axis d, bit 0 fastest), axis by axis:
+// (2, .., 2) -> (side, 2, .., 2) -> ... -> (side, .., side). Into *out, with *scratch (both
+// reused: no allocation when large enough).
+void MultilinearOnGrid(const std::vector<double>& c, const std::vector<double>& prob, int dims,
+                       std::vector<double>* out, std::vector<double>* scratch);
+
+// A product grid's bound in one group at the vertices of a finer tensor grid with the axis
+// probabilities `prob`: the multilinear interpolation axis by axis, as ProductGrid::Eval().
+std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob);
+
+// The root of x in a union-find forest, halving the path on the way.
+int FindRoot(std::vector<int>& parent, int x);
+
+class Solver {
+ public:
+  Solver(const Pomdp& pomdp, const SolverOptions& options) : pomdp_(pomdp), options_(options) {
+    gamma_ = pomdp.discount();
+    BuildGroups();
+    BuildBranches();
+    DetectFactored();
+  }
+
+  SolverResult Run(const SolverCallback& callback);
+
+ private:
+  void BuildGroups();
+  void BuildBranches();
+  void DetectFactored();
+  bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
+  std::vector<char> AbsorbingStates() const;
+  void InitLower();
+  void InitUpper();
+  // What a relaxation adds to the product groups (AttachRelaxation()).
+  struct RelaxationTerms {
+    bool single = false;
+    std::vector<char> has_term;
+    std::vector<DecompositionTerm> terms;
+    std::vector<SubsetTerm> subset_terms;
+  };
+  // Checks relaxation `index` against the model and computes its grid bound within its share
+  // of the time to `deadline`: 1 / `remaining`, the relaxations still to prepare per thread,
+  // this one included (the model's own grid or one of 4 bits: all of the time to
+  // `large_deadline`); false when a check fails. Reads the model and writes only the
+  // relaxation's own grid, so relaxations can be prepared on several threads. With `defer`,
+  // those large grids are not computed: *deferred is set and false returned. The grids'
+  // sweeps stop early where `cancel` is set.
+  bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
+                         RelaxationTerms* out, bool defer = false, bool* deferred = nullptr,
+                         const std::atomic<bool>* cancel = nullptr);
+  void AttachRelaxation(RelaxationTerms& prepared);
+  static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
+  // Both need sub.InitUpper() first. SolveProductGrid(): false when a group of `sub` is
+  // neither a product group over `dims` bits nor a singleton, or no grid fits the deadline.
+  static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
+                               ProductGrid* grid);
+  // SolveProductGrid()'s value iteration with tensor-product backups (TensorTerm).
+  static void TensorSweeps(const Solver& sub, ProductGrid& grid,
+                           const std::vector<std::vector<std::vector<ProductBranch>>>& table, double tolerance,
+                           Clock::time_point deadline);
+
+  // The best vector at b (the first of equals) and its value; touches nothing, so threads can
+  // share it. Four vectors at a time, each sum over the states in order (the bits of Dot()):
+  // four independent sums instead of one chain of additions.
+  double BestVector(const Group& g, const double* b, int* best) const { return BestVectorFrom(g, b, 0, best); }
+  // BestVector() among the vectors from index `first` on (-infinity when there are none).
+  double BestVectorFrom(const Group& g, const double* b, int first, int* best) const {
+    double best_value = -std::numeric_limits<double>::infinity();
+    const int n = g.size(), m = g.num_alpha();
+    *best = first;
+    int k = first;
+    for (; k + 4 <= m; k += 4) {
+      const double* a = g.vec(k);
+      double s[4] = {0, 0, 0, 0};
+      for (int i = 0; i < n; ++i) {
+        const double bi = b[i];
+        s[0] += a[i] * bi;
+        s[1] += a[n + i] * bi;
+        s[2] += a[2 * n + i] * bi;
+        s[3] += a[3 * n + i] * bi;
+      }
+      for (int j = 0; j < 4; ++j) {
+        if (s[j] > best_value) {
+          best_value = s[j];
+          *best = k + j;
+        }
+      }
+    }
+    for (; k < m; ++k) {
+      const double v = Dot(g.vec(k), b, n);
+      if (v > best_value) {
+        best_value = v;
+        *best = k;
+      }
+    }
+    return best_value;
+  }
+  // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
+  // options_.threads, each chunk group by group in batches (BestVectorsAt()), beliefs the scan
+  // cache has scanning only the newer vectors: the same best vectors and values as one by one,
+  // on any thread count. Counts nothing as used; the cache is written after the chunks, in
+  // order. False when the deadline passed before every chunk was done (the values are then
+  // incomplete).
+  template <typename GroupOf>
+  bool ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at, std::vector<int>* best,
+                   std::vector<double>* value, GroupOf group_of,
+                   Clock::time_point deadline = Clock::time_point::max()) {
+    best->assign(ids.size(), 0);
+    value->assign(ids.size(), -std::numeric_limits<double>::infinity());
+    std::vector<std::uint64_t> keys(ids.size(), 0);
+    std::vector<char> remember(ids.size(), 0);
+    constexpr std::size_t kChunk = 256;
+    std::atomic<bool> late{false};
+    RunParallel((ids.size() + kChunk - 1) / kChunk, options_.threads, [&](std::size_t chunk) {
+      if (late || Late(deadline)) {
+        late = true;
+        return;
+      }
+      const std::size_t begin = chunk * kChunk, end = std::min(ids.size(), begin + kChunk);
+      std::vector<int> groups(end - begin);
+      for (std::size_t j = begin; j < end; ++j) groups[j - begin] = group_of(ids[j]);
+      std::vector<std::size_t> scanned;
+      CacheScratch scratch;
+      ScanThroughCache(at.data() + begin, groups.data(), end - begin, best->data() + begin, value->data() + begin,
+                       keys.data() + begin, &scanned, &scratch);
+      for (std::size_t u : scanned) remember[begin + u] = 1;
+    });
+    if (late) return false;
+    for (std::size_t j = 0; j < ids.size(); ++j) {
+      if (remember[j]) Remember(group_of(ids[j]), keys[j], (*best)[j], (*value)[j]);
+    }
+    return true;
+  }
+  // BestVectorFrom(g, b[j], from) at `count` beliefs b[0..count) of one group, bit for bit, in
+  // batches of up to 16 (`scratch` holds a batch); touches nothing else, so threads can share
+  // it.
+  void BestVectorsAt(const Group& g, const double* const* b, int count, int* best, double* value,
+                     std::vector<double>* scratch, int from = 0) const {
+    const int n = g.size();
+    for (int first = 0; first < count;) {
+      const int left = count - first;
+      if (left == 1) {
+        value[first] = BestVectorFrom(g, b[first], from, best + first);
+        break;
+      }
+      const int width = left > 8 ? 16 : left > 4 ? 8 : 4;
+      const int take = std::min(left, width);
+      scratch->assign(static_cast<std::size_t>(n) * width, 0.0);
+      for (int j = 0; j < take; ++j) {
+        for (int i = 0; i < n; ++i) (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
+      }
+      const double* t = scratch->data();
+      const int m = g.num_alpha() - from;
+      const double* alpha = g.vec(from);
+      if (width == 16) ScanColumns<16>(alpha, m, n, t, take, best + first, value + first);
+      if (width == 8) ScanColumns<8>(alpha, m, n, t, take, best + first, value + first);
+      if (width == 4) ScanColumns<4>(alpha, m, n, t, take, best + first, value + first);
+      for (int j = first; j < first + take; ++j) best[j] += from;
+      first += take;
+    }
+  }
+  // BestVectorsAt() over runs: entries [u, e) with one group (group[u] == ... == group[e - 1])
+  // are scanned together; groups without vectors leave their entries as they are.
+  void BestVectorsInRuns(const double* const* at, const int* group, std::size_t count, int* best, double* value,
+                         std::vector<double>* scratch) const {
+    for (std::size_t u = 0; u < count;) {
+      std::size_t e = u;
+      while (e < count && group[e] == group[u]) ++e;
+      const Group& g = groups_[group[u]];
+      if (g.num_alpha() > 0) BestVectorsAt(g, at + u, static_cast<int>(e - u), best + u, value + u, scratch);
+      u = e;
+    }
+  }
+  // The scan cache (SolverOptions::scan_cache_entries): per slot the key of a belief, the
+  // serial of its best vector and the first serial added after that scan. Direct-mapped: a
+  // newer belief takes the slot. A hit is exact: the vectors kept since are in the same order
+  // and still below the remembered one there (the first of equals), so only the vectors added
+  // since can beat it. (Were two beliefs ever to share a key, the vector found would be a
+  // valid plan all the same, only not the best one.)
+  static constexpr long kCacheScanRatio = 4;
+  struct CacheEntry {
+    std::uint64_t key = 0;
+    long best_serial = -1;
+    long watermark = 0;
+    double value = 0;  // the best vector's value at the belief
+  };
+  std::uint64_t BeliefKey(int gi, const double* b) const {
+    std::uint64_t h = 0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(gi + 1);
+    for (int i = 0, n = groups_[gi].size(); i < n; ++i) {
+      std::uint64_t x;
+      std::memcpy(&x, b + i, sizeof x);
+      h = (h ^ x) * 0xBF58476D1CE4E5B9ull;
+      h ^= h >> 31;
+    }
+    return h;
+  }
+  // The best vector at b (and its value) when the cache has b; touches nothing. When the
+  // remembered vector was dropped since, the older vectors kept are still at most its value
+  // there, so a newer vector above that value is the best.
+  bool CachedBest(int gi, std::uint64_t key, const double* b, int* best, double* value) const {
+    CacheHit hit;
+    return CacheLookup(gi, key, &hit) && ScanNewer(groups_[gi], b, hit, best, value);
+  }
+  // What the cache has for a belief: the index of the first vector added since (`first`), the
+  // remembered vector's index (-1: dropped since) and its value there.
+  struct CacheHit {
+    std::size_t u = 0;  // ScanThroughCache()'s belief
+    int first = 0, kept = -1;
+    double value = 0;
+  };
+  bool CacheLookup(int gi, std::uint64_t key, CacheHit* hit) const {
+    if (cache_.empty()) return false;
+    const CacheEntry& e = cache_[key & cache_mask_];
+    if (e.key != key || e.best_serial < 0) return false;
+    const Group& g = groups_[gi];
+    const auto first = std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), e.watermark);
+    const auto it = std::lower_bound(g.alpha_serial.begin(), first, e.best_serial);
+    hit->first = static_cast<int>(first - g.alpha_serial.begin());
+    hit->kept = it != first && *it == e.best_serial ? static_cast<int>(it - g.alpha_serial.begin()) : -1;
+    hit->value = e.value;
+    return true;
+  }
+  // The best vector from a hit and the best of a scan that covered the newer vectors (and
+  // perhaps some older ones: those are below the remembered value, or equal to it after it);
+  // false when that is not known without a full scan (the remembered vector was dropped and
+  // nothing newer beats its value).
+  static bool Resolve(const CacheHit& hit, int scan_best, double scan_value, int* best, double* value) {
+    if (scan_value > hit.value) {
+      *best = scan_best;
+      *value = scan_value;
+      return true;
+    }
+    if (hit.kept < 0) return false;
+    *best = hit.kept;
+    *value = hit.value;
+    return true;
+  }
+  // A hit resolved by a scan of the newer vectors at b alone; false where that is slower than
+  // a full scan in a batch (BestVectorsAt(): unless they are few) or does not settle it.
+  bool ScanNewer(const Group& g, const double* b, const CacheHit& hit, int* best, double* value) const {
+    if (static_cast<long>(g.num_alpha() - hit.first) * kCacheScanRatio > g.num_alpha()) return false;
+    int newer_best = hit.first;
+    const double newer_value = hit.first < g.num_alpha() ? BestVectorFrom(g, b, hit.first, &newer_best)
+                                                         : -std::numeric_limits<double>::infinity();
+    return Resolve(hit, newer_best, newer_value, best, value);
+  }
+  void Remember(int gi, std::uint64_t key, int best, double value) {
+    if (cache_.empty()) return;
+    const Group& g = groups_[gi];
+    cache_[key & cache_mask_] = {key, g.alpha_serial[best], g.next_serial, value};
+    if (++cache_writes_ > 2 * cache_.size() && cache_.size() < cache_limit_) ResetCache(4 * cache_.size());
+  }
+  // Past the deadline, or told to stop (a policy graph pass whose solve ended early).
+  bool Late(Clock::time_point deadline) const { return Clock::now() >= deadline || (stop_ && *stop_); }
+  // An empty cache of min(size, cache_limit_) slots (a power of two). It starts small and
+  // grows (emptied: it is only a cache) as beliefs are written, by a count of writes, so the
+  // same solve does the same; a large table up front cost 0.1 s of page faults in a 7-trial
+  // solve.
+  void ResetCache(std::size_t size) {
+    size = std::min(size, cache_limit_);
+    cache_.assign(size, CacheEntry{});
+    cache_mask_ = size - 1;
+    cache_writes_ = 0;
+  }
+  // Scratch of ScanThroughCache().
+  struct CacheScratch {
+    std::vector<std::size_t> order;
+    std::vector<const double*> at;
+    std::vector<int> group, best;
+    std::vector<double> value, scan;
+    std::vector<CacheHit> hits;
+  };
+  // The best vectors at at[0..count) (belief u in group group[u]) through the scan cache, read
+  // only (threads can share it). Beliefs it has scan only the vectors added since: in batches
+  // of up to 16 of one group from the earliest of them where that costs less (a policy graph
+  // pass finds most of its beliefs with the same mark, the last pass's), else one by one. The
+  // others are scanned in full, in runs of one group. `scanned`: the beliefs scanned (their
+  // keys in keys[u]), for Remember().
+  void ScanThroughCache(const double* const* at, const int* group, std::size_t count, int* best, double* value,
+                        std::uint64_t* keys, std::vector<std::size_t>* scanned, CacheScratch* scratch) const {
+    scanned->clear();
+    std::vector<std::size_t>& missed = scratch->order;
+    missed.clear();
+    std::vector<CacheHit>& hits = scratch->hits;
+    hits.clear();
+    for (std::size_t u = 0; u < count; ++u) {
+      const Group& g = groups_[group[u]];
+      if (g.num_alpha() == 0) continue;
+      keys[u] = BeliefKey(group[u], at[u]);
+      CacheHit hit;
+      hit.u = u;
+      if (!CacheLookup(group[u], keys[u], &hit)) {
+        missed.push_back(u);
+      } else if (hit.first < g.num_alpha()) {
+        hits.push_back(hit);
+      } else if (!Resolve(hit, 0, -std::numeric_limits<double>::infinity(), best + u, value + u)) {
+        missed.push_back(u);
+      }
+    }
+    std::stable_sort(hits.begin(), hits.end(), [&](const CacheHit& a, const CacheHit& b) {
+      return group[a.u] != group[b.u] ? group[a.u] < group[b.u] : a.first < b.first;
+    });
+    // Costs in single-belief vector scans: a batch of w beliefs costs w / 4 of them per
+    // vector (lanes of four), a belief in a full batch m / 4 (kCacheScanRatio).
+    int batch_best[16];
+    double batch_value[16];
+    const double* batch_at[16];
+    for (std::size_t i = 0; i < hits.size();) {
+      const int gi = group[hits[i].u];
+      const Group& g = groups_[gi];
+      const long m = g.num_alpha();
+      std::size_t j = i;
+      while (j < hits.size() && j < i + 16 && group[hits[j].u] == gi) ++j;
+      const long take = static_cast<long>(j - i), width = take > 8 ? 16 : take > 4 ? 8 : 4;
+      long alone = 0;
+      for (std::size_t k = i; k < j; ++k) alone += std::min(m - hits[k].first, m / kCacheScanRatio);
+      const bool batch = take > 1 && width / 4 * (m - hits[i].first) <= alone;
+      if (batch) {
+        for (std::size_t k = i; k < j; ++k) batch_at[k - i] = at[hits[k].u];
+        BestVectorsAt(g, batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
+      }
+      for (std::size_t k = i; k < j; ++k) {
+        const CacheHit& hit = hits[k];
+        const bool settled = batch ? Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)
+                                   : ScanNewer(g, at[hit.u], hit, best + hit.u, value + hit.u);
+        (settled ? scanned : &missed)->push_back(hit.u);
+      }
+      i = j;
+    }
+    if (!missed.empty()) {
+      std::sort(missed.begin(), missed.end(), [&](std::size_t a, std::size_t b) {
+        return group[a] != group[b] ? group[a] < group[b] : a < b;
+      });
+      scratch->at.resize(missed.size());
+      scratch->group.resize(missed.size());
+      for (std::size_t r = 0; r < missed.size(); ++r) {
+        scratch->at[r] = at[missed[r]];
+        scratch->group[r] = group[missed[r]];
+      }
+      scratch->best.assign(missed.size(), 0);
+      scratch->value.assign(missed.size(), -std::numeric_limits<double>::infinity());
+      BestVectorsInRuns(scratch->at.data(), scratch->group.data(), missed.size(), scratch->best.data(),
+                        scratch->value.data(), &scratch->scan);
+      for (std::size_t r = 0; r < missed.size(); ++r) {
+        best[missed[r]] = scratch->best[r];
+        value[missed[r]] = scratch->value[r];
+        scanned->push_back(missed[r]);
+      }
+    }
+    std::sort(scanned->begin(), scanned->end());
+  }
+  // ScanThroughCache(), then the scanned beliefs remembered.
+  void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
+    cache_keys_.resize(count);
+    ScanThroughCache(at, group, count, best, value, cache_keys_.data(), &cache_scanned_, &cache_scratch_);
+    for (std::size_t u : cache_scanned_) Remember(group[u], cache_keys_[u], best[u], value[u]);
+  }
+  // Lower() through the cache.
+  double LowerCached(int gi, const double* b) {
+    const Group& g = groups_[gi];
+    if (g.num_alpha() == 0) return -std::numeric_limits<double>::infinity();
+    const std::uint64_t key = BeliefKey(gi, b);
+    int best = 0;
+    double value = 0;
+    if (CachedBest(gi, key, b, &best, &value)) return value;
+    value = BestVector(g, b, &best);
+    Remember(gi, key, best, value);
+    return value;
+  }
+  // The lower bound at b; with `best`, also the best vector, counted as used (pruning).
+  double Lower(const Group& g, const double* b, int* best = nullptr) const {
+    int best_k = 0;
+    const double value = BestVector(g, b, &best_k);
+    if (best) {
+      *best = best_k;
+      ++g.alpha_uses[best_k];
+    }
+    return value;
+  }
+  // Marginals p_i = P(bit i of the local state) of b, into g.marginals; returns sum(b).
+  double Marginals(const Group& g, const double* b) const {
+    const int n = g.size(), dims = static_cast<int>(g.marginals.size());
+    double* p = const_cast<double*>(g.marginals.data());
+    std::fill(p, p + dims, 0.0);
+    double mass = 0;
+    for (int y = 0; y < n; ++y) {
+      mass += b[y];
+      for (int i = 0; i < dims; ++i) {
+        if ((y >> i) & 1) p[i] += b[y];
+      }
+    }
+    if (mass > 0) {
+      for (int i = 0; i < dims; ++i) p[i] = std::min(1.0, p[i] / mass);
+    }
+    return mass;
+  }
+  // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1). The
+  // decomposition bound (N grid lookups) comes first: the sawtooth then only has to beat it,
+  // and its points, kept in increasing order of delta, are scanned only while they can.
+  double Upper(const Group& g, const double* b) const {
+    const int n = g.size();
+    double mass = 0;
+    if (g.factored || !g.decomposition.empty()) {
+      mass = Marginals(g, b);
+    } else {
+      for (int i = 0; i < n; ++i) mass += b[i];
+    }
+    if (mass <= 0) return 0.0;
+    double decomposition = std::numeric_limits<double>::infinity();
+    // Per bit of the local state: P(1) and its log-odds, and both for the complement.
+    const int dims = static_cast<int>(g.marginals.size());
+    double* odds = odds_.data();  // p, lo, 1 - p, -lo per bit
+    for (int i = 0; i < dims; ++i) {
+      const double p = g.marginals[i];
+      const double lo = p > 0 && p < 1 ? std::log(p / (1 - p)) : 0.0;
+      odds[4 * i] = p;
+      odds[4 * i + 1] = lo;
+      odds[4 * i + 2] = 1 - p;
+      odds[4 * i + 3] = -lo;
+    }
+    for (const DecompositionTerm& term : g.decomposition) {
+      const double* o = odds + 4 * term.bit + (term.local0 == 0 ? 0 : 2);
+      decomposition = std::min(decomposition, (*grids_)[term.relaxation].EvalOdds(term.group, mass, o[0], o[1]));
+    }
+    for (const SubsetTerm& term : g.subsets) {
+      const ProductGrid& grid = (*product_grids_)[term.relaxation];
+      double u;
+      if (term.by_bits) {
+        double p[kMaxGridDims], lo[kMaxGridDims];
+        for (int d = 0; d < static_cast<int>(term.axis_bit.size()); ++d) {
+          const double* o = odds + 4 * term.axis_bit[d] + (term.axis_flip[d] ? 2 : 0);
+          p[d] = o[0];
+          lo[d] = o[1];
+        }
+        u = grid.EvalOdds(term.group, mass, p, lo);
+      } else {
+        std::vector<double>& c = projection_;
+        c.assign(term.size, 0.0);
+        for (int y = 0; y < n; ++y) c[term.local[y]] += b[y];
+        u = grid.Eval(term.group, c.data());
+      }
+      decomposition = std::min(decomposition, u);
+    }
+    const double base = Dot(g.corner.data(), b, n);
+    const double start = std::min(0.0, decomposition - base);
+    const double excess = g.factored ? ProductSawtooth(g, mass, start) : Sawtooth(g, b, mass, start);
+    return std::min(base + excess, decomposition);
+  }
+  // min(start, min over points of phi * delta) (<= 0), phi = min_y b(y) / c(y) <= mass. For
+  // product beliefs phi = mass * prod_i min over the bit values of p_i(v) / c_i(v), N
+  // operations per point instead of 2^N; needs g.marginals of b. Points are sorted by delta
+  // (most negative first): once mass * delta >= best no later point can do better.
+  double ProductSawtooth(const Group& g, double mass, double start) const {
+    const int dims = static_cast<int>(g.marginals.size());
+    std::size_t best_point = g.points.size();
+    const double best = SawtoothColumns(g.point_columns, dims, g.points.size(), g.marginals.data(), mass, start,
+                                        &best_point);
+    if (best_point < g.points.size()) ++g.points[best_point].uses;
+    return best;
+  }
+  double Sawtooth(const Group& g, const double* b, double mass, double start) const {
+    const int n = g.size();
+    double best = start;
+    const UpperPoint* best_point = nullptr;
+    for (const UpperPoint& pt : g.points) {
+      if (mass * pt.delta >= best) break;
+      double phi = std::numeric_limits<double>::infinity();
+      const double* c = pt.belief.data();
+      bool useless = false;
+      for (int i = 0; i < n; ++i) {
+        if (c[i] > 0) {
+          double r = b[i] / c[i];
+          if (r < phi) {
+            phi = r;
+            if (phi * pt.delta >= best) {
+              useless = true;
+              break;
+            }
+          }
+        }
+      }
+      if (!useless && phi * pt.delta < best) {
+        best = phi * pt.delta;
+        best_point = &pt;
+      }
+    }
+    if (best_point) ++best_point->uses;
+    return best;
+  }
+  void SortPoints(Group& g) const {
+    std::stable_sort(g.points.begin(), g.points.end(),
+                     [](const UpperPoint& a, const UpperPoint& b) { return a.delta < b.delta; });
+    IndexPoints(g);
+  }
+  // g.point_columns from g.points (factored groups).
+  void IndexPoints(Group& g) const {
+    g.point_columns.clear();
+    if (!g.factored) return;
+    for (std::size_t k = 0; k < g.points.size(); ++k) InsertColumns(g, k, g.points[k]);
+  }
+  // Point pt into g.point_columns at position k: its delta and the inverses of its marginals
+  // (a huge number for 0, which only makes phi smaller: still valid).
+  void InsertColumns(Group& g, std::size_t k, const UpperPoint& pt) const {
+    const auto at = static_cast<std::ptrdiff_t>(k);
+    const int dims = static_cast<int>(g.marginals.size());
+    Marginals(g, pt.belief.data());
+    if (g.point_columns.empty()) g.point_columns.assign(1 + 2 * dims, {});
+    g.point_columns[0].insert(g.point_columns[0].begin() + at, pt.delta);
+    for (int i = 0; i < dims; ++i) {
+      const double c = g.marginals[i];
+      g.point_columns[1 + 2 * i].insert(g.point_columns[1 + 2 * i].begin() + at, c > 0 ? 1 / c : 1e300);
+      g.point_columns[2 + 2 * i].insert(g.point_columns[2 + 2 * i].begin() + at, c < 1 ? 1 / (1 - c) : 1e300);
+    }
+  }
+
+  struct Backup {
+    double lower = -std::numeric_limits<double>::infinity();
+    double upper = -std::numeric_limits<double>::infinity();
+    int upper_action = 0;  // index into group.actions
+    int lower_action = 0;  // index into group.actions
+    std::vector<double> alpha;
+    int alpha_action = 0;
+  };
+  // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
+  Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
+  // Adds the backup's vector and upper value where they improve the bounds at b; returns the
+  // lower bound at b after.
+  double Update(int gi, const std::vector<double>& b, const Backup& backup);
+  // better_somewhere: v is known to beat every vector of g at some belief (so none dominates
+  // it); the check is skipped.
+  void AddAlpha(Group& g, const std::vector<double>& v, int action, bool better_somewhere = false);
+  void PruneUnused();
+  // See SolverOptions::policy_graph_mass.
+  void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
+  // See SolverOptions::controller_grid_points. Returns the number of vectors added.
+  long ControllerLowerBound(Clock::time_point deadline);
+
+  const Pomdp& pomdp_;
+  SolverOptions options_;
+  double gamma_ = 0.95;
+  double scale_ = 1;
+  std::vector<int> group_of_, local_;
+  std::vector<Group> groups_;
+  std::vector<std::vector<char>> group_legal_;
+  // Per group and action: it ends the episode from every state of the group (each transition
+  // into an absorbing state: zero reward and a self-loop under every legal action), so its
+  // vector R(., a) is exact and PruneUnused() keeps it (InitLower()).
+  std::vector<std::vector<char>> ends_episode_;
+  int root_group_ = 0;
+  std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
+  // The controller's vectors are in: the policy graph snaps beliefs and goes deeper
+  // (SolverOptions::policy_graph_quantum).
+  bool graph_quantized_ = false;
+  // Per relaxation (unused ones stay empty); set up once, then only read, so a copy of the
+  // solver (the policy graph's, in Run()) shares them.
+  std::shared_ptr<std::vector<GridBound>> grids_ = std::make_shared<std::vector<GridBound>>();
+  std::shared_ptr<std::vector<ProductGrid>> product_grids_ = std::make_shared<std::vector<ProductGrid>>();
+  mutable std::vector<double> projection_;         // scratch of Upper()
+  mutable std::vector<double> odds_;               // scratch of Upper(): 4 per bit
+  std::vector<double> root_belief_;
+  // Scratch of DoBackup().
+  std::vector<double> taus_, scan_, action_upper_, batch_value_;
+  std::vector<std::size_t> branch_offset_;
+  std::vector<int> branch_best_, branch_live_, batch_best_, batch_group_, batch_branch_;
+  std::vector<int> action_order_, action_first_branch_;
+  std::vector<const double*> batch_;
+  int scratch_best_ = 0;
+  std::vector<CacheEntry> cache_;
+  std::uint64_t cache_mask_ = 0;
+  std::size_t cache_limit_ = 0, cache_writes_ = 0;
+  const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
+  // Product grids stop where no value fell by more than this times scale_ in a sweep; a
+  // relaxation's sub-solver gets it from Run() (kTimeLimitedGridTolerance under a time limit
+  // only).
+  double grid_tolerance_ = 1e-8;
+  // Scratch of BestVectorsCached().
+  std::vector<std::uint64_t> cache_keys_;
+  std::vector<std::size_t> cache_scanned_;
+  CacheScratch cache_scratch_;
+  std::vector<char> dominated_;  // AddAlpha()'s
+};
+
+}  // namespace onral::plan::solver_internal

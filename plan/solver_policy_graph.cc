@@ -1,0 +1,298 @@
+// The lower bound from the returned policy's belief graph (SolverOptions::policy_graph_mass).
+#include "plan/solver_internal.h"
+
+#include <tuple>
+#include <unordered_map>
+
+namespace onral::plan::solver_internal {
+
+// The lower bound's greedy policy (the action of the best vector at each belief) on the graph
+// of the beliefs it reaches from b0 with a discounted probability of at least min_mass
+// (equal beliefs merged); the others are leaves, valued by their best vector. Backups along
+// that graph, deepest first and repeated until they settle (a belief may be reached again:
+// a positive then a negative observation), give each node the vector of a plan: its action,
+// then per observation the plan of the child. Every such vector is a valid lower bound (made
+// of valid vectors only); a node keeps the better of its new and its previous vector at its
+// belief, so the values only rise. Vectors that beat a node's bound are added.
+void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline) {
+  struct Node {
+    int group = 0, action = -1;  // action: index into group.actions; -1: a leaf
+    std::size_t belief = 0;      // offset into beliefs
+    std::size_t alpha = 0;       // offset into alphas (expanded nodes)
+    int alpha_action = 0;        // the first action of the node's plan
+    int leaf_vector = 0;         // the best vector at the start (a leaf keeps it)
+    bool scanned = false;        // leaf_vector and value set
+    bool prescanned = false;     // leaf_vector and value set before expanding, not yet counted
+    double mass = 0, value = 0;
+    int first_child = 0, num_children = 0;
+    // A second plan (policy_graph_lookahead_mass): its action and children.
+    int alt_action = -1, alt_first_child = 0, alt_num_children = 0;
+  };
+  struct Child {
+    int node;  // -1: a branch the node's belief cannot take (its vector: the group's first)
+    const Branch* branch;
+  };
+  std::vector<Node> nodes;
+  std::vector<double> beliefs, alphas;
+  std::vector<Child> children;
+  std::unordered_map<std::string, int> index;
+  std::string key;
+  // A belief snapped to the log-odds lattice (policy_graph_quantum) in the controller's product
+  // groups: the product of its snapped marginals (summed here: Marginals(), which also
+  // normalizes into the group's scratch, made the bench's N=5 solve slower).
+  const double quantum = options_.policy_graph_quantum;
+  std::vector<double> snapped, marginal;
+  auto snap = [&](int gi, const double* b) {
+    const Group& g = groups_[gi];
+    const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
+    if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || g.size() != (1 << dims)) return b;
+    marginal.assign(dims, 0.0);
+    for (int y = 0; y < g.size(); ++y) {
+      for (int i = 0; i < dims; ++i) {
+        if ((y >> i) & 1) marginal[i] += b[y];
+      }
+    }
+    for (double& p : marginal) {
+      if (p <= 0 || p >= 1) continue;
+      const double steps = std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
+      p = 1 / (1 + std::exp(-steps * quantum));
+    }
+    snapped.resize(g.size());
+    ProductBelief(marginal.data(), dims, snapped.data());
+    return static_cast<const double*>(snapped.data());
+  };
+  auto find_or_add = [&](int gi, const double* b) {
+    const int n = groups_[gi].size();
+    if (!nodes.empty()) b = snap(gi, b);
+    key.assign(reinterpret_cast<const char*>(&gi), sizeof gi);
+    for (int i = 0; i < n; ++i) {
+      const long long q = std::llround(b[i] * 1e12);
+      key.append(reinterpret_cast<const char*>(&q), sizeof q);
+    }
+    auto [it, inserted] = index.emplace(key, static_cast<int>(nodes.size()));
+    if (!inserted) return it->second;
+    Node node;
+    node.group = gi;
+    node.belief = beliefs.size();
+    beliefs.insert(beliefs.end(), b, b + n);
+    nodes.push_back(node);
+    return it->second;
+  };
+  find_or_add(root_group_, root_belief_.data());
+  nodes[0].mass = 1;
+  std::vector<int> layer{0};
+  // Adds the children of node id under group action `action` (beliefs merged with equal ones)
+  // and their masses; new ones go to the next layer. Returns (first child, count); `nodes`
+  // may grow, so no references into it.
+  std::vector<int> next;
+  std::vector<double> tau;
+  auto expand = [&](int id, int action) {
+    const Group& g = groups_[nodes[id].group];
+    const int first_child = static_cast<int>(children.size());
+    int num_children = 0;
+    for (const Branch& br : g.actions[action].branches) {
+      tau.assign(groups_[br.next_group].size(), 0.0);
+      double p = 0;
+      for (const Entry& e : br.entries) {
+        const double w = beliefs[nodes[id].belief + e.from] * e.p;
+        tau[e.to] += w;
+        p += w;
+      }
+      ++num_children;
+      if (p <= 0) {
+        // Still part of the plan for the states outside the belief's support.
+        children.push_back({-1, &br});
+        continue;
+      }
+      for (double& x : tau) x /= p;
+      const std::size_t before = nodes.size();
+      const int child = find_or_add(br.next_group, tau.data());
+      children.push_back({child, &br});
+      if (child == id) continue;
+      nodes[child].mass += nodes[id].mass * p * gamma_;
+      if (nodes.size() > before) next.push_back(child);
+    }
+    return std::pair<int, int>{first_child, num_children};
+  };
+  std::vector<int> scan_ids;
+  std::vector<const double*> scan_beliefs;
+  std::vector<int> scan_best;
+  std::vector<double> scan_value;
+  for (int depth = 0; depth < options_.max_depth && !layer.empty(); ++depth) {
+    next.clear();
+    // The best vectors of the layer's nodes to expand, side by side (nothing changes the
+    // vectors during the expansion, so these are what Lower() would give one by one).
+    scan_ids.clear();
+    scan_beliefs.clear();
+    for (int id : layer) {
+      const Node& node = nodes[id];
+      if (node.action >= 0 || node.mass < min_mass || groups_[node.group].actions.empty()) continue;
+      scan_ids.push_back(id);
+      scan_beliefs.push_back(beliefs.data() + node.belief);
+    }
+    if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+                     deadline)) {
+      return;  // out of time: nothing added
+    }
+    for (std::size_t j = 0; j < scan_ids.size(); ++j) {
+      Node& node = nodes[scan_ids[j]];
+      node.prescanned = true;
+      node.leaf_vector = scan_best[j];
+      node.value = scan_value[j];
+    }
+    for (int id : layer) {
+      if (nodes[id].action >= 0 || nodes[id].mass < min_mass) continue;
+      if (static_cast<long>(nodes.size()) >= max_nodes || Late(deadline)) break;
+      const int gi = nodes[id].group;
+      const Group& g = groups_[gi];
+      if (g.actions.empty() || g.num_alpha() == 0) continue;
+      int best = 0;
+      if (nodes[id].prescanned) {
+        best = nodes[id].leaf_vector;
+        ++g.alpha_uses[best];  // as Lower(g, b, &best)
+      } else {
+        nodes[id].value = Lower(g, beliefs.data() + nodes[id].belief, &best);
+      }
+      nodes[id].leaf_vector = best;
+      nodes[id].scanned = true;
+      int action = -1;
+      for (std::size_t k = 0; k < g.actions.size(); ++k) {
+        if (g.actions[k].action == g.alpha_action[best]) action = static_cast<int>(k);
+      }
+      if (action < 0) continue;
+      nodes[id].action = action;
+      std::tie(nodes[id].first_child, nodes[id].num_children) = expand(id, action);
+      // A node of large mass also gets the action of a full backup at its belief (one step of
+      // lookahead over the vectors), where that differs; the sweeps keep the better plan.
+      if (nodes[id].mass >= options_.policy_graph_lookahead_mass) {
+        std::vector<double> b(beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief),
+                              beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief) + g.size());
+        const Backup backup = DoBackup(gi, b);
+        if (!backup.alpha.empty() && backup.lower_action != action) {
+          nodes[id].alt_action = backup.lower_action;
+          const auto [first, count] = expand(id, backup.lower_action);
+          nodes[id].alt_first_child = first;
+          nodes[id].alt_num_children = count;
+        }
+      }
+    }
+    layer.swap(next);
+  }
+  // Start values: every node's best vector (leaves keep theirs), the scans side by side (the
+  // same vectors on any thread count), then counted as used in node order. Out of time:
+  // nothing added.
+  scan_ids.clear();
+  scan_beliefs.clear();
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    if (nodes[k].scanned) continue;
+    scan_ids.push_back(static_cast<int>(k));
+    scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
+  }
+  if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+                   deadline)) {
+    return;
+  }
+  for (std::size_t j = 0; j < scan_ids.size(); ++j) {
+    nodes[scan_ids[j]].value = scan_value[j];
+    nodes[scan_ids[j]].leaf_vector = scan_best[j];
+  }
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    Node& node = nodes[k];
+    const Group& g = groups_[node.group];
+    if (g.num_alpha() == 0) {
+      node.action = -1;
+      node.value = -std::numeric_limits<double>::infinity();
+      continue;
+    }
+    if (!node.scanned) ++g.alpha_uses[node.leaf_vector];
+    if (node.action >= 0) {
+      node.alpha = alphas.size();
+      alphas.insert(alphas.end(), g.vec(node.leaf_vector), g.vec(node.leaf_vector) + g.size());
+      node.alpha_action = g.alpha_action[node.leaf_vector];
+    }
+  }
+  auto vector_of = [&](const Node& node) {
+    return node.action >= 0 ? alphas.data() + node.alpha : groups_[node.group].vec(node.leaf_vector);
+  };
+  std::vector<double> alpha;
+  for (int sweep = 0; sweep < 1000 && !Late(deadline); ++sweep) {
+    double change = 0;
+    for (int id = static_cast<int>(nodes.size()) - 1; id >= 0; --id) {
+      Node& node = nodes[id];
+      if (node.action < 0) continue;
+      const Group& g = groups_[node.group];
+      for (int option = 0; option < 2; ++option) {
+        const int action = option == 0 ? node.action : node.alt_action;
+        if (action < 0) break;
+        const int first = option == 0 ? node.first_child : node.alt_first_child;
+        const int count = option == 0 ? node.num_children : node.alt_num_children;
+        const GroupAction& ga = g.actions[action];
+        alpha = ga.reward;
+        bool valid = true;
+        for (int c = first; c < first + count; ++c) {
+          const Branch& br = *children[c].branch;
+          const double* w = nullptr;
+          if (children[c].node < 0) {
+            if (groups_[br.next_group].num_alpha() > 0) w = groups_[br.next_group].vec(0);
+          } else if (std::isfinite(nodes[children[c].node].value)) {
+            w = vector_of(nodes[children[c].node]);
+          }
+          if (!w) {
+            valid = false;
+            break;
+          }
+          for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+        }
+        if (!valid) continue;
+        const double* b = beliefs.data() + node.belief;
+        const double value = Dot(alpha.data(), b, g.size());
+        if (value > node.value) {
+          change = std::max(change, value - node.value);
+          node.value = value;
+          std::copy(alpha.begin(), alpha.end(), alphas.begin() + static_cast<std::ptrdiff_t>(node.alpha));
+          node.alpha_action = ga.action;
+        }
+      }
+    }
+    if (change <= 1e-9 * scale_) break;
+  }
+  // The root first, so a pass cut short by the deadline still keeps its bound. The bound at a
+  // node is the best of the vectors there before this loop (scanned side by side) and of those
+  // this loop has added so far: the same value as a scan of the current set, since a vector
+  // AddAlpha() drops is dominated by one it keeps.
+  scan_ids.clear();
+  scan_beliefs.clear();
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    if (nodes[k].action < 0) continue;
+    scan_ids.push_back(static_cast<int>(k));
+    scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
+  }
+  if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+                   deadline)) {
+    scan_ids.resize(std::min<std::size_t>(scan_ids.size(), 1));  // out of time: the root only
+    scan_beliefs.resize(scan_ids.size());
+    ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+  }
+  // The vectors this loop adds are those from serial start[group] on.
+  std::vector<long> start(groups_.size());
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) start[gi] = groups_[gi].next_serial;
+  for (std::size_t j = 0; j < scan_ids.size(); ++j) {
+    if (j % 64 == 63 && Late(deadline)) return;
+    const Node& node = nodes[scan_ids[j]];
+    Group& g = groups_[node.group];
+    const int n = g.size();
+    const double* b = beliefs.data() + node.belief;
+    double bound = scan_value[j];
+    const int first = static_cast<int>(
+        std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), start[node.group]) - g.alpha_serial.begin());
+    if (first < g.num_alpha()) {
+      int ignored = 0;
+      bound = std::max(bound, BestVectorFrom(g, b, first, &ignored));
+    }
+    if (node.value > bound + 1e-6 * scale_) {
+      AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
+    }
+  }
+}
+
+}  // namespace onral::plan::solver_internal
