@@ -28,6 +28,8 @@ void MapAxesToBits(int dims, SubsetTerm* term) {
   term->by_bits = true;
 }
 
+namespace {
+
 // ScanColumns() (solver_internal.h says what it gives): lanes of kWidth doubles, GCC / Clang
 // vector extensions.
 template <int kWidth>
@@ -71,15 +73,17 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
       for (int l = 0; l < kL; ++l) acc[v][l] = Lanes{};
     }
     for (int i = 0; i < n; ++i) {
-      Lanes av[kV];
-      for (int v = 0; v < kV; ++v) {
-        for (int w = 0; w < kWidth; ++w) av[v][w] = a[static_cast<std::size_t>(v) * n + i];
-      }
+      // Entry i of each vector in every lane (x - 0 is x, bit for bit; no array of lanes filled
+      // lane by lane, which GCC 12 takes for a read of uninitialised lanes).
+      const Lanes a0 = a[i] - Lanes{};
+      Lanes a1 = a0;
+      if constexpr (kV == 2) a1 = a[static_cast<std::size_t>(n) + i] - Lanes{};
       const double* row = t + static_cast<std::size_t>(i) * kB;
       for (int l = 0; l < kL; ++l) {
         Lanes r;
         std::memcpy(&r, row + kWidth * l, sizeof r);
-        for (int v = 0; v < kV; ++v) acc[v][l] += av[v] * r;
+        acc[0][l] += a0 * r;
+        if constexpr (kV == 2) acc[1][l] += a1 * r;
       }
     }
   };
@@ -117,6 +121,8 @@ bool HasAvx2() {
 }
 #endif
 
+}  // namespace
+
 template <int kB>
 void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best, double* value) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -130,6 +136,8 @@ void ScanColumns(const double* alpha, int m, int n, const double* t, int count, 
 template void ScanColumns<4>(const double*, int, int, const double*, int, int*, double*);
 template void ScanColumns<8>(const double*, int, int, const double*, int, int*, double*);
 template void ScanColumns<16>(const double*, int, int, const double*, int, int*, double*);
+
+namespace {
 
 // Dominated() (solver_internal.h), kWidth entries at a time without branches.
 template <int kWidth>
@@ -172,6 +180,8 @@ __attribute__((target("avx2"))) int DominatedAvx2(const double* v, double v_sum,
 }
 #endif
 
+}  // namespace
+
 int Dominated(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
               const double* largest, int m, int n, char* dominated) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -179,6 +189,8 @@ int Dominated(const double* v, double v_sum, double v_largest, const double* alp
 #endif
   return DominatedSse2(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 }
+
+namespace {
 
 // SawtoothColumns() (solver_internal.h), kWidth points at a time.
 template <int kWidth>
@@ -241,6 +253,8 @@ __attribute__((target("avx2"))) double SawtoothAvx2(const std::vector<std::vecto
   return SawtoothBody<4>(columns, dims, count, p, mass, start, best_point);
 }
 #endif
+
+}  // namespace
 
 double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
                        double mass, double start, std::size_t* best_point) {
