@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <opencv2/videoio/registry.hpp>
 
 namespace onral::extract {
 namespace {
@@ -156,7 +157,12 @@ std::vector<Image> ReadFrames(const fs::path& video_or_folder, int max_frames) {
     for (std::size_t i : EvenlySpaced(files.size(), max_frames)) frames.push_back(ReadImage(files[i]));
     return frames;
   }
-  cv::VideoCapture capture(video_or_folder.string());
+  // Named backends only: with CAP_ANY, OpenCV also offers the file name to its camera
+  // backends (gPhoto2, GStreamer), and gPhoto2's probe is not thread-safe (extraction opens
+  // videos from several threads). FFmpeg reads every container we accept; OpenCV's own
+  // MJPEG reader stands in for a build without FFmpeg.
+  const int backend = cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_OPENCV_MJPEG;
+  cv::VideoCapture capture(video_or_folder.string(), backend);
   if (!capture.isOpened()) throw std::runtime_error(video_or_folder.string() + ": cannot open video");
   std::vector<cv::Mat> all;
   cv::Mat frame;
