@@ -1,9 +1,7 @@
 #include "extract/recordings.h"
 
 #include <algorithm>
-#include <atomic>
 #include <mutex>
-#include <thread>
 #include <tuple>
 #include <map>
 #include <optional>
@@ -12,6 +10,7 @@
 #include <stdexcept>
 
 #include "common/csv.h"
+#include "common/parallel.h"
 #include "extract/feature_table.h"
 #include "extract/image.h"
 #include "extract/signal.h"
@@ -351,31 +350,21 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
   for (Task& task : tasks) {
     if (!task.result) to_compute.push_back(&task);
   }
-  std::atomic<std::size_t> next{0};
   std::mutex progress_mutex;
   int done = 0;
-  auto worker = [&] {
-    for (std::size_t i = next++; i < to_compute.size(); i = next++) {
-      Task& task = *to_compute[i];
-      try {
-        CachedTrial result = Compute(options, task.modality, task.inputs, task.background);
-        StoreCachedTrial(task.cache_file, task.fingerprint, result);
-        task.result = std::move(result);
-      } catch (const std::exception& error) {
-        task.error = ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
-      }
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      ++done;
-      if (progress) progress(task.trial->dir, done, static_cast<int>(to_compute.size()));
+  RunParallel(to_compute.size(), options.num_threads, [&](std::size_t i) {
+    Task& task = *to_compute[i];
+    try {
+      CachedTrial result = Compute(options, task.modality, task.inputs, task.background);
+      StoreCachedTrial(task.cache_file, task.fingerprint, result);
+      task.result = std::move(result);
+    } catch (const std::exception& error) {
+      task.error = ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
     }
-  };
-  const int num_threads = std::max(1, std::min<int>(options.num_threads > 0 ? options.num_threads
-                                                                            : static_cast<int>(std::thread::hardware_concurrency()),
-                                                    static_cast<int>(to_compute.size())));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < num_threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& thread : pool) thread.join();
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    ++done;
+    if (progress) progress(task.trial->dir, done, static_cast<int>(to_compute.size()));
+  });
 
   std::map<std::string, ContextRows> contexts;  // "<behavior>_<modality>", rows in trial order
   for (Task& task : tasks) {

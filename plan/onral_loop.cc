@@ -1,19 +1,16 @@
 #include "plan/onral_loop.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <random>
 #include <set>
 #include <stdexcept>
-#include <thread>
 
 #include "common/check.h"
+#include "common/parallel.h"
 #include "learn/artefacts.h"
 #include "learn/models.h"
 #include "plan/alpha_vectors.h"
@@ -32,31 +29,11 @@ double SecondsSince(Clock::time_point start) {
 // Random streams (DeriveSeed's `stream`).
 constexpr std::uint64_t kSplitStream = 1, kPretrainStream = 2, kTrainStream = 3, kTestStream = 4;
 
-// Runs fn(i) for i in [0, n) on up to `threads` threads; rethrows the first exception.
+// Runs fn(i) for i in [0, n) on up to `threads` threads (at least one); rethrows the
+// exception of the lowest-numbered failed call.
 void ParallelFor(int n, int threads, const std::function<void(int)>& fn) {
-  threads = std::max(1, std::min(threads, n));
-  if (threads == 1) {
-    for (int i = 0; i < n; ++i) fn(i);
-    return;
-  }
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&] {
-      for (int i = next++; i < n; i = next++) {
-        try {
-          fn(i);
-        } catch (...) {
-          std::lock_guard<std::mutex> lock(error_mutex);
-          if (!error) error = std::current_exception();
-        }
-      }
-    });
-  }
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  RunParallel(static_cast<std::size_t>(std::max(n, 0)), std::max(threads, 1),
+              [&](std::size_t i) { fn(static_cast<int>(i)); });
 }
 
 std::string Bits(int y, int n) {

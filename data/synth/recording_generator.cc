@@ -1,16 +1,15 @@
 #include "data/synth/recording_generator.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cstdio>
 #include <exception>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <system_error>
-#include <thread>
 
 #include "common/atomic_file.h"
+#include "common/parallel.h"
 #include "data/synth/audio_synthesis.h"
 #include "data/synth/point_cloud.h"
 #include "data/synth/proprioception.h"
@@ -172,61 +171,40 @@ GeneratorResult GenerateRecordings(const GeneratorOptions& options,
       for (int trial = 1; trial <= options.num_trials; ++trial) jobs.push_back({&object, behavior, trial});
     }
   }
-  std::atomic<std::size_t> next{0};
-  std::mutex mutex;  // guards result counters, progress and the first error
-  std::exception_ptr first_error;
-  std::atomic<bool> failed{false};
+  std::mutex mutex;  // guards result counters and progress
   GeneratorProgress state{0, jobs.size()};
-  auto work = [&]() {
-    for (std::size_t i = next++; i < jobs.size() && !failed; i = next++) {
-      const Job& job = jobs[i];
-      try {
-        const fs::path folder = out / job.object->name / ToString(job.behavior) /
-                                ("trial_" + std::to_string(job.trial));
-        bool complete = !options.force;
-        for (const std::string& name : TrialFileNames(job.behavior, options.render)) {
-          if (!complete) break;
-          std::error_code ignored;
-          complete = fs::exists(folder / name, ignored);
-        }
-        std::size_t files = 0;
-        std::uint64_t bytes = 0;
-        if (!complete) {
-          for (const TrialFile& file : RenderTrial(*job.object, job.behavior, job.trial, options.seed, options.render)) {
-            const fs::path path = folder / file.name;
-            std::error_code ignored;
-            if (!options.force && fs::exists(path, ignored)) continue;
-            WriteFileAtomically(path, file.bytes);
-            ++files;
-            bytes += file.bytes.size();
-          }
-        }
-        std::lock_guard lock(mutex);
-        if (complete) {
-          ++result.trials_skipped;
-        } else {
-          ++result.trials_written;
-        }
-        result.files_written += files;
-        result.bytes_written += bytes;
-        ++state.trials_done;
-        if (progress) progress(state);
-      } catch (...) {
-        std::lock_guard lock(mutex);
-        if (!first_error) first_error = std::current_exception();
-        failed = true;
+  RunParallel(jobs.size(), std::max(options.threads, 1), [&](std::size_t i) {
+    const Job& job = jobs[i];
+    const fs::path folder = out / job.object->name / ToString(job.behavior) / ("trial_" + std::to_string(job.trial));
+    bool complete = !options.force;
+    for (const std::string& name : TrialFileNames(job.behavior, options.render)) {
+      if (!complete) break;
+      std::error_code ignored;
+      complete = fs::exists(folder / name, ignored);
+    }
+    std::size_t files = 0;
+    std::uint64_t bytes = 0;
+    if (!complete) {
+      for (const TrialFile& file : RenderTrial(*job.object, job.behavior, job.trial, options.seed, options.render)) {
+        const fs::path path = folder / file.name;
+        std::error_code ignored;
+        if (!options.force && fs::exists(path, ignored)) continue;
+        WriteFileAtomically(path, file.bytes);
+        ++files;
+        bytes += file.bytes.size();
       }
     }
-  };
-  const int threads = std::min<int>(options.threads, std::max<std::size_t>(1, jobs.size()));
-  if (threads <= 1) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-    for (std::thread& thread : pool) thread.join();
-  }
-  if (first_error) std::rethrow_exception(first_error);
+    std::lock_guard lock(mutex);
+    if (complete) {
+      ++result.trials_skipped;
+    } else {
+      ++result.trials_written;
+    }
+    result.files_written += files;
+    result.bytes_written += bytes;
+    ++state.trials_done;
+    if (progress) progress(state);
+  });
 
   // The empty scenes (data/recording_layout.md, "camera"): the fixed workspace camera for
   // every manipulation behavior, and per object the look close-up, nearest to look's trials.
