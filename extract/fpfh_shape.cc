@@ -3,7 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -11,6 +15,7 @@
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh.h>
 #include <pcl/features/normal_3d.h>
+#include <pcl/io/lzf.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -78,23 +83,255 @@ std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points, c
   return pooled;
 }
 
-std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& path) {
-  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);  // errors are thrown, not printed
-  pcl::PointCloud<pcl::PointXYZ> cloud;
-  pcl::PCDReader reader;
-  if (reader.read(path.string(), cloud) < 0) throw std::runtime_error(path.string() + ": cannot read PCD file");
-  std::vector<std::array<float, 3>> points;
-  for (const auto& p : cloud) {
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) points.push_back({p.x, p.y, p.z});
+namespace {
+
+// One field of a PCD header (FIELDS, SIZE, TYPE, COUNT).
+struct PcdField {
+  std::string name;
+  int size = 4;
+  char type = 'F';
+  int count = 1;
+  std::size_t offset = 0;  // bytes into a binary point
+};
+
+std::vector<std::string> Words(const std::string& line) {
+  std::vector<std::string> words;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+    std::size_t j = i;
+    while (j < line.size() && line[j] != ' ' && line[j] != '\t' && line[j] != '\r') ++j;
+    if (j > i) words.push_back(line.substr(i, j - i));
+    i = j;
   }
-  if (points.empty()) throw std::runtime_error(path.string() + ": PCD file has no finite x y z points (fields missing or file broken)");
+  return words;
+}
+
+// A whole non-negative decimal number below `limit`, or nullopt.
+std::optional<std::uint64_t> Count(const std::string& word, std::uint64_t limit) {
+  if (word.empty() || word.size() > 19) return std::nullopt;
+  std::uint64_t value = 0;
+  for (char c : word) {
+    if (c < '0' || c > '9') return std::nullopt;
+    value = value * 10 + static_cast<std::uint64_t>(c - '0');
+  }
+  if (value >= limit) return std::nullopt;
+  return value;
+}
+
+float ReadBinaryFloat(const char* bytes, int size) {
+  if (size == 8) {
+    double value;
+    std::memcpy(&value, bytes, 8);
+    return static_cast<float>(value);
+  }
+  float value;
+  std::memcpy(&value, bytes, 4);
+  return value;
+}
+
+}  // namespace
+
+std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) throw std::runtime_error(name + ": is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(name + ": cannot open PCD file");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw std::runtime_error(name + ": cannot read PCD file");
+  if (bytes.empty()) throw std::runtime_error(name + ": is empty, not a PCD file");
+
+  // The header (PCD v0.5-0.7): keyword lines up to DATA, each checked against the others
+  // and, below, the point count against the bytes that follow, before anything is allocated.
+  auto fail = [&name](int line, const std::string& what) -> std::runtime_error {
+    return std::runtime_error(name + ":" + std::to_string(line) + ": " + what);
+  };
+  std::vector<PcdField> fields;
+  bool have_size = false, have_type = false, have_count = false;
+  std::uint64_t width = 0, height = 1;
+  std::optional<std::uint64_t> points_declared;
+  int points_line = 0;
+  std::string data_kind;
+  std::size_t pos = 0;
+  int line_number = 0;
+  constexpr std::uint64_t kMaxPoints = std::uint64_t{1} << 32;
+  while (data_kind.empty()) {
+    if (pos >= bytes.size()) throw fail(line_number, "header has no DATA line");
+    std::size_t end = bytes.find('\n', pos);
+    if (end == std::string::npos) end = bytes.size();
+    const std::string line = bytes.substr(pos, end - pos);
+    pos = std::min(end + 1, bytes.size());
+    ++line_number;
+    if (line.find('\0') != std::string::npos) throw fail(line_number, "not a PCD header (NUL byte)");
+    const std::vector<std::string> words = Words(line);
+    if (words.empty() || words[0][0] == '#') continue;
+    const std::string& key = words[0];
+    const std::size_t n = words.size() - 1;
+    if (key == "VERSION") continue;
+    if (key == "FIELDS" || key == "COLUMNS") {
+      if (!fields.empty()) throw fail(line_number, "FIELDS given twice");
+      if (n == 0) throw fail(line_number, "FIELDS names no field");
+      for (std::size_t k = 1; k < words.size(); ++k) fields.push_back({words[k]});
+    } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
+      if (fields.empty()) throw fail(line_number, key + " before FIELDS");
+      if (n != fields.size()) {
+        throw fail(line_number, key + " has " + std::to_string(n) + " entries, FIELDS has " + std::to_string(fields.size()));
+      }
+      for (std::size_t k = 0; k < n; ++k) {
+        const std::string& w = words[k + 1];
+        if (key == "SIZE") {
+          if (w != "1" && w != "2" && w != "4" && w != "8") throw fail(line_number, "SIZE '" + w + "' is not 1, 2, 4 or 8");
+          fields[k].size = w[0] - '0';
+        } else if (key == "TYPE") {
+          if (w != "F" && w != "I" && w != "U") throw fail(line_number, "TYPE '" + w + "' is not F, I or U");
+          fields[k].type = w[0];
+        } else {
+          const auto count = Count(w, 1 << 20);
+          if (!count || *count == 0) throw fail(line_number, "COUNT '" + w + "' is not a count from 1 to 2^20");
+          fields[k].count = static_cast<int>(*count);
+        }
+      }
+      (key == "SIZE" ? have_size : key == "TYPE" ? have_type : have_count) = true;
+    } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+      const auto value = n == 1 ? Count(words[1], kMaxPoints) : std::nullopt;
+      if (!value) throw fail(line_number, key + " is not a count below 2^32");
+      (key == "WIDTH" ? width : key == "HEIGHT" ? height : points_declared.emplace()) = *value;
+      if (key == "POINTS") points_line = line_number;
+    } else if (key == "VIEWPOINT") {
+      continue;
+    } else if (key == "DATA") {
+      if (n != 1 || (words[1] != "ascii" && words[1] != "binary" && words[1] != "binary_compressed")) {
+        throw fail(line_number, "DATA must be ascii, binary or binary_compressed");
+      }
+      data_kind = words[1];
+    } else {
+      throw fail(line_number, "not a PCD header line (unknown keyword '" + key.substr(0, 40) + "')");
+    }
+  }
+  const int data_line = line_number;
+  if (fields.empty()) throw fail(data_line, "header has no FIELDS line");
+  if (!have_size || !have_type) throw fail(data_line, "header lacks SIZE or TYPE");
+  (void)have_count;  // COUNT is optional (1 each)
+  std::size_t step = 0, values_per_point = 0;
+  for (PcdField& field : fields) {
+    if (field.type == 'F' && field.size != 4 && field.size != 8) throw fail(data_line, "field " + field.name + ": TYPE F needs SIZE 4 or 8");
+    field.offset = step;
+    step += static_cast<std::size_t>(field.size) * field.count;
+    values_per_point += field.count;
+  }
+  if (step > (std::size_t{1} << 24)) throw fail(data_line, "a point is larger than 16 MB");
+  const PcdField* xyz[3] = {nullptr, nullptr, nullptr};
+  std::size_t column[3] = {0, 0, 0};  // index of x, y, z among an ascii line's values
+  std::size_t value_index = 0;
+  for (const PcdField& field : fields) {
+    for (int axis = 0; axis < 3; ++axis) {
+      if (field.name == std::string(1, "xyz"[axis]) && xyz[axis] == nullptr) {
+        if (field.type != 'F' || field.count != 1) throw fail(data_line, std::string(1, "xyz"[axis]) + " must be one float (TYPE F, COUNT 1)");
+        xyz[axis] = &field;
+        column[axis] = value_index;
+      }
+    }
+    value_index += field.count;
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    if (xyz[axis] == nullptr) throw fail(data_line, std::string("FIELDS has no ") + "xyz"[axis] + " (no x y z point data)");
+  }
+  if (width == 0 && !points_declared) throw fail(data_line, "header has neither WIDTH nor POINTS");
+  const std::uint64_t num_points = points_declared.value_or(width * height);
+  if (width != 0 && width * height != num_points) {
+    throw fail(points_line, "POINTS " + std::to_string(num_points) + " is not WIDTH x HEIGHT = " + std::to_string(width * height));
+  }
+
+  std::vector<std::array<float, 3>> points;
+  auto keep = [&points](float x, float y, float z) {
+    if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z)) points.push_back({x, y, z});
+  };
+  const std::size_t data_bytes = bytes.size() - pos;
+  if (data_kind == "ascii") {
+    // Each point is a line of its own: a count the lines cannot hold is refused before reserving.
+    points.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(num_points, data_bytes / 2 + 1)));
+    std::uint64_t read = 0;
+    while (read < num_points) {
+      if (pos >= bytes.size()) {
+        throw fail(line_number + 1, "POINTS says " + std::to_string(num_points) + ", the file ends after " + std::to_string(read));
+      }
+      std::size_t end = bytes.find('\n', pos);
+      if (end == std::string::npos) end = bytes.size();
+      const std::string line = bytes.substr(pos, end - pos);
+      pos = std::min(end + 1, bytes.size());
+      ++line_number;
+      const std::vector<std::string> words = Words(line);
+      if (words.empty()) continue;
+      if (words.size() != values_per_point) {
+        throw fail(line_number, "expected " + std::to_string(values_per_point) + " values, got " + std::to_string(words.size()));
+      }
+      float value[3];
+      for (int axis = 0; axis < 3; ++axis) {
+        const std::string& w = words[column[axis]];
+        char* stop = nullptr;
+        value[axis] = std::strtof(w.c_str(), &stop);
+        if (stop != w.c_str() + w.size()) throw fail(line_number, "'" + w.substr(0, 40) + "' is not a number");
+      }
+      keep(value[0], value[1], value[2]);
+      ++read;
+    }
+    for (; pos < bytes.size(); ++pos) {
+      const char c = bytes[pos];
+      if (c != ' ' && c != '\t' && c != '\r' && c != '\n') throw fail(line_number + 1, "more data than POINTS " + std::to_string(num_points));
+    }
+  } else if (data_kind == "binary") {
+    if (num_points * step != data_bytes) {
+      throw fail(data_line, "POINTS " + std::to_string(num_points) + " of " + std::to_string(step) + " bytes need " +
+                                std::to_string(num_points * step) + " bytes of data, the file has " + std::to_string(data_bytes));
+    }
+    points.reserve(num_points);
+    for (std::uint64_t i = 0; i < num_points; ++i) {
+      const char* point = bytes.data() + pos + i * step;
+      keep(ReadBinaryFloat(point + xyz[0]->offset, xyz[0]->size), ReadBinaryFloat(point + xyz[1]->offset, xyz[1]->size),
+           ReadBinaryFloat(point + xyz[2]->offset, xyz[2]->size));
+    }
+  } else {
+    // binary_compressed: two 32-bit sizes, then LZF data that expands to each field's values
+    // for all points in turn (PCL's layout).
+    std::uint32_t compressed = 0, uncompressed = 0;
+    if (data_bytes < 8) throw fail(data_line, "binary_compressed data is shorter than its 8-byte size header");
+    std::memcpy(&compressed, bytes.data() + pos, 4);
+    std::memcpy(&uncompressed, bytes.data() + pos + 4, 4);
+    if (compressed > data_bytes - 8) {
+      throw fail(data_line, "compressed size " + std::to_string(compressed) + " exceeds the " + std::to_string(data_bytes - 8) +
+                                " bytes of data");
+    }
+    if (uncompressed != num_points * step) {
+      throw fail(data_line, "uncompressed size " + std::to_string(uncompressed) + " is not POINTS x point size = " +
+                                std::to_string(num_points * step));
+    }
+    std::vector<char> raw(uncompressed);
+    if (uncompressed > 0 &&
+        pcl::lzfDecompress(bytes.data() + pos + 8, compressed, raw.data(), uncompressed) != uncompressed) {
+      throw fail(data_line, "binary_compressed data does not decompress to " + std::to_string(uncompressed) + " bytes");
+    }
+    points.reserve(num_points);
+    for (std::uint64_t i = 0; i < num_points; ++i) {
+      float value[3];
+      for (int axis = 0; axis < 3; ++axis) {
+        const PcdField& field = *xyz[axis];
+        value[axis] = ReadBinaryFloat(raw.data() + field.offset * num_points + i * field.size, field.size);
+      }
+      keep(value[0], value[1], value[2]);
+    }
+  }
+  if (points.empty()) throw std::runtime_error(name + ": PCD file has no finite x y z points");
   return points;
 }
 
-void WritePointCloud(const std::filesystem::path& path, const std::vector<std::array<float, 3>>& points) {
+void WritePointCloud(const std::filesystem::path& path, const std::vector<std::array<float, 3>>& points, PcdData data) {
   pcl::PointCloud<pcl::PointXYZ> cloud;
   for (const auto& p : points) cloud.push_back(pcl::PointXYZ(p[0], p[1], p[2]));
-  if (pcl::io::savePCDFileASCII(path.string(), cloud) < 0) throw std::runtime_error(path.string() + ": cannot write PCD");
+  const int status = data == PcdData::kAscii    ? pcl::io::savePCDFileASCII(path.string(), cloud)
+                     : data == PcdData::kBinary ? pcl::io::savePCDFileBinary(path.string(), cloud)
+                                                : pcl::io::savePCDFileBinaryCompressed(path.string(), cloud);
+  if (status < 0) throw std::runtime_error(path.string() + ": cannot write PCD");
 }
 
 }  // namespace onral::extract

@@ -22,10 +22,18 @@ struct FpfhShapeOptions {
 /// to sum 1. @throws std::runtime_error with fewer than feature_neighbors + 1 finite points.
 std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points, const FpfhShapeOptions& options = {});
 
-/// Reads the x, y, z of a PCD file (ASCII or binary), dropping non-finite points.
-/// @throws std::runtime_error naming the file if PCL cannot read it or it has no points.
+/// Reads the x, y, z of a PCD file (DATA ascii, binary or binary_compressed), dropping
+/// non-finite points. The header is checked against itself and its point count against
+/// the data before anything is allocated, so a broken or hostile file costs no more memory
+/// than its own size.
+/// @throws std::runtime_error naming the file (and line) if it is not a PCD file of x y z
+/// floats, its data disagree with its header, or it has no finite point.
 std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& path);
-/// Writes an ASCII PCD; for tests and fixtures.
-void WritePointCloud(const std::filesystem::path& path, const std::vector<std::array<float, 3>>& points);
+
+/// The encodings of a PCD file's DATA section.
+enum class PcdData { kAscii, kBinary, kBinaryCompressed };
+/// Writes a PCD file through PCL's writer; for tests and fixtures.
+void WritePointCloud(const std::filesystem::path& path, const std::vector<std::array<float, 3>>& points,
+                     PcdData data = PcdData::kAscii);
 
 }  // namespace onral::extract

@@ -140,7 +140,7 @@ TEST_F(RecordingsTest, BrokenVideoFramesAndCloudAreNamed) {
   EXPECT_FALSE(report.ok());
   EXPECT_TRUE(Contains(report.errors, (video_trial / "video.avi").string() + ": cannot open video"));
   EXPECT_TRUE(Contains(report.errors, bad_png.string() + ": cannot read image"));
-  EXPECT_TRUE(Contains(report.errors, "cloud.pcd: PCD file has no finite x y z points")) << ::testing::PrintToString(report.errors);
+  EXPECT_TRUE(Contains(report.errors, "cloud.pcd:2: header has no DATA line")) << ::testing::PrintToString(report.errors);
   EXPECT_TRUE(Contains(report.errors, "cannot open video (look_flow)"));
   EXPECT_FALSE(fs::exists(out_ / "features" / "look_color.csv"));
   EXPECT_FALSE(fs::exists(out_ / "features" / "look_shape.csv"));
