@@ -1,7 +1,12 @@
 #include "extract/feature_table.h"
 
+#include <charconv>
+#include <climits>
 #include <cmath>
+#include <fstream>
+#include <map>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <tuple>
 
@@ -24,16 +29,69 @@ void FeatureTable::AddRow(const std::string& object_name, int trial_number,
   values.insert(values.end(), features.begin(), features.end());
 }
 
+namespace {
+
+// A CSV reader over the whole file, refusing folders and dropping a UTF-8 byte-order mark
+// (spreadsheets write one) so the header reads as typed.
+CsvReader OpenCsv(const std::filesystem::path& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a CSV file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path.string() + ": cannot open for reading");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw InputError(path.string() + ": cannot read");
+  std::string text = buffer.str();
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);
+  return CsvReader::FromString(std::move(text), path.string());
+}
+
+// A trial number: plain decimal digits within int (as the recordings number them).
+int ParseTrial(const CsvReader& reader, std::size_t column) {
+  const std::string_view text = Trim(reader.field(column));
+  long long value = -1;
+  const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size() || value < 0 ||
+      value > INT_MAX) {
+    reader.Fail("field trial (column " + std::to_string(column + 1) + "): expected a trial number 0.." +
+                std::to_string(INT_MAX) + ", got '" + std::string(text) + "'");
+  }
+  return static_cast<int>(value);
+}
+
+// An attribute name that can be a folder name and a CSV field as written (models/<attribute>/,
+// observation_model.csv).
+bool IsPlainName(const std::string& name) {
+  if (name.empty() || name == "." || name == "..") return false;
+  return name.find_first_of("/\\,\"\n\r") == std::string::npos;
+}
+
+}  // namespace
+
 FeatureTable ReadFeatureTable(const std::filesystem::path& path) {
-  auto reader = CsvReader::FromFile(path);
+  auto reader = OpenCsv(path);
   if (!reader.Next()) throw InputError(path.string() + ": empty file (expected a header row)");
   if (reader.size() < 2 || Trim(reader.field(0)) != "object" || Trim(reader.field(1)) != "trial") {
     reader.Fail("expected header 'object,trial,f0,...'");
   }
+  {
+    std::map<std::string_view, std::size_t> names;  // column name -> 1-based column
+    for (std::size_t j = 0; j < reader.size(); ++j) {
+      const std::string_view name = Trim(reader.field(j));
+      if (name.empty()) reader.Fail("column " + std::to_string(j + 1) + " of the header has no name");
+      const auto [it, fresh] = names.emplace(name, j + 1);
+      if (!fresh) {
+        reader.Fail("duplicate column name '" + std::string(name) + "' (columns " + std::to_string(it->second) +
+                    " and " + std::to_string(j + 1) + ")");
+      }
+    }
+  }
+  if (reader.size() == 2) reader.Fail("header has no feature columns (expected 'object,trial,f0,...')");
+  const int header_line = reader.line();
   FeatureTable table;
   table.num_features = reader.size() - 2;
   const std::size_t columns = reader.size();
-  std::set<std::pair<std::string, int>> seen;
+  std::map<std::pair<std::string, int>, int> seen;  // (object, trial) -> line
   std::vector<double> row(table.num_features);
   while (reader.Next()) {
     if (reader.size() != columns) {
@@ -42,18 +100,26 @@ FeatureTable ReadFeatureTable(const std::filesystem::path& path) {
     }
     std::string object(Trim(reader.field(0)));
     if (object.empty()) reader.Fail("field object (column 1) is empty");
-    long trial = reader.Integer(1, "trial");
+    const int trial = ParseTrial(reader, 1);
     for (std::size_t j = 0; j < table.num_features; ++j) {
-      row[j] = reader.Number(j + 2, "f" + std::to_string(j));
+      if (!ParseDouble(reader.field(j + 2), &row[j])) {
+        reader.Fail("field f" + std::to_string(j) + " (column " + std::to_string(j + 3) + "): expected a number, got '" +
+                    std::string(reader.field(j + 2)) + "'");
+      }
       if (!std::isfinite(row[j])) {
         reader.Fail("field f" + std::to_string(j) + " (column " + std::to_string(j + 3) +
                     "): value is not finite");
       }
     }
-    if (!seen.emplace(object, static_cast<int>(trial)).second) {
-      reader.Fail("duplicate row for object " + object + " trial " + std::to_string(trial));
+    const auto [it, fresh] = seen.emplace(std::make_pair(object, trial), reader.line());
+    if (!fresh) {
+      reader.Fail("duplicate row for object " + object + " trial " + std::to_string(trial) + " (also at line " +
+                  std::to_string(it->second) + ")");
     }
-    table.AddRow(object, static_cast<int>(trial), row);
+    table.AddRow(object, trial, row);
+  }
+  if (table.num_rows() == 0) {
+    throw InputError(path.string() + ":" + std::to_string(header_line) + ": a header and no rows (expected one row per trial)");
   }
   return table;
 }
@@ -73,13 +139,14 @@ void WriteFeatureTable(const std::filesystem::path& path, const FeatureTable& ta
 }
 
 LabelTable ReadLabelTable(const std::filesystem::path& path) {
-  auto reader = CsvReader::FromFile(path);
+  auto reader = OpenCsv(path);
   if (!reader.Next()) throw InputError(path.string() + ": empty file (expected a header row)");
   if (reader.size() != 3 || Trim(reader.field(0)) != "object" ||
       Trim(reader.field(1)) != "attribute" || Trim(reader.field(2)) != "value") {
     reader.Fail("expected header 'object,attribute,value'");
   }
   LabelTable labels;
+  std::map<std::pair<std::string, std::string>, int> seen;  // (object, attribute) -> line
   while (reader.Next()) {
     if (reader.size() != 3) {
       reader.Fail("expected 3 columns, got " + std::to_string(reader.size()));
@@ -89,6 +156,19 @@ LabelTable ReadLabelTable(const std::filesystem::path& path) {
     if (object.empty() || attribute.empty()) reader.Fail("empty object or attribute");
     long value = reader.Integer(2, "value");
     if (value != 0 && value != 1) reader.Fail("field value (column 3): expected 0 or 1");
+    if (!IsPlainName(attribute)) {
+      reader.Fail("field attribute (column 2): '" + attribute +
+                  "' is not a plain name (no '/', '\\', ',', quote, line break, '.' or '..'; it names a models/ folder)");
+    }
+    const auto [it, fresh] = seen.emplace(std::make_pair(object, attribute), reader.line());
+    if (!fresh) {
+      const auto previous = labels.by_attribute[attribute].at(object);
+      if (previous != (value == 1)) {
+        reader.Fail("object " + object + " attribute " + attribute + " is " + std::to_string(value) + " here but " +
+                    (previous ? "1" : "0") + " at line " + std::to_string(it->second));
+      }
+      continue;  // the same label twice
+    }
     labels.Set(object, attribute, value == 1);
   }
   return labels;

@@ -44,7 +44,11 @@ Dataset LoadDataset(const std::filesystem::path& features_dir,
 
   std::vector<fs::path> files;
   for (const auto& entry : fs::directory_iterator(features_dir)) {
-    if (entry.is_regular_file() && entry.path().extension() == ".csv") files.push_back(entry.path());
+    if (entry.path().extension() != ".csv") continue;
+    // A folder or device named like a context would silently drop that context's behavior.
+    if (entry.is_directory()) throw InputError(entry.path().string() + ": is a directory, expected a feature table");
+    if (!entry.is_regular_file()) throw InputError(entry.path().string() + ": not a regular file");
+    files.push_back(entry.path());
   }
   std::sort(files.begin(), files.end());
   if (files.empty()) throw InputError(features_dir.string() + ": no <behavior>_<modality>.csv files");

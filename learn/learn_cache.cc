@@ -301,7 +301,7 @@ ModelSet TrainModelsCached(const Dataset& dataset, const std::vector<int>& attri
   ModelSet old;
   if (!reusable.empty()) {
     try {
-      old = LoadModels(models_dir);
+      old = LoadModelsUnchecked(models_dir);
     } catch (const std::exception&) {
       reusable.clear();  // unreadable: train everything
     }

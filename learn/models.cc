@@ -1,12 +1,14 @@
 #include "learn/models.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <sstream>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
 #include "common/parallel.h"
+#include "learn/observation_model.h"
 
 namespace onral::learn {
 
@@ -106,12 +108,91 @@ void SaveModels(const ModelSet& models, const std::filesystem::path& dir) {
   }
 }
 
-ModelSet LoadModels(const std::filesystem::path& dir) {
+namespace {
+
+// A behavior or modality name as it appears in a file name (<behavior>_<modality>.svm).
+bool IsPlainContextPart(const std::string& name, bool behavior) {
+  if (name.empty() || name == "." || name == "..") return false;
+  if (behavior && name.find('_') != std::string::npos) return false;
+  return name.find_first_of("/\\,\"") == std::string::npos;
+}
+
+// Reads <attribute_dir>/fusion.csv into slot s of `models`.
+void ReadFusion(const std::filesystem::path& attribute_dir, std::size_t s, ModelSet* models) {
   namespace fs = std::filesystem;
-  if (!fs::is_directory(dir)) throw InputError(dir.string() + ": no such folder");
+  const fs::path path = attribute_dir / "fusion.csv";
+  std::error_code error;
+  if (fs::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
+  if (!fs::exists(path, error)) {
+    throw InputError(path.string() + ": missing (every models/<attribute>/ folder has one; rerun onral-learn run)");
+  }
+  auto reader = CsvReader::FromFile(path);
+  if (!reader.Next()) throw InputError(path.string() + ": empty file (expected header 'behavior,modality,weight,majority')");
+  static const char* kHeader[] = {"behavior", "modality", "weight", "majority"};
+  bool header_ok = reader.size() == 4;
+  for (std::size_t k = 0; header_ok && k < 4; ++k) header_ok = Trim(reader.field(k)) == kHeader[k];
+  if (!header_ok) reader.Fail("expected header 'behavior,modality,weight,majority'");
+  std::map<std::pair<std::string, std::string>, int> seen;  // context -> line
+  std::map<std::string, std::pair<bool, int>> majority;      // behavior -> (majority, line)
+  while (reader.Next()) {
+    if (reader.size() != 4) {
+      reader.Fail("expected 4 columns (behavior,modality,weight,majority), got " + std::to_string(reader.size()));
+    }
+    const std::string behavior(Trim(reader.field(0))), modality(Trim(reader.field(1)));
+    if (!IsPlainContextPart(behavior, true)) reader.Fail("field behavior: '" + behavior + "' is not a behavior name");
+    if (!IsPlainContextPart(modality, false)) reader.Fail("field modality: '" + modality + "' is not a modality name");
+    const auto [at, fresh] = seen.emplace(std::make_pair(behavior, modality), reader.line());
+    if (!fresh) reader.Fail("context " + behavior + "_" + modality + " repeated (first at line " + std::to_string(at->second) + ")");
+    const double weight = reader.Number(2, "weight");
+    if (!std::isfinite(weight) || weight < 0) reader.Fail("field weight (column 3): expected a finite number >= 0");
+    const long majority_value = reader.Integer(3, "majority");
+    if (majority_value != 0 && majority_value != 1) reader.Fail("field majority (column 4): expected 0 or 1");
+    const auto [known, first] = majority.emplace(behavior, std::make_pair(majority_value == 1, reader.line()));
+    if (!first && known->second.first != (majority_value == 1)) {
+      reader.Fail("majority of behavior " + behavior + " differs from line " + std::to_string(known->second.second));
+    }
+    int b = models->BehaviorIndex(behavior);
+    if (b < 0) {
+      b = static_cast<int>(models->behaviors.size());
+      models->behaviors.push_back(behavior);
+      models->modalities.emplace_back();
+      models->fused.emplace_back(s + 1);
+    }
+    auto& modalities = models->modalities[b];
+    auto it = std::find(modalities.begin(), modalities.end(), modality);
+    std::size_t m = it - modalities.begin();
+    if (it == modalities.end()) modalities.push_back(modality);
+    for (auto& fused : models->fused[b]) {
+      fused.contexts.resize(modalities.size());
+      fused.weights.resize(modalities.size(), 0.0);
+    }
+    auto& fused = models->fused[b][s];
+    fused.weights[m] = weight;
+    fused.majority = majority_value == 1;
+    fused.contexts[m] = SvmClassifier::Load(attribute_dir / (behavior + "_" + modality + ".svm"));
+  }
+  if (seen.empty()) throw InputError(path.string() + ": a header and no rows (expected one row per trained context)");
+}
+
+}  // namespace
+
+ModelSet LoadModels(const std::filesystem::path& dir) {
+  std::filesystem::path folder = dir.lexically_normal();
+  if (folder.filename().empty()) folder = folder.parent_path();  // "models/"
+  CheckLearnComplete(folder.parent_path(), "models/");
+  return LoadModelsUnchecked(dir);
+}
+
+ModelSet LoadModelsUnchecked(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  if (!fs::is_directory(dir, error)) {
+    throw InputError(dir.string() + (fs::exists(dir, error) ? ": not a folder" : ": no such folder"));
+  }
+  // Every folder inside is an attribute: one without a fusion.csv is an error, never skipped.
   std::vector<fs::path> attribute_dirs;
   for (const auto& entry : fs::directory_iterator(dir)) {
-    if (entry.is_directory() && fs::exists(entry.path() / "fusion.csv")) attribute_dirs.push_back(entry.path());
+    if (entry.is_directory()) attribute_dirs.push_back(entry.path());
   }
   std::sort(attribute_dirs.begin(), attribute_dirs.end());
   if (attribute_dirs.empty()) throw InputError(dir.string() + ": no <attribute>/fusion.csv inside");
@@ -120,30 +201,13 @@ ModelSet LoadModels(const std::filesystem::path& dir) {
     const std::size_t s = models.attributes.size();
     models.attributes.push_back(attribute_dir.filename().string());
     for (auto& per_behavior : models.fused) per_behavior.resize(s + 1);
-    auto reader = CsvReader::FromFile(attribute_dir / "fusion.csv");
-    reader.Next();
-    while (reader.Next()) {
-      if (reader.size() != 4) reader.Fail("expected 4 columns (behavior,modality,weight,majority)");
-      const std::string behavior(Trim(reader.field(0))), modality(Trim(reader.field(1)));
-      int b = models.BehaviorIndex(behavior);
-      if (b < 0) {
-        b = static_cast<int>(models.behaviors.size());
-        models.behaviors.push_back(behavior);
-        models.modalities.emplace_back();
-        models.fused.emplace_back(s + 1);
-      }
-      auto& modalities = models.modalities[b];
-      auto it = std::find(modalities.begin(), modalities.end(), modality);
-      std::size_t m = it - modalities.begin();
-      if (it == modalities.end()) modalities.push_back(modality);
-      for (auto& fused : models.fused[b]) {
-        fused.contexts.resize(modalities.size());
-        fused.weights.resize(modalities.size(), 0.0);
-      }
-      auto& fused = models.fused[b][s];
-      fused.weights[m] = reader.Number(2, "weight");
-      fused.majority = reader.Integer(3, "majority") == 1;
-      fused.contexts[m] = SvmClassifier::Load(attribute_dir / (behavior + "_" + modality + ".svm"));
+    ReadFusion(attribute_dir, s, &models);
+  }
+  // Behaviors first seen in a later attribute: earlier slots get empty classifiers of the right size.
+  for (std::size_t b = 0; b < models.behaviors.size(); ++b) {
+    for (auto& fused : models.fused[b]) {
+      fused.contexts.resize(models.modalities[b].size());
+      fused.weights.resize(models.modalities[b].size(), 0.0);
     }
   }
   return models;

@@ -42,7 +42,12 @@ ModelSet TrainModels(const Dataset& dataset, const std::vector<int>& attribute_i
 /// Writes models/<attribute>/<behavior>_<modality>.svm (+ .scale) and
 /// models/<attribute>/fusion.csv (behavior,modality,weight,majority), each atomically.
 void SaveModels(const ModelSet& models, const std::filesystem::path& dir);
-/// @throws onral::InputError naming the file.
+/// Reads a models/ folder checked as a whole (every attribute folder, fusion.csv row and model
+/// file). In a learn folder (see CheckLearnComplete()) its last run must have finished and
+/// written models/. @throws onral::InputError naming the file.
 ModelSet LoadModels(const std::filesystem::path& dir);
+/// LoadModels() without the completion check: for onral-learn run itself, which reuses the
+/// previous run's models while its own run is unfinished.
+ModelSet LoadModelsUnchecked(const std::filesystem::path& dir);
 
 }  // namespace onral::learn

@@ -1,6 +1,8 @@
 #include "learn/observation_model.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
@@ -33,10 +35,40 @@ std::vector<std::string> ObservationModel::Attributes() const {
   return Unique(entries, &ObservationModelEntry::attribute);
 }
 
+bool IsLearnFolder(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  const fs::path folder = dir.empty() ? fs::path(".") : dir;
+  std::error_code error;
+  return (fs::is_directory(folder / "features", error) && fs::exists(folder / "labels.csv", error)) ||
+         fs::is_directory(folder / "cv", error);
+}
+
+void CheckLearnComplete(const std::filesystem::path& dir, const std::string& output) {
+  namespace fs = std::filesystem;
+  if (!IsLearnFolder(dir)) return;
+  const fs::path marker = (dir.empty() ? fs::path(".") : dir) / kLearnCompleteFile;
+  std::error_code error;
+  if (!fs::is_regular_file(marker, error)) {
+    throw InputError(marker.string() + ": missing: the last onral-learn run in this folder did not finish (rerun it)");
+  }
+  if (output.empty()) return;
+  auto reader = CsvReader::FromFile(marker, '\t');
+  while (reader.Next()) {
+    if (Trim(reader.field(0)) == output) return;
+  }
+  throw InputError(marker.string() + ": the last onral-learn run did not write " + output +
+                   " (run without --no-models)");
+}
+
 ObservationModel ReadObservationModel(const std::filesystem::path& path) {
   static const char* kHeader[] = {"attribute", "behavior", "tp", "fp", "fn", "tn", "kappa",
                                   "n_labeled"};
-  auto reader = CsvReader::FromFile(path);
+  CheckLearnComplete(path.parent_path());
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
+  std::string text = ReadFile(path);
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a spreadsheet's byte-order mark
+  auto reader = CsvReader::FromString(std::move(text), path.string());
   if (!reader.Next()) throw InputError(path.string() + ": empty file (expected a header row)");
   bool header_ok = reader.size() == 8;
   for (std::size_t i = 0; header_ok && i < 8; ++i) header_ok = Trim(reader.field(i)) == kHeader[i];
@@ -47,17 +79,22 @@ ObservationModel ReadObservationModel(const std::filesystem::path& path) {
     ObservationModelEntry entry;
     entry.attribute = std::string(Trim(reader.field(0)));
     entry.behavior = std::string(Trim(reader.field(1)));
+    if (entry.attribute.empty() || entry.behavior.empty()) reader.Fail("empty attribute or behavior");
     double* counts[] = {&entry.tp, &entry.fp, &entry.fn, &entry.tn};
     for (int k = 0; k < 4; ++k) {
       *counts[k] = reader.Number(2 + k, kHeader[2 + k]);
-      if (!(*counts[k] > 0)) {
+      if (!(*counts[k] > 0) || !std::isfinite(*counts[k])) {
         reader.Fail(std::string("field ") + kHeader[2 + k] +
-                    ": smoothed counts must be > 0 (add-one smoothing)");
+                    ": smoothed counts must be finite and > 0 (add-one smoothing)");
       }
     }
     entry.kappa = reader.Number(6, "kappa");
-    entry.n_labeled = static_cast<int>(reader.Integer(7, "n_labeled"));
-    if (entry.n_labeled < 0) reader.Fail("field n_labeled: must be >= 0");
+    if (!std::isfinite(entry.kappa)) reader.Fail("field kappa (column 7): value is not finite");
+    const double n_labeled = reader.Number(7, "n_labeled");
+    if (!(n_labeled >= 0 && n_labeled <= std::numeric_limits<int>::max()) || n_labeled != std::floor(n_labeled)) {
+      reader.Fail("field n_labeled: expected a count 0.." + std::to_string(std::numeric_limits<int>::max()));
+    }
+    entry.n_labeled = static_cast<int>(n_labeled);
     if (model.Find(entry.attribute, entry.behavior) != nullptr) {
       reader.Fail("duplicate entry for " + entry.attribute + "," + entry.behavior);
     }

@@ -34,6 +34,18 @@ struct ObservationModel {
   std::vector<std::string> Attributes() const;  // in first-seen order
 };
 
+/// The file `onral-learn run` writes last, atomically, in the dataset folder once all of its
+/// outputs are in place; a run removes it before writing anything. One output a line.
+inline constexpr const char kLearnCompleteFile[] = "learn_complete";
+
+/// True if `dir` is a folder onral-learn run works in (features/ and labels.csv, or cv/).
+bool IsLearnFolder(const std::filesystem::path& dir);
+/// Refuses the outputs of an unfinished run: for a learn folder without kLearnCompleteFile,
+/// or (with `output`, e.g. "models/") one whose last run did not write `output`.
+/// Other folders (a hand-written Theta) pass. @throws onral::InputError naming the folder.
+void CheckLearnComplete(const std::filesystem::path& dir, const std::string& output = "");
+
+/// Checks the file's folder with CheckLearnComplete().
 /// @throws onral::InputError naming file, line and field (counts must be > 0).
 ObservationModel ReadObservationModel(const std::filesystem::path& path);
 /// Writes atomically with full precision.

@@ -1,10 +1,14 @@
 #include "learn/svm_classifier.h"
 
 #include <algorithm>
+#include <charconv>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -178,22 +182,203 @@ void SvmClassifier::Save(const std::filesystem::path& model_path) const {
   WriteFileAtomically(model_path.string() + ".scale", scale.str());
 }
 
+namespace {
+
+// Whitespace-separated tokens of one line.
+std::vector<std::string_view> Tokens(std::string_view line) {
+  std::vector<std::string_view> tokens;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
+    if (i > start) tokens.push_back(line.substr(start, i - start));
+  }
+  return tokens;
+}
+
+bool ParseInt(std::string_view text, long long* value) {
+  const auto result = std::from_chars(text.data(), text.data() + text.size(), *value);
+  return !text.empty() && result.ec == std::errc() && result.ptr == text.data() + text.size();
+}
+
+bool ParseFinite(std::string_view text, double* value) {
+  return ParseDouble(text, value) && std::isfinite(*value);
+}
+
+// The lines of a text file (without "\n" or a trailing "\r"), refusing folders, NUL bytes and
+// a byte-order mark (libsvm reads these files itself and would misread them).
+std::vector<std::string> ReadLines(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) throw InputError(path + ": is a directory, expected a file");
+  if (!std::filesystem::exists(path, error)) throw InputError(path + ": cannot open for reading");
+  const std::string text = ReadFile(path);
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) throw InputError(path + ":1: starts with a byte-order mark (expected plain ASCII)");
+  std::vector<std::string> lines;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    std::size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(begin, end - begin);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find('\0') != std::string::npos) {
+      throw InputError(path + ":" + std::to_string(lines.size() + 1) + ": NUL byte (not a text file)");
+    }
+    lines.push_back(std::move(line));
+    begin = end + 1;
+  }
+  return lines;
+}
+
+// Checks a libsvm model file completely before svm_load_model() reads it: svm_load_model
+// trusts its counts (a huge total_sv is allocated, a short file is read past its end, a
+// missing label or rho line leaves a null pointer). Accepts what svm_save_model() writes for
+// a binary C-SVC with a linear or RBF kernel whose indices are within `num_features`.
+void ValidateModelFile(const std::string& path, std::size_t num_features) {
+  const std::vector<std::string> lines = ReadLines(path);
+  auto fail = [&](std::size_t index, const std::string& message) -> void {
+    throw InputError(path + ":" + std::to_string(index + 1) + ": " + message);
+  };
+  std::map<std::string, std::size_t> seen;  // header key -> line index
+  std::string kernel;
+  long long nr_class = -1, total_sv = -1;
+  std::vector<long long> labels, nr_sv;
+  std::size_t i = 0;
+  for (; i < lines.size(); ++i) {
+    const auto tokens = Tokens(lines[i]);
+    if (tokens.empty()) continue;
+    const std::string key(tokens[0]);
+    if (key == "SV") {
+      if (tokens.size() != 1) fail(i, "expected 'SV' alone on its line");
+      break;
+    }
+    static const std::set<std::string> kKeys = {"svm_type", "kernel_type", "gamma", "nr_class", "total_sv",
+                                                "rho", "label", "nr_sv", "probA", "probB"};
+    if (!kKeys.count(key)) fail(i, "unexpected header key '" + key + "' (expected a binary C-SVC model)");
+    if (const auto it = seen.find(key); it != seen.end()) {
+      fail(i, "'" + key + "' repeated (first at line " + std::to_string(it->second + 1) + ")");
+    }
+    seen[key] = i;
+    const std::size_t values = tokens.size() - 1;
+    auto one_value = [&] {
+      if (values != 1) fail(i, "'" + key + "' expects 1 value, got " + std::to_string(values));
+      return tokens[1];
+    };
+    if (key == "svm_type") {
+      if (one_value() != "c_svc") fail(i, "svm_type '" + std::string(tokens[1]) + "', expected c_svc");
+    } else if (key == "kernel_type") {
+      kernel = std::string(one_value());
+      if (kernel != "linear" && kernel != "rbf") fail(i, "kernel_type '" + kernel + "', expected linear or rbf");
+    } else if (key == "gamma") {
+      double gamma = 0;
+      if (!ParseFinite(one_value(), &gamma) || !(gamma > 0)) fail(i, "gamma: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
+    } else if (key == "nr_class") {
+      if (!ParseInt(one_value(), &nr_class) || nr_class < 1 || nr_class > 2) {
+        fail(i, "nr_class: expected 1 or 2 (a binary classifier), got '" + std::string(tokens[1]) + "'");
+      }
+    } else if (key == "total_sv") {
+      if (!ParseInt(one_value(), &total_sv) || total_sv < 0 || total_sv > INT_MAX) {
+        fail(i, "total_sv: expected a count 0.." + std::to_string(INT_MAX) + ", got '" + std::string(tokens[1]) + "'");
+      }
+    } else {
+      // Per-class (label, nr_sv) or per-pair (rho, probA, probB) values: need nr_class first.
+      if (nr_class < 0) fail(i, "'" + key + "' before nr_class");
+      const bool per_class = key == "label" || key == "nr_sv";
+      const std::size_t expected = per_class ? nr_class : nr_class * (nr_class - 1) / 2;
+      if (values != expected) {
+        fail(i, "'" + key + "' expects " + std::to_string(expected) + " value" + (expected == 1 ? "" : "s") +
+                    " (nr_class " + std::to_string(nr_class) + "), got " + std::to_string(values));
+      }
+      for (std::size_t k = 1; k < tokens.size(); ++k) {
+        if (per_class) {
+          long long v = 0;
+          if (!ParseInt(tokens[k], &v) || v < 0 || (key == "label" && v > 1) || v > INT_MAX) {
+            fail(i, key + " value " + std::to_string(k) + ": expected " + (key == "label" ? "0 or 1" : "a count") +
+                        ", got '" + std::string(tokens[k]) + "'");
+          }
+          (key == "label" ? labels : nr_sv).push_back(v);
+        } else {
+          double v = 0;
+          if (!ParseFinite(tokens[k], &v)) fail(i, key + " value " + std::to_string(k) + ": expected a finite number, got '" + std::string(tokens[k]) + "'");
+        }
+      }
+    }
+  }
+  const std::size_t sv_line = i;
+  if (sv_line == lines.size()) fail(lines.empty() ? 0 : lines.size() - 1, "no 'SV' line (truncated or not a libsvm model)");
+  for (const char* key : {"svm_type", "kernel_type", "nr_class", "total_sv", "rho", "label", "nr_sv"}) {
+    if (!seen.count(key)) fail(sv_line, std::string("header has no '") + key + "' line");
+  }
+  if (kernel == "rbf" && !seen.count("gamma")) fail(seen["kernel_type"], "an rbf kernel needs a gamma line");
+  if (kernel != "rbf" && seen.count("gamma")) fail(seen["gamma"], "gamma given for a linear kernel");
+  if (seen.count("probA") != seen.count("probB")) fail(seen.count("probA") ? seen["probA"] : seen["probB"], "probA and probB come together");
+  if (nr_class == 2 && labels[0] == labels[1]) fail(seen["label"], "the two labels are equal");
+  long long sum = 0;
+  for (long long n : nr_sv) sum += n;
+  if (sum != total_sv) {
+    fail(seen["nr_sv"], "nr_sv sums to " + std::to_string(sum) + ", total_sv (line " + std::to_string(seen["total_sv"] + 1) +
+                            ") is " + std::to_string(total_sv));
+  }
+  // Support vectors: one a line, no blank lines among them (libsvm would read one as a vector),
+  // blank lines allowed at the end.
+  std::size_t end = lines.size();
+  while (end > sv_line + 1 && Tokens(lines[end - 1]).empty()) --end;
+  const std::size_t present = end - (sv_line + 1);
+  if (static_cast<long long>(present) != total_sv) {
+    fail(seen["total_sv"], "total_sv is " + std::to_string(total_sv) + " but the file holds " + std::to_string(present) +
+                               " support-vector line" + (present == 1 ? "" : "s") + " (after line " +
+                               std::to_string(sv_line + 1) + ")");
+  }
+  const std::size_t coefficients = static_cast<std::size_t>(nr_class - 1);
+  for (std::size_t k = sv_line + 1; k < end; ++k) {
+    const auto tokens = Tokens(lines[k]);
+    if (tokens.size() < coefficients) fail(k, "expected " + std::to_string(coefficients) + " coefficient(s) before the index:value pairs");
+    for (std::size_t c = 0; c < coefficients; ++c) {
+      double v = 0;
+      if (!ParseFinite(tokens[c], &v)) fail(k, "coefficient: expected a finite number, got '" + std::string(tokens[c]) + "'");
+    }
+    long long last = 0;
+    for (std::size_t t = coefficients; t < tokens.size(); ++t) {
+      const std::string_view token = tokens[t];
+      const std::size_t colon = token.find(':');
+      long long index = 0;
+      double value = 0;
+      if (colon == std::string_view::npos || !ParseInt(token.substr(0, colon), &index) ||
+          !ParseFinite(token.substr(colon + 1), &value)) {
+        fail(k, "expected index:value with a finite value, got '" + std::string(token) + "'");
+      }
+      if (index < 1 || index > static_cast<long long>(num_features)) {
+        fail(k, "index " + std::to_string(index) + " outside 1.." + std::to_string(num_features) +
+                    " (the features of the .scale file)");
+      }
+      if (index <= last) fail(k, "index " + std::to_string(index) + " after " + std::to_string(last) + ": indices must increase");
+      last = index;
+    }
+  }
+}
+
+}  // namespace
+
 SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
   SilenceLibsvm();
   auto impl = std::make_unique<Impl>();
   const std::string scale_path = model_path.string() + ".scale";
-  auto reader = CsvReader::FromFile(scale_path, ' ');
-  while (reader.Next()) {
-    if (reader.field(0).rfind("#", 0) == 0) continue;
-    if (reader.size() != 2) reader.Fail("expected 'mean std', got " + std::to_string(reader.size()) + " fields");
-    const double mean = reader.Number(0, "mean");
-    const double sd = reader.Number(1, "std");
-    if (!(sd > 0)) reader.Fail("field std: must be > 0");
+  const std::vector<std::string> lines = ReadLines(scale_path);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const auto tokens = Tokens(lines[i]);
+    if (tokens.empty() || tokens[0].front() == '#') continue;
+    const std::string where = scale_path + ":" + std::to_string(i + 1) + ": ";
+    if (tokens.size() != 2) throw InputError(where + "expected 'mean std', got " + std::to_string(tokens.size()) + " fields");
+    double mean = 0, sd = 0;
+    if (!ParseFinite(tokens[0], &mean)) throw InputError(where + "mean: expected a finite number, got '" + std::string(tokens[0]) + "'");
+    if (!ParseFinite(tokens[1], &sd) || !(sd > 0) || !std::isfinite(1.0 / sd)) {
+      throw InputError(where + "std: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
+    }
     impl->mean.push_back(mean);
     impl->inverse_std.push_back(1.0 / sd);
   }
   if (impl->mean.empty()) throw InputError(scale_path + ": empty file (expected one 'mean std' per feature)");
-  if (!std::filesystem::exists(model_path)) throw InputError(model_path.string() + ": cannot open for reading");
+  ValidateModelFile(model_path.string(), impl->mean.size());
   impl->model = svm_load_model(model_path.c_str());
   if (impl->model == nullptr) throw InputError(model_path.string() + ": not a libsvm model file");
   if (svm_get_svm_type(impl->model) != C_SVC) throw InputError(model_path.string() + ": not a C-SVC model");

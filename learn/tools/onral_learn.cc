@@ -1,6 +1,8 @@
 // onral-learn: per-context SVMs with object-grouped cross-validation, the behavior-level
 // observation model (Theta), attribute selection, final models and prediction.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -32,9 +34,27 @@ struct RunOptions {
   bool use_cache = true;  // learn_cache/: reuse the results of behaviors whose inputs are unchanged
 };
 
+// Flag values the library would reject, named by the flag the user typed (usage errors).
+void ValidateRunOptions(const RunOptions& options) {
+  auto fail = [](const std::string& flag, double value, const char* constraint) {
+    std::ostringstream message;
+    message << flag << " " << value << ": expected " << constraint;
+    throw onral::UsageError(message.str());
+  };
+  const auto& learn = options.learn;
+  if (!(std::isfinite(learn.svm.c) && learn.svm.c > 0)) fail("--c", learn.svm.c, "a finite number > 0");
+  if (!(std::isfinite(learn.svm.gamma) && learn.svm.gamma >= 0)) fail("--gamma", learn.svm.gamma, "a finite number >= 0 (0: 1 / num_features)");
+  if (learn.folds.num_folds < 2) fail("--folds", learn.folds.num_folds, ">= 2");
+  if (learn.num_threads < 0) fail("--threads", learn.num_threads, ">= 0 (0: all cores)");
+  if (options.selection.num_attributes < 1) fail("--num-attributes", options.selection.num_attributes, ">= 1");
+  if (options.selection.min_positive_objects < 1) fail("--min-positive", options.selection.min_positive_objects, ">= 1");
+  if (options.selection.min_negative_objects < 1) fail("--min-negative", options.selection.min_negative_objects, ">= 1");
+}
+
 int Run(const RunOptions& options) {
   namespace fs = std::filesystem;
   using namespace onral::learn;
+  ValidateRunOptions(options);
   const fs::path dir = options.dataset_dir;
   LearnOptions learn = options.learn;
   learn.svm.kernel = KernelTypeFromString(options.kernel);
@@ -60,6 +80,10 @@ int Run(const RunOptions& options) {
                              " positive and >= " + std::to_string(options.selection.min_negative_objects) +
                              " negative objects (see --min-positive, --min-negative)");
   }
+  // From here on the folder's outputs change: readers refuse it until the marker is back.
+  const fs::path marker = dir / kLearnCompleteFile;
+  fs::remove(marker);
+  fs::remove(dir / "observation_model.csv");
   const fs::path cache_dir = dir / "learn_cache";
   CachedCrossValidation cached;
   {
@@ -86,7 +110,7 @@ int Run(const RunOptions& options) {
     selected = SelectAttributes(cv, options.selection);
   }
   WriteAttributes(dir / "attributes.txt", selected);
-  WriteObservationModel(dir / "observation_model.csv", BuildObservationModel(dataset, cv, selected));
+  const ObservationModel theta = BuildObservationModel(dataset, cv, selected);
   ModelReuse reuse;
   if (options.write_models) {
     std::vector<int> selected_indices;
@@ -98,6 +122,7 @@ int Run(const RunOptions& options) {
     // A fresh folder renamed into place: no model of an attribute no longer selected stays.
     const fs::path fresh = dir / ".models.new";
     fs::remove_all(fresh);
+    fs::create_directories(fresh);
     SaveModels(models, fresh);
     fs::remove_all(dir / "models");
     fs::rename(fresh, dir / "models");
@@ -105,6 +130,10 @@ int Run(const RunOptions& options) {
   }
   const std::string changes = FormatLearnChanges(cached, options.write_models ? &reuse : nullptr);
   onral::WriteFileAtomically(dir / "learn_changes.txt", changes);
+  // Theta last (the make target of this stage), then the marker readers check.
+  WriteObservationModel(dir / "observation_model.csv", theta);
+  onral::WriteFileAtomically(marker, std::string("cv/\nattributes.txt\n") + (options.write_models ? "models/\n" : "") +
+                                         "learn_changes.txt\nobservation_model.csv\n");
   // The two summary lines on stderr (the rest is in learn_changes.txt).
   {
     std::istringstream lines(changes);
@@ -145,23 +174,28 @@ int Predict(const std::string& models_dir, const std::string& features_file) {
   const auto it = std::find(modalities.begin(), modalities.end(), modality);
   if (it == modalities.end()) throw onral::InputError(features_file + ": no models for context " + behavior + "_" + modality);
   const std::size_t m = it - modalities.begin();
-  std::printf("object,trial");
-  for (const auto& a : models.attributes) std::printf(",%s", a.c_str());
-  std::printf("\n");
+  for (std::size_t s = 0; s < models.attributes.size(); ++s) {
+    const auto& classifier = models.fused[b][s].contexts[m];
+    if (classifier && classifier->num_features() != table.num_features) {
+      throw onral::InputError(features_file + ": " + std::to_string(table.num_features) + " features, the model of " +
+                              models.attributes[s] + " expects " + std::to_string(classifier->num_features()));
+    }
+  }
+  // The whole table before any of it is written: an error leaves stdout empty. An attribute
+  // with no model for this context (no labeled trial of it) has an empty field.
+  std::string out = "object,trial";
+  for (const auto& a : models.attributes) out += "," + a;
+  out += "\n";
   for (std::size_t i = 0; i < table.num_rows(); ++i) {
-    std::printf("%s,%d", table.object[i].c_str(), table.trial[i]);
+    out += onral::CsvEscape(table.object[i]) + "," + std::to_string(table.trial[i]);
     for (std::size_t s = 0; s < models.attributes.size(); ++s) {
       const auto& classifier = models.fused[b][s].contexts[m];
-      if (!classifier) {
-        std::printf(",");
-        continue;
-      }
-      if (classifier->num_features() != table.num_features)
-        throw onral::InputError(features_file + ": " + std::to_string(table.num_features) + " features, the model expects " + std::to_string(classifier->num_features()));
-      std::printf(",%d", classifier->Predict(table.row(i)) ? 1 : 0);
+      out += classifier ? (classifier->Predict(table.row(i)) ? ",1" : ",0") : ",";
     }
-    std::printf("\n");
+    out += "\n";
   }
+  std::fwrite(out.data(), 1, out.size(), stdout);
+  if (std::fflush(stdout) != 0 || std::ferror(stdout)) throw std::runtime_error("cannot write the predictions to stdout");
   return 0;
 }
 
@@ -179,7 +213,7 @@ int main(int argc, char** argv) {
     run_cmd->add_option("--c", run.learn.svm.c, "SVM C")->capture_default_str();
     run_cmd->add_option("--gamma", run.learn.svm.gamma, "RBF gamma (0: 1/num_features)")->capture_default_str();
     run_cmd->add_option("--folds", run.learn.folds.num_folds, "object-grouped folds (>= objects: leave-one-object-out)")->capture_default_str();
-    run_cmd->add_option("--seed", run.learn.folds.seed, "seed of the fold assignment")->capture_default_str();
+    run_cmd->add_option("--seed", run.learn.folds.seed, "seed of the fold assignment")->capture_default_str()->check(CLI::NonNegativeNumber);
     run_cmd->add_option("--threads", run.learn.num_threads, "worker threads (0: all cores)")->capture_default_str();
     run_cmd->add_option("--num-attributes", run.selection.num_attributes, "attributes to select")->capture_default_str();
     run_cmd->add_option("--min-positive", run.selection.min_positive_objects, "positive objects an attribute needs")->capture_default_str();
