@@ -132,6 +132,7 @@ void ReadFusion(const std::filesystem::path& attribute_dir, std::size_t s, Model
   bool header_ok = reader.size() == 4;
   for (std::size_t k = 0; header_ok && k < 4; ++k) header_ok = Trim(reader.field(k)) == kHeader[k];
   if (!header_ok) reader.Fail("expected header 'behavior,modality,weight,majority'");
+  const int header_line = reader.line();
   std::map<std::pair<std::string, std::string>, int> seen;  // context -> line
   std::map<std::string, std::pair<bool, int>> majority;      // behavior -> (majority, line)
   while (reader.Next()) {
@@ -171,7 +172,10 @@ void ReadFusion(const std::filesystem::path& attribute_dir, std::size_t s, Model
     fused.majority = majority_value == 1;
     fused.contexts[m] = SvmClassifier::Load(attribute_dir / (behavior + "_" + modality + ".svm"));
   }
-  if (seen.empty()) throw InputError(path.string() + ": a header and no rows (expected one row per trained context)");
+  if (seen.empty()) {
+    throw InputError(path.string() + ":" + std::to_string(header_line) +
+                     ": a header and no rows (expected one row per trained context)");
+  }
 }
 
 }  // namespace
