@@ -12,6 +12,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "learn/artefacts.h"
 #include "learn/dataset.h"
 #include "learn/models.h"
 #include "learn/observation_model.h"
@@ -243,6 +244,19 @@ TEST(LoadDatasetTest, AFolderInPlaceOfAFeatureFileIsAnError) {
   } catch (const InputError& error) {
     EXPECT_EQ(std::string(error.what()),
               (dir / "features" / "push_audio.csv").string() + ":1: a header and no rows (expected one row per trial)");
+  }
+}
+
+TEST(AttributesFileTest, ByteOrderMarkAndFolders) {
+  const auto dir = testing::Scratch("learn_inputs_attributes");
+  Write(dir / "attributes.txt", "\xEF\xBB\xBFred\r\nblue\r\n");
+  EXPECT_EQ(ReadAttributes(dir / "attributes.txt"), (std::vector<std::string>{"red", "blue"}));
+  fs::create_directories(dir / "folder.txt");
+  try {
+    ReadAttributes(dir / "folder.txt");
+    FAIL();
+  } catch (const InputError& error) {
+    EXPECT_EQ(std::string(error.what()), (dir / "folder.txt").string() + ": is a directory, expected a file");
   }
 }
 
