@@ -142,7 +142,12 @@ def main():
         f.write('panel,strategy,hours,accuracy\n')
         for panel, st, h, acc in mean_curve_rows:
             f.write(f'{panel},{st},{h:.6g},{acc:.6g}\n')
-    json.dump(summary, open(f'{a.out}/summary.json', 'w'), indent=1)
+    # summary.json is make's target: written last, under a temporary name and renamed, so that a
+    # run killed while writing it leaves no half file that looks finished.
+    tmp = f'{a.out}/summary.json.tmp'
+    with open(tmp, 'w') as f:
+        json.dump(summary, f, indent=1)
+    os.replace(tmp, f'{a.out}/summary.json')
 
 if __name__ == '__main__':
     main()

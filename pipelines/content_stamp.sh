@@ -3,6 +3,7 @@
 # named files of DIR and the *.csv of the named folders, those that exist) only when that
 # content differs from what STAMP holds, atomically. Targets that depend on STAMP then rerun
 # only when what they read changed, not whenever the rule that wrote those files ran again.
+# QUIET=1: say nothing when the content is unchanged.
 set -euo pipefail
 stamp=$1 dir=$2
 shift 2
@@ -18,6 +19,6 @@ hash=$(cd "$dir" && { [ ${#files[@]} -eq 0 ] || sha256sum "${files[@]}"; })
 if [ ! -e "$stamp" ] || [ "$hash" != "$(cat "$stamp")" ]; then
   printf '%s\n' "$hash" > "$stamp.tmp" && mv "$stamp.tmp" "$stamp"
   echo "$(basename "$(dirname "$stamp")"): run inputs changed"
-else
+elif [ -z "${QUIET:-}" ]; then
   echo "$(basename "$(dirname "$stamp")"): run inputs unchanged (no run reruns for this learn)"
 fi

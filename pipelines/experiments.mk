@@ -32,13 +32,13 @@ EXPERIMENTS_START := $(shell date +%s)
 # No `.SECONDARY:` with no prerequisites: it makes every target secondary, and make then does
 # not redo a missing run whose report is up to date (a deleted or interrupted run would be
 # skipped; tests/pipeline/pipeline_cache_test.sh). Pattern-rule outputs are kept instead:
-.PRECIOUS: $(OUT_DIR)/%/labels.csv $(OUT_DIR)/%/observation_model.csv $(OUT_DIR)/%/run_inputs.sha256
+.PRECIOUS: $(OUT_DIR)/%/labels.csv $(OUT_DIR)/%/learn_complete $(OUT_DIR)/%/run_inputs.sha256
 
 experiments: learn report
 	@echo "experiments: done for: $(if $(DATASETS),$(EXP_DATASETS),no published dataset in $(DATA_DIR))$(if $(QUICK), (quick))"
 	@$(RECORD_TIMING)
 
-learn: $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/observation_model.csv)
+learn: $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/learn_complete)
 
 # Import: labels.csv is written last, after features/ and costs.csv.
 $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import
@@ -49,8 +49,9 @@ $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import
 # $(1) dataset: (re)writes its run_inputs.sha256 when the content of what a run reads changed.
 RUN_INPUTS_STAMP = bash $(PIPELINES)/content_stamp.sh $(OUT_DIR)/$(1)/run_inputs.sha256 $(OUT_DIR)/$(1) attributes.txt labels.csv costs.csv features
 
-# Learn: cross-validation, attribute selection, Theta, final models.
-$(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/configs/learn.mk
+# Learn: cross-validation, attribute selection, Theta, final models. onral-learn writes
+# learn_complete last (and removes it first), so a killed learn is redone.
+$(OUT_DIR)/%/learn_complete: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/configs/learn.mk
 	$(BIN)/onral-learn run --dataset-dir $(OUT_DIR)/$* $(LEARN_ARGS_$*) > $(OUT_DIR)/$*/learn_summary.csv
 	@cat $(OUT_DIR)/$*/learn_summary.csv
 	@$(call RUN_INPUTS_STAMP,$*)
@@ -60,8 +61,10 @@ $(OUT_DIR)/%/observation_model.csv: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $
 # that selects the same attributes from the same data (another dataset's LEARN_ARGS edited,
 # onral-learn rebuilt) reruns no run. Make re-reads its time after the learn recipe. (After
 # such a relearn `make -n` still lists the runs, which a real make then skips.)
-$(OUT_DIR)/%/run_inputs.sha256: $(OUT_DIR)/%/observation_model.csv
-	@[ -e $@ ] || $(call RUN_INPUTS_STAMP,$*)
+# The stamp is brought up to date whenever the learn output is newer, also after a make killed
+# between the two (it keeps its time when the content is the same).
+$(OUT_DIR)/%/run_inputs.sha256: $(OUT_DIR)/%/learn_complete
+	@QUIET=1 $(call RUN_INPUTS_STAMP,$*)
 
 # ---------------------------------------------------------------------------------------------
 # 2. The Fig. 4 panel runs (issue 4, docs/experiments.md). One run = one (dataset, N, strategy,
@@ -135,7 +138,7 @@ $(ROOT)/figures/done.txt: $(ROOT)/figures/summary.json $(wildcard $(PIPELINES)/*
 
 figures: $(ROOT)/figures/done.txt
 
-$(ROOT)/report.md: $(ROOT)/figures/done.txt $(ROOT)/figures/fits.csv $(PIPELINES)/report.py $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/observation_model.csv)
+$(ROOT)/report.md: $(ROOT)/figures/done.txt $(ROOT)/figures/fits.csv $(PIPELINES)/report.py $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/learn_complete)
 	python3 $(PIPELINES)/report.py --figures $(ROOT)/figures --out $@ --datasets-root $(OUT_DIR) --datasets "$(DATASETS)"
 
 report: $(ROOT)/report.md

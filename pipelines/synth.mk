@@ -60,7 +60,7 @@ $(SYNTH_DIR)/costs.csv: $(PIPELINES)/synth_costs.csv
 # Extra prerequisites of experiments.mk's learn rule: new feature content (the stamp) and the
 # costs the runs read. onral-learn's per-behavior cache (learn_cache/) then recomputes only
 # the behaviors whose inputs changed; it says which on stderr and in learn_changes.txt.
-$(SYNTH_DIR)/observation_model.csv: $(SYNTH_DIR)/extract.sha256 $(SYNTH_DIR)/costs.csv $(PIPELINES)/synth.mk
+$(SYNTH_DIR)/learn_complete: $(SYNTH_DIR)/extract.sha256 $(SYNTH_DIR)/costs.csv $(PIPELINES)/synth.mk
 
 synth-force:
 endif

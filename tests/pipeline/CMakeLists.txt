@@ -18,7 +18,15 @@ if(TARGET onral_experiment_fit)
       add_test(NAME experiments_quick_test
                COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/experiments_quick_test.sh ${CMAKE_SOURCE_DIR}
                        ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test_tmp/experiments_quick)
-      set_tests_properties(experiments_quick_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200)
+      set_tests_properties(experiments_quick_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200
+                           FIXTURES_SETUP quick_experiments)
+      # The same, killed with SIGKILL at several moments and resumed: the same files.
+      add_test(NAME experiments_interrupt_test
+               COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/experiments_interrupt_test.sh ${CMAKE_SOURCE_DIR}
+                       ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test_tmp/experiments_quick/out
+                       ${CMAKE_BINARY_DIR}/test_tmp/experiments_interrupt)
+      set_tests_properties(experiments_interrupt_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800
+                           FIXTURES_REQUIRED quick_experiments)
     endif()
   endif()
 endif()

@@ -18,7 +18,7 @@ out=${@: -1}; mkdir -p "$out"; echo "x" > "$out/labels.csv"; echo "onral-import:
 STUB
 cat > "$work/bin/onral-learn" <<'STUB'
 #!/usr/bin/env bash
-dir=$3; echo "x" > "$dir/observation_model.csv"; echo "${STUB_ATTRIBUTES:-soft}" > "$dir/attributes.txt"; echo "attribute,best_context"
+dir=$3; echo "x" > "$dir/observation_model.csv"; echo "${STUB_ATTRIBUTES:-soft}" > "$dir/attributes.txt"; echo "x" > "$dir/learn_complete"; echo "attribute,best_context"
 STUB
 cat > "$work/bin/onral-experiment" <<'STUB'
 #!/usr/bin/env bash
