@@ -13,10 +13,10 @@ namespace onral {
 void ParseCommandLine(CLI::App& app, int argc, char** argv) {
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& error) {
-    const int status = app.exit(error);
-    throw ExitRequest{status == 0 ? 0 : 2};
+  } catch (const CLI::Success& request) {  // --help, --help-all: print and exit 0
+    throw ExitRequest{app.exit(request)};
   }
+  // Any other CLI::ParseError reaches RunTool(): one "<tool>: usage error: ..." line, status 2.
 }
 
 int RunTool(const char* tool_name, const std::function<int()>& body) {

@@ -12,8 +12,8 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Thrown by ParseCommandLine() after --help (status 0) or a parse error (status 2) has been
-/// printed; RunTool() returns the status.
+/// Thrown by ParseCommandLine() after --help has been printed (status 0); RunTool() returns
+/// the status.
 struct ExitRequest {
   int status = 0;
 };
@@ -26,8 +26,9 @@ class App;
 
 namespace onral {
 
-/// Parses argv into `app`. --help prints the help and a bad command line prints CLI11's
-/// message, each then ends the tool through ExitRequest (status 0 or 2).
+/// Parses argv into `app`. --help prints the help and ends the tool through ExitRequest
+/// (status 0); a bad command line throws CLI11's ParseError, which RunTool() reports as
+/// "<tool>: usage error: <what> (see --help)" with status 2.
 void ParseCommandLine(CLI::App& app, int argc, char** argv);
 
 /// The one catch site of every binary: runs `body`, prints "<tool>: error: <what>" on stderr

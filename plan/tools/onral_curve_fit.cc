@@ -1,7 +1,9 @@
 // onral-curve-fit: fits each mean learning curve to acc(h) = a - (a - a0) exp(-h / tau) (Ceres).
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <sstream>
 #include <utility>
@@ -19,13 +21,20 @@ int main(int argc, char** argv) {
                  "(panel,strategy,hours,accuracy) to a saturating model and writes fits.csv "
                  "(panel,strategy,asymptote,initial,tau_hours,hours_to_95,rms,num_points,converged)"};
     std::string curves_path, out_path;
-    app.add_option("--curves", curves_path, "mean curves (aggregate.py's mean_curves.csv)")
-        ->required()->check(CLI::ExistingFile);
+    app.add_option("--curves", curves_path, "mean curves (aggregate.py's mean_curves.csv)")->required();
     app.add_option("--out", out_path, "fits.csv to write")->required();
-    try {
-      app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-      return app.exit(e);
+    ParseCommandLine(app, argc, argv);
+    {
+      namespace fs = std::filesystem;
+      std::error_code error;
+      if (!fs::exists(curves_path, error)) throw UsageError("--curves " + curves_path + ": no such file");
+      if (fs::is_directory(curves_path, error)) throw UsageError("--curves " + curves_path + ": is a directory");
+      if (out_path.empty()) throw UsageError("--out: expected a file name, got ''");
+      if (fs::is_directory(out_path, error)) throw UsageError("--out " + out_path + ": is a directory");
+      const fs::path parent = fs::absolute(out_path, error).parent_path();
+      if (fs::exists(parent, error) && !fs::is_directory(parent, error)) {
+        throw UsageError("--out " + out_path + ": " + parent.string() + " is not a folder");
+      }
     }
     auto reader = CsvReader::FromFile(curves_path);
     if (!reader.Next() || reader.size() != 4 || reader.field(0) != "panel" || reader.field(1) != "strategy" ||
@@ -39,8 +48,18 @@ int main(int argc, char** argv) {
       if (reader.size() != 4) reader.Fail("expected 4 fields");
       const std::pair<std::string, std::string> key{std::string(reader.field(0)), std::string(reader.field(1))};
       if (!curves.count(key)) order.push_back(key);
-      curves[key].first.push_back(reader.Number(2, "hours"));
-      curves[key].second.push_back(reader.Number(3, "accuracy"));
+      const double hours = reader.Number(2, "hours"), accuracy = reader.Number(3, "accuracy");
+      if (!std::isfinite(hours) || hours < 0) reader.Fail("field hours: expected a number >= 0");
+      if (!std::isfinite(accuracy)) reader.Fail("field accuracy: expected a finite number");
+      curves[key].first.push_back(hours);
+      curves[key].second.push_back(accuracy);
+    }
+    for (const auto& key : order) {
+      const std::size_t points = curves.at(key).first.size();
+      if (points < 3) {
+        throw InputError(curves_path + ": curve " + key.first + "," + key.second + " has " + std::to_string(points) +
+                         " point" + (points == 1 ? "" : "s") + ", a fit needs at least 3");
+      }
     }
     std::ostringstream out;
     out << "panel,strategy,asymptote,initial,tau_hours,hours_to_95,rms,num_points,converged\n";

@@ -22,6 +22,11 @@ if(TARGET onral_experiment_fit)
     endif()
   endif()
 endif()
+# The tools' command lines and their errors, with the real binaries.
+if(TARGET onral-experiment AND TARGET onral-curve-fit)
+  onral_test(experiment_tool_test SOURCES experiment_tool_test.cc)
+  add_dependencies(experiment_tool_test onral-experiment onral-curve-fit)
+endif()
 # End to end on generated recordings with the real binaries (issue 5, tests/pipeline/synth_e2e_test.cc).
 if(TARGET onral-synth AND TARGET onral-extract AND TARGET onral-learn AND TARGET onral-experiment)
   onral_test(synth_e2e_test SOURCES synth_e2e_test.cc LIBS onral_common)
