@@ -14,6 +14,8 @@ namespace onral::synth {
 /// hard_min_hardness, big_min_size_m, small_max_size_m}, extra_objects [{name, and any of
 /// color, shape, size_m, height_m, material, hardness, container, fill, contents,
 /// solid_fraction}] (unset properties are sampled from the seed and the name).
+/// Values are checked as read (whole numbers, ranges of GeneratorOptions::Validate()); a key
+/// given twice or unknown at any level is an error.
 /// @throws std::runtime_error naming the file and the key.
 void ApplyConfigFile(const std::filesystem::path& path, GeneratorOptions& options);
 /// The same from JSON text; `source` names it in errors.
