@@ -2,7 +2,10 @@
 // features/<behavior>_<modality>.csv + labels.csv), with a per-trial cache; and
 // `onral-extract surf IMAGE` to inspect our SURF keypoints; `onral-extract background` for the
 // median image of a fixed camera (a background for object pixels).
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -44,6 +47,39 @@ std::string SurfCsv(const onral::extract::SurfFeatures& features) {
     out << '\n';
   }
   return out.str();
+}
+
+// A numeric flag's range, checked before any work (CLI11 takes "-5" as a value).
+template <typename T>
+void CheckRange(const char* flag, T value, T min, T max) {
+  if (value >= min && value <= max) return;
+  std::ostringstream what;
+  what << flag << ": expected a whole number in [" << min << ", " << max << "], got " << value;
+  throw onral::UsageError(what.str());
+}
+
+void CheckSurfFlags(const onral::extract::SurfOptions& surf, int extended, int upright) {
+  if (!(surf.hessian_threshold >= 0 && std::isfinite(surf.hessian_threshold))) {
+    std::ostringstream what;
+    what << "--hessian: expected a number >= 0, got " << surf.hessian_threshold;
+    throw onral::UsageError(what.str());
+  }
+  CheckRange("--octaves", surf.num_octaves, 1, 8);
+  CheckRange("--intervals", surf.num_intervals, 1, 8);
+  CheckRange("--extended", extended, 0, 1);
+  CheckRange("--upright", upright, 0, 1);
+}
+
+void CheckInputFile(const std::string& what, const std::string& path) {
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) throw onral::UsageError(what + " " + path + ": no such file");
+  if (std::filesystem::is_directory(path, error)) throw onral::UsageError(what + " " + path + ": is a directory");
+}
+
+void CheckOutputFile(const std::string& what, const std::string& path) {
+  std::error_code error;
+  if (path.empty()) throw onral::UsageError(what + ": expected a file name, got ''");
+  if (std::filesystem::is_directory(path, error)) throw onral::UsageError(what + " " + path + ": is a directory");
 }
 
 }  // namespace
@@ -104,13 +140,11 @@ int main(int argc, char** argv) {
     background->add_option("--out", background_out, "output image (png)")->required();
     app.add_option("--surf-object-only", surf_object_only, "1: with a background image, SURF keypoints on object pixels only")
         ->capture_default_str();
-    try {
-      app.parse(argc, argv);
-    } catch (const CLI::Success& success) {  // --help: RunTool would report it as a usage error
-      return app.exit(success);
-    }
+    onral::ParseCommandLine(app, argc, argv);
 
     if (background->parsed()) {
+      for (const auto& path : background_images) CheckInputFile("IMAGES", path);
+      CheckOutputFile("--out", background_out);
       std::vector<ex::Image> images;
       for (const auto& path : background_images) images.push_back(ex::ReadImage(path));
       ex::WriteImage(background_out, ex::MedianImage(images));
@@ -119,6 +153,9 @@ int main(int argc, char** argv) {
     }
 
     if (surf->parsed()) {
+      CheckInputFile("IMAGE", image_path);
+      CheckSurfFlags(surf_options, extended, upright);
+      if (surf->count("--out") > 0) CheckOutputFile("--out", surf_out);
       surf_options.extended = extended != 0;
       surf_options.upright = upright != 0;
       const auto features = ex::DetectAndDescribeSurf(ex::ReadImage(image_path), surf_options);
@@ -132,17 +169,54 @@ int main(int argc, char** argv) {
       return 0;
     }
 
+    // Every flag is checked here, naming it: the library's checks name its structs' fields.
+    CheckRange("--threads", options.num_threads, 0, 256);
+    CheckRange("--color-bins", options.color.bins_per_channel, 1, 64);
+    CheckRange("--color-threshold", options.color.foreground_threshold, 0, 765);
+    CheckRange("--color-frames", options.color_max_frames, 0, 100000);
+    CheckSurfFlags(options.surf, surf_extended, surf_upright);
+    CheckRange("--surf-frames", options.surf_max_frames, 0, 100000);
+    CheckRange("--codebook-size", options.codebook.num_words, 1, 100000);
+    CheckRange("--audio-time-bins", options.audio.time_bins, 1, 10000);
+    CheckRange("--audio-frequency-bins", options.audio.frequency_bins, 1, 10000);
+    CheckRange("--audio-window", options.audio.window_size, 16, 1 << 20);
+    CheckRange("--vibro-window", options.vibro.window_size, 16, 1 << 20);
+    CheckRange("--haptic-bins", options.haptic_time_bins, 1, 10000);
+    CheckRange("--joints", options.num_joints, 0, 10000);
+    CheckRange("--surf-object-only", surf_object_only, 0, 1);
+    {
+      std::error_code error;
+      if (!std::filesystem::exists(recordings, error)) {
+        throw onral::UsageError("--recordings " + recordings + ": no such folder");
+      }
+      if (!std::filesystem::is_directory(recordings, error)) {
+        throw onral::UsageError("--recordings " + recordings + ": is not a folder");
+      }
+    }
     options.recordings_dir = recordings;
     options.out_dir = out.empty() ? onral::EnvOr("OUT_DIR", "out") + "/recordings" : out;
-    if (!modalities.empty()) {
+    {
+      std::error_code error;
+      if (std::filesystem::exists(options.out_dir, error) && !std::filesystem::is_directory(options.out_dir, error)) {
+        throw onral::UsageError((out.empty() ? "$OUT_DIR/recordings " : "--out ") + options.out_dir.string() +
+                                ": is not a folder");
+      }
+    }
+    if (app.count("--modalities") > 0) {
       options.modalities.clear();
       for (const auto& name : SplitList(modalities)) {
+        ex::Modality modality;
         try {
-          options.modalities.push_back(ex::ModalityFromString(name));
+          modality = ex::ModalityFromString(name);
         } catch (const std::invalid_argument& error) {
           throw onral::UsageError(std::string("--modalities: ") + error.what());
         }
+        if (std::find(options.modalities.begin(), options.modalities.end(), modality) != options.modalities.end()) {
+          throw onral::UsageError("--modalities: '" + name + "' appears twice");
+        }
+        options.modalities.push_back(modality);
       }
+      if (options.modalities.empty()) throw onral::UsageError("--modalities: expected at least one modality");
     }
     options.behaviors = SplitList(behaviors);
     options.use_cache = !no_cache;

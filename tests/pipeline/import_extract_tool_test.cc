@@ -1,0 +1,93 @@
+// The command lines of onral-import and onral-extract, with the real binaries: usage errors
+// exit 2 with one "<tool>: usage error: ..." line naming the flag, before any work.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "tool_run.h"
+
+namespace onral::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+void ExpectUsageErrors(const std::string& tool, const fs::path& dir,
+                       const std::vector<std::pair<std::string, std::string>>& cases) {
+  for (const auto& [args, what] : cases) {
+    const ToolRun run = RunToolBinary(tool, args, dir);
+    EXPECT_EQ(run.status, 2) << tool << " " << args << "\n" << run.output;
+    EXPECT_EQ(run.output, tool + ": usage error: " + what + " (see --help)\n") << tool << " " << args;
+  }
+}
+
+TEST(ImportTool, BadCommandLinesExit2NamingTheFlag) {
+  const fs::path dir = ToolScratch("import_tool_test");
+  fs::create_directories(dir / "src");
+  std::ofstream(dir / "file.txt") << "x";
+  ExpectUsageErrors("onral-import", dir,
+                    {
+                        {"cy101 --bogus", "The following argument was not expected: --bogus"},
+                        {"", "dataset is required"},
+                        {"cy102 --source src", "dataset: unknown dataset 'cy102' (expected cy101 or ispy32)"},
+                        {"cy101 --source nowhere --out o", "--source nowhere: no such folder"},
+                        {"cy101 --source file.txt --out o", "--source file.txt: is not a folder"},
+                        {"cy101 --source src --out file.txt", "--out file.txt: is not a folder"},
+                    });
+  // The default source ($DATA_DIR/<dataset>) is named too, as an error (exit 1).
+  ::setenv("DATA_DIR", (dir / "datasets").c_str(), 1);
+  const ToolRun run = RunToolBinary("onral-import", "ispy32 --out o", dir);
+  ::unsetenv("DATA_DIR");
+  EXPECT_EQ(run.status, 1) << run.output;
+  EXPECT_EQ(run.output, "onral-import: error: " + (dir / "datasets" / "ispy32").string() +
+                            ": no such folder (the default --source, $DATA_DIR/<dataset>)\n");
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+TEST(ExtractTool, BadCommandLinesExit2NamingTheFlag) {
+  const fs::path dir = ToolScratch("extract_tool_test");
+  fs::create_directories(dir / "rec");
+  std::ofstream(dir / "file.txt") << "x";
+  ExpectUsageErrors(
+      "onral-extract", dir,
+      {
+          {"--bogus", "The following argument was not expected: --bogus"},
+          {"--threads abc", "Could not convert: --threads = abc"},
+          {"--threads -1", "--threads: expected a whole number in [0, 256], got -1"},
+          {"--threads 100000", "--threads: expected a whole number in [0, 256], got 100000"},
+          {"--color-bins 0", "--color-bins: expected a whole number in [1, 64], got 0"},
+          {"--color-threshold -1", "--color-threshold: expected a whole number in [0, 765], got -1"},
+          {"--color-frames -1", "--color-frames: expected a whole number in [0, 100000], got -1"},
+          {"--hessian -1", "--hessian: expected a number >= 0, got -1"},
+          {"--octaves 0", "--octaves: expected a whole number in [1, 8], got 0"},
+          {"--intervals 9", "--intervals: expected a whole number in [1, 8], got 9"},
+          {"--extended 2", "--extended: expected a whole number in [0, 1], got 2"},
+          {"--upright -1", "--upright: expected a whole number in [0, 1], got -1"},
+          {"--surf-frames -3", "--surf-frames: expected a whole number in [0, 100000], got -3"},
+          {"--codebook-size 0", "--codebook-size: expected a whole number in [1, 100000], got 0"},
+          {"--audio-time-bins 0", "--audio-time-bins: expected a whole number in [1, 10000], got 0"},
+          {"--audio-frequency-bins -2", "--audio-frequency-bins: expected a whole number in [1, 10000], got -2"},
+          {"--audio-window 8", "--audio-window: expected a whole number in [16, 1048576], got 8"},
+          {"--vibro-window 0", "--vibro-window: expected a whole number in [16, 1048576], got 0"},
+          {"--haptic-bins 0", "--haptic-bins: expected a whole number in [1, 10000], got 0"},
+          {"--joints -1", "--joints: expected a whole number in [0, 10000], got -1"},
+          {"--surf-object-only 3", "--surf-object-only: expected a whole number in [0, 1], got 3"},
+          {"--recordings nowhere", "--recordings nowhere: no such folder"},
+          {"--recordings file.txt", "--recordings file.txt: is not a folder"},
+          {"--recordings rec --out file.txt", "--out file.txt: is not a folder"},
+          {"--recordings rec --modalities color,color", "--modalities: 'color' appears twice"},
+          {"--recordings rec --modalities ,", "--modalities: expected at least one modality"},
+          {"--recordings rec --surf-pooling max", "--surf-pooling must be mean or bow, got 'max'"},
+          {"surf .", "IMAGE .: is a directory"},
+          {"surf none.png", "IMAGE none.png: no such file"},
+          {"surf file.txt --octaves 0", "--octaves: expected a whole number in [1, 8], got 0"},
+          {"background . --out b.png", "IMAGES .: is a directory"},
+          {"background file.txt --out .", "--out .: is a directory"},
+      });
+}
+
+}  // namespace
+}  // namespace onral::testing
