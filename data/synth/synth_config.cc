@@ -170,7 +170,19 @@ void ApplyConfigText(const std::string& text, const std::string& source, Generat
   try {
     root = Json::parse(text, DuplicateKeyCheck(source));
   } catch (const Json::parse_error& e) {
-    throw std::runtime_error(source + ": not valid JSON: " + e.what());
+    // nlohmann: "[json.exception.parse_error.101] parse error at line 3, column 5: <what>".
+    std::string what = e.what();
+    const auto at = what.find("at line ");
+    if (at != std::string::npos) {
+      const auto colon = what.find(": ", at);
+      std::string place = what.substr(at + 8, colon - at - 8);  // "3, column 5"
+      const auto comma = place.find(", column ");
+      if (comma != std::string::npos) place = place.substr(0, comma) + ":" + place.substr(comma + 9);
+      if (colon != std::string::npos) {
+        throw std::runtime_error(source + ":" + place + ": not valid JSON: " + what.substr(colon + 2));
+      }
+    }
+    throw std::runtime_error(source + ": not valid JSON: " + what);
   }
   if (!root.is_object()) throw std::runtime_error(source + ": expected a JSON object");
   CheckKeys(root, {"objects", "trials", "seed", "behaviors", "threads", "render", "rules", "extra_objects"}, source,

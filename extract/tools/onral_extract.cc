@@ -3,6 +3,7 @@
 // `onral-extract surf IMAGE` to inspect our SURF keypoints; `onral-extract background` for the
 // median image of a fixed camera (a background for object pixels).
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -111,7 +112,9 @@ int main(int argc, char** argv) {
     app.add_option("--surf-pooling", pooling, "mean (mean descriptor) or bow (bag of visual words)")->capture_default_str();
     app.add_option("--codebook-size", options.codebook.num_words, "visual words (bow)")->capture_default_str();
     app.add_option("--codebook-objects", codebook_objects, "comma list of training objects the codebook is fitted on (default all)");
-    app.add_option("--seed", options.codebook.seed, "seed of the codebook and of point subsampling")->capture_default_str();
+    std::string seed_text;  // parsed as typed: CLI11 wraps "-1" into 2^64 - 1
+    app.add_option("--seed", seed_text, "seed of the codebook and of point subsampling (default " +
+                                            std::to_string(options.codebook.seed) + ")");
     app.add_option("--audio-time-bins", options.audio.time_bins)->capture_default_str();
     app.add_option("--audio-frequency-bins", options.audio.frequency_bins)->capture_default_str();
     app.add_option("--audio-window", options.audio.window_size, "STFT window (samples)")->capture_default_str();
@@ -184,6 +187,12 @@ int main(int argc, char** argv) {
     CheckRange("--haptic-bins", options.haptic_time_bins, 1, 10000);
     CheckRange("--joints", options.num_joints, 0, 10000);
     CheckRange("--surf-object-only", surf_object_only, 0, 1);
+    if (app.count("--seed") > 0) {
+      const auto [end, error] = std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), options.codebook.seed);
+      if (seed_text.empty() || error != std::errc() || end != seed_text.data() + seed_text.size()) {
+        throw onral::UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" + seed_text + "'");
+      }
+    }
     {
       std::error_code error;
       if (!std::filesystem::exists(recordings, error)) {

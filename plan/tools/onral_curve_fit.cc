@@ -37,7 +37,8 @@ int main(int argc, char** argv) {
       }
     }
     auto reader = CsvReader::FromFile(curves_path);
-    if (!reader.Next() || reader.size() != 4 || reader.field(0) != "panel" || reader.field(1) != "strategy" ||
+    if (!reader.Next()) throw InputError(curves_path + ": empty file (expected header 'panel,strategy,hours,accuracy')");
+    if ( reader.size() != 4 || reader.field(0) != "panel" || reader.field(1) != "strategy" ||
         reader.field(2) != "hours" || reader.field(3) != "accuracy") {
       reader.Fail("expected header 'panel,strategy,hours,accuracy'");
     }

@@ -177,6 +177,11 @@ TEST_F(CurveFitTool, FitsAndNamesBadInput) {
   run = Run("--curves short.csv --out fits2.csv");
   EXPECT_EQ(run.status, 1);
   EXPECT_EQ(run.output, "onral-curve-fit: error: short.csv: curve p,itrs has 2 points, a fit needs at least 3\n");
+  Write("empty.csv", "");
+  run = Run("--curves empty.csv --out fits2.csv");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_EQ(run.output,
+            "onral-curve-fit: error: empty.csv: empty file (expected header 'panel,strategy,hours,accuracy')\n");
   Write("nan.csv", "panel,strategy,hours,accuracy\np,itrs,0,nan\n");
   run = Run("--curves nan.csv --out fits2.csv");
   EXPECT_EQ(run.status, 1);

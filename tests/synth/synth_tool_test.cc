@@ -63,6 +63,9 @@ TEST(SynthConfig, RejectsBadValuesNamingTheKey) {
   EXPECT_EQ(ConfigError(R"({"trials": 2, "trials": 3})"), "s.json: key 'trials' appears twice (JSON keeps only the last one)");
   EXPECT_EQ(ConfigError(R"({"render": {"width": 80, "width": 90}})"),
             "s.json: key 'render.width' appears twice (JSON keeps only the last one)");
+  EXPECT_EQ(ConfigError("{\"objects\": 3,\n \"trials\": }"),
+            "s.json:2:12: not valid JSON: syntax error while parsing value - unexpected '}'; expected '[', '{', or a "
+            "literal");
   // Valid extremes stay valid.
   EXPECT_EQ(ConfigError(R"({"objects": 0, "trials": 9999, "seed": 18446744073709551615, "render": {"width": 16}})"), "");
 }
