@@ -355,14 +355,7 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
     root.Costs("costs", &loop.costs);
   } else {
     const std::filesystem::path costs_path = config.dataset_dir / "costs.csv";
-    std::error_code error;
-    if (!std::filesystem::is_directory(config.dataset_dir, error)) {
-      const std::string what = config.dataset_dir.string() + (std::filesystem::exists(config.dataset_dir, error)
-                                                                   ? ": is not a folder"
-                                                                   : ": no such folder (the dataset folder)");
-      if (root.Has("dataset_dir") || namer.Origin("dataset_dir")) root.Fail("dataset_dir", what);
-      root.Fail("dataset", what + " (dataset_dir defaults to out/<dataset>)");
-    }
+    CheckDatasetFolder(config);
     CheckInputFile(costs_path);
     config.costs_file = costs_path;
     loop.costs = ReadActionCosts(costs_path);
@@ -381,6 +374,17 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
     throw ConfigError(name + ": " + e.what(), false);
   }
   return config;
+}
+
+void CheckDatasetFolder(const ExperimentConfig& config) {
+  std::error_code error;
+  if (std::filesystem::is_directory(config.dataset_dir, error)) return;
+  const KeyNamer namer(config.name, config.origins);
+  const std::string what = config.dataset_dir.string() + (std::filesystem::exists(config.dataset_dir, error)
+                                                               ? ": is not a folder"
+                                                               : ": no such folder (the dataset folder)");
+  if (config.json.contains("dataset_dir") || namer.Origin("dataset_dir")) namer.Fail("dataset_dir", what);
+  namer.Fail("dataset", what + " (dataset_dir defaults to out/<dataset>)");
 }
 
 void CheckExperimentInputs(const ExperimentConfig& config, const learn::Dataset& recorded,

@@ -70,6 +70,10 @@ void ApplyOverrides(nlohmann::json* json, const std::vector<std::string>& overri
 ExperimentConfig ParseExperimentConfig(const nlohmann::json& json, const std::string& name,
                                        const std::map<std::string, std::string>& origins = {});
 
+/// Fails unless dataset_dir is a folder, naming the key (or flag) it came from.
+/// @throws ConfigError.
+void CheckDatasetFolder(const ExperimentConfig& config);
+
 /// Checks what RunOnralLoop() would reject only once it runs: every attribute in the
 /// dataset, at least attributes_per_query of them, a cost (finite, > 0) for every behavior
 /// with a known role, and at least 3 objects labeled for attributes_per_query attributes.

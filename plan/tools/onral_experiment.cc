@@ -127,6 +127,7 @@ int main(int argc, char** argv) {
     ExperimentConfig config;
     try {
       config = ParseExperimentConfig(json, config_path, origins);
+      CheckDatasetFolder(config);
     } catch (const ConfigError& e) {
       if (e.from_command_line) throw UsageError(e.what());
       throw;

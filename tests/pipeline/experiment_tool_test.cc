@@ -93,6 +93,8 @@ TEST_F(ExperimentTool, BadCommandLinesExit2WithOneUsageLine) {
       {"--config c.json --out c.json/run", "--out c.json/run: " + (dir_ / "c.json").string() + " is not a folder"},
       {"--config c.json --out run --dataset-dir nowhere", "--dataset-dir nowhere: no such folder"},
       {"--config c.json --out run --dataset-dir c.json", "--dataset-dir c.json: is not a folder"},
+      {"--config c.json --out run --set dataset_dir=nowhere",
+       "--set dataset_dir=nowhere: nowhere: no such folder (the dataset folder)"},
       {"--config c.json --out run --set novalue", "--set 'novalue': expected key=value"},
       {"--config c.json --out run --set discount=1", "--set discount=1: must be in (0, 1), got 1"},
       {"--config c.json --out run --set solver.max_iteration=3", "--set solver.max_iteration=3: unknown key 'solver.max_iteration'"},
@@ -124,6 +126,10 @@ TEST_F(ExperimentTool, ConfigErrorsAreReportedBeforeTheRunStarts) {
        "bad.json: key 'costs': no cost for behavior 'drop'"},
       {R"({"dataset": "small", "dataset_dir": "nowhere"})",
        "bad.json: key 'dataset_dir': nowhere: no such folder (the dataset folder)"},
+      {R"({"dataset": "small", "dataset_dir": "nowhere", "costs": {"look": 1}})",
+       "bad.json: key 'dataset_dir': nowhere: no such folder (the dataset folder)"},
+      {R"({"dataset": "small", "dataset_dir": "c.json", "costs": {"look": 1}})",
+       "bad.json: key 'dataset_dir': c.json: is not a folder"},
       {"{\"dataset\": \"small\",\n \"x\": }", "bad.json:2:7: not valid JSON: syntax error while parsing value - "
                                               "unexpected '}'; expected '[', '{', or a literal"},
   };
