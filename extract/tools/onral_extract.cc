@@ -207,8 +207,8 @@ int main(int argc, char** argv) {
     {
       std::error_code error;
       if (std::filesystem::exists(options.out_dir, error) && !std::filesystem::is_directory(options.out_dir, error)) {
-        throw onral::UsageError((out.empty() ? "$OUT_DIR/recordings " : "--out ") + options.out_dir.string() +
-                                ": is not a folder");
+        const std::string what = options.out_dir.string() + ": is not a folder";
+        throw onral::UsageError(out.empty() ? what + " (the default --out, $OUT_DIR/recordings)" : "--out " + what);
       }
     }
     if (app.count("--modalities") > 0) {
