@@ -12,6 +12,7 @@
 #include "common/version.h"
 #include "learn/artefacts.h"
 #include "learn/dataset.h"
+#include "learn/observation_model.h"
 #include "plan/experiment_config.h"
 #include "plan/experiment_output.h"
 #include "plan/onral_loop.h"
@@ -135,6 +136,8 @@ int main(int argc, char** argv) {
     config.loop.seed = config.seeds.at(0);
     config.loop.num_threads = threads;
 
+    // attributes.txt is onral-learn's: refuse the output of a learn run that did not finish.
+    learn::CheckLearnComplete(config.dataset_dir);
     const fs::path attributes_path = config.dataset_dir / "attributes.txt";
     CheckInputFile(attributes_path);
     CheckInputFile(config.dataset_dir / "labels.csv");

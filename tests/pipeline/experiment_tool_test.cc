@@ -45,6 +45,7 @@ void WriteSmallDataset(const fs::path& dir) {
     }
   }
   std::ofstream(dir / "attributes.txt") << "heavy\nred\nsoft\n";
+  std::ofstream(dir / "learn_complete") << "attributes.txt\n";  // as a finished onral-learn run leaves it
   std::ofstream(dir / "costs.csv") << "behavior,cost\nlook,0.5\ngrasp,4.5\nlift,2.6\ndrop,2.6\npush,4.5\n";
 }
 
@@ -146,6 +147,16 @@ TEST_F(ExperimentTool, AnUnusableOutputIsReportedBeforeTheRunStarts) {
   const ToolRun run = Run("--config c.json --out run");
   EXPECT_EQ(run.status, 1);
   EXPECT_EQ(run.output, "onral-experiment: error: run/curve.csv: is a directory\n");
+}
+
+// A learn run killed before its end leaves no learn_complete: its attributes.txt is refused.
+TEST_F(ExperimentTool, UnfinishedLearnIsRefused) {
+  fs::remove(dir_ / "ds" / "learn_complete");
+  const ToolRun run = Run("--config c.json --out run");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_EQ(run.output, "onral-experiment: error: ds/learn_complete: missing: the last onral-learn run in this folder "
+                        "did not finish (rerun it)\n");
+  EXPECT_FALSE(fs::exists(dir_ / "run" / "curve.csv"));
 }
 
 TEST_F(ExperimentTool, MissingDatasetFilesAreNamed) {
