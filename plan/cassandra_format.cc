@@ -1,9 +1,12 @@
 #include "plan/cassandra_format.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <sstream>
+#include <system_error>
 #include <unordered_map>
 
 #include "common/atomic_file.h"
@@ -57,6 +60,17 @@ bool ToIndex(std::string_view text, int* value) {
   return ec == std::errc() && ptr == text.data() + text.size() && *value >= 0;
 }
 
+// A token of digits with an optional sign: a count, not a name (Cassandra names start with a
+// letter), however large.
+bool LooksLikeInteger(std::string_view text) {
+  if (!text.empty() && (text.front() == '-' || text.front() == '+')) text.remove_prefix(1);
+  if (text.empty()) return false;
+  for (char c : text) {
+    if (c < '0' || c > '9') return false;
+  }
+  return true;
+}
+
 bool IsPreambleKeyword(std::string_view t) {
   return t == "discount" || t == "values" || t == "states" || t == "actions" ||
          t == "observations" || t == "start";
@@ -70,7 +84,8 @@ struct RefinedReward {
 
 class Parser {
  public:
-  Parser(std::string_view text, const std::string& name) : name_(name), tokens_(Tokenize(text)) {}
+  Parser(std::string_view text, const std::string& name, std::vector<std::string>* warnings)
+      : name_(name), tokens_(Tokenize(text)), warnings_(warnings) {}
 
   Pomdp Parse() {
     ParsePreamble();
@@ -111,7 +126,18 @@ class Parser {
   double Probability(const char* what) {
     int line = AtEnd() ? LastLine() : tokens_[pos_].line;
     double v = Number(what);
-    if (v < 0 || v > 1) Fail(line, std::string(what) + " " + FormatDouble(v) + " is not in [0, 1]");
+    if (!(v >= 0 && v <= 1)) Fail(line, std::string(what) + " " + FormatDouble(v) + " is not in [0, 1]");
+    return v;
+  }
+  // A reward entry: finite and within Pomdp::kMaxRewardMagnitude, so values stay finite.
+  double Reward(const char* what) {
+    int line = AtEnd() ? LastLine() : tokens_[pos_].line;
+    double v = Number(what);
+    if (!std::isfinite(v)) Fail(line, "reward " + FormatDouble(v) + " is not finite");
+    if (std::abs(v) > Pomdp::kMaxRewardMagnitude) {
+      Fail(line, "reward " + FormatDouble(v) + " exceeds " +
+                     FormatDouble(Pomdp::kMaxRewardMagnitude) + " in magnitude");
+    }
     return v;
   }
   // The end of a name list: the next token starts a preamble item or an entry.
@@ -123,28 +149,79 @@ class Parser {
     return (t == "T" || t == "O" || t == "R") && u == ":";
   }
 
-  void ParseNames(std::vector<std::string>* names, const char* what) {
+  // states:, actions: or observations: as read: a count (names made once all sizes are
+  // checked) or the names themselves.
+  struct Declaration {
+    std::vector<std::string> names;
+    std::uint64_t count = 0;
+    int line = 0;  // 0: not declared
+    std::uint64_t size() const { return names.empty() ? count : names.size(); }
+  };
+
+  void ParseNames(Declaration* declaration, const char* what) {
     int line = tokens_[pos_ - 1].line;
-    if (!names->empty()) Fail(line, std::string(what) + " declared twice");
+    if (declaration->line != 0) Fail(line, std::string(what) + " declared twice");
+    declaration->line = line;
     std::vector<std::string> list;
     while (!AtItemStart() && Peek(1) != ":") {
       if (Peek() == ":") FailHere(std::string("unexpected ':' in the list of ") + what);
       list.emplace_back(Next(what).text);
     }
-    int count;
+    double number;
     if (list.empty()) Fail(line, std::string("expected a count or names of ") + what);
-    if (list.size() == 1 && ToIndex(list[0], &count)) {
-      if (count == 0) Fail(line, std::string("the number of ") + what + " must be positive");
-      list.clear();
-      for (int i = 0; i < count; ++i) list.push_back(std::to_string(i));
-    } else {
-      std::unordered_map<std::string, int> seen;
-      for (const auto& n : list) {
-        if (seen.count(n)) Fail(line, std::string("duplicate name '") + n + "' in " + what);
-        seen[n] = 1;
+    if (list.size() == 1 && LooksLikeInteger(list[0])) {
+      const std::string& text = list[0];
+      if (text.front() == '-' && text.find_first_not_of("-0") != std::string::npos) {
+        Fail(line, std::string("the number of ") + what + " must be positive, got " + text);
       }
+      const std::string_view digits = std::string_view(text).substr(text.front() == '-' || text.front() == '+');
+      std::uint64_t count = 0;
+      auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), count);
+      if (ec != std::errc() || ptr != digits.data() + digits.size() || count > kMaxCount) {
+        Fail(line, std::string("the number of ") + what + " " + text + " is too large (at most " +
+                       std::to_string(kMaxCount) + ")");
+      }
+      if (count == 0) Fail(line, std::string("the number of ") + what + " must be positive");
+      declaration->count = count;
+      return;
     }
-    *names = std::move(list);
+    if (list.size() == 1 && ToNumber(list[0], &number)) {
+      Fail(line, std::string("the number of ") + what + " must be a whole number, got " + list[0]);
+    }
+    if (list.size() > kMaxCount) {
+      Fail(line, std::to_string(list.size()) + " " + what + " are too many (at most " + std::to_string(kMaxCount) + ")");
+    }
+    std::unordered_map<std::string, int> seen;
+    for (const auto& n : list) {
+      if (seen.count(n)) Fail(line, std::string("duplicate name '") + n + "' in " + what);
+      seen[n] = 1;
+    }
+    declaration->names = std::move(list);
+  }
+
+  // The names of a declaration: "0".."n-1" for a count.
+  static std::vector<std::string> NamesOf(Declaration declaration) {
+    if (!declaration.names.empty()) return std::move(declaration.names);
+    std::vector<std::string> names;
+    names.reserve(declaration.count);
+    for (std::uint64_t i = 0; i < declaration.count; ++i) names.push_back(std::to_string(i));
+    return names;
+  }
+
+  // T and O are held dense: refuse sizes whose tables would not fit before allocating them.
+  void CheckTableSizes(const Declaration& states, const Declaration& actions, const Declaration& observations) {
+    const std::uint64_t S = states.size(), A = actions.size(), Z = observations.size();
+    // Each size is at most kMaxCount (1e6), so the products fit in 64 bits.
+    auto check = [&](std::uint64_t entries, const char* table, const char* product, int line) {
+      if (entries > kMaxTableEntries) {
+        Fail(line, std::string(table) + " would need " + product + " = " + std::to_string(entries) +
+                       " entries (" + std::to_string(S) + " states, " + std::to_string(A) + " actions, " +
+                       std::to_string(Z) + " observations), more than the " + std::to_string(kMaxTableEntries) +
+                       " this parser holds");
+      }
+    };
+    check(S * A * S, "T", "|S|*|A|*|S|", std::max(states.line, actions.line));
+    check(S * A * Z, "O", "|S|*|A|*|O|", std::max({states.line, actions.line, observations.line}));
   }
 
   int StateIndex(const Token& t) const { return IndexOf(t, states_, state_index_, "state"); }
@@ -158,15 +235,20 @@ class Parser {
   }
 
   void ParsePreamble() {
+    Declaration states, actions, observations;
+    int values_line = 0;
     while (!AtEnd() && IsPreambleKeyword(Peek())) {
       const Token& key = Next("a keyword");
       if (key.text == "discount") {
+        if (has_discount_) Fail(key.line, "discount declared twice");
         Expect(":");
         int line = AtEnd() ? LastLine() : tokens_[pos_].line;
         discount_ = Number("a discount factor");
         if (!(discount_ > 0 && discount_ <= 1)) Fail(line, "discount must be in (0, 1]");
         has_discount_ = true;
       } else if (key.text == "values") {
+        if (values_line != 0) Fail(key.line, "values declared twice");
+        values_line = key.line;
         Expect(":");
         const Token& v = Next("reward or cost");
         if (v.text == "reward") {
@@ -178,25 +260,29 @@ class Parser {
         }
       } else if (key.text == "states") {
         Expect(":");
-        ParseNames(&states_, "states");
+        ParseNames(&states, "states");
       } else if (key.text == "actions") {
         Expect(":");
-        ParseNames(&actions_, "actions");
+        ParseNames(&actions, "actions");
       } else if (key.text == "observations") {
         Expect(":");
-        ParseNames(&observations_, "observations");
+        ParseNames(&observations, "observations");
       } else {
+        if (pending_start_ != std::string::npos) Fail(key.line, "start declared twice");
         start_line_ = key.line;
         pending_start_ = pos_;  // parsed once the states are known
         SkipStart();
       }
     }
-    if (states_.empty()) Fail(AtEnd() ? LastLine() : tokens_[pos_].line, "missing 'states:'");
-    if (actions_.empty()) Fail(AtEnd() ? LastLine() : tokens_[pos_].line, "missing 'actions:'");
-    if (observations_.empty()) {
-      Fail(AtEnd() ? LastLine() : tokens_[pos_].line, "missing 'observations:'");
-    }
-    if (!has_discount_) Fail(AtEnd() ? LastLine() : tokens_[pos_].line, "missing 'discount:'");
+    const int here = AtEnd() ? LastLine() : tokens_[pos_].line;
+    if (states.line == 0) Fail(here, "missing 'states:'");
+    if (actions.line == 0) Fail(here, "missing 'actions:'");
+    if (observations.line == 0) Fail(here, "missing 'observations:'");
+    if (!has_discount_) Fail(here, "missing 'discount:'");
+    CheckTableSizes(states, actions, observations);
+    states_ = NamesOf(std::move(states));
+    actions_ = NamesOf(std::move(actions));
+    observations_ = NamesOf(std::move(observations));
     for (std::size_t i = 0; i < states_.size(); ++i) state_index_[states_[i]] = static_cast<int>(i);
     for (std::size_t i = 0; i < actions_.size(); ++i) action_index_[actions_[i]] = static_cast<int>(i);
     for (std::size_t i = 0; i < observations_.size(); ++i) {
@@ -251,7 +337,7 @@ class Parser {
         if (!ToNumber(items[s].text, &initial_[s])) {
           Fail(items[s].line, "expected a probability, got '" + std::string(items[s].text) + "'");
         }
-        if (initial_[s] < 0 || initial_[s] > 1) {
+        if (!(initial_[s] >= 0 && initial_[s] <= 1)) {
           Fail(items[s].line, "start probability " + FormatDouble(initial_[s]) + " is not in [0, 1]");
         }
       }
@@ -294,6 +380,8 @@ class Parser {
     observation_.assign(A, std::vector<double>(S * Z, 0.0));
     base_reward_.assign(A, std::vector<double>(S, 0.0));
     refined_reward_.assign(A * S, {});
+    transition_line_.assign(A * S, 0);
+    observation_line_.assign(A * S, 0);
     while (!AtEnd()) {
       const Token& key = Next("T:, O: or R:");
       if (key.text != "T" && key.text != "O" && key.text != "R") {
@@ -302,9 +390,9 @@ class Parser {
       }
       Expect(":");
       if (key.text == "T") {
-        ParseTransition();
+        ParseTransition(key.line);
       } else if (key.text == "O") {
-        ParseObservation();
+        ParseObservation(key.line);
       } else {
         ParseReward();
       }
@@ -316,16 +404,17 @@ class Parser {
     std::vector<double> out(count);
     for (std::size_t i = 0; i < count; ++i) {
       if (AtItemStart()) FailHere("expected " + std::to_string(count) + " numbers for " + what + ", got " + std::to_string(i));
-      out[i] = probability ? Probability("a probability") : Number("a number");
+      out[i] = probability ? Probability("a probability") : Reward("a reward");
     }
     return out;
   }
 
-  void ParseTransition() {
+  void ParseTransition(int line) {
     const std::size_t S = states_.size();
     auto as = Range(actions_, action_index_, "action");
     if (MaybeColon()) {
       auto ss = Range(states_, state_index_, "state");
+      for (int a : as) for (int s : ss) transition_line_[a * S + s] = line;
       if (MaybeColon()) {
         auto ns = Range(states_, state_index_, "state");
         double p = Probability("a probability");
@@ -353,14 +442,18 @@ class Parser {
     } else {
       matrix = Numbers(S * S, true, "a matrix of T");
     }
-    for (int a : as) transition_[a] = matrix;
+    for (int a : as) {
+      transition_[a] = matrix;
+      std::fill(transition_line_.begin() + a * S, transition_line_.begin() + (a + 1) * S, line);
+    }
   }
 
-  void ParseObservation() {
+  void ParseObservation(int line) {
     const std::size_t S = states_.size(), Z = observations_.size();
     auto as = Range(actions_, action_index_, "action");
     if (MaybeColon()) {
       auto ns = Range(states_, state_index_, "state");
+      for (int a : as) for (int n : ns) observation_line_[a * S + n] = line;
       if (MaybeColon()) {
         auto zs = Range(observations_, observation_index_, "observation");
         double p = Probability("a probability");
@@ -384,7 +477,10 @@ class Parser {
     } else {
       matrix = Numbers(S * Z, true, "a matrix of O");
     }
-    for (int a : as) observation_[a] = matrix;
+    for (int a : as) {
+      observation_[a] = matrix;
+      std::fill(observation_line_.begin() + a * S, observation_line_.begin() + (a + 1) * S, line);
+    }
   }
 
   void SetReward(int a, int s, int next_state, int z, double value) {
@@ -393,6 +489,11 @@ class Parser {
       base_reward_[a][s] = value;
       refined.clear();
     } else {
+      // Each is kept until Finish(): bound them as the dense tables are bounded.
+      if (++num_refined_ > kMaxTableEntries) {
+        Fail(tokens_[pos_ - 1].line, "more than " + std::to_string(kMaxTableEntries) +
+                                         " rewards specific to an end state or observation");
+      }
       refined.push_back({next_state, z, value});
     }
   }
@@ -415,7 +516,7 @@ class Parser {
         const Token& zt = Next("observation");
         bool all_z = zt.text == "*";
         int z = all_z ? -1 : IndexOf(zt, observations_, observation_index_, "observation");
-        double v = Number("a reward");
+        double v = Reward("a reward");
         for (int a : as) for (int s : ss) {
           if (all_next) {
             SetReward(a, s, -1, z, v);
@@ -441,7 +542,45 @@ class Parser {
     }
   }
 
+  // Checks that a row sums to 1: within Pomdp::kTolerance it stays as written, within
+  // kRowSumTolerance it is divided by its sum (counted for the warning), beyond it fails.
+  void NormaliseRow(double* row, std::size_t size, int line, const std::string& what) {
+    double sum = 0;
+    for (std::size_t i = 0; i < size; ++i) sum += row[i];
+    const double off = std::abs(sum - 1);
+    if (off <= Pomdp::kTolerance) return;
+    const std::string where = line > 0 ? name_ + ":" + std::to_string(line) + ": " : name_ + ": ";
+    if (!(off <= kRowSumTolerance)) {
+      throw InputError(where + what + " sums to " + FormatDouble(sum) + ", not 1" +
+                       (line > 0 ? "" : " (no entry sets it)"));
+    }
+    for (std::size_t i = 0; i < size; ++i) row[i] /= sum;
+    if (num_renormalised_++ == 0) first_renormalised_ = where + what + " sums to " + FormatDouble(sum);
+  }
+
+  void NormaliseRows() {
+    const std::size_t S = states_.size(), A = actions_.size(), Z = observations_.size();
+    for (std::size_t a = 0; a < A; ++a) {
+      for (std::size_t s = 0; s < S; ++s) {
+        NormaliseRow(&transition_[a][s * S], S, transition_line_[a * S + s],
+                     "T(action " + actions_[a] + ", state " + states_[s] + ", .)");
+      }
+      for (std::size_t s = 0; s < S; ++s) {
+        NormaliseRow(&observation_[a][s * Z], Z, observation_line_[a * S + s],
+                     "O(action " + actions_[a] + ", state " + states_[s] + ", .)");
+      }
+    }
+    NormaliseRow(initial_.data(), S, start_line_ > 0 ? start_line_ : 1, "the start distribution");
+    if (num_renormalised_ > 0 && warnings_ != nullptr) {
+      warnings_->push_back(name_ + ": " + std::to_string(num_renormalised_) + " row" +
+                           (num_renormalised_ > 1 ? "s" : "") + " of T, O or start summed to 1 only within " +
+                           FormatDouble(kRowSumTolerance) + " and were divided by their sums (the first: " +
+                           first_renormalised_ + ")");
+    }
+  }
+
   Pomdp Finish() {
+    NormaliseRows();
     const std::size_t S = states_.size(), A = actions_.size(), Z = observations_.size();
     PomdpSpec spec;
     spec.states = states_;
@@ -451,6 +590,7 @@ class Parser {
     spec.initial_belief = initial_;
     spec.transitions.assign(A, std::vector<std::vector<Transition>>(S));
     spec.rewards.assign(A, std::vector<double>(S, 0.0));
+    std::vector<double> table;  // R(a, s, s', z) of one (a, s) with many refined entries
     for (std::size_t a = 0; a < A; ++a) {
       for (std::size_t s = 0; s < S; ++s) {
         for (std::size_t n = 0; n < S; ++n) {
@@ -460,16 +600,37 @@ class Parser {
         const auto& refined = refined_reward_[a * S + s];
         double r = base_reward_[a][s];
         if (!refined.empty()) {
+          // The last matching entry wins: scanned from the end for a few entries, applied in
+          // order to a table for many (a matrix of R), which keeps this linear in the entries.
+          const bool use_table = refined.size() > 16;
+          if (use_table) {
+            table.assign(S * Z, base_reward_[a][s]);
+            for (const RefinedReward& e : refined) {
+              for (std::size_t n = 0; n < S; ++n) {
+                if (e.next_state >= 0 && e.next_state != static_cast<int>(n)) continue;
+                if (e.observation >= 0) {
+                  table[n * Z + e.observation] = e.value;
+                } else {
+                  std::fill(table.begin() + n * Z, table.begin() + (n + 1) * Z, e.value);
+                }
+              }
+            }
+          }
           r = 0;
           for (const Transition& t : spec.transitions[a][s]) {
             for (std::size_t z = 0; z < Z; ++z) {
               double po = observation_[a][t.state * Z + z];
               if (po == 0) continue;
               double v = base_reward_[a][s];
-              for (const RefinedReward& e : refined) {
-                if ((e.next_state < 0 || e.next_state == t.state) &&
-                    (e.observation < 0 || e.observation == static_cast<int>(z))) {
-                  v = e.value;
+              if (use_table) {
+                v = table[t.state * Z + z];
+              } else {
+                for (auto e = refined.rbegin(); e != refined.rend(); ++e) {
+                  if ((e->next_state < 0 || e->next_state == t.state) &&
+                      (e->observation < 0 || e->observation == static_cast<int>(z))) {
+                    v = e->value;
+                    break;
+                  }
                 }
               }
               r += t.probability * po * v;
@@ -500,15 +661,38 @@ class Parser {
   std::vector<double> initial_;
   std::vector<std::vector<double>> transition_, observation_, base_reward_;
   std::vector<std::vector<RefinedReward>> refined_reward_;
+  std::vector<int> transition_line_, observation_line_;  // [a * S + s]: the entry that last set the row
+  std::vector<std::string>* warnings_;
+  int num_renormalised_ = 0;
+  std::string first_renormalised_;
+  std::size_t num_refined_ = 0;
 };
 
 }  // namespace
 
-Pomdp ParsePomdp(std::string_view text, const std::string& name) { return Parser(text, name).Parse(); }
+Pomdp ParsePomdp(std::string_view text, const std::string& name, std::vector<std::string>* warnings) {
+  return Parser(text, name, warnings).Parse();
+}
 
-Pomdp ReadPomdpFile(const std::filesystem::path& path) {
-  std::string text = ReadFile(path);
-  return ParsePomdp(text, path.string());
+Pomdp ReadPomdpFile(const std::filesystem::path& path, std::vector<std::string>* warnings) {
+  std::string text = ReadInputFile(path);
+  return ParsePomdp(text, path.string(), warnings);
+}
+
+void CheckInputFile(const std::filesystem::path& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path.string() + ": cannot open");
+}
+
+std::string ReadInputFile(const std::filesystem::path& path) {
+  CheckInputFile(path);
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw InputError(path.string() + ": read failed");
+  return buffer.str();
 }
 
 std::string FormatPomdp(const Pomdp& pomdp) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <unordered_set>
 
 #include "common/atomic_file.h"
 
@@ -29,6 +30,13 @@ void CheckSum(double sum, const std::string& what) {
   if (std::abs(sum - 1) > Pomdp::kTolerance) Fail(what + " sums to " + FormatDouble(sum) + ", not 1");
 }
 
+void CheckUnique(const std::vector<std::string>& names, const std::string& what) {
+  std::unordered_set<std::string> seen;
+  for (const std::string& name : names) {
+    if (!seen.insert(name).second) Fail(what + " '" + name + "' is given twice");
+  }
+}
+
 int Find(const std::vector<std::string>& names, const std::string& name) {
   auto it = std::find(names.begin(), names.end(), name);
   return it == names.end() ? -1 : static_cast<int>(it - names.begin());
@@ -43,6 +51,9 @@ Pomdp::Pomdp(PomdpSpec spec) : spec_(std::move(spec)) {
   if (!(spec_.discount > 0 && spec_.discount <= 1)) {
     Fail("discount = " + FormatDouble(spec_.discount) + " is not in (0, 1]");
   }
+  CheckUnique(spec_.states, "state");
+  CheckUnique(spec_.actions, "action");
+  CheckUnique(spec_.observations, "observation");
   CheckSize(spec_.transitions.size(), A, "transitions");
   CheckSize(spec_.observation_probabilities.size(), A, "observation_probabilities");
   CheckSize(spec_.rewards.size(), A, "rewards");
@@ -72,7 +83,12 @@ Pomdp::Pomdp(PomdpSpec spec) : spec_(std::move(spec)) {
         sum += p;
       }
       CheckSum(sum, orow);
-      if (!std::isfinite(spec_.rewards[a][s])) Fail("R(" + spec_.states[s] + ", " + an + ") is not finite");
+      const double r = spec_.rewards[a][s];
+      if (!std::isfinite(r)) Fail("R(" + spec_.states[s] + ", " + an + ") is not finite");
+      if (std::abs(r) > kMaxRewardMagnitude) {
+        Fail("R(" + spec_.states[s] + ", " + an + ") = " + FormatDouble(r) + " exceeds " +
+             FormatDouble(kMaxRewardMagnitude) + " in magnitude");
+      }
     }
   }
   double sum = 0;

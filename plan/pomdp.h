@@ -32,8 +32,12 @@ struct PomdpSpec {
 class Pomdp {
  public:
   static constexpr double kTolerance = 1e-6;
+  /// The largest |R(s, a)|: keeps R / (1 - discount), and the solver's sums of such values,
+  /// far from overflow for any discount below 1 (1 / (1 - discount) < 1e16 in doubles).
+  static constexpr double kMaxRewardMagnitude = 1e100;
   /// @throws std::invalid_argument naming the action, state and sum of a bad row, or the
-  /// field of any other inconsistency (sizes, probabilities outside [0, 1], discount).
+  /// field of any other inconsistency (sizes, probabilities outside [0, 1], discount, a
+  /// reward that is not finite or exceeds kMaxRewardMagnitude, a name given twice).
   explicit Pomdp(PomdpSpec spec);
 
   int num_states() const { return static_cast<int>(spec_.states.size()); }

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <filesystem>
 #include <string>
+#include <vector>
 
 #include "common/csv.h"
 #include "tiger.h"
@@ -165,9 +168,119 @@ TEST(CassandraFormat, MalformedFilesNameTheLine) {
   EXPECT_EQ(ErrorOf(h + "T: x identity\nR: x\n"), "bad.pomdp:6: R: needs at least the action and the start state");
   EXPECT_EQ(ErrorOf(h + "T: x identity\nO: x uniform\nstates: 3\n"),
             "bad.pomdp:7: 'states' after the first T/O/R entry");
-  // Rows that do not sum to 1 name action, state and sum.
+  // Rows that do not sum to 1 name the line that last set them, action, state and sum.
   EXPECT_EQ(ErrorOf(h + "T: x : a : a 0.5\nT: x : b : b 1\nO: x uniform\n"),
-            "bad.pomdp: POMDP: T(action x, state a, .) sums to 0.5, not 1");
+            "bad.pomdp:5: T(action x, state a, .) sums to 0.5, not 1");
+  EXPECT_EQ(ErrorOf(h + "T: x : a : a 1\nO: x uniform\n"),
+            "bad.pomdp: T(action x, state b, .) sums to 0, not 1 (no entry sets it)");
+}
+
+TEST(CassandraFormat, CountsThatDoNotFitAreErrors) {
+  const std::string rest = "actions: x\nobservations: o\nT: x identity\nO: x uniform\n";
+  auto with_states = [&](const std::string& states) { return ErrorOf("discount: 0.9\nstates: " + states + "\n" + rest); };
+  EXPECT_EQ(with_states("999999999999"), "bad.pomdp:2: the number of states 999999999999 is too large (at most 1000000)");
+  EXPECT_EQ(with_states("3000000000"), "bad.pomdp:2: the number of states 3000000000 is too large (at most 1000000)");
+  EXPECT_EQ(with_states("99999999999999999999999"),
+            "bad.pomdp:2: the number of states 99999999999999999999999 is too large (at most 1000000)");
+  EXPECT_EQ(with_states("-3"), "bad.pomdp:2: the number of states must be positive, got -3");
+  EXPECT_EQ(with_states("0"), "bad.pomdp:2: the number of states must be positive");
+  EXPECT_EQ(with_states("2.5"), "bad.pomdp:2: the number of states must be a whole number, got 2.5");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 2\nactions: 2\nobservations: 99999999999\n"),
+            "bad.pomdp:4: the number of observations 99999999999 is too large (at most 1000000)");
+  // Each count fits, the tables do not: refused before they are allocated.
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 100000\nactions: 3\nobservations: 2\n"),
+            "bad.pomdp:3: T would need |S|*|A|*|S| = 30000000000 entries (100000 states, 3 actions, 2 "
+            "observations), more than the 50000000 this parser holds");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 10\nobservations: 1000000\nactions: 10\n"),
+            "bad.pomdp:4: O would need |S|*|A|*|O| = 100000000 entries (10 states, 10 actions, 1000000 "
+            "observations), more than the 50000000 this parser holds");
+  // A count at the limit of its own is fine when the tables fit.
+  EXPECT_EQ(ParsePomdp("discount: 0.9\nstates: 1\nactions: 1\nobservations: 1000000\nT: 0 identity\n"
+                       "O: 0 : 0 : 0 1\n",
+                       "m")
+                .num_observations(),
+            1000000);
+}
+
+TEST(CassandraFormat, NonFiniteNumbersAreErrors) {
+  const std::string h = "discount: 0.9\nstates: a b\nactions: x\nobservations: o\n";  // lines 1-4
+  const std::string body = "T: x identity\nO: x uniform\n";                          // lines 5-6
+  EXPECT_EQ(ErrorOf(h + "T: x : a : a nan\n"), "bad.pomdp:5: a probability nan is not in [0, 1]");
+  EXPECT_EQ(ErrorOf(h + "T: x : a\ninf 0\n"), "bad.pomdp:6: a probability inf is not in [0, 1]");
+  EXPECT_EQ(ErrorOf(h + "start: nan 1\n" + body), "bad.pomdp:5: start probability nan is not in [0, 1]");
+  EXPECT_EQ(ErrorOf(h + body + "R: x : a : * : * nan\n"), "bad.pomdp:7: reward nan is not finite");
+  EXPECT_EQ(ErrorOf(h + body + "R: x : a : * : * -inf\n"), "bad.pomdp:7: reward -inf is not finite");
+  EXPECT_EQ(ErrorOf(h + body + "R: x : a : a\n1e308\n"), "bad.pomdp:8: reward 1e+308 exceeds 1e+100 in magnitude");
+  EXPECT_EQ(ErrorOf(h + body + "R: x : * : * : * -1e101\n"), "bad.pomdp:7: reward -1e+101 exceeds 1e+100 in magnitude");
+  EXPECT_EQ(ErrorOf("discount: nan\n"), "bad.pomdp:1: discount must be in (0, 1]");
+  // The largest allowed reward keeps every bound finite.
+  EXPECT_DOUBLE_EQ(ParsePomdp(h + body + "R: x : a : * : * 1e100\n", "m").reward(0, 0), 1e100);
+}
+
+TEST(CassandraFormat, RowsWithinTheToleranceAreRenormalised) {
+  const std::string h = "discount: 0.9\nstates: a b\nactions: x\nobservations: o p\nO: x uniform\n";  // 1-5
+  // Off by 1e-6 (as in files printed with 6 digits): divided by its sum, reported once.
+  std::vector<std::string> warnings;
+  Pomdp p = ParsePomdp(h + "T: x : a\n0.500001 0.5\nT: x : b\n0.5 0.500001\n", "near.pomdp", &warnings);
+  EXPECT_NEAR(p.transitions(0, 0)[0].probability + p.transitions(0, 0)[1].probability, 1, 1e-15);
+  EXPECT_DOUBLE_EQ(p.transitions(0, 0)[0].probability, 0.500001 / 1.000001);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0],
+            "near.pomdp: 2 rows of T, O or start summed to 1 only within 1e-05 and were divided by their sums "
+            "(the first: near.pomdp:6: T(action x, state a, .) sums to 1.0000010000000001)");
+  // Within Pomdp::kTolerance a row stays exactly as written, without a warning.
+  warnings.clear();
+  Pomdp q = ParsePomdp(h + "T: x : a\n0.5000001 0.5\nT: x : b\n0 1\n", "m", &warnings);
+  EXPECT_EQ(q.transitions(0, 0)[0].probability, 0.5000001);
+  EXPECT_TRUE(warnings.empty());
+  // Off by 1e-3: rejected, naming the line and the row.
+  EXPECT_EQ(ErrorOf(h + "T: x : a\n0.501 0.5\nT: x : b\n0 1\n"),
+            "bad.pomdp:6: T(action x, state a, .) sums to 1.001, not 1");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: a b\nactions: x\nobservations: o p\nT: x identity\n"
+                    "O: x : b\n0.25 0.5\nO: x : a\n0.5 0.5\n"),
+            "bad.pomdp:6: O(action x, state b, .) sums to 0.75, not 1");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: a b\nactions: x\nobservations: o\nstart: 0.6 0.6\nT: x identity\n"
+                    "O: x uniform\n"),
+            "bad.pomdp:5: the start distribution sums to 1.2, not 1");
+}
+
+TEST(CassandraFormat, SectionsGivenTwiceAreErrors) {
+  const std::string h = "states: a b\nactions: x\nobservations: o\n";
+  const std::string body = "T: x identity\nO: x uniform\n";
+  EXPECT_EQ(ErrorOf("discount: 0.9\ndiscount: 0.5\n" + h + body), "bad.pomdp:2: discount declared twice");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nvalues: reward\nvalues: cost\n" + h + body), "bad.pomdp:3: values declared twice");
+  EXPECT_EQ(ErrorOf("discount: 0.9\n" + h + "start: a\nstart: b\n" + body), "bad.pomdp:6: start declared twice");
+  EXPECT_EQ(ErrorOf("discount: 0.9\n" + h + "actions: y\n" + body), "bad.pomdp:5: actions declared twice");
+  EXPECT_EQ(ErrorOf(""), "bad.pomdp:1: missing 'states:'");
+  EXPECT_EQ(ErrorOf("discount: 0.9\n" + h + "T: x"), "bad.pomdp:5: expected 4 numbers for a matrix of T, got 0");
+}
+
+TEST(CassandraFormat, ManyRefinedRewardsKeepTheLastEntry) {
+  // A matrix of R (more entries than the short scan), then single entries that override it.
+  const std::string h = "discount: 0.9\nstates: 5\nactions: x\nobservations: 4\nT: x uniform\nO: x uniform\n";
+  std::string matrix = "R: x : 0\n";
+  for (int i = 0; i < 20; ++i) matrix += std::to_string(i) + (i % 4 == 3 ? "\n" : " ");
+  Pomdp p = ParsePomdp(h + matrix + "R: x : 0 : 4 : * 100\nR: x : 0 : 4 : 3 -100\n", "m");
+  // Rows 0-3 of the matrix: mean 1.5 + 4 n; row 4: 100 three times, -100 once.
+  double expected = 0;
+  for (int n = 0; n < 4; ++n) expected += 0.2 * (1.5 + 4 * n);
+  expected += 0.2 * (3 * 100 - 100) / 4.0;
+  EXPECT_NEAR(p.reward(0, 0), expected, 1e-12);
+}
+
+TEST(CassandraFormat, FilesThatAreNotFilesAreNamed) {
+  const std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
+  std::filesystem::create_directories(dir);
+  auto error_of = [](const std::string& path) {
+    try {
+      ReadPomdpFile(path);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of(dir), dir + ": is a directory");
+  EXPECT_EQ(error_of(dir + "/plan_no_such_model.pomdp"), dir + "/plan_no_such_model.pomdp: cannot open");
 }
 
 }  // namespace

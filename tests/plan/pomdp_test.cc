@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "plan/belief.h"
 #include "plan/cassandra_format.h"
 #include "tiger.h"
@@ -47,6 +49,24 @@ TEST(Pomdp, ChecksRowsOnConstruction) {
   PomdpSpec bad_size = OneStateSpec();
   bad_size.rewards = {};
   EXPECT_EQ(ErrorOf(bad_size), "POMDP: rewards has 0 entries, expected 1");
+}
+
+TEST(Pomdp, RewardsThatOverflowAndNamesGivenTwiceAreRejected) {
+  PomdpSpec huge = OneStateSpec();
+  huge.rewards = {{1e308}};
+  EXPECT_EQ(ErrorOf(huge), "POMDP: R(s, a) = 1e+308 exceeds 1e+100 in magnitude");
+  PomdpSpec nan = OneStateSpec();
+  nan.rewards = {{std::nan("")}};
+  EXPECT_EQ(ErrorOf(nan), "POMDP: R(s, a) is not finite");
+  PomdpSpec largest = OneStateSpec();
+  largest.rewards = {{-1e100}};
+  EXPECT_EQ(ErrorOf(largest), "no error");
+  PomdpSpec twice = OneStateSpec();
+  twice.observations = {"o", "o"};
+  EXPECT_EQ(ErrorOf(twice), "POMDP: observation 'o' is given twice");
+  PomdpSpec nan_p = OneStateSpec();
+  nan_p.observation_probabilities = {{std::nan(""), 1.0}};
+  EXPECT_EQ(ErrorOf(nan_p), "POMDP: O(action a, state s, .) = nan is not a probability");
 }
 
 TEST(Belief, TigerListenUpdate) {
