@@ -1,10 +1,13 @@
 #include "plan/alpha_vectors.h"
 
+#include <charconv>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "plan/cassandra_format.h"
 
 namespace onral::plan {
 namespace {
@@ -55,7 +58,8 @@ void WriteAlphaFile(const std::filesystem::path& path, const AlphaVectors& polic
   WriteFileAtomically(path, out);
 }
 
-AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states) {
+AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states,
+                        int expected_num_actions) {
   AlphaVectors policy;
   policy.num_states = expected_num_states;
   std::istringstream in(text);
@@ -74,15 +78,22 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
     bool first = true;
     while (fields >> token) {
       if (first) {
-        char* end = nullptr;
-        long action = std::strtol(token.c_str(), &end, 10);
-        if (*end != '\0' || action < 0) fail("expected an action index, got '" + token + "'");
-        vector.action = static_cast<int>(action);
+        int action = -1;
+        auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), action);
+        if (ec != std::errc() || ptr != token.data() + token.size() || action < 0) {
+          fail("expected an action index, got '" + token + "'");
+        }
+        if (expected_num_actions > 0 && action >= expected_num_actions) {
+          fail("action index " + token + " is out of range (the model has " + std::to_string(expected_num_actions) +
+               " actions, 0 to " + std::to_string(expected_num_actions - 1) + ")");
+        }
+        vector.action = action;
         first = false;
         continue;
       }
       double value;
       if (!ParseDouble(token, &value)) fail("expected a number, got '" + token + "'");
+      if (!std::isfinite(value)) fail("value " + token + " is not finite");
       vector.values.push_back(value);
     }
     if (vector.values.empty()) fail("a vector needs an action and at least one value");
@@ -97,8 +108,8 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
   return policy;
 }
 
-AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states) {
-  return ParseAlpha(ReadFile(path), path.string(), expected_num_states);
+AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states, int expected_num_actions) {
+  return ParseAlpha(ReadInputFile(path), path.string(), expected_num_states, expected_num_actions);
 }
 
 std::string FormatSarsopPolicy(const AlphaVectors& policy, const std::string& model_name) {

@@ -28,10 +28,14 @@ double PolicyValue(const AlphaVectors& policy, const std::vector<double>& belief
 /// `.alpha` file: '#' comment lines, then one vector a line: `<action index> v_0 ... v_{S-1}`,
 /// full float precision. Written atomically.
 void WriteAlphaFile(const std::filesystem::path& path, const AlphaVectors& policy);
-/// @throws onral::InputError "<file>:<line>: ..." on malformed lines or inconsistent lengths,
-/// or when expected_num_states > 0 and differs.
-AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states = 0);
-AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states = 0);
+/// @throws onral::InputError "<file>:<line>: ..." on malformed lines, values that are not
+/// finite, inconsistent lengths, or when expected_num_states > 0 and differs, or when
+/// expected_num_actions > 0 and an action index is not below it ("<file>: is a directory" and
+/// "<file>: cannot open" for a path that is not a readable file).
+AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states = 0,
+                           int expected_num_actions = 0);
+AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states = 0,
+                        int expected_num_actions = 0);
 
 /// SARSOP's `.policy` XML (numObsValue 1, dense vectors), loadable by appl tools.
 std::string FormatSarsopPolicy(const AlphaVectors& policy, const std::string& model_name);

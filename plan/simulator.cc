@@ -40,6 +40,17 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
     throw std::invalid_argument("policy has " + std::to_string(policy.num_states) + " states, the model " +
                                 std::to_string(pomdp.num_states()));
   }
+  for (std::size_t k = 0; k < policy.vectors.size(); ++k) {
+    const AlphaVector& vector = policy.vectors[k];
+    if (vector.action < 0 || vector.action >= pomdp.num_actions()) {
+      throw std::invalid_argument("policy vector " + std::to_string(k) + " has action " + std::to_string(vector.action) +
+                                  ", the model " + std::to_string(pomdp.num_actions()) + " actions");
+    }
+    if (static_cast<int>(vector.values.size()) != pomdp.num_states()) {
+      throw std::invalid_argument("policy vector " + std::to_string(k) + " has " + std::to_string(vector.values.size()) +
+                                  " values, the model " + std::to_string(pomdp.num_states()) + " states");
+    }
+  }
   std::mt19937_64 rng(options.seed);
   std::vector<char> absorbing(pomdp.num_states());
   for (int s = 0; s < pomdp.num_states(); ++s) absorbing[s] = Absorbing(pomdp, s);

@@ -57,6 +57,8 @@ struct SimulationResult {
 /// put) and the belief has less than 1e-12 of its mass outside absorbing states (so that
 /// the expected rewards stop where the history says the trial is over: for On-RAL, at the
 /// report).
+/// @throws std::invalid_argument if options.num_trials < 1, or a vector of `policy` has an
+/// action outside the model or a length other than its number of states.
 SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const SimulationOptions& options);
 
 }  // namespace onral::plan

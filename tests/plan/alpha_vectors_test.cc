@@ -53,6 +53,44 @@ TEST(AlphaVectors, MalformedLinesAreNamed) {
   }
 }
 
+std::string AlphaErrorOf(const std::string& text, int num_states, int num_actions) {
+  try {
+    ParseAlpha(text, "p.alpha", num_states, num_actions);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(AlphaVectors, IndicesAndValuesOutsideTheModelAreNamed) {
+  // Tiger has 2 states and 3 actions.
+  EXPECT_EQ(AlphaErrorOf("0 1 1\n2 0 0\n", 2, 3), "no error");
+  EXPECT_EQ(AlphaErrorOf("0 1 1\n3 1 1\n", 2, 3), "p.alpha:2: action index 3 is out of range (the model has 3 actions, 0 to 2)");
+  EXPECT_EQ(AlphaErrorOf("-1 1 1\n", 2, 3), "p.alpha:1: expected an action index, got '-1'");
+  EXPECT_EQ(AlphaErrorOf("99999999999 1 1\n", 2, 3), "p.alpha:1: expected an action index, got '99999999999'");
+  EXPECT_EQ(AlphaErrorOf("0 nan 1\n", 2, 3), "p.alpha:1: value nan is not finite");
+  EXPECT_EQ(AlphaErrorOf("0 1 -inf\n", 2, 3), "p.alpha:1: value -inf is not finite");
+  EXPECT_EQ(AlphaErrorOf("0 1 1e999\n", 2, 3), "p.alpha:1: expected a number, got '1e999'");
+  EXPECT_EQ(AlphaErrorOf("# states 1 vectors 9\n0 1 1 1\n", 2, 3), "p.alpha:2: expected 2 values, got 3");
+  EXPECT_EQ(AlphaErrorOf("# states 2 vectors 1\n", 2, 3), "p.alpha: no alpha vector");
+}
+
+TEST(AlphaVectors, ADirectoryOrMissingFileIsNamed) {
+  const std::string dir = TmpDir();
+  try {
+    ReadAlphaFile(dir, 2, 3);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), dir + ": is a directory");
+  }
+  try {
+    ReadAlphaFile(dir + "/plan_no_such.alpha", 2, 3);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), dir + "/plan_no_such.alpha: cannot open");
+  }
+}
+
 TEST(AlphaVectors, SarsopPolicyXml) {
   AlphaVectors policy{2, {{1, {0.5, -1.0}}}};
   std::string xml = FormatSarsopPolicy(policy, "tiger.pomdp");

@@ -28,6 +28,25 @@ void ExpectSameValue(const SimulationResult& s) {
   EXPECT_NEAR(s.mean_expected_return, s.mean_discounted_return, 4 * (s.standard_error + s.expected_standard_error));
 }
 
+TEST(Simulator, RejectsAPolicyOutsideTheModel) {
+  const Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
+  SimulationOptions options;
+  auto error_of = [&](const AlphaVectors& policy) {
+    try {
+      Simulate(tiger, policy, options);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of(Always(tiger, 0)), "no error");
+  EXPECT_EQ(error_of(Always(tiger, 3)), "policy vector 0 has action 3, the model 3 actions");
+  EXPECT_EQ(error_of(Always(tiger, -1)), "policy vector 0 has action -1, the model 3 actions");
+  AlphaVectors short_vector = Always(tiger, 0);
+  short_vector.vectors.push_back({1, {0.0}});
+  EXPECT_EQ(error_of(short_vector), "policy vector 1 has 1 values, the model 2 states");
+}
+
 TEST(Simulator, ExpectedReturnOfAnOnralPolicyIsTheSameValueWithLessNoise) {
   OnralModelOptions o;
   o.attributes = {"red", "empty"};
