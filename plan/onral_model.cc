@@ -1,12 +1,15 @@
 #include "plan/onral_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
+#include <set>
 #include <memory>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "plan/cassandra_format.h"
 
 namespace onral::plan {
 namespace {
@@ -58,13 +61,14 @@ std::map<std::string, double> Cy101Costs() {
 }
 
 std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path) {
-  std::string text = ReadFile(path);
+  std::string text = ReadInputFile(path);
   bool comma = text.find(',') != std::string::npos;
   if (!comma) {
     std::replace(text.begin(), text.end(), '\t', ' ');
   }
   auto reader = CsvReader::FromString(text, path.string(), comma ? ',' : ' ');
   std::map<std::string, double> costs;
+  std::map<std::string, int> lines;  // where each behavior's cost was given
   bool first = true;
   while (reader.Next()) {
     std::vector<std::string_view> fields;
@@ -79,21 +83,53 @@ std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path)
     }
     first = false;
     if (fields.size() < 2) reader.Fail("expected 'behavior cost'");
+    const std::string behavior(fields[0]);
     double cost;
-    if (!ParseDouble(fields[1], &cost) || cost < 0) {
-      reader.Fail("cost of " + std::string(fields[0]) + ": expected a number >= 0, got '" +
-                  std::string(fields[1]) + "'");
+    if (!ParseDouble(fields[1], &cost) || !(cost >= 0 && cost <= Pomdp::kMaxRewardMagnitude)) {
+      reader.Fail("cost of " + behavior + ": expected a finite number >= 0, got '" + std::string(fields[1]) + "'");
     }
-    costs[std::string(fields[0])] = cost;
+    auto [it, inserted] = lines.emplace(behavior, reader.line());
+    if (!inserted) {
+      reader.Fail("behavior " + behavior + " given twice (first on line " + std::to_string(it->second) + ")");
+    }
+    costs[behavior] = cost;
   }
+  if (costs.empty()) throw InputError(path.string() + ": no behavior cost");
   return costs;
 }
 
 Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options) {
   const int n = static_cast<int>(options.attributes.size());
   if (n < 1 || n > 10) throw std::invalid_argument("OnralModelOptions::attributes: need 1..10 attributes");
+  if (std::set<std::string>(options.attributes.begin(), options.attributes.end()).size() != options.attributes.size()) {
+    throw std::invalid_argument("OnralModelOptions::attributes: an attribute is given twice");
+  }
+  if (std::set<std::string>(options.behaviors.begin(), options.behaviors.end()).size() != options.behaviors.size()) {
+    throw std::invalid_argument("OnralModelOptions::behaviors: a behavior is given twice");
+  }
   if (!(options.failure_probability >= 0 && options.failure_probability < 1)) {
     throw std::invalid_argument("OnralModelOptions::failure_probability must be in [0, 1)");
+  }
+  if (!(options.discount > 0 && options.discount <= 1)) {
+    throw std::invalid_argument("OnralModelOptions::discount must be in (0, 1]");
+  }
+  // Rewards are sums and products of these: finite inputs of a sane size keep them finite.
+  auto finite_weight = [](double v) { return std::isfinite(v) && std::abs(v) <= kMaxItrsWeight; };
+  if (!finite_weight(options.itrs.alpha) || !finite_weight(options.itrs.beta)) {
+    throw std::invalid_argument("ItrsOptions::alpha and beta must be finite, at most 1e6 in magnitude");
+  }
+  if (!(options.itrs.delta > 0 && std::isfinite(options.itrs.delta))) {
+    throw std::invalid_argument("ItrsOptions::delta must be finite and > 0");
+  }
+  if (!(options.report_reward > 0 && options.report_reward <= 1e6) ||
+      !(options.illegal_cost_factor >= 0 && options.illegal_cost_factor <= 1e6)) {
+    throw std::invalid_argument("OnralModelOptions::report_reward must be in (0, 1e6], illegal_cost_factor in [0, 1e6]");
+  }
+  for (const auto& [behavior, cost] : options.costs) {
+    if (!(cost >= 0 && cost <= Pomdp::kMaxRewardMagnitude)) {
+      throw std::invalid_argument("OnralModelOptions::costs: the cost of " + behavior + " is " + FormatDouble(cost) +
+                                  ", not a finite number >= 0");
+    }
   }
   std::vector<std::string> behaviors = options.behaviors;
   if (behaviors.empty()) {

@@ -32,18 +32,24 @@ struct OnralModelOptions {
 std::string BehaviorRole(const std::string& behavior);
 bool IsKnownRole(const std::string& role);
 
+/// The largest |alpha| and |beta| of ItrsOptions BuildOnralModel() accepts.
+inline constexpr double kMaxItrsWeight = 1e6;
+
 /// CY101 costs in seconds (DESIGN.md), keyed by role.
 std::map<std::string, double> Cy101Costs();
 /// An action_costs.txt: `behavior cost` or `behavior,cost_a,cost_b` (the second column), or the
-/// importer's costs.csv (header `behavior,cost`).
-/// @throws onral::InputError naming file:line.
+/// importer's costs.csv (header `behavior,cost`). Each cost finite, >= 0 and at most
+/// Pomdp::kMaxRewardMagnitude; each behavior once.
+/// @throws onral::InputError naming file:line (or the file, when it holds no cost).
 std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path);
 
 /// The POMDP of one query. States x0_<y> .. x4_<y> and term, where <y> has one 0/1 character
 /// per queried attribute in query order; actions: the behaviors, then report_<y>;
 /// observations z_<y> and none. Illegal actions are masked and, for files, self-loops costing
 /// illegal_cost_factor * report_reward.
-/// @throws std::invalid_argument naming a missing Theta entry, cost or unknown role.
+/// @throws std::invalid_argument naming a missing Theta entry, cost or unknown role, or the
+/// field of an option out of range (attributes or behaviors given twice, a cost that is not
+/// finite, ITRS weights beyond kMaxItrsWeight).
 Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options);
 
 /// Relaxations for SolverOptions::relaxations: one per queried attribute, the model of that

@@ -208,8 +208,61 @@ TEST(OnralModel, ReadsActionCosts) {
     ReadActionCosts(spaced);
     FAIL();
   } catch (const std::exception& e) {
-    EXPECT_EQ(std::string(e.what()), spaced + ":2: cost of lift: expected a number >= 0, got 'x'");
+    EXPECT_EQ(std::string(e.what()), spaced + ":2: cost of lift: expected a finite number >= 0, got 'x'");
   }
+}
+
+TEST(OnralModel, BadCostsNameTheFileAndLine) {
+  const std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/plan_bad_costs.txt";
+  auto error_of = [&](const std::string& text) {
+    std::ofstream(path) << text;
+    try {
+      ReadActionCosts(path);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of("look 0.5\ngrasp 4\nlook 0.7\n"), path + ":3: behavior look given twice (first on line 1)");
+  EXPECT_EQ(error_of("behavior,cost\nlook,0.5\nlook,1\n"), path + ":3: behavior look given twice (first on line 2)");
+  EXPECT_EQ(error_of("look 0.5\ngrasp nan\n"), path + ":2: cost of grasp: expected a finite number >= 0, got 'nan'");
+  EXPECT_EQ(error_of("look inf\n"), path + ":1: cost of look: expected a finite number >= 0, got 'inf'");
+  EXPECT_EQ(error_of("look -1\n"), path + ":1: cost of look: expected a finite number >= 0, got '-1'");
+  EXPECT_EQ(error_of("look 1e300\n"), path + ":1: cost of look: expected a finite number >= 0, got '1e300'");
+  EXPECT_EQ(error_of("behavior,cost\n"), path + ": no behavior cost");
+  EXPECT_EQ(error_of("look 0.5\n"), "no error");
+  try {
+    ReadActionCosts(dir);
+    FAIL();
+  } catch (const std::exception& e) {
+    EXPECT_EQ(std::string(e.what()), dir + ": is a directory");
+  }
+}
+
+TEST(OnralModel, OptionsOutOfRangeAreNamed) {
+  const auto theta = UniformTheta({"a0", "a1"}, kBehaviors, 0.8);
+  auto error_of = [&](const OnralModelOptions& options) {
+    try {
+      BuildOnralModel(theta, options);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  OnralModelOptions twice = Options(2);
+  twice.attributes = {"a0", "a0"};
+  EXPECT_EQ(error_of(twice), "OnralModelOptions::attributes: an attribute is given twice");
+  OnralModelOptions nan_alpha = Options(1);
+  nan_alpha.itrs.alpha = std::nan("");
+  EXPECT_EQ(error_of(nan_alpha), "ItrsOptions::alpha and beta must be finite, at most 1e6 in magnitude");
+  OnralModelOptions nan_cost = Options(1);
+  nan_cost.costs["look"] = std::nan("");
+  EXPECT_EQ(error_of(nan_cost), "OnralModelOptions::costs: the cost of look is nan, not a finite number >= 0");
+  OnralModelOptions discount = Options(1);
+  discount.discount = std::nan("");
+  EXPECT_EQ(error_of(discount), "OnralModelOptions::discount must be in (0, 1]");
 }
 
 }  // namespace
