@@ -3,8 +3,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -21,10 +24,52 @@ namespace {
 using namespace onral;
 using namespace onral::plan;
 
+// Flag limits: the time limit stays far inside the solver's clock (nanoseconds in 64 bits);
+// the first trial's trace holds a belief per step, and every trial its returns.
+constexpr double kMaxSeconds = 1e8;
+constexpr int kMaxTrials = 10'000'000;
+constexpr int kMaxSteps = 1'000'000;
+
 std::string Join(const std::vector<std::string>& parts, const std::string& separator) {
   std::string out;
   for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? separator : "") + parts[i];
   return out;
+}
+
+// A numeric flag: finite and within [low, high]; `low_open` excludes low itself.
+void RequireRange(const char* flag, double value, double low, bool low_open, double high) {
+  const bool ok = std::isfinite(value) && (low_open ? value > low : value >= low) && value <= high;
+  if (!ok) {
+    throw UsageError(std::string(flag) + ": " + FormatDouble(value) + " is not in " + (low_open ? "(" : "[") +
+                     FormatDouble(low) + ", " + FormatDouble(high) + "]");
+  }
+}
+
+// A list flag: names non-empty and each once.
+void RequireDistinct(const char* flag, const std::vector<std::string>& names) {
+  std::set<std::string> seen;
+  for (const std::string& name : names) {
+    if (name.empty()) throw UsageError(std::string(flag) + ": empty name");
+    if (!seen.insert(name).second) throw UsageError(std::string(flag) + ": '" + name + "' given twice");
+  }
+}
+
+// A file the user named for writing: its folder must exist (nothing is created for it) and it
+// must not be a folder. Checked before any work is done.
+void CheckOutputFile(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  if (fs::is_directory(path, error)) throw std::runtime_error(path + ": is a directory");
+  const fs::path parent = fs::path(path).parent_path();
+  if (!parent.empty() && !fs::is_directory(parent, error)) throw std::runtime_error(path + ": directory does not exist");
+}
+
+// Reads a model, printing the parser's warnings (rows renormalised within a tolerance).
+Pomdp ReadModel(const std::string& path) {
+  std::vector<std::string> warnings;
+  Pomdp pomdp = ReadPomdpFile(path, &warnings);
+  for (const std::string& warning : warnings) std::fprintf(stderr, "onral-plan: warning: %s\n", warning.c_str());
+  return pomdp;
 }
 
 // Bounds on stderr: redrawn on a terminal, one plain line a second otherwise.
@@ -73,18 +118,21 @@ int main(int argc, char** argv) {
 
     // build
     auto* build = app.add_subcommand("build", "build a query's On-RAL POMDP as a Cassandra .pomdp file");
-    std::string theta_path, dataset = "cy101", costs_path, out_path, out_dir = EnvOr("OUT_DIR", "out");
+    std::string theta_path, dataset, costs_path, out_path, out_dir = EnvOr("OUT_DIR", "out");
     std::vector<std::string> attributes, behaviors;
     OnralModelOptions model_options;
     build->add_option("--observation-model", theta_path, "observation_model.csv (default OUT_DIR/<dataset>/observation_model.csv)");
     build->add_option("--attributes", attributes, "queried attributes, in order")->required()->delimiter(',');
     build->add_option("--behaviors", behaviors, "behaviors to use (default: all with a known role)")->delimiter(',');
-    build->add_option("--dataset", dataset, "dataset name: output folder and default costs (cy101 built in)");
+    build->add_option("--dataset", dataset,
+                      "dataset name: default observation model, output folder and costs (cy101's built in); "
+                      "needed unless --costs, --observation-model and --output are given");
     build->add_option("--costs", costs_path, "action_costs.txt (behavior cost, or behavior,cost_a,cost_b)");
-    build->add_option("--discount", model_options.discount, "discount factor")->capture_default_str();
-    build->add_option("--alpha", model_options.itrs.alpha, "ITRS entropy weight")->capture_default_str();
-    build->add_option("--beta", model_options.itrs.beta, "ITRS information-extent weight")->capture_default_str();
-    build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts")->capture_default_str();
+    build->add_option("--discount", model_options.discount, "discount factor in (0, 1]")->capture_default_str();
+    build->add_option("--alpha", model_options.itrs.alpha, "ITRS entropy weight in [0, 1e6]")->capture_default_str();
+    build->add_option("--beta", model_options.itrs.beta, "ITRS information-extent weight in [0, 1e6]")
+        ->capture_default_str();
+    build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts, > 0")->capture_default_str();
     build->add_option("--out-dir", out_dir, "output folder (default OUT_DIR or out)");
     build->add_option("--output", out_path, "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
 
@@ -95,8 +143,8 @@ int main(int argc, char** argv) {
     solver_options.max_seconds = 60;
     bool single_group = false;
     solve->add_option("model", model_path, "the .pomdp file")->required();
-    solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|")->capture_default_str();
-    solve->add_option("--time-limit", solver_options.max_seconds, "seconds")->capture_default_str();
+    solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|, >= 0")->capture_default_str();
+    solve->add_option("--time-limit", solver_options.max_seconds, "seconds, in (0, 1e8]")->capture_default_str();
     solve->add_option("--threads", solver_options.threads, "threads for the relaxations and the policy graph (0: one per core)")
         ->capture_default_str()->check(CLI::Range(0, 256));
     solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
@@ -118,30 +166,40 @@ int main(int argc, char** argv) {
     sim_solver.max_seconds = 10;
     simulate->add_option("model", sim_model, "the .pomdp file")->required();
     simulate->add_option("--policy", sim_policy, "an .alpha file (default: solve first)");
-    simulate->add_option("--trials", sim_options.num_trials, "number of trials")->capture_default_str();
-    simulate->add_option("--seed", sim_options.seed, "random seed")->capture_default_str();
-    simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")->capture_default_str();
-    simulate->add_option("--gap", sim_solver.target_gap, "when solving: target relative gap")->capture_default_str();
-    simulate->add_option("--time-limit", sim_solver.max_seconds, "when solving: seconds")->capture_default_str();
+    simulate->add_option("--trials", sim_options.num_trials, "number of trials")
+        ->capture_default_str()->check(CLI::Range(1, kMaxTrials));
+    simulate->add_option("--seed", sim_options.seed, "random seed, >= 0")->capture_default_str()->check(CLI::NonNegativeNumber);
+    simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")
+        ->capture_default_str()->check(CLI::Range(1, kMaxSteps));
+    simulate->add_option("--gap", sim_solver.target_gap, "when solving: target relative gap, >= 0")->capture_default_str();
+    simulate->add_option("--time-limit", sim_solver.max_seconds, "when solving: seconds, in (0, 1e8]")
+        ->capture_default_str();
     simulate->add_option("--threads", sim_solver.threads, "when solving: threads (0: one per core)")
         ->capture_default_str()->check(CLI::Range(0, 256));
 
-    try {
-      app.parse(argc, argv);
-    } catch (const CLI::ParseError& e) {
-      return app.exit(e);
-    }
+    ParseCommandLine(app, argc, argv);
 
     if (build->parsed()) {
-      if (theta_path.empty()) theta_path = out_dir + "/" + dataset + "/observation_model.csv";
-      auto theta = learn::ReadObservationModel(theta_path);
-      if (!costs_path.empty()) {
-        model_options.costs = ReadActionCosts(costs_path);
-      } else if (dataset == "cy101") {
-        model_options.costs = Cy101Costs();
-      } else {
+      // Flags first (usage errors, exit 2), then the files they name.
+      RequireDistinct("--attributes", attributes);
+      if (attributes.size() > 10) throw UsageError("--attributes: at most 10 attributes");
+      RequireDistinct("--behaviors", behaviors);
+      RequireRange("--discount", model_options.discount, 0, true, 1);
+      RequireRange("--alpha", model_options.itrs.alpha, 0, false, kMaxItrsWeight);
+      RequireRange("--beta", model_options.itrs.beta, 0, false, kMaxItrsWeight);
+      RequireRange("--delta", model_options.itrs.delta, 0, true, 1e15);
+      if (dataset.empty()) {
+        if (costs_path.empty()) throw UsageError("--costs or --dataset is required (--dataset cy101 has built-in costs)");
+        if (theta_path.empty()) throw UsageError("--observation-model or --dataset is required");
+        if (out_path.empty()) throw UsageError("--output or --dataset is required");
+      } else if (costs_path.empty() && dataset != "cy101") {
         throw UsageError("--costs is required for dataset '" + dataset + "' (cy101 costs are built in)");
       }
+      if (theta_path.empty()) theta_path = out_dir + "/" + dataset + "/observation_model.csv";
+      if (!out_path.empty()) CheckOutputFile(out_path);
+      CheckInputFile(theta_path);
+      auto theta = learn::ReadObservationModel(theta_path);
+      model_options.costs = costs_path.empty() ? Cy101Costs() : ReadActionCosts(costs_path);
       model_options.attributes = attributes;
       model_options.behaviors = behaviors;
       Pomdp pomdp = BuildOnralModel(theta, model_options);
@@ -152,8 +210,12 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (solve->parsed()) {
+      RequireRange("--gap", solver_options.target_gap, 0, false, 1e300);
+      RequireRange("--time-limit", solver_options.max_seconds, 0, true, kMaxSeconds);
+      if (!policy_path.empty()) CheckOutputFile(policy_path);
+      if (!sarsop_path.empty()) CheckOutputFile(sarsop_path);
       solver_options.exploit_observable = !single_group;
-      Pomdp pomdp = ReadPomdpFile(model_path);
+      Pomdp pomdp = ReadModel(model_path);
       if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp, relaxation_bits);
       SolverResult result = SolveAndReport(pomdp, solver_options);
       if (!solver_options.relaxations.empty()) {
@@ -172,7 +234,10 @@ int main(int argc, char** argv) {
                   result.seconds);
       return 0;
     }
-    Pomdp pomdp = ReadPomdpFile(sim_model);
+    RequireRange("--gap", sim_solver.target_gap, 0, false, 1e300);
+    RequireRange("--time-limit", sim_solver.max_seconds, 0, true, kMaxSeconds);
+    if (!sim_policy.empty()) CheckInputFile(sim_policy);
+    Pomdp pomdp = ReadModel(sim_model);
     AlphaVectors policy;
     double lower = 0, upper = 0;
     bool solved = sim_policy.empty();
@@ -183,7 +248,7 @@ int main(int argc, char** argv) {
       lower = result.lower_bound;
       upper = result.upper_bound;
     } else {
-      policy = ReadAlphaFile(sim_policy, pomdp.num_states());
+      policy = ReadAlphaFile(sim_policy, pomdp.num_states(), pomdp.num_actions());
     }
     SimulationResult sim = Simulate(pomdp, policy, sim_options);
     std::printf("step\taction\tobservation\treward\tbelief\n");
