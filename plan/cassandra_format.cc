@@ -88,6 +88,7 @@ class Parser {
       : name_(name), tokens_(Tokenize(text)), warnings_(warnings) {}
 
   Pomdp Parse() {
+    if (tokens_.empty()) Fail(1, "no model: the file is empty or holds only comments");
     ParsePreamble();
     ParseEntries();
     return Finish();
@@ -187,6 +188,9 @@ class Parser {
     }
     if (list.size() == 1 && ToNumber(list[0], &number)) {
       Fail(line, std::string("the number of ") + what + " must be a whole number, got " + list[0]);
+    }
+    for (const auto& n : list) {
+      if (n == "*") Fail(line, std::string("'*' (the wildcard) cannot name one of the ") + what);
     }
     if (list.size() > kMaxCount) {
       Fail(line, std::to_string(list.size()) + " " + what + " are too many (at most " + std::to_string(kMaxCount) + ")");
@@ -671,6 +675,8 @@ class Parser {
 }  // namespace
 
 Pomdp ParsePomdp(std::string_view text, const std::string& name, std::vector<std::string>* warnings) {
+  // A UTF-8 byte order mark (some editors write one) would otherwise glue onto 'discount'.
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
   return Parser(text, name, warnings).Parse();
 }
 
@@ -707,6 +713,13 @@ std::string FormatPomdp(const Pomdp& pomdp) {
     if (numbered) {
       out += ' ' + std::to_string(list.size()) + '\n';
       return;
+    }
+    // Names the parser would split, take for a wildcard or a count cannot be written back.
+    for (const auto& n : list) {
+      if (n.empty() || n == "*" || n.find_first_of(" \t\r\n:#") != std::string::npos ||
+          (list.size() == 1 && LooksLikeInteger(n))) {
+        throw std::invalid_argument(std::string(key) + " name '" + n + "' cannot be written to a .pomdp file");
+      }
     }
     for (const auto& n : list) {
       out += ' ';

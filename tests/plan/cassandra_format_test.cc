@@ -251,7 +251,8 @@ TEST(CassandraFormat, SectionsGivenTwiceAreErrors) {
   EXPECT_EQ(ErrorOf("discount: 0.9\nvalues: reward\nvalues: cost\n" + h + body), "bad.pomdp:3: values declared twice");
   EXPECT_EQ(ErrorOf("discount: 0.9\n" + h + "start: a\nstart: b\n" + body), "bad.pomdp:6: start declared twice");
   EXPECT_EQ(ErrorOf("discount: 0.9\n" + h + "actions: y\n" + body), "bad.pomdp:5: actions declared twice");
-  EXPECT_EQ(ErrorOf(""), "bad.pomdp:1: missing 'states:'");
+  EXPECT_EQ(ErrorOf(""), "bad.pomdp:1: no model: the file is empty or holds only comments");
+  EXPECT_EQ(ErrorOf("# only\n# comments\n"), "bad.pomdp:1: no model: the file is empty or holds only comments");
   EXPECT_EQ(ErrorOf("discount: 0.9\n" + h + "T: x"), "bad.pomdp:5: expected 4 numbers for a matrix of T, got 0");
 }
 
@@ -266,6 +267,29 @@ TEST(CassandraFormat, ManyRefinedRewardsKeepTheLastEntry) {
   for (int n = 0; n < 4; ++n) expected += 0.2 * (1.5 + 4 * n);
   expected += 0.2 * (3 * 100 - 100) / 4.0;
   EXPECT_NEAR(p.reward(0, 0), expected, 1e-12);
+}
+
+TEST(CassandraFormat, ByteOrderMarkAndWildcardNames) {
+  const std::string body = "states: a b\nactions: x\nobservations: o\nT: x identity\nO: x uniform\n";
+  EXPECT_EQ(ParsePomdp("\xEF\xBB\xBF" "discount: 0.9\n" + body, "m").num_states(), 2);
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: a *\n"), "bad.pomdp:2: '*' (the wildcard) cannot name one of the states");
+}
+
+TEST(CassandraFormat, NamesThatCannotBeReadBackAreNotWritten) {
+  Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger.pomdp");
+  for (const std::string bad : {"open left", "open:left", "#left", "*", ""}) {
+    PomdpSpec spec = tiger.spec();
+    spec.actions[1] = bad;
+    EXPECT_THROW(FormatPomdp(Pomdp(spec)), std::invalid_argument) << bad;
+  }
+  PomdpSpec one = ParsePomdp("discount: 0.9\nstates: s\nactions: 1\nobservations: o\nT: 0 identity\nO: 0 uniform\n", "m").spec();
+  one.states = {"7"};  // would read back as a count of 7 states
+  try {
+    FormatPomdp(Pomdp(one));
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "states name '7' cannot be written to a .pomdp file");
+  }
 }
 
 TEST(CassandraFormat, FilesThatAreNotFilesAreNamed) {
