@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
     build->add_option("--alpha", model_options.itrs.alpha, "ITRS entropy weight in [0, 1e6]")->capture_default_str();
     build->add_option("--beta", model_options.itrs.beta, "ITRS information-extent weight in [0, 1e6]")
         ->capture_default_str();
-    build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts, > 0")->capture_default_str();
+    build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts, in [1, 1e15]")->capture_default_str();
     build->add_option("--out-dir", out_dir, "output folder (default OUT_DIR or out)");
     build->add_option("--output", out_path, "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
 
@@ -187,7 +187,8 @@ int main(int argc, char** argv) {
       RequireRange("--discount", model_options.discount, 0, true, 1);
       RequireRange("--alpha", model_options.itrs.alpha, 0, false, kMaxItrsWeight);
       RequireRange("--beta", model_options.itrs.beta, 0, false, kMaxItrsWeight);
-      RequireRange("--delta", model_options.itrs.delta, 0, true, 1e15);
+      // delta bounds labeled counts (whole numbers): below 1 it only inflates IE, and the rewards.
+      RequireRange("--delta", model_options.itrs.delta, 1, false, 1e15);
       if (dataset.empty()) {
         if (costs_path.empty()) throw UsageError("--costs or --dataset is required (--dataset cy101 has built-in costs)");
         if (theta_path.empty()) throw UsageError("--observation-model or --dataset is required");

@@ -121,6 +121,7 @@ for flag in --alpha --beta --delta --discount; do
 done
 expect 2 "--discount: 1.5 is not in (0, 1]" "${build[@]}" --attributes red --dataset cy101 --discount 1.5
 expect 2 "--alpha: -1 is not in [0, 1e+06]" "${build[@]}" --attributes red --dataset cy101 --alpha -1
+expect 2 "--delta: 1e-300 is not in [1, 1e+15]" "${build[@]}" --attributes red --dataset cy101 --beta 1 --delta 1e-300
 printf 'look 0.5\ngrasp 4.5\nlook 0.7\n' > twice_costs.txt
 expect 1 "twice_costs.txt:3: behavior look given twice (first on line 1)" \
   "${build[@]}" --attributes red --costs twice_costs.txt
