@@ -76,6 +76,9 @@ bool IsPreambleKeyword(std::string_view t) {
          t == "observations" || t == "start";
 }
 
+// The most rewards specific to an end state or observation a file may hold (1.2 GB).
+constexpr std::size_t kMaxRefinedRewards = 50'000'000;
+
 // A refined reward entry: specific end state and/or observation (-1 = any).
 struct RefinedReward {
   int next_state, observation;
@@ -493,9 +496,9 @@ class Parser {
       base_reward_[a][s] = value;
       refined.clear();
     } else {
-      // Each is kept until Finish(): bound them as the dense tables are bounded.
-      if (++num_refined_ > kMaxTableEntries) {
-        Fail(tokens_[pos_ - 1].line, "more than " + std::to_string(kMaxTableEntries) +
+      // Each is kept until Finish() (24 bytes): bounded like the dense tables.
+      if (++num_refined_ > kMaxRefinedRewards) {
+        Fail(tokens_[pos_ - 1].line, "more than " + std::to_string(kMaxRefinedRewards) +
                                          " rewards specific to an end state or observation");
       }
       refined.push_back({next_state, z, value});

@@ -17,9 +17,9 @@ inline constexpr double kRowSumTolerance = 1e-5;
 /// The most states, actions or observations a file may declare.
 inline constexpr std::uint64_t kMaxCount = 1'000'000;
 /// The most entries |S|*|A|*|S| (T) or |S|*|A|*|O| (O) a file may need: the parser holds both
-/// dense, 8 bytes an entry (400 MB each at the limit). Larger models are rejected before
-/// anything of their size is allocated.
-inline constexpr std::uint64_t kMaxTableEntries = 50'000'000;
+/// dense, 8 bytes an entry (2 GB each at the limit; RockSample 5x7's T needs 1.2e8). Larger
+/// models are rejected before anything of their size is allocated.
+inline constexpr std::uint64_t kMaxTableEntries = 250'000'000;
 
 /// Parses Cassandra's .pomdp format: discount, values (reward|cost), states/actions/
 /// observations as counts or names, start (distribution, uniform, a state, include:,

@@ -190,10 +190,10 @@ TEST(CassandraFormat, CountsThatDoNotFitAreErrors) {
   // Each count fits, the tables do not: refused before they are allocated.
   EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 100000\nactions: 3\nobservations: 2\n"),
             "bad.pomdp:3: T would need |S|*|A|*|S| = 30000000000 entries (100000 states, 3 actions, 2 "
-            "observations), more than the 50000000 this parser holds");
-  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 10\nobservations: 1000000\nactions: 10\n"),
-            "bad.pomdp:4: O would need |S|*|A|*|O| = 100000000 entries (10 states, 10 actions, 1000000 "
-            "observations), more than the 50000000 this parser holds");
+            "observations), more than the 250000000 this parser holds");
+  EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 10\nobservations: 1000000\nactions: 30\n"),
+            "bad.pomdp:4: O would need |S|*|A|*|O| = 300000000 entries (10 states, 30 actions, 1000000 "
+            "observations), more than the 250000000 this parser holds");
   // A count at the limit of its own is fine when the tables fit.
   EXPECT_EQ(ParsePomdp("discount: 0.9\nstates: 1\nactions: 1\nobservations: 1000000\nT: 0 identity\n"
                        "O: 0 : 0 : 0 1\n",
