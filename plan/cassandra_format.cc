@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -189,7 +190,8 @@ class Parser {
       declaration->count = count;
       return;
     }
-    if (list.size() == 1 && ToNumber(list[0], &number)) {
+    // "2.5" or "1e3" is a count gone wrong; names (even "inf") start with a letter.
+    if (list.size() == 1 && !std::isalpha(static_cast<unsigned char>(list[0][0])) && ToNumber(list[0], &number)) {
       Fail(line, std::string("the number of ") + what + " must be a whole number, got " + list[0]);
     }
     for (const auto& n : list) {
@@ -551,12 +553,14 @@ class Parser {
 
   // Checks that a row sums to 1: within Pomdp::kTolerance it stays as written, within
   // kRowSumTolerance it is divided by its sum (counted for the warning), beyond it fails.
-  void NormaliseRow(double* row, std::size_t size, int line, const std::string& what) {
+  template <typename Describe>
+  void NormaliseRow(double* row, std::size_t size, int line, const Describe& describe) {
     double sum = 0;
     for (std::size_t i = 0; i < size; ++i) sum += row[i];
     const double off = std::abs(sum - 1);
     if (off <= Pomdp::kTolerance) return;
     const std::string where = line > 0 ? name_ + ":" + std::to_string(line) + ": " : name_ + ": ";
+    const std::string what = describe();
     if (!(off <= kRowSumTolerance)) {
       throw InputError(where + what + " sums to " + FormatDouble(sum) + ", not 1" +
                        (line > 0 ? "" : " (no entry sets it)"));
@@ -570,19 +574,21 @@ class Parser {
     for (std::size_t a = 0; a < A; ++a) {
       for (std::size_t s = 0; s < S; ++s) {
         NormaliseRow(&transition_[a][s * S], S, transition_line_[a * S + s],
-                     "T(action " + actions_[a] + ", state " + states_[s] + ", .)");
+                     [&] { return "T(action " + actions_[a] + ", state " + states_[s] + ", .)"; });
       }
       for (std::size_t s = 0; s < S; ++s) {
         NormaliseRow(&observation_[a][s * Z], Z, observation_line_[a * S + s],
-                     "O(action " + actions_[a] + ", state " + states_[s] + ", .)");
+                     [&] { return "O(action " + actions_[a] + ", state " + states_[s] + ", .)"; });
       }
     }
-    NormaliseRow(initial_.data(), S, start_line_ > 0 ? start_line_ : 1, "the start distribution");
+    NormaliseRow(initial_.data(), S, start_line_ > 0 ? start_line_ : 1,
+                 [] { return std::string("the start distribution"); });
     if (num_renormalised_ > 0 && warnings_ != nullptr) {
-      warnings_->push_back(name_ + ": " + std::to_string(num_renormalised_) + " row" +
-                           (num_renormalised_ > 1 ? "s" : "") + " of T, O or start summed to 1 only within " +
-                           FormatDouble(kRowSumTolerance) + " and were divided by their sums (the first: " +
-                           first_renormalised_ + ")");
+      const bool one = num_renormalised_ == 1;
+      warnings_->push_back(name_ + ": " + std::to_string(num_renormalised_) + (one ? " row" : " rows") +
+                           " of T, O or start summed to 1 only within " + FormatDouble(kRowSumTolerance) +
+                           (one ? " and was divided by its sum" : " and were divided by their sums") +
+                           " (the first: " + first_renormalised_ + ")");
     }
   }
 

@@ -185,6 +185,7 @@ TEST(CassandraFormat, CountsThatDoNotFitAreErrors) {
   EXPECT_EQ(with_states("-3"), "bad.pomdp:2: the number of states must be positive, got -3");
   EXPECT_EQ(with_states("0"), "bad.pomdp:2: the number of states must be positive");
   EXPECT_EQ(with_states("2.5"), "bad.pomdp:2: the number of states must be a whole number, got 2.5");
+  EXPECT_EQ(ParsePomdp("discount: 0.9\nstates: inf\n" + rest, "m").state_name(0), "inf");  // a name
   EXPECT_EQ(ErrorOf("discount: 0.9\nstates: 2\nactions: 2\nobservations: 99999999999\n"),
             "bad.pomdp:4: the number of observations 99999999999 is too large (at most 1000000)");
   // Each count fits, the tables do not: refused before they are allocated.
