@@ -18,6 +18,22 @@ double Dot(const std::vector<double>& a, const std::vector<double>& b) {
   return s;
 }
 
+// Text for an XML attribute value: a model path may hold & < > " or '.
+std::string XmlEscaped(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 int BestVector(const AlphaVectors& policy, const std::vector<double>& belief) {
@@ -114,7 +130,7 @@ AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_s
 
 std::string FormatSarsopPolicy(const AlphaVectors& policy, const std::string& model_name) {
   std::string out = "<?xml version='1.0' encoding='ISO-8859-1'?>\n";
-  out += "<Policy version=\"0.1\" type=\"value\" model=\"" + model_name + "\" xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" xsi:noNamespaceSchemaLocation=\"policyx.xsd\">\n";
+  out += "<Policy version=\"0.1\" type=\"value\" model=\"" + XmlEscaped(model_name) + "\" xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" xsi:noNamespaceSchemaLocation=\"policyx.xsd\">\n";
   out += "<AlphaVector vectorLength=\"" + std::to_string(policy.num_states) +
          "\" numObsValue=\"1\" numVectors=\"" + std::to_string(policy.vectors.size()) + "\">\n";
   for (const auto& v : policy.vectors) {

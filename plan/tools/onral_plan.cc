@@ -64,6 +64,15 @@ void CheckOutputFile(const std::string& path) {
   if (!parent.empty() && !fs::is_directory(parent, error)) throw std::runtime_error(path + ": directory does not exist");
 }
 
+// Whether two paths name one file (existing or not), after resolving '.', '..' and links.
+bool SameFile(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return false;
+  std::error_code error_a, error_b;
+  const auto canonical_a = std::filesystem::weakly_canonical(a, error_a);
+  const auto canonical_b = std::filesystem::weakly_canonical(b, error_b);
+  return !error_a && !error_b && canonical_a == canonical_b;
+}
+
 // Reads a model, printing the parser's warnings (rows renormalised within a tolerance).
 Pomdp ReadModel(const std::string& path) {
   std::vector<std::string> warnings;
@@ -215,6 +224,13 @@ int main(int argc, char** argv) {
       RequireRange("--time-limit", solver_options.max_seconds, 0, true, kMaxSeconds);
       if (!policy_path.empty()) CheckOutputFile(policy_path);
       if (!sarsop_path.empty()) CheckOutputFile(sarsop_path);
+      // Writing a policy over the model (or both policies to one file) would lose a file.
+      for (const auto& [flag, path] : {std::pair{"--policy", policy_path}, std::pair{"--sarsop-policy", sarsop_path}}) {
+        if (!path.empty() && SameFile(path, model_path)) throw UsageError(std::string(flag) + ": " + path + " is the model");
+      }
+      if (!policy_path.empty() && SameFile(policy_path, sarsop_path)) {
+        throw UsageError("--policy and --sarsop-policy name the same file " + policy_path);
+      }
       solver_options.exploit_observable = !single_group;
       Pomdp pomdp = ReadModel(model_path);
       if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp, relaxation_bits);

@@ -97,6 +97,9 @@ TEST(AlphaVectors, SarsopPolicyXml) {
   EXPECT_NE(xml.find("<AlphaVector vectorLength=\"2\" numObsValue=\"1\" numVectors=\"1\">"), std::string::npos);
   EXPECT_NE(xml.find("<Vector action=\"1\" obsValue=\"0\">0.5 -1 </Vector>"), std::string::npos);
   EXPECT_NE(xml.find("model=\"tiger.pomdp\""), std::string::npos);
+  // A model path with XML's special characters stays one well-formed attribute.
+  EXPECT_NE(FormatSarsopPolicy(policy, "a&b \"<c>\".pomdp").find("model=\"a&amp;b &quot;&lt;c&gt;&quot;.pomdp\""),
+            std::string::npos);
 }
 
 }  // namespace

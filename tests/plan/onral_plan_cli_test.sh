@@ -110,6 +110,10 @@ expect 1 "no_dir/x.policy: directory does not exist" "$plan" solve tiger.pomdp -
 expect 1 "no_dir/q.pomdp: directory does not exist" \
   "$plan" build --observation-model observation_model.csv --attributes red --dataset cy101 --output no_dir/q.pomdp
 [ ! -e no_dir ]
+cp tiger.pomdp keep.pomdp
+expect 2 "--policy: ./keep.pomdp is the model" "$plan" solve keep.pomdp --policy ./keep.pomdp
+expect 2 "--policy and --sarsop-policy name the same file" "$plan" solve tiger.pomdp --policy t.out --sarsop-policy t.out
+cmp keep.pomdp tiger.pomdp
 # build: flags and costs files.
 build=("$plan" build --observation-model observation_model.csv --output b.pomdp)
 expect 2 "--attributes: 'red' given twice" "${build[@]}" --attributes red,red --dataset cy101
