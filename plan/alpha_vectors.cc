@@ -1,10 +1,13 @@
 #include "plan/alpha_vectors.h"
 
+#include <charconv>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "plan/cassandra_format.h"
 
 namespace onral::plan {
 namespace {
@@ -13,6 +16,22 @@ double Dot(const std::vector<double>& a, const std::vector<double>& b) {
   double s = 0;
   for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
   return s;
+}
+
+// Text for an XML attribute value: a model path may hold & < > " or '.
+std::string XmlEscaped(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default: out += c;
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -55,7 +74,8 @@ void WriteAlphaFile(const std::filesystem::path& path, const AlphaVectors& polic
   WriteFileAtomically(path, out);
 }
 
-AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states) {
+AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states,
+                        int expected_num_actions) {
   AlphaVectors policy;
   policy.num_states = expected_num_states;
   std::istringstream in(text);
@@ -74,15 +94,22 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
     bool first = true;
     while (fields >> token) {
       if (first) {
-        char* end = nullptr;
-        long action = std::strtol(token.c_str(), &end, 10);
-        if (*end != '\0' || action < 0) fail("expected an action index, got '" + token + "'");
-        vector.action = static_cast<int>(action);
+        int action = -1;
+        auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), action);
+        if (ec != std::errc() || ptr != token.data() + token.size() || action < 0) {
+          fail("expected an action index, got '" + token + "'");
+        }
+        if (expected_num_actions > 0 && action >= expected_num_actions) {
+          fail("action index " + token + " is out of range (the model has " + std::to_string(expected_num_actions) +
+               " actions, 0 to " + std::to_string(expected_num_actions - 1) + ")");
+        }
+        vector.action = action;
         first = false;
         continue;
       }
       double value;
       if (!ParseDouble(token, &value)) fail("expected a number, got '" + token + "'");
+      if (!std::isfinite(value)) fail("value " + token + " is not finite");
       vector.values.push_back(value);
     }
     if (vector.values.empty()) fail("a vector needs an action and at least one value");
@@ -97,13 +124,13 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
   return policy;
 }
 
-AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states) {
-  return ParseAlpha(ReadFile(path), path.string(), expected_num_states);
+AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states, int expected_num_actions) {
+  return ParseAlpha(ReadInputFile(path), path.string(), expected_num_states, expected_num_actions);
 }
 
 std::string FormatSarsopPolicy(const AlphaVectors& policy, const std::string& model_name) {
   std::string out = "<?xml version='1.0' encoding='ISO-8859-1'?>\n";
-  out += "<Policy version=\"0.1\" type=\"value\" model=\"" + model_name + "\" xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" xsi:noNamespaceSchemaLocation=\"policyx.xsd\">\n";
+  out += "<Policy version=\"0.1\" type=\"value\" model=\"" + XmlEscaped(model_name) + "\" xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" xsi:noNamespaceSchemaLocation=\"policyx.xsd\">\n";
   out += "<AlphaVector vectorLength=\"" + std::to_string(policy.num_states) +
          "\" numObsValue=\"1\" numVectors=\"" + std::to_string(policy.vectors.size()) + "\">\n";
   for (const auto& v : policy.vectors) {
