@@ -56,10 +56,14 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
 }
 
 std::string ReadFile(const std::filesystem::path& path) {
+  std::error_code error;
+  // An ifstream opens a directory without complaint and then reads nothing.
+  if (std::filesystem::is_directory(path, error)) throw std::runtime_error(path.string() + ": is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path.string() + ": cannot open for reading");
   std::ostringstream buffer;
   buffer << in.rdbuf();
+  if (in.bad()) throw std::runtime_error(path.string() + ": cannot read");
   return buffer.str();
 }
 

@@ -2,6 +2,8 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <stdexcept>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -34,6 +36,24 @@ TEST(AtomicFileWriterTest, CommitReplaces) {
   WriteFileAtomically(dir / "sub" / "a.txt", "one");
   WriteFileAtomically(dir / "sub" / "a.txt", "two");
   EXPECT_EQ(ReadFile(dir / "sub" / "a.txt"), "two");
+}
+
+TEST(ReadFileTest, DirectoryAndMissingFileAreNamed) {
+  auto dir = Scratch("read");
+  try {
+    ReadFile(dir);
+    FAIL() << "a directory read as an empty file";
+  } catch (const std::runtime_error& error) {
+    EXPECT_EQ(std::string(error.what()), dir.string() + ": is a directory, expected a file");
+  }
+  try {
+    ReadFile(dir / "absent.txt");
+    FAIL() << "a missing file read";
+  } catch (const std::runtime_error& error) {
+    EXPECT_EQ(std::string(error.what()), (dir / "absent.txt").string() + ": cannot open for reading");
+  }
+  WriteFileAtomically(dir / "empty.txt", "");
+  EXPECT_EQ(ReadFile(dir / "empty.txt"), "");
 }
 
 TEST(FormatDoubleTest, RoundTrips) {
