@@ -49,3 +49,10 @@ format:
 
 clean:
 	rm -rf $(BUILD_DIR)
+
+# libFuzzer on every file parser (docs/fuzzing.md): a clang build in build-fuzz/, then each
+# target for FUZZ_SECONDS; fails if one crashed (crashes in build-fuzz/crashes/<target>/).
+FUZZ_SECONDS ?= 60
+.PHONY: fuzz
+fuzz:
+	@JOBS=$(JOBS) bash scripts/fuzz.sh $(FUZZ_SECONDS)
