@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace onral {
@@ -127,6 +128,12 @@ long CsvReader::Integer(std::size_t i, std::string_view what) const {
   if (value != std::floor(value)) {
     Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) +
          "): expected an integer, got '" + std::string(fields_[i]) + "'");
+  }
+  // Converting a double outside long's range (or infinite) is undefined behaviour.
+  constexpr double kLimit = -static_cast<double>(std::numeric_limits<long>::min());  // 2^63, exact
+  if (!(value >= -kLimit && value < kLimit)) {
+    Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) + "): integer out of range, got '" +
+         std::string(fields_[i]) + "'");
   }
   return static_cast<long>(value);
 }
