@@ -45,11 +45,18 @@ std::vector<double> TemporalBins(const TimeSeries& series, int time_bins) {
   const std::size_t J = series.channels.size(), n = series.num_samples();
   std::vector<double> out(J * time_bins, 0.0);
   if (n == 0) return out;
-  const double t0 = series.times.front(), t1 = series.times.back();
-  const double span = std::max(t1 - t0, 1e-12);
+  // Times near +-DBL_MAX: t_last - t_first, or the span times the bin count, overflows (and
+  // inf / inf would be a NaN bin index). The times are then scaled by a power of two, which
+  // is exact and leaves every bin as it was; otherwise scale is 1.
+  const double scale = std::isfinite((series.times.back() - series.times.front()) * time_bins)
+                           ? 1.0
+                           : std::ldexp(1.0, -(std::ilogb(time_bins) + 3));
+  auto time = [&](std::size_t i) { return series.times[i] * scale; };
+  const double t0 = time(0), t1 = time(n - 1);
+  const double span = std::max(t1 - t0, 1e-12 * scale);
   std::vector<int> counts(time_bins, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const int b = std::min(time_bins - 1, static_cast<int>((series.times[i] - t0) / span * time_bins));
+    const int b = std::min(time_bins - 1, static_cast<int>((time(i) - t0) / span * time_bins));
     ++counts[b];
     for (std::size_t j = 0; j < J; ++j) out[j * time_bins + b] += series.at(i, j);
   }
@@ -60,11 +67,11 @@ std::vector<double> TemporalBins(const TimeSeries& series, int time_bins) {
     }
     // Interpolate at the span's centre between the samples around it.
     const double centre = t0 + (b + 0.5) * span / time_bins;
-    const auto upper = std::upper_bound(series.times.begin(), series.times.end(), centre);
+    const auto upper = std::upper_bound(series.times.begin(), series.times.end(), centre / scale);
     const std::size_t hi = std::min<std::size_t>(n - 1, upper - series.times.begin());
     const std::size_t lo = hi == 0 ? 0 : hi - 1;
-    const double dt = series.times[hi] - series.times[lo];
-    const double a = dt > 0 ? (centre - series.times[lo]) / dt : 0.0;
+    const double dt = time(hi) - time(lo);
+    const double a = dt > 0 ? (centre - time(lo)) / dt : 0.0;
     for (std::size_t j = 0; j < J; ++j) {
       out[j * time_bins + b] = (1 - a) * series.at(lo, j) + a * series.at(hi, j);
     }

@@ -57,6 +57,15 @@ TEST(TimeSeriesTest, SparseSamplesAreInterpolated) {
   EXPECT_DOUBLE_EQ(bins[3], 10.0);
 }
 
+TEST(TimeSeriesTest, SpanBeyondDoubleRangeStillBins) {
+  // t_last - t_first overflows to infinity: each bin still gets its sample or the line between.
+  const auto bins = TemporalBins(ReadTimeSeries(Write("huge_span.csv", "t,e\n-1e308,1\n1e308,3\n")), 10);
+  ASSERT_EQ(bins.size(), 10u);
+  EXPECT_DOUBLE_EQ(bins[0], 1.0);
+  EXPECT_DOUBLE_EQ(bins[9], 3.0);
+  for (int b = 1; b < 9; ++b) EXPECT_NEAR(bins[b], 1.0 + 2.0 * (b + 0.5) / 10, 1e-12) << b;
+}
+
 TEST(TimeSeriesTest, FingerSummaryFinalOrFull) {
   const auto series = ReadTimeSeries(Write("fingers.csv", "t,f1,f2\n0,1.0,0.9\n0.5,0.2,0.5\n1,0.3,0.4\n"));
   EXPECT_EQ(FingerSummary(series), (std::vector<double>{0.3, 0.4}));
