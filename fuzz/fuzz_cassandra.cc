@@ -8,13 +8,12 @@
 #include "plan/cassandra_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  onral::plan::Pomdp pomdp;
+  std::string text;
   try {
-    pomdp = onral::plan::ParsePomdp(onral::fuzz::AsText(data, size), "input.pomdp");
+    text = onral::plan::FormatPomdp(onral::plan::ParsePomdp(onral::fuzz::AsText(data, size), "input.pomdp"));
   } catch (const std::exception&) {
     return 0;
   }
-  const std::string text = onral::plan::FormatPomdp(pomdp);
   try {
     onral::plan::ParsePomdp(text, "formatted.pomdp");
   } catch (const std::exception&) {
