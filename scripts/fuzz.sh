@@ -62,7 +62,8 @@ for target in $targets; do
   else
     status=1
     artifact=$(sed -n 's/.*Test unit written to \(.*\)$/\1/p' "$log" | tail -1)
-    kind=$(grep -m1 -E '^SUMMARY: |ERROR: libFuzzer: |==ERROR: ' "$log" | cut -c1-120)
+    kind=$(grep -m1 '^SUMMARY: ' "$log" || grep -m1 -E 'ERROR: libFuzzer: |==ERROR: ' "$log")
+    kind=$(echo "$kind" | sed 's/ (BuildId: [0-9a-f]*)//; s/ *$//' | cut -c1-140)
     result="CRASH ${artifact:-(no artifact, see $log)}: ${kind:-exit $rc}"
   fi
   printf '%-24s %5ss %10s runs %7s exec/s  %s\n' "$target" "$seconds" "${runs:-?}" "${speed:-?}" "$result"
