@@ -38,7 +38,7 @@ experiments: learn report
 	@echo "experiments: done for: $(if $(DATASETS),$(EXP_DATASETS),no published dataset in $(DATA_DIR))$(if $(QUICK), (quick))"
 	@$(RECORD_TIMING)
 
-learn: $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/learn_complete)
+learn: $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/run_inputs.sha256)
 
 # Import: labels.csv is written last, after features/ and costs.csv.
 $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import

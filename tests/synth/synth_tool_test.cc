@@ -72,7 +72,10 @@ TEST(SynthConfig, RejectsBadValuesNamingTheKey) {
 
 class SynthTool : public ::testing::Test {
  protected:
-  void SetUp() override { dir_ = ToolScratch("synth_tool_test"); }
+  // One folder per test: ctest runs the tests of this fixture side by side.
+  void SetUp() override {
+    dir_ = ToolScratch(std::string("synth_tool_test_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  }
   ToolRun Run(const std::string& args) { return RunToolBinary("onral-synth", args, dir_); }
   fs::path dir_;
 };
