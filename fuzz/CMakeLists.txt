@@ -1,5 +1,45 @@
 # libFuzzer targets, one per file parser (docs/fuzzing.md). Configured by `make fuzz` in
 # build-fuzz/ with clang and -DONRAL_FUZZ=ON; each target is fuzz/fuzz_<parser>.cc.
+# Without ONRAL_FUZZ (the test build), one binary fuzz_replay holds every target and ctest
+# replays each target's seeds and saved crashes through it.
+set(ONRAL_FUZZ_ALL fuzz_csv:onral_common fuzz_cassandra:onral_plan fuzz_alpha:onral_plan
+    fuzz_costs:onral_plan fuzz_feature_table:onral_extract_core
+    fuzz_observation_model:onral_learn_core fuzz_experiment_config:onral_experiment
+    fuzz_svm_model:onral_learn fuzz_fusion:onral_learn fuzz_wav:onral_extract
+    fuzz_signal_csv:onral_extract fuzz_time_series:onral_extract fuzz_pcd:onral_extract)
+if(NOT ONRAL_FUZZ)
+  set(sources replay_main.cc)
+  set(libs)
+  set(names)
+  set(inc "")
+  foreach(entry ${ONRAL_FUZZ_ALL})
+    string(REPLACE ":" ";" parts ${entry})
+    list(GET parts 0 name)
+    list(GET parts 1 lib)
+    if(TARGET ${lib})
+      list(APPEND sources ${name}.cc)
+      list(APPEND libs ${lib})
+      list(APPEND names ${name})
+      set_source_files_properties(${name}.cc PROPERTIES
+        COMPILE_DEFINITIONS "LLVMFuzzerTestOneInput=OnralFuzz_${name}")
+      string(APPEND inc "ONRAL_FUZZ_TARGET(${name})\n")
+    endif()
+  endforeach()
+  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/fuzz_replay_targets.inc CONTENT "${inc}")
+  add_executable(fuzz_replay ${sources})
+  list(REMOVE_DUPLICATES libs)
+  target_link_libraries(fuzz_replay PRIVATE ${libs})
+  target_include_directories(fuzz_replay PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
+  foreach(name ${names})
+    set(inputs ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+      list(APPEND inputs ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+    endif()
+    add_test(NAME ${name}_replay COMMAND fuzz_replay ${name} ${inputs})
+  endforeach()
+  return()
+endif()
+
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "ONRAL_FUZZ needs clang (libFuzzer): CXX=clang++-14 cmake ... -DONRAL_FUZZ=ON")
 endif()

@@ -1,4 +1,4 @@
-// PCD point clouds, ASCII or binary (extract/fpfh_shape.h ReadPointCloud, through PCL).
+// PCD point clouds, ascii, binary or binary_compressed (extract/fpfh_shape.h ReadPointCloud).
 #include <cstdint>
 #include <exception>
 
