@@ -39,14 +39,18 @@ void Solver::BuildGroups() {
       if (first < 0) first = s; else unite(first, s);
     }
   }
-  // Merge until every (group, action, observation) leads into a single group.
-  for (bool changed = true; changed;) {
+  // Merge until every (group, action, observation) leads into a single group. Out of time:
+  // one group of all states (always a valid split, as exploit_observable = false).
+  WorkMeter meter;
+  bool late = false;
+  for (bool changed = true; changed && !late;) {
     changed = false;
     std::vector<std::vector<int>> members(S);
     for (int s = 0; s < S; ++s) members[FindRoot(parent, s)].push_back(s);
-    for (int r = 0; r < S; ++r) {
+    for (int r = 0; r < S && !late; ++r) {
       if (members[r].empty()) continue;
-      for (int a = 0; a < A; ++a) {
+      for (int a = 0; a < A && !late; ++a) {
+        if (meter.Due(static_cast<std::size_t>(Z) * members[r].size()) && Late(deadline_)) late = true;
         for (int z = 0; z < Z; ++z) {
           int target = -1;
           for (int s : members[r]) {
@@ -59,6 +63,9 @@ void Solver::BuildGroups() {
         }
       }
     }
+  }
+  if (late) {
+    for (int s = 1; s < S; ++s) unite(0, s);
   }
   group_of_.assign(S, -1);
   local_.assign(S, -1);
@@ -300,13 +307,23 @@ void Solver::InitLower() {
   }
   // Blind policy "repeat a while legal (then anything)": a valid lower bound per action (for
   // an action that ends the episode, its exact value). An absorbing state is worth 0 whatever
-  // is done there.
-  for (int a = 0; a < A; ++a) {
+  // is done there. Each iterate from `worst` up is a valid bound, so the deadline may cut the
+  // iteration short; out of time, the actions left get no vector.
+  WorkMeter meter;
+  bool late = false;
+  for (int a = 0; a < A && !late; ++a) {
+    std::size_t entries = 0;  // AddAlpha()'s dominance tests: one pass over the vectors
+    for (const Group& g : groups_) entries += g.alpha.size();
+    if (meter.Due(entries) && Late(deadline_)) break;
     std::vector<double> v(S, worst), next(S);
     for (int s = 0; s < S; ++s) {
       if (absorbing[s]) v[s] = 0;
     }
     for (int iteration = 0; iteration < 100000; ++iteration) {
+      if (meter.Due(S + groups_.size()) && Late(deadline_)) {
+        late = true;
+        break;
+      }
       double change = 0;
       for (int s = 0; s < S; ++s) {
         if (absorbing[s]) {
@@ -333,6 +350,14 @@ void Solver::InitLower() {
       AddAlpha(g, local, a);
     }
   }
+  // A group still without a vector (cut short): `worst`, below any plan's value, under one of
+  // its actions, so that every group has a lower bound.
+  for (Group& g : groups_) {
+    if (g.num_alpha() > 0) continue;
+    std::vector<double> local(g.size());
+    for (int i = 0; i < g.size(); ++i) local[i] = absorbing[g.states[i]] ? 0.0 : worst;
+    AddAlpha(g, local, g.actions[0].action);
+  }
 }
 
 void Solver::InitUpper() {
@@ -345,12 +370,16 @@ void Solver::InitUpper() {
     }
   }
   const std::vector<char> absorbing = AbsorbingStates();
-  // MDP value iteration from above: each iterate is an upper bound.
+  // MDP value iteration from above: each iterate is an upper bound (so the deadline may end
+  // it, between sweeps or within one: `next` is then dropped).
   std::vector<double> v(S), next(S);
   for (int s = 0; s < S; ++s) v[s] = absorbing[s] ? 0.0 : max_reward / (1 - gamma_);
-  for (int iteration = 0; iteration < 100000; ++iteration) {
+  WorkMeter meter;
+  bool late = false;
+  for (int iteration = 0; iteration < 100000 && !late; ++iteration) {
     double change = 0;
-    for (int s = 0; s < S; ++s) {
+    for (int s = 0; s < S && !late; ++s) {
+      late = meter.Due(A) && Late(deadline_);
       double best = -std::numeric_limits<double>::infinity();
       for (int a = 0; a < A; ++a) {
         if (!GroupLegal(s, a)) continue;
@@ -361,6 +390,7 @@ void Solver::InitUpper() {
       next[s] = absorbing[s] ? 0.0 : best;
       change = std::max(change, std::abs(next[s] - v[s]));
     }
+    if (late) break;
     v.swap(next);
     if (change < tolerance) break;
   }
@@ -378,14 +408,24 @@ void Solver::InitUpper() {
       }
     }
   }
-  const auto deadline = Clock::now() + std::chrono::duration<double>(0.2 * options_.max_seconds);
-  for (int iteration = 0; iteration < 100000 && Clock::now() < deadline; ++iteration) {
+  // Each sweep's values are upper bounds entry by entry (the min with the last ones), so a
+  // sweep the deadline cuts short keeps what it updated.
+  const auto deadline = std::min<Clock::time_point>(
+      deadline_, Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(0.2 * options_.max_seconds)));
+  for (int iteration = 0; iteration < 100000 && !late && !Late(deadline); ++iteration) {
     double change = 0;
     auto updated = q;
-    for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    for (std::size_t gi = 0; gi < groups_.size() && !late; ++gi) {
       Group& g = groups_[gi];
-      for (std::size_t k = 0; k < g.actions.size(); ++k) {
+      for (std::size_t k = 0; k < g.actions.size() && !late; ++k) {
         const GroupAction& ga = g.actions[k];
+        std::size_t work = 0;
+        for (const Branch& br : ga.branches) work += q[br.next_group].size() * (br.entries.size() + g.size());
+        if (meter.Due(work) && Late(deadline)) {
+          late = true;
+          break;
+        }
         std::vector<double> value = ga.reward;
         for (const Branch& br : ga.branches) {
           const auto& qn = q[br.next_group];
@@ -445,8 +485,14 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   branch_live_.assign(branch_offset_.size(), 0);
   taus_.assign(total, 0.0);
   action_upper_.resize(g.actions.size());
+  // Many actions (a backup may take milliseconds): the deadline is checked between them.
+  WorkMeter meter;
   for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
     const GroupAction& ga = g.actions[k];
+    if (meter.Due(n + 4 * ga.branches.size()) && Late(deadline_)) {
+      result.complete = false;
+      return result;
+    }
     double upper = Dot(ga.reward.data(), b.data(), n);
     for (const Branch& br : ga.branches) {
       double* tau = taus_.data() + branch_offset_[c];
@@ -486,6 +532,9 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     if (options_.prune_backup_actions && best_k >= 0 && action_upper_[k] < result.lower) break;
     const GroupAction& ga = g.actions[k];
     const int num_branches = static_cast<int>(ga.branches.size());
+    std::size_t work = n;  // the scans of its successors (at most)
+    for (const Branch& br : ga.branches) work += groups_[br.next_group].alpha.size();
+    if (best_k >= 0 && meter.Due(work) && Late(deadline_)) break;
     batch_.clear();
     batch_group_.clear();
     batch_branch_.clear();
@@ -526,6 +575,7 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
   Group& g = groups_[gi];
   const double eps = 1e-12 * scale_;
   double lower = LowerCached(gi, b.data());
+  if (!backup.complete) return lower;
   if (!backup.alpha.empty() && backup.lower > lower + eps) {
     AddAlpha(g, backup.alpha, backup.alpha_action, true);  // it beats every vector at b
     lower = backup.lower;  // what a scan now gives: the other vectors are below it at b
@@ -566,7 +616,7 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
 }
 
 SolverResult Solver::Run(const SolverCallback& callback) {
-  const auto start = Clock::now();
+  const auto start = start_;
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   if (options_.scan_cache_entries > 0) {
     cache_limit_ = 1;
@@ -576,6 +626,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   InitLower();
   InitUpper();
   SolverResult result;
+  phase_ = SolverPhase::kRelaxations;
   grids_->resize(options_.relaxations.size());
   product_grids_->resize(options_.relaxations.size());
   const auto relaxation_deadline =
@@ -666,11 +717,13 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     late_grids.indices.clear();
   };
   if (options_.controller_grid_points > 0) {
-    result.controller_vectors = ControllerLowerBound(
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(options_.controller_seconds_fraction * options_.max_seconds)));
+    phase_ = SolverPhase::kController;
+    result.controller_vectors = ControllerLowerBound(std::min<Clock::time_point>(
+        deadline_, Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                      options_.controller_seconds_fraction * options_.max_seconds))));
     graph_quantized_ = result.controller_vectors > 0;
   }
+  phase_ = SolverPhase::kTrials;
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
     result.num_factored_groups += g.factored ? 1 : 0;
@@ -692,8 +745,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   long iteration = 0;
   Termination termination = Termination::kIterationLimit;
   long next_graph = options_.policy_graph_iteration;
-  const auto deadline =
-      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.max_seconds));
+  const auto deadline = deadline_;
   // The policy graph runs on a copy of the solver taken at the start of a pass (vectors,
   // points; the grids shared), on a thread of its own where there are two, while the trials
   // go on; its vectors (and the uses of the vectors it chose, for pruning) are merged at the
@@ -751,6 +803,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     Solver& copy = *pending->copy;
     copy.options_.threads = concurrent ? 1 : options_.threads;
     copy.stop_ = &pending->stop;
+    copy.phase_ = SolverPhase::kPolicyGraph;
     for (Group& g : copy.groups_) {
       std::fill(g.alpha_uses.begin(), g.alpha_uses.end(), 0);
       pending->serials.push_back(g.next_serial);
@@ -815,6 +868,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     progress.upper_bound = upper;
     progress.gap = relative(lower, upper);
     counts(&progress.num_vectors, &progress.num_belief_points);
+    progress.num_relaxations_used = result.num_relaxations_used;
     progress.seconds = elapsed();
     callback(progress);
   };
@@ -829,7 +883,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       termination = Termination::kConverged;
       break;
     }
-    if (elapsed() >= options_.max_seconds) {
+    if (elapsed() >= options_.max_seconds || StopRequested()) {
       termination = Termination::kTimeLimit;
       break;
     }
@@ -848,7 +902,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       const double lower_here = Update(node.group, node.belief, backup);
       const Group& g = groups_[node.group];
       double width = Upper(g, node.belief.data()) - lower_here;
-      if (width <= threshold || elapsed() >= options_.max_seconds) break;
+      if (width <= threshold || elapsed() >= options_.max_seconds || StopRequested()) break;
       threshold /= gamma_;
       // The observation of largest weighted excess gap under the upper bound's action.
       // Every lower_trial_period-th trial follows the lower bound's greedy action (the policy
@@ -1008,6 +1062,17 @@ void SolverOptions::Validate() const {
   }
   if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
   if (scan_cache_entries < 0) throw std::invalid_argument("SolverOptions::scan_cache_entries must be >= 0");
+}
+
+std::string SolverPhaseName(SolverPhase phase) {
+  switch (phase) {
+    case SolverPhase::kSetup: return "setup";
+    case SolverPhase::kRelaxations: return "relaxations";
+    case SolverPhase::kController: return "controller";
+    case SolverPhase::kTrials: return "trials";
+    case SolverPhase::kPolicyGraph: return "policy_graph";
+  }
+  return "unknown";
 }
 
 std::string TerminationName(Termination termination) {

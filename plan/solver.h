@@ -23,11 +23,25 @@ struct AttributeRelaxation {
   std::vector<int> observation_map;    // model observation -> relaxation observation
 };
 
+/// Where a solve is when it asks SolverOptions::should_stop: setting up (groups, branches,
+/// initial bounds), the relaxations' grids, the controller lower bound, the trials, a policy
+/// graph pass.
+enum class SolverPhase { kSetup, kRelaxations, kController, kTrials, kPolicyGraph };
+std::string SolverPhaseName(SolverPhase phase);
+
 /// Options of SolvePomdp(): an anytime point-based solver of the HSVI2 family.
 struct SolverOptions {
   double target_gap = 1e-3;   // stop when upper - lower <= target_gap * max(|lower|, |upper|)
-  double max_seconds = 10.0;  // anytime: whichever limit comes first
+  double max_seconds = 10.0;  // anytime: whichever limit comes first, setup included
   long max_iterations = 0;    // trials; 0 = no limit
+  /// Asked wherever the solver checks its time limit (in every phase, setup included, at
+  /// least every few milliseconds of work), with the phase it is in; once it returns true the
+  /// solve ends as at the time limit: every phase keeps what it has (valid bounds) and the
+  /// result's termination is kTimeLimit. Not asked again after that. Called from the solver's
+  /// worker threads too, so it must be thread-safe. Empty: max_seconds alone. (Like Ceres'
+  /// IterationCallback or OMPL's PlannerTerminationCondition: tests stop a solve at a chosen
+  /// point instead of a time, so that they do not depend on the machine's speed.)
+  std::function<bool(SolverPhase)> should_stop;
   int max_depth = 1000;       // of one trial
   /// Split the states into the finest groups that the observations always reveal (the
   /// fully observable x of On-RAL) and keep beliefs per group; false: one group.
@@ -157,6 +171,7 @@ struct SolverProgress {
   double lower_bound = 0, upper_bound = 0;
   double gap = 0;  // relative, as in SolverOptions::target_gap
   int num_vectors = 0, num_belief_points = 0;
+  int num_relaxations_used = 0;  // grids attached so far (those beside the trials when done)
   double seconds = 0;
 };
 using SolverCallback = std::function<void(const SolverProgress&)>;

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -409,9 +410,40 @@ std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, cons
 // The root of x in a union-find forest, halving the path on the way.
 int FindRoot(std::vector<int>& parent, int x);
 
+// Work done since the last look at the clock: Due(units) holds once about kCheckWork units
+// (a few tens of microseconds) have gathered, so that a long loop asks Late() often enough
+// and a short one not at all. One per loop and thread.
+struct WorkMeter {
+  static constexpr std::size_t kCheckWork = std::size_t{1} << 16;
+  std::size_t work = 0;
+  bool Due(std::size_t units) {
+    work += units;
+    if (work < kCheckWork) return false;
+    work = 0;
+    return true;
+  }
+};
+
+// SolverOptions::should_stop and whether it said so, shared by a solver, its policy graph
+// copies and its relaxations' sub-solvers: one stop ends them all.
+struct StopState {
+  std::function<bool(SolverPhase)> should_stop;
+  std::atomic<bool> stopped{false};
+};
+
 class Solver {
  public:
-  Solver(const Pomdp& pomdp, const SolverOptions& options) : pomdp_(pomdp), options_(options) {
+  // The time limit counts from here: setting up the groups is part of the solve. A
+  // relaxation's sub-solver shares its parent's `stop` and asks it in `phase`.
+  Solver(const Pomdp& pomdp, const SolverOptions& options, std::shared_ptr<StopState> stop = nullptr,
+         SolverPhase phase = SolverPhase::kSetup)
+      : pomdp_(pomdp), options_(options), phase_(phase), stop_state_(std::move(stop)) {
+    if (!stop_state_) {
+      stop_state_ = std::make_shared<StopState>();
+      stop_state_->should_stop = options_.should_stop;
+    }
+    start_ = Clock::now();
+    deadline_ = start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.max_seconds));
     gamma_ = pomdp.discount();
     BuildGroups();
     BuildBranches();
@@ -647,8 +679,18 @@ class Solver {
     cache_[key & cache_mask_] = {key, g.alpha_serial[best], g.next_serial, value};
     if (++cache_writes_ > 2 * cache_.size() && cache_.size() < cache_limit_) ResetCache(4 * cache_.size());
   }
-  // Past the deadline, or told to stop (a policy graph pass whose solve ended early).
-  bool Late(Clock::time_point deadline) const { return Clock::now() >= deadline || (stop_ && *stop_); }
+  // Past the deadline, or told to stop (a policy graph pass whose solve ended early, or
+  // SolverOptions::should_stop).
+  bool Late(Clock::time_point deadline) const {
+    return Clock::now() >= deadline || (stop_ && *stop_) || StopRequested();
+  }
+  // SolverOptions::should_stop said so, now or before (then it is not asked again).
+  bool StopRequested() const {
+    if (stop_state_->stopped.load(std::memory_order_relaxed)) return true;
+    if (!stop_state_->should_stop || !stop_state_->should_stop(phase_)) return false;
+    stop_state_->stopped = true;
+    return true;
+  }
   // An empty cache of min(size, cache_limit_) slots (a power of two). It starts small and
   // grows (emptied: it is only a cache) as beliefs are written, by a count of writes, so the
   // same solve does the same; a large table up front cost 0.1 s of page faults in a 7-trial
@@ -917,6 +959,10 @@ class Solver {
     int lower_action = 0;  // index into group.actions
     std::vector<double> alpha;
     int alpha_action = 0;
+    // False where the deadline cut the upper bound's pass short: `upper` is then no bound and
+    // there is no vector (a cut in the lower bound's pass only leaves actions out: its vector
+    // is still a plan's).
+    bool complete = true;
   };
   // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
   Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
@@ -934,6 +980,9 @@ class Solver {
 
   const Pomdp& pomdp_;
   SolverOptions options_;
+  SolverPhase phase_ = SolverPhase::kSetup;  // what StopRequested() tells should_stop
+  std::shared_ptr<StopState> stop_state_;
+  Clock::time_point start_, deadline_;  // the solve's start (construction) and time limit
   double gamma_ = 0.95;
   double scale_ = 1;
   std::vector<int> group_of_, local_;

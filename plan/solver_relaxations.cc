@@ -49,7 +49,7 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   SolverOptions sub_options;  // product groups detected: the product grids need them
   sub_options.max_seconds = options_.max_seconds;
   sub_options.tensor_grid_backups = options_.tensor_grid_backups;
-  Solver sub(q, sub_options);
+  Solver sub(q, sub_options, stop_state_, SolverPhase::kRelaxations);
   int largest = 0;
   for (const Group& g : sub.groups_) largest = std::max(largest, g.size());
   const bool single = largest <= 2;
@@ -72,9 +72,11 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   constexpr double kTolerance = 1e-9;
   const double reward_tolerance = 1e-9 * scale_;
   std::vector<double> projection(std::max(q.num_states(), q.num_observations()), 0.0);
+  WorkMeter meter;  // out of time during the checks: not used
   for (int s = 0; s < S; ++s) {
     const int t = r.state_map[s];
     for (int a = 0; a < A; ++a) {
+      if (meter.Due(projection.size() * (1 + pomdp_.transitions(a, s).size())) && sub.Late(deadline)) return false;
       if (!GroupLegal(s, a)) continue;
       const int b = r.action_map[a];
       if (!sub.GroupLegal(t, b) || pomdp_.reward(s, a) > q.reward(t, b) + reward_tolerance) return false;
