@@ -314,7 +314,7 @@ void Solver::InitLower() {
   for (int a = 0; a < A && !late; ++a) {
     std::size_t entries = 0;  // AddAlpha()'s dominance tests: one pass over the vectors
     for (const Group& g : groups_) entries += g.alpha.size();
-    if (meter.Due(entries) && Late(deadline_)) break;
+    if ((a == 0 || meter.Due(entries)) && Late(deadline_)) break;  // asked at least once
     std::vector<double> v(S, worst), next(S);
     for (int s = 0; s < S; ++s) {
       if (absorbing[s]) v[s] = 0;

@@ -3,9 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "plan/cassandra_format.h"
@@ -19,18 +26,26 @@ namespace {
 
 constexpr double kTigerValue = 19.3713;  // optimal V(b0) of Tiger at discount 0.95
 
-// A long solve of p to a relative gap of `gap` (60 s at most), the reference of a test.
-SolverResult LongSolve(const Pomdp& p, double gap, std::vector<AttributeRelaxation> relaxations = {}) {
+// Options whose time limit no solve here reaches, on any machine or under sanitizers: the
+// tests end their solves by gaps, iteration counts or SolverOptions::should_stop, so that
+// their results do not depend on the machine's speed (speed is the benchmarks' business).
+SolverOptions Untimed() {
   SolverOptions options;
+  options.max_seconds = 3600;
+  return options;
+}
+
+// A long solve of p to a relative gap of `gap`, the reference of a test.
+SolverResult LongSolve(const Pomdp& p, double gap, std::vector<AttributeRelaxation> relaxations = {}) {
+  SolverOptions options = Untimed();
   options.target_gap = gap;
-  options.max_seconds = 60;
   options.relaxations = std::move(relaxations);
   return SolvePomdp(p, options);
 }
 
 TEST(Solver, TigerBoundsBracketTheKnownValue) {
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.target_gap = 1e-3;
   SolverResult r = SolvePomdp(tiger, options);
   EXPECT_EQ(r.termination, Termination::kConverged);
@@ -53,7 +68,7 @@ void ExpectLastReportIsTheResult(const std::vector<SolverProgress>& history, con
 
 TEST(Solver, BoundsAreMonotoneOverIterations) {
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.target_gap = 1e-6;
   options.max_iterations = 200;
   std::vector<SolverProgress> history;
@@ -95,7 +110,7 @@ SimulationResult ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult&
 
 TEST(Solver, OnralSimulatedReturnLiesWithinBounds) {
   Pomdp p = OnralN2();
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.target_gap = 1e-2;
   SolverResult r = SolvePomdp(p, options);
   EXPECT_EQ(r.termination, Termination::kConverged);
@@ -112,7 +127,7 @@ TEST(Solver, OnralSimulatedReturnLiesWithinBounds) {
 
 TEST(Solver, FileModelAndSingleGroupAgree) {
   Pomdp p = OnralN2();
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.target_gap = 1e-2;
   SolverResult masked = SolvePomdp(p, options);
   SolverResult file = SolvePomdp(ParsePomdp(FormatPomdp(p), "onral.pomdp"), options);
@@ -136,7 +151,7 @@ Pomdp OnralN3Small() {
 }
 
 TEST(Solver, FactoredGroupsAreDetectedFromTheModel) {
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 1;
   options.min_factored_dims = 1;
   EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 2);  // x0, x1 (reachable)
@@ -160,7 +175,7 @@ TEST(Solver, CorrelatedInitialBeliefIsNotFactored) {
   spec.initial_belief[1] = p0 * (1 - p1);
   spec.initial_belief[2] = (1 - p0) * p1;
   spec.initial_belief[3] = p0 * p1;
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 1;
   options.min_factored_dims = 1;
   EXPECT_EQ(SolvePomdp(Pomdp(spec), options).num_factored_groups, 5);
@@ -173,9 +188,8 @@ TEST(Solver, CorrelatedInitialBeliefIsNotFactored) {
 
 TEST(Solver, FactoredAndGeneralSawtoothAgree) {
   for (const Pomdp& p : {OnralN2(), OnralN3Small()}) {
-    SolverOptions options;
+    SolverOptions options = Untimed();
     options.target_gap = 1e-2;
-    options.max_seconds = 30;
     options.min_factored_dims = 1;
     SolverResult factored = SolvePomdp(p, options);
     options.factored_upper_bound = false;
@@ -191,15 +205,14 @@ TEST(Solver, FactoredAndGeneralSawtoothAgree) {
 
 TEST(Solver, EarlyBoundsBracketALongSolve) {
   Pomdp p = OnralN3Small();
-  SolverOptions reference_options;
+  SolverOptions reference_options = Untimed();
   reference_options.target_gap = 1e-4;
-  reference_options.max_seconds = 60;
   reference_options.factored_upper_bound = false;
   SolverResult reference = SolvePomdp(p, reference_options);
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 5, 20}) {
     for (bool skip : {false, true}) {
-      SolverOptions options;
+      SolverOptions options = Untimed();
       options.max_iterations = iterations;
       options.min_factored_dims = 1;
       options.skip_self_loops = skip;
@@ -222,7 +235,7 @@ TEST(Solver, PrunedBackupActionsKeepTheBounds) {
   SolverResult reference = LongSolve(p, 1e-4);
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 3, 8}) {
-    SolverOptions options;
+    SolverOptions options = Untimed();
     options.max_iterations = iterations;
     options.prune_backup_actions = false;
     const SolverResult all = SolvePomdp(p, options);
@@ -231,7 +244,7 @@ TEST(Solver, PrunedBackupActionsKeepTheBounds) {
     EXPECT_EQ(pruned.lower_bound, all.lower_bound) << iterations;
     EXPECT_EQ(pruned.upper_bound, all.upper_bound) << iterations;
   }
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 200;
   const SolverResult r = SolvePomdp(p, options);
   EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
@@ -264,9 +277,8 @@ Pomdp N4DistinctThetas(int step, OnralModelOptions* o, onral::learn::Observation
 // `iterations` trials (no time limit to speak of) with the pair relaxations of theta: enough
 // for pruning and policy graph passes on an N4DistinctThetas() model.
 SolverOptions IterationLimited(long iterations, const learn::ObservationModel& theta, const OnralModelOptions& o) {
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = iterations;
-  options.max_seconds = 600;
   options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
   return options;
 }
@@ -387,12 +399,11 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
     const Pomdp p = BuildOnralModel(*c.theta, *c.options);
     const SolverResult reference = LongSolve(p, 1e-4);
     ASSERT_EQ(reference.termination, Termination::kConverged);
-    SolverOptions options;
+    SolverOptions options = Untimed();
     options.relaxations = BuildOnralRelaxations(*c.theta, *c.options);
     for (long iterations : {1, 5, 0}) {
       options.max_iterations = iterations;
       options.target_gap = 1e-4;
-      options.max_seconds = 60;
       std::vector<SolverProgress> history;
       const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
       const int n = static_cast<int>(c.options->attributes.size());
@@ -420,7 +431,7 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
 // (300) and still above the optimum.
 TEST(Solver, DecompositionBoundBeforeAnyTrial) {
   const Pomdp p = OnralN2();
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 1;
   options.max_depth = 1;  // one backup at b0
   const SolverResult plain = SolvePomdp(p, options);
@@ -430,7 +441,7 @@ TEST(Solver, DecompositionBoundBeforeAnyTrial) {
   options.relaxations =
       BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
   const SolverResult decomposed = SolvePomdp(p, options);
-  options = SolverOptions();
+  options = Untimed();
   options.target_gap = 1e-4;
   const SolverResult reference = SolvePomdp(p, options);
   EXPECT_LT(decomposed.upper_bound, plain.upper_bound - 1);
@@ -446,9 +457,8 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o));  // its lower bound: alpha vectors
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 10}) {
-    SolverOptions options;
+    SolverOptions options = Untimed();
     options.max_iterations = iterations;
-    options.max_seconds = 60;
     options.relaxations = BuildOnralRelaxations(theta, o, 1, false);
     const SolverResult singles = SolvePomdp(p, options);
     options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
@@ -482,8 +492,7 @@ TEST(Solver, TripleRelaxationsAreValid) {
   const Pomdp p = N4LookPush(&o, &theta);
   const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o, 2));
   ASSERT_EQ(reference.termination, Termination::kConverged);
-  SolverOptions options;
-  options.max_seconds = 60;
+  SolverOptions options = Untimed();
   options.relaxations = BuildOnralRelaxations(theta, o, 3, false);
   for (long iterations : {1, 10}) {
     options.max_iterations = iterations;
@@ -543,9 +552,8 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
                         {&p, BuildOnralRelaxations(theta, o), 4 + 6 + 4 + 1},
                         {&from_file, RelaxationsFromNames(from_file, 4), 4 + 6 + 4 + 1}};
   for (const Case& c : cases) {
-    SolverOptions options;
+    SolverOptions options = Untimed();
     options.max_iterations = 1;
-    options.max_seconds = 120;
     options.pair_grid_points = 30;
     options.triple_grid_points = 10;
     options.quad_grid_points = 6;  // the model itself, vertex by vertex: 16 corners a branch
@@ -568,69 +576,114 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
   }
 }
 
-// A short time limit holds with many relaxations: grids that run out of time are used as far
-// as they got (a coarser grid) or not at all. N=5: 5 singles, 10 pairs, 10 triples of 60
-// points per axis take about 3 s; with 0.2 s the solve ends near 0.2 s with valid bounds.
+// A should_stop that says stop on its `at`-th question in `phase` and counts the questions
+// per phase (thread-safe: the solver's workers ask too).
+struct StopAt {
+  SolverPhase phase;
+  long at;
+  std::shared_ptr<std::array<std::atomic<long>, 5>> asked = std::make_shared<std::array<std::atomic<long>, 5>>();
+  bool operator()(SolverPhase p) const {
+    const long n = ++(*asked)[static_cast<int>(p)];
+    return p == phase && n >= at;
+  }
+  long Asked(SolverPhase p) const { return (*asked)[static_cast<int>(p)]; }
+};
+
+// Many relaxations stopped while their grids are computed (at the 1st, 20th and 200th time
+// they ask, on every core): grids cut short are used as far as they got (a coarser grid) or
+// not at all, the solve ends without a trial at the time limit, the controller (N=5) never
+// ran, and the upper bound is still above a lower bound of the model.
 TEST(Solver, RelaxationsKeepTheTimeLimit) {
   OnralModelOptions o;
   o.attributes = {"red", "empty", "heavy", "soft", "tall"};
   o.costs = Cy101Costs();
   const auto theta = UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8);
   const Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions options;
-  options.max_seconds = 0.2;
+  SolverOptions options = Untimed();
+  options.max_iterations = 20;
+  options.controller_grid_points = 0;
+  const SolverResult plain = SolvePomdp(p, options);  // its lower bound: below V(b0)
+  options = Untimed();
   options.relaxations = BuildOnralRelaxations(theta, o);
   ASSERT_EQ(options.relaxations.size(), 25u);
-  const SolverResult r = SolvePomdp(p, options);
-  EXPECT_EQ(r.termination, Termination::kTimeLimit);
-  EXPECT_LT(r.seconds, 1.0);  // generous for a loaded machine; 3 s before grids kept the limit
-  // (Whether every grid got an iterate in its 0.05 s depends on the machine's load: on an idle
-  // one all 25 do, so that is not asserted.)
-  EXPECT_LE(r.lower_bound, r.upper_bound);
-  EXPECT_EQ(r.controller_vectors, 0);  // N=5: its 0.05 s cannot settle it, so it is dropped
+  for (long at : {1, 20, 200}) {
+    const StopAt stop{SolverPhase::kRelaxations, at};
+    options.should_stop = stop;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(r.termination, Termination::kTimeLimit) << at;
+    EXPECT_EQ(r.iterations, 0) << at;
+    EXPECT_EQ(stop.Asked(SolverPhase::kRelaxations), at);  // not asked again once it said stop
+    EXPECT_EQ(stop.Asked(SolverPhase::kController) + stop.Asked(SolverPhase::kTrials), 0) << at;
+    EXPECT_LE(r.num_relaxations_used, 25) << at;
+    EXPECT_EQ(r.controller_vectors, 0) << at;
+    EXPECT_LE(r.lower_bound, r.upper_bound) << at;
+    EXPECT_GE(r.upper_bound, plain.lower_bound - 1e-9) << at;
+    EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6) << at;
+  }
 }
 
-// Under a time limit on two threads the N=4 model's own 4-D grid is computed beside the
-// trials and attached when done: the bounds stay valid (they bracket a converged solve) and
-// the grid counts as used; a solve that converges first does not wait for it.
+// Under a time limit only, on two threads, the N=4 model's own 4-D grid is computed beside
+// the trials and attached when done: stopped 5 trials after it came, the bounds stay valid
+// (they bracket a converged solve), only improve, and the grid counts as used. A solve that
+// converges first does not wait for it: here the grid's thread is held (its should_stop
+// answers only once the trials reached the gap) so that it cannot be done before.
 TEST(Solver, FourBitGridBesideTheTrials) {
   OnralModelOptions o;
   learn::ObservationModel theta;
   const Pomdp p = N4LookPush(&o, &theta);
   const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o, 3, false));
   ASSERT_EQ(reference.termination, Termination::kConverged);
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.threads = 2;
-  options.max_seconds = 4;
-  options.target_gap = 0;  // to the time limit
+  options.target_gap = 0;  // to the stop
   options.quad_grid_points = 10;
   options.relaxations = BuildOnralRelaxations(theta, o);
   std::vector<SolverProgress> history;
-  const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
+  std::atomic<long> trials_with_grid{0};
+  options.should_stop = [&](SolverPhase phase) { return phase == SolverPhase::kTrials && trials_with_grid >= 5; };
+  const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) {
+    history.push_back(s);
+    if (s.num_relaxations_used == 4 + 6 + 4 + 1) ++trials_with_grid;
+  });
   EXPECT_EQ(r.termination, Termination::kTimeLimit);
   EXPECT_EQ(r.num_relaxations_used, 4 + 6 + 4 + 1);
   EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
   EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
+  ASSERT_FALSE(history.empty());
+  EXPECT_GE(history.front().num_relaxations_used, 4 + 6 + 4);
   for (std::size_t k = 1; k < history.size(); ++k) {
     EXPECT_LE(history[k].upper_bound, history[k - 1].upper_bound);
     EXPECT_GE(history[k].lower_bound, history[k - 1].lower_bound);
   }
   ExpectLastReportIsTheResult(history, r);
-  // A 4-D grid of 40 points per axis takes seconds; a gap of 5% is reached long before.
-  options.max_seconds = 60;
   options.target_gap = 5e-2;
   options.quad_grid_points = 40;
-  const SolverResult early = SolvePomdp(p, options);
+  std::atomic<bool> trials_started{false}, converged{false};
+  options.should_stop = [&](SolverPhase phase) {
+    if (phase == SolverPhase::kTrials) trials_started = true;
+    // The grid beside the trials (the other grids are done before the first trial) waits.
+    if (phase == SolverPhase::kRelaxations && trials_started) {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(10);  // a failure, not a hang
+      while (!converged && std::chrono::steady_clock::now() < give_up) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+    return false;
+  };
+  const SolverResult early = SolvePomdp(p, options, [&](const SolverProgress& s) {
+    if (s.gap <= 5e-2) converged = true;
+  });
   EXPECT_EQ(early.termination, Termination::kConverged);
   EXPECT_EQ(early.num_relaxations_used, 4 + 6 + 4);
   EXPECT_GE(early.upper_bound, reference.lower_bound - 1e-9);
+  EXPECT_LE(early.lower_bound, reference.upper_bound + 1e-9);
 }
 
 TEST(Solver, InvalidRelaxationsAreIgnored) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.95);
   const Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 2;
   // A relaxation paying less for a right report does not dominate the model's rewards.
   OnralModelOptions cheaper = o;
@@ -667,7 +720,7 @@ TEST(Solver, InvalidRelaxationsAreIgnored) {
   EXPECT_EQ(SolvePomdp(p, options).num_relaxations_used, 1);
   // Tiger: no product group, the relaxation is not used and Tiger's bounds are unchanged.
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
-  SolverOptions tiger_options;
+  SolverOptions tiger_options = Untimed();
   tiger_options.max_iterations = 30;
   const SolverResult plain = SolvePomdp(tiger, tiger_options);
   tiger_options.relaxations = options.relaxations;
@@ -714,7 +767,7 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
   ASSERT_EQ(reference.termination, Termination::kConverged);
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 4;
   options.policy_graph_iteration = 0;
   SolverResult plain = SolvePomdp(p, options);
@@ -742,7 +795,7 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
 // merged after it and raises the lower bound: the callback hears of that too.
 TEST(Solver, LastReportIsTheResult) {
   const Pomdp& p = N3Hold().pomdp;
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 100;
   options.target_gap = 1e-9;
   std::vector<SolverProgress> history;
@@ -754,21 +807,26 @@ TEST(Solver, LastReportIsTheResult) {
 }
 
 // Under a time limit only, on two threads, the policy graph runs beside the trials and is
-// merged when a pass is done: the bounds stay valid, the limit holds, and the returned
+// merged when a pass is done: stopped after 40 trials (a pass may be running: it is cut
+// short), the bounds stay valid, the graph ran (it asked should_stop), and the returned
 // policy is worth its lower bound.
 TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
   ASSERT_EQ(reference.termination, Termination::kConverged);
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.threads = 2;
-  options.max_seconds = 1.5;
-  options.target_gap = 1e-6;  // not reached: the time limit ends it, a pass may be running
+  options.target_gap = 1e-6;  // not reached: the stop ends it
   options.policy_graph_iteration = 8;
-  SolverResult r = SolvePomdp(p, options);
+  std::atomic<long> trials{0}, graph_asked{0};
+  options.should_stop = [&](SolverPhase phase) {
+    if (phase == SolverPhase::kPolicyGraph) ++graph_asked;
+    return phase == SolverPhase::kTrials && trials >= 40 && graph_asked > 0;
+  };
+  SolverResult r = SolvePomdp(p, options, [&](const SolverProgress&) { ++trials; });
   EXPECT_EQ(r.termination, Termination::kTimeLimit);
-  EXPECT_LT(r.seconds, 1.5 + 0.5);
-  EXPECT_GT(r.iterations, 8);
+  EXPECT_GE(r.iterations, 40);
+  EXPECT_GT(graph_asked, 0);
   EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
   EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
@@ -783,7 +841,7 @@ TEST(Solver, ControllerLowerBoundIsValid) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
   ASSERT_EQ(reference.termination, Termination::kConverged);
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 1;
   options.policy_graph_iteration = 0;
   const SolverResult plain = SolvePomdp(p, options);  // N=3: below the default controller_min_dims
@@ -818,7 +876,7 @@ TEST(Solver, ControllerLowerBoundIsValid) {
 TEST(Solver, QuantizedPolicyGraphIsValid) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_iterations = 100;  // graph passes from trial 64
   options.controller_min_dims = 3;
   options.policy_graph_quantum = 0;
@@ -836,30 +894,133 @@ TEST(Solver, QuantizedPolicyGraphIsValid) {
   ExpectSameOnThreads(p, options, snapped);
 }
 
-// At N=5 under a time limit only, the controller (default options) that settles before its
-// time share ends keeps its vectors even when the limit cuts its last sweep short.
+// Under a time limit only (on one thread: the controller asks should_stop in the same order
+// every time), a controller that settled (its last whole sweep rose by less than 1e-4 *
+// scale) keeps its vectors when the limit cuts its last sweep short; one stopped before its
+// first sweep is dropped. The first solve runs the controller to its end and counts its
+// questions; the others stop at its last one and at its first.
 TEST(Solver, ControllerCutShortAfterSettlingIsKept) {
-  OnralModelOptions o;
-  o.attributes = {"red", "empty", "heavy", "soft", "tall"};
-  o.costs = Cy101Costs();
-  const auto theta = UniformTheta(o.attributes, {"look", "push"}, 0.75);
-  const Pomdp p = BuildOnralModel(theta, o);
-  SolverOptions options;
-  // Its share, 12 s on one thread (so that tests beside it slow it less): settled (a rise below
-  // 1e-4 * scale) after ~6 s on an idle machine (sweep 16 of 0.35 s), its values still rising
-  // by more than 1e-6 * scale at 12 s (by 0.14 at sweep 38, against 0.03), so cut short after
-  // settling unless the machine is twice as slow (dropped: fails) or three times as fast.
-  options.max_seconds = 16;
-  options.controller_seconds_fraction = 0.75;
+  const Pomdp& p = N3Hold().pomdp;
+  const SolverResult& reference = N3Hold().reference;
+  SolverOptions options = Untimed();
+  options.controller_min_dims = 3;
   options.threads = 1;
   options.target_gap = 1e-9;
+  const StopAt after{SolverPhase::kTrials, 1};  // the controller to its end, then no trial
+  options.should_stop = after;
+  const SolverResult whole = SolvePomdp(p, options);
+  const long asked = after.Asked(SolverPhase::kController);
+  ASSERT_GT(asked, 64);
+  EXPECT_GT(whole.controller_vectors, 100);
+  const StopAt last{SolverPhase::kController, asked};
+  options.should_stop = last;
+  const SolverResult cut = SolvePomdp(p, options);
+  EXPECT_EQ(last.Asked(SolverPhase::kController), asked);
+  EXPECT_EQ(cut.termination, Termination::kTimeLimit);
+  EXPECT_GT(cut.controller_vectors, 100);
+  const StopAt first{SolverPhase::kController, 1};
+  options.should_stop = first;
+  const SolverResult dropped = SolvePomdp(p, options);
+  EXPECT_EQ(dropped.controller_vectors, 0);
+  for (const SolverResult* r : {&whole, &cut, &dropped}) {
+    EXPECT_EQ(r->iterations, 0);
+    EXPECT_LE(r->lower_bound, reference.upper_bound + 1e-9);
+    EXPECT_GE(r->upper_bound, reference.lower_bound - 1e-9);
+    EXPECT_NEAR(PolicyValue(r->policy, p.initial_belief()), r->lower_bound, 1e-6);
+  }
+  EXPECT_GT(cut.lower_bound, dropped.lower_bound + 10);
+}
+
+// 2 states and `num_actions` actions of which none dominates another: action a pays sin(t)
+// in state 0 and cos(t) in state 1, t = (pi / 2) a / (num_actions - 1), keeps the state and
+// observes nothing (two observations of probability 1/2), so the belief never moves and
+// V(b0) = max_a b0 . R(., a) / (1 - discount), returned in *value.
+Pomdp ManyActions(int num_actions, double* value) {
+  PomdpSpec spec;
+  spec.states = {"s0", "s1"};
+  spec.observations = {"z0", "z1"};
+  spec.discount = 0.95;
+  spec.initial_belief = {0.3, 0.7};
+  *value = -1e300;
+  for (int a = 0; a < num_actions; ++a) {
+    const double t = 1.5707963267948966 * a / (num_actions - 1);
+    spec.actions.push_back(std::to_string(a));
+    spec.transitions.push_back({{{0, 1.0}}, {{1, 1.0}}});
+    spec.observation_probabilities.push_back({0.5, 0.5, 0.5, 0.5});
+    spec.rewards.push_back({std::sin(t), std::cos(t)});
+    *value = std::max(*value, (0.3 * std::sin(t) + 0.7 * std::cos(t)) / (1 - spec.discount));
+  }
+  return Pomdp(std::move(spec));
+}
+
+// A model of 100000 actions keeps the time limit through its setup (whose fast informed bound
+// alone is quadratic in the actions). Stopped at the setup's 1st, 10th and 1000th check, the
+// solve ends there without a trial at the time limit, with bounds around V(b0) and a policy
+// worth its lower bound; with a time limit of 1 s it ends at the limit too. Its time is bounded
+// by that of building the model (20 times, plus 2 s: neither a slower machine nor sanitizers
+// matter, and a setup that ignores the limit takes minutes).
+TEST(Solver, ManyActionsKeepTheTimeLimit) {
+  const auto begin = std::chrono::steady_clock::now();
+  double value = 0;
+  const Pomdp p = ManyActions(100000, &value);
+  const double build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  const double bound = 20 * build_seconds + 2;
+  SolverOptions options = Untimed();
+  options.threads = 1;
+  for (long at : {1, 10, 1000}) {
+    const StopAt stop{SolverPhase::kSetup, at};
+    options.should_stop = stop;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_EQ(stop.Asked(SolverPhase::kSetup), at);
+    EXPECT_EQ(r.termination, Termination::kTimeLimit) << at;
+    EXPECT_EQ(r.iterations, 0) << at;
+    EXPECT_LE(r.lower_bound, value + 1e-9) << at;
+    EXPECT_GE(r.upper_bound, value - 1e-9) << at;
+    EXPECT_GE(r.lower_bound, -1 / (1 - p.discount()) - 1e-9) << at;  // the worst reward forever, at least
+    EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-9) << at;
+    EXPECT_LT(r.seconds, bound) << at;
+  }
+  options = SolverOptions();
+  options.max_seconds = 1;
   const SolverResult r = SolvePomdp(p, options);
-  EXPECT_GT(r.controller_vectors, 100);
-  EXPECT_LE(r.lower_bound, r.upper_bound);
+  EXPECT_EQ(r.termination, Termination::kTimeLimit);
+  EXPECT_LE(r.lower_bound, value + 1e-9);
+  EXPECT_GE(r.upper_bound, value - 1e-9);
+  EXPECT_LT(r.seconds, 1 + bound);
+}
+
+// Every phase asks should_stop: setup, the relaxations' grids, the controller, the trials and
+// the policy graph (N=3 with its relaxations and the controller on, graph passes from trial 8,
+// stopped after 30 trials).
+TEST(Solver, EveryPhaseAsksShouldStop) {
+  const Pomdp& p = N3Hold().pomdp;
+  const SolverResult& reference = N3Hold().reference;
+  OnralModelOptions o;
+  o.attributes = {"red", "empty", "heavy"};
+  o.costs = Cy101Costs();
+  SolverOptions options = Untimed();
+  options.relaxations =
+      BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
+  options.controller_min_dims = 3;
+  options.policy_graph_iteration = 8;
+  options.target_gap = 1e-9;
+  options.threads = 1;  // graph passes between the trials
+  const StopAt count{SolverPhase::kTrials, std::numeric_limits<long>::max()};  // counts only
+  long trials = 0;
+  options.should_stop = [&](SolverPhase phase) { return count(phase) || (phase == SolverPhase::kTrials && trials >= 30); };
+  const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress&) { ++trials; });
+  for (SolverPhase phase : {SolverPhase::kSetup, SolverPhase::kRelaxations, SolverPhase::kController,
+                            SolverPhase::kTrials, SolverPhase::kPolicyGraph}) {
+    EXPECT_GT(count.Asked(phase), 0) << SolverPhaseName(phase);
+  }
+  EXPECT_EQ(r.termination, Termination::kTimeLimit);
+  EXPECT_EQ(r.iterations, 30);
+  EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
+  EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
 }
 
 TEST(Solver, OptionsValidateThemselves) {
-  SolverOptions options;
+  SolverOptions options = Untimed();
   options.max_seconds = 0;
   Pomdp tiger = ParsePomdp(kTigerPomdp, "tiger");
   try {
