@@ -190,14 +190,17 @@ void Solver::DetectFactored() {
       }
     }
   }
+  WorkMeter meter;  // out of time: no group is taken as factored (the general sawtooth)
   for (bool changed = true; changed;) {
     changed = false;
+    if (meter.Due(num_groups) && Late(deadline_)) return;
     if (dims[root_group_] >= 0 && !rank_one(root_belief_, dims[root_group_])) {
       dims[root_group_] = -1;
       changed = true;
     }
     for (int gi = 0; gi < num_groups; ++gi) {
       if (!reachable[gi]) continue;
+      if (meter.Due(groups_[gi].actions.size() * groups_[gi].size()) && Late(deadline_)) return;
       for (const GroupAction& ga : groups_[gi].actions) {
         for (const Branch& br : ga.branches) {
           const int next = br.next_group;
