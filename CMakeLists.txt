@@ -19,6 +19,14 @@ option(ONRAL_BUILD_BENCH "Build the benchmarks" ON)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# Sanitizers for every target, e.g. -DONRAL_SANITIZE=address,undefined (`make test-sanitize`).
+# UBSan does not recover, so undefined behaviour fails the test that hits it.
+set(ONRAL_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e.g. address,undefined; empty: none")
+if(ONRAL_SANITIZE)
+  add_compile_options(-fsanitize=${ONRAL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${ONRAL_SANITIZE})
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -54,4 +62,8 @@ foreach(stage extract learn plan data)
 endforeach()
 if(ONRAL_BUILD_TESTS)
   add_subdirectory(tests)
+  # The end-to-end runs of the tools on generated data: `ctest -LE pipeline` leaves them out.
+  if(EXISTS ${CMAKE_SOURCE_DIR}/tests/pipeline/CMakeLists.txt)
+    set_property(DIRECTORY tests/pipeline APPEND PROPERTY LABELS pipeline)
+  endif()
 endif()

@@ -11,7 +11,7 @@ export DATA_DIR OUT_DIR
 
 BIN := $(BUILD_DIR)/bin
 
-.PHONY: all deps configure build test bench data experiments experiments-quick clean format
+.PHONY: all deps configure build test test-sanitize bench data experiments experiments-quick clean format
 
 all: build
 
@@ -28,6 +28,18 @@ build: configure
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS)
+
+# The unit tests under AddressSanitizer and UndefinedBehaviorSanitizer, in their own build tree
+# (-O1, debug info; no benchmarks); the pipeline's end-to-end runs (label pipeline) left out.
+SANITIZE_DIR ?= build-sanitize
+SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:strict_string_checks=1:check_initialization_order=1 \
+	LSAN_OPTIONS=suppressions=$(abspath cmake/lsan.supp):print_suppressions=0 \
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+test-sanitize: deps
+	cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
+		-DONRAL_SANITIZE=address,undefined -DONRAL_BUILD_BENCH=OFF
+	$(SANITIZE_ENV) cmake --build $(SANITIZE_DIR) -j$(JOBS)
+	cd $(SANITIZE_DIR) && $(SANITIZE_ENV) ctest --output-on-failure -j$(JOBS) -LE pipeline
 
 bench: build
 	@bash pipelines/bench.sh $(BUILD_DIR)
