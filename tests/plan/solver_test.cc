@@ -590,7 +590,7 @@ struct StopAt {
 };
 
 // Many relaxations stopped while their grids are computed (at the 1st, 20th and 200th time
-// they ask, on every core): grids cut short are used as far as they got (a coarser grid) or
+// they ask, on two threads): grids cut short are used as far as they got (a coarser grid) or
 // not at all, the solve ends without a trial at the time limit, the controller (N=5) never
 // ran, and the upper bound is still above a lower bound of the model.
 TEST(Solver, RelaxationsKeepTheTimeLimit) {
@@ -604,6 +604,7 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
   options.controller_grid_points = 0;
   const SolverResult plain = SolvePomdp(p, options);  // its lower bound: below V(b0)
   options = Untimed();
+  options.threads = 2;
   options.relaxations = BuildOnralRelaxations(theta, o);
   ASSERT_EQ(options.relaxations.size(), 25u);
   for (long at : {1, 20, 200}) {
@@ -612,7 +613,9 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
     const SolverResult r = SolvePomdp(p, options);
     EXPECT_EQ(r.termination, Termination::kTimeLimit) << at;
     EXPECT_EQ(r.iterations, 0) << at;
-    EXPECT_EQ(stop.Asked(SolverPhase::kRelaxations), at);  // not asked again once it said stop
+    // Not asked again once it said stop (but the other thread may have asked meanwhile).
+    EXPECT_GE(stop.Asked(SolverPhase::kRelaxations), at);
+    EXPECT_LE(stop.Asked(SolverPhase::kRelaxations), at + 1);
     EXPECT_EQ(stop.Asked(SolverPhase::kController) + stop.Asked(SolverPhase::kTrials), 0) << at;
     EXPECT_LE(r.num_relaxations_used, 25) << at;
     EXPECT_EQ(r.controller_vectors, 0) << at;
