@@ -25,6 +25,9 @@ set(ONRAL_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), e
 if(ONRAL_SANITIZE)
   add_compile_options(-fsanitize=${ONRAL_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${ONRAL_SANITIZE})
+  # Under ASan Eigen stops trusting malloc's alignment and frees through its own header, but
+  # the system PCL (not sanitized) allocates Eigen storage with plain malloc: keep malloc.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
