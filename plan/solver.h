@@ -34,8 +34,9 @@ struct SolverOptions {
   double target_gap = 1e-3;   // stop when upper - lower <= target_gap * max(|lower|, |upper|)
   double max_seconds = 10.0;  // anytime: whichever limit comes first, setup included
   long max_iterations = 0;    // trials; 0 = no limit
-  /// Asked wherever the solver checks its time limit (in every phase, setup included, at
-  /// least every few milliseconds of work), with the phase it is in; once it returns true the
+  /// Asked wherever the solver checks its time limit (in every phase, setup included, every
+  /// few milliseconds of work at most; only the branches, linear in the model's size, are
+  /// always built), with the phase it is in; once it returns true the
   /// solve ends as at the time limit: every phase keeps what it has (valid bounds) and the
   /// result's termination is kTimeLimit. Not asked again after that. Called from the solver's
   /// worker threads too, so it must be thread-safe. Empty: max_seconds alone. (Like Ceres'
