@@ -34,9 +34,8 @@ test: build
 SANITIZE_DIR ?= build-sanitize
 SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:check_initialization_order=1 \
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-# A known report outside the solver, left out until its owner fixes it: UBSan's reference
-# binding to null in PCL's fromPCLPointCloud2 on the test's broken cloud (extract/fpfh_shape.cc:85).
-SANITIZE_EXCLUDE ?= ^RecordingsTest.BrokenVideoFramesAndCloudAreNamed$$
+# Tests to leave out of the sanitizer run (a ctest -E regex); none today.
+SANITIZE_EXCLUDE ?= ^$$
 test-sanitize: deps
 	cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
 		-DONRAL_SANITIZE=address,undefined -DONRAL_BUILD_BENCH=OFF

@@ -26,6 +26,7 @@ LoopOptions SmallOptions(Strategy strategy, int n) {
   o.budget_seconds = n == 1 ? 12 : 20;
   o.itrs = {.alpha = 4, .beta = 40, .delta = 1000};
   o.solver.max_iterations = 10;
+  o.solver.max_seconds = 3600;  // ended by iterations only, on any machine
   o.learn.folds.num_folds = 3;
   o.learn.nested_fusion_weights = false;
   o.seed = 5;

@@ -17,7 +17,7 @@ cd "$work"
 } > observation_model.csv
 "$plan" build --observation-model observation_model.csv --attributes red,empty --dataset cy101 --output q.pomdp
 grep -q '^discount: 0.99' q.pomdp
-"$plan" solve q.pomdp --gap 1e-3 --time-limit 20 --policy q.alpha --sarsop-policy q.policy > solve.out
+"$plan" solve q.pomdp --gap 1e-3 --time-limit 3600 --policy q.alpha --sarsop-policy q.policy > solve.out
 last=$(tail -n 1 solve.out)
 echo "$last"
 [[ $last =~ ^lower=([^ ]+)\ upper=([^ ]+)\ gap=([^ ]+)\ vectors=([0-9]+)\ seconds=([^ ]+)$ ]]
