@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "common/atomic_file.h"
+#include "common/json_strict.h"
 #include "plan/experiment_simulator.h"
 #include "plan/onral_model.h"
 
@@ -169,80 +170,9 @@ class Reader {
   const KeyNamer& namer_;
 };
 
-// Rejects a key given twice in one object: nlohmann keeps the last one without a word.
-class DuplicateKeyCheck {
- public:
-  explicit DuplicateKeyCheck(const std::string& name) : name_(name) {}
-
-  bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
-    switch (event) {
-      case Json::parse_event_t::object_start: frames_.push_back({true, {}, {}}); break;
-      case Json::parse_event_t::array_start: frames_.push_back({false, {}, {}}); break;
-      case Json::parse_event_t::object_end:
-      case Json::parse_event_t::array_end:
-        if (!frames_.empty()) frames_.pop_back();
-        break;
-      case Json::parse_event_t::key: {
-        Frame& frame = frames_.back();
-        frame.last_key = parsed.get<std::string>();
-        if (!frame.keys.insert(frame.last_key).second) {
-          throw InputError(name_ + ": key '" + Path() + "' appears twice (JSON keeps only the last one)");
-        }
-        break;
-      }
-      case Json::parse_event_t::value: break;
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    bool is_object;
-    std::set<std::string> keys;
-    std::string last_key;
-  };
-
-  // Dotted path of the key just read ("solver.max_seconds"; "[]" for an array level).
-  std::string Path() const {
-    std::string path;
-    for (const Frame& frame : frames_) {
-      if (frame.is_object) {
-        path += (path.empty() ? "" : ".") + frame.last_key;
-      } else {
-        path += "[]";
-      }
-    }
-    return path;
-  }
-
-  const std::string& name_;
-  std::vector<Frame> frames_;
-};
-
 }  // namespace
 
-Json ParseConfigJson(const std::string& text, const std::string& name) {
-  try {
-    return Json::parse(text, DuplicateKeyCheck(name));
-  } catch (const Json::parse_error& e) {
-    // nlohmann: "[json.exception.parse_error.101] parse error at line 3, column 5: <what>".
-    std::string what = e.what();
-    const auto column = what.find("column ");
-    const auto colon = column == std::string::npos ? std::string::npos : what.find(": ", column);
-    if (colon != std::string::npos) what = what.substr(colon + 2);
-    std::size_t line = 1, column_number = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column_number = 1;
-      } else {
-        ++column_number;
-      }
-    }
-    throw InputError(name + ":" + std::to_string(line) + ":" + std::to_string(column_number) +
-                     ": not valid JSON: " + what);
-  }
-}
+Json ParseConfigJson(const std::string& text, const std::string& name) { return ParseJsonStrictly(text, name); }
 
 void CheckInputFile(const std::filesystem::path& path, const std::string& what) {
   const std::string prefix = what.empty() ? "" : what + " ";

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
+#include "common/json_strict.h"
 
 namespace onral::synth {
 namespace {
@@ -87,43 +88,6 @@ const Json& ReadObject(const Json& root, const char* key, const std::string& whe
   return v;
 }
 
-// Rejects a key given twice in one object: nlohmann keeps the last one without a word.
-class DuplicateKeyCheck {
- public:
-  explicit DuplicateKeyCheck(const std::string& source) : source_(source) {}
-
-  bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
-    switch (event) {
-      case Json::parse_event_t::object_start: frames_.push_back({true, {}, {}}); break;
-      case Json::parse_event_t::array_start: frames_.push_back({false, {}, {}}); break;
-      case Json::parse_event_t::object_end:
-      case Json::parse_event_t::array_end:
-        if (!frames_.empty()) frames_.pop_back();
-        break;
-      case Json::parse_event_t::key: {
-        Frame& frame = frames_.back();
-        frame.last_key = parsed.get<std::string>();
-        if (!frame.keys.insert(frame.last_key).second) {
-          std::string path;
-          for (const Frame& f : frames_) path += f.is_object ? (path.empty() ? "" : ".") + f.last_key : "[]";
-          throw std::runtime_error(source_ + ": key '" + path + "' appears twice (JSON keeps only the last one)");
-        }
-        break;
-      }
-      case Json::parse_event_t::value: break;
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    bool is_object;
-    std::set<std::string> keys;
-    std::string last_key;
-  };
-  const std::string& source_;
-  std::vector<Frame> frames_;
-};
 
 ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& options,
                                  const std::string& where) {
@@ -166,24 +130,7 @@ ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& opti
 }  // namespace
 
 void ApplyConfigText(const std::string& text, const std::string& source, GeneratorOptions& options) {
-  Json root;
-  try {
-    root = Json::parse(text, DuplicateKeyCheck(source));
-  } catch (const Json::parse_error& e) {
-    // nlohmann: "[json.exception.parse_error.101] parse error at line 3, column 5: <what>".
-    std::string what = e.what();
-    const auto at = what.find("at line ");
-    if (at != std::string::npos) {
-      const auto colon = what.find(": ", at);
-      std::string place = what.substr(at + 8, colon - at - 8);  // "3, column 5"
-      const auto comma = place.find(", column ");
-      if (comma != std::string::npos) place = place.substr(0, comma) + ":" + place.substr(comma + 9);
-      if (colon != std::string::npos) {
-        throw std::runtime_error(source + ":" + place + ": not valid JSON: " + what.substr(colon + 2));
-      }
-    }
-    throw std::runtime_error(source + ": not valid JSON: " + what);
-  }
+  const Json root = ParseJsonStrictly(text, source);
   if (!root.is_object()) throw std::runtime_error(source + ": expected a JSON object");
   CheckKeys(root, {"objects", "trials", "seed", "behaviors", "threads", "render", "rules", "extra_objects"}, source,
             "");
