@@ -2,7 +2,7 @@
 # `make experiments-quick` killed with SIGKILL at several moments, then rerun to the end, gives
 # the same results as an uninterrupted run: every file of the quick experiments byte for byte,
 # but for the fields that measure time (log files, timing.csv, *_seconds) and the learn cache's
-# account of what it reused. Real binaries
+# account of what it reused (learn_changes.txt, and its section in report.md). Real binaries
 # through pipelines/experiments.mk; the uninterrupted run is experiments_quick_test's output.
 # The kill moments are drawn from KILL_SEED (printed, so that a failure can be replayed).
 # Usage: experiments_interrupt_test.sh SOURCE_DIR BIN_DIR REFERENCE_OUT WORK_DIR
@@ -43,6 +43,8 @@ done
 # Files that measure time are left out; in JSON, the lines of the *_seconds fields. The runs
 # record their dataset folder, which here is the other run's: compared as the reference's.
 strip_timing() { grep -v -E '"[a-z_]*seconds": ' "$1" || true; }
+# report.md quotes learn_changes.txt in a section of its own: left out like the file.
+strip_learn_changes() { awk '/^## /{skip = ($0 == "## What the last learn step changed")} !skip' "$1"; }
 same() { cmp -s "$1" "$2" || cmp -s "$1" <(sed "s|$out/|$reference/|g" "$2"); }
 compared=0
 while IFS= read -r -d '' file; do
@@ -52,7 +54,10 @@ while IFS= read -r -d '' file; do
     *.log | */log.txt | */timing.csv | */make.log | */done.txt | */learn_changes.txt) continue ;;
   esac
   [ -e "$out/$rel" ] || fail "$rel: in the uninterrupted run, missing after the kills"
-  if [[ $rel == *.json ]]; then
+  if [[ $rel == */report.md ]]; then
+    same <(strip_learn_changes "$file") <(strip_learn_changes "$out/$rel" | sed "s|$out/|$reference/|g") ||
+      fail "$rel differs from the uninterrupted run"
+  elif [[ $rel == *.json ]]; then
     same <(strip_timing "$file") <(strip_timing "$out/$rel" | sed "s|$out/|$reference/|g") ||
       fail "$rel differs from the uninterrupted run"
   else
