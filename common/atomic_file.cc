@@ -8,6 +8,8 @@
 
 #include <unistd.h>
 
+#include "common/csv.h"
+
 namespace onral {
 namespace {
 std::filesystem::path TemporaryPathFor(const std::filesystem::path& path) {
@@ -58,12 +60,12 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
 std::string ReadFile(const std::filesystem::path& path) {
   std::error_code error;
   // An ifstream opens a directory without complaint and then reads nothing.
-  if (std::filesystem::is_directory(path, error)) throw std::runtime_error(path.string() + ": is a directory, expected a file");
+  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path.string() + ": cannot open for reading");
+  if (!in) throw InputError(path.string() + ": cannot open for reading");
   std::ostringstream buffer;
   buffer << in.rdbuf();
-  if (in.bad()) throw std::runtime_error(path.string() + ": cannot read");
+  if (in.bad()) throw InputError(path.string() + ": cannot read");
   return buffer.str();
 }
 

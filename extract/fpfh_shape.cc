@@ -4,8 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <numeric>
 #include <optional>
 #include <random>
@@ -20,6 +18,8 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
+
+#include "common/atomic_file.h"
 
 namespace onral::extract {
 
@@ -136,10 +136,7 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
   const std::string name = path.string();
   std::error_code error;
   if (std::filesystem::is_directory(path, error)) throw std::runtime_error(name + ": is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(name + ": cannot open PCD file");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw std::runtime_error(name + ": cannot read PCD file");
+  const std::string bytes = ReadFile(path);
   if (bytes.empty()) throw std::runtime_error(name + ": is empty, not a PCD file");
 
   // The header (PCD v0.5-0.7): keyword lines up to DATA, each checked against the others

@@ -70,9 +70,6 @@ void WriteAttributes(const std::filesystem::path& path, const std::vector<std::s
 }
 
 std::vector<std::string> ReadAttributes(const std::filesystem::path& path) {
-  std::error_code error;
-  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
-  if (!std::filesystem::exists(path, error)) throw InputError(path.string() + ": cannot open for reading");
   std::string text = ReadFile(path);
   if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // an editor's byte-order mark
   auto reader = CsvReader::FromString(std::move(text), path.string());

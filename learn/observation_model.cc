@@ -64,8 +64,6 @@ ObservationModel ReadObservationModel(const std::filesystem::path& path) {
   static const char* kHeader[] = {"attribute", "behavior", "tp", "fp", "fn", "tn", "kappa",
                                   "n_labeled"};
   CheckLearnComplete(path.parent_path());
-  std::error_code error;
-  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
   std::string text = ReadFile(path);
   if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a spreadsheet's byte-order mark
   auto reader = CsvReader::FromString(std::move(text), path.string());

@@ -209,9 +209,6 @@ bool ParseFinite(std::string_view text, double* value) {
 // The lines of a text file (without "\n" or a trailing "\r"), refusing folders, NUL bytes and
 // a byte-order mark (libsvm reads these files itself and would misread them).
 std::vector<std::string> ReadLines(const std::string& path) {
-  std::error_code error;
-  if (std::filesystem::is_directory(path, error)) throw InputError(path + ": is a directory, expected a file");
-  if (!std::filesystem::exists(path, error)) throw InputError(path + ": cannot open for reading");
   const std::string text = ReadFile(path);
   if (text.rfind("\xEF\xBB\xBF", 0) == 0) throw InputError(path + ":1: starts with a byte-order mark (expected plain ASCII)");
   std::vector<std::string> lines;
