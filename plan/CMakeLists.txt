@@ -1,7 +1,7 @@
 # The plan stage: POMDP models, Cassandra files, the point-based solver, policies, beliefs.
 # Needs only the common units and learn's observation-model contract.
 add_library(onral_plan STATIC
-  pomdp.cc cassandra_format.cc itrs_reward.cc onral_model.cc belief.cc alpha_vectors.cc
+  pomdp.cc cassandra_format.cc itrs_reward.cc onral_model.cc belief.cc belief_calibration.cc alpha_vectors.cc
   solver.cc solver_kernels.cc solver_relaxations.cc solver_policy_graph.cc solver_controller.cc
   simulator.cc)
 target_include_directories(onral_plan PUBLIC ${CMAKE_SOURCE_DIR})

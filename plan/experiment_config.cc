@@ -228,8 +228,9 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   const Reader root(json, "", namer);
   root.CheckKeys({"dataset", "dataset_dir", "strategy", "attributes_per_query", "num_batches", "trials_per_batch",
                   "num_test_trials", "budget_seconds", "max_steps", "max_trial_seconds", "discount",
-                  "failure_probability", "report_reward", "alpha", "beta", "delta", "costs", "seeds", "solver",
-                  "learn", "keep_test_trials", "merge_repeated_recordings", "comment"});
+                  "failure_probability", "report_reward", "alpha", "beta", "delta", "bounded_shaping", "pretraining",
+                  "evaluate_on", "costs", "seeds", "solver", "learn", "keep_test_trials",
+                  "merge_repeated_recordings", "comment"});
   ExperimentConfig config;
   config.name = name;
   config.origins = origins;
@@ -263,7 +264,26 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   root.Double("report_reward", "must be > 0", positive, &loop.report_reward);
   root.Double("alpha", "must be >= 0", non_negative, &loop.itrs.alpha);
   root.Double("beta", "must be >= 0", non_negative, &loop.itrs.beta);
-  root.Double("delta", "must be > 0", positive, &loop.itrs.delta);
+  if (root.Has("delta") && root.At("delta").is_string()) {
+    if (root.At("delta") != "auto") root.Fail("delta", "expected a number > 0 or \"auto\", got " + Shown(root.At("delta")));
+    loop.auto_delta = true;
+  } else {
+    root.Double("delta", "must be > 0 or \"auto\"", positive, &loop.itrs.delta);
+  }
+  root.Bool("bounded_shaping", &loop.bounded_shaping);
+  std::string pretraining = "all-attributes";
+  root.String("pretraining", &pretraining);
+  if (pretraining == "query") {
+    loop.pretraining = LoopOptions::Pretraining::kQuery;
+  } else if (pretraining != "all-attributes") {
+    root.Fail("pretraining", "expected \"all-attributes\" or \"query\", got \"" + pretraining + "\"");
+  }
+  std::string evaluate_on = "test";
+  root.String("evaluate_on", &evaluate_on);
+  if (evaluate_on != "test" && evaluate_on != "validation") {
+    root.Fail("evaluate_on", "expected \"test\" or \"validation\", got \"" + evaluate_on + "\"");
+  }
+  loop.evaluate_on_validation = evaluate_on == "validation";
   root.Bool("keep_test_trials", &loop.keep_test_trials);
   root.Seeds("seeds", &config.seeds);
   if (root.Has("solver")) {

@@ -25,13 +25,15 @@ class ConfigError : public InputError {
 
 /// An experiment config (JSON, pipelines/configs/*.json): the dataset, the loop's options and
 /// the seeds. Keys (all optional but "dataset"), with their accepted values:
-///   dataset (non-empty string), dataset_dir (string), strategy (itrs, random-legal,
-///   repeated-assembly), attributes_per_query (1..4), num_batches (0..10000),
-///   trials_per_batch (0..1000000, 0: 40 for N = 1, 50 for N = 2), num_test_trials
-///   (0..10000000), budget_seconds (>= 0), max_steps (1..1000000), max_trial_seconds (>= 0),
-///   discount (0 < d < 1), failure_probability (0 <= p < 1), report_reward (> 0), alpha,
-///   beta (>= 0), delta (> 0), costs {behavior: seconds > 0} (default:
-///   <dataset_dir>/costs.csv), seeds [integers 0..2^64-1, at least one],
+///   dataset (non-empty string), dataset_dir (string), strategy (itrs, itrs-calibrated,
+///   random-legal, random-legal-offline, repeated-assembly), attributes_per_query (1..4),
+///   num_batches (0..10000), trials_per_batch (0..1000000, 0: 40 for N = 1, 50 for N = 2),
+///   num_test_trials (0..10000000), budget_seconds (>= 0), max_steps (1..1000000),
+///   max_trial_seconds (>= 0), discount (0 < d < 1), failure_probability (0 <= p < 1),
+///   report_reward (> 0), alpha, beta (>= 0), delta (> 0, or "auto": LoopOptions::auto_delta),
+///   bounded_shaping (bool), pretraining ("all-attributes" or "query"), evaluate_on ("test"
+///   or "validation"), costs {behavior: seconds > 0} (default: <dataset_dir>/costs.csv),
+///   seeds [integers 0..2^64-1, at least one],
 ///   solver {target_gap (>= 0), max_iterations (>= 0), max_seconds (> 0)},
 ///   learn {nested_fusion_weights (bool), num_folds (2..1000), svm_c (> 0)},
 ///   keep_test_trials, merge_repeated_recordings (bools), comment (anything).

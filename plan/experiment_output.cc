@@ -56,6 +56,19 @@ std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::
   return out.str();
 }
 
+std::string FormatCalibrationCsv(const LoopResult& result, const nlohmann::json& provenance) {
+  std::ostringstream out;
+  out << "# " << provenance.dump() << '\n';
+  out << "batch,bin,mean_belief,accuracy,count\n";
+  for (const auto& p : result.curve) {
+    for (const auto& b : p.calibration) {
+      out << p.batch << ',' << b.bin << ',' << FormatDouble(b.mean_belief) << ',' << FormatDouble(b.accuracy) << ','
+          << b.count << '\n';
+    }
+  }
+  return out.str();
+}
+
 std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& provenance) {
   std::ostringstream out;
   out << nlohmann::json{{"provenance", provenance}}.dump() << '\n';
@@ -81,6 +94,11 @@ std::string FormatRunJson(const LoopResult& result, const nlohmann::json& proven
                        {"mean_lower_bound", p.mean_lower_bound},
                        {"mean_upper_bound", p.mean_upper_bound},
                        {"num_unconverged", p.num_unconverged},
+                       {"calibration_error", p.calibration_error},
+                       {"mean_answer_belief", p.mean_answer_belief},
+                       {"mean_positive_reward_steps", p.mean_positive_reward_steps},
+                       {"delta", p.delta},
+                       {"reliability", p.reliability},
                        {"learn_seconds", p.learn_seconds},
                        {"solve_seconds", p.solve_seconds},
                        {"trial_seconds", p.trial_seconds}});

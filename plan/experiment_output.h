@@ -22,6 +22,9 @@ std::string FormatAttributeCsv(const LoopResult& result, const nlohmann::json& p
 /// batch,attribute,behavior,theta_tp,theta_fp,theta_fn,theta_tn,theta_accuracy,theta_kappa,
 /// n_labeled,test_tp,test_fp,test_fn,test_tn,test_accuracy (empty when no test observation).
 std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::json& provenance);
+/// calibration.csv: '#' provenance line, then per batch the bins of the test trials' belief in
+/// their reported answer (CurvePoint::calibration): batch,bin,mean_belief,accuracy,count.
+std::string FormatCalibrationCsv(const LoopResult& result, const nlohmann::json& provenance);
 /// trials.jsonl: a {"provenance": ...} line, then one JSON object per trial.
 std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& provenance);
 /// run.json: provenance, object split, pretraining cost, timings per batch (not

@@ -27,7 +27,11 @@ double SecondsSince(Clock::time_point start) {
 }
 
 // Random streams (DeriveSeed's `stream`).
-constexpr std::uint64_t kSplitStream = 1, kPretrainStream = 2, kTrainStream = 3, kTestStream = 4;
+constexpr std::uint64_t kSplitStream = 1, kPretrainStream = 2, kTrainStream = 3, kTestStream = 4,
+                        kValidationStream = 5;
+
+bool IsRandom(Strategy s) { return s == Strategy::kRandomLegal || s == Strategy::kRandomLegalOffline; }
+bool IsShaped(Strategy s) { return s == Strategy::kItrs || s == Strategy::kItrsCalibrated; }
 
 // Runs fn(i) for i in [0, n) on up to `threads` threads (at least one); rethrows the
 // exception of the lowest-numbered failed call.
@@ -59,6 +63,13 @@ struct TrialDraw {
   std::vector<int> query;  // attribute slots, ascending
 };
 
+// A training trial the robot was told the answer of, as FitReliability() reads it.
+struct LabeledTrial {
+  std::vector<int> query;                         // attribute slots
+  std::vector<std::pair<int, int>> observations;  // (POMDP behavior, z bits) of each success
+  int truth = 0;
+};
+
 class Loop {
  public:
   Loop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,
@@ -72,7 +83,8 @@ class Loop {
     if (options_.max_trial_seconds == 0) options_.max_trial_seconds = 4 * options_.budget_seconds;
     options_.learn.folds.seed = DeriveSeed(options_.seed, 0, 0);
     options_.learn.num_threads = options_.num_threads;
-    if (options_.strategy != Strategy::kItrs) options_.itrs.alpha = options_.itrs.beta = 0;
+    if (!IsShaped(options_.strategy)) options_.itrs.alpha = options_.itrs.beta = 0;
+    if (options_.strategy == Strategy::kItrsCalibrated) options_.bounded_shaping = true;
     if (static_cast<int>(attributes_.size()) < n_) {
       throw std::invalid_argument("RunOnralLoop: fewer attributes than attributes_per_query");
     }
@@ -164,6 +176,29 @@ class Loop {
     for (auto* part : {&result->pretraining_objects, &result->training_objects, &result->testing_objects}) {
       std::sort(part->begin(), part->end());
     }
+    if (options_.auto_delta) {
+      // The most recordings of one behavior the robot could label: on pretraining and
+      // training objects (the whole training third, also when part of it validates).
+      const std::set<std::string> labelable(objects_.begin(), objects_.begin() + 2 * third);
+      std::size_t most = 0;
+      for (std::size_t b : recorded_behavior_) {
+        std::size_t count = 0;
+        for (const auto& object : recorded_.behaviors[b].object) count += labelable.count(object);
+        most = std::max(most, count);
+      }
+      options_.itrs.delta = static_cast<double>(most + 1);
+    }
+    if (options_.evaluate_on_validation) {
+      // A seeded third of the training objects (at least one) validates; the rest train.
+      std::vector<std::string> training = result->training_objects;
+      std::mt19937_64 pick(DeriveSeed(options_.seed, kValidationStream, 0));
+      std::shuffle(training.begin(), training.end(), pick);
+      const std::size_t validation = std::max<std::size_t>(1, training.size() / 3);
+      if (training.size() < 2) throw std::invalid_argument("RunOnralLoop: too few training objects to validate on");
+      result->testing_objects.assign(training.begin(), training.begin() + validation);
+      result->training_objects.assign(training.begin() + validation, training.end());
+      for (auto* part : {&result->training_objects, &result->testing_objects}) std::sort(part->begin(), part->end());
+    }
     training_objects_ = result->training_objects;
     testing_objects_ = result->testing_objects;
   }
@@ -207,7 +242,14 @@ class Loop {
     std::mt19937_64 rng(DeriveSeed(options_.seed, kPretrainStream, 0));
     double seconds = 0;
     for (const auto& object : result->pretraining_objects) {
-      const auto labels = TruthLabels(object);
+      auto labels = TruthLabels(object);
+      if (options_.pretraining == LoopOptions::Pretraining::kQuery) {
+        // One query per object, as a trial draws it; only its attributes are labeled.
+        const std::vector<int> query = DrawAttributes(object, &rng);
+        for (std::size_t a = 0; a < labels.size(); ++a) {
+          if (std::find(query.begin(), query.end(), static_cast<int>(a)) == query.end()) labels[a] = -1;
+        }
+      }
       for (std::size_t b = 0; b < behaviors_.size(); ++b) {
         seconds += Cost(b);
         const DrawnTrial drawn = DrawTrial(library_, recorded_behavior_[b], object, &rng);
@@ -242,6 +284,57 @@ class Loop {
     learn::CrossValidationResult merged;
     for (const auto& scores : scores_) merged.behaviors.insert(merged.behaviors.end(), scores.begin(), scores.end());
     theta_ = learn::BuildObservationModel(robot_, merged, attributes_);
+    if (options_.strategy == Strategy::kItrsCalibrated) {
+      const learn::ObservationModel shrunk = ShrinkObservationModel(theta_);
+      std::vector<LabeledEvidence> evidence;
+      for (const auto& trial : labeled_trials_) evidence.push_back(Evidence(shrunk, trial));
+      reliability_ = FitReliability(evidence);
+      theta_ = TemperObservationModel(shrunk, reliability_);
+    }
+  }
+
+  // P(y) of a query from the robot's labeled objects (add-one smoothed joint counts).
+  std::vector<double> BaseRates(const std::vector<int>& query) const {
+    std::map<std::string, std::vector<std::int8_t>> object_labels;
+    for (const auto& data : robot_.behaviors) {
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        auto& labels = object_labels.try_emplace(data.object[i], query.size(), std::int8_t{-1}).first->second;
+        for (std::size_t k = 0; k < query.size(); ++k) {
+          if (data.labels[query[k]][i] >= 0) labels[k] = data.labels[query[k]][i];
+        }
+      }
+    }
+    const int Y = 1 << query.size();
+    std::vector<double> counts(Y, 1.0);
+    double total = Y;
+    for (const auto& [object, labels] : object_labels) {
+      int y = 0;
+      bool all = true;
+      for (std::size_t k = 0; k < labels.size(); ++k) {
+        all = all && labels[k] >= 0;
+        if (labels[k] == 1) y |= 1 << k;
+      }
+      if (all) counts[y] += 1, total += 1;
+    }
+    for (double& c : counts) c /= total;
+    return counts;
+  }
+
+  LabeledEvidence Evidence(const learn::ObservationModel& theta, const LabeledTrial& trial) const {
+    LabeledEvidence e;
+    e.prior = BaseRates(trial.query);
+    e.truth = trial.truth;
+    for (const auto& [behavior, z] : trial.observations) {
+      std::vector<std::array<double, 2>> per_attribute;
+      for (std::size_t i = 0; i < trial.query.size(); ++i) {
+        const auto* entry = theta.Find(attributes_[trial.query[i]], behaviors_[behavior]);
+        ONRAL_CHECK(entry != nullptr);
+        const bool zi = (z >> i) & 1;
+        per_attribute.push_back({entry->Probability(false, zi), entry->Probability(true, zi)});
+      }
+      e.likelihoods.push_back(std::move(per_attribute));
+    }
+    return e;
   }
 
   // Builds (and for POMDP strategies solves) the policies of `queries` not cached yet.
@@ -265,13 +358,15 @@ class Loop {
       model.failure_probability = options_.failure_probability;
       model.report_reward = options_.report_reward;
       model.itrs = options_.itrs;
+      model.bounded_shaping = options_.bounded_shaping;
+      if (options_.strategy == Strategy::kItrsCalibrated) model.prior = BaseRates(missing[k]);
       built[k].pomdp = std::make_unique<Pomdp>(BuildOnralModel(theta_, model));
-      if (options_.strategy != Strategy::kRandomLegal) {
+      if (!IsRandom(options_.strategy)) {
         solved[k] = SolvePomdp(*built[k].pomdp, options_.solver);
         built[k].policy = std::move(solved[k].policy);
       }
     });
-    if (point != nullptr && options_.strategy != Strategy::kRandomLegal && !missing.empty()) {
+    if (point != nullptr && !IsRandom(options_.strategy) && !missing.empty()) {
       for (const auto& r : solved) {
         point->mean_lower_bound += r.lower_bound / missing.size();
         point->mean_upper_bound += r.upper_bound / missing.size();
@@ -286,7 +381,13 @@ class Loop {
   TrialDraw DrawQuery(const std::vector<std::string>& objects, std::mt19937_64* rng) const {
     TrialDraw d;
     d.object = objects[std::uniform_int_distribution<std::size_t>(0, objects.size() - 1)(*rng)];
-    const auto& truth = library_.truth.at(d.object);
+    d.query = DrawAttributes(d.object, rng);
+    return d;
+  }
+
+  // N of the object's labeled attributes (slots, ascending), drawn without replacement.
+  std::vector<int> DrawAttributes(const std::string& object, std::mt19937_64* rng) const {
+    const auto& truth = library_.truth.at(object);
     std::vector<int> slots;
     for (std::size_t a = 0; a < attributes_.size(); ++a) {
       if (truth[recorded_attribute_[a]] >= 0) slots.push_back(static_cast<int>(a));
@@ -296,9 +397,9 @@ class Loop {
       std::uniform_int_distribution<std::size_t> pick(i, slots.size() - 1);
       std::swap(slots[i], slots[pick(*rng)]);
     }
-    d.query.assign(slots.begin(), slots.begin() + n_);
-    std::sort(d.query.begin(), d.query.end());
-    return d;
+    std::vector<int> query(slots.begin(), slots.begin() + n_);
+    std::sort(query.begin(), query.end());
+    return query;
   }
 
   std::vector<double> MarginalY(const std::vector<double>& belief) const {
@@ -330,7 +431,7 @@ class Loop {
     for (int step = 0; answer < 0; ++step) {
       log.beliefs.push_back(MarginalY(belief));
       int action = -1;
-      if (options_.strategy == Strategy::kRandomLegal) {
+      if (IsRandom(options_.strategy)) {
         std::vector<int> legal;
         for (int a = 0; a < B; ++a) {
           if (pomdp.legal(state, a)) legal.push_back(a);
@@ -360,6 +461,7 @@ class Loop {
         break;
       }
       ++*steps;
+      log.positive_reward_steps += pomdp.reward(state, action) > 0;
       log.actions.push_back(behaviors_[action]);
       log.cost += Cost(action);
       int observation = Y;  // none
@@ -389,6 +491,20 @@ class Loop {
     log.answer = answer;
     log.correct = answer == log.truth;
     return log;
+  }
+
+  LabeledTrial Labeled(const TrialDraw& draw, const TrialLog& log) const {
+    LabeledTrial trial;
+    trial.query = draw.query;
+    trial.truth = log.truth;
+    for (std::size_t k = 0; k < log.observations.size(); ++k) {
+      if (log.recorded_trials[k] < 0) continue;
+      int z = 0;
+      for (int i = 0; i < n_; ++i) z |= (log.observations[k][2 + i] == '1') << i;
+      const int behavior = static_cast<int>(std::find(behaviors_.begin(), behaviors_.end(), log.actions[k]) - behaviors_.begin());
+      trial.observations.push_back({behavior, z});
+    }
+    return trial;
   }
 
   // Runs one training batch; returns the attributes whose labeled data changed.
@@ -423,7 +539,10 @@ class Loop {
       std::vector<std::int8_t> labels(attributes_.size(), -1);
       if (n_ == 1 || log.correct) {
         for (int i = 0; i < n_; ++i) labels[draws[t].query[i]] = (log.truth >> i) & 1;
+        if (options_.strategy == Strategy::kItrsCalibrated) labeled_trials_.push_back(Labeled(draws[t], log));
       }
+      // Frozen perception: what the trial sensed is not kept.
+      if (options_.strategy == Strategy::kRandomLegalOffline) collected[t].clear();
       for (const auto& c : collected[t]) {
         AddCollected(log.object, c, labels);
         for (int i = 0; i < n_; ++i) {
@@ -457,7 +576,13 @@ class Loop {
     std::vector<int> right(attributes_.size(), 0), asked(attributes_.size(), 0);
     int correct = 0;
     double cost = 0;
+    std::vector<double> answer_beliefs;
+    std::vector<bool> answers_right;
     for (int t = 0; t < count; ++t) {
+      answer_beliefs.push_back(std::clamp(logs[t].beliefs.back()[logs[t].answer], 0.0, 1.0));
+      answers_right.push_back(logs[t].correct);
+      point->mean_answer_belief += answer_beliefs.back() / count;
+      point->mean_positive_reward_steps += static_cast<double>(logs[t].positive_reward_steps) / count;
       correct += logs[t].correct;
       cost += logs[t].cost;
       steps_ += steps[t];
@@ -466,6 +591,10 @@ class Loop {
         right[draws[t].query[i]] += logs[t].correct;
       }
     }
+    point->calibration = CalibrationBins(answer_beliefs, answers_right);
+    point->calibration_error = ExpectedCalibrationError(point->calibration);
+    point->delta = options_.itrs.delta;
+    point->reliability = reliability_;
     point->test_accuracy = count > 0 ? static_cast<double>(correct) / count : 0;
     point->mean_test_cost = count > 0 ? cost / count : 0;
     for (std::size_t a = 0; a < attributes_.size(); ++a) {
@@ -532,23 +661,29 @@ class Loop {
   std::vector<std::vector<learn::Score>> scores_;                         // [slot]: behavior-level
   learn::ObservationModel theta_;
   std::map<std::vector<int>, QueryPolicy> policies_;
+  std::vector<LabeledTrial> labeled_trials_;  // kItrsCalibrated: the training trials told their answer
+  double reliability_ = 1;
   long steps_ = 0;
 };
 
 }  // namespace
 
 Strategy StrategyFromString(const std::string& name) {
-  if (name == "random-legal") return Strategy::kRandomLegal;
-  if (name == "repeated-assembly") return Strategy::kRepeatedAssembly;
-  if (name == "itrs") return Strategy::kItrs;
-  throw std::invalid_argument("unknown strategy '" + name + "': expected random-legal, repeated-assembly or itrs");
+  for (Strategy s : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline, Strategy::kRepeatedAssembly, Strategy::kItrs,
+                     Strategy::kItrsCalibrated}) {
+    if (name == StrategyName(s)) return s;
+  }
+  throw std::invalid_argument("unknown strategy '" + name +
+                              "': expected random-legal, random-legal-offline, repeated-assembly, itrs or itrs-calibrated");
 }
 
 std::string StrategyName(Strategy strategy) {
   switch (strategy) {
     case Strategy::kRandomLegal: return "random-legal";
+    case Strategy::kRandomLegalOffline: return "random-legal-offline";
     case Strategy::kRepeatedAssembly: return "repeated-assembly";
     case Strategy::kItrs: return "itrs";
+    case Strategy::kItrsCalibrated: return "itrs-calibrated";
   }
   return "?";
 }

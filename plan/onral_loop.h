@@ -9,15 +9,25 @@
 #include "learn/cross_validation.h"
 #include "learn/dataset.h"
 #include "learn/observation_model.h"
+#include "plan/belief_calibration.h"
 #include "plan/itrs_reward.h"
 #include "plan/solver.h"
 
 namespace onral::plan {
 
-/// How the robot chooses behaviors (DESIGN.md, "Experiment protocol"). All three learn from
-/// what they collect.
-enum class Strategy { kRandomLegal, kRepeatedAssembly, kItrs };
-/// "random-legal", "repeated-assembly", "itrs". @throws std::invalid_argument naming the values.
+/// How the robot chooses behaviors (DESIGN.md, "Experiment protocol"):
+///   kRandomLegal         legal behaviors at random within a budget, retrained after every batch;
+///   kRandomLegalOffline  the same with the perception models frozen after pretraining (the
+///                        paper's other reading of its Random Legal baseline);
+///   kRepeatedAssembly    the POMDP without shaping, rebuilt after every batch;
+///   kItrs                the POMDP with the paper's shaping (Eqs. 4-6);
+///   kItrsCalibrated      ITRS whose belief means what it says: a prior from the base rates of
+///                        the robot's labeled objects, Theta shrunk across behaviors
+///                        (ShrinkObservationModel) and tempered by the reliability the robot's
+///                        own labeled training trials show (FitReliability), bounded shaping.
+enum class Strategy { kRandomLegal, kRandomLegalOffline, kRepeatedAssembly, kItrs, kItrsCalibrated };
+/// "random-legal", "random-legal-offline", "repeated-assembly", "itrs", "itrs-calibrated".
+/// @throws std::invalid_argument naming the values.
 Strategy StrategyFromString(const std::string& name);
 std::string StrategyName(Strategy strategy);
 
@@ -48,7 +58,20 @@ struct LoopOptions {
   double discount = 0.99;
   double failure_probability = 0.05;
   double report_reward = 300;
-  ItrsOptions itrs;  // alpha, beta, delta; only kItrs uses alpha and beta
+  ItrsOptions itrs;  // alpha, beta, delta; only kItrs and kItrsCalibrated use alpha and beta
+  /// delta from the run instead of itrs.delta: 1 + the most recordings of one behavior on the
+  /// pretraining and training objects, the largest count IE can ever see in this run, so IE
+  /// spans [0, 1) on the paper's scale whatever the dataset's size.
+  bool auto_delta = false;
+  /// OnralModelOptions::bounded_shaping (always on for kItrsCalibrated).
+  bool bounded_shaping = false;
+  /// Pretraining labels: kAllAttributes labels every pretraining recording for every attribute;
+  /// kQuery (the paper's reading) draws one query per pretraining object, as a trial would,
+  /// and labels its recordings for the queried attributes only.
+  enum class Pretraining { kAllAttributes, kQuery } pretraining = Pretraining::kAllAttributes;
+  /// Evaluate on validation objects (for choosing hyperparameters): a seeded third of the
+  /// training objects is set aside and evaluated on; the test objects are not touched.
+  bool evaluate_on_validation = false;
   /// Inside the loop: an iteration limit (deterministic) and a loose gap; max_seconds is only
   /// a safety net (hitting it would make the run depend on the machine's speed).
   /// lower_trial_period 0: as the published runs were made (N <= 2 gains nothing from it).
@@ -84,6 +107,7 @@ struct TrialLog {
   bool correct = false;
   bool forced = false;  // reported because of the budget or the step limit
   double cost = 0;      // seconds of exploration
+  int positive_reward_steps = 0;  // actions whose shaped reward in the true state was > 0
 };
 
 /// A point of the learning curve, after training batch `batch` (0: after pretraining).
@@ -109,12 +133,22 @@ struct CurvePoint {
   /// at the iteration limit (unconverged).
   double mean_lower_bound = 0, mean_upper_bound = 0;
   int num_unconverged = 0;
+  /// Calibration of the test trials: bins of the belief in the reported answer just before
+  /// the report (CalibrationBins) and their expected calibration error.
+  std::vector<CalibrationBin> calibration;
+  double calibration_error = 0;
+  double mean_answer_belief = 0;
+  /// Mean per test trial of TrialLog::positive_reward_steps (the shaping's loop at work).
+  double mean_positive_reward_steps = 0;
+  double delta = 0;        // of IE in this batch's models
+  double reliability = 1;  // kItrsCalibrated's fitted reliability (1 for the others)
   double learn_seconds = 0, solve_seconds = 0, trial_seconds = 0;
 };
 
 struct LoopResult {
   std::vector<std::string> attributes;
   std::vector<std::string> behaviors;  // the POMDP's exploratory actions
+  /// testing_objects are the validation objects under LoopOptions::evaluate_on_validation.
   std::vector<std::string> pretraining_objects, training_objects, testing_objects;
   double pretraining_cost_hours = 0;
   /// Accuracy of always answering each attribute's most frequent value among the test trials
@@ -132,12 +166,13 @@ struct LoopResult {
 using LoopCallback = std::function<void(const CurvePoint&)>;
 
 /// Runs Algorithm 1: seeded object split into thirds over the objects labeled for every
-/// attribute; pretraining (every behavior once per pretraining object, labeled for every
-/// attribute); then batches of training trials whose collected features join the robot's
-/// dataset with the labels the feedback gives (N = 1: the truth; N = 2: the values only when
-/// the answer was right); after pretraining and each batch: retrain the classifiers of the
-/// attributes whose data changed, recompute Theta and IE, solve the POMDP of each query when
-/// first needed, and evaluate on `num_test_trials` test trials, which add no data.
+/// attribute; pretraining (every behavior once per pretraining object, labeled as
+/// LoopOptions::pretraining says); then batches of training trials whose collected features
+/// join the robot's dataset with the labels the feedback gives (N = 1: the truth; N = 2: the
+/// values only when the answer was right; kRandomLegalOffline keeps none); after pretraining
+/// and each batch: retrain the classifiers of the attributes whose data changed, recompute
+/// Theta and IE, solve the POMDP of each query when first needed, and evaluate on
+/// `num_test_trials` test trials, which add no data.
 /// `recorded` holds every recorded trial with its labels; `attributes` are the learnable ones.
 /// @throws std::invalid_argument for bad options, unknown attributes or missing costs.
 LoopResult RunOnralLoop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,

@@ -158,7 +158,17 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
   spec.rewards.assign(A, std::vector<double>(S, 0.0));
   spec.legal.assign(S, std::vector<char>(A, 0));
   spec.initial_belief.assign(S, 0.0);
-  for (int y = 0; y < Y; ++y) spec.initial_belief[y] = 1.0 / Y;
+  if (options.prior.empty()) {
+    for (int y = 0; y < Y; ++y) spec.initial_belief[y] = 1.0 / Y;
+  } else {
+    double total = 0;
+    for (double p : options.prior) total += p;
+    if (static_cast<int>(options.prior.size()) != Y || std::abs(total - 1) > 1e-9 ||
+        !std::all_of(options.prior.begin(), options.prior.end(), [](double p) { return p > 0 && p <= 1; })) {
+      throw std::invalid_argument("OnralModelOptions::prior: need 2^N entries > 0 summing to 1");
+    }
+    for (int y = 0; y < Y; ++y) spec.initial_belief[y] = options.prior[y];
+  }
 
   for (int b = 0; b < B; ++b) {
     const std::string role = BehaviorRole(behaviors[b]);
@@ -208,7 +218,8 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
             row.push_back({rule->to * Y + y, 1 - fail});
             row.push_back({s, fail});
           }
-          spec.rewards[b][s] = -cost + ItrsShaping(options.itrs, entropy[y], ie);
+          const double shaping = ItrsShaping(options.itrs, entropy[y], ie);
+          spec.rewards[b][s] = -cost + (options.bounded_shaping ? std::min(shaping, cost) : shaping);
         } else {
           row.push_back({s, 1.0});
           spec.rewards[b][s] = illegal_reward;

@@ -24,6 +24,13 @@ struct OnralModelOptions {
   double report_reward = 300;
   double illegal_cost_factor = 10;  // an illegal action costs this times report_reward
   ItrsOptions itrs;
+  /// Caps each exploratory action's shaping at its cost, so that no action has a positive
+  /// reward: the paper's reward admits a loop of actions (a repeatable one such as hold, or
+  /// look-grasp-lift-drop) that pays more in alpha * Ent than it costs.
+  bool bounded_shaping = false;
+  /// P(y) of the initial belief over the 2^N joint values (bit i = attribute i); empty:
+  /// uniform. Each entry > 0, summing to 1 within 1e-9.
+  std::vector<double> prior;
 };
 
 /// The role of a behavior name: CY101's lift_slow, low_drop, crush are lift, drop, press;

@@ -22,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // The files of a run, curve.csv last: it is the make target of a run.
-const char* const kOutputs[] = {"trials.jsonl", "attribute_accuracy.csv", "observation_check.csv", "run.json",
-                                "curve.csv"};
+const char* const kOutputs[] = {"trials.jsonl", "attribute_accuracy.csv", "observation_check.csv",
+                                "calibration.csv", "run.json", "curve.csv"};
 
 // --seed as typed: CLI11 would take "-1" for a long and a sentinel would hide it.
 std::uint64_t ParseSeed(const std::string& text) {
@@ -171,6 +171,7 @@ int main(int argc, char** argv) {
     WriteFileAtomically(out / "trials.jsonl", FormatTrialsJsonl(result, provenance));
     WriteFileAtomically(out / "attribute_accuracy.csv", FormatAttributeCsv(result, provenance));
     WriteFileAtomically(out / "observation_check.csv", FormatObservationCheckCsv(result, provenance));
+    WriteFileAtomically(out / "calibration.csv", FormatCalibrationCsv(result, provenance));
     WriteFileAtomically(out / "run.json", FormatRunJson(result, provenance));
     WriteFileAtomically(out / "curve.csv", FormatCurveCsv(result, provenance));
     std::fprintf(stderr, "onral-experiment: %ld simulated actions in %.1f s (%.0f per second) -> %s\n",

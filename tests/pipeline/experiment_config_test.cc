@@ -63,6 +63,33 @@ std::string ConfigErrorOf(const nlohmann::json& json, const std::map<std::string
 
 nlohmann::json Minimal() { return {{"dataset", "cy101"}, {"costs", {{"look", 0.5}}}}; }
 
+TEST(ExperimentConfig, ParsesTheProtocolVariants) {
+  nlohmann::json j = {{"dataset", "cy101"}, {"costs", {{"look", 0.5}}}};
+  auto c = ParseExperimentConfig(j, "c.json");
+  EXPECT_FALSE(c.loop.auto_delta);
+  EXPECT_FALSE(c.loop.bounded_shaping);
+  EXPECT_EQ(c.loop.pretraining, LoopOptions::Pretraining::kAllAttributes);
+  EXPECT_FALSE(c.loop.evaluate_on_validation);
+  ApplyOverrides(&j, {"delta=auto", "bounded_shaping=true", "pretraining=query", "evaluate_on=validation",
+                      "strategy=itrs-calibrated"});
+  c = ParseExperimentConfig(j, "c.json");
+  EXPECT_TRUE(c.loop.auto_delta);
+  EXPECT_TRUE(c.loop.bounded_shaping);
+  EXPECT_EQ(c.loop.pretraining, LoopOptions::Pretraining::kQuery);
+  EXPECT_TRUE(c.loop.evaluate_on_validation);
+  EXPECT_EQ(c.loop.strategy, Strategy::kItrsCalibrated);
+  j["strategy"] = "random-legal-offline";
+  EXPECT_EQ(ParseExperimentConfig(j, "c.json").loop.strategy, Strategy::kRandomLegalOffline);
+  const std::map<std::string, nlohmann::json> bad = {
+      {"delta", "big"}, {"pretraining", "some"}, {"evaluate_on", "train"}, {"bounded_shaping", 1}};
+  for (const auto& [key, value] : bad) {
+    nlohmann::json b = j;
+    b[key] = value;
+    const std::string message = ConfigErrorOf(b);
+    EXPECT_NE(message.find("c.json: key '" + key + "'"), std::string::npos) << message;
+  }
+}
+
 TEST(ExperimentConfig, RejectsDuplicateKeysAtAnyDepth) {
   try {
     ParseConfigJson(R"({"dataset": "cy101", "discount": 0.5, "discount": 0.9})", "c.json");
@@ -129,10 +156,11 @@ TEST(ExperimentConfig, RejectsValuesOutOfRangeNamingTheKey) {
   EXPECT_EQ(with("failure_probability", 1), "c.json: key 'failure_probability': must be in [0, 1), got 1");
   EXPECT_EQ(with("report_reward", 0), "c.json: key 'report_reward': must be > 0, got 0");
   EXPECT_EQ(with("alpha", -2), "c.json: key 'alpha': must be >= 0, got -2");
-  EXPECT_EQ(with("delta", 0), "c.json: key 'delta': must be > 0, got 0");
+  EXPECT_EQ(with("delta", 0), "c.json: key 'delta': must be > 0 or \"auto\", got 0");
   EXPECT_EQ(with("keep_test_trials", 1), "c.json: key 'keep_test_trials': expected true or false, got 1");
   EXPECT_EQ(with("strategy", "greedy"),
-            "c.json: key 'strategy': unknown strategy 'greedy': expected random-legal, repeated-assembly or itrs");
+            "c.json: key 'strategy': unknown strategy 'greedy': expected random-legal, random-legal-offline, "
+            "repeated-assembly, itrs or itrs-calibrated");
   EXPECT_EQ(with("dataset", ""), "c.json: key 'dataset': must not be empty");
   EXPECT_EQ(with("seeds", nlohmann::json::array()),
             "c.json: key 'seeds': expected an array of one or more seeds, got []");

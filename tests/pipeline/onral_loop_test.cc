@@ -283,6 +283,167 @@ TEST(OnralLoop, RepeatedRecordingsMergeIntoOneLabeledInstance) {
   EXPECT_LT(r.final_instances, 5u * 6u + sensed) << "Random Legal repeats recordings; they merge";
 }
 
+// Frozen perception: the training trials run (and cost) but add nothing; Theta and the
+// dataset stay those of pretraining.
+TEST(OnralLoop, RandomLegalOfflineNeverRetrains) {
+  LoopOptions o = SmallOptions(Strategy::kRandomLegalOffline, 1);
+  o.keep_dataset = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  EXPECT_EQ(r.final_instances, 5u * 6u) << "pretraining only";
+  EXPECT_EQ(r.trials.size(), 24u);
+  EXPECT_GT(r.curve.back().training_cost_hours, 0);
+  ASSERT_EQ(r.curve.size(), 3u);
+  for (const auto& point : r.curve) {
+    ASSERT_EQ(point.observation_checks.size(), r.curve[0].observation_checks.size());
+    for (std::size_t k = 0; k < point.observation_checks.size(); ++k) {
+      const auto &e = point.observation_checks[k].theta, &e0 = r.curve[0].observation_checks[k].theta;
+      EXPECT_EQ(e.tp, e0.tp);
+      EXPECT_EQ(e.fn, e0.fn);
+      EXPECT_EQ(e.n_labeled, e0.n_labeled);
+    }
+  }
+  // The retrained reading with the same seed does learn from the same kind of trials.
+  o.strategy = Strategy::kRandomLegal;
+  EXPECT_GT(RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o).final_instances, 5u * 6u);
+}
+
+// The paper's pretraining: each pretraining object's recordings carry the labels of one
+// drawn query only.
+TEST(OnralLoop, QueryPretrainingLabelsOnlyTheQueriedAttributes) {
+  for (int n : {1, 2}) {
+    LoopOptions o = SmallOptions(Strategy::kRepeatedAssembly, n);
+    o.pretraining = LoopOptions::Pretraining::kQuery;
+    o.num_batches = 0;
+    o.keep_dataset = true;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    ASSERT_EQ(r.final_instances, 5u * 6u);
+    for (const auto& object : r.pretraining_objects) {
+      std::set<std::size_t> labeled;
+      for (const auto& data : r.dataset.behaviors) {
+        for (std::size_t i = 0; i < data.num_instances(); ++i) {
+          if (data.object[i] != object) continue;
+          for (std::size_t a = 0; a < kAttributes.size(); ++a) {
+            if (data.labels[a][i] >= 0) labeled.insert(a);
+          }
+        }
+      }
+      EXPECT_EQ(labeled.size(), static_cast<std::size_t>(n)) << object;
+    }
+    EXPECT_GT(r.curve[0].test_accuracy, 0) << "a policy is still built and evaluated";
+  }
+}
+
+// delta "auto": 1 + the most recordings of one behavior on pretraining and training objects
+// (here 12 objects x 3 recordings), whatever delta says.
+TEST(OnralLoop, AutoDeltaIsTheLargestLabelableCountPlusOne) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.auto_delta = true;
+  o.itrs.delta = 5;
+  o.num_batches = 1;
+  auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  for (const auto& point : r.curve) {
+    EXPECT_EQ(point.delta, 37);
+    for (const auto& c : point.observation_checks) EXPECT_LT(c.theta.n_labeled, point.delta);
+  }
+  o.auto_delta = false;
+  r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  EXPECT_EQ(r.curve[0].delta, 5);
+}
+
+// Validation runs never meet a test object: not in training, not in evaluation.
+TEST(OnralLoop, ValidationNeverReadsTestObjects) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.keep_test_trials = true;
+  const auto tested = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  o.evaluate_on_validation = true;
+  const auto validated = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  EXPECT_EQ(validated.pretraining_objects, tested.pretraining_objects);
+  const std::set<std::string> test(tested.testing_objects.begin(), tested.testing_objects.end());
+  std::set<std::string> train_third(tested.training_objects.begin(), tested.training_objects.end());
+  EXPECT_EQ(validated.testing_objects.size(), 2u);
+  EXPECT_EQ(validated.training_objects.size(), 4u);
+  for (const auto& object : validated.testing_objects) EXPECT_TRUE(train_third.count(object)) << object;
+  for (const auto& object : validated.training_objects) EXPECT_TRUE(train_third.count(object)) << object;
+  int evaluated = 0;
+  for (const auto& t : validated.trials) {
+    EXPECT_FALSE(test.count(t.object)) << t.phase << " trial on test object " << t.object;
+    evaluated += t.phase == "test";
+  }
+  EXPECT_EQ(evaluated, 3 * 60);
+}
+
+// Bounded shaping leaves no action with a positive reward; the paper's shaping at a large
+// alpha has some (the loop), and the calibrated strategy bounds it always.
+TEST(OnralLoop, BoundedShapingHasNoPositiveRewardStep) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.itrs = {.alpha = 8, .beta = 0, .delta = 1000};
+  o.keep_test_trials = true;
+  const auto paper = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  int positive = 0;
+  for (const auto& t : paper.trials) positive += t.positive_reward_steps;
+  EXPECT_GT(positive, 0);
+  EXPECT_GT(paper.curve[0].mean_positive_reward_steps, 0);
+  o.bounded_shaping = true;
+  for (Strategy s : {Strategy::kItrs, Strategy::kItrsCalibrated}) {
+    o.strategy = s;
+    o.bounded_shaping = s == Strategy::kItrs;
+    const auto bounded = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    for (const auto& t : bounded.trials) EXPECT_EQ(t.positive_reward_steps, 0) << StrategyName(s);
+    for (const auto& point : bounded.curve) EXPECT_EQ(point.mean_positive_reward_steps, 0);
+  }
+}
+
+// The calibration of each batch bins every test trial, by its belief in the answer it reported.
+TEST(OnralLoop, CalibrationBinsEveryTestTrial) {
+  for (Strategy s : {Strategy::kRandomLegal, Strategy::kItrs, Strategy::kItrsCalibrated}) {
+    LoopOptions o = SmallOptions(s, 2);
+    o.keep_test_trials = true;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    for (const auto& point : r.curve) {
+      std::vector<double> beliefs;
+      std::vector<bool> right;
+      for (const auto& t : r.trials) {
+        if (t.phase != "test" || t.batch != point.batch) continue;
+        beliefs.push_back(t.beliefs.back()[t.answer]);
+        right.push_back(t.correct);
+      }
+      ASSERT_EQ(beliefs.size(), 60u);
+      const auto bins = CalibrationBins(beliefs, right);
+      ASSERT_EQ(point.calibration.size(), bins.size());
+      int total = 0;
+      for (std::size_t k = 0; k < bins.size(); ++k) {
+        EXPECT_EQ(point.calibration[k].count, bins[k].count);
+        EXPECT_DOUBLE_EQ(point.calibration[k].accuracy, bins[k].accuracy);
+        total += bins[k].count;
+      }
+      EXPECT_EQ(total, 60);
+      EXPECT_DOUBLE_EQ(point.calibration_error, ExpectedCalibrationError(bins));
+    }
+  }
+}
+
+// itrs-calibrated starts from the robot's base rates and fits its reliability from the
+// training trials it was told the answer of (none before the first batch).
+TEST(OnralLoop, CalibratedStrategyFitsItsReliabilityOnTrainingTrials) {
+  LoopOptions o = SmallOptions(Strategy::kItrsCalibrated, 1);
+  o.keep_test_trials = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  EXPECT_EQ(r.curve[0].reliability, 1);
+  for (const auto& point : r.curve) {
+    EXPECT_GT(point.reliability, 0);
+    EXPECT_LE(point.reliability, 1);
+  }
+  for (const auto& t : r.trials) {
+    EXPECT_EQ(t.actions.back().rfind("report_", 0), 0u);
+    EXPECT_NEAR(t.beliefs.front()[0] + t.beliefs.front()[1], 1, 1e-9);
+  }
+  // Base rates: with one attribute, the prior is the labeled objects' share (add-one), not 1/2.
+  bool any_not_half = false;
+  for (const auto& t : r.trials) any_not_half = any_not_half || std::abs(t.beliefs.front()[1] - 0.5) > 1e-6;
+  EXPECT_TRUE(any_not_half);
+  EXPECT_GT(r.curve.back().test_accuracy, 0.7);
+}
+
 TEST(OnralLoop, RejectsBadInput) {
   LoopOptions o = SmallOptions(Strategy::kItrs, 1);
   EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), {"heavy", "purple"}, o), std::invalid_argument);
@@ -290,6 +451,10 @@ TEST(OnralLoop, RejectsBadInput) {
   EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o), std::invalid_argument);
   EXPECT_THROW(StrategyFromString("greedy"), std::invalid_argument);
   EXPECT_EQ(StrategyFromString("repeated-assembly"), Strategy::kRepeatedAssembly);
+  for (Strategy st : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline, Strategy::kRepeatedAssembly,
+                      Strategy::kItrs, Strategy::kItrsCalibrated}) {
+    EXPECT_EQ(StrategyFromString(StrategyName(st)), st);
+  }
 }
 
 }  // namespace
