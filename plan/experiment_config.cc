@@ -229,7 +229,7 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   root.CheckKeys({"dataset", "dataset_dir", "strategy", "attributes_per_query", "num_batches", "trials_per_batch",
                   "num_test_trials", "budget_seconds", "max_steps", "max_trial_seconds", "discount",
                   "failure_probability", "report_reward", "alpha", "beta", "delta", "bounded_shaping", "pretraining",
-                  "evaluate_on", "costs", "seeds", "solver", "learn", "keep_test_trials",
+                  "evaluate_on", "calibrated", "costs", "seeds", "solver", "learn", "keep_test_trials",
                   "merge_repeated_recordings", "comment"});
   ExperimentConfig config;
   config.name = name;
@@ -294,6 +294,14 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
     solver.Double("max_seconds", "must be > 0", positive, &loop.solver.max_seconds);
   }
   loop.learn.nested_fusion_weights = false;
+  if (root.Has("calibrated")) {
+    const Reader calibrated = root.Object("calibrated");
+    calibrated.CheckKeys({"base_rate_prior", "shrink_theta", "fit_reliability", "fit_on_unseen_objects"});
+    calibrated.Bool("base_rate_prior", &loop.calibrated.base_rate_prior);
+    calibrated.Bool("shrink_theta", &loop.calibrated.shrink_theta);
+    calibrated.Bool("fit_reliability", &loop.calibrated.fit_reliability);
+    calibrated.Bool("fit_on_unseen_objects", &loop.calibrated.fit_on_unseen_objects);
+  }
   if (root.Has("learn")) {
     const Reader learn = root.Object("learn");
     learn.CheckKeys({"nested_fusion_weights", "num_folds", "svm_c"});

@@ -36,6 +36,7 @@ class ConfigError : public InputError {
 ///   seeds [integers 0..2^64-1, at least one],
 ///   solver {target_gap (>= 0), max_iterations (>= 0), max_seconds (> 0)},
 ///   learn {nested_fusion_weights (bool), num_folds (2..1000), svm_c (> 0)},
+///   calibrated {base_rate_prior, shrink_theta, fit_reliability, fit_on_unseen_objects (bools)},
 ///   keep_test_trials, merge_repeated_recordings (bools), comment (anything).
 /// Numbers must be finite; integers must be whole numbers.
 struct ExperimentConfig {

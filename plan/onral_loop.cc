@@ -285,10 +285,11 @@ class Loop {
     for (const auto& scores : scores_) merged.behaviors.insert(merged.behaviors.end(), scores.begin(), scores.end());
     theta_ = learn::BuildObservationModel(robot_, merged, attributes_);
     if (options_.strategy == Strategy::kItrsCalibrated) {
-      const learn::ObservationModel shrunk = ShrinkObservationModel(theta_);
+      const auto& parts = options_.calibrated;
+      const learn::ObservationModel shrunk = parts.shrink_theta ? ShrinkObservationModel(theta_) : theta_;
       std::vector<LabeledEvidence> evidence;
       for (const auto& trial : labeled_trials_) evidence.push_back(Evidence(shrunk, trial));
-      reliability_ = FitReliability(evidence);
+      reliability_ = parts.fit_reliability ? FitReliability(evidence) : 1.0;
       theta_ = TemperObservationModel(shrunk, reliability_);
     }
   }
@@ -320,9 +321,15 @@ class Loop {
     return counts;
   }
 
+  // The initial belief of kItrsCalibrated's query.
+  std::vector<double> Prior(const std::vector<int>& query) const {
+    if (options_.calibrated.base_rate_prior) return BaseRates(query);
+    return std::vector<double>(std::size_t{1} << query.size(), 1.0 / (1 << query.size()));
+  }
+
   LabeledEvidence Evidence(const learn::ObservationModel& theta, const LabeledTrial& trial) const {
     LabeledEvidence e;
-    e.prior = BaseRates(trial.query);
+    e.prior = Prior(trial.query);
     e.truth = trial.truth;
     for (const auto& [behavior, z] : trial.observations) {
       std::vector<std::array<double, 2>> per_attribute;
@@ -359,7 +366,7 @@ class Loop {
       model.report_reward = options_.report_reward;
       model.itrs = options_.itrs;
       model.bounded_shaping = options_.bounded_shaping;
-      if (options_.strategy == Strategy::kItrsCalibrated) model.prior = BaseRates(missing[k]);
+      if (options_.strategy == Strategy::kItrsCalibrated) model.prior = Prior(missing[k]);
       built[k].pomdp = std::make_unique<Pomdp>(BuildOnralModel(theta_, model));
       if (!IsRandom(options_.strategy)) {
         solved[k] = SolvePomdp(*built[k].pomdp, options_.solver);
@@ -527,6 +534,17 @@ class Loop {
       std::mt19937_64 rng(seeds[t]);
       logs[t] = RunTrial(draws[t], &rng, &collected[t], &steps[t]);
     });
+    // (object, slot) pairs the classifiers of this batch were trained with labels of.
+    std::set<std::pair<std::string, int>> seen;
+    if (options_.strategy == Strategy::kItrsCalibrated && options_.calibrated.fit_on_unseen_objects) {
+      for (const auto& data : robot_.behaviors) {
+        for (std::size_t a = 0; a < data.labels.size(); ++a) {
+          for (std::size_t i = 0; i < data.num_instances(); ++i) {
+            if (data.labels[a][i] >= 0) seen.insert({data.object[i], static_cast<int>(a)});
+          }
+        }
+      }
+    }
     std::set<int> changed;
     for (int t = 0; t < count; ++t) {
       TrialLog& log = logs[t];
@@ -539,7 +557,11 @@ class Loop {
       std::vector<std::int8_t> labels(attributes_.size(), -1);
       if (n_ == 1 || log.correct) {
         for (int i = 0; i < n_; ++i) labels[draws[t].query[i]] = (log.truth >> i) & 1;
-        if (options_.strategy == Strategy::kItrsCalibrated) labeled_trials_.push_back(Labeled(draws[t], log));
+        const bool unseen = std::none_of(draws[t].query.begin(), draws[t].query.end(),
+                                         [&](int a) { return seen.count({log.object, a}) > 0; });
+        if (options_.strategy == Strategy::kItrsCalibrated && (unseen || !options_.calibrated.fit_on_unseen_objects)) {
+          labeled_trials_.push_back(Labeled(draws[t], log));
+        }
       }
       // Frozen perception: what the trial sensed is not kept.
       if (options_.strategy == Strategy::kRandomLegalOffline) collected[t].clear();

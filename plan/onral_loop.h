@@ -69,6 +69,15 @@ struct LoopOptions {
   /// kQuery (the paper's reading) draws one query per pretraining object, as a trial would,
   /// and labels its recordings for the queried attributes only.
   enum class Pretraining { kAllAttributes, kQuery } pretraining = Pretraining::kAllAttributes;
+  /// The parts of kItrsCalibrated (docs/experiments.md gives what each measured to bring).
+  struct Calibrated {
+    bool base_rate_prior = false;  // initial belief from the robot's labeled objects, else uniform
+    bool shrink_theta = false;     // ShrinkObservationModel()
+    bool fit_reliability = true;   // FitReliability() on the labeled training trials, else 1
+    /// Fit only on trials whose object the classifiers had no label of for the query (as a
+    /// test object is); else on every labeled training trial.
+    bool fit_on_unseen_objects = true;
+  } calibrated;
   /// Evaluate on validation objects (for choosing hyperparameters): a seeded third of the
   /// training objects is set aside and evaluated on; the test objects are not touched.
   bool evaluate_on_validation = false;

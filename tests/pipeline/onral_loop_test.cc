@@ -422,26 +422,32 @@ TEST(OnralLoop, CalibrationBinsEveryTestTrial) {
   }
 }
 
-// itrs-calibrated starts from the robot's base rates and fits its reliability from the
-// training trials it was told the answer of (none before the first batch).
+// itrs-calibrated fits its reliability from the training trials it was told the answer of
+// (none before the first batch); its prior is uniform unless base rates are asked for.
 TEST(OnralLoop, CalibratedStrategyFitsItsReliabilityOnTrainingTrials) {
   LoopOptions o = SmallOptions(Strategy::kItrsCalibrated, 1);
   o.keep_test_trials = true;
+  for (bool unseen : {true, false}) {
+    o.calibrated.fit_on_unseen_objects = unseen;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    EXPECT_EQ(r.curve[0].reliability, 1);
+    for (const auto& point : r.curve) {
+      EXPECT_GT(point.reliability, 0);
+      EXPECT_LE(point.reliability, 1);
+    }
+    EXPECT_LT(r.curve.back().reliability, 1) << "its evidence errs together";
+    for (const auto& t : r.trials) {
+      EXPECT_EQ(t.actions.back().rfind("report_", 0), 0u);
+      EXPECT_NEAR(t.beliefs.front()[1], 0.5, 1e-12);
+    }
+    EXPECT_GT(r.curve.back().test_accuracy, 0.7);
+  }
+  // Base rates: the prior is the labeled objects' share (add-one), not 1/2.
+  o.calibrated.base_rate_prior = true;
   const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
-  EXPECT_EQ(r.curve[0].reliability, 1);
-  for (const auto& point : r.curve) {
-    EXPECT_GT(point.reliability, 0);
-    EXPECT_LE(point.reliability, 1);
-  }
-  for (const auto& t : r.trials) {
-    EXPECT_EQ(t.actions.back().rfind("report_", 0), 0u);
-    EXPECT_NEAR(t.beliefs.front()[0] + t.beliefs.front()[1], 1, 1e-9);
-  }
-  // Base rates: with one attribute, the prior is the labeled objects' share (add-one), not 1/2.
   bool any_not_half = false;
   for (const auto& t : r.trials) any_not_half = any_not_half || std::abs(t.beliefs.front()[1] - 0.5) > 1e-6;
   EXPECT_TRUE(any_not_half);
-  EXPECT_GT(r.curve.back().test_accuracy, 0.7);
 }
 
 TEST(OnralLoop, RejectsBadInput) {
