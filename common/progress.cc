@@ -4,8 +4,9 @@
 
 namespace onral {
 
-Progress::Progress(std::string label, std::size_t total, bool terminal, int plain_every)
+Progress::Progress(std::string label, std::size_t total, bool terminal, int plain_every, std::string unit)
     : label_(std::move(label)),
+      unit_(unit.empty() ? unit : " " + unit),
       total_(total),
       terminal_(terminal),
       plain_every_(plain_every > 0 ? plain_every : 25),
@@ -29,7 +30,7 @@ void Progress::Finish() {
     std::fputc('\n', stderr);
   } else {
     double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    std::fprintf(stderr, "%s: %zu/%zu done in %.1f s\n", label_.c_str(), done_, total_, seconds);
+    std::fprintf(stderr, "%s: %zu/%zu%s done in %.1f s\n", label_.c_str(), done_, total_, unit_.c_str(), seconds);
   }
 }
 
@@ -44,13 +45,13 @@ void Progress::Draw() {
     std::string bar(filled, '#');
     bar.resize(width, '.');
     double seconds = std::chrono::duration<double>(now - start_).count();
-    std::fprintf(stderr, "\r%s [%s] %3d%% %zu/%zu %.1fs", label_.c_str(), bar.c_str(), percent,
-                 done_, total_, seconds);
+    std::fprintf(stderr, "\r%s [%s] %3d%% %zu/%zu%s %.1fs", label_.c_str(), bar.c_str(), percent, done_, total_,
+                 unit_.c_str(), seconds);
     std::fflush(stderr);
   } else if (done_ != total_ && percent / plain_every_ > last_plain_percent_ / plain_every_ &&
              percent > 0) {
     last_plain_percent_ = percent;
-    std::fprintf(stderr, "%s: %d%% (%zu/%zu)\n", label_.c_str(), percent, done_, total_);
+    std::fprintf(stderr, "%s: %zu/%zu%s (%d%%)\n", label_.c_str(), done_, total_, unit_.c_str(), percent);
   }
 }
 

@@ -199,6 +199,9 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
   const std::string folds_key = FoldsKey(folds);
   const std::string old_folds_key = ReadFirstLine(cache_dir / "folds.key");
   result.folds_changed = !old_folds_key.empty() && old_folds_key != folds_key;
+  result.folds = old_folds_key.empty()       ? FoldsComparison::kFirstRun
+                 : result.folds_changed     ? FoldsComparison::kChanged
+                                            : FoldsComparison::kUnchanged;
 
   struct Cached {
     std::vector<Score> contexts, behaviors;
@@ -373,8 +376,12 @@ std::string FormatLearnChanges(const CachedCrossValidation& cv, const ModelReuse
     return text.empty() ? std::string("(none)") : text;
   };
   out << "# onral-learn: what this run recomputed (per-behavior cache in learn_cache/)\n";
-  out << "folds: " << (cv.folds_changed ? "changed (new or relabeled objects: every behavior recomputed)" : "unchanged")
-      << '\n';
+  switch (cv.folds) {
+    case FoldsComparison::kFirstRun: out << "folds: first run (no earlier fold assignment in learn_cache/)\n"; break;
+    case FoldsComparison::kUnchanged: out << "folds: unchanged since the last run\n"; break;
+    case FoldsComparison::kChanged: out << "folds: changed (new or relabeled objects: every behavior recomputed)\n"; break;
+    case FoldsComparison::kNotCompared: out << "folds: not compared (no cache used: every behavior recomputed)\n"; break;
+  }
   out << "cross-validation recomputed: " << join(recomputed) << '\n';
   out << "cross-validation reused: " << join(reused) << '\n';
   if (models) {

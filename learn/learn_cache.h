@@ -34,11 +34,20 @@ struct BehaviorChange {
   bool had_cache = false;                                   // the cache knew the behavior
 };
 
+/// How the fold assignment compares with the last run's in the cache.
+enum class FoldsComparison {
+  kFirstRun,     // the cache holds no assignment: every behavior computed
+  kUnchanged,
+  kChanged,      // new or relabeled objects: every behavior recomputed
+  kNotCompared,  // no cache used
+};
+
 struct CachedCrossValidation {
   CrossValidationResult cv;             // equal to CrossValidate(dataset, attributes, options)
   std::vector<BehaviorChange> changes;  // per behavior of the dataset
   std::map<std::string, std::string> keys;  // behavior -> key
   bool folds_changed = false;           // the deal differs from the last run's (all recomputed)
+  FoldsComparison folds = FoldsComparison::kUnchanged;
 };
 
 /// CrossValidate() with the cache in `cache_dir`: cross-validates only the behaviors whose key

@@ -76,9 +76,8 @@ int Run(const RunOptions& options) {
                dir.string().c_str(), dataset.behaviors.size(), contexts, attributes.size(),
                dataset.attributes.size());
   if (attributes.empty()) {
-    throw std::runtime_error("no attribute has >= " + std::to_string(options.selection.min_positive_objects) +
-                             " positive and >= " + std::to_string(options.selection.min_negative_objects) +
-                             " negative objects (see --min-positive, --min-negative)");
+    if (!options.attributes_file.empty()) throw onral::InputError(options.attributes_file + ": lists no attribute");
+    throw std::runtime_error(NoCandidateMessage(dataset, options.selection));
   }
   // From here on the folder's outputs change: readers refuse it until the marker is back.
   const fs::path marker = dir / kLearnCompleteFile;
@@ -91,13 +90,15 @@ int Run(const RunOptions& options) {
     std::mutex mutex;
     const ProgressCallback advance = [&](std::size_t, std::size_t total) {
       std::lock_guard<std::mutex> lock(mutex);
-      if (!progress) progress = std::make_unique<onral::Progress>("cross-validation", total, onral::StderrIsTerminal(), 25);
+      if (!progress) progress = std::make_unique<onral::Progress>("onral-learn: cross-validation", total, onral::StderrIsTerminal(), 10,
+                                                                      "context-fold jobs");
       progress->Advance();
     };
     if (options.use_cache) {
       cached = CrossValidateCached(dataset, attributes, learn, cache_dir, advance);
     } else {
       cached.cv = CrossValidate(dataset, attributes, learn, advance);
+      cached.folds = FoldsComparison::kNotCompared;
       for (const auto& b : dataset.behaviors) cached.changes.push_back({b.behavior, true, {}, {}, false});
     }
   }

@@ -84,6 +84,10 @@ TEST(LearnCacheTest, SecondRunReusesEverythingAndEqualsAFullRun) {
   const auto first = CrossValidateCached(dataset, {0, 1}, Options(), cache);
   EXPECT_EQ(Recomputed(first), (std::vector<std::string>{"lift", "look", "shake"}));
   EXPECT_FALSE(first.folds_changed);
+  EXPECT_EQ(first.folds, FoldsComparison::kFirstRun);
+  EXPECT_NE(FormatLearnChanges(first, nullptr).find("folds: first run (no earlier fold assignment in learn_cache/)\n"),
+            std::string::npos)
+      << FormatLearnChanges(first, nullptr);
   ExpectSameScores(first.cv, full);
   EXPECT_TRUE(std::filesystem::exists(cache / "lift.key"));
   const auto second = CrossValidateCached(dataset, {0, 1}, Options(), cache);
@@ -107,6 +111,7 @@ TEST(LearnCacheTest, NewTrialOfAKnownObjectRecomputesOnlyItsBehavior) {
   EXPECT_TRUE(again.changes[0].new_trials.empty());
   ExpectSameScores(again.cv, CrossValidate(dataset, {0, 1}, Options()));
   const std::string text = FormatLearnChanges(again, nullptr);
+  EXPECT_NE(text.find("folds: unchanged since the last run\n"), std::string::npos) << text;
   EXPECT_NE(text.find("cross-validation recomputed: shake\n"), std::string::npos) << text;
   EXPECT_NE(text.find("cross-validation reused: lift look\n"), std::string::npos) << text;
   EXPECT_NE(text.find("shake: 1 new trial (object0 trial_4)\n"), std::string::npos) << text;
@@ -118,6 +123,8 @@ TEST(LearnCacheTest, NewObjectChangesTheFoldsAndRecomputesEverything) {
   const Dataset more = ThreeBehaviors(16, 3);
   const auto again = CrossValidateCached(more, {0, 1}, Options(), cache);
   EXPECT_TRUE(again.folds_changed);
+  EXPECT_EQ(again.folds, FoldsComparison::kChanged);
+  EXPECT_NE(FormatLearnChanges(again, nullptr).find("folds: changed (new or relabeled objects"), std::string::npos);
   EXPECT_EQ(Recomputed(again).size(), 3u);
   ExpectSameScores(again.cv, CrossValidate(more, {0, 1}, Options()));
 }

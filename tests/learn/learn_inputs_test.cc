@@ -407,6 +407,23 @@ TEST(LearnCliTest, PredictWritesNothingOnAnError) {
   EXPECT_EQ(missing.out, "");
 }
 
+// A small set under the default thresholds: the error names the flags, the counts found and
+// values that work; those values then do.
+TEST(LearnCliTest, SmallSetErrorNamesTheCountsAndTheFlags) {
+  const auto dir = MakeDataset("small");
+  const std::string run = "run --dataset-dir " + dir.string() + " --folds 2 --threads 1";
+  const auto refused = RunLearn(run, dir.parent_path());
+  EXPECT_EQ(refused.status, 1);
+  EXPECT_EQ(refused.err.substr(refused.err.find("onral-learn: error:")),
+            "onral-learn: error: no attribute has >= 5 positive and >= 5 negative objects (--min-positive, "
+            "--min-negative) among 8 objects; closest: red 4 positive/4 negative; --min-positive 4 --min-negative 4 "
+            "keeps at least one\n");
+  EXPECT_FALSE(fs::exists(dir / "cv"));
+  const auto accepted = RunLearn(run + " --min-positive 4 --min-negative 4", dir.parent_path());
+  EXPECT_EQ(accepted.status, 0) << accepted.err;
+  EXPECT_EQ(ReadAttributes(dir / "attributes.txt"), std::vector<std::string>{"red"});
+}
+
 TEST(LearnCliTest, BadFlagValuesAreUsageErrorsNamingTheFlag) {
   const auto dir = MakeDataset("usage");
   const std::string run = "run --dataset-dir " + dir.string() + " --attributes " + (dir / "attributes.in").string();

@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
     const std::size_t total = objects_list.size() * options.behaviors.size() *
                               static_cast<std::size_t>(options.num_trials);
     std::unique_ptr<onral::Progress> bar;
-    if (!quiet) bar = std::make_unique<onral::Progress>("onral-synth", total, onral::StderrIsTerminal());
+    if (!quiet) bar = std::make_unique<onral::Progress>("onral-synth", total, onral::StderrIsTerminal(), 10, "trials");
     const synth::GeneratorResult result = synth::GenerateRecordings(
         options, [&](const synth::GeneratorProgress&) {
           if (bar) bar->Advance();
