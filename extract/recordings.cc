@@ -350,6 +350,12 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
   for (Task& task : tasks) {
     if (!task.result) to_compute.push_back(&task);
   }
+  // Results still to compute per trial: a trial is done when its count reaches 0.
+  std::map<const Trial*, int> remaining;
+  for (const Task* task : to_compute) ++remaining[task->trial];
+  const int trials_to_compute = static_cast<int>(remaining.size());
+  report.num_trials_computed = trials_to_compute;
+  if (progress) progress(options.recordings_dir, 0, trials_to_compute);
   std::mutex progress_mutex;
   int done = 0;
   RunParallel(to_compute.size(), options.num_threads, [&](std::size_t i) {
@@ -362,8 +368,9 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
       task.error = ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
     }
     std::lock_guard<std::mutex> lock(progress_mutex);
+    if (--remaining[task.trial] > 0) return;
     ++done;
-    if (progress) progress(task.trial->dir, done, static_cast<int>(to_compute.size()));
+    if (progress) progress(task.trial->dir, done, trials_to_compute);
   });
 
   std::map<std::string, ContextRows> contexts;  // "<behavior>_<modality>", rows in trial order

@@ -58,13 +58,16 @@ struct ExtractReport {
   std::vector<std::string> skipped;            // e.g. a trial without a modality
   std::vector<std::string> removed;            // stale feature files of failed contexts
   int num_trials = 0;
+  int num_trials_computed = 0;                 // trials with at least one result computed
   int num_computed = 0;                        // (trial, modality) results computed
   int num_cached = 0;                          // ... taken from the cache
   bool ok() const { return errors.empty(); }
 };
 
-/// Called after each computed (trial, modality) result with the trial's folder, the count
-/// done and the count to compute (cached results are not reported). Calls are serialised.
+/// Progress in trials: called once with done = 0 before any work, then each time the last
+/// result to compute of a trial is done, with that trial's folder, the trials done and the
+/// trials with something to compute (trials wholly in the cache are not counted). Calls are
+/// serialised.
 using ExtractProgress = std::function<void(const std::filesystem::path& trial_dir, int done, int total)>;
 
 /// Walks the recordings, extracts every (behavior, modality) present and writes

@@ -249,16 +249,24 @@ int main(int argc, char** argv) {
 
     std::unique_ptr<onral::Progress> bar;
     const auto report = ex::ExtractRecordings(options, [&](const std::filesystem::path&, int done, int total) {
-      if (!bar) bar = std::make_unique<onral::Progress>("extract", total, onral::StderrIsTerminal());
+      if (done == 0) {
+        std::fprintf(stderr, "onral-extract: %d trials to extract from %s\n", total, recordings.c_str());
+        bar = std::make_unique<onral::Progress>("onral-extract", total, onral::StderrIsTerminal(), 10, "trials");
+        return;
+      }
       bar->Advance();
       if (done == total) bar->Finish();
     });
     for (const auto& line : report.skipped) std::fprintf(stderr, "onral-extract: skipped: %s\n", line.c_str());
     for (const auto& line : report.removed) std::fprintf(stderr, "onral-extract: removed stale %s\n", line.c_str());
     for (const auto& line : report.errors) std::fprintf(stderr, "onral-extract: error: %s\n", line.c_str());
-    std::fprintf(stderr, "onral-extract: %d trials, %d results computed, %d from cache, %zu files written to %s\n",
-                 report.num_trials, report.num_computed, report.num_cached, report.written.size(),
-                 options.out_dir.string().c_str());
+    // A result is one (trial, modality) feature row: what the cache holds.
+    std::fprintf(stderr,
+                 "onral-extract: %d trials (%d extracted, %d wholly from the cache); %d feature rows (%d computed, %d "
+                 "from the cache); %zu files written to %s\n",
+                 report.num_trials, report.num_trials_computed, report.num_trials - report.num_trials_computed,
+                 report.num_computed + report.num_cached, report.num_computed, report.num_cached,
+                 report.written.size(), options.out_dir.string().c_str());
     return report.ok() ? 0 : 1;
   });
 }

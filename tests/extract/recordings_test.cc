@@ -62,10 +62,16 @@ class RecordingsTest : public ::testing::Test {
 };
 
 TEST_F(RecordingsTest, WritesFeatureTablesAndLabels) {
-  const ExtractReport report = ExtractRecordings(options_);
+  std::vector<std::pair<int, int>> calls;  // (done, total)
+  const ExtractReport report =
+      ExtractRecordings(options_, [&](const fs::path&, int done, int total) { calls.emplace_back(done, total); });
   ASSERT_TRUE(report.ok()) << report.errors.front();
   EXPECT_EQ(report.num_trials, 8);
+  EXPECT_EQ(report.num_trials_computed, 8);
   EXPECT_EQ(report.num_computed, 16);  // 4 look x (color, surf) + 4 shake x (audio, haptics)
+  // Progress counts trials, not results: a start call, then one per finished trial.
+  ASSERT_EQ(calls.size(), 9u);
+  for (int k = 0; k <= 8; ++k) EXPECT_EQ(calls[k], std::make_pair(k, 8)) << k;
   const FeatureTable color = ReadFeatureTable(out_ / "features" / "look_color.csv");
   EXPECT_EQ(color.num_features, 64u);
   ASSERT_EQ(color.num_rows(), 4u);
@@ -90,9 +96,11 @@ TEST_F(RecordingsTest, SecondRunUsesCacheAndNewTrialIsTheOnlyWork) {
   EXPECT_EQ(again.num_cached, 16);
   EXPECT_EQ(ReadFile(out_ / "features" / "look_surf.csv"), before);
 
+  EXPECT_EQ(again.num_trials_computed, 0);
   AddTrial("red_cup", 3);
   again = ExtractRecordings(options_);
   EXPECT_EQ(again.num_computed, 4);
+  EXPECT_EQ(again.num_trials_computed, 2);
   EXPECT_EQ(again.num_cached, 16);
   EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_rows(), 5u);
 
