@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -88,7 +89,7 @@ SolverCallback ProgressPrinter() {
   return [terminal, last](const SolverProgress& p) {
     if (p.seconds - *last < (terminal ? 0.1 : 1.0)) return;
     *last = p.seconds;
-    std::fprintf(stderr, "%siteration %ld  lower %.6g  upper %.6g  gap %.3g  vectors %d  points %d  %.1fs%s",
+    std::fprintf(stderr, "%sonral-plan: iteration %ld  lower %.6g  upper %.6g  gap %.3g  vectors %d  points %d  %.1fs%s",
                  terminal ? "\r" : "", p.iteration, p.lower_bound, p.upper_bound, p.gap, p.num_vectors,
                  p.num_belief_points, p.seconds, terminal ? "   " : "\n");
   };
@@ -99,6 +100,33 @@ SolverResult SolveAndReport(const Pomdp& pomdp, const SolverOptions& options) {
   if (StderrIsTerminal()) std::fprintf(stderr, "\n");
   std::fprintf(stderr, "onral-plan: %s (%d groups of states)\n", result.message.c_str(), result.num_groups);
   return result;
+}
+
+// Which attributes each relaxation keeps, by their position in the state names x<k>_<bits>
+// (1 = the first queried attribute): "1", "2", "1+2". A bit is kept when flipping it in some
+// model state changes the relaxation state it maps to.
+std::string RelaxationNames(const Pomdp& pomdp, const std::vector<AttributeRelaxation>& relaxations) {
+  std::map<std::string, int> index;
+  for (int s = 0; s < pomdp.num_states(); ++s) index[pomdp.state_name(s)] = s;
+  std::vector<std::string> names;
+  for (const AttributeRelaxation& relaxation : relaxations) {
+    std::set<std::size_t> kept;
+    for (int s = 0; s < pomdp.num_states(); ++s) {
+      const std::string& name = pomdp.state_name(s);
+      const auto bar = name.find('_');
+      if (bar == std::string::npos) continue;
+      for (std::size_t j = bar + 1; j < name.size(); ++j) {
+        std::string flipped = name;
+        flipped[j] = flipped[j] == '0' ? '1' : '0';
+        const auto other = index.find(flipped);
+        if (other != index.end() && relaxation.state_map[s] != relaxation.state_map[other->second]) kept.insert(j - bar);
+      }
+    }
+    std::string text;
+    for (std::size_t bit : kept) text += (text.empty() ? "" : "+") + std::to_string(bit);
+    names.push_back(text.empty() ? "?" : text);
+  }
+  return Join(names, " ");
 }
 
 std::string BeliefText(const Pomdp& pomdp, const std::vector<double>& belief) {
@@ -133,16 +161,26 @@ int main(int argc, char** argv) {
     build->add_option("--observation-model", theta_path, "observation_model.csv (default OUT_DIR/<dataset>/observation_model.csv)");
     build->add_option("--attributes", attributes, "queried attributes, in order")->required()->delimiter(',');
     build->add_option("--behaviors", behaviors, "behaviors to use (default: all with a known role)")->delimiter(',');
+    std::string dataset_dir;
+    build->add_option("--dataset-dir", dataset_dir,
+                      "a dataset folder (as onral-learn's): observation_model.csv and costs.csv from there, output "
+                      "to DIR/pomdp/<a1+a2>.pomdp");
     build->add_option("--dataset", dataset,
-                      "dataset name: default observation model, output folder and costs (cy101's built in); "
-                      "needed unless --costs, --observation-model and --output are given");
-    build->add_option("--costs", costs_path, "action_costs.txt (behavior cost, or behavior,cost_a,cost_b)");
+                      "dataset name: the same as --dataset-dir OUT_DIR/<dataset>; without a costs.csv there only "
+                      "cy101 has built-in costs");
+    build->add_option("--costs", costs_path,
+                      "behavior costs in seconds: costs.csv (behavior,cost), or action_costs.txt (behavior cost, or "
+                      "behavior,cost_a,cost_b) (default: the dataset folder's costs.csv)");
     build->add_option("--discount", model_options.discount, "discount factor in (0, 1]")->capture_default_str();
-    build->add_option("--alpha", model_options.itrs.alpha, "ITRS entropy weight in [0, 1e6]")->capture_default_str();
+    // Defaults are ItrsOptions' (plan/itrs_reward.h); the experiment configs set their own.
+    build->add_option("--alpha", model_options.itrs.alpha,
+                      "ITRS entropy weight in [0, 1e6]; alpha = beta = 0: no shaping (Repeated Assembly); the "
+                      "experiment configs set their own (docs/plan.md)")
+        ->capture_default_str();
     build->add_option("--beta", model_options.itrs.beta, "ITRS information-extent weight in [0, 1e6]")
         ->capture_default_str();
     build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts, in [1, 1e15]")->capture_default_str();
-    build->add_option("--out-dir", out_dir, "output folder (default OUT_DIR or out)");
+    build->add_option("--out-dir", out_dir, "the folder of --dataset's folders (default OUT_DIR or out)");
     build->add_option("--output", out_path, "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
 
     // solve
@@ -198,22 +236,40 @@ int main(int argc, char** argv) {
       RequireRange("--beta", model_options.itrs.beta, 0, false, kMaxItrsWeight);
       // delta bounds labeled counts (whole numbers): below 1 it only inflates IE, and the rewards.
       RequireRange("--delta", model_options.itrs.delta, 1, false, 1e15);
-      if (dataset.empty()) {
-        if (costs_path.empty()) throw UsageError("--costs or --dataset is required (--dataset cy101 has built-in costs)");
-        if (theta_path.empty()) throw UsageError("--observation-model or --dataset is required");
-        if (out_path.empty()) throw UsageError("--output or --dataset is required");
-      } else if (costs_path.empty() && dataset != "cy101") {
-        throw UsageError("--costs is required for dataset '" + dataset + "' (cy101 costs are built in)");
+      if (!dataset.empty() && !dataset_dir.empty()) throw UsageError("--dataset and --dataset-dir: give one of them");
+      if (!dataset.empty()) dataset_dir = out_dir + "/" + dataset;
+      if (dataset_dir.empty()) {
+        if (costs_path.empty()) throw UsageError("--costs or --dataset-dir is required");
+        if (theta_path.empty()) throw UsageError("--observation-model or --dataset-dir is required");
+        if (out_path.empty()) throw UsageError("--output or --dataset-dir is required");
+      } else if (theta_path.empty() && !std::filesystem::is_directory(dataset_dir)) {
+        throw UsageError((dataset.empty() ? "--dataset-dir " : "--dataset " + dataset + ": ") + dataset_dir +
+                         ": no such folder");
       }
-      if (theta_path.empty()) theta_path = out_dir + "/" + dataset + "/observation_model.csv";
+      // Costs: --costs, else the dataset folder's costs.csv, else (cy101 only) the built-in ones.
+      bool builtin_costs = false;
+      if (costs_path.empty()) {
+        const std::string folder_costs = dataset_dir + "/costs.csv";
+        if (std::filesystem::exists(folder_costs)) {
+          costs_path = folder_costs;
+        } else if (dataset == "cy101") {
+          builtin_costs = true;
+        } else {
+          throw UsageError(folder_costs + ": no such file; write the robot's behavior costs there (behavior,cost in "
+                           "seconds, as pipelines/synth_costs.csv) or give --costs");
+        }
+      }
+      if (theta_path.empty()) theta_path = dataset_dir + "/observation_model.csv";
       if (!out_path.empty()) CheckOutputFile(out_path);
       CheckInputFile(theta_path);
       auto theta = learn::ReadObservationModel(theta_path);
-      model_options.costs = costs_path.empty() ? Cy101Costs() : ReadActionCosts(costs_path);
+      model_options.costs = builtin_costs ? Cy101Costs() : ReadActionCosts(costs_path);
+      std::fprintf(stderr, "onral-plan: observation model %s, costs %s\n", theta_path.c_str(),
+                   builtin_costs ? "built in (cy101)" : costs_path.c_str());
       model_options.attributes = attributes;
       model_options.behaviors = behaviors;
       Pomdp pomdp = BuildOnralModel(theta, model_options);
-      if (out_path.empty()) out_path = out_dir + "/" + dataset + "/pomdp/" + Join(attributes, "+") + ".pomdp";
+      if (out_path.empty()) out_path = dataset_dir + "/pomdp/" + Join(attributes, "+") + ".pomdp";
       WritePomdpFile(out_path, pomdp);
       std::fprintf(stderr, "onral-plan: wrote %s (%d states, %d actions, %d observations)\n", out_path.c_str(),
                    pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations());
@@ -236,8 +292,11 @@ int main(int argc, char** argv) {
       if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp, relaxation_bits);
       SolverResult result = SolveAndReport(pomdp, solver_options);
       if (!solver_options.relaxations.empty()) {
-        std::fprintf(stderr, "onral-plan: On-RAL names: %d of %zu attribute relaxations used\n",
-                     result.num_relaxations_used, solver_options.relaxations.size());
+        std::fprintf(stderr,
+                     "onral-plan: upper bounds from relaxations onto attribute subsets (positions in the state names "
+                     "x<k>_<bits>): %s; %d of %zu passed the solver's checks and were used\n",
+                     RelaxationNames(pomdp, solver_options.relaxations).c_str(), result.num_relaxations_used,
+                     solver_options.relaxations.size());
       }
       if (result.controller_vectors > 0) {
         std::fprintf(stderr, "onral-plan: controller lower bound: %ld vectors\n", result.controller_vectors);
@@ -268,7 +327,8 @@ int main(int argc, char** argv) {
       policy = ReadAlphaFile(sim_policy, pomdp.num_states(), pomdp.num_actions());
     }
     SimulationResult sim = Simulate(pomdp, policy, sim_options);
-    std::printf("step\taction\tobservation\treward\tbelief\n");
+    // The belief is the one the action was chosen from (before its observation).
+    std::printf("step\taction\tobservation\treward\tbelief_before_action\n");
     for (const TraceStep& step : sim.trials[0].steps) {
       std::printf("%d\t%s\t%s\t%s\t%s\n", step.step, pomdp.action_name(step.action).c_str(),
                   pomdp.observation_name(step.observation).c_str(), FormatDouble(step.reward).c_str(),

@@ -17,7 +17,9 @@ cd "$work"
 } > observation_model.csv
 "$plan" build --observation-model observation_model.csv --attributes red,empty --dataset cy101 --output q.pomdp
 grep -q '^discount: 0.99' q.pomdp
-"$plan" solve q.pomdp --gap 1e-3 --time-limit 3600 --policy q.alpha --sarsop-policy q.policy > solve.out
+"$plan" solve q.pomdp --gap 1e-3 --time-limit 3600 --policy q.alpha --sarsop-policy q.policy > solve.out 2> solve.err
+# The relaxations are named by the attributes they keep (positions in x<k>_<bits>).
+grep -qF "relaxations onto attribute subsets (positions in the state names x<k>_<bits>): 1 2 1+2; " solve.err
 last=$(tail -n 1 solve.out)
 echo "$last"
 [[ $last =~ ^lower=([^ ]+)\ upper=([^ ]+)\ gap=([^ ]+)\ vectors=([0-9]+)\ seconds=([^ ]+)$ ]]
@@ -36,7 +38,20 @@ assert lower - 4 * se <= mean <= upper + 4 * se, (lower, upper, mean, se)
 assert lower - 4 * expected_se <= expected <= upper + 4 * expected_se, (lower, upper, expected, expected_se)
 assert 0 < expected_se < se, (se, expected_se)
 PY
-[ "$(sed -n 1p sim.out)" = "$(printf 'step\taction\tobservation\treward\tbelief')" ]
+[ "$(sed -n 1p sim.out)" = "$(printf 'step\taction\tobservation\treward\tbelief_before_action')" ]
+
+# A dataset folder holding observation_model.csv and costs.csv: build takes both from there,
+# named by --dataset-dir or by --dataset under OUT_DIR, and writes into its pomdp/.
+mkdir -p lab
+cp observation_model.csv lab/
+{ echo "behavior,cost"; for b in look grasp lift hold shake drop push tap poke press; do echo "$b,2.5"; done; } > lab/costs.csv
+"$plan" build --dataset-dir lab --attributes red 2> lab.err
+grep -qF "costs lab/costs.csv" lab.err
+grep -q '^R: look .* -2.5$' lab/pomdp/red.pomdp
+rm lab/pomdp/red.pomdp
+OUT_DIR=. "$plan" build --dataset lab --attributes red 2> lab.err
+grep -qF "costs ./lab/costs.csv" lab.err
+[ -s lab/pomdp/red.pomdp ]
 
 # expect STATUS TEXT COMMAND...: COMMAND exits with STATUS and its stderr holds TEXT, in terms
 # of the files and flags the user gave (no internal struct such as SolverOptions::).
@@ -118,7 +133,11 @@ cmp keep.pomdp tiger.pomdp
 build=("$plan" build --observation-model observation_model.csv --output b.pomdp)
 expect 2 "--attributes: 'red' given twice" "${build[@]}" --attributes red,red --dataset cy101
 expect 2 "--behaviors: 'look' given twice" "${build[@]}" --attributes red --behaviors look,look --dataset cy101
-expect 2 "--costs or --dataset is required" "${build[@]}" --attributes red
+expect 2 "--costs or --dataset-dir is required" "${build[@]}" --attributes red
+mkdir -p nocosts && cp observation_model.csv nocosts/
+expect 2 "nocosts/costs.csv: no such file; write the robot's behavior costs there (behavior,cost in seconds, as pipelines/synth_costs.csv) or give --costs" \
+  "$plan" build --dataset-dir nocosts --attributes red
+expect 2 "--dataset-dir nolab: no such folder" "$plan" build --dataset-dir nolab --attributes red
 for flag in --alpha --beta --delta --discount; do
   expect 2 "$flag: nan is not in" "${build[@]}" --attributes red --dataset cy101 "$flag" nan
   expect 2 "$flag: inf is not in" "${build[@]}" --attributes red --dataset cy101 "$flag" inf
