@@ -15,6 +15,33 @@ def interpolate(rows, hours):
     return None
 
 
+def run_warnings_section(runs_root, limit=20):
+    """The warnings onral-experiment recorded in the runs' run.json (unconverged solves, accuracy
+    not above the majority-class rate): a count per kind, then up to `limit` runs by folder."""
+    found = []
+    for folder, _, files in sorted(os.walk(runs_root)):
+        if 'run.json' in files:
+            try:
+                warnings = json.load(open(os.path.join(folder, 'run.json'))).get('warnings', [])
+            except (OSError, ValueError):
+                continue
+            found += [(os.path.relpath(folder, runs_root), w) for w in warnings]
+    if not found:
+        return []
+    kinds = {}
+    for _, w in found:
+        kind = 'unconverged solves' if 'solves stopped' in w else 'final accuracy not above the majority-class rate'
+        kinds[kind] = kinds.get(kind, 0) + 1
+    L = ['## Warnings from the runs', '',
+         'onral-experiment warns (stderr and run.json) when solves stop before their target gap and when',
+         'the final test accuracy is not above the majority-class rate: ' +
+         ', '.join(f'{k}: {n} runs' for k, n in sorted(kinds.items())) + '.', '']
+    L += [f'- `{folder}`: {w}' for folder, w in found[:limit]]
+    if len(found) > limit:
+        L.append(f'- ... and {len(found) - limit} more (run.json of each run)')
+    return L + ['']
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--figures', required=True)
@@ -139,6 +166,7 @@ def main():
                 L.append(f"| {i} | {act} | {obs} | {' '.join(f'{p:.3f}' for p in t['beliefs'][i])} |")
             L.append('')
     L += ['## Agreement with the paper', ''] + claims + ['']
+    L += run_warnings_section(os.path.join(os.path.dirname(os.path.abspath(a.figures)), 'runs'))
     changes = []
     for d in a.datasets.split():
         path = os.path.join(a.datasets_root, d, 'learn_changes.txt')

@@ -1,6 +1,7 @@
 #include "plan/experiment_output.h"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "common/atomic_file.h"
@@ -71,6 +72,49 @@ std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& pr
   return out.str();
 }
 
+namespace {
+// Four significant digits: enough to read a warning.
+std::string Short(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", value);
+  return text;
+}
+}  // namespace
+
+std::vector<std::string> RunWarnings(const LoopResult& result) {
+  std::vector<std::string> warnings;
+  int solves = 0, unconverged = 0, batches = 0;
+  double lower = 0, upper = 0;  // mean bounds over the batches with an unconverged solve
+  for (const auto& p : result.curve) {
+    solves += p.num_solves;
+    unconverged += p.num_unconverged;
+    if (p.num_unconverged == 0) continue;
+    ++batches;
+    lower += p.mean_lower_bound;
+    upper += p.mean_upper_bound;
+  }
+  if (unconverged > 0) {
+    std::ostringstream line;
+    line << unconverged << " of " << solves << " solves stopped at the solver's iteration or time limit before its "
+         << "target gap, in " << batches << " of " << result.curve.size() << " batches (mean bounds on V(b0) there: "
+         << "lower " << Short(lower / batches) << ", upper " << Short(upper / batches)
+         << "); the policies may be far from optimal (config: solver.max_iterations, solver.max_seconds)";
+    warnings.push_back(line.str());
+  }
+  // At or below always answering the most frequent value: the planner added nothing.
+  if (!result.curve.empty() && result.curve.back().test_accuracy <= result.majority_rate) {
+    int below = 0;
+    for (const auto& p : result.curve) below += p.test_accuracy <= result.majority_rate;
+    std::ostringstream line;
+    line << "final test accuracy " << Short(result.curve.back().test_accuracy)
+         << " is not above the majority-class rate " << Short(result.majority_rate)
+         << " (always answering each attribute's most frequent value); " << below << " of " << result.curve.size()
+         << " batches at or below it";
+    warnings.push_back(line.str());
+  }
+  return warnings;
+}
+
 std::string FormatRunJson(const LoopResult& result, const nlohmann::json& provenance) {
   nlohmann::json batches = nlohmann::json::array();
   for (const auto& p : result.curve) {
@@ -93,6 +137,7 @@ std::string FormatRunJson(const LoopResult& result, const nlohmann::json& proven
                       {"testing_objects", result.testing_objects},
                       {"pretraining_cost_hours", result.pretraining_cost_hours},
                       {"majority_rate", result.majority_rate},
+                      {"warnings", RunWarnings(result)},
                       {"simulated_steps", result.num_simulated_steps},
                       {"final_instances", result.final_instances},
                       {"batches", batches}};

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -24,8 +25,13 @@ std::string FormatAttributeCsv(const LoopResult& result, const nlohmann::json& p
 std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::json& provenance);
 /// trials.jsonl: a {"provenance": ...} line, then one JSON object per trial.
 std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& provenance);
-/// run.json: provenance, object split, pretraining cost, timings per batch (not
-/// deterministic: wall times).
+/// The bad news of a run, one readable line each (no prefix): solves that stopped before the
+/// target gap (how many, in how many batches, the mean bounds there), and a final test
+/// accuracy at or below the majority-class rate. Empty when there is none.
+std::vector<std::string> RunWarnings(const LoopResult& result);
+
+/// run.json: provenance, object split, pretraining cost, RunWarnings(), timings per batch
+/// (not deterministic: wall times).
 std::string FormatRunJson(const LoopResult& result, const nlohmann::json& provenance);
 
 }  // namespace onral::plan

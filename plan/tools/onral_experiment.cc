@@ -175,6 +175,9 @@ int main(int argc, char** argv) {
     WriteFileAtomically(out / "curve.csv", FormatCurveCsv(result, provenance));
     std::fprintf(stderr, "onral-experiment: %ld simulated actions in %.1f s (%.0f per second) -> %s\n",
                  result.num_simulated_steps, seconds, result.num_simulated_steps / seconds, out_dir.c_str());
+    for (const std::string& warning : RunWarnings(result)) {
+      std::fprintf(stderr, "onral-experiment: warning: %s\n", warning.c_str());
+    }
     return 0;
   });
 }

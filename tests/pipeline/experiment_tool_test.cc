@@ -77,6 +77,20 @@ TEST_F(ExperimentTool, AValidRunWritesItsOutputs) {
   }
 }
 
+// Solves that cannot reach their gap are said on stderr, as run.json records them.
+TEST_F(ExperimentTool, UnconvergedSolvesAreWarnedAbout) {
+  const ToolRun run = Run("--config c.json --out run --set solver.max_iterations=1 --set solver.target_gap=0");
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_NE(run.output.find("onral-experiment: warning: "), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find(" solves stopped at the solver's iteration or time limit before its target gap"),
+            std::string::npos)
+      << run.output;
+  std::ifstream in(dir_ / "run" / "run.json");
+  const std::string json((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(json.find("\"warnings\""), std::string::npos);
+  EXPECT_NE(json.find("solves stopped"), std::string::npos);
+}
+
 TEST_F(ExperimentTool, BadCommandLinesExit2WithOneUsageLine) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"--config c.json --out run --bogus", "The following argument was not expected: --bogus"},

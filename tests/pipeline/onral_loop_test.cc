@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdio>
 #include <map>
 #include <set>
 
@@ -290,6 +291,47 @@ TEST(OnralLoop, RejectsBadInput) {
   EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o), std::invalid_argument);
   EXPECT_THROW(StrategyFromString("greedy"), std::invalid_argument);
   EXPECT_EQ(StrategyFromString("repeated-assembly"), Strategy::kRepeatedAssembly);
+}
+
+// Bad news is said in words: solves stopped before the target gap (counted from the batches)
+// and a final accuracy at or below the majority-class rate, in RunWarnings() and run.json.
+TEST(OnralLoop, RunWarningsNameUnconvergedSolvesAndAccuracyAtTheMajorityRate) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.solver.max_iterations = 1;  // one trial cannot close a gap of 0
+  o.solver.target_gap = 0;
+  LoopResult r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  int solves = 0, unconverged = 0, batches = 0;
+  for (const auto& p : r.curve) {
+    solves += p.num_solves;
+    unconverged += p.num_unconverged;
+    batches += p.num_unconverged > 0;
+  }
+  ASSERT_GT(unconverged, 0);
+  std::vector<std::string> warnings = RunWarnings(r);
+  ASSERT_FALSE(warnings.empty());
+  EXPECT_EQ(warnings[0].rfind(std::to_string(unconverged) + " of " + std::to_string(solves) +
+                                  " solves stopped at the solver's iteration or time limit before its target gap, in " +
+                                  std::to_string(batches) + " of " + std::to_string(r.curve.size()) + " batches",
+                              0),
+            0u)
+      << warnings[0];
+  const bool at_or_below = r.curve.back().test_accuracy <= r.majority_rate;
+  EXPECT_EQ(warnings.size(), at_or_below ? 2u : 1u);
+  r.majority_rate = 1.0;  // no accuracy is above it
+  warnings = RunWarnings(r);
+  ASSERT_EQ(warnings.size(), 2u);
+  char accuracy[32];
+  std::snprintf(accuracy, sizeof accuracy, "%.4g", r.curve.back().test_accuracy);
+  EXPECT_EQ(warnings[1], "final test accuracy " + std::string(accuracy) +
+                             " is not above the majority-class rate 1 (always answering each attribute's most "
+                             "frequent value); " + std::to_string(r.curve.size()) + " of " +
+                             std::to_string(r.curve.size()) + " batches at or below it");
+  const auto run_json = nlohmann::json::parse(FormatRunJson(r, {{"test", true}}));
+  EXPECT_EQ(run_json["warnings"], nlohmann::json(warnings));
+  // A run with converged solves above the majority rate has none.
+  for (auto& p : r.curve) p.num_unconverged = 0;
+  r.majority_rate = 0;
+  EXPECT_TRUE(RunWarnings(r).empty());
 }
 
 }  // namespace
