@@ -44,3 +44,10 @@ if(TARGET onral-synth AND TARGET onral-extract AND TARGET onral-learn AND TARGET
   onral_test(synth_e2e_test SOURCES synth_e2e_test.cc LIBS onral_common)
   add_dependencies(synth_e2e_test onral-synth onral-extract onral-learn onral-experiment)
 endif()
+# README.md's own-robot section run as written (its commands are read from README.md).
+if(TARGET onral-synth AND TARGET onral-extract AND TARGET onral-learn AND TARGET onral-plan AND TARGET onral-experiment)
+  add_test(NAME readme_own_robot_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme_own_robot_test.sh ${CMAKE_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test_tmp/readme_own_robot)
+  set_tests_properties(readme_own_robot_test PROPERTIES TIMEOUT 1500)
+endif()
