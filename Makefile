@@ -11,7 +11,7 @@ export DATA_DIR OUT_DIR
 
 BIN := $(BUILD_DIR)/bin
 
-.PHONY: all deps configure build test test-sanitize bench data experiments experiments-quick clean format
+.PHONY: all deps configure build test test-sanitize bench data experiments experiments-quick clean format docs-check
 
 all: build
 
@@ -47,6 +47,11 @@ bench: build
 
 data:
 	@bash data/download.sh $(DATA_DIR)
+
+# Reruns every figure block of docs/ and README.md (scripts/docs_check.py) and fails when one
+# differs from its page; blocks whose dataset is not in DATA_DIR are skipped.
+docs-check: build
+	@python3 scripts/docs_check.py --source . --bin $(BIN) --data-dir $(DATA_DIR) --work $(BUILD_DIR)/docs_check
 
 # The runs are independent: JOBS of them side by side unless make was given its own -j.
 RUN_JOBS = $(if $(filter -j%,$(MAKEFLAGS)),,-j$(JOBS))
