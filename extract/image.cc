@@ -7,6 +7,7 @@
 #include <string>
 
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -16,6 +17,16 @@ namespace onral::extract {
 namespace {
 
 namespace fs = std::filesystem;
+
+// OpenCV's own log lines (a video backend's WARN and ERROR probes) off, once: a file it
+// cannot read reaches the user as our one-line error naming the file.
+void SilenceOpenCvLog() {
+  static const bool silenced = [] {
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    return true;
+  }();
+  (void)silenced;
+}
 
 Image FromMat(const cv::Mat& bgr) {
   cv::Mat rgb;
@@ -52,6 +63,7 @@ std::vector<std::size_t> EvenlySpaced(std::size_t count, int max_frames) {
 }  // namespace
 
 Image ReadImage(const fs::path& path) {
+  SilenceOpenCvLog();
   cv::Mat mat = cv::imread(path.string(), cv::IMREAD_COLOR);
   if (mat.empty()) throw std::runtime_error(path.string() + ": cannot read image");
   return FromMat(mat);
@@ -161,6 +173,7 @@ std::vector<Image> ReadFrames(const fs::path& video_or_folder, int max_frames) {
   // backends (gPhoto2, GStreamer), and gPhoto2's probe is not thread-safe (extraction opens
   // videos from several threads). FFmpeg reads every container we accept; OpenCV's own
   // MJPEG reader stands in for a build without FFmpeg.
+  SilenceOpenCvLog();
   const int backend = cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_OPENCV_MJPEG;
   cv::VideoCapture capture(video_or_folder.string(), backend);
   if (!capture.isOpened()) throw std::runtime_error(video_or_folder.string() + ": cannot open video");

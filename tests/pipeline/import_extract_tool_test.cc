@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -90,6 +91,25 @@ TEST(ExtractTool, BadCommandLinesExit2NamingTheFlag) {
           {"background . --out b.png", "IMAGES .: is a directory"},
           {"background file.txt --out .", "--out .: is a directory"},
       });
+}
+
+// Broken videos: each reported in one line of ours, and OpenCV prints none of its own.
+TEST(ExtractTool, BrokenVideosAreOurLinesOnly) {
+  const fs::path dir = ToolScratch("extract_tool_broken");
+  for (int k = 1; k <= 3; ++k) {
+    const fs::path trial = dir / "recordings" / "cup" / "look" / ("trial_" + std::to_string(k));
+    fs::create_directories(trial);
+    std::ofstream(trial / "video.avi") << "RIFF not really a video " << k;
+  }
+  const ToolRun run = RunToolBinary("onral-extract", "--recordings recordings --out out --modalities color", dir);
+  EXPECT_EQ(run.status, 1) << run.output;
+  std::istringstream lines(run.output);
+  int errors = 0;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_EQ(line.rfind("onral-extract: ", 0), 0u) << "not our line: " << line;
+    errors += line.find("onral-extract: error: ") == 0;
+  }
+  EXPECT_EQ(errors, 4) << run.output;  // three trials and the table not written
 }
 
 }  // namespace

@@ -71,6 +71,10 @@ TEST(AlphaVectors, IndicesAndValuesOutsideTheModelAreNamed) {
   EXPECT_EQ(AlphaErrorOf("0 nan 1\n", 2, 3), "p.alpha:1: value nan is not finite");
   EXPECT_EQ(AlphaErrorOf("0 1 -inf\n", 2, 3), "p.alpha:1: value -inf is not finite");
   EXPECT_EQ(AlphaErrorOf("0 1 1e999\n", 2, 3), "p.alpha:1: expected a number, got '1e999'");
+  // A binary file's bytes are shown escaped and cut, never raw.
+  EXPECT_EQ(AlphaErrorOf(std::string("\x7f" "ELF\x02\x01\n", 6), 2, 3), "p.alpha:1: expected an action index, got '\\x7fELF\\x02\\x01'");
+  EXPECT_EQ(AlphaErrorOf("0 " + std::string(40, 'z') + "\n", 2, 3),
+            "p.alpha:1: expected a number, got '" + std::string(32, 'z') + "...'");
   EXPECT_EQ(AlphaErrorOf("# states 1 vectors 9\n0 1 1 1\n", 2, 3), "p.alpha:2: expected 2 values, got 3");
   EXPECT_EQ(AlphaErrorOf("# states 2 vectors 1\n", 2, 3), "p.alpha: no alpha vector");
 }
