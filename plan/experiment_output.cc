@@ -141,6 +141,7 @@ std::string FormatRunJson(const LoopResult& result, const nlohmann::json& proven
                        {"calibration_error", p.calibration_error},
                        {"mean_answer_belief", p.mean_answer_belief},
                        {"mean_positive_reward_steps", p.mean_positive_reward_steps},
+                       {"base_rate_accuracy", p.base_rate_accuracy},
                        {"delta", p.delta},
                        {"reliability", p.reliability},
                        {"learn_seconds", p.learn_seconds},

@@ -613,6 +613,17 @@ class Loop {
         right[draws[t].query[i]] += logs[t].correct;
       }
     }
+    std::map<std::vector<int>, int> base_rate_answer;
+    int base_rate_right = 0;
+    for (int t = 0; t < count; ++t) {
+      auto it = base_rate_answer.find(draws[t].query);
+      if (it == base_rate_answer.end()) {
+        const auto rates = BaseRates(draws[t].query);
+        it = base_rate_answer.emplace(draws[t].query, std::max_element(rates.begin(), rates.end()) - rates.begin()).first;
+      }
+      base_rate_right += logs[t].truth == it->second;
+    }
+    point->base_rate_accuracy = count > 0 ? static_cast<double>(base_rate_right) / count : 0;
     point->calibration = CalibrationBins(answer_beliefs, answers_right);
     point->calibration_error = ExpectedCalibrationError(point->calibration);
     point->delta = options_.itrs.delta;

@@ -149,6 +149,10 @@ struct CurvePoint {
   double mean_answer_belief = 0;
   /// Mean per test trial of TrialLog::positive_reward_steps (the shaping's loop at work).
   double mean_positive_reward_steps = 0;
+  /// Accuracy of answering, on the same test trials, the most frequent value (joint, for
+  /// N > 1) among the robot's own labeled objects: the majority class the robot can know,
+  /// where LoopResult::majority_rate reads the test objects' own labels.
+  double base_rate_accuracy = 0;
   double delta = 0;        // of IE in this batch's models
   double reliability = 1;  // kItrsCalibrated's fitted reliability (1 for the others)
   double learn_seconds = 0, solve_seconds = 0, trial_seconds = 0;

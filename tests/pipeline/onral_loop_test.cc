@@ -451,6 +451,35 @@ TEST(OnralLoop, CalibratedStrategyFitsItsReliabilityOnTrainingTrials) {
   EXPECT_TRUE(any_not_half);
 }
 
+// The base-rate answer: per query, the most frequent value among the robot's labeled objects
+// (ties to 0), scored on the same test trials.
+TEST(OnralLoop, BaseRateAccuracyAnswersTheRobotsMajority) {
+  LoopOptions o = SmallOptions(Strategy::kItrs, 1);
+  o.keep_test_trials = true;
+  o.keep_dataset = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  std::map<std::string, int> answer;
+  for (std::size_t a = 0; a < kAttributes.size(); ++a) {
+    std::map<std::string, int> label_of;
+    for (const auto& data : r.dataset.behaviors) {
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        if (data.labels[a][i] >= 0) label_of[data.object[i]] = data.labels[a][i];
+      }
+    }
+    int positive = 0;
+    for (const auto& [object, label] : label_of) positive += label;
+    answer[kAttributes[a]] = 2 * positive > static_cast<int>(label_of.size()) ? 1 : 0;
+  }
+  int right = 0, count = 0;
+  for (const auto& t : r.trials) {
+    if (t.phase != "test" || t.batch != o.num_batches) continue;
+    ++count;
+    right += t.truth == answer.at(t.query[0]);
+  }
+  ASSERT_EQ(count, 60);
+  EXPECT_DOUBLE_EQ(r.curve.back().base_rate_accuracy, static_cast<double>(right) / count);
+}
+
 TEST(OnralLoop, RejectsBadInput) {
   LoopOptions o = SmallOptions(Strategy::kItrs, 1);
   EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), {"heavy", "purple"}, o), std::invalid_argument);
