@@ -1,18 +1,97 @@
 #!/usr/bin/env python3
 """Writes report.md from a figures folder (summary.json + figures): the learning curves with
-intervals, per-attribute accuracies, the alpha x beta sweep, two traces, and where the results
-agree or disagree with the paper's claims."""
+intervals, the calibration of every strategy (ECE, belief in the answer, fitted reliability,
+reliability diagrams), positive-reward steps, per-attribute accuracies, the alpha x beta sweep
+on validation objects and its choice, two traces, the paper's claims under each protocol variant,
+and where the results agree or disagree with the paper's claims."""
 import argparse, json, os, subprocess
 
-NAMES = {'random-legal': 'Random Legal', 'repeated-assembly': 'Repeated Assembly', 'itrs': 'ITRS'}
+NAMES = {'random-legal': 'Random Legal', 'random-legal-offline': 'Random Legal (frozen)',
+         'repeated-assembly': 'Repeated Assembly', 'itrs': 'ITRS', 'itrs-calibrated': 'ITRS (calibrated)'}
+BASELINES = ['random-legal', 'repeated-assembly']
 
-def interpolate(rows, hours):
-    """A mean curve's accuracy at a training cost, linear between its batches; None outside."""
-    for a, b in zip(rows, rows[1:]):
-        if a['hours'] <= hours <= b['hours']:
-            w = 0.0 if b['hours'] == a['hours'] else (hours - a['hours']) / (b['hours'] - a['hours'])
-            return a['accuracy'] + w * (b['accuracy'] - a['accuracy'])
-    return None
+
+def ci(value, digits=3):
+    """`m [lo, hi]` of a (mean, lo, hi) triple; empty when absent."""
+    if not value:
+        return ''
+    return f'{value[0]:.{digits}f} [{value[1]:.{digits}f}, {value[2]:.{digits}f}]'
+
+
+def panel_title(panel):
+    dataset, _, rest = panel.partition('_')
+    n, _, variant = rest.partition('_')
+    return f"{panel} ({dataset}, N = {n[1:]}{', query pretraining' if variant == 'query' else ''})"
+
+
+def final_ci(d):
+    r = d['rows'][-1]
+    return (r['accuracy'], r['lo'], r['hi'])
+
+
+def variant_claims(panels):
+    """The paper's claims (rows) under each protocol variant (columns): N = 1 and 2, all-attribute
+    or query pretraining, retrained or frozen Random Legal, for the dataset that has the query
+    variants (else the first). Each cell: the numbers with 95% intervals, then yes or no (by the
+    means). Empty when no column has ITRS and a Random Legal."""
+    names = list(panels)
+    datasets = [p.split('_')[0] for p in names if p.endswith('_query')] or [p.split('_')[0] for p in names]
+    if not datasets:
+        return []
+    d = datasets[0]
+    columns = []
+    for n in ['1', '2']:
+        for suffix, pretraining in [('', 'all-attribute'), ('_query', 'query')]:
+            per = panels.get(f'{d}_n{n}{suffix}')
+            if not per or 'itrs' not in per:
+                continue
+            for rl, how in [('random-legal', 'retrained'), ('random-legal-offline', 'frozen')]:
+                if rl in per:
+                    columns.append((f'N={n}, {pretraining} pretraining, Random Legal {how}', per, rl))
+    if not columns:
+        return []
+    def above(per, rl, st):
+        e = per.get(st, {}).get('equal_cost', {}).get(rl)
+        if not e:
+            return 'n/a'
+        yes = e['compared'] > 0 and e['above'] == e['compared']
+        return f"{e['above']} of {e['compared']} points: {'yes' if yes else 'no'}"
+    def weakest(per, rl):
+        others = [o for o in ['repeated-assembly', 'itrs'] if o in per]
+        if not others:
+            return 'n/a'
+        low = min(others, key=lambda o: final_ci(per[o])[0])
+        yes = all(final_ci(per[rl])[0] < final_ci(per[o])[0] for o in others)
+        return f"{ci(final_ci(per[rl]))} vs {NAMES[low]} {ci(final_ci(per[low]))}: {'yes' if yes else 'no'}"
+    def cheaper(per, rl):
+        if 'repeated-assembly' not in per or not per['itrs'].get('final_cost_ci'):
+            return 'n/a'
+        a, b = per['itrs']['final_cost_ci'], per['repeated-assembly'].get('final_cost_ci')
+        if not b:
+            return 'n/a'
+        return f"{ci(a, 1)} vs {ci(b, 1)} s: {'yes' if a[0] < b[0] else 'no'}"
+    def ordering(per, rl):
+        if 'repeated-assembly' not in per:
+            return 'n/a'
+        m = [final_ci(per[o])[0] for o in ['itrs', 'repeated-assembly', rl]]
+        return f"{m[0]:.3f} > {m[1]:.3f} > {m[2]:.3f}: {'yes' if m[0] > m[1] > m[2] else 'no'}"
+    rows = [('ITRS above both baselines at equal training cost (every ITRS point within their cost ranges)',
+             lambda per, rl: above(per, rl, 'itrs')),
+            ('ITRS (calibrated) above both baselines at equal training cost (not a claim of the paper)',
+             lambda per, rl: above(per, rl, 'itrs-calibrated')),
+            ('Random Legal the weakest at the end (final accuracy, against the lowest other)', weakest),
+            ("ITRS's mean test cost below Repeated Assembly's (last batch)", cheaper),
+            ('Final accuracy ITRS > Repeated Assembly > Random Legal', ordering)]
+    L = ['## Protocol variants against the paper\'s claims', '',
+         f'{d}: each column a variant of the protocol (N; pretraining on every attribute of each pretraining',
+         "object, or the paper's reading: only one drawn query's attributes; Random Legal retrained after",
+         'every batch or with its perception frozen after pretraining, as the baseline). Baselines: that',
+         'Random Legal and Repeated Assembly. Numbers: mean [95% t-interval over seeds]; yes/no compares the',
+         'means (overlapping intervals are not a separation).', '',
+         '| claim | ' + ' | '.join(c[0] for c in columns) + ' |', '|---' * (len(columns) + 1) + '|']
+    for claim, cell in rows:
+        L.append(f'| {claim} | ' + ' | '.join(cell(per, rl) for _, per, rl in columns) + ' |')
+    return L + ['']
 
 
 def run_warnings_section(runs_root, limit=20):
@@ -73,11 +152,15 @@ def main():
           'of the mean curve to acc(h) = a - (a - a0) exp(-h / tau) (onral-curve-fit): a is the fitted',
           'asymptote, h95 the training hours where the fit reaches 95% of a (0: already at the start), RMS',
           'the residual.', '']
+    chosen = s.get('chosen')
+    L += [(f"ITRS and ITRS (calibrated) use alpha = {chosen['alpha']}, beta = {chosen['beta']}, chosen by the sweep on "
+           "validation objects (below)." if chosen else
+           "No sweep ran (it needs CY101): ITRS and ITRS (calibrated) use their configs' alpha and beta."), '']
     for panel, per in s['panels'].items():
-        L += [f'### {panel}', '', f'![{panel}]({rel}/fig4_{panel}.png)', '',
-              '| strategy | seeds | start [95% CI] | final [95% CI] | majority rate | training hours | mean test cost (s) '
-              '| fit a | fit h95 (h) | fit tau (h) | fit RMS |',
-              '|---|---|---|---|---|---|---|---|---|---|---|']
+        L += [f'### {panel_title(panel)}', '', f'![{panel}]({rel}/fig4_{panel}.png)', '',
+              '| strategy | seeds | start [95% CI] | final [95% CI] | final ECE [95% CI] | majority rate | training hours '
+              '| mean test cost (s) | fit a | fit h95 (h) | fit tau (h) | fit RMS |',
+              '|---|---|---|---|---|---|---|---|---|---|---|---|']
         for st, d in per.items():
             r0, rl = d['rows'][0], d['rows'][-1]
             s0 = d.get('start_ci', [r0['accuracy']] * 3)
@@ -86,7 +169,8 @@ def main():
             fit = (f"| {float(f['asymptote']):.3f} | {float(f['hours_to_95']):.2f} | {float(f['tau_hours']):.2f} "
                    f"| {float(f['rms']):.4f} |") if f else '| | | | |'
             L.append(f"| {NAMES.get(st, st)} | {d['seeds']} | {s0[0]:.3f} [{s0[1]:.3f}, {s0[2]:.3f}] | {rl['accuracy']:.3f} "
-                     f"[{rl['lo']:.3f}, {rl['hi']:.3f}] | {m[0]:.3f} | {rl['hours']:.2f} | {rl['cost']:.1f} " + fit)
+                     f"[{rl['lo']:.3f}, {rl['hi']:.3f}] | {ci(d.get('final_ece'))} | {m[0]:.3f} | {rl['hours']:.2f} "
+                     f"| {rl['cost']:.1f} " + fit)
         L.append('')
         checks = [(st, d['observation_check']) for st, d in per.items() if d.get('observation_check')]
         if checks:
@@ -94,64 +178,94 @@ def main():
                   'accuracy = P(z = y), weighted by use): ' + '; '.join(
                       f"{NAMES.get(st, st)} Theta {c['theta_accuracy']:.3f}, test {c['test_accuracy']:.3f}"
                       for st, c in checks) + '.', '']
-        if 'itrs' in per:
+        baselines = [o for o in BASELINES if o in per]
+        if 'itrs' in per and baselines:
             it = per['itrs']['rows']
-            nb = min(len(per[o]['rows']) for o in per)
-            above = [b for b in range(nb) if all(it[b]['accuracy'] > per[o]['rows'][b]['accuracy'] for o in per if o != 'itrs')]
-            sig = [b for b in range(nb) if all(it[b]['lo'] > per[o]['rows'][b]['hi'] for o in per if o != 'itrs')]
-            # The paper's x-axis is the training cost: compare ITRS's mean at each of its points
-            # with each baseline's mean curve interpolated at the same cumulative cost (points
-            # outside a baseline's cost range are not compared).
-            compared = above_cost = 0
-            for row in it:
-                vals = [interpolate(per[o]['rows'], row['hours']) for o in per if o != 'itrs']
-                if any(v is None for v in vals):
-                    continue
-                compared += 1
-                above_cost += all(row['accuracy'] > v for v in vals)
+            nb = min(len(per[o]['rows']) for o in baselines + ['itrs'])
+            above = [b for b in range(nb) if all(it[b]['accuracy'] > per[o]['rows'][b]['accuracy'] for o in baselines)]
+            sig = [b for b in range(nb) if all(it[b]['lo'] > per[o]['rows'][b]['hi'] for o in baselines)]
+            # At equal training cost (aggregate.py: ITRS's points against the baselines' mean curves
+            # interpolated at the same cumulative cost).
+            e = per['itrs'].get('equal_cost', {}).get('random-legal', {'above': 0, 'compared': 0})
             claims.append(f"- {panel}: ITRS above both baselines along the whole curve (paper: yes): "
-                          f"**{'yes' if len(above) == nb and above_cost == compared else 'no'}**; at equal training cost "
-                          f"(the paper's x-axis) mean above both at {above_cost} of {compared} ITRS points within the "
+                          f"**{'yes' if len(above) == nb and e['above'] == e['compared'] else 'no'}**; at equal training cost "
+                          f"(the paper's x-axis) mean above both at {e['above']} of {e['compared']} ITRS points within the "
                           f"baselines' cost ranges; by batch above both at {len(above)} of {nb} batches, "
                           f"intervals separated at {len(sig)}. Final: " +
-                          ', '.join(f"{NAMES.get(o, o)} {per[o]['rows'][-1]['accuracy']:.3f} "
-                                    f"[{per[o]['rows'][-1]['lo']:.3f}, {per[o]['rows'][-1]['hi']:.3f}]" for o in per))
+                          ', '.join(f"{NAMES.get(o, o)} {ci(final_ci(per[o]))}" for o in per))
             for o in per:
                 r = per[o]['rows']
                 m = per[o].get('majority', [float('nan')])[0]
                 claims.append(f"  - {NAMES.get(o, o)}: ends {'above' if r[-1]['accuracy'] > r[0]['accuracy'] else 'NOT above'} "
                               f"where it started ({r[0]['accuracy']:.3f} -> {r[-1]['accuracy']:.3f}); "
                               f"{'above' if r[-1]['accuracy'] > m else 'NOT above'} the majority-class rate {m:.3f}")
+    calibration = [(panel, per) for panel, per in s['panels'].items() if any(d.get('final_ece') for d in per.values())]
+    if calibration:
+        L += ['## Calibration', '',
+              'How far the belief in the reported answer is from the fraction of right answers, on the test',
+              'trials of the last batch: ECE = sum over the 10 belief bins of (bin count / trials) x |mean belief -',
+              'accuracy| (calibration.csv of each run); the mean belief in the answer beside the accuracy; the',
+              'reliability ITRS (calibrated) fitted on its labeled training trials (1: Theta as estimated).',
+              'Diagram: the bins of the last batch pooled over seeds; on the diagonal a belief is calibrated.', '']
+        for panel, per in calibration:
+            L += [f'### {panel_title(panel)}', '', f'![calibration {panel}]({rel}/calib_{panel}.png)', '',
+                  '| strategy | final ECE [95% CI] | mean belief in the answer | accuracy | fitted reliability |',
+                  '|---|---|---|---|---|']
+            for st, d in per.items():
+                L.append(f"| {NAMES.get(st, st)} | {ci(d.get('final_ece'))} | {ci(d.get('final_answer_belief'))} "
+                         f"| {ci(final_ci(d))} | {ci(d.get('final_reliability'))} |")
+            L.append('')
+    loops = [(panel, st, d) for panel, per in s['panels'].items() for st, d in per.items()
+             if d.get('positive_reward_steps_last')]
+    if loops:
+        L += ['## Positive-reward loop', '',
+              "The paper's shaped reward admits a loop when alpha * Ent exceeds an action's cost plus beta * IE:",
+              'an action with a positive reward, repeatable, is worth taking for its own sake. Actions taken with a',
+              'shaped reward > 0 per test trial, last batch and mean over batches [95% CI over seeds]:', '']
+        for panel in dict.fromkeys(p for p, _, _ in loops):
+            L.append(f'- {panel}: ' + '; '.join(
+                f"{NAMES.get(st, st)} {ci(d['positive_reward_steps_last'], 2)}, mean {ci(d.get('positive_reward_steps_mean'), 2)}"
+                for p, st, d in loops if p == panel))
+        L.append('')
     if s['fig5']:
         L += ['## Per-attribute accuracy at a 2-hour training budget (Fig. 5)', '']
         for panel, per in s['fig5'].items():
             L += [f'![fig5]({rel}/fig5_{panel}.png)', '']
-            attrs = sorted(per.get('itrs', {}).keys(), key=lambda x: -per['itrs'][x])
+            ranker = per.get('itrs') or next(iter(per.values()), {})
+            attrs = sorted(ranker.keys(), key=lambda x: -ranker[x])
             L += ['| attribute | ' + ' | '.join(NAMES.get(st, st) for st in per) + ' |', '|---' * (len(per) + 1) + '|']
             best = 0
             for x in attrs:
                 L.append(f'| {x} | ' + ' | '.join(f'{per[st].get(x, float("nan")):.3f}' for st in per) + ' |')
-                if all(per['itrs'][x] >= per[st].get(x, 0) for st in per): best += 1
+                if all(ranker[x] >= per[st].get(x, 0) for st in per): best += 1
             L.append('')
             claims.append(f'- {panel}: ITRS best (or tied) on {best} of {len(attrs)} attributes at 2 training hours '
                           f'(paper: 7 of 10; our attributes are the 10 most learnable of our features, not the paper\'s).')
             for x in ['plastic', 'hard', 'empty']:
-                if all(x in per[st] for st in per):
+                if per and all(x in per[st] for st in per):
                     top = max(per[st][x] for st in per)
                     claims.append(f"  - {x}: best strategy {top:.3f} ({'at most' if top <= 0.8 else 'ABOVE'} 80%; paper: "
                                   f"at most 80% for all three)")
                 else:
                     claims.append(f"  - {x}: not among our selected attributes: the paper's 'at most 80%' cannot be checked")
-            hard = [x for x in attrs if max(per[st][x] for st in per) <= 0.8]
-            claims.append(f"  - our attributes at most 80% for all three strategies: {', '.join(hard) if hard else 'none'}")
+            hard = [x for x in attrs if max(per[st].get(x, 0) for st in per) <= 0.8]
+            claims.append(f"  - our attributes at most 80% for every strategy: {', '.join(hard) if hard else 'none'}")
     if s['fig6']:
-        L += ['## alpha x beta sweep of ITRS on CY101, N = 1 (Fig. 6)', '']
+        L += ['## alpha x beta sweep of ITRS on CY101, N = 1 (Fig. 6)', '',
+              'The sweep ran on validation objects (a seeded third of the training objects; the test objects are',
+              'never evaluated): its accuracies are validation accuracies, and the panels\' alpha and beta are',
+              'chosen from them (pipelines/choose_alpha_beta.py, sweep/chosen.json).', '']
+        chosen = s.get('chosen')
+        if chosen:
+            L += [f"Chosen: **alpha = {chosen['alpha']}, beta = {chosen['beta']}** (mean validation accuracy "
+                  f"{chosen['mean_accuracy']:.3f}; criterion: {chosen['criterion']}). The panels' ITRS and "
+                  f"ITRS (calibrated) runs use them (`{chosen['make_args']}`).", '']
         for phase, grid in s['fig6'].items():
             L += [f'![{phase}]({rel}/fig6_{phase}.png)', '', f'{phase}: ' +
                   ', '.join(f'{k} {v:.3f}' for k, v in sorted(grid.items(), key=lambda kv: -kv[1])), '']
         if s.get('fig6_mean'):
-            L += ['Mean accuracy over all batches and seeds per cell [95% CI over seeds], best first:', '',
-                  '| alpha, beta | mean accuracy |', '|---|---|']
+            L += ['Mean validation accuracy over all batches and seeds per cell [95% CI over seeds], best first:', '',
+                  '| alpha, beta | mean validation accuracy |', '|---|---|']
             for k, v in sorted(s['fig6_mean'].items(), key=lambda kv: -kv[1][0]):
                 L.append(f'| {k} | {v[0]:.3f} [{v[1]:.3f}, {v[2]:.3f}] |')
             L.append('')
@@ -165,6 +279,7 @@ def main():
                 obs = t['observations'][i] if i < len(t['observations']) else ''
                 L.append(f"| {i} | {act} | {obs} | {' '.join(f'{p:.3f}' for p in t['beliefs'][i])} |")
             L.append('')
+    L += variant_claims(s['panels'])
     L += ['## Agreement with the paper', ''] + claims + ['']
     L += run_warnings_section(os.path.join(os.path.dirname(os.path.abspath(a.figures)), 'runs'))
     changes = []
