@@ -9,6 +9,8 @@ DATA_DIR ?= data/datasets
 OUT_DIR ?= out
 BIN ?= build/bin
 PIPELINES := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
+comma := ,
+space := $(subst ,, )
 
 # ---------------------------------------------------------------------------------------------
 # 1. Datasets, import and learn.
@@ -72,59 +74,94 @@ $(OUT_DIR)/%/run_inputs.sha256: $(OUT_DIR)/%/learn_complete
 # rerun and `make -j2` runs independent runs side by side. A run depends on its config, the
 # content of the dataset's run inputs and the binary: changing one config reruns only its runs.
 # QUICK=1: one dataset, N = 1, 2 seeds, 3 batches, 200 test trials, under $(OUT_DIR)/quick.
-STRATEGIES := random-legal repeated-assembly itrs
+# ITRS and ITRS (calibrated) take the alpha and beta chosen by the sweep (section 3) when the
+# sweep runs (CY101 present); otherwise their config's.
 ifdef QUICK
 ROOT := $(OUT_DIR)/quick
 EXP_DATASETS := $(firstword $(DATASETS))
+STRATEGIES := random-legal itrs itrs-calibrated
 SEEDS := 1 2
 PANEL_NS := 1
 RUN_ARGS := --set num_batches=3 --set num_test_trials=200
 SWEEP_ALPHAS := 1 4
 SWEEP_BETAS := 40
 SWEEP_SEEDS := 1
+VARIANT_PANELS :=
 else
 ROOT := $(OUT_DIR)
 EXP_DATASETS := $(DATASETS)
+STRATEGIES := random-legal random-legal-offline repeated-assembly itrs itrs-calibrated
 SEEDS := 1 2 3 4 5 6 7 8 9 10
 PANEL_NS := 1 2
 RUN_ARGS :=
-SWEEP_ALPHAS := 0 1 4
-SWEEP_BETAS := 0 10 40 160
+SWEEP_ALPHAS := 0 1 2 4 8
+SWEEP_BETAS := 0 10 40 160 640
 SWEEP_SEEDS := 1 2 3
+# Protocol variants: CY101 with the paper's query pretraining (configs cy101_n<N>_query.json).
+VARIANT_PANELS := $(if $(filter cy101,$(EXP_DATASETS)),cy101_n1_query cy101_n2_query)
+VARIANT_SEEDS := 1 2 3 4 5
 endif
 THREADS ?= 1
 PANELS := $(foreach d,$(EXP_DATASETS),$(foreach n,$(PANEL_NS),$(d)_n$(n)))
+# The strategies whose alpha and beta come from the sweep's choice.
+SHAPED_STRATEGIES := itrs itrs-calibrated
+SWEEP_ROOT := $(ROOT)/sweep
+CHOSEN_ARGS := $(if $(filter cy101,$(EXP_DATASETS)),$(SWEEP_ROOT)/chosen_args.txt)
 
-# $(1) config name, $(2) dataset, $(3) strategy, $(4) seed, $(5) run folder, $(6) extra args
+# $(1) config name, $(2) dataset, $(3) strategy, $(4) seed, $(5) run folder, $(6) extra args,
+# $(7) a file of extra args (a prerequisite: the sweep's choice), or empty
 define RUN_RULE
-$(5)/curve.csv: $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/run_inputs.sha256 $(BIN)/onral-experiment
+$(5)/curve.csv: $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/run_inputs.sha256 $(BIN)/onral-experiment $(7)
 	@mkdir -p $(5)
-	$(BIN)/onral-experiment --config $(PIPELINES)/configs/$(1).json --dataset-dir $(OUT_DIR)/$(2) --set strategy=$(3) --seed $(4) --threads $(THREADS) $(RUN_ARGS) $(6) --out $(5) 2> $(5)/log.txt || { cat $(5)/log.txt >&2; exit 1; }
+	$(BIN)/onral-experiment --config $(PIPELINES)/configs/$(1).json --dataset-dir $(OUT_DIR)/$(2) --set strategy=$(3) --seed $(4) --threads $(THREADS) $(RUN_ARGS) $(6) $(if $(7),$$$$(cat $(7))) --out $(5) 2> $(5)/log.txt || { cat $(5)/log.txt >&2; exit 1; }
+endef
+# $(1) panel, $(2) its seeds
+define PANEL_RUNS
+$(foreach st,$(STRATEGIES),$(foreach s,$(2),\
+  $(eval $(call RUN_RULE,$(1),$(firstword $(subst _, ,$(1))),$(st),$(s),$(ROOT)/runs/$(1)/$(st)/seed$(s),,$(if $(filter $(st),$(SHAPED_STRATEGIES)),$(CHOSEN_ARGS))))\
+  $(eval RUN_CURVES += $(ROOT)/runs/$(1)/$(st)/seed$(s)/curve.csv)))
 endef
 RUN_CURVES :=
-$(foreach p,$(PANELS),$(foreach st,$(STRATEGIES),$(foreach s,$(SEEDS),\
-  $(eval $(call RUN_RULE,$(p),$(firstword $(subst _, ,$(p))),$(st),$(s),$(ROOT)/runs/$(p)/$(st)/seed$(s),))\
-  $(eval RUN_CURVES += $(ROOT)/runs/$(p)/$(st)/seed$(s)/curve.csv))))
+$(foreach p,$(PANELS),$(call PANEL_RUNS,$(p),$(SEEDS)))
+$(foreach p,$(VARIANT_PANELS),$(call PANEL_RUNS,$(p),$(VARIANT_SEEDS)))
+# Per-panel seeds for aggregate.py: "panel:1,2,3 ...".
+PANEL_SEEDS := $(foreach p,$(PANELS),$(p):$(subst $(space),$(comma),$(strip $(SEEDS)))) \
+               $(foreach p,$(VARIANT_PANELS),$(p):$(subst $(space),$(comma),$(strip $(VARIANT_SEEDS))))
 
 runs: $(RUN_CURVES)
 
 # ---------------------------------------------------------------------------------------------
-# 3. Fig. 6: the alpha x beta sweep of ITRS on CY101, N = 1. Its own config (the panel config
-# without alpha and beta), so choosing the panels' alpha and beta does not rerun the sweep.
+# 3. Fig. 6: the alpha x beta sweep of ITRS on CY101, N = 1, and the choice of the panels' alpha
+# and beta. Its own config (the panel config without alpha and beta, evaluated on validation
+# objects: a seeded third of the training objects, never the test objects), so choosing the
+# panels' alpha and beta does not rerun the sweep.
+# The choice (pipelines/choose_alpha_beta.py): chosen.json (the target, every cell's value), then
+# chosen_args.txt (`--set alpha=A --set beta=B`, read by the ITRS panel runs), rewritten only when
+# the choice changed: a sweep rerun that chooses the same cell reruns no panel run. Its rule
+# refreshes it from chosen.json when it is older (a make killed between the two writes).
 SWEEP_CURVES :=
+CHOSEN :=
 ifneq ($(filter cy101,$(EXP_DATASETS)),)
 $(foreach a,$(SWEEP_ALPHAS),$(foreach b,$(SWEEP_BETAS),$(foreach s,$(SWEEP_SEEDS),\
-  $(eval $(call RUN_RULE,cy101_n1_sweep,cy101,itrs,$(s),$(ROOT)/sweep/a$(a)_b$(b)/seed$(s),--set alpha=$(a) --set beta=$(b)))\
-  $(eval SWEEP_CURVES += $(ROOT)/sweep/a$(a)_b$(b)/seed$(s)/curve.csv))))
+  $(eval $(call RUN_RULE,cy101_n1_sweep,cy101,itrs,$(s),$(SWEEP_ROOT)/a$(a)_b$(b)/seed$(s),--set alpha=$(a) --set beta=$(b),))\
+  $(eval SWEEP_CURVES += $(SWEEP_ROOT)/a$(a)_b$(b)/seed$(s)/curve.csv))))
+CHOSEN := $(SWEEP_ROOT)/chosen.json
+
+$(CHOSEN): $(SWEEP_CURVES) $(PIPELINES)/choose_alpha_beta.py
+	python3 $(PIPELINES)/choose_alpha_beta.py --sweep $(SWEEP_ROOT) --alphas "$(SWEEP_ALPHAS)" --betas "$(SWEEP_BETAS)" --seeds "$(SWEEP_SEEDS)" --out $@ --args $(CHOSEN_ARGS)
+	@echo "sweep: chosen $$(cat $(CHOSEN_ARGS))"
+
+$(CHOSEN_ARGS): $(CHOSEN)
+	@python3 $(PIPELINES)/choose_alpha_beta.py --args-from $< --args $@
 endif
 
-sweep: $(SWEEP_CURVES)
+sweep: $(SWEEP_CURVES) $(CHOSEN)
 
 # ---------------------------------------------------------------------------------------------
 # 4. Aggregation (mean and 95% intervals), Ceres fits of the mean curves, gnuplot figures (PNG +
 # SVG), report.
-$(ROOT)/figures/summary.json: $(RUN_CURVES) $(SWEEP_CURVES) $(PIPELINES)/aggregate.py
-	python3 $(PIPELINES)/aggregate.py --root $(ROOT) --panels "$(PANELS)" --strategies "$(STRATEGIES)" --seeds "$(SEEDS)" --sweep-alphas "$(if $(SWEEP_CURVES),$(SWEEP_ALPHAS))" --sweep-betas "$(SWEEP_BETAS)" --sweep-seeds "$(SWEEP_SEEDS)" --out $(ROOT)/figures
+$(ROOT)/figures/summary.json: $(RUN_CURVES) $(SWEEP_CURVES) $(CHOSEN) $(PIPELINES)/aggregate.py
+	python3 $(PIPELINES)/aggregate.py --root $(ROOT) --panels "$(PANELS) $(VARIANT_PANELS)" --panel-seeds "$(strip $(PANEL_SEEDS))" --strategies "$(STRATEGIES)" --sweep-alphas "$(if $(SWEEP_CURVES),$(SWEEP_ALPHAS))" --sweep-betas "$(SWEEP_BETAS)" --sweep-seeds "$(SWEEP_SEEDS)" $(if $(CHOSEN),--chosen $(CHOSEN)) --out $(ROOT)/figures
 
 # mean_curves.csv is written by aggregate.py with summary.json.
 $(ROOT)/figures/fits.csv: $(ROOT)/figures/summary.json $(BIN)/onral-curve-fit
@@ -152,4 +189,3 @@ if [ -f $(ROOT)/report.md ] && [ $$(stat -c %Y $(ROOT)/report.md) -ge $(EXPERIME
   echo "$$(date -Iseconds),$$(( $$(date +%s) - $(EXPERIMENTS_START) )),$(subst $(comma),;,$(MAKEFLAGS))" >> $(ROOT)/timing.csv; \
   echo "experiments: $$(( $$(date +%s) - $(EXPERIMENTS_START) )) s (timing in $(ROOT)/timing.csv)"; fi
 endef
-comma := ,
