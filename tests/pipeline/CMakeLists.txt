@@ -9,6 +9,9 @@ if(TARGET onral_experiment_fit)
   find_program(ONRAL_PYTHON3 python3)
   find_program(ONRAL_GNUPLOT gnuplot)
   if(ONRAL_PYTHON3 AND ONRAL_GNUPLOT)
+    # The choice of alpha and beta, the equal-cost count and the pooled reliability diagram.
+    add_test(NAME pipeline_scripts_test
+             COMMAND ${ONRAL_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_scripts_test.py ${CMAKE_SOURCE_DIR})
     add_test(NAME pipeline_cache_test
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_cache_test.sh ${CMAKE_SOURCE_DIR}
                      $<TARGET_FILE:onral-curve-fit> ${CMAKE_BINARY_DIR}/test_tmp/pipeline_cache)
