@@ -137,7 +137,8 @@ runs: $(RUN_CURVES)
 # panels' alpha and beta does not rerun the sweep.
 # The choice (pipelines/choose_alpha_beta.py): chosen.json (the target, every cell's value), then
 # chosen_args.txt (`--set alpha=A --set beta=B`, read by the ITRS panel runs), rewritten only when
-# the choice changed: a sweep rerun that chooses the same cell reruns no panel run. Its rule
+# the choice changed: a sweep rerun that chooses the same cell reruns no panel run (make re-reads
+# its time after its recipe; `make -n` cannot know this and lists the ITRS runs). Its rule
 # refreshes it from chosen.json when it is older (a make killed between the two writes).
 SWEEP_CURVES :=
 CHOSEN :=
