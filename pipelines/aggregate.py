@@ -165,6 +165,7 @@ def main():
                 'observation_check': check,
                 'final_cost_ci': mean_ci([float(c[nb - 1]['mean_test_cost_seconds']) for c in curves]),
                 'final_ece': batch_field(runs, nb - 1, 'calibration_error'),
+                'final_base_rate': batch_field(runs, nb - 1, 'base_rate_accuracy'),
                 'final_answer_belief': batch_field(runs, nb - 1, 'mean_answer_belief'),
                 'final_reliability': batch_field(runs, nb - 1, 'reliability'),
                 'final_delta': batch_field(runs, nb - 1, 'delta'),

@@ -148,7 +148,9 @@ def main():
     L += ['## Learning curves (Fig. 4)', '',
           'Accuracy on 1000 test trials (testing objects, no learning) after pretraining (start) and after',
           'the last training batch (final); the majority-class rate is the accuracy of always answering the',
-          "most frequent value of each queried attribute among the same test trials. Fit: Ceres least squares",
+          "most frequent value of each queried attribute among the same test trials (read from the test objects'",
+          "own labels); the robot's majority answers the most frequent value among the robot's labeled objects",
+          "at the last batch, on the same test trials (what a robot without perception could do). Fit: Ceres least squares",
           'of the mean curve to acc(h) = a - (a - a0) exp(-h / tau) (onral-curve-fit): a is the fitted',
           'asymptote, h95 the training hours where the fit reaches 95% of a (0: already at the start), RMS',
           'the residual.', '']
@@ -158,9 +160,9 @@ def main():
            "No sweep ran (it needs CY101): ITRS and ITRS (calibrated) use their configs' alpha and beta."), '']
     for panel, per in s['panels'].items():
         L += [f'### {panel_title(panel)}', '', f'![{panel}]({rel}/fig4_{panel}.png)', '',
-              '| strategy | seeds | start [95% CI] | final [95% CI] | final ECE [95% CI] | majority rate | training hours '
-              '| mean test cost (s) | fit a | fit h95 (h) | fit tau (h) | fit RMS |',
-              '|---|---|---|---|---|---|---|---|---|---|---|---|']
+              '| strategy | seeds | start [95% CI] | final [95% CI] | final ECE [95% CI] | majority rate | robot\'s majority '
+              '| training hours | mean test cost (s) | fit a | fit h95 (h) | fit tau (h) | fit RMS |',
+              '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
         for st, d in per.items():
             r0, rl = d['rows'][0], d['rows'][-1]
             s0 = d.get('start_ci', [r0['accuracy']] * 3)
@@ -169,7 +171,8 @@ def main():
             fit = (f"| {float(f['asymptote']):.3f} | {float(f['hours_to_95']):.2f} | {float(f['tau_hours']):.2f} "
                    f"| {float(f['rms']):.4f} |") if f else '| | | | |'
             L.append(f"| {NAMES.get(st, st)} | {d['seeds']} | {s0[0]:.3f} [{s0[1]:.3f}, {s0[2]:.3f}] | {rl['accuracy']:.3f} "
-                     f"[{rl['lo']:.3f}, {rl['hi']:.3f}] | {ci(d.get('final_ece'))} | {m[0]:.3f} | {rl['hours']:.2f} "
+                     f"[{rl['lo']:.3f}, {rl['hi']:.3f}] | {ci(d.get('final_ece'))} | {m[0]:.3f} "
+                     f"| {ci(d.get('final_base_rate'))} | {rl['hours']:.2f} "
                      f"| {rl['cost']:.1f} " + fit)
         L.append('')
         checks = [(st, d['observation_check']) for st, d in per.items() if d.get('observation_check')]
