@@ -125,7 +125,10 @@ double FitReliability(const std::vector<LabeledEvidence>& evidence) {
   for (int k = 1; k <= 50; ++k) {
     const double w = k / 50.0;
     double loss = 0;
-    for (const auto& e : evidence) loss -= std::log(std::max(TemperedPosterior(e, w)[e.truth], 1e-300));
+    for (const auto& e : evidence) {
+      const double p = TemperedPosterior(e, w)[e.answer];
+      loss -= std::log(std::max(e.correct ? p : 1 - p, 1e-300));
+    }
     if (loss < best_loss - 1e-12) best_loss = loss, best = w;
   }
   return best;

@@ -41,21 +41,24 @@ learn::ObservationModel ShrinkObservationModel(const learn::ObservationModel& th
 /// attribute. 1 leaves Theta unchanged. @throws std::invalid_argument unless 0 <= r <= 1.
 learn::ObservationModel TemperObservationModel(const learn::ObservationModel& theta, double reliability);
 
-/// A trial whose true answer the robot was told: its prior over y (2^N values, bit i =
-/// attribute i), and per successful observation and attribute i, P(z_i | y_i = 0) and
-/// P(z_i | y_i = 1) under the untempered Theta.
+/// A trial the robot was told the outcome of: its prior over y (2^N values, bit i =
+/// attribute i), per successful observation and attribute i P(z_i | y_i = 0) and
+/// P(z_i | y_i = 1) under the untempered Theta, the answer it reported and whether that was
+/// right (all the N = 2 feedback says of a wrong answer).
 struct LabeledEvidence {
   std::vector<double> prior;
   std::vector<std::vector<std::array<double, 2>>> likelihoods;  // [observation][attribute]
-  int truth = 0;
+  int answer = 0;
+  bool correct = true;
 };
 
 /// The posterior over y of `evidence` when every observation has `reliability` (as in
 /// TemperObservationModel()).
 std::vector<double> TemperedPosterior(const LabeledEvidence& evidence, double reliability);
 
-/// The reliability in {0.02, 0.04, ..., 1} whose tempered posteriors give the true answers of
-/// `evidence` the smallest log loss (the first such on ties); 1 without evidence. Repeated
+/// The reliability in {0.02, 0.04, ..., 1} whose tempered posteriors give the outcomes of
+/// `evidence` the smallest log loss: -log P(answer) for a right answer, -log(1 - P(answer))
+/// for a wrong one (the first such reliability on ties); 1 without evidence. Repeated
 /// looks at one object through one classifier err together, so the evidence of a trial is
 /// worth less than independent observations would be; this measures by how much.
 double FitReliability(const std::vector<LabeledEvidence>& evidence);

@@ -63,11 +63,12 @@ struct TrialDraw {
   std::vector<int> query;  // attribute slots, ascending
 };
 
-// A training trial the robot was told the answer of, as FitReliability() reads it.
+// A training trial and its feedback, as FitReliability() reads it.
 struct LabeledTrial {
   std::vector<int> query;                         // attribute slots
   std::vector<std::pair<int, int>> observations;  // (POMDP behavior, z bits) of each success
-  int truth = 0;
+  int answer = 0;
+  bool correct = false;
 };
 
 class Loop {
@@ -330,7 +331,8 @@ class Loop {
   LabeledEvidence Evidence(const learn::ObservationModel& theta, const LabeledTrial& trial) const {
     LabeledEvidence e;
     e.prior = Prior(trial.query);
-    e.truth = trial.truth;
+    e.answer = trial.answer;
+    e.correct = trial.correct;
     for (const auto& [behavior, z] : trial.observations) {
       std::vector<std::array<double, 2>> per_attribute;
       for (std::size_t i = 0; i < trial.query.size(); ++i) {
@@ -503,7 +505,8 @@ class Loop {
   LabeledTrial Labeled(const TrialDraw& draw, const TrialLog& log) const {
     LabeledTrial trial;
     trial.query = draw.query;
-    trial.truth = log.truth;
+    trial.answer = log.answer;
+    trial.correct = log.correct;
     for (std::size_t k = 0; k < log.observations.size(); ++k) {
       if (log.recorded_trials[k] < 0) continue;
       int z = 0;
@@ -557,11 +560,12 @@ class Loop {
       std::vector<std::int8_t> labels(attributes_.size(), -1);
       if (n_ == 1 || log.correct) {
         for (int i = 0; i < n_; ++i) labels[draws[t].query[i]] = (log.truth >> i) & 1;
-        const bool unseen = std::none_of(draws[t].query.begin(), draws[t].query.end(),
-                                         [&](int a) { return seen.count({log.object, a}) > 0; });
-        if (options_.strategy == Strategy::kItrsCalibrated && (unseen || !options_.calibrated.fit_on_unseen_objects)) {
-          labeled_trials_.push_back(Labeled(draws[t], log));
-        }
+      }
+      // Every trial's feedback counts: a wrong N = 2 answer says which y it was not.
+      const bool unseen = std::none_of(draws[t].query.begin(), draws[t].query.end(),
+                                       [&](int a) { return seen.count({log.object, a}) > 0; });
+      if (options_.strategy == Strategy::kItrsCalibrated && (unseen || !options_.calibrated.fit_on_unseen_objects)) {
+        labeled_trials_.push_back(Labeled(draws[t], log));
       }
       // Frozen perception: what the trial sensed is not kept.
       if (options_.strategy == Strategy::kRandomLegalOffline) collected[t].clear();
@@ -694,7 +698,7 @@ class Loop {
   std::vector<std::vector<learn::Score>> scores_;                         // [slot]: behavior-level
   learn::ObservationModel theta_;
   std::map<std::vector<int>, QueryPolicy> policies_;
-  std::vector<LabeledTrial> labeled_trials_;  // kItrsCalibrated: the training trials told their answer
+  std::vector<LabeledTrial> labeled_trials_;  // kItrsCalibrated: training trials and their feedback
   double reliability_ = 1;
   long steps_ = 0;
 };

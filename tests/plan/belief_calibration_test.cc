@@ -105,6 +105,23 @@ TEST(Calibration, PosteriorFollowsBayes) {
   EXPECT_EQ(FitReliability({}), 1);
 }
 
+// A wrong answer is evidence too: told only that the answer was wrong, the fit lowers the
+// reliability of observations that pointed to it.
+TEST(Calibration, WrongAnswersLowerTheReliability) {
+  LabeledEvidence right, wrong;
+  right.prior = wrong.prior = {0.25, 0.25, 0.25, 0.25};  // N = 2
+  right.likelihoods = wrong.likelihoods = {{{0.2, 0.8}, {0.2, 0.8}}};  // z = (1, 1) under 0.8 classifiers
+  right.answer = wrong.answer = 3;
+  right.correct = true;
+  wrong.correct = false;
+  std::vector<LabeledEvidence> mostly_right(4, right), half(2, right);
+  mostly_right.push_back(wrong);
+  half.insert(half.end(), 2, wrong);
+  EXPECT_EQ(FitReliability(std::vector<LabeledEvidence>(5, right)), 1);
+  EXPECT_GT(FitReliability(mostly_right), FitReliability(half));
+  EXPECT_LT(FitReliability(half), 1);
+}
+
 // Evidence whose observations err together (one draw per trial, repeated) is worth one
 // observation: the fitted reliability falls well below 1; independent evidence keeps it high.
 TEST(Calibration, FittedReliabilitySeesCorrelatedRepeats) {
@@ -115,7 +132,7 @@ TEST(Calibration, FittedReliabilitySeesCorrelatedRepeats) {
     const int y = unit(rng) < 0.5;
     LabeledEvidence c, i;
     c.prior = i.prior = {0.5, 0.5};
-    c.truth = i.truth = y;
+    c.answer = i.answer = y;  // the answer y was right
     const bool once = (unit(rng) < 0.8) ? y : !y;
     for (int k = 0; k < 4; ++k) {
       const bool z = (unit(rng) < 0.8) ? y : !y;
