@@ -238,25 +238,15 @@ void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool b
                 g.alpha_max.data(), g.num_alpha(), n, dominated_.data()) > 0) {
     KeepVectors(g, [&](int k) { return !dominated_[k]; });
   }
-  AppendVector(g, v.data(), action, 1);
+  AppendVector(g, v.data(), action);
 }
 
-// Drops vectors that no backup chose since the last prune (SARSOP prunes vectors that are
-// best at no sampled belief). Any subset of valid vectors is still a lower bound; the root's
-// best vector is kept, so the lower bound at b0 never decreases. The vectors of actions that
-// end the episode are kept too: without them the returned policy, where it was sure of the
-// answer, took the best plan left instead of reporting (bench N=5: repeating hold in x3 at
-// P(y) = 1 until the trial's 500 steps ran out, in 1 trial of 300).
+// Drops the sawtooth points that no bound evaluation used since the last prune; the root's
+// bound may rise, but the reported one never does. Alpha vectors go only when pointwise
+// dominated (AddAlpha()): a vector that no backup chose lately may still be the plan behind
+// the root's, and dropping such vectors left the returned greedy policy below its own lower
+// bound (Solver.PrunedVectorsKeepThePolicyWorthItsBound).
 void Solver::PruneUnused() {
-  Lower(groups_[root_group_], root_belief_.data(), &scratch_best_);
-  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-    Group& g = groups_[gi];
-    if (g.num_alpha() < std::max(64, 2 * g.alpha_after_prune)) continue;
-    KeepVectors(g, [&](int k) { return g.alpha_uses[k] != 0 || ends_episode_[gi][g.alpha_action[k]]; });
-    g.alpha_uses.assign(g.num_alpha(), 0);
-    g.alpha_after_prune = g.num_alpha();
-  }
-  // Sawtooth points likewise; the root's bound may rise, but the reported one never does.
   for (Group& g : groups_) {
     if (static_cast<int>(g.points.size()) < std::max(64, 2 * g.points_after_prune)) continue;
     std::vector<UpperPoint> kept;
@@ -297,17 +287,6 @@ void Solver::InitLower() {
   const double worst = min_reward / (1 - gamma_);
   const double tolerance = 1e-10 * scale_;
   const std::vector<char> absorbing = AbsorbingStates();
-  ends_episode_.assign(groups_.size(), std::vector<char>(A, 0));
-  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-    for (int a = 0; a < A; ++a) {
-      bool ends = group_legal_[gi][a] != 0;
-      for (int s : groups_[gi].states) {
-        if (absorbing[s]) ends = false;  // staying in an absorbing state ends nothing
-        for (const Transition& t : pomdp_.transitions(a, s)) ends = ends && absorbing[t.state];
-      }
-      ends_episode_[gi][a] = ends;
-    }
-  }
   // Blind policy "repeat a while legal (then anything)": a valid lower bound per action (for
   // an action that ends the episode, its exact value). An absorbing state is worth 0 whatever
   // is done there. Each iterate from `worst` up is a valid bound, so the deadline may cut the
@@ -554,7 +533,6 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data());
     for (std::size_t u = 0; u < batch_.size(); ++u) {
       branch_best_[batch_branch_[u]] = batch_best_[u];
-      ++groups_[batch_group_[u]].alpha_uses[batch_best_[u]];  // as Lower(next, tau, &best)
     }
     alpha = ga.reward;
     for (int d = 0; d < num_branches; ++d) {
@@ -751,8 +729,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   const auto deadline = deadline_;
   // The policy graph runs on a copy of the solver taken at the start of a pass (vectors,
   // points; the grids shared), on a thread of its own where there are two, while the trials
-  // go on; its vectors (and the uses of the vectors it chose, for pruning) are merged at the
-  // end of the pass. With an iteration limit the passes start at the trials of the schedule
+  // go on; its vectors are merged at the end of the pass. With an iteration limit the passes start at the trials of the schedule
   // and are merged at the next one (waiting if need be; on one thread the pass runs then),
   // so the result does not depend on the thread count or the machine's speed. Without one
   // (a time limit only) a pass is merged as soon as it is done and the next one starts; one
@@ -807,10 +784,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     copy.options_.threads = concurrent ? 1 : options_.threads;
     copy.stop_ = &pending->stop;
     copy.phase_ = SolverPhase::kPolicyGraph;
-    for (Group& g : copy.groups_) {
-      std::fill(g.alpha_uses.begin(), g.alpha_uses.end(), 0);
-      pending->serials.push_back(g.next_serial);
-    }
+    for (const Group& g : copy.groups_) pending->serials.push_back(g.next_serial);
     if (!cache_.empty()) {
       copy.cache_limit_ = std::min<std::size_t>(cache_limit_, std::size_t{1} << 18);
       if (graph_cache.empty()) {
@@ -834,7 +808,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     last_pass_seconds = pending->seconds;
     // Merged by serial numbers, in O(vectors): the snapshot's vectors the copy dropped
     // (dominated by what the graph added) go, the trials' vectors since the snapshot stay, the
-    // graph's vectors come last with new serials; the copy's uses are added to main's.
+    // graph's vectors come last with new serials.
     Solver& copy = *pending->copy;
     graph_cache.swap(copy.cache_);
     graph_cache_writes = copy.cache_writes_;
@@ -847,13 +821,11 @@ SolverResult Solver::Run(const SolverCallback& callback) {
         const long serial = g.alpha_serial[k];
         if (serial >= snapshot) return true;
         while (j < c.num_alpha() && c.alpha_serial[j] < serial) ++j;
-        if (j == c.num_alpha() || c.alpha_serial[j] != serial) return false;
-        g.alpha_uses[k] += c.alpha_uses[j];
-        return true;
+        return j < c.num_alpha() && c.alpha_serial[j] == serial;
       });
       const int first_added = static_cast<int>(
           std::lower_bound(c.alpha_serial.begin(), c.alpha_serial.end(), snapshot) - c.alpha_serial.begin());
-      for (int k = first_added; k < c.num_alpha(); ++k) AppendVector(g, c.vec(k), c.alpha_action[k], c.alpha_uses[k]);
+      for (int k = first_added; k < c.num_alpha(); ++k) AppendVector(g, c.vec(k), c.alpha_action[k]);
     }
     pending.reset();
   };

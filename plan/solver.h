@@ -96,8 +96,7 @@ struct SolverOptions {
   int lower_trial_period = 0;
   /// A backup skips the lower bound's scans for an action whose upper bound is below the best
   /// lower value found (actions taken in order of their upper bounds): the same vector, fewer
-  /// scans (N=4 after 10 s: gap 1.36e-2 against 1.44e-2). The vectors it skips are not counted
-  /// as used, so pruning keeps other vectors than without it.
+  /// scans (N=4 after 10 s: gap 1.36e-2 against 1.44e-2).
   bool prune_backup_actions = true;
   /// Lower bound from the returned policy's belief graph: the beliefs the greedy policy of the
   /// vectors reaches from b0 with a discounted probability >= policy_graph_mass (equal beliefs

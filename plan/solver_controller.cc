@@ -311,9 +311,8 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     Group& g = groups_[pick.group];
     const int k = plan[pick.group][pick.vertex];
     const int action = k < 0 ? start_action[pick.group][pick.vertex] : g.actions[k].action;
-    AppendVector(g, value[pick.group].data() + pick.vertex * n, action, 1);
+    AppendVector(g, value[pick.group].data() + pick.vertex * n, action);
   }
-  for (int gi : product) groups_[gi].alpha_after_prune = groups_[gi].num_alpha();
   return static_cast<long>(picks.size());
 }
 

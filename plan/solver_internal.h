@@ -262,11 +262,9 @@ struct Group {
   // Lower bound: alpha vectors, n values each, stored contiguously.
   std::vector<double> alpha;
   std::vector<int> alpha_action;
-  mutable std::vector<int> alpha_uses;  // times chosen as the best vector since the last prune
   std::vector<long> alpha_serial;       // increasing: the order vectors were added (the scan cache)
   std::vector<double> alpha_sum, alpha_max;  // each vector's entries summed in order, and its largest
   long next_serial = 0;
-  int alpha_after_prune = 0;
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
   std::vector<UpperPoint> points;
@@ -287,8 +285,7 @@ struct Group {
   const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
 };
 
-// Keeps the vectors k of g for which keep(k) holds (keep may still change g.alpha_uses[k]),
-// in their order: the scan cache relies on the order of the serials.
+// Keeps the vectors k of g for which keep(k) holds, in their order: the scan cache relies on the order of the serials.
 template <typename Keep>
 void KeepVectors(Group& g, Keep keep) {
   const int n = g.size();
@@ -298,7 +295,6 @@ void KeepVectors(Group& g, Keep keep) {
     if (kept != k) {
       std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::ptrdiff_t>(kept) * n);
       g.alpha_action[kept] = g.alpha_action[k];
-      g.alpha_uses[kept] = g.alpha_uses[k];
       g.alpha_serial[kept] = g.alpha_serial[k];
       g.alpha_sum[kept] = g.alpha_sum[k];
       g.alpha_max[kept] = g.alpha_max[k];
@@ -307,7 +303,6 @@ void KeepVectors(Group& g, Keep keep) {
   }
   g.alpha.resize(static_cast<std::size_t>(kept) * n);
   g.alpha_action.resize(kept);
-  g.alpha_uses.resize(kept);
   g.alpha_serial.resize(kept);
   g.alpha_sum.resize(kept);
   g.alpha_max.resize(kept);
@@ -335,10 +330,9 @@ inline void ProductBelief(const double* p, int dims, double* b) {
 }
 
 // Appends vector v (g.size() values) with the next serial.
-inline void AppendVector(Group& g, const double* v, int action, int uses) {
+inline void AppendVector(Group& g, const double* v, int action) {
   g.alpha.insert(g.alpha.end(), v, v + g.size());
   g.alpha_action.push_back(action);
-  g.alpha_uses.push_back(uses);
   g.alpha_serial.push_back(g.next_serial++);
   g.alpha_sum.push_back(SumInOrder(v, g.size()));
   g.alpha_max.push_back(Largest(v, g.size()));
@@ -527,7 +521,7 @@ class Solver {
   // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
   // options_.threads, each chunk group by group in batches (BestVectorsAt()), beliefs the scan
   // cache has scanning only the newer vectors: the same best vectors and values as one by one,
-  // on any thread count. Counts nothing as used; the cache is written after the chunks, in
+  // on any thread count. The cache is written after the chunks, in
   // order. False when the deadline passed before every chunk was done (the values are then
   // incomplete).
   template <typename GroupOf>
@@ -806,14 +800,11 @@ class Solver {
     Remember(gi, key, best, value);
     return value;
   }
-  // The lower bound at b; with `best`, also the best vector, counted as used (pruning).
+  // The lower bound at b; with `best`, also the best vector.
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     int best_k = 0;
     const double value = BestVector(g, b, &best_k);
-    if (best) {
-      *best = best_k;
-      ++g.alpha_uses[best_k];
-    }
+    if (best) *best = best_k;
     return value;
   }
   // Marginals p_i = P(bit i of the local state) of b, into g.marginals; returns sum(b).
@@ -988,10 +979,6 @@ class Solver {
   std::vector<int> group_of_, local_;
   std::vector<Group> groups_;
   std::vector<std::vector<char>> group_legal_;
-  // Per group and action: it ends the episode from every state of the group (each transition
-  // into an absorbing state: zero reward and a self-loop under every legal action), so its
-  // vector R(., a) is exact and PruneUnused() keeps it (InitLower()).
-  std::vector<std::vector<char>> ends_episode_;
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
   // The controller's vectors are in: the policy graph snaps beliefs and goes deeper
@@ -1010,7 +997,6 @@ class Solver {
   std::vector<int> branch_best_, branch_live_, batch_best_, batch_group_, batch_branch_;
   std::vector<int> action_order_, action_first_branch_;
   std::vector<const double*> batch_;
-  int scratch_best_ = 0;
   std::vector<CacheEntry> cache_;
   std::uint64_t cache_mask_ = 0;
   std::size_t cache_limit_ = 0, cache_writes_ = 0;

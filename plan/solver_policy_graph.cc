@@ -149,7 +149,6 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       int best = 0;
       if (nodes[id].prescanned) {
         best = nodes[id].leaf_vector;
-        ++g.alpha_uses[best];  // as Lower(g, b, &best)
       } else {
         nodes[id].value = Lower(g, beliefs.data() + nodes[id].belief, &best);
       }
@@ -179,8 +178,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     layer.swap(next);
   }
   // Start values: every node's best vector (leaves keep theirs), the scans side by side (the
-  // same vectors on any thread count), then counted as used in node order. Out of time:
-  // nothing added.
+  // same vectors on any thread count). Out of time: nothing added.
   scan_ids.clear();
   scan_beliefs.clear();
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -204,7 +202,6 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       node.value = -std::numeric_limits<double>::infinity();
       continue;
     }
-    if (!node.scanned) ++g.alpha_uses[node.leaf_vector];
     if (node.action >= 0) {
       node.alpha = alphas.size();
       alphas.insert(alphas.end(), g.vec(node.leaf_vector), g.vec(node.leaf_vector) + g.size());
@@ -256,22 +253,24 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     if (change <= 1e-9 * scale_) break;
   }
-  // The root first, so a pass cut short by the deadline still keeps its bound. The bound at a
-  // node is the best of the vectors there before this loop (scanned side by side) and of those
-  // this loop has added so far: the same value as a scan of the current set, since a vector
-  // AddAlpha() drops is dominated by one it keeps.
+  // The deepest nodes first: a node's plan goes on with its children's, so its vector may
+  // only join once theirs have (or the set is at least as good at their beliefs), else the
+  // greedy policy of the vectors would not follow the plan and fall short of its value. A pass
+  // cut short by the deadline keeps the vectors added so far (the root's comes last) and
+  // nothing when out of time before. The bound at a node is the best of the vectors there
+  // before this loop (scanned side by side) and of those this loop has added so far: the same
+  // value as a scan of the current set, since a vector AddAlpha() drops is dominated by one it
+  // keeps.
   scan_ids.clear();
   scan_beliefs.clear();
-  for (std::size_t k = 0; k < nodes.size(); ++k) {
+  for (std::size_t k = nodes.size(); k-- > 0;) {
     if (nodes[k].action < 0) continue;
     scan_ids.push_back(static_cast<int>(k));
     scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
   }
   if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
                    deadline)) {
-    scan_ids.resize(std::min<std::size_t>(scan_ids.size(), 1));  // out of time: the root only
-    scan_beliefs.resize(scan_ids.size());
-    ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; });
+    return;
   }
   // The vectors this loop adds are those from serial start[group] on.
   std::vector<long> start(groups_.size());

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "plan/belief.h"
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
 #include "plan/simulator.h"
@@ -106,6 +107,100 @@ SimulationResult ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult&
     EXPECT_LE(s.mean_expected_return, *upper + 4 * s.expected_standard_error);
   }
   return s;
+}
+
+// A guaranteed lower bound of the value at b0 of r's greedy policy (the action of the best
+// vector at each belief), computed exactly: the graph of the beliefs the policy reaches with a
+// discounted probability of at least min_mass (equal beliefs merged) is evaluated until it
+// settles; the beliefs left out are worth at least min_reward / (1 - gamma) each. Deterministic,
+// unlike a simulation, and sharp enough to tell a policy short of its bound by a fraction of a
+// point.
+double GreedyValueAtLeast(const Pomdp& p, const AlphaVectors& policy, double min_mass = 1e-12) {
+  const int S = p.num_states();
+  std::vector<char> absorbing(S, 1);
+  double min_reward = 0;
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < p.num_actions(); ++a) {
+      if (!p.legal(s, a)) continue;
+      min_reward = std::min(min_reward, p.reward(s, a));
+      const auto& row = p.transitions(a, s);
+      if (p.reward(s, a) != 0 || row.size() != 1 || row[0].state != s) absorbing[s] = 0;
+    }
+  }
+  struct Node {
+    std::vector<double> belief;
+    double mass = 0, reward = 0, value = 0;
+    bool expanded = false, over = false;  // over: the belief is on absorbing states only
+    std::vector<std::pair<double, int>> children;
+  };
+  std::vector<Node> nodes;
+  std::map<std::vector<long long>, int> index;
+  auto find_or_add = [&](const std::vector<double>& b) {
+    std::vector<long long> key;
+    for (double x : b) key.push_back(std::llround(x * 1e12));
+    auto [it, inserted] = index.emplace(key, static_cast<int>(nodes.size()));
+    if (inserted) {
+      double open = 0;
+      for (int s = 0; s < S; ++s) open += absorbing[s] ? 0 : b[s];
+      nodes.push_back({b, 0, 0, 0, false, open < 1e-12, {}});
+    }
+    return it->second;
+  };
+  find_or_add(p.initial_belief());
+  // Expand until every belief left out has less than min_mass: the masses (discounted
+  // probabilities of reaching a belief, summed over the ways there) are recomputed over the
+  // whole graph each round, since a belief may be reached again after it was expanded.
+  for (int round = 0; round < 10000; ++round) {
+    for (int sweep = 0; sweep < 100000; ++sweep) {
+      std::vector<double> mass(nodes.size(), 0.0);
+      mass[0] = 1;
+      for (std::size_t id = 0; id < nodes.size(); ++id) {
+        for (const auto& [pz, child] : nodes[id].children) {
+          if (child != static_cast<int>(id)) mass[child] += p.discount() * pz * mass[id];
+        }
+      }
+      double change = 0;
+      for (std::size_t id = 0; id < nodes.size(); ++id) change = std::max(change, std::abs(mass[id] - nodes[id].mass));
+      for (std::size_t id = 0; id < nodes.size(); ++id) nodes[id].mass = mass[id];
+      if (change < 1e-15) break;
+    }
+    std::vector<int> open;
+    for (std::size_t id = 0; id < nodes.size(); ++id) {
+      if (!nodes[id].over && !nodes[id].expanded && nodes[id].mass >= min_mass) open.push_back(static_cast<int>(id));
+    }
+    if (open.empty()) break;
+    for (int id : open) {
+      nodes[id].expanded = true;
+      const std::vector<double> b = nodes[id].belief;
+      const int a = BestAction(policy, b);
+      for (int s = 0; s < S; ++s) nodes[id].reward += b[s] * p.reward(s, a);
+      for (int z = 0; z < p.num_observations(); ++z) {
+        const double pz = ObservationProbability(p, b, a, z);
+        if (pz <= 0) continue;
+        const int child = find_or_add(UpdateBelief(p, b, a, z));  // may move `nodes`
+        nodes[id].children.push_back({pz, child});
+      }
+    }
+  }
+  for (Node& node : nodes) {
+    if (!node.expanded && !node.over) node.value = min_reward / (1 - p.discount());
+  }
+  // Policy evaluation from the worst value up: each sweep's values stay below the policy's.
+  for (Node& node : nodes) {
+    if (node.expanded) node.value = min_reward / (1 - p.discount());
+  }
+  for (int sweep = 0; sweep < 100000; ++sweep) {
+    double change = 0;
+    for (auto it = nodes.rbegin(); it != nodes.rend(); ++it) {
+      if (!it->expanded) continue;
+      double v = it->reward;
+      for (const auto& [pz, child] : it->children) v += p.discount() * pz * nodes[child].value;
+      change = std::max(change, v - it->value);
+      it->value = v;
+    }
+    if (change < 1e-12) break;
+  }
+  return nodes[0].value;
 }
 
 TEST(Solver, OnralSimulatedReturnLiesWithinBounds) {
@@ -347,16 +442,16 @@ TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   EXPECT_GT(pairs, 100000u);
 }
 
-// Where the returned policy is sure of the answer, it reports it: pruning keeps the vectors of
-// the actions that end the episode (before, a long solve had dropped some reports' vectors, and
-// at N=5 the policy repeated hold forever at a belief of 1 on one answer).
+// Where the returned policy is sure of the answer, it reports it: the vectors of the actions
+// that end the episode stay (before, a long solve's pruning had dropped some reports' vectors,
+// and at N=5 the policy repeated hold forever at a belief of 1 on one answer).
 TEST(Solver, CertainBeliefsAreReported) {
   OnralModelOptions o;
   onral::learn::ObservationModel theta;
   const Pomdp p = N4DistinctThetas(5, &o, &theta);
   SolverOptions options = IterationLimited(150, theta, o);
   const SolverResult r = SolvePomdp(p, options);
-  ASSERT_GT(r.num_vectors, 2000);  // enough for the groups to have been pruned
+  ASSERT_GT(r.num_vectors, 2000);  // a long solve
   int checked = 0;
   for (int s = 0; s < p.num_states(); ++s) {
     const std::string& name = p.state_name(s);
@@ -833,7 +928,62 @@ TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9);
   EXPECT_GE(r.upper_bound, reference.lower_bound - 1e-9);
   EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-6);
-  ExpectSimulatedReturnWithin(p, r, 9, {}, 2000);
+  // Where it stopped depends on the machine: the policy's exact value, not a sample of it.
+  EXPECT_GE(GreedyValueAtLeast(p, r.policy), r.lower_bound - 1e-4);
+}
+
+// One thread, the trials by count: the pass that starts after trial 8 runs after the 9th
+// (the last) and is cut short at its k-th question to should_stop, for k over its whole length
+// (the deterministic form of the stop above). Wherever it is cut, the returned policy is worth
+// its lower bound: a pass that had added its root's vector before those of the nodes below it
+// left the policy 16 points short of its bound.
+TEST(Solver, PolicyGraphCutShortKeepsThePolicyWorthItsBound) {
+  const Pomdp& p = N3Hold().pomdp;
+  SolverOptions options = Untimed();
+  options.threads = 1;
+  options.target_gap = 1e-6;
+  options.max_iterations = 9;
+  options.policy_graph_iteration = 8;
+  options.policy_graph_growth = 2;  // the next pass would start after trial 16
+  long asked = 0, stop_at = std::numeric_limits<long>::max();
+  options.should_stop = [&](SolverPhase phase) {
+    if (phase == SolverPhase::kPolicyGraph) ++asked;
+    return asked >= stop_at;
+  };
+  const SolverResult whole = SolvePomdp(p, options);
+  const long questions = asked;
+  ASSERT_GT(questions, 100);
+  EXPECT_GE(GreedyValueAtLeast(p, whole.policy), whole.lower_bound - 1e-4);
+  // Every few questions over the pass, every second one over its last hundred (the vectors
+  // are added at its end).
+  for (stop_at = 1; stop_at <= questions; stop_at += stop_at < questions - 100 ? questions / 20 : 2) {
+    asked = 0;
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_GE(GreedyValueAtLeast(p, r.policy), r.lower_bound - 1e-4) << "cut at question " << stop_at;
+  }
+}
+
+// Trials by count on one thread, graph passes after trials 8, 12, 18, 27 (each merged at the
+// next), cut in the pass after trial 27: the vectors that no backup chose since the last prune
+// may be the plans behind the root's vector (some of them the graph's), and dropping them had
+// left the returned policy 0.65 below its lower bound. Vectors now go only when dominated.
+TEST(Solver, PrunedVectorsKeepThePolicyWorthItsBound) {
+  const Pomdp& p = N3Hold().pomdp;
+  SolverOptions options = Untimed();
+  options.threads = 1;
+  options.target_gap = 1e-6;
+  options.max_iterations = 40;
+  options.policy_graph_iteration = 8;
+  options.policy_graph_growth = 1.5;
+  for (long stop_at : {0L, 2500L}) {
+    long asked = 0;
+    options.should_stop = [&](SolverPhase phase) {
+      if (phase == SolverPhase::kPolicyGraph) ++asked;
+      return stop_at > 0 && asked >= stop_at;
+    };
+    const SolverResult r = SolvePomdp(p, options);
+    EXPECT_GE(GreedyValueAtLeast(p, r.policy), r.lower_bound - 1e-4) << stop_at;
+  }
 }
 
 // The controller's vectors (SolverOptions::controller_grid_points, on here from 3 bits) are
