@@ -1,11 +1,15 @@
 #include "common/atomic_file.h"
 
 #include <atomic>
+#include <cerrno>
 #include <charconv>
+#include <csignal>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
+#include <vector>
 
+#include <sys/types.h>
 #include <unistd.h>
 
 #include "common/csv.h"
@@ -49,6 +53,56 @@ void AtomicFileWriter::Commit() {
   std::filesystem::rename(temporary_path_, path_, error);
   if (error) throw std::runtime_error(path_.string() + ": cannot rename into place: " + error.message());
   committed_ = true;
+}
+
+namespace {
+// The writer's pid when `name` is a temporary name TemporaryPathFor() makes, else -1.
+long TemporaryWriterPid(const std::string& name) {
+  if (name.size() < 2 || name[0] != '.') return -1;
+  const auto last_dot = name.rfind('.');
+  if (last_dot == std::string::npos || last_dot == 0) return -1;
+  const auto pid_dot = name.rfind('.', last_dot - 1);
+  if (pid_dot == std::string::npos || pid_dot < 5 || name.compare(pid_dot - 4, 4, ".tmp") != 0) return -1;
+  long pid = -1;
+  unsigned counter = 0;
+  const char* begin = name.data();
+  const auto [pid_end, pid_error] = std::from_chars(begin + pid_dot + 1, begin + last_dot, pid);
+  const auto [n_end, n_error] = std::from_chars(begin + last_dot + 1, begin + name.size(), counter);
+  if (pid_error != std::errc() || pid_end != begin + last_dot || n_error != std::errc() ||
+      n_end != begin + name.size() || pid <= 0) {
+    return -1;
+  }
+  return pid;
+}
+
+bool ProcessRuns(long pid) { return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH; }
+}  // namespace
+
+int RemoveStaleTemporaryFiles(const std::filesystem::path& folder, bool recursive) {
+  std::error_code error;
+  if (!std::filesystem::is_directory(folder, error)) return 0;
+  std::vector<std::filesystem::path> stale;
+  auto consider = [&](const std::filesystem::directory_entry& entry) {
+    std::error_code ignored;
+    if (!entry.is_regular_file(ignored)) return;
+    const long pid = TemporaryWriterPid(entry.path().filename().string());
+    if (pid > 0 && pid != ::getpid() && !ProcessRuns(pid)) stale.push_back(entry.path());
+  };
+  const auto options = std::filesystem::directory_options::skip_permission_denied;
+  if (recursive) {
+    for (auto it = std::filesystem::recursive_directory_iterator(folder, options, error);
+         !error && it != std::filesystem::recursive_directory_iterator(); it.increment(error)) {
+      consider(*it);
+    }
+  } else {
+    for (auto it = std::filesystem::directory_iterator(folder, options, error);
+         !error && it != std::filesystem::directory_iterator(); it.increment(error)) {
+      consider(*it);
+    }
+  }
+  int removed = 0;
+  for (const auto& path : stale) removed += std::filesystem::remove(path, error);
+  return removed;
 }
 
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view content) {

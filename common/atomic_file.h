@@ -29,6 +29,11 @@ class AtomicFileWriter {
   bool committed_ = false;
 };
 
+/// Removes the temporary files AtomicFileWriter leaves when its process is killed before
+/// Commit() (`.<name>.tmp.<pid>.<n>`) in `folder` (and below it when `recursive`), only those
+/// whose process no longer runs; returns how many. A missing folder removes nothing.
+int RemoveStaleTemporaryFiles(const std::filesystem::path& folder, bool recursive = false);
+
 /// Writes `content` to `path` atomically (see AtomicFileWriter).
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view content);
 

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/atomic_file.h"
 #include "common/csv.h"
 #include "common/tool.h"
 #include "extract/dataset_import.h"
@@ -42,6 +43,7 @@ int main(int argc, char** argv) {
       if (out_flag) throw onral::UsageError("--out " + what);
       throw onral::InputError(what + " (the default --out, $OUT_DIR/<dataset>)");
     }
+    onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by an import that was killed
     auto report = onral::extract::ImportDataset(options);
     for (const auto& line : report.summary) std::fprintf(stderr, "onral-import: %s\n", line.c_str());
     std::fprintf(stderr, "onral-import: %s: %d objects, %d contexts, %d attributes -> %s\n",

@@ -56,6 +56,7 @@ int Run(const RunOptions& options) {
   using namespace onral::learn;
   ValidateRunOptions(options);
   const fs::path dir = options.dataset_dir;
+  onral::RemoveStaleTemporaryFiles(dir, true);  // left by a learn run that was killed
   LearnOptions learn = options.learn;
   learn.svm.kernel = KernelTypeFromString(options.kernel);
   const auto start = std::chrono::steady_clock::now();

@@ -152,6 +152,7 @@ int main(int argc, char** argv) {
       throw;
     }
     ProbeOutFolder(out_dir);
+    RemoveStaleTemporaryFiles(out_dir);  // left by a run that was killed
     // The effective config: with the costs actually used.
     config.json["costs"] = config.loop.costs;
 

@@ -5,6 +5,10 @@
 #include <stdexcept>
 #include <string>
 
+#include <csignal>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 namespace onral {
@@ -16,6 +20,69 @@ std::filesystem::path Scratch(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+// Number of files in `dir` (and below).
+int CountFiles(const std::filesystem::path& dir) {
+  int n = 0;
+  for (auto& e : std::filesystem::recursive_directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+// A writer killed before Commit() leaves its temporary file; the cleanup removes it, and only
+// it: not a running writer's, not names that merely look alike, not finished files.
+TEST(AtomicFileWriterTest, StaleTemporaryFilesOfKilledWritersAreRemoved) {
+  auto dir = Scratch("stale");
+  std::filesystem::create_directories(dir / "sub");
+  WriteFileAtomically(dir / "a.txt", "kept");
+  for (const char* name : {".a.txt.tmp.x.1", "b.tmp.1.2", ".c.tmp.99999999999999999999.0"}) {
+    WriteFileAtomically(dir / name, "look-alike");
+  }
+  // Killed writers: one in dir, one in dir/sub.
+  for (const auto& target : {dir / "a.txt", dir / "sub" / "b.txt"}) {
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      AtomicFileWriter writer(target);
+      writer.stream() << "half" << std::flush;
+      ::kill(::getpid(), SIGKILL);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFSIGNALED(status));
+  }
+  // A running writer in another process, waiting on a pipe.
+  int ready[2], release[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  ASSERT_EQ(::pipe(release), 0);
+  const pid_t running = fork();
+  ASSERT_GE(running, 0);
+  if (running == 0) {
+    AtomicFileWriter writer(dir / "live.txt");
+    writer.stream() << "in progress" << std::flush;
+    char c = 1;
+    (void)!::write(ready[1], &c, 1);
+    (void)!::read(release[0], &c, 1);
+    ::_exit(0);
+  }
+  char c = 0;
+  ASSERT_EQ(::read(ready[0], &c, 1), 1);
+  AtomicFileWriter own(dir / "own.txt");  // this process's own, open writer
+  own.stream() << "mine" << std::flush;
+  const int before = CountFiles(dir);
+  EXPECT_EQ(RemoveStaleTemporaryFiles(dir), 1) << "only the killed writer in dir itself";
+  EXPECT_EQ(RemoveStaleTemporaryFiles(dir, true), 1) << "then the one below";
+  EXPECT_EQ(CountFiles(dir), before - 2);
+  EXPECT_EQ(ReadFile(dir / "a.txt"), "kept");
+  for (const char* name : {".a.txt.tmp.x.1", "b.tmp.1.2", ".c.tmp.99999999999999999999.0"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / name)) << name;
+  }
+  (void)!::write(release[1], &c, 1);
+  int status = 0;
+  ASSERT_EQ(::waitpid(running, &status, 0), running);
+  own.Commit();
+  EXPECT_EQ(ReadFile(dir / "own.txt"), "mine");
+  EXPECT_EQ(RemoveStaleTemporaryFiles(dir / "missing"), 0);
 }
 
 TEST(AtomicFileWriterTest, UncommittedWriteKeepsOldFile) {

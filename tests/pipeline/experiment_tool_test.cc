@@ -133,7 +133,7 @@ TEST_F(ExperimentTool, ConfigErrorsAreReportedBeforeTheRunStarts) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {R"({"dataset": "small", "dataset_dir": "ds", "discount": 1.0})", "bad.json: key 'discount': must be in (0, 1), got 1.0"},
       {R"({"dataset": "small", "dataset_dir": "ds", "learn": {"svm_c": 0}})", "bad.json: key 'learn.svm_c': must be > 0, got 0"},
-      {R"({"dataset": "small", "dataset_dir": "ds", "delta": 0})", "bad.json: key 'delta': must be > 0, got 0"},
+      {R"({"dataset": "small", "dataset_dir": "ds", "delta": 0})", R"(bad.json: key 'delta': must be > 0 or "auto", got 0)"},
       {R"({"dataset": "small", "dataset_dir": "ds", "seeds": []})",
        "bad.json: key 'seeds': expected an array of one or more seeds, got []"},
       {R"({"dataset": "small", "dataset_dir": "ds", "alhpa": 1})", "bad.json: unknown key 'alhpa'"},
