@@ -105,6 +105,16 @@ int RemoveStaleTemporaryFiles(const std::filesystem::path& folder, bool recursiv
   return removed;
 }
 
+void CheckWritableFolder(const std::filesystem::path& folder, const std::string& what) {
+  try {
+    AtomicFileWriter probe(folder / ".onral-write-probe");  // removed again, never committed
+    probe.stream() << '\n' << std::flush;
+    if (!probe.stream()) throw std::runtime_error("write failed");
+  } catch (const std::exception& e) {
+    throw InputError(what + " " + folder.string() + ": cannot write there (" + e.what() + ")");
+  }
+}
+
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view content) {
   AtomicFileWriter writer(path);
   writer.stream().write(content.data(), static_cast<std::streamsize>(content.size()));

@@ -34,6 +34,11 @@ class AtomicFileWriter {
 /// whose process no longer runs; returns how many. A missing folder removes nothing.
 int RemoveStaleTemporaryFiles(const std::filesystem::path& folder, bool recursive = false);
 
+/// Checks, before any work, that files can be written in `folder` (creating it if missing):
+/// a read-only or impossible output folder then fails at once, not after hours of work.
+/// @throws InputError "<what> <folder>: cannot write there (<reason>)".
+void CheckWritableFolder(const std::filesystem::path& folder, const std::string& what);
+
 /// Writes `content` to `path` atomically (see AtomicFileWriter).
 void WriteFileAtomically(const std::filesystem::path& path, std::string_view content);
 

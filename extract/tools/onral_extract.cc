@@ -247,6 +247,7 @@ int main(int argc, char** argv) {
     options.vibro.time_bins = options.audio.time_bins;
     options.vibro.frequency_bins = options.audio.frequency_bins;
 
+    onral::CheckWritableFolder(options.out_dir, out.empty() ? "the default --out ($OUT_DIR/recordings)" : "--out");
     onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by an extraction that was killed
     std::unique_ptr<onral::Progress> bar;
     const auto report = ex::ExtractRecordings(options, [&](const std::filesystem::path&, int done, int total) {

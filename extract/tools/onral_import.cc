@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
       if (out_flag) throw onral::UsageError("--out " + what);
       throw onral::InputError(what + " (the default --out, $OUT_DIR/<dataset>)");
     }
+    onral::CheckWritableFolder(options.out_dir, out_flag ? "--out" : "the default --out ($OUT_DIR/<dataset>)");
     onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by an import that was killed
     auto report = onral::extract::ImportDataset(options);
     for (const auto& line : report.summary) std::fprintf(stderr, "onral-import: %s\n", line.c_str());

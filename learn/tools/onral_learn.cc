@@ -56,6 +56,8 @@ int Run(const RunOptions& options) {
   using namespace onral::learn;
   ValidateRunOptions(options);
   const fs::path dir = options.dataset_dir;
+  std::error_code error;
+  if (fs::is_directory(dir, error)) onral::CheckWritableFolder(dir, "--dataset-dir");  // outputs go there
   onral::RemoveStaleTemporaryFiles(dir, true);  // left by a learn run that was killed
   LearnOptions learn = options.learn;
   learn.svm.kernel = KernelTypeFromString(options.kernel);

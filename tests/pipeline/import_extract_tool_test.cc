@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <algorithm>
 #include <vector>
 
 #include "tool_run.h"
@@ -46,6 +47,22 @@ TEST(ImportTool, BadCommandLinesExit2NamingTheFlag) {
   EXPECT_EQ(run.output, "onral-import: error: " + (dir / "datasets" / "ispy32").string() +
                             ": no such folder (the default --source, $DATA_DIR/<dataset>)\n");
   EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+// An output folder that cannot be written fails before any work, naming the flag (/proc
+// refuses new folders even to root, whom permissions would not stop).
+TEST(ImportTool, UnwritableOutputFolderFailsFirst) {
+  const fs::path dir = ToolScratch("unwritable_out_test");
+  fs::create_directories(dir / "recordings");
+  for (const auto& [tool, args] : std::vector<std::pair<std::string, std::string>>{
+           {"onral-import", "cy101 --source recordings --out /proc/onral_no_such/out"},
+           {"onral-extract", "--recordings recordings --out /proc/onral_no_such/out"}}) {
+    const ToolRun run = RunToolBinary(tool, args, dir);
+    EXPECT_EQ(run.status, 1) << tool << "\n" << run.output;
+    EXPECT_EQ(run.output.rfind(tool + ": error: --out /proc/onral_no_such/out: cannot write there (", 0), 0u)
+        << run.output;
+    EXPECT_EQ(std::count(run.output.begin(), run.output.end(), '\n'), 1) << "one line: " << run.output;
+  }
 }
 
 TEST(ExtractTool, BadCommandLinesExit2NamingTheFlag) {

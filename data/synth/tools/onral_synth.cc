@@ -115,6 +115,7 @@ int main(int argc, char** argv) {
 
     const std::size_t total = objects_list.size() * options.behaviors.size() *
                               static_cast<std::size_t>(options.num_trials);
+    onral::CheckWritableFolder(options.out_dir, "--out");
     onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by a generator that was killed
     std::unique_ptr<onral::Progress> bar;
     if (!quiet) bar = std::make_unique<onral::Progress>("onral-synth", total, onral::StderrIsTerminal(), 10, "trials");
