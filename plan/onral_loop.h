@@ -21,10 +21,10 @@ namespace onral::plan {
 ///                        paper's other reading of its Random Legal baseline);
 ///   kRepeatedAssembly    the POMDP without shaping, rebuilt after every batch;
 ///   kItrs                the POMDP with the paper's shaping (Eqs. 4-6);
-///   kItrsCalibrated      ITRS whose belief means what it says: a prior from the base rates of
-///                        the robot's labeled objects, Theta shrunk across behaviors
-///                        (ShrinkObservationModel) and tempered by the reliability the robot's
-///                        own labeled training trials show (FitReliability), bounded shaping.
+///   kItrsCalibrated      ITRS whose belief means what it says: Theta tempered by the reliability
+///                        the feedback of the robot's own training trials shows (FitReliability),
+///                        bounded shaping; optionally a prior from the base rates of its labeled
+///                        objects and Theta shrunk across behaviors (LoopOptions::calibrated).
 enum class Strategy { kRandomLegal, kRandomLegalOffline, kRepeatedAssembly, kItrs, kItrsCalibrated };
 /// "random-legal", "random-legal-offline", "repeated-assembly", "itrs", "itrs-calibrated".
 /// @throws std::invalid_argument naming the values.
