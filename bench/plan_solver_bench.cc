@@ -3,7 +3,8 @@
 // to the previous algorithm (the same without triple relaxations) in the same run;
 // a harder N=2 model (every diagonal 0.75) and N=3 model (the N=5 model's last three
 // attributes); the fully observable split against one belief
-// over all states; and the parse time of the N=5 .pomdp file.
+// over all states; the parse time of the N=5 .pomdp file; and how far past a 1 s time limit
+// a solve of a 2-state, 100000-action model stops (every phase, setup included, keeps it).
 // Environment: ONRAL_BENCH_MAX_N (default 5), ONRAL_BENCH_CAP seconds (default 60),
 // ONRAL_BENCH_BASELINE=0 skips the previous-algorithm runs, ONRAL_BENCH_ONLY=N runs that N only,
 // ONRAL_BENCH_SIMULATE=T also simulates T trials of each returned policy (seed 1) and prints
@@ -192,5 +193,29 @@ int main() {
   }
   std::sort(times.begin(), times.end());
   std::printf("parse N=%d .pomdp (%zu bytes): median %.1f ms\n", std::min(5, max_n), text.size(), times[3]);
+  // The time limit on a model whose setup alone is long: 2 states, 100000 actions, 1 s.
+  PomdpSpec wide;
+  wide.discount = 0.95;
+  wide.states = {"a", "b"};
+  wide.observations = {"o"};
+  const int num_actions = 100000;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> reward(-1, 1);
+  for (int a = 0; a < num_actions; ++a) {
+    wide.actions.push_back("a" + std::to_string(a));
+    wide.transitions.push_back({{{1, 1.0}}, {{0, 1.0}}});
+    wide.observation_probabilities.push_back({1.0, 1.0});
+    wide.rewards.push_back({reward(rng), reward(rng)});
+  }
+  wide.initial_belief = {0.5, 0.5};
+  const Pomdp wide_model(std::move(wide));
+  SolverOptions limited;
+  limited.max_seconds = 1;
+  limited.target_gap = 0;
+  const auto start = std::chrono::steady_clock::now();
+  const SolverResult limited_result = SolvePomdp(wide_model, limited);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("time limit 1 s, 2 states x %d actions: stopped after %.3f s (ratio %.2f), %s\n", num_actions, wall,
+              wall / limited.max_seconds, limited_result.termination == Termination::kTimeLimit ? "time limit" : "converged");
   return 0;
 }
