@@ -263,6 +263,15 @@ class Loop {
 
   void Retrain(const std::set<int>& changed) {
     policies_.clear();
+    object_labels_.clear();
+    for (const auto& data : robot_.behaviors) {
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        auto& labels = object_labels_.try_emplace(data.object[i], attributes_.size(), std::int8_t{-1}).first->second;
+        for (std::size_t a = 0; a < attributes_.size(); ++a) {
+          if (data.labels[a][i] >= 0) labels[a] = data.labels[a][i];
+        }
+      }
+    }
     if (!changed.empty()) {
       const std::vector<int> indices(changed.begin(), changed.end());
       learn::CrossValidationResult cv = learn::CrossValidate(robot_, indices, options_.learn);
@@ -297,24 +306,15 @@ class Loop {
 
   // P(y) of a query from the robot's labeled objects (add-one smoothed joint counts).
   std::vector<double> BaseRates(const std::vector<int>& query) const {
-    std::map<std::string, std::vector<std::int8_t>> object_labels;
-    for (const auto& data : robot_.behaviors) {
-      for (std::size_t i = 0; i < data.num_instances(); ++i) {
-        auto& labels = object_labels.try_emplace(data.object[i], query.size(), std::int8_t{-1}).first->second;
-        for (std::size_t k = 0; k < query.size(); ++k) {
-          if (data.labels[query[k]][i] >= 0) labels[k] = data.labels[query[k]][i];
-        }
-      }
-    }
     const int Y = 1 << query.size();
     std::vector<double> counts(Y, 1.0);
     double total = Y;
-    for (const auto& [object, labels] : object_labels) {
+    for (const auto& [object, labels] : object_labels_) {
       int y = 0;
       bool all = true;
-      for (std::size_t k = 0; k < labels.size(); ++k) {
-        all = all && labels[k] >= 0;
-        if (labels[k] == 1) y |= 1 << k;
+      for (std::size_t k = 0; k < query.size(); ++k) {
+        all = all && labels[query[k]] >= 0;
+        if (labels[query[k]] == 1) y |= 1 << k;
       }
       if (all) counts[y] += 1, total += 1;
     }
@@ -537,17 +537,6 @@ class Loop {
       std::mt19937_64 rng(seeds[t]);
       logs[t] = RunTrial(draws[t], &rng, &collected[t], &steps[t]);
     });
-    // (object, slot) pairs the classifiers of this batch were trained with labels of.
-    std::set<std::pair<std::string, int>> seen;
-    if (options_.strategy == Strategy::kItrsCalibrated && options_.calibrated.fit_on_unseen_objects) {
-      for (const auto& data : robot_.behaviors) {
-        for (std::size_t a = 0; a < data.labels.size(); ++a) {
-          for (std::size_t i = 0; i < data.num_instances(); ++i) {
-            if (data.labels[a][i] >= 0) seen.insert({data.object[i], static_cast<int>(a)});
-          }
-        }
-      }
-    }
     std::set<int> changed;
     for (int t = 0; t < count; ++t) {
       TrialLog& log = logs[t];
@@ -562,8 +551,11 @@ class Loop {
         for (int i = 0; i < n_; ++i) labels[draws[t].query[i]] = (log.truth >> i) & 1;
       }
       // Every trial's feedback counts: a wrong N = 2 answer says which y it was not.
-      const bool unseen = std::none_of(draws[t].query.begin(), draws[t].query.end(),
-                                       [&](int a) { return seen.count({log.object, a}) > 0; });
+      // Unseen: the classifiers of this batch were trained with no label of the object for the query.
+      const auto known = object_labels_.find(log.object);
+      const bool unseen = known == object_labels_.end() ||
+                          std::none_of(draws[t].query.begin(), draws[t].query.end(),
+                                       [&](int a) { return known->second[a] >= 0; });
       if (options_.strategy == Strategy::kItrsCalibrated && (unseen || !options_.calibrated.fit_on_unseen_objects)) {
         labeled_trials_.push_back(Labeled(draws[t], log));
       }
@@ -604,7 +596,15 @@ class Loop {
     double cost = 0;
     std::vector<double> answer_beliefs;
     std::vector<bool> answers_right;
+    std::map<std::vector<int>, int> base_rate_answer;  // per query: the robot's most frequent y
+    int base_rate_right = 0;
     for (int t = 0; t < count; ++t) {
+      auto it = base_rate_answer.find(draws[t].query);
+      if (it == base_rate_answer.end()) {
+        const auto rates = BaseRates(draws[t].query);
+        it = base_rate_answer.emplace(draws[t].query, std::max_element(rates.begin(), rates.end()) - rates.begin()).first;
+      }
+      base_rate_right += logs[t].truth == it->second;
       answer_beliefs.push_back(std::clamp(logs[t].beliefs.back()[logs[t].answer], 0.0, 1.0));
       answers_right.push_back(logs[t].correct);
       point->mean_answer_belief += answer_beliefs.back() / count;
@@ -616,16 +616,6 @@ class Loop {
         ++asked[draws[t].query[i]];
         right[draws[t].query[i]] += logs[t].correct;
       }
-    }
-    std::map<std::vector<int>, int> base_rate_answer;
-    int base_rate_right = 0;
-    for (int t = 0; t < count; ++t) {
-      auto it = base_rate_answer.find(draws[t].query);
-      if (it == base_rate_answer.end()) {
-        const auto rates = BaseRates(draws[t].query);
-        it = base_rate_answer.emplace(draws[t].query, std::max_element(rates.begin(), rates.end()) - rates.begin()).first;
-      }
-      base_rate_right += logs[t].truth == it->second;
     }
     point->base_rate_accuracy = count > 0 ? static_cast<double>(base_rate_right) / count : 0;
     point->calibration = CalibrationBins(answer_beliefs, answers_right);
@@ -698,6 +688,9 @@ class Loop {
   std::vector<std::vector<learn::Score>> scores_;                         // [slot]: behavior-level
   learn::ObservationModel theta_;
   std::map<std::vector<int>, QueryPolicy> policies_;
+  // Per object, per slot: its label among the robot's instances (-1: none), as of the last
+  // Retrain (the data this batch's classifiers were trained on).
+  std::map<std::string, std::vector<std::int8_t>> object_labels_;
   std::vector<LabeledTrial> labeled_trials_;  // kItrsCalibrated: training trials and their feedback
   double reliability_ = 1;
   long steps_ = 0;
