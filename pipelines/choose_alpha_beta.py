@@ -14,6 +14,8 @@ only when its content changes, so that a sweep rerun with the same choice reruns
 """
 import argparse, json, os
 
+from aggregate import read_csv
+
 CRITERION = ('highest mean validation accuracy over all batches and seeds of a cell; means equal '
              'to 9 decimals tie, ties go to the smaller alpha, then the smaller beta')
 
@@ -24,15 +26,6 @@ def number(text):
     return int(value) if value.is_integer() else value
 
 
-def read_accuracies(path):
-    """The test_accuracy column of a curve.csv (lines starting with # are provenance)."""
-    with open(path) as f:
-        lines = [l.strip() for l in f if l.strip() and not l.startswith('#')]
-    header = lines[0].split(',')
-    column = header.index('test_accuracy')
-    return [float(l.split(',')[column]) for l in lines[1:]]
-
-
 def cell_values(sweep, alphas, betas, seeds):
     """Every cell's mean accuracy over all its batches and seeds, with its counts."""
     cells = []
@@ -40,7 +33,8 @@ def cell_values(sweep, alphas, betas, seeds):
         for beta in betas:
             values = []
             for seed in seeds:
-                values += read_accuracies(os.path.join(sweep, f'a{alpha}_b{beta}', f'seed{seed}', 'curve.csv'))
+                values += [float(r['test_accuracy']) for r in
+                           read_csv(os.path.join(sweep, f'a{alpha}_b{beta}', f'seed{seed}', 'curve.csv'))]
             cells.append({'alpha': number(alpha), 'beta': number(beta),
                           'mean_accuracy': sum(values) / len(values), 'seeds': len(seeds),
                           'points': len(values)})
