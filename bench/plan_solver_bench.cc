@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_models.h"
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
 #include "plan/simulator.h"
@@ -28,41 +29,12 @@ namespace {
 using namespace onral;
 using namespace onral::plan;
 
-struct Model {
-  Pomdp pomdp;
-  std::vector<AttributeRelaxation> relaxations;
-  std::vector<AttributeRelaxation> pairs;  // at most pairs: the previous algorithm's
-  std::vector<AttributeRelaxation> parts;  // up to triples, without the model's own grid
-};
+using Model = bench::BenchModel;
 
-// The first n + skip attributes of the seed's draws, without the first `skip` of them.
+// The bench's models; ONRAL_BENCH_SUBSET: the largest relaxation (default 3: triples).
 Model MakeModel(int n, std::uint64_t seed, double fixed_diagonal = 0, int skip = 0) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> diagonal(0.55, 0.95);
-  const std::vector<std::string> behaviors = {"look", "grasp", "lift", "hold", "shake",
-                                              "drop", "push",  "tap",  "poke", "press"};
-  learn::ObservationModel theta;
-  OnralModelOptions options;
-  for (int i = 0; i < n + skip; ++i) {
-    if (i >= skip) options.attributes.push_back("attribute" + std::to_string(i));
-    for (const auto& b : behaviors) {
-      double d = diagonal(rng);
-      if (fixed_diagonal > 0) d = fixed_diagonal;
-      if (i < skip) continue;
-      learn::ObservationModelEntry e;
-      e.attribute = options.attributes.back();
-      e.behavior = b;
-      e.tp = e.tn = 100 * d;
-      e.fp = e.fn = 100 * (1 - d);
-      theta.entries.push_back(e);
-    }
-  }
-  options.costs = Cy101Costs();
-  const char* subset = std::getenv("ONRAL_BENCH_SUBSET");  // largest relaxation (default 3: triples)
-  // The previous algorithm had no grid of the model itself (all n bits).
-  return {BuildOnralModel(theta, options), BuildOnralRelaxations(theta, options, subset ? std::atoi(subset) : 3),
-          BuildOnralRelaxations(theta, options, std::clamp(n - 1, 1, 2), false),
-          BuildOnralRelaxations(theta, options, std::clamp(n - 1, 1, 3), false)};
+  const char* subset = std::getenv("ONRAL_BENCH_SUBSET");
+  return bench::MakeBenchModel(n, seed, fixed_diagonal, skip, subset ? std::atoi(subset) : 3);
 }
 
 struct Run {

@@ -7,6 +7,7 @@ if(TARGET onral_plan)
   onral_test(plan_alpha_vectors_test SOURCES alpha_vectors_test.cc LIBS onral_plan)
   onral_test(plan_simulator_test SOURCES simulator_test.cc LIBS onral_plan)
   onral_test(plan_belief_calibration_test SOURCES belief_calibration_test.cc LIBS onral_plan)
+  onral_test(plan_solver_golden_test SOURCES solver_golden_test.cc LIBS onral_plan)
 endif()
 if(TARGET onral-plan)
   # build, solve and simulate end to end (the bounds checked with python3).
