@@ -14,9 +14,9 @@
 
 #include "learn/artefacts.h"
 #include "learn/dataset.h"
-#include "plan/onral_loop.h"
+#include "plan/experiment/loop.h"
 #include "plan/onral_model.h"
-#include "tests/pipeline/experiment_test_dataset.h"
+#include "tests/plan/experiment/experiment_test_dataset.h"
 
 namespace {
 

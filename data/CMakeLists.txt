@@ -22,9 +22,4 @@ if(ONRAL_BUILD_SYNTH)
   target_include_directories(onral_synth PRIVATE ${OpenCV_INCLUDE_DIRS})
 
   onral_tool(onral-synth synth/tools/onral_synth.cc LIBS onral_synth)
-
-  if(ONRAL_BUILD_BENCH)
-    onral_bench(synth_bench SOURCES ${CMAKE_SOURCE_DIR}/bench/synth_bench.cc
-                LIBS onral_synth benchmark::benchmark)
-  endif()
 endif()

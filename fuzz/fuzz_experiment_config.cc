@@ -1,4 +1,4 @@
-// Experiment config JSON (plan/experiment_config.h): parse the JSON, then the config. Without
+// Experiment config JSON (plan/experiment/config.h): parse the JSON, then the config. Without
 // a "costs" key the parser reads <dataset_dir>/costs.csv, which is usually absent: an error.
 #include <cstdint>
 #include <exception>
@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fuzz/fuzz_util.h"
-#include "plan/experiment_config.h"
+#include "plan/experiment/config.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const auto json = nlohmann::json::parse(data, data + size, nullptr, /*allow_exceptions=*/false);

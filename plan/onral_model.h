@@ -8,7 +8,7 @@
 #include "learn/observation_model.h"
 #include "plan/itrs_reward.h"
 #include "plan/pomdp.h"
-#include "plan/solver.h"
+#include "plan/relaxation.h"
 
 namespace onral::plan {
 

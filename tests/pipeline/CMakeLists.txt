@@ -1,8 +1,4 @@
-# Tests of the On-RAL loop and its experiment pipeline (issue 4).
-if(TARGET onral_experiment)
-  onral_test(onral_loop_test SOURCES onral_loop_test.cc LIBS onral_experiment)
-  onral_test(experiment_config_test SOURCES experiment_config_test.cc LIBS onral_experiment)
-endif()
+# End-to-end tests of the tools and the experiment pipeline.
 # The golden learning curves of one full CY101 panel run (needs CY101 in DATA_DIR, else skipped).
 if(TARGET onral-import AND TARGET onral-learn AND TARGET onral-experiment)
   add_test(NAME experiment_golden_test
@@ -11,7 +7,6 @@ if(TARGET onral-import AND TARGET onral-learn AND TARGET onral-experiment)
   set_tests_properties(experiment_golden_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS pipeline)
 endif()
 if(TARGET onral_experiment_fit)
-  onral_test(experiment_curve_fit_test SOURCES experiment_curve_fit_test.cc LIBS onral_experiment_fit)
   # make -j2, no work the second time, resume after an interruption (stub binaries, real fit).
   find_program(ONRAL_PYTHON3 python3)
   find_program(ONRAL_GNUPLOT gnuplot)

@@ -1,4 +1,4 @@
-#include "plan/experiment_simulator.h"
+#include "plan/experiment/recorded_trials.h"
 
 #include "common/check.h"
 

@@ -1,4 +1,4 @@
-#include "plan/experiment_output.h"
+#include "plan/experiment/output.h"
 
 #include <cmath>
 #include <cstdio>

@@ -1,5 +1,5 @@
 // The lower bound from the returned policy's belief graph (SolverOptions::policy_graph_mass).
-#include "plan/solver_internal.h"
+#include "plan/solver/solver_internal.h"
 
 #include <tuple>
 #include <unordered_map>

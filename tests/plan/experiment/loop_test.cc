@@ -1,4 +1,4 @@
-#include "plan/onral_loop.h"
+#include "plan/experiment/loop.h"
 
 #include <gtest/gtest.h>
 
@@ -8,8 +8,8 @@
 #include <map>
 #include <set>
 
-#include "experiment_test_dataset.h"
-#include "plan/experiment_output.h"
+#include "tests/plan/experiment/experiment_test_dataset.h"
+#include "plan/experiment/output.h"
 
 namespace onral::plan {
 namespace {

@@ -1,4 +1,4 @@
-#include "plan/onral_loop.h"
+#include "plan/experiment/loop.h"
 
 #include <algorithm>
 #include <chrono>
@@ -15,7 +15,7 @@
 #include "learn/models.h"
 #include "plan/alpha_vectors.h"
 #include "plan/belief.h"
-#include "plan/experiment_simulator.h"
+#include "plan/experiment/recorded_trials.h"
 #include "plan/onral_model.h"
 
 namespace onral::plan {

@@ -10,7 +10,7 @@
 
 #include "common/csv.h"
 #include "learn/dataset.h"
-#include "plan/onral_loop.h"
+#include "plan/experiment/loop.h"
 
 namespace onral::plan {
 

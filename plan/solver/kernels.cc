@@ -1,6 +1,6 @@
 // The solver's kernels: batch scans of the lower bound's vectors, the dominance test, the
 // factored sawtooth and the product grids' tensor passes (solver_internal.h says what each gives).
-#include "plan/solver_internal.h"
+#include "plan/solver/solver_internal.h"
 
 #include <type_traits>
 

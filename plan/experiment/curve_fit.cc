@@ -1,4 +1,4 @@
-#include "plan/experiment_curve_fit.h"
+#include "plan/experiment/curve_fit.h"
 
 #include <ceres/ceres.h>
 

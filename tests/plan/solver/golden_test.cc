@@ -1,6 +1,6 @@
 // The solver's golden outputs: the bench's On-RAL models (N = 1..5, the hard N = 2 and N = 3)
 // solved for fixed trial counts, with no time limit in reach, on one thread and on two. Their
-// bounds, to 17 digits, and sizes must equal tests/plan/golden/solver_bounds.txt: a change
+// bounds, to 17 digits, and sizes must equal tests/plan/solver/golden/solver_bounds.txt: a change
 // that alters them is meant to (its own commit, saying why). ONRAL_GOLDEN_UPDATE=1 rewrites
 // the file instead.
 #include <cstdio>
@@ -17,7 +17,7 @@
 namespace onral::plan {
 namespace {
 
-const char* const kGoldenPath = ONRAL_SOURCE_DIR "/tests/plan/golden/solver_bounds.txt";
+const char* const kGoldenPath = ONRAL_SOURCE_DIR "/tests/plan/solver/golden/solver_bounds.txt";
 
 std::string Line(const std::string& name, int threads, const SolverResult& r) {
   char buffer[256];

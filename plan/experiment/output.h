@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "plan/onral_loop.h"
+#include "plan/experiment/loop.h"
 
 namespace onral::plan {
 

@@ -19,8 +19,8 @@
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
 #include "plan/simulator.h"
-#include "onral_test_model.h"
-#include "tiger.h"
+#include "tests/plan/onral_test_model.h"
+#include "tests/plan/tiger.h"
 
 namespace onral::plan {
 namespace {

@@ -1,5 +1,5 @@
 // The controller lower bound of product groups (SolverOptions::controller_grid_points).
-#include "plan/solver_internal.h"
+#include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
 

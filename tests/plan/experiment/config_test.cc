@@ -1,4 +1,4 @@
-#include "plan/experiment_config.h"
+#include "plan/experiment/config.h"
 
 #include <gtest/gtest.h>
 
@@ -7,9 +7,9 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
-#include "plan/experiment_simulator.h"
+#include "plan/experiment/recorded_trials.h"
 #include "plan/onral_model.h"
-#include "experiment_test_dataset.h"
+#include "tests/plan/experiment/experiment_test_dataset.h"
 
 namespace onral::plan {
 namespace {

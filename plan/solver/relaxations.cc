@@ -1,5 +1,5 @@
 // The decomposition upper bound: relaxations checked against the model, their 1-D to 4-D grids.
-#include "plan/solver_internal.h"
+#include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
 

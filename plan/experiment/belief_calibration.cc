@@ -1,4 +1,4 @@
-#include "plan/belief_calibration.h"
+#include "plan/experiment/belief_calibration.h"
 
 #include <algorithm>
 #include <cmath>

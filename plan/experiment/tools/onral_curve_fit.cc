@@ -12,7 +12,7 @@
 #include "common/atomic_file.h"
 #include "common/csv.h"
 #include "common/tool.h"
-#include "plan/experiment_curve_fit.h"
+#include "plan/experiment/curve_fit.h"
 
 int main(int argc, char** argv) {
   return onral::RunTool("onral-curve-fit", [&] {

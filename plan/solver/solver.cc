@@ -15,7 +15,7 @@
 #include "common/atomic_file.h"
 #include "common/check.h"
 #include "common/parallel.h"
-#include "plan/solver_internal.h"
+#include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
 

@@ -13,9 +13,9 @@
 #include "learn/artefacts.h"
 #include "learn/dataset.h"
 #include "learn/observation_model.h"
-#include "plan/experiment_config.h"
-#include "plan/experiment_output.h"
-#include "plan/onral_loop.h"
+#include "plan/experiment/config.h"
+#include "plan/experiment/output.h"
+#include "plan/experiment/loop.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "plan/experiment_config.h"
+#include "plan/experiment/config.h"
 
 #include <cmath>
 #include <limits>
@@ -7,7 +7,7 @@
 
 #include "common/atomic_file.h"
 #include "common/json_strict.h"
-#include "plan/experiment_simulator.h"
+#include "plan/experiment/recorded_trials.h"
 #include "plan/onral_model.h"
 
 namespace onral::plan {

@@ -9,7 +9,7 @@
 #include "learn/cross_validation.h"
 #include "learn/dataset.h"
 #include "learn/observation_model.h"
-#include "plan/belief_calibration.h"
+#include "plan/experiment/belief_calibration.h"
 #include "plan/itrs_reward.h"
 #include "plan/solver.h"
 

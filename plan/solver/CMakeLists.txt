@@ -1,0 +1,2 @@
+# The point-based solver behind plan/solver.h (namespace solver_internal), part of onral_plan.
+target_sources(onral_plan PRIVATE solver.cc kernels.cc relaxations.cc policy_graph.cc controller.cc)
