@@ -146,22 +146,17 @@ std::string BeliefText(const Pomdp& pomdp, const std::vector<double>& belief) {
   return out.str();
 }
 
-}  // namespace
+// build: a query's On-RAL POMDP from a dataset folder (or named files) to a .pomdp file.
+struct BuildCommand {
+  std::string theta_path, dataset, dataset_dir, costs_path, out_path, out_dir = EnvOr("OUT_DIR", "out");
+  std::vector<std::string> attributes, behaviors;
+  OnralModelOptions model_options;
 
-int main(int argc, char** argv) {
-  return RunTool("onral-plan", [&] {
-    CLI::App app{"onral-plan: On-RAL POMDPs (build), an anytime point-based solver (solve), trials (simulate)"};
-    app.require_subcommand(1);
-
-    // build
+  CLI::App* Add(CLI::App& app) {
     auto* build = app.add_subcommand("build", "build a query's On-RAL POMDP as a Cassandra .pomdp file");
-    std::string theta_path, dataset, costs_path, out_path, out_dir = EnvOr("OUT_DIR", "out");
-    std::vector<std::string> attributes, behaviors;
-    OnralModelOptions model_options;
     build->add_option("--observation-model", theta_path, "observation_model.csv (default OUT_DIR/<dataset>/observation_model.csv)");
     build->add_option("--attributes", attributes, "queried attributes, in order")->required()->delimiter(',');
     build->add_option("--behaviors", behaviors, "behaviors to use (default: all with a known role)")->delimiter(',');
-    std::string dataset_dir;
     build->add_option("--dataset-dir", dataset_dir,
                       "a dataset folder (as onral-learn's): observation_model.csv and costs.csv from there, output "
                       "to DIR/pomdp/<a1+a2>.pomdp");
@@ -182,13 +177,71 @@ int main(int argc, char** argv) {
     build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts, in [1, 1e15]")->capture_default_str();
     build->add_option("--out-dir", out_dir, "the folder of --dataset's folders (default OUT_DIR or out)");
     build->add_option("--output", out_path, "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
+    return build;
+  }
 
-    // solve
+  int Run() {
+    // Flags first (usage errors, exit 2), then the files they name.
+    RequireDistinct("--attributes", attributes);
+    if (attributes.size() > 10) throw UsageError("--attributes: at most 10 attributes");
+    RequireDistinct("--behaviors", behaviors);
+    RequireRange("--discount", model_options.discount, 0, true, 1);
+    RequireRange("--alpha", model_options.itrs.alpha, 0, false, kMaxItrsWeight);
+    RequireRange("--beta", model_options.itrs.beta, 0, false, kMaxItrsWeight);
+    // delta bounds labeled counts (whole numbers): below 1 it only inflates IE, and the rewards.
+    RequireRange("--delta", model_options.itrs.delta, 1, false, 1e15);
+    if (!dataset.empty() && !dataset_dir.empty()) throw UsageError("--dataset and --dataset-dir: give one of them");
+    if (!dataset.empty()) dataset_dir = out_dir + "/" + dataset;
+    if (dataset_dir.empty()) {
+      if (costs_path.empty()) throw UsageError("--costs or --dataset-dir is required");
+      if (theta_path.empty()) throw UsageError("--observation-model or --dataset-dir is required");
+      if (out_path.empty()) throw UsageError("--output or --dataset-dir is required");
+    } else if (theta_path.empty() && !std::filesystem::is_directory(dataset_dir)) {
+      throw UsageError((dataset.empty() ? "--dataset-dir " : "--dataset " + dataset + ": ") + dataset_dir +
+                       ": no such folder");
+    }
+    // Costs: --costs, else the dataset folder's costs.csv, else (cy101 only) the built-in ones.
+    bool builtin_costs = false;
+    if (costs_path.empty()) {
+      const std::string folder_costs = dataset_dir + "/costs.csv";
+      if (std::filesystem::exists(folder_costs)) {
+        costs_path = folder_costs;
+      } else if (dataset == "cy101") {
+        builtin_costs = true;
+      } else {
+        throw UsageError(folder_costs + ": no such file; write the robot's behavior costs there (behavior,cost in "
+                         "seconds, as pipelines/synth_costs.csv) or give --costs");
+      }
+    }
+    if (theta_path.empty()) theta_path = dataset_dir + "/observation_model.csv";
+    if (!out_path.empty()) CheckOutputFile(out_path);
+    CheckInputFile(theta_path);
+    auto theta = learn::ReadObservationModel(theta_path);
+    model_options.costs = builtin_costs ? Cy101Costs() : ReadActionCosts(costs_path);
+    std::fprintf(stderr, "onral-plan: observation model %s, costs %s\n", theta_path.c_str(),
+                 builtin_costs ? "built in (cy101)" : costs_path.c_str());
+    model_options.attributes = attributes;
+    model_options.behaviors = behaviors;
+    Pomdp pomdp = BuildOnralModel(theta, model_options);
+    if (out_path.empty()) out_path = dataset_dir + "/pomdp/" + Join(attributes, "+") + ".pomdp";
+    WritePomdpFile(out_path, pomdp);
+    std::fprintf(stderr, "onral-plan: wrote %s (%d states, %d actions, %d observations)\n", out_path.c_str(),
+                 pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations());
+    return 0;
+  }
+};
+
+// solve: any Cassandra file; the policy to .alpha (and SARSOP's .policy).
+struct SolveCommand {
+  std::string model_path, policy_path, sarsop_path;
+  SolverOptions solver_options;
+  bool single_group = false, no_relaxations = false;
+  int relaxation_bits = 3;
+
+  CLI::App* Add(CLI::App& app) {
     auto* solve = app.add_subcommand("solve", "solve a Cassandra .pomdp file; last stdout line: lower= upper= gap= vectors= seconds=");
-    std::string model_path, policy_path, sarsop_path;
-    SolverOptions solver_options;
+    // A person at a terminal gets a minute, not the library's 10 s.
     solver_options.max_seconds = 60;
-    bool single_group = false;
     solve->add_option("model", model_path, "the .pomdp file")->required();
     solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|, >= 0")->capture_default_str();
     solve->add_option("--time-limit", solver_options.max_seconds, "seconds, in (0, 1e8]")->capture_default_str();
@@ -197,134 +250,92 @@ int main(int argc, char** argv) {
     solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
     solve->add_option("--sarsop-policy", sarsop_path, "also write SARSOP .policy XML here");
     solve->add_flag("--single-group", single_group, "do not split off the fully observable part of the state");
-    bool no_relaxations = false;
     solve->add_flag("--no-relaxations", no_relaxations,
                     "do not bound On-RAL-named models by their relaxations (attributes, pairs, triples) and own grid (N <= 4)");
-    int relaxation_bits = 3;
     solve->add_option("--relaxation-bits", relaxation_bits,
-                      "largest attribute subset bounded by a grid (4: also quadruples at N=5, about 4.5 s and 55 MB each)")
+                      "largest attribute subset bounded by a grid (4: also quadruples at N=5, each a large 4-D grid)")
         ->capture_default_str()->check(CLI::Range(1, 4));
+    return solve;
+  }
 
-    // simulate
+  int Run() {
+    RequireRange("--gap", solver_options.target_gap, 0, false, 1e300);
+    RequireRange("--time-limit", solver_options.max_seconds, 0, true, kMaxSeconds);
+    if (!policy_path.empty()) CheckOutputFile(policy_path);
+    if (!sarsop_path.empty()) CheckOutputFile(sarsop_path);
+    // Writing a policy over the model (or both policies to one file) would lose a file.
+    for (const auto& [flag, path] : {std::pair{"--policy", policy_path}, std::pair{"--sarsop-policy", sarsop_path}}) {
+      if (!path.empty() && SameFile(path, model_path)) throw UsageError(std::string(flag) + ": " + path + " is the model");
+    }
+    if (!policy_path.empty() && SameFile(policy_path, sarsop_path)) {
+      throw UsageError("--policy and --sarsop-policy name the same file " + policy_path);
+    }
+    solver_options.exploit_observable = !single_group;
+    Pomdp pomdp = ReadModel(model_path);
+    if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp, relaxation_bits);
+    SolverResult result = SolveAndReport(pomdp, solver_options);
+    if (!solver_options.relaxations.empty()) {
+      std::fprintf(stderr,
+                   "onral-plan: upper bounds from relaxations onto attribute subsets (positions in the state names "
+                   "x<k>_<bits>): %s; %d of %zu passed the solver's checks and were used\n",
+                   RelaxationNames(pomdp, solver_options.relaxations).c_str(), result.num_relaxations_used,
+                   solver_options.relaxations.size());
+    }
+    if (result.controller_vectors > 0) {
+      std::fprintf(stderr, "onral-plan: controller lower bound: %ld vectors\n", result.controller_vectors);
+    }
+    if (!policy_path.empty()) WriteAlphaFile(policy_path, result.policy);
+    if (!sarsop_path.empty()) WriteSarsopPolicy(sarsop_path, result.policy, model_path);
+    std::printf("termination=%s iterations=%ld groups=%d\n", TerminationName(result.termination).c_str(),
+                result.iterations, result.num_groups);
+    std::printf("lower=%s upper=%s gap=%s vectors=%d seconds=%.3f\n", FormatDouble(result.lower_bound).c_str(),
+                FormatDouble(result.upper_bound).c_str(), FormatDouble(result.gap).c_str(), result.num_vectors,
+                result.seconds);
+    return 0;
+  }
+};
+
+// simulate: trials of a policy (read, or solved first), the first trial's trace.
+struct SimulateCommand {
+  std::string model_path, policy_path;
+  SimulationOptions sim_options;
+  SolverOptions solver_options;
+
+  CLI::App* Add(CLI::App& app) {
     auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
-    std::string sim_model, sim_policy;
-    SimulationOptions sim_options;
-    SolverOptions sim_solver;
-    sim_solver.max_seconds = 10;
-    simulate->add_option("model", sim_model, "the .pomdp file")->required();
-    simulate->add_option("--policy", sim_policy, "an .alpha file (default: solve first)");
+    // Solving is only a convenience here (no policy given): the library's 10 s.
+    solver_options.max_seconds = 10;
+    simulate->add_option("model", model_path, "the .pomdp file")->required();
+    simulate->add_option("--policy", policy_path, "an .alpha file (default: solve first)");
     simulate->add_option("--trials", sim_options.num_trials, "number of trials")
         ->capture_default_str()->check(CLI::Range(1, kMaxTrials));
     simulate->add_option("--seed", sim_options.seed, "random seed, >= 0")->capture_default_str()->check(CLI::NonNegativeNumber);
     simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")
         ->capture_default_str()->check(CLI::Range(1, kMaxSteps));
-    simulate->add_option("--gap", sim_solver.target_gap, "when solving: target relative gap, >= 0")->capture_default_str();
-    simulate->add_option("--time-limit", sim_solver.max_seconds, "when solving: seconds, in (0, 1e8]")
+    simulate->add_option("--gap", solver_options.target_gap, "when solving: target relative gap, >= 0")->capture_default_str();
+    simulate->add_option("--time-limit", solver_options.max_seconds, "when solving: seconds, in (0, 1e8]")
         ->capture_default_str();
-    simulate->add_option("--threads", sim_solver.threads, "when solving: threads (0: one per core)")
+    simulate->add_option("--threads", solver_options.threads, "when solving: threads (0: one per core)")
         ->capture_default_str()->check(CLI::Range(0, 256));
+    return simulate;
+  }
 
-    ParseCommandLine(app, argc, argv);
-
-    if (build->parsed()) {
-      // Flags first (usage errors, exit 2), then the files they name.
-      RequireDistinct("--attributes", attributes);
-      if (attributes.size() > 10) throw UsageError("--attributes: at most 10 attributes");
-      RequireDistinct("--behaviors", behaviors);
-      RequireRange("--discount", model_options.discount, 0, true, 1);
-      RequireRange("--alpha", model_options.itrs.alpha, 0, false, kMaxItrsWeight);
-      RequireRange("--beta", model_options.itrs.beta, 0, false, kMaxItrsWeight);
-      // delta bounds labeled counts (whole numbers): below 1 it only inflates IE, and the rewards.
-      RequireRange("--delta", model_options.itrs.delta, 1, false, 1e15);
-      if (!dataset.empty() && !dataset_dir.empty()) throw UsageError("--dataset and --dataset-dir: give one of them");
-      if (!dataset.empty()) dataset_dir = out_dir + "/" + dataset;
-      if (dataset_dir.empty()) {
-        if (costs_path.empty()) throw UsageError("--costs or --dataset-dir is required");
-        if (theta_path.empty()) throw UsageError("--observation-model or --dataset-dir is required");
-        if (out_path.empty()) throw UsageError("--output or --dataset-dir is required");
-      } else if (theta_path.empty() && !std::filesystem::is_directory(dataset_dir)) {
-        throw UsageError((dataset.empty() ? "--dataset-dir " : "--dataset " + dataset + ": ") + dataset_dir +
-                         ": no such folder");
-      }
-      // Costs: --costs, else the dataset folder's costs.csv, else (cy101 only) the built-in ones.
-      bool builtin_costs = false;
-      if (costs_path.empty()) {
-        const std::string folder_costs = dataset_dir + "/costs.csv";
-        if (std::filesystem::exists(folder_costs)) {
-          costs_path = folder_costs;
-        } else if (dataset == "cy101") {
-          builtin_costs = true;
-        } else {
-          throw UsageError(folder_costs + ": no such file; write the robot's behavior costs there (behavior,cost in "
-                           "seconds, as pipelines/synth_costs.csv) or give --costs");
-        }
-      }
-      if (theta_path.empty()) theta_path = dataset_dir + "/observation_model.csv";
-      if (!out_path.empty()) CheckOutputFile(out_path);
-      CheckInputFile(theta_path);
-      auto theta = learn::ReadObservationModel(theta_path);
-      model_options.costs = builtin_costs ? Cy101Costs() : ReadActionCosts(costs_path);
-      std::fprintf(stderr, "onral-plan: observation model %s, costs %s\n", theta_path.c_str(),
-                   builtin_costs ? "built in (cy101)" : costs_path.c_str());
-      model_options.attributes = attributes;
-      model_options.behaviors = behaviors;
-      Pomdp pomdp = BuildOnralModel(theta, model_options);
-      if (out_path.empty()) out_path = dataset_dir + "/pomdp/" + Join(attributes, "+") + ".pomdp";
-      WritePomdpFile(out_path, pomdp);
-      std::fprintf(stderr, "onral-plan: wrote %s (%d states, %d actions, %d observations)\n", out_path.c_str(),
-                   pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations());
-      return 0;
-    }
-    if (solve->parsed()) {
-      RequireRange("--gap", solver_options.target_gap, 0, false, 1e300);
-      RequireRange("--time-limit", solver_options.max_seconds, 0, true, kMaxSeconds);
-      if (!policy_path.empty()) CheckOutputFile(policy_path);
-      if (!sarsop_path.empty()) CheckOutputFile(sarsop_path);
-      // Writing a policy over the model (or both policies to one file) would lose a file.
-      for (const auto& [flag, path] : {std::pair{"--policy", policy_path}, std::pair{"--sarsop-policy", sarsop_path}}) {
-        if (!path.empty() && SameFile(path, model_path)) throw UsageError(std::string(flag) + ": " + path + " is the model");
-      }
-      if (!policy_path.empty() && SameFile(policy_path, sarsop_path)) {
-        throw UsageError("--policy and --sarsop-policy name the same file " + policy_path);
-      }
-      solver_options.exploit_observable = !single_group;
-      Pomdp pomdp = ReadModel(model_path);
-      if (!no_relaxations) solver_options.relaxations = RelaxationsFromNames(pomdp, relaxation_bits);
-      SolverResult result = SolveAndReport(pomdp, solver_options);
-      if (!solver_options.relaxations.empty()) {
-        std::fprintf(stderr,
-                     "onral-plan: upper bounds from relaxations onto attribute subsets (positions in the state names "
-                     "x<k>_<bits>): %s; %d of %zu passed the solver's checks and were used\n",
-                     RelaxationNames(pomdp, solver_options.relaxations).c_str(), result.num_relaxations_used,
-                     solver_options.relaxations.size());
-      }
-      if (result.controller_vectors > 0) {
-        std::fprintf(stderr, "onral-plan: controller lower bound: %ld vectors\n", result.controller_vectors);
-      }
-      if (!policy_path.empty()) WriteAlphaFile(policy_path, result.policy);
-      if (!sarsop_path.empty()) WriteSarsopPolicy(sarsop_path, result.policy, model_path);
-      std::printf("termination=%s iterations=%ld groups=%d\n", TerminationName(result.termination).c_str(),
-                  result.iterations, result.num_groups);
-      std::printf("lower=%s upper=%s gap=%s vectors=%d seconds=%.3f\n", FormatDouble(result.lower_bound).c_str(),
-                  FormatDouble(result.upper_bound).c_str(), FormatDouble(result.gap).c_str(), result.num_vectors,
-                  result.seconds);
-      return 0;
-    }
-    RequireRange("--gap", sim_solver.target_gap, 0, false, 1e300);
-    RequireRange("--time-limit", sim_solver.max_seconds, 0, true, kMaxSeconds);
-    if (!sim_policy.empty()) CheckInputFile(sim_policy);
-    Pomdp pomdp = ReadModel(sim_model);
+  int Run() {
+    RequireRange("--gap", solver_options.target_gap, 0, false, 1e300);
+    RequireRange("--time-limit", solver_options.max_seconds, 0, true, kMaxSeconds);
+    if (!policy_path.empty()) CheckInputFile(policy_path);
+    Pomdp pomdp = ReadModel(model_path);
     AlphaVectors policy;
     double lower = 0, upper = 0;
-    bool solved = sim_policy.empty();
+    const bool solved = policy_path.empty();
     if (solved) {
-      sim_solver.relaxations = RelaxationsFromNames(pomdp);
-      SolverResult result = SolveAndReport(pomdp, sim_solver);
+      solver_options.relaxations = RelaxationsFromNames(pomdp);
+      SolverResult result = SolveAndReport(pomdp, solver_options);
       policy = std::move(result.policy);
       lower = result.lower_bound;
       upper = result.upper_bound;
     } else {
-      policy = ReadAlphaFile(sim_policy, pomdp.num_states(), pomdp.num_actions());
+      policy = ReadAlphaFile(policy_path, pomdp.num_states(), pomdp.num_actions());
     }
     SimulationResult sim = Simulate(pomdp, policy, sim_options);
     // The belief is the one the action was chosen from (before its observation).
@@ -343,5 +354,24 @@ int main(int argc, char** argv) {
     if (solved) std::printf(" lower=%s upper=%s", FormatDouble(lower).c_str(), FormatDouble(upper).c_str());
     std::printf("\n");
     return 0;
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return RunTool("onral-plan", [&] {
+    CLI::App app{"onral-plan: On-RAL POMDPs (build), an anytime point-based solver (solve), trials (simulate)"};
+    app.require_subcommand(1);
+    BuildCommand build;
+    SolveCommand solve;
+    SimulateCommand simulate;
+    CLI::App* build_app = build.Add(app);
+    CLI::App* solve_app = solve.Add(app);
+    simulate.Add(app);
+    ParseCommandLine(app, argc, argv);
+    if (build_app->parsed()) return build.Run();
+    if (solve_app->parsed()) return solve.Run();
+    return simulate.Run();
   });
 }
