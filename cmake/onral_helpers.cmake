@@ -6,6 +6,7 @@ function(onral_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     ONRAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     ONRAL_BINARY_DIR="${CMAKE_BINARY_DIR}")

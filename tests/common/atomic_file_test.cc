@@ -10,16 +10,13 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+#include "tests/testing/scratch.h"
 
 namespace onral {
 namespace {
 
 std::filesystem::path Scratch(const std::string& name) {
-  const char* root = std::getenv("ONRAL_TEST_TMP");
-  auto dir = std::filesystem::path(root ? root : "/tmp") / "atomic_file_test" / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return onral::testing::ScratchDir("atomic_file_test/" + name);
 }
 
 // Number of files in `dir` (and below).

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::extract {
 namespace {
@@ -16,11 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const char* env = std::getenv("ONRAL_TEST_TMP");
-  fs::path dir = fs::path(env != nullptr ? env : "/tmp") / "extract_audio" / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
+  return onral::testing::ScratchDir("extract_audio/" + name);
 }
 
 std::vector<double> Tone(double frequency, double rate, double seconds, double amplitude = 0.5) {

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::extract {
 namespace {
@@ -53,8 +54,7 @@ TEST(FpfhShapeTest, SphereDiffersFromPlane) {
 }
 
 fs::path PcdDir() {
-  const char* env = std::getenv("ONRAL_TEST_TMP");
-  const fs::path dir = fs::path(env != nullptr ? env : "/tmp") / "extract_fpfh";
+  const fs::path dir = onral::testing::ScratchRoot() / "extract_fpfh";
   fs::create_directories(dir);
   return dir;
 }

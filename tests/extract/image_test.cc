@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::extract {
 namespace {
@@ -19,8 +20,7 @@ namespace fs = std::filesystem;
 // Extraction opens videos from several threads. Probing every OpenCV backend (gPhoto2's
 // among them) for a file it cannot open crashed the process when two threads did it at once.
 TEST(ImageTest, BrokenVideoOpensFromManyThreadsAtOnce) {
-  const char* env = std::getenv("ONRAL_TEST_TMP");
-  const fs::path dir = fs::path(env != nullptr ? env : "/tmp") / "extract_image";
+  const fs::path dir = onral::testing::ScratchRoot() / "extract_image";
   fs::create_directories(dir);
   const fs::path video = dir / "video.avi";
   WriteFileAtomically(video, std::string("RIFF\x10\0\0\0AVI junk", 16));

@@ -12,6 +12,7 @@
 #include "extract/feature_table.h"
 #include "extract/signal.h"
 #include "test_images.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::extract {
 namespace {
@@ -21,8 +22,7 @@ namespace fs = std::filesystem;
 class RecordingsTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const char* env = std::getenv("ONRAL_TEST_TMP");
-    root_ = fs::path(env != nullptr ? env : "/tmp") / "extract_recordings" /
+    root_ = onral::testing::ScratchRoot() / "extract_recordings" /
             ::testing::UnitTest::GetInstance()->current_test_info()->name();
     fs::remove_all(root_);
     recordings_ = root_ / "recordings";

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::extract {
 namespace {
@@ -12,8 +13,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path Write(const std::string& name, const std::string& text) {
-  const char* env = std::getenv("ONRAL_TEST_TMP");
-  const fs::path path = fs::path(env != nullptr ? env : "/tmp") / "extract_series" / name;
+  const fs::path path = onral::testing::ScratchRoot() / "extract_series" / name;
   WriteFileAtomically(path, text);
   return path;
 }

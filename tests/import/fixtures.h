@@ -5,15 +5,12 @@
 #include <string>
 
 #include "common/atomic_file.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::extract::testing {
 
 inline std::filesystem::path Scratch(const std::string& name) {
-  const char* root = std::getenv("ONRAL_TEST_TMP");
-  auto dir = std::filesystem::path(root ? root : "/tmp/onral_test") / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return onral::testing::ScratchDir(name);
 }
 
 inline void Write(const std::filesystem::path& path, const std::string& text) {

@@ -6,15 +6,12 @@
 #include <string>
 
 #include "learn/dataset.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::learn::testing {
 
 inline std::filesystem::path Scratch(const std::string& name) {
-  const char* root = std::getenv("ONRAL_TEST_TMP");
-  auto dir = std::filesystem::path(root ? root : "/tmp/onral_test") / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return onral::testing::ScratchDir(name);
 }
 
 /// One behavior "look" with one modality of `width` features; `num_objects` objects with

@@ -1,4 +1,4 @@
-// End to end on generated recordings, with the real binaries of the build (issue 5):
+// End to end on generated recordings, with the real binaries of the build:
 // onral-synth -> onral-extract -> onral-learn -> onral-experiment. The generator documents
 // which behavior carries which property (data/synth/README.md); the learned classifiers must
 // find exactly that, and ITRS on the learned dataset must improve over its training.
@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+#include "tests/testing/scratch.h"
 
 namespace {
 
@@ -24,8 +25,7 @@ const fs::path kBin = fs::path(ONRAL_BINARY_DIR) / "bin";
 const fs::path kSource = ONRAL_SOURCE_DIR;
 
 fs::path Scratch(const std::string& name) {
-  const char* root = std::getenv("ONRAL_TEST_TMP");
-  return fs::path(root ? root : "/tmp/onral_test") / name;
+  return onral::testing::ScratchRoot() / name;
 }
 
 // Runs a command line; its output goes to `log`. Returns the exit status.

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include "tests/testing/scratch.h"
 
 namespace onral::testing {
 
@@ -19,11 +20,7 @@ struct ToolRun {
 
 /// A scratch folder for `name`, emptied.
 inline std::filesystem::path ToolScratch(const std::string& name) {
-  const char* root = std::getenv("ONRAL_TEST_TMP");
-  const auto dir = std::filesystem::path(root ? root : "/tmp/onral_test") / name;
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return onral::testing::ScratchDir(name);
 }
 
 /// Runs `<build>/bin/<tool> <args>` in `dir` (args as a shell would split them).

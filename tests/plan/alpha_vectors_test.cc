@@ -3,14 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include "tests/testing/scratch.h"
 
 namespace onral::plan {
 namespace {
 
 std::string TmpDir() {
-  std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
-  std::filesystem::create_directories(dir);
-  return dir;
+  return onral::testing::ScratchRoot().string();
 }
 
 TEST(AlphaVectors, BestActionAndValue) {

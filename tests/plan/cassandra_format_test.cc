@@ -9,6 +9,7 @@
 
 #include "common/csv.h"
 #include "tiger.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::plan {
 namespace {
@@ -294,8 +295,7 @@ TEST(CassandraFormat, NamesThatCannotBeReadBackAreNotWritten) {
 }
 
 TEST(CassandraFormat, FilesThatAreNotFilesAreNamed) {
-  const std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
-  std::filesystem::create_directories(dir);
+  const std::string dir = onral::testing::ScratchRoot().string();
   auto error_of = [](const std::string& path) {
     try {
       ReadPomdpFile(path);

@@ -9,6 +9,7 @@
 #include "plan/solver.h"
 #include "onral_test_model.h"
 #include "tiger.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::plan {
 namespace {
@@ -197,8 +198,7 @@ TEST(OnralModel, RelaxationsFromNames) {
 }
 
 TEST(OnralModel, ReadsActionCosts) {
-  const std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
-  std::filesystem::create_directories(dir);
+  const std::string dir = onral::testing::ScratchRoot().string();
   const std::string csv = dir + "/plan_costs.txt", spaced = dir + "/plan_costs_spaced.txt";
   std::ofstream(csv) << "look,0.8,0.8\ngrasp,4.3,22.0\n";
   std::ofstream(spaced) << "grasp 4.5\nlift x\n";
@@ -213,8 +213,7 @@ TEST(OnralModel, ReadsActionCosts) {
 }
 
 TEST(OnralModel, BadCostsNameTheFileAndLine) {
-  const std::string dir = std::getenv("ONRAL_TEST_TMP") ? std::getenv("ONRAL_TEST_TMP") : "/tmp";
-  std::filesystem::create_directories(dir);
+  const std::string dir = onral::testing::ScratchRoot().string();
   const std::string path = dir + "/plan_bad_costs.txt";
   auto error_of = [&](const std::string& text) {
     std::ofstream(path) << text;

@@ -10,6 +10,7 @@
 
 #include "common/atomic_file.h"
 #include "data/synth/synth_config.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::synth {
 namespace {
@@ -17,8 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path Scratch(const std::string& name) {
-  const char* root = std::getenv("ONRAL_TEST_TMP");
-  const fs::path path = fs::path(root != nullptr ? root : "/tmp") / "synth_generator_test" / name;
+  const fs::path path = onral::testing::ScratchRoot() / "synth_generator_test" / name;
   fs::remove_all(path);
   return path;
 }

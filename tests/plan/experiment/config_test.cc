@@ -10,13 +10,13 @@
 #include "plan/experiment/recorded_trials.h"
 #include "plan/onral_model.h"
 #include "tests/plan/experiment/experiment_test_dataset.h"
+#include "tests/testing/scratch.h"
 
 namespace onral::plan {
 namespace {
 
 std::filesystem::path TmpDir() {
-  const char* env = std::getenv("ONRAL_TEST_TMP");
-  auto dir = std::filesystem::path(env ? env : "/tmp") / "experiment_config_test";
+  auto dir = onral::testing::ScratchRoot() / "experiment_config_test";
   std::filesystem::create_directories(dir);
   return dir;
 }
