@@ -32,7 +32,7 @@ constexpr BehaviorName kIspy32Behaviors[] = {
     {"look", "look"}, {"grasp", "grasp"}, {"lift", "lift"}, {"hold", "hold"},
     {"lower", "lower"}, {"drop", "drop"}, {"push", "push"}, {"press", "press"}};
 
-// DESIGN.md "Costs": CY101's action_costs.txt lacks hold and press (crush).
+// docs/design.md "Costs": CY101's action_costs.txt lacks hold and press (crush).
 const std::map<std::string, double> kCy101DesignCosts = {
     {"look", 0.5}, {"grasp", 4.5}, {"lift", 2.6}, {"hold", 1.0},  {"shake", 3.8},
     {"drop", 2.6}, {"push", 4.5},  {"tap", 4.2},  {"poke", 4.1}, {"press", 22.0}};
@@ -322,7 +322,7 @@ ImportReport ImportCy101(const ImportOptions& options) {
   }
   if (!filled.empty()) {
     report.summary.push_back("cy101: action_costs.txt lacks " + Join(filled, 10) +
-                             " s: taken from DESIGN.md");
+                             " s: taken from docs/design.md");
   }
   WriteCosts(options.out_dir / "costs.csv", costs);
   WriteLabelTable(options.out_dir / "labels.csv", labels);

@@ -28,7 +28,7 @@ struct ImportReport {
   int num_attributes = 0;
 };
 
-/// Converts a published dataset into the canonical form of DESIGN.md: features/<behavior>_
+/// Converts a published dataset into the canonical form of docs/design.md: features/<behavior>_
 /// <modality>.csv (behaviors renamed to the paper's: lift_slow->lift, low_drop->drop,
 /// crush->press), labels.csv (object,attribute,value) and costs.csv (behavior,cost in s).
 /// Every file is written atomically. @throws onral::InputError naming file, line and field

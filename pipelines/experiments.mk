@@ -17,7 +17,7 @@ space := $(subst ,, )
 # Datasets whose published files are present in DATA_DIR.
 DATASETS := $(foreach d,cy101 ispy32,$(if $(wildcard $(DATA_DIR)/$(d)/labels.csv $(DATA_DIR)/$(d)/cy101_labels.csv),$(d)))
 
-# The synthetic dataset "synth" (issue 5: generated recordings -> onral-extract), always run;
+# The synthetic dataset "synth" (generated recordings -> onral-extract), always run;
 # pipelines/synth.mk appends it to DATASETS and defines its generate and extract rules.
 # SYNTH=0 leaves it out (e.g. to time the published datasets alone).
 ifneq ($(SYNTH),0)
@@ -69,7 +69,7 @@ $(OUT_DIR)/%/run_inputs.sha256: $(OUT_DIR)/%/learn_complete
 	@QUIET=1 $(call RUN_INPUTS_STAMP,$*)
 
 # ---------------------------------------------------------------------------------------------
-# 2. The Fig. 4 panel runs (issue 4, docs/experiments.md). One run = one (dataset, N, strategy,
+# 2. The Fig. 4 panel runs (docs/experiments.md). One run = one (dataset, N, strategy,
 # seed); its target is curve.csv, written last and atomically, so an interrupted run is simply
 # rerun and `make -j2` runs independent runs side by side. A run depends on its config, the
 # content of the dataset's run inputs and the binary: changing one config reruns only its runs.

@@ -1,4 +1,4 @@
-# The synthetic dataset "synth" (issue 5, docs/synth.md), included by experiments.mk right
+# The synthetic dataset "synth" (docs/synth.md), included by experiments.mk right
 # after DATASETS is defined: always run, with or without the published datasets.
 #   onral-synth -> $(OUT_DIR)/synth/recordings/      (generated once; SYNTH_OBJECTS=40 or
 #                                                     SYNTH_TRIALS=6 on the command line adds)
@@ -21,7 +21,7 @@ SYNTH_SEED ?= 1
 SYNTH_THREADS ?= 2
 SYNTH_DIR := $(OUT_DIR)/synth
 SYNTH_RECORDINGS := $(SYNTH_DIR)/recordings
-# onral-extract settings: CY101's widths (DESIGN.md) and modalities per behavior.
+# onral-extract settings: CY101's widths (docs/design.md) and modalities per behavior.
 SYNTH_EXTRACT_ARGS ?= --threads $(SYNTH_THREADS)
 SYNTH_LOOK_MODALITIES ?= color,surf,shape
 SYNTH_OTHER_MODALITIES ?= surf,flow,audio,vibro,haptics,fingers

@@ -12,7 +12,7 @@
 
 namespace onral::plan {
 
-/// Options of BuildOnralModel() (DESIGN.md, "The On-RAL model"). Defaults follow the design.
+/// Options of BuildOnralModel() (docs/design.md, "The On-RAL model"). Defaults follow the design.
 struct OnralModelOptions {
   std::vector<std::string> attributes;  // the N queried attributes, N >= 1
   /// Behaviors to use, as named in the observation model; empty: every behavior of the
@@ -42,7 +42,7 @@ bool IsKnownRole(const std::string& role);
 /// The largest |alpha| and |beta| of ItrsOptions BuildOnralModel() accepts.
 inline constexpr double kMaxItrsWeight = 1e6;
 
-/// CY101 costs in seconds (DESIGN.md), keyed by role.
+/// CY101 costs in seconds (docs/design.md), keyed by role.
 std::map<std::string, double> Cy101Costs();
 /// An action_costs.txt: `behavior cost` or `behavior,cost_a,cost_b` (the second column), or the
 /// importer's costs.csv (header `behavior,cost`). Each cost finite, >= 0 and at most
@@ -69,8 +69,8 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 /// max_subset >= 4 and N >= 4, one per quadruple (a 4-D grid); in that order, by size, each
 /// size in lexicographic order of the attributes. With whole_model and N <= 4 the last is
 /// the model itself (all N attributes; added if max_subset < N): its grid bounds the model
-/// directly, since every belief in x0..x4 is a product of its marginals. N=5 quadruples: 5
-/// grids of about 55 MB each and 15 s to compute (docs/plan.md), hence max_subset 3.
+/// directly, since every belief in x0..x4 is a product of its marginals. max_subset defaults
+/// to 3 because at N = 5 the five quadruples' grids cost more time and memory than they buy.
 /// RelaxationsFromNames() of the built model (which keeps its legality mask).
 /// @throws as BuildOnralModel().
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
@@ -86,8 +86,5 @@ std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationM
 /// Any other model: none.
 std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset = 3,
                                                       bool whole_model = true);
-
-/// The largest relaxation SolvePomdp() bounds by a grid: 4 bits.
-inline constexpr int kMaxRelaxationBits = 4;
 
 }  // namespace onral::plan

@@ -13,6 +13,9 @@ namespace onral::plan {
 /// O project exactly, the other bits' likelihood independent of the bits in K) and ignores
 /// it when a check fails; then V(b) <= V_K(b_K) (plan/solver/relaxations.cc proves it),
 /// bounded above by a 1-D to 4-D grid.
+/// The largest relaxation SolvePomdp() bounds by a grid.
+inline constexpr int kMaxRelaxationBits = 4;
+
 struct AttributeRelaxation {
   std::shared_ptr<const Pomdp> pomdp;  // every group of 1 or 2^|K| states
   std::vector<int> state_map;          // model state -> relaxation state

@@ -1,5 +1,5 @@
 // onral-import: converts a published dataset (CY101, ISPY32) into the canonical feature
-// tables, labels and costs of DESIGN.md, reporting every quirk it met on stderr.
+// tables, labels and costs of docs/design.md, reporting every quirk it met on stderr.
 #include <cstdio>
 #include <filesystem>
 

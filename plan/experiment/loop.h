@@ -15,7 +15,7 @@
 
 namespace onral::plan {
 
-/// How the robot chooses behaviors (DESIGN.md, "Experiment protocol"):
+/// How the robot chooses behaviors (docs/design.md, "Experiment protocol"):
 ///   kRandomLegal         legal behaviors at random within a budget, retrained after every batch;
 ///   kRandomLegalOffline  the same with the perception models frozen after pretraining (the
 ///                        paper's other reading of its Random Legal baseline);

@@ -44,7 +44,7 @@ if(TARGET onral-import AND TARGET onral-extract)
   onral_test(import_extract_tool_test SOURCES import_extract_tool_test.cc)
   add_dependencies(import_extract_tool_test onral-import onral-extract)
 endif()
-# End to end on generated recordings with the real binaries (issue 5, tests/pipeline/synth_e2e_test.cc).
+# End to end on generated recordings with the real binaries (tests/pipeline/synth_e2e_test.cc).
 if(TARGET onral-synth AND TARGET onral-extract AND TARGET onral-learn AND TARGET onral-experiment)
   onral_test(synth_e2e_test SOURCES synth_e2e_test.cc LIBS onral_common)
   add_dependencies(synth_e2e_test onral-synth onral-extract onral-learn onral-experiment)

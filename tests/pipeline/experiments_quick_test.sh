@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End to end through pipelines/experiments.mk with the real binaries (issue 4): what `make
+# End to end through pipelines/experiments.mk with the real binaries: what `make
 # experiments-quick` runs after its build (CY101, N=1, 2 seeds, 3 batches, a 2-cell sweep on
 # validation objects whose choice of alpha and beta the ITRS runs take;
 # SYNTH=0: the synthetic chain has its own end-to-end test). Checks the runs, fits, figures

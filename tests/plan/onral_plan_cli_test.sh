@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# onral-plan end to end (issue 3): build an N=2 query from an observation_model.csv, solve it
+# onral-plan end to end: build an N=2 query from an observation_model.csv, solve it
 # (the last stdout line: lower= upper= gap= vectors= seconds=, within the target gap, and the
 # policy files written), simulate the written policy (a trace, then the mean return and the
 # same value from the expected rewards, both within the bounds); then bad input: each a one-line
