@@ -133,10 +133,4 @@ std::string ReadFile(const std::filesystem::path& path) {
   return buffer.str();
 }
 
-std::string FormatDouble(double value) {
-  char buffer[64];
-  auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
-  return std::string(buffer, result.ptr);
-}
-
 }  // namespace onral

@@ -45,7 +45,4 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
 /// Reads a whole file. @throws std::runtime_error naming the path if it cannot be read.
 std::string ReadFile(const std::filesystem::path& path);
 
-/// Formats a double with the shortest decimal text that reads back to the same value.
-std::string FormatDouble(double value);
-
 }  // namespace onral

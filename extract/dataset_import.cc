@@ -10,6 +10,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/format.h"
 #include "extract/feature_table.h"
 
 namespace onral::extract {

@@ -10,6 +10,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/format.h"
 #include "common/version.h"
 
 namespace onral::learn {

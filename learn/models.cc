@@ -7,6 +7,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/format.h"
 #include "common/parallel.h"
 #include "learn/observation_model.h"
 

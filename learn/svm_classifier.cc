@@ -18,6 +18,7 @@
 #include "common/atomic_file.h"
 #include "common/check.h"
 #include "common/csv.h"
+#include "common/format.h"
 
 namespace onral::learn {
 

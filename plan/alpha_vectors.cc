@@ -8,6 +8,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/format.h"
 #include "plan/cassandra_format.h"
 
 namespace onral::plan {

@@ -12,6 +12,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/format.h"
 
 namespace onral::plan {
 namespace {

@@ -6,6 +6,7 @@
 #include <unordered_set>
 
 #include "common/atomic_file.h"
+#include "common/format.h"
 
 namespace onral::plan {
 namespace {

@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/atomic_file.h"
+#include "common/format.h"
 #include "common/progress.h"
 #include "common/tool.h"
 #include "extract/image.h"

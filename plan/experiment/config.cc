@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "common/atomic_file.h"
+#include "common/format.h"
 #include "common/json_strict.h"
 #include "plan/experiment/recorded_trials.h"
 #include "plan/onral_model.h"

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common/atomic_file.h"
+#include "common/format.h"
 #include "common/version.h"
 
 namespace onral::plan {

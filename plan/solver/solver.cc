@@ -14,6 +14,7 @@
 
 #include "common/atomic_file.h"
 #include "common/check.h"
+#include "common/format.h"
 #include "common/parallel.h"
 #include "plan/solver/solver_internal.h"
 

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "common/atomic_file.h"
+#include "common/format.h"
 #include "common/tool.h"
 #include "learn/observation_model.h"
 #include "plan/alpha_vectors.h"

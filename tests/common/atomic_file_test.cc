@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+#include "common/format.h"
 #include "tests/testing/scratch.h"
 
 namespace onral {

@@ -11,6 +11,7 @@
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
+#include "common/format.h"
 #include "common/tool.h"
 #include "plan/experiment/curve_fit.h"
 
