@@ -294,7 +294,6 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
     solver.Int("max_iterations", 0, std::numeric_limits<int>::max(), &loop.solver.max_iterations);
     solver.Double("max_seconds", "must be > 0", positive, &loop.solver.max_seconds);
   }
-  loop.learn.nested_fusion_weights = false;
   if (root.Has("calibrated")) {
     const Reader calibrated = root.Object("calibrated");
     calibrated.CheckKeys({"base_rate_prior", "shrink_theta", "fit_reliability", "fit_on_unseen_objects"});

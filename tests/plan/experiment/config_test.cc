@@ -34,7 +34,7 @@ TEST(ExperimentConfig, ParsesKeysAndOverrides) {
   EXPECT_EQ(c.loop.solver.max_iterations, 7);
   EXPECT_EQ(c.loop.solver.target_gap, 0.1);
   EXPECT_EQ(c.seeds, (std::vector<std::uint64_t>{3, 4}));
-  EXPECT_FALSE(c.loop.learn.nested_fusion_weights) << "the loop's default (docs/experiments.md)";
+  EXPECT_TRUE(c.loop.learn.nested_fusion_weights) << "learn's default (learn/cross_validation.h)";
   EXPECT_EQ(c.json["alpha"], 2.5) << "the recorded config is the effective one";
 }
 
