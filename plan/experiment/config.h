@@ -33,7 +33,7 @@ class ConfigError : public InputError {
 ///   report_reward (> 0), alpha, beta (>= 0), delta (> 0, or "auto": LoopOptions::auto_delta),
 ///   bounded_shaping (bool), pretraining ("all-attributes" or "query"), evaluate_on ("test"
 ///   or "validation"), costs {behavior: seconds > 0} (default: <dataset_dir>/costs.csv),
-///   seeds [integers 0..2^64-1, at least one],
+///   seeds [integers 0..2^64-1, at least one; onral-experiment runs one run: one seed, or --seed],
 ///   solver {target_gap (>= 0), max_iterations (>= 0), max_seconds (> 0)},
 ///   learn {nested_fusion_weights (bool), num_folds (2..1000), svm_c (> 0)},
 ///   calibrated {base_rate_prior, shrink_theta, fit_reliability, fit_on_unseen_objects (bools)},

@@ -136,6 +136,9 @@ TEST_F(ExperimentTool, ConfigErrorsAreReportedBeforeTheRunStarts) {
       {R"({"dataset": "small", "dataset_dir": "ds", "delta": 0})", R"(bad.json: key 'delta': must be > 0 or "auto", got 0)"},
       {R"({"dataset": "small", "dataset_dir": "ds", "seeds": []})",
        "bad.json: key 'seeds': expected an array of one or more seeds, got []"},
+      {R"({"dataset": "small", "dataset_dir": "ds", "seeds": [1, 2]})",
+       "bad.json: key 'seeds': lists 2 seeds but a run takes one; pass --seed (make experiments passes each of its "
+       "SEEDS)"},
       {R"({"dataset": "small", "dataset_dir": "ds", "alhpa": 1})", "bad.json: unknown key 'alhpa'"},
       {R"({"dataset": "small", "dataset_dir": "ds", "costs": {"look": 1}})",
        "bad.json: key 'costs': no cost for behavior 'drop'"},

@@ -133,6 +133,11 @@ int main(int argc, char** argv) {
       if (e.from_command_line) throw UsageError(e.what());
       throw;
     }
+    // One run, one seed: make experiments passes each of its SEEDS with --seed.
+    if (config.seeds.size() > 1) {
+      throw InputError(config_path + ": key 'seeds': lists " + std::to_string(config.seeds.size()) +
+                       " seeds but a run takes one; pass --seed (make experiments passes each of its SEEDS)");
+    }
     config.loop.seed = config.seeds.at(0);
     config.loop.num_threads = threads;
 
