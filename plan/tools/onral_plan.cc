@@ -64,6 +64,7 @@ void CheckOutputFile(const std::string& path) {
   if (fs::is_directory(path, error)) throw std::runtime_error(path + ": is a directory");
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::is_directory(parent, error)) throw std::runtime_error(path + ": directory does not exist");
+  CheckWritableFolder(parent.empty() ? fs::path(".") : parent, path + ": its folder");
 }
 
 // Whether two paths name one file (existing or not), after resolving '.', '..' and links.
