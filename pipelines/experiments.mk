@@ -2,7 +2,9 @@
 # published dataset -> onral-import -> onral-learn -> ...  Each step's target is the file it
 # writes last, so make reruns only what changed and resumes after an interruption.
 # Variables: DATA_DIR, OUT_DIR (see the Makefile), BIN (folder of the onral binaries), QUICK=1
-# (a small CI run), THREADS (per run; use make -j2 for runs side by side).
+# (a small CI run), THREADS (per run; use make -j2 for runs side by side), V=1 (make's recipe
+# lines instead of one line per step and a progress line per run), EXECUTOR=slurm and the
+# SLURM_* settings (each run a Slurm job; docs/experiments.md).
 # Sections: 1. datasets, import and learn; 2. the Fig. 4 panel runs; 3. the Fig. 6 sweep;
 # 4. aggregation, curve fits, figures and report; 5. timing.
 DATA_DIR ?= data/datasets
@@ -11,6 +13,9 @@ BIN ?= build/bin
 PIPELINES := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 comma := ,
 space := $(subst ,, )
+# V=1 shows the recipe lines; otherwise a step says one line ($(call say,...)).
+Q := $(if $(filter 1,$(V)),,@)
+say = @$(if $(filter 1,$(V)),:,echo) '$(1)'
 
 # ---------------------------------------------------------------------------------------------
 # 1. Datasets, import and learn.
@@ -45,7 +50,8 @@ learn: $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/run_inputs.sha256)
 # Import: labels.csv is written last, after features/ and costs.csv.
 $(OUT_DIR)/%/labels.csv: $(BIN)/onral-import
 	@mkdir -p $(OUT_DIR)
-	$(BIN)/onral-import $* --source $(DATA_DIR)/$* --out $(OUT_DIR)/$* 2> $(OUT_DIR)/$*.import.log || { cat $(OUT_DIR)/$*.import.log >&2; exit 1; }
+	$(call say,import: $*)
+	$(Q)$(BIN)/onral-import $* --source $(DATA_DIR)/$* --out $(OUT_DIR)/$* 2> $(OUT_DIR)/$*.import.log || { cat $(OUT_DIR)/$*.import.log >&2; exit 1; }
 	@tail -n 1 $(OUT_DIR)/$*.import.log
 
 # $(1) dataset: (re)writes its run_inputs.sha256 when the content of what a run reads changed.
@@ -54,7 +60,8 @@ RUN_INPUTS_STAMP = bash $(PIPELINES)/content_stamp.sh $(OUT_DIR)/$(1)/run_inputs
 # Learn: cross-validation, attribute selection, Theta, final models. onral-learn writes
 # learn_complete last (and removes it first), so a killed learn is redone.
 $(OUT_DIR)/%/learn_complete: $(OUT_DIR)/%/labels.csv $(BIN)/onral-learn $(PIPELINES)/configs/learn.mk
-	$(BIN)/onral-learn run --dataset-dir $(OUT_DIR)/$* $(LEARN_ARGS_$*) > $(OUT_DIR)/$*/learn_summary.csv
+	$(call say,learn: $*)
+	$(Q)$(BIN)/onral-learn run --dataset-dir $(OUT_DIR)/$* $(LEARN_ARGS_$*) > $(OUT_DIR)/$*/learn_summary.csv
 	@cat $(OUT_DIR)/$*/learn_summary.csv
 	@$(call RUN_INPUTS_STAMP,$*)
 
@@ -108,17 +115,41 @@ SHAPED_STRATEGIES := itrs itrs-calibrated
 SWEEP_ROOT := $(ROOT)/sweep
 CHOSEN_ARGS := $(if $(filter cy101,$(EXP_DATASETS)),$(SWEEP_ROOT)/chosen_args.txt)
 
+# Where a run runs: EXECUTOR=local (here, make -jN side by side) or slurm (each run a Slurm job
+# of one task with THREADS CPUs, through srun; make -jN jobs in flight). The SLURM_* settings
+# become srun options; empty ones are left to the cluster's defaults.
+EXECUTOR ?= local
+$(if $(filter-out local slurm,$(EXECUTOR)),$(error EXECUTOR=$(EXECUTOR): expected local or slurm))
+SLURM_PARTITION ?=
+SLURM_ACCOUNT ?=
+SLURM_TIME ?=
+SLURM_LOG_DIR ?= $(ROOT)/slurm
+SLURM_ARGS ?=
+SRUN_ARGS = --cpus-per-task=$(THREADS) $(if $(SLURM_PARTITION),--partition=$(SLURM_PARTITION)) \
+  $(if $(SLURM_ACCOUNT),--account=$(SLURM_ACCOUNT)) $(if $(SLURM_TIME),--time=$(SLURM_TIME)) $(SLURM_ARGS)
+# Progress (pipelines/progress.py): this make's id, and the list of runs with their prerequisites
+# (written below), to count the runs already done.
+PROGRESS_DIR := $(ROOT)/.progress
+PROGRESS_SESSION := $(EXPERIMENTS_START)-$(shell echo $$PPID)
+RUN_STEP = bash $(PIPELINES)/run_step.sh --progress $(PROGRESS_DIR) --session $(PROGRESS_SESSION) \
+  $(if $(filter slurm,$(EXECUTOR)),--executor slurm --slurm-log $(SLURM_LOG_DIR) --srun-args "$(strip $(SRUN_ARGS))")
+
 # $(1) config name, $(2) dataset, $(3) strategy, $(4) seed, $(5) run folder, $(6) extra args,
-# $(7) a file of extra args (a prerequisite: the sweep's choice), or empty
+# $(7) a file of extra args (a prerequisite: the sweep's choice), or empty, $(8) its label
 define RUN_RULE
 $(5)/curve.csv: $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/run_inputs.sha256 $(BIN)/onral-experiment $(7)
-	@mkdir -p $(5)
-	$(BIN)/onral-experiment --config $(PIPELINES)/configs/$(1).json --dataset-dir $(OUT_DIR)/$(2) --set strategy=$(3) --seed $(4) --threads $(THREADS) $(RUN_ARGS) $(6) $(if $(7),$$$$(cat $(7))) --out $(5) 2> $(5)/log.txt || { cat $(5)/log.txt >&2; exit 1; }
+	$(Q)$(RUN_STEP) --target $$@ --label '$(8)' -- $(BIN)/onral-experiment --config $(PIPELINES)/configs/$(1).json --dataset-dir $(OUT_DIR)/$(2) --set strategy=$(3) --seed $(4) --threads $(THREADS) $(RUN_ARGS) $(6) $(if $(7),$$$$(cat $(7))) --out $(5)
+RUN_LIST += $(5)/curve.csv $(PIPELINES)/configs/$(1).json $(OUT_DIR)/$(2)/run_inputs.sha256 $(BIN)/onral-experiment $(7)$$(newline)
 endef
+define newline
+
+
+endef
+RUN_LIST :=
 # $(1) panel, $(2) its seeds
 define PANEL_RUNS
 $(foreach st,$(STRATEGIES),$(foreach s,$(2),\
-  $(eval $(call RUN_RULE,$(1),$(firstword $(subst _, ,$(1))),$(st),$(s),$(ROOT)/runs/$(1)/$(st)/seed$(s),,$(if $(filter $(st),$(SHAPED_STRATEGIES)),$(CHOSEN_ARGS))))\
+  $(eval $(call RUN_RULE,$(1),$(firstword $(subst _, ,$(1))),$(st),$(s),$(ROOT)/runs/$(1)/$(st)/seed$(s),,$(if $(filter $(st),$(SHAPED_STRATEGIES)),$(CHOSEN_ARGS)),$(1) $(st) seed $(s)))\
   $(eval RUN_CURVES += $(ROOT)/runs/$(1)/$(st)/seed$(s)/curve.csv)))
 endef
 RUN_CURVES :=
@@ -144,12 +175,12 @@ SWEEP_CURVES :=
 CHOSEN :=
 ifneq ($(filter cy101,$(EXP_DATASETS)),)
 $(foreach a,$(SWEEP_ALPHAS),$(foreach b,$(SWEEP_BETAS),$(foreach s,$(SWEEP_SEEDS),\
-  $(eval $(call RUN_RULE,cy101_n1_sweep,cy101,itrs,$(s),$(SWEEP_ROOT)/a$(a)_b$(b)/seed$(s),--set alpha=$(a) --set beta=$(b),))\
+  $(eval $(call RUN_RULE,cy101_n1_sweep,cy101,itrs,$(s),$(SWEEP_ROOT)/a$(a)_b$(b)/seed$(s),--set alpha=$(a) --set beta=$(b),,sweep a$(a)_b$(b) seed $(s)))\
   $(eval SWEEP_CURVES += $(SWEEP_ROOT)/a$(a)_b$(b)/seed$(s)/curve.csv))))
 CHOSEN := $(SWEEP_ROOT)/chosen.json
 
 $(CHOSEN): $(SWEEP_CURVES) $(PIPELINES)/choose_alpha_beta.py
-	python3 $(PIPELINES)/choose_alpha_beta.py --sweep $(SWEEP_ROOT) --alphas "$(SWEEP_ALPHAS)" --betas "$(SWEEP_BETAS)" --seeds "$(SWEEP_SEEDS)" --out $@ --args $(CHOSEN_ARGS)
+	$(Q)python3 $(PIPELINES)/choose_alpha_beta.py --sweep $(SWEEP_ROOT) --alphas "$(SWEEP_ALPHAS)" --betas "$(SWEEP_BETAS)" --seeds "$(SWEEP_SEEDS)" --out $@ --args $(CHOSEN_ARGS)
 	@echo "sweep: chosen $$(cat $(CHOSEN_ARGS))"
 
 $(CHOSEN_ARGS): $(CHOSEN)
@@ -158,26 +189,38 @@ endif
 
 sweep: $(SWEEP_CURVES) $(CHOSEN)
 
+# The list of runs for the progress lines, one line per run (curve.csv, then its prerequisites),
+# rewritten at every make but a dry one (-n, -q, -t: they change no file).
+MAKE_SHORT_FLAGS := $(firstword -$(MAKEFLAGS))
+ifeq ($(findstring n,$(MAKE_SHORT_FLAGS))$(findstring q,$(MAKE_SHORT_FLAGS))$(findstring t,$(MAKE_SHORT_FLAGS)),)
+$(shell mkdir -p $(PROGRESS_DIR))
+$(file >$(PROGRESS_DIR)/runs.txt,$(RUN_LIST))
+endif
+
 # ---------------------------------------------------------------------------------------------
 # 4. Aggregation (mean and 95% intervals), Ceres fits of the mean curves, gnuplot figures (PNG +
 # SVG), report.
 $(ROOT)/figures/summary.json: $(RUN_CURVES) $(SWEEP_CURVES) $(CHOSEN) $(PIPELINES)/aggregate.py
-	python3 $(PIPELINES)/aggregate.py --root $(ROOT) --panels "$(PANELS) $(VARIANT_PANELS)" --panel-seeds "$(strip $(PANEL_SEEDS))" --strategies "$(STRATEGIES)" --sweep-alphas "$(if $(SWEEP_CURVES),$(SWEEP_ALPHAS))" --sweep-betas "$(SWEEP_BETAS)" --sweep-seeds "$(SWEEP_SEEDS)" $(if $(CHOSEN),--chosen $(CHOSEN)) --out $(ROOT)/figures
+	$(call say,aggregate: $(ROOT)/figures)
+	$(Q)python3 $(PIPELINES)/aggregate.py --root $(ROOT) --panels "$(PANELS) $(VARIANT_PANELS)" --panel-seeds "$(strip $(PANEL_SEEDS))" --strategies "$(STRATEGIES)" --sweep-alphas "$(if $(SWEEP_CURVES),$(SWEEP_ALPHAS))" --sweep-betas "$(SWEEP_BETAS)" --sweep-seeds "$(SWEEP_SEEDS)" $(if $(CHOSEN),--chosen $(CHOSEN)) --out $(ROOT)/figures
 
 # mean_curves.csv is written by aggregate.py with summary.json.
 $(ROOT)/figures/fits.csv: $(ROOT)/figures/summary.json $(BIN)/onral-curve-fit
-	$(BIN)/onral-curve-fit --curves $(ROOT)/figures/mean_curves.csv --out $@
+	$(call say,fits: $@)
+	$(Q)$(BIN)/onral-curve-fit --curves $(ROOT)/figures/mean_curves.csv --out $@
 
 fits: $(ROOT)/figures/fits.csv
 
 $(ROOT)/figures/done.txt: $(ROOT)/figures/summary.json $(wildcard $(PIPELINES)/*.gp) $(PIPELINES)/plot.sh
-	bash $(PIPELINES)/plot.sh $(ROOT)/figures
+	$(call say,figures: $(ROOT)/figures)
+	$(Q)bash $(PIPELINES)/plot.sh $(ROOT)/figures
 	@date > $@
 
 figures: $(ROOT)/figures/done.txt
 
 $(ROOT)/report.md: $(ROOT)/figures/done.txt $(ROOT)/figures/fits.csv $(PIPELINES)/report.py $(foreach d,$(DATASETS),$(OUT_DIR)/$(d)/learn_complete)
-	python3 $(PIPELINES)/report.py --figures $(ROOT)/figures --out $@ --datasets-root $(OUT_DIR) --datasets "$(DATASETS)"
+	$(call say,report: $@)
+	$(Q)python3 $(PIPELINES)/report.py --figures $(ROOT)/figures --out $@ --datasets-root $(OUT_DIR) --datasets "$(DATASETS)"
 
 report: $(ROOT)/report.md
 

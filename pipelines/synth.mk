@@ -38,16 +38,18 @@ $(SYNTH_RECORDINGS)/synth.json: synth-force
 endif
 $(SYNTH_RECORDINGS)/synth.json:
 	@mkdir -p $(SYNTH_DIR)
-	$(BIN)/onral-synth --out $(SYNTH_RECORDINGS) --objects $(SYNTH_OBJECTS) --trials $(SYNTH_TRIALS) --seed $(SYNTH_SEED) --threads $(SYNTH_THREADS) --quiet
+	$(call say,synth: generating recordings)
+	$(Q)$(BIN)/onral-synth --out $(SYNTH_RECORDINGS) --objects $(SYNTH_OBJECTS) --trials $(SYNTH_TRIALS) --seed $(SYNTH_SEED) --threads $(SYNTH_THREADS) --quiet
 
 # Extract (cached per trial), then bring features/ and labels.csv up to date by content. The
 # target is the stamp, whose recipe always runs: make re-reads its time afterwards, so learn
 # reruns exactly when the stamp changed. labels.csv (the learn pattern rule's prerequisite)
 # comes with it; its empty recipe keeps it from the import rule and from spurious reruns.
 $(SYNTH_DIR)/extract.sha256: $(SYNTH_RECORDINGS)/synth.json $(BIN)/onral-extract synth-force
-	$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract_look --behaviors look --modalities $(SYNTH_LOOK_MODALITIES) $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract_look.log || { cat $(SYNTH_DIR)/extract_look.log >&2; exit 1; }
+	$(call say,extract: synth)
+	$(Q)$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract_look --behaviors look --modalities $(SYNTH_LOOK_MODALITIES) $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract_look.log || { cat $(SYNTH_DIR)/extract_look.log >&2; exit 1; }
 	@tail -n 1 $(SYNTH_DIR)/extract_look.log
-	$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract --behaviors $(SYNTH_OTHER_BEHAVIORS) --modalities $(SYNTH_OTHER_MODALITIES) $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract.log || { cat $(SYNTH_DIR)/extract.log >&2; exit 1; }
+	$(Q)$(BIN)/onral-extract --recordings $(SYNTH_RECORDINGS) --out $(SYNTH_DIR)/extract --behaviors $(SYNTH_OTHER_BEHAVIORS) --modalities $(SYNTH_OTHER_MODALITIES) $(SYNTH_EXTRACT_ARGS) 2> $(SYNTH_DIR)/extract.log || { cat $(SYNTH_DIR)/extract.log >&2; exit 1; }
 	@tail -n 1 $(SYNTH_DIR)/extract.log
 	@bash $(PIPELINES)/synth_sync.sh $(SYNTH_DIR) $(SYNTH_DIR)/extract_look $(SYNTH_DIR)/extract
 
@@ -55,7 +57,7 @@ $(SYNTH_DIR)/labels.csv: $(SYNTH_DIR)/extract.sha256 ;
 
 $(SYNTH_DIR)/costs.csv: $(PIPELINES)/synth_costs.csv
 	@mkdir -p $(SYNTH_DIR)
-	cp $< $@
+	$(Q)cp $< $@
 
 # Extra prerequisites of experiments.mk's learn rule: new feature content (the stamp) and the
 # costs the runs read. onral-learn's per-behavior cache (learn_cache/) then recomputes only

@@ -12,6 +12,9 @@ if(TARGET onral_experiment_fit)
     # The choice of alpha and beta, the equal-cost count and the pooled reliability diagram.
     add_test(NAME pipeline_scripts_test
              COMMAND ${ONRAL_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_scripts_test.py ${CMAKE_SOURCE_DIR})
+    # The runs' progress lines and bar, and the run wrapper (local).
+    add_test(NAME pipeline_progress_test
+             COMMAND ${ONRAL_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/progress_test.py ${CMAKE_SOURCE_DIR})
     add_test(NAME pipeline_cache_test
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_cache_test.sh ${CMAKE_SOURCE_DIR}
                      $<TARGET_FILE:onral-curve-fit> ${CMAKE_BINARY_DIR}/test_tmp/pipeline_cache)

@@ -45,7 +45,8 @@ echo "end $(date +%s.%N)" >> "$STUB_LOG"
 STUB
 chmod +x "$work/bin/"*
 export STUB_LOG="$work/stub.log"
-mk() { make --no-print-directory -f "$work/pipelines/experiments.mk" BIN="$work/bin" DATA_DIR="$work/data" OUT_DIR="$work/out" SYNTH=0 QUICK=1 "$@"; }
+# V=1: the recipe lines in the logs, where the runs are counted.
+mk() { make --no-print-directory -f "$work/pipelines/experiments.mk" BIN="$work/bin" DATA_DIR="$work/data" OUT_DIR="$work/out" SYNTH=0 QUICK=1 V=1 "$@"; }
 runs() { grep -c "/onral-experiment " || true; }
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
@@ -86,6 +87,11 @@ pending=$(mk -n experiments | runs)
 [ "$pending" = 4 ] || { mk -n experiments; fail "after the interruption expected 4 runs pending, got $pending"; }
 mk -j2 experiments > "$work/resume.log" 2>&1 || { cat "$work/resume.log"; fail "resume"; }
 [ "$(runs < "$work/resume.log")" = 4 ] || fail "resume ran $(runs < "$work/resume.log") runs, expected 4"
+# The progress lines count the 4 runs left done (said once) and end at 8 of 8.
+grep -qx "progress: 4 of 8 runs already done (cached), 4 to run" "$work/resume.log" || fail "resume: no count of the runs done"
+[ "$(grep -cE '^\[[5-8]/8\] cy101_n1 itrs(-calibrated)? seed [12]: 0\.7[0-9]{2} after 3 batches \([0-9]+ s\), ' "$work/resume.log")" = 4 ] ||
+  fail "resume: expected 4 progress lines [5/8]..[8/8]"
+grep -qE '^\[8/8\] .*, all runs done$' "$work/resume.log" || fail "resume: the last line is not [8/8] ... all runs done"
 [ "$(mk -n experiments | runs)" = 0 ] || fail "work left after resuming"
 
 # 4. Touching the sweep's config reruns the 2 sweep runs; the same choice reruns no panel run
@@ -114,4 +120,14 @@ grep -q "/onral-learn " "$work/relearn.log" || fail "learn.mk touched: learn did
 sleep 1; touch "$work/pipelines/configs/learn.mk"
 STUB_ATTRIBUTES=hard mk -j2 experiments > "$work/relearn2.log" 2>&1 || { cat "$work/relearn2.log"; fail "relearn 2"; }
 [ "$(runs < "$work/relearn2.log")" = 8 ] || fail "new attributes: $(runs < "$work/relearn2.log") runs reran, expected 8"
+# 6. Without V=1 the recipe lines are hidden: a line per step and a progress line per run.
+sleep 1; touch "$work/pipelines/configs/cy101_n1_sweep.json"
+make --no-print-directory -f "$work/pipelines/experiments.mk" BIN="$work/bin" DATA_DIR="$work/data" OUT_DIR="$work/out" \
+  SYNTH=0 QUICK=1 -j2 experiments > "$work/quiet.log" 2>&1 || { cat "$work/quiet.log"; fail "make without V=1"; }
+! grep -qE "/onral-experiment |python3 |plot.sh" "$work/quiet.log" || { cat "$work/quiet.log"; fail "recipe lines shown without V=1"; }
+grep -qx "progress: 6 of 8 runs already done (cached), 2 to run" "$work/quiet.log" || fail "quiet: no count of the runs done"
+[ "$(grep -cE '^\[[78]/8\] sweep a[14]_b40 seed 1: 0\.7[49]0 after 3 batches' "$work/quiet.log")" = 2 ] || { cat "$work/quiet.log"; fail "quiet: expected 2 progress lines"; }
+for step in "aggregate: " "figures: " "fits: " "report: "; do
+  grep -q "^$step" "$work/quiet.log" || fail "quiet: no line for the step $step"
+done
 echo "pipeline_cache_test: OK"
