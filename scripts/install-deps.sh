@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages onral needs, only when some are missing.
 # Idempotent: a second run with everything present does nothing and prints nothing.
+# `install-deps.sh slurm`: instead, a local Slurm and munge (only for make test-slurm).
 set -euo pipefail
 
 packages=(
@@ -10,6 +11,11 @@ packages=(
   libcli11-dev nlohmann-json3-dev libsndfile1-dev libfftw3-dev
   gnuplot-nox python3 curl ca-certificates
 )
+case ${1:-} in
+  "") ;;
+  slurm) packages=(slurm-wlm munge) ;;
+  *) echo "install-deps: unknown set '$1' (none, or slurm)" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${packages[@]}"; do
