@@ -11,7 +11,7 @@ export DATA_DIR OUT_DIR
 
 BIN := $(BUILD_DIR)/bin
 
-.PHONY: all deps configure build test test-sanitize bench data experiments experiments-quick clean format docs-check
+.PHONY: all deps configure build test test-sanitize test-slurm bench data experiments experiments-quick clean format docs-check
 
 all: build
 
@@ -23,8 +23,11 @@ $(BUILD_DIR)/CMakeCache.txt: | deps
 
 configure: deps $(BUILD_DIR)/CMakeCache.txt
 
+# With EXECUTOR=slurm, JOBS counts Slurm jobs in flight: the build uses this machine's cores.
+BUILD_JOBS ?= $(if $(filter slurm,$(EXECUTOR)),$(shell nproc),$(JOBS))
+
 build: configure
-	cmake --build $(BUILD_DIR) -j$(JOBS)
+	cmake --build $(BUILD_DIR) -j$(BUILD_JOBS)
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j$(JOBS)
@@ -53,7 +56,9 @@ data:
 docs-check: build
 	@python3 scripts/docs_check.py --source . --bin $(BIN) --data-dir $(DATA_DIR) --work $(BUILD_DIR)/docs_check
 
-# The runs are independent: JOBS of them side by side unless make was given its own -j.
+# The runs are independent: JOBS of them side by side unless make was given its own -j
+# (EXECUTOR=slurm: JOBS Slurm jobs at once; V=1: make's recipe lines instead of progress lines;
+# docs/experiments.md).
 RUN_JOBS = $(if $(filter -j%,$(MAKEFLAGS)),,-j$(JOBS))
 
 experiments: build
@@ -61,6 +66,11 @@ experiments: build
 
 experiments-quick: build
 	@$(MAKE) --no-print-directory $(RUN_JOBS) -f pipelines/experiments.mk BIN=$(abspath $(BIN)) QUICK=1 experiments
+
+# The quick experiments under a local one-node Slurm against a local run (installs slurm-wlm and
+# munge, needs root and CY101 in DATA_DIR; a few minutes, so not part of make test).
+test-slurm: build
+	bash tests/pipeline/experiments_slurm_test.sh . $(BUILD_DIR) $(BUILD_DIR)/test_tmp/experiments_slurm
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cc')
