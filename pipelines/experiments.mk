@@ -13,9 +13,11 @@ BIN ?= build/bin
 PIPELINES := $(patsubst %/,%,$(dir $(lastword $(MAKEFILE_LIST))))
 comma := ,
 space := $(subst ,, )
-# V=1 shows the recipe lines; otherwise a step says one line ($(call say,...)).
+# V=1 shows the recipe lines; otherwise a step says one line ($(call say,...)), on a terminal
+# (make sets MAKE_TERMOUT) over the progress bar.
 Q := $(if $(filter 1,$(V)),,@)
-say = @$(if $(filter 1,$(V)),:,echo) '$(1)'
+ECHO := $(if $(MAKE_TERMOUT),printf '\r\033[K%s\n',echo)
+say = @$(if $(filter 1,$(V)),:,$(ECHO)) "$(1)"
 
 # ---------------------------------------------------------------------------------------------
 # 1. Datasets, import and learn.
@@ -181,7 +183,7 @@ CHOSEN := $(SWEEP_ROOT)/chosen.json
 
 $(CHOSEN): $(SWEEP_CURVES) $(PIPELINES)/choose_alpha_beta.py
 	$(Q)python3 $(PIPELINES)/choose_alpha_beta.py --sweep $(SWEEP_ROOT) --alphas "$(SWEEP_ALPHAS)" --betas "$(SWEEP_BETAS)" --seeds "$(SWEEP_SEEDS)" --out $@ --args $(CHOSEN_ARGS)
-	@echo "sweep: chosen $$(cat $(CHOSEN_ARGS))"
+	@$(ECHO) "sweep: chosen $$(cat $(CHOSEN_ARGS))"
 
 $(CHOSEN_ARGS): $(CHOSEN)
 	@python3 $(PIPELINES)/choose_alpha_beta.py --args-from $< --args $@

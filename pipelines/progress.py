@@ -153,14 +153,14 @@ class Session:
 
 
 def draw_bar(session, out):
-    """On a terminal: the bar on the last line, the cursor left at its start so that the next
-    output overwrites it; cleared once no run is running and none is left."""
+    """On a terminal: the bar on the last line while runs run, the cursor left at its start so
+    that the next output overwrites it (experiments.mk's step lines clear it first)."""
     if not out.isatty():
         return
     done, running, finished, elapsed = session.counts()
     total = len(session.runs)
     out.write('\r\033[K')
-    if running or done < total:
+    if running:
         columns = shutil.get_terminal_size((80, 24)).columns
         out.write(bar_line(done, total, running, estimate_left(elapsed, finished, total - done), columns) + '\r')
     out.flush()

@@ -115,8 +115,11 @@ class SessionTest(unittest.TestCase):
     def test_a_terminal_gets_the_bar(self):
         leader, follower = pty.openpty()
         self.event('start', self.runs[2], stdout=follower)
+        self.event('start', self.runs[1], stdout=follower)
         write(self.runs[2], CURVE)
         self.event('finish', self.runs[2], 's1', '--label', 'p new seed 1', '--status', '0', stdout=follower)
+        write(self.runs[1], CURVE)
+        self.event('finish', self.runs[1], 's1', '--label', 'p stale seed 1', '--status', '0', stdout=follower)
         os.close(follower)
         out = b''
         while True:
@@ -129,12 +132,14 @@ class SessionTest(unittest.TestCase):
             out += chunk
         os.close(leader)
         text = out.decode().replace('\r\n', '\n')
-        # Started: the bar (1 of 3 done, 1 running); finished: the bar cleared, the line, then
-        # the bar again (2 of 3, stale still to run).
+        # Each start redraws the bar (1 of 3 done, 1 then 2 running); each end clears it, prints
+        # its line and redraws it while a run is still running; after the last, no bar.
         self.assertIn('\r\033[K[', text)
         self.assertIn('] 1/3 runs, 1 running\r', text)
+        self.assertIn('] 1/3 runs, 2 running\r', text)
         self.assertIn('\r\033[K[2/3] p new seed 1: 0.731 after 2 batches', text)
-        self.assertRegex(text, r'\] 2/3 runs, (under a minute|about \d+ min) left\r$')
+        self.assertRegex(text, r'\] 2/3 runs, 1 running, (under a minute|about \d+ min) left\r')
+        self.assertTrue(text.endswith('), all runs done\n\r\033[K'), repr(text[-80:]))
 
 
 class RunStepTest(unittest.TestCase):
