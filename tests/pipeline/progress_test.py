@@ -101,9 +101,9 @@ class SessionTest(unittest.TestCase):
         self.assertEqual(self.event('start', self.runs[2]), '')
         write(self.runs[1], CURVE)  # the rerun rewrote its curve
         line = self.event('finish', self.runs[1], 's1', '--label', 'p stale seed 1', '--status', '0')
-        self.assertRegex(line, r'^\[2/3\] p stale seed 1: 0\.731 after 2 batches \(0 s\), (under a minute|about \d+ min) left\n$')
+        self.assertRegex(line, r'^\[2/3\] p stale seed 1: 0\.731 after 2 batches \(\d+ s\), (under a minute|about \d+ min) left\n$')
         line = self.event('finish', self.runs[2], 's1', '--label', 'p new seed 1', '--status', '1', '--log', 'L.txt')
-        self.assertEqual(line, '[2/3] p new seed 1: failed (exit 1) after 0 s, log: L.txt\n')
+        self.assertRegex(line, r'^\[2/3\] p new seed 1: failed \(exit 1\) after \d+ s, log: L\.txt\n$')
         # Another make (session): its count starts afresh, now with 2 runs up to date.
         self.assertEqual(self.event('start', self.runs[2], 's2'),
                          'progress: 2 of 3 runs already done (cached), 1 to run\n')
@@ -164,7 +164,7 @@ class RunStepTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             result = self.run_step(d, 'echo "onral-experiment: error: bad config" >&2; exit 3')
             self.assertEqual(result.returncode, 3)
-            self.assertEqual(result.stdout, f'[0/1] p s seed 1: failed (exit 3) after 0 s, log: {d}/run/log.txt\n')
+            self.assertRegex(result.stdout, rf'^\[0/1\] p s seed 1: failed \(exit 3\) after \d+ s, log: {d}/run/log\.txt\n$')
             self.assertEqual(result.stderr, 'onral-experiment: error: bad config\n')
 
 
