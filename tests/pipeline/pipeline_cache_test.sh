@@ -5,7 +5,7 @@
 # alpha and beta reaches the ITRS runs (and only them) and reruns them only when it changes,
 # and a relearn reruns the runs only when what they read changed.
 # The onral binaries are stubs that write valid run files (the real loop is tested by
-# onral_loop_test); aggregate.py, choose_alpha_beta.py, plot.sh, report.py and the real
+# plan_experiment_loop_test); aggregate.py, choose_alpha_beta.py, plot.sh, report.py and the real
 # onral-curve-fit run, and the report's sections and figures are checked to be there.
 # Usage: pipeline_cache_test.sh SOURCE_DIR CURVE_FIT_BINARY WORK_DIR
 set -euo pipefail
