@@ -99,7 +99,10 @@ std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path)
   return costs;
 }
 
-Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options) {
+namespace {
+
+// The options' fields in range (the model's rewards are sums and products of them).
+void ValidateModelOptions(const OnralModelOptions& options) {
   const int n = static_cast<int>(options.attributes.size());
   if (n < 1 || n > 10) throw std::invalid_argument("OnralModelOptions::attributes: need 1..10 attributes");
   if (std::set<std::string>(options.attributes.begin(), options.attributes.end()).size() != options.attributes.size()) {
@@ -132,6 +135,123 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
                                   ", not a finite number >= 0");
     }
   }
+}
+
+// The model's sizes: Y = 2^N values of y, S states (5 x-values times Y, then term), B behaviors,
+// A actions (behaviors, then one report per y), Z observations (one per y, then none).
+struct ModelSizes {
+  int n, Y, S, term, B, A, Z, none;
+};
+
+// b0: x0 with y uniform, or options.prior over y.
+std::vector<double> InitialBelief(const OnralModelOptions& options, const ModelSizes& m) {
+  std::vector<double> belief(m.S, 0.0);
+  if (options.prior.empty()) {
+    for (int y = 0; y < m.Y; ++y) belief[y] = 1.0 / m.Y;
+    return belief;
+  }
+  double total = 0;
+  for (double p : options.prior) total += p;
+  if (static_cast<int>(options.prior.size()) != m.Y || std::abs(total - 1) > 1e-9 ||
+      !std::all_of(options.prior.begin(), options.prior.end(), [](double p) { return p > 0 && p <= 1; })) {
+    throw std::invalid_argument("OnralModelOptions::prior: need 2^N entries > 0 summing to 1");
+  }
+  for (int y = 0; y < m.Y; ++y) belief[y] = options.prior[y];
+  return belief;
+}
+
+// Behavior b's transitions, observations, rewards and legality in `spec`.
+void AddBehavior(int b, const std::string& behavior, const learn::ObservationModel& theta,
+                 const OnralModelOptions& options, const ModelSizes& m, PomdpSpec& spec) {
+  const int n = m.n, Y = m.Y, Z = m.Z, none = m.none, term = m.term;
+  const double fail = options.failure_probability;
+  const double illegal_reward = -options.illegal_cost_factor * options.report_reward;
+  const std::string role = BehaviorRole(behavior);
+  const RoleRule* rule = FindRule(role);
+  if (rule == nullptr) throw std::invalid_argument("On-RAL model: behavior '" + behavior + "' has no known role");
+  auto cost_it = options.costs.find(behavior);
+  if (cost_it == options.costs.end()) cost_it = options.costs.find(role);
+  if (cost_it == options.costs.end()) throw std::invalid_argument("On-RAL model: no cost for behavior '" + behavior + "'");
+  const double cost = cost_it->second;
+  std::vector<const learn::ObservationModelEntry*> entries;
+  std::vector<int> counts;
+  for (const auto& attribute : options.attributes) {
+    const auto* e = theta.Find(attribute, behavior);
+    if (e == nullptr) {
+      throw std::invalid_argument("On-RAL model: observation model has no entry for attribute '" +
+                                  attribute + "' under behavior '" + behavior + "'");
+    }
+    entries.push_back(e);
+    counts.push_back(e->n_labeled);
+  }
+  const double ie = InformationExtent(counts, options.itrs.delta);
+  // P(z | y) of a successful action (Eq. 3) and its entropy Ent(s, a).
+  std::vector<std::vector<double>> pz(Y, std::vector<double>(Y));
+  std::vector<double> entropy(Y, 0.0);
+  for (int y = 0; y < Y; ++y) {
+    for (int z = 0; z < Y; ++z) {
+      double p = 1;
+      for (int i = 0; i < n; ++i) p *= entries[i]->Probability((y >> i) & 1, (z >> i) & 1);
+      pz[y][z] = p;
+    }
+    entropy[y] = EntropyBits(pz[y]);
+  }
+  std::vector<char> legal_x(kNumX, 0), destination_x(kNumX, 0);
+  for (int x : rule->legal_in) {
+    legal_x[x] = 1;
+    destination_x[rule->to < 0 ? x : rule->to] = 1;
+  }
+  for (int x = 0; x < kNumX; ++x) {
+    for (int y = 0; y < Y; ++y) {
+      const int s = x * Y + y;
+      auto& row = spec.transitions[b][s];
+      if (legal_x[x]) {
+        spec.legal[s][b] = 1;
+        if (rule->to < 0 || fail == 0) {
+          row.push_back({rule->to < 0 ? s : rule->to * Y + y, 1.0});
+        } else {
+          row.push_back({rule->to * Y + y, 1 - fail});
+          row.push_back({s, fail});
+        }
+        const double shaping = ItrsShaping(options.itrs, entropy[y], ie);
+        spec.rewards[b][s] = -cost + (options.bounded_shaping ? std::min(shaping, cost) : shaping);
+      } else {
+        row.push_back({s, 1.0});
+        spec.rewards[b][s] = illegal_reward;
+      }
+      // O depends on the end state: where a success lands it observes z, else none.
+      double* o = &spec.observation_probabilities[b][s * Z];
+      if (destination_x[x]) {
+        const bool stays = rule->to < 0;
+        for (int z = 0; z < Y; ++z) o[z] = (stays ? 1 - fail : 1.0) * pz[y][z];
+        o[none] = stays ? fail : 0.0;
+      } else {
+        o[none] = 1;
+      }
+    }
+  }
+  spec.transitions[b][term].push_back({term, 1.0});
+  spec.observation_probabilities[b][term * Z + none] = 1;
+  spec.legal[term][b] = 1;
+}
+
+// The reports: report_<r> from any state into term, +report_reward where y = r, else minus it.
+void AddReports(const OnralModelOptions& options, const ModelSizes& m, PomdpSpec& spec) {
+  for (int r = 0; r < m.Y; ++r) {
+    const int a = m.B + r;
+    for (int s = 0; s < m.S; ++s) {
+      spec.transitions[a][s].push_back({m.term, 1.0});
+      spec.observation_probabilities[a][s * m.Z + m.none] = 1;
+      spec.legal[s][a] = 1;
+      if (s != m.term) spec.rewards[a][s] = (s % m.Y) == r ? options.report_reward : -options.report_reward;
+    }
+  }
+}
+
+}  // namespace
+
+Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOptions& options) {
+  ValidateModelOptions(options);
   std::vector<std::string> behaviors = options.behaviors;
   if (behaviors.empty()) {
     for (const auto& b : theta.Behaviors()) {
@@ -139,116 +259,33 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
     }
   }
   if (behaviors.empty()) throw std::invalid_argument("On-RAL model: no behavior with a known role");
-  const int Y = 1 << n, S = kNumX * Y + 1, term = kNumX * Y;
-  const int B = static_cast<int>(behaviors.size()), A = B + Y, Z = Y + 1, none = Y;
-  const double fail = options.failure_probability;
-  const double illegal_reward = -options.illegal_cost_factor * options.report_reward;
+  ModelSizes m;
+  m.n = static_cast<int>(options.attributes.size());
+  m.Y = 1 << m.n;
+  m.S = kNumX * m.Y + 1;
+  m.term = kNumX * m.Y;
+  m.B = static_cast<int>(behaviors.size());
+  m.A = m.B + m.Y;
+  m.Z = m.Y + 1;
+  m.none = m.Y;
 
   PomdpSpec spec;
   spec.discount = options.discount;
   for (int x = 0; x < kNumX; ++x) {
-    for (int y = 0; y < Y; ++y) spec.states.push_back("x" + std::to_string(x) + "_" + Bits(y, n));
+    for (int y = 0; y < m.Y; ++y) spec.states.push_back("x" + std::to_string(x) + "_" + Bits(y, m.n));
   }
   spec.states.push_back("term");
   spec.actions = behaviors;
-  for (int y = 0; y < Y; ++y) spec.actions.push_back("report_" + Bits(y, n));
-  for (int y = 0; y < Y; ++y) spec.observations.push_back("z_" + Bits(y, n));
+  for (int y = 0; y < m.Y; ++y) spec.actions.push_back("report_" + Bits(y, m.n));
+  for (int y = 0; y < m.Y; ++y) spec.observations.push_back("z_" + Bits(y, m.n));
   spec.observations.push_back("none");
-  spec.transitions.assign(A, std::vector<std::vector<Transition>>(S));
-  spec.observation_probabilities.assign(A, std::vector<double>(S * Z, 0.0));
-  spec.rewards.assign(A, std::vector<double>(S, 0.0));
-  spec.legal.assign(S, std::vector<char>(A, 0));
-  spec.initial_belief.assign(S, 0.0);
-  if (options.prior.empty()) {
-    for (int y = 0; y < Y; ++y) spec.initial_belief[y] = 1.0 / Y;
-  } else {
-    double total = 0;
-    for (double p : options.prior) total += p;
-    if (static_cast<int>(options.prior.size()) != Y || std::abs(total - 1) > 1e-9 ||
-        !std::all_of(options.prior.begin(), options.prior.end(), [](double p) { return p > 0 && p <= 1; })) {
-      throw std::invalid_argument("OnralModelOptions::prior: need 2^N entries > 0 summing to 1");
-    }
-    for (int y = 0; y < Y; ++y) spec.initial_belief[y] = options.prior[y];
-  }
-
-  for (int b = 0; b < B; ++b) {
-    const std::string role = BehaviorRole(behaviors[b]);
-    const RoleRule* rule = FindRule(role);
-    if (rule == nullptr) throw std::invalid_argument("On-RAL model: behavior '" + behaviors[b] + "' has no known role");
-    auto cost_it = options.costs.find(behaviors[b]);
-    if (cost_it == options.costs.end()) cost_it = options.costs.find(role);
-    if (cost_it == options.costs.end()) throw std::invalid_argument("On-RAL model: no cost for behavior '" + behaviors[b] + "'");
-    const double cost = cost_it->second;
-    std::vector<const learn::ObservationModelEntry*> entries;
-    std::vector<int> counts;
-    for (const auto& attribute : options.attributes) {
-      const auto* e = theta.Find(attribute, behaviors[b]);
-      if (e == nullptr) {
-        throw std::invalid_argument("On-RAL model: observation model has no entry for attribute '" +
-                                    attribute + "' under behavior '" + behaviors[b] + "'");
-      }
-      entries.push_back(e);
-      counts.push_back(e->n_labeled);
-    }
-    const double ie = InformationExtent(counts, options.itrs.delta);
-    // P(z | y) of a successful action (Eq. 3) and its entropy Ent(s, a).
-    std::vector<std::vector<double>> pz(Y, std::vector<double>(Y));
-    std::vector<double> entropy(Y, 0.0);
-    for (int y = 0; y < Y; ++y) {
-      for (int z = 0; z < Y; ++z) {
-        double p = 1;
-        for (int i = 0; i < n; ++i) p *= entries[i]->Probability((y >> i) & 1, (z >> i) & 1);
-        pz[y][z] = p;
-      }
-      entropy[y] = EntropyBits(pz[y]);
-    }
-    std::vector<char> legal_x(kNumX, 0), destination_x(kNumX, 0);
-    for (int x : rule->legal_in) {
-      legal_x[x] = 1;
-      destination_x[rule->to < 0 ? x : rule->to] = 1;
-    }
-    for (int x = 0; x < kNumX; ++x) {
-      for (int y = 0; y < Y; ++y) {
-        const int s = x * Y + y;
-        auto& row = spec.transitions[b][s];
-        if (legal_x[x]) {
-          spec.legal[s][b] = 1;
-          if (rule->to < 0 || fail == 0) {
-            row.push_back({rule->to < 0 ? s : rule->to * Y + y, 1.0});
-          } else {
-            row.push_back({rule->to * Y + y, 1 - fail});
-            row.push_back({s, fail});
-          }
-          const double shaping = ItrsShaping(options.itrs, entropy[y], ie);
-          spec.rewards[b][s] = -cost + (options.bounded_shaping ? std::min(shaping, cost) : shaping);
-        } else {
-          row.push_back({s, 1.0});
-          spec.rewards[b][s] = illegal_reward;
-        }
-        // O depends on the end state: where a success lands it observes z, else none.
-        double* o = &spec.observation_probabilities[b][s * Z];
-        if (destination_x[x]) {
-          const bool stays = rule->to < 0;
-          for (int z = 0; z < Y; ++z) o[z] = (stays ? 1 - fail : 1.0) * pz[y][z];
-          o[none] = stays ? fail : 0.0;
-        } else {
-          o[none] = 1;
-        }
-      }
-    }
-    spec.transitions[b][term].push_back({term, 1.0});
-    spec.observation_probabilities[b][term * Z + none] = 1;
-    spec.legal[term][b] = 1;
-  }
-  for (int r = 0; r < Y; ++r) {
-    const int a = B + r;
-    for (int s = 0; s < S; ++s) {
-      spec.transitions[a][s].push_back({term, 1.0});
-      spec.observation_probabilities[a][s * Z + none] = 1;
-      spec.legal[s][a] = 1;
-      if (s != term) spec.rewards[a][s] = (s % Y) == r ? options.report_reward : -options.report_reward;
-    }
-  }
+  spec.transitions.assign(m.A, std::vector<std::vector<Transition>>(m.S));
+  spec.observation_probabilities.assign(m.A, std::vector<double>(m.S * m.Z, 0.0));
+  spec.rewards.assign(m.A, std::vector<double>(m.S, 0.0));
+  spec.legal.assign(m.S, std::vector<char>(m.A, 0));
+  spec.initial_belief = InitialBelief(options, m);
+  for (int b = 0; b < m.B; ++b) AddBehavior(b, behaviors[b], theta, options, m, spec);
+  AddReports(options, m, spec);
   return Pomdp(std::move(spec));
 }
 
