@@ -84,96 +84,54 @@ void CheckOutputFile(const std::string& what, const std::string& path) {
   if (std::filesystem::is_directory(path, error)) throw onral::UsageError(what + " " + path + ": is a directory");
 }
 
-}  // namespace
+namespace ex = onral::extract;
 
-int main(int argc, char** argv) {
-  return onral::RunTool("onral-extract", [&] {
-    namespace ex = onral::extract;
-    CLI::App app{"Extract feature tables from raw recordings (see docs/extract.md)"};
-    app.require_subcommand(0, 1);
-    ex::ExtractOptions options;
-    std::string recordings = "recordings", out, modalities, behaviors, pooling = "mean", codebook_objects;
-    bool no_cache = false;
-    int surf_extended = 1, surf_upright = 0, surf_object_only = 1;
-    app.add_option("--recordings", recordings, "folder of <object>/<behavior>/trial_<k>/")->capture_default_str();
-    app.add_option("--out", out, "output folder (default $OUT_DIR/recordings)");
-    app.add_option("--modalities", modalities, "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
-    app.add_option("--behaviors", behaviors, "comma list (default all found)");
-    app.add_flag("--no-cache", no_cache, "recompute every trial");
-    app.add_option("--threads", options.num_threads, "trials extracted at once (0 = hardware threads)")->capture_default_str();
-    app.add_option("--color-bins", options.color.bins_per_channel, "bins per RGB channel: 8 (512) or 4 (64)")->capture_default_str();
-    app.add_option("--color-threshold", options.color.foreground_threshold, "object pixel: sum |frame - background| above")->capture_default_str();
-    app.add_option("--color-frames", options.color_max_frames, "frames per trial (0 = all)")->capture_default_str();
-    app.add_option("--hessian", options.surf.hessian_threshold, "SURF Hessian threshold")->capture_default_str();
-    app.add_option("--octaves", options.surf.num_octaves, "SURF octaves")->capture_default_str();
-    app.add_option("--intervals", options.surf.num_intervals, "SURF intervals per octave")->capture_default_str();
-    app.add_option("--extended", surf_extended, "1: 128-d descriptors, 0: 64-d")->capture_default_str();
-    app.add_option("--upright", surf_upright, "1: no orientation (U-SURF)")->capture_default_str();
-    app.add_option("--surf-frames", options.surf_max_frames, "frames per trial for SURF")->capture_default_str();
-    app.add_option("--surf-pooling", pooling, "mean (mean descriptor) or bow (bag of visual words)")->capture_default_str();
-    app.add_option("--codebook-size", options.codebook.num_words, "visual words (bow)")->capture_default_str();
-    app.add_option("--codebook-objects", codebook_objects, "comma list of training objects the codebook is fitted on (default all)");
-    std::string seed_text;  // parsed as typed: CLI11 wraps "-1" into 2^64 - 1
-    app.add_option("--seed", seed_text, "seed of the codebook and of point subsampling (default " +
-                                            std::to_string(options.codebook.seed) + ")");
-    app.add_option("--audio-time-bins", options.audio.time_bins)->capture_default_str();
-    app.add_option("--audio-frequency-bins", options.audio.frequency_bins)->capture_default_str();
-    app.add_option("--audio-window", options.audio.window_size, "STFT window (samples)")->capture_default_str();
-    app.add_option("--vibro-window", options.vibro.window_size, "STFT window (samples)")->capture_default_str();
-    app.add_option("--haptic-bins", options.haptic_time_bins, "time bins per joint")->capture_default_str();
-    app.add_option("--joints", options.num_joints, "required joints in haptics.csv (0 = any)")->capture_default_str();
-    std::string finger_summary = "final";
-    app.add_option("--finger-summary", finger_summary, "final (final position per finger) or full (initial, final, minimum)")
+// The default command: recordings -> feature tables, with the per-trial cache.
+struct ExtractCommand {
+  ex::ExtractOptions options;
+  std::string recordings = "recordings", out, modalities, behaviors, pooling = "mean", codebook_objects;
+  std::string seed_text;  // parsed as typed: CLI11 wraps "-1" into 2^64 - 1
+  std::string finger_summary = "final";
+  bool no_cache = false;
+  int surf_extended = 1, surf_upright = 0, surf_object_only = 1;
+  CLI::App* app = nullptr;
+
+  void Add(CLI::App& parent) {
+    app = &parent;
+    parent.add_option("--recordings", recordings, "folder of <object>/<behavior>/trial_<k>/")->capture_default_str();
+    parent.add_option("--out", out, "output folder (default $OUT_DIR/recordings)");
+    parent.add_option("--modalities", modalities, "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
+    parent.add_option("--behaviors", behaviors, "comma list (default all found)");
+    parent.add_flag("--no-cache", no_cache, "recompute every trial");
+    parent.add_option("--threads", options.num_threads, "trials extracted at once (0 = hardware threads)")->capture_default_str();
+    parent.add_option("--color-bins", options.color.bins_per_channel, "bins per RGB channel: 8 (512) or 4 (64)")->capture_default_str();
+    parent.add_option("--color-threshold", options.color.foreground_threshold, "object pixel: sum |frame - background| above")->capture_default_str();
+    parent.add_option("--color-frames", options.color_max_frames, "frames per trial (0 = all)")->capture_default_str();
+    parent.add_option("--hessian", options.surf.hessian_threshold, "SURF Hessian threshold")->capture_default_str();
+    parent.add_option("--octaves", options.surf.num_octaves, "SURF octaves")->capture_default_str();
+    parent.add_option("--intervals", options.surf.num_intervals, "SURF intervals per octave")->capture_default_str();
+    parent.add_option("--extended", surf_extended, "1: 128-d descriptors, 0: 64-d")->capture_default_str();
+    parent.add_option("--upright", surf_upright, "1: no orientation (U-SURF)")->capture_default_str();
+    parent.add_option("--surf-frames", options.surf_max_frames, "frames per trial for SURF")->capture_default_str();
+    parent.add_option("--surf-pooling", pooling, "mean (mean descriptor) or bow (bag of visual words)")->capture_default_str();
+    parent.add_option("--codebook-size", options.codebook.num_words, "visual words (bow)")->capture_default_str();
+    parent.add_option("--codebook-objects", codebook_objects, "comma list of training objects the codebook is fitted on (default all)");
+    parent.add_option("--seed", seed_text, "seed of the codebook and of point subsampling (default " +
+                                               std::to_string(options.codebook.seed) + ")");
+    parent.add_option("--audio-time-bins", options.audio.time_bins)->capture_default_str();
+    parent.add_option("--audio-frequency-bins", options.audio.frequency_bins)->capture_default_str();
+    parent.add_option("--audio-window", options.audio.window_size, "STFT window (samples)")->capture_default_str();
+    parent.add_option("--vibro-window", options.vibro.window_size, "STFT window (samples)")->capture_default_str();
+    parent.add_option("--haptic-bins", options.haptic_time_bins, "time bins per joint")->capture_default_str();
+    parent.add_option("--joints", options.num_joints, "required joints in haptics.csv (0 = any)")->capture_default_str();
+    parent.add_option("--finger-summary", finger_summary, "final (final position per finger) or full (initial, final, minimum)")
         ->capture_default_str();
-
-    auto* surf = app.add_subcommand("surf", "write the SURF keypoints of one image as CSV");
-    std::string image_path, surf_out;
-    ex::SurfOptions surf_options;
-    int extended = 1, upright = 0;
-    surf->add_option("IMAGE", image_path, "image file (png, jpg)")->required();
-    surf->add_option("--hessian", surf_options.hessian_threshold)->capture_default_str();
-    surf->add_option("--octaves", surf_options.num_octaves)->capture_default_str();
-    surf->add_option("--intervals", surf_options.num_intervals)->capture_default_str();
-    surf->add_option("--extended", extended, "1: 128-d, 0: 64-d")->capture_default_str();
-    surf->add_option("--upright", upright, "1: no orientation")->capture_default_str();
-    surf->add_option("--out", surf_out, "CSV file (default stdout)");
-    auto* background = app.add_subcommand("background", "write the per-pixel median of images (the empty scene of a fixed camera)");
-    std::vector<std::string> background_images;
-    std::string background_out;
-    background->add_option("IMAGES", background_images, "images of one size")->required();
-    background->add_option("--out", background_out, "output image (png)")->required();
-    app.add_option("--surf-object-only", surf_object_only, "1: with a background image, SURF keypoints on object pixels only")
+    parent.add_option("--surf-object-only", surf_object_only, "1: with a background image, SURF keypoints on object pixels only")
         ->capture_default_str();
-    onral::ParseCommandLine(app, argc, argv);
+  }
 
-    if (background->parsed()) {
-      for (const auto& path : background_images) CheckInputFile("IMAGES", path);
-      CheckOutputFile("--out", background_out);
-      std::vector<ex::Image> images;
-      for (const auto& path : background_images) images.push_back(ex::ReadImage(path));
-      ex::WriteImage(background_out, ex::MedianImage(images));
-      std::fprintf(stderr, "onral-extract: median of %zu images -> %s\n", images.size(), background_out.c_str());
-      return 0;
-    }
-
-    if (surf->parsed()) {
-      CheckInputFile("IMAGE", image_path);
-      CheckSurfFlags(surf_options, extended, upright);
-      if (surf->count("--out") > 0) CheckOutputFile("--out", surf_out);
-      surf_options.extended = extended != 0;
-      surf_options.upright = upright != 0;
-      const auto features = ex::DetectAndDescribeSurf(ex::ReadImage(image_path), surf_options);
-      const std::string csv = SurfCsv(features);
-      if (surf_out.empty()) {
-        std::fwrite(csv.data(), 1, csv.size(), stdout);
-      } else {
-        onral::WriteFileAtomically(surf_out, csv);
-      }
-      std::fprintf(stderr, "onral-extract: %s: %zu keypoints\n", image_path.c_str(), features.keypoints.size());
-      return 0;
-    }
-
-    // Every flag is checked here, naming it: the library's checks name its structs' fields.
+  // Every flag is checked here, naming it: the library's checks name its structs' fields.
+  void CheckFlags() {
     CheckRange("--threads", options.num_threads, 0, 256);
     CheckRange("--color-bins", options.color.bins_per_channel, 1, 64);
     CheckRange("--color-threshold", options.color.foreground_threshold, 0, 765);
@@ -188,31 +146,34 @@ int main(int argc, char** argv) {
     CheckRange("--haptic-bins", options.haptic_time_bins, 1, 10000);
     CheckRange("--joints", options.num_joints, 0, 10000);
     CheckRange("--surf-object-only", surf_object_only, 0, 1);
-    if (app.count("--seed") > 0) {
+    if (app->count("--seed") > 0) {
       const auto [end, error] = std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), options.codebook.seed);
       if (seed_text.empty() || error != std::errc() || end != seed_text.data() + seed_text.size()) {
         throw onral::UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" + seed_text + "'");
       }
     }
-    {
-      std::error_code error;
-      if (!std::filesystem::exists(recordings, error)) {
-        throw onral::UsageError("--recordings " + recordings + ": no such folder");
-      }
-      if (!std::filesystem::is_directory(recordings, error)) {
-        throw onral::UsageError("--recordings " + recordings + ": is not a folder");
-      }
+  }
+
+  // The folders: --recordings must be one; --out a folder or nothing yet.
+  void CheckFolders() {
+    std::error_code error;
+    if (!std::filesystem::exists(recordings, error)) {
+      throw onral::UsageError("--recordings " + recordings + ": no such folder");
+    }
+    if (!std::filesystem::is_directory(recordings, error)) {
+      throw onral::UsageError("--recordings " + recordings + ": is not a folder");
     }
     options.recordings_dir = recordings;
     options.out_dir = out.empty() ? onral::EnvOr("OUT_DIR", "out") + "/recordings" : out;
-    {
-      std::error_code error;
-      if (std::filesystem::exists(options.out_dir, error) && !std::filesystem::is_directory(options.out_dir, error)) {
-        const std::string what = options.out_dir.string() + ": is not a folder";
-        throw onral::UsageError(out.empty() ? what + " (the default --out, $OUT_DIR/recordings)" : "--out " + what);
-      }
+    if (std::filesystem::exists(options.out_dir, error) && !std::filesystem::is_directory(options.out_dir, error)) {
+      const std::string what = options.out_dir.string() + ": is not a folder";
+      throw onral::UsageError(out.empty() ? what + " (the default --out, $OUT_DIR/recordings)" : "--out " + what);
     }
-    if (app.count("--modalities") > 0) {
+  }
+
+  // The list and choice flags into the library's options.
+  void FillOptions() {
+    if (app->count("--modalities") > 0) {
       options.modalities.clear();
       for (const auto& name : SplitList(modalities)) {
         ex::Modality modality;
@@ -247,7 +208,12 @@ int main(int argc, char** argv) {
     options.shape.seed = options.codebook.seed;
     options.vibro.time_bins = options.audio.time_bins;
     options.vibro.frequency_bins = options.audio.frequency_bins;
+  }
 
+  int Run() {
+    CheckFlags();
+    CheckFolders();
+    FillOptions();
     onral::CheckWritableFolder(options.out_dir, out.empty() ? "the default --out ($OUT_DIR/recordings)" : "--out");
     onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by an extraction that was killed
     std::unique_ptr<onral::Progress> bar;
@@ -271,5 +237,84 @@ int main(int argc, char** argv) {
                  report.num_computed + report.num_cached, report.num_computed, report.num_cached,
                  report.written.size(), options.out_dir.string().c_str());
     return report.ok() ? 0 : 1;
+  }
+};
+
+// surf IMAGE: our SURF keypoints of one image as CSV.
+struct SurfCommand {
+  std::string image_path, surf_out;
+  ex::SurfOptions surf_options;
+  int extended = 1, upright = 0;
+  CLI::App* app = nullptr;
+
+  CLI::App* Add(CLI::App& parent) {
+    app = parent.add_subcommand("surf", "write the SURF keypoints of one image as CSV");
+    app->add_option("IMAGE", image_path, "image file (png, jpg)")->required();
+    app->add_option("--hessian", surf_options.hessian_threshold)->capture_default_str();
+    app->add_option("--octaves", surf_options.num_octaves)->capture_default_str();
+    app->add_option("--intervals", surf_options.num_intervals)->capture_default_str();
+    app->add_option("--extended", extended, "1: 128-d, 0: 64-d")->capture_default_str();
+    app->add_option("--upright", upright, "1: no orientation")->capture_default_str();
+    app->add_option("--out", surf_out, "CSV file (default stdout)");
+    return app;
+  }
+
+  int Run() {
+    CheckInputFile("IMAGE", image_path);
+    CheckSurfFlags(surf_options, extended, upright);
+    if (app->count("--out") > 0) CheckOutputFile("--out", surf_out);
+    surf_options.extended = extended != 0;
+    surf_options.upright = upright != 0;
+    const auto features = ex::DetectAndDescribeSurf(ex::ReadImage(image_path), surf_options);
+    const std::string csv = SurfCsv(features);
+    if (surf_out.empty()) {
+      std::fwrite(csv.data(), 1, csv.size(), stdout);
+    } else {
+      onral::WriteFileAtomically(surf_out, csv);
+    }
+    std::fprintf(stderr, "onral-extract: %s: %zu keypoints\n", image_path.c_str(), features.keypoints.size());
+    return 0;
+  }
+};
+
+// background IMAGES: the per-pixel median, the empty scene of a fixed camera.
+struct BackgroundCommand {
+  std::vector<std::string> images;
+  std::string out;
+
+  CLI::App* Add(CLI::App& parent) {
+    auto* app = parent.add_subcommand("background", "write the per-pixel median of images (the empty scene of a fixed camera)");
+    app->add_option("IMAGES", images, "images of one size")->required();
+    app->add_option("--out", out, "output image (png)")->required();
+    return app;
+  }
+
+  int Run() {
+    for (const auto& path : images) CheckInputFile("IMAGES", path);
+    CheckOutputFile("--out", out);
+    std::vector<ex::Image> read;
+    for (const auto& path : images) read.push_back(ex::ReadImage(path));
+    ex::WriteImage(out, ex::MedianImage(read));
+    std::fprintf(stderr, "onral-extract: median of %zu images -> %s\n", read.size(), out.c_str());
+    return 0;
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return onral::RunTool("onral-extract", [&] {
+    CLI::App app{"Extract feature tables from raw recordings (see docs/extract.md)"};
+    app.require_subcommand(0, 1);
+    ExtractCommand extract;
+    SurfCommand surf;
+    BackgroundCommand background;
+    extract.Add(app);
+    CLI::App* surf_app = surf.Add(app);
+    CLI::App* background_app = background.Add(app);
+    onral::ParseCommandLine(app, argc, argv);
+    if (background_app->parsed()) return background.Run();
+    if (surf_app->parsed()) return surf.Run();
+    return extract.Run();
   });
 }
