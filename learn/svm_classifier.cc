@@ -54,9 +54,53 @@ struct SvmClassifier::Impl {
   std::vector<svm_node> support_nodes;  // what a trained model's SV pointers point into
   svm_model* model = nullptr;
   int sign = 1;  // +1 if libsvm's first label is 1 (true), -1 otherwise
+  // Linear two-class models: the support vectors dense, kLanes at a time, feature-major
+  // within a block ([block][feature][lane], zero-padded), their coefficients and rho.
+  static constexpr std::size_t kLanes = 8;
+  bool dense = false;
+  std::vector<double> sv_blocks, coefficients;
+  double rho = 0;
 
   ~Impl() {
     if (model != nullptr) svm_free_and_destroy_model(&model);
+  }
+
+  void PrepareDense() {
+    dense = model->param.kernel_type == LINEAR && svm_get_nr_class(model) == 2 && model->l > 0;
+    if (!dense) return;
+    const std::size_t l = static_cast<std::size_t>(model->l), d = mean.size();
+    const std::size_t blocks = (l + kLanes - 1) / kLanes;
+    sv_blocks.assign(blocks * d * kLanes, 0.0);
+    coefficients.assign(blocks * kLanes, 0.0);
+    for (std::size_t k = 0; k < l; ++k) {
+      double* block = sv_blocks.data() + (k / kLanes) * d * kLanes;
+      for (const svm_node* node = model->SV[k]; node->index != -1; ++node) {
+        ONRAL_CHECK(node->index >= 1 && static_cast<std::size_t>(node->index) <= d);
+        block[(node->index - 1) * kLanes + k % kLanes] = node->value;
+      }
+      coefficients[k] = model->sv_coef[0][k];
+    }
+    rho = model->rho[0];
+  }
+
+  // svm_predict_values() of a linear two-class model, the same sums in the same order: each
+  // kernel value accumulates features in index order (a feature that is 0 on either side adds
+  // +-0, which leaves the sum as libsvm's sparse dot leaves it), then coefficients in SV
+  // order. Lanes are separate support vectors, so vectorising changes no rounding.
+  double DenseDecision(const double* x) const {
+    const std::size_t d = mean.size(), l = static_cast<std::size_t>(model->l);
+    double sum = 0;
+    for (std::size_t first = 0; first < l; first += kLanes) {
+      const double* block = sv_blocks.data() + (first / kLanes) * d * kLanes;
+      double kernel[kLanes] = {};
+      for (std::size_t j = 0; j < d; ++j) {
+        const double xj = x[j];
+        for (std::size_t lane = 0; lane < kLanes; ++lane) kernel[lane] += xj * block[j * kLanes + lane];
+      }
+      const std::size_t count = std::min(kLanes, l - first);
+      for (std::size_t lane = 0; lane < count; ++lane) sum += coefficients[first + lane] * kernel[lane];
+    }
+    return sum - rho;
   }
 
   // Standardised sparse row into `nodes` (index 1-based, -1 terminated).
@@ -148,10 +192,27 @@ SvmClassifier SvmClassifier::Train(std::span<const double> rows, std::size_t num
   impl->model->param.weight = nullptr;
   impl->model->param.nr_weight = 0;
   impl->sign = impl->model->label[0] == 1 ? 1 : -1;
+  impl->PrepareDense();
   return SvmClassifier(std::move(impl));
 }
 
 double SvmClassifier::Decision(std::span<const double> row) const {
+  ONRAL_CHECK(row.size() == impl_->mean.size());
+  if (impl_->dense) {
+    thread_local std::vector<double> x;
+    x.resize(row.size());
+    bool finite = true;
+    for (std::size_t j = 0; j < row.size(); ++j) {
+      x[j] = (row[j] - impl_->mean[j]) * impl_->inverse_std[j];
+      finite = finite && std::isfinite(x[j]);
+    }
+    // A non-finite feature times an absent (0) one is NaN, which the sparse sum never forms.
+    if (finite) return impl_->sign * impl_->DenseDecision(x.data());
+  }
+  return LibsvmDecision(row);
+}
+
+double SvmClassifier::LibsvmDecision(std::span<const double> row) const {
   ONRAL_CHECK(row.size() == impl_->mean.size());
   thread_local std::vector<svm_node> nodes;
   impl_->ToNodes(row, &nodes);
@@ -380,6 +441,7 @@ SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
   if (impl->model == nullptr) throw InputError(model_path.string() + ": not a libsvm model file");
   if (svm_get_svm_type(impl->model) != C_SVC) throw InputError(model_path.string() + ": not a C-SVC model");
   impl->sign = impl->model->label[0] == 1 ? 1 : -1;
+  impl->PrepareDense();
   return SvmClassifier(std::move(impl));
 }
 

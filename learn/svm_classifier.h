@@ -48,6 +48,9 @@ class SvmClassifier {
   bool Predict(std::span<const double> row) const { return Decision(row) > 0; }
   /// Signed decision value: > 0 means the attribute holds.
   double Decision(std::span<const double> row) const;
+  /// The same value through libsvm's own svm_predict_values(), which Decision() reproduces
+  /// bit for bit (tests check it).
+  double LibsvmDecision(std::span<const double> row) const;
   std::size_t num_features() const;
   /// Writes `model_path` (libsvm format) and `model_path + ".scale"`, each atomically.
   void Save(const std::filesystem::path& model_path) const;

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <random>
+
 #include "common/atomic_file.h"
 #include "common/csv.h"
 #include "test_data.h"
@@ -38,6 +42,43 @@ TEST(SvmClassifierTest, LearnsASeparableProblemAndRoundTripsThroughFiles) {
       EXPECT_NEAR(loaded.Decision(row), classifier.Decision(row), 1e-6);
     }
   }
+}
+
+TEST(SvmClassifierTest, DecisionEqualsLibsvmBitForBit) {
+  // 37 features (not a multiple of the lanes), a third of the values exactly 0, a constant
+  // feature, labels from a noisy linear rule: many support vectors.
+  const std::size_t width = 37, n = 90;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> value(0.0, 1.0);
+  auto row = [&] {
+    std::vector<double> r(width);
+    for (std::size_t j = 0; j < width; ++j) r[j] = j == 5 ? 2.5 : (rng() % 3 == 0 ? 0.0 : value(rng));
+    return r;
+  };
+  std::vector<double> rows;
+  std::vector<bool> labels;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto r = row();
+    rows.insert(rows.end(), r.begin(), r.end());
+    labels.push_back(r[0] + 0.5 * r[1] + value(rng) > 0);
+  }
+  const auto trained = SvmClassifier::Train(rows, width, labels, {});
+  const auto path = testing::Scratch("svm_bit_for_bit") / "m.svm";
+  trained.Save(path);
+  const auto loaded = SvmClassifier::Load(path);
+  int positive = 0;
+  for (int q = 0; q < 200; ++q) {
+    const auto r = row();
+    EXPECT_EQ(trained.Decision(r), trained.LibsvmDecision(r));
+    EXPECT_EQ(loaded.Decision(r), loaded.LibsvmDecision(r));
+    positive += trained.Predict(r);
+  }
+  EXPECT_GT(positive, 20);
+  EXPECT_LT(positive, 180);
+  // A non-finite feature takes libsvm's path (NaN compares unequal to itself).
+  auto r = row();
+  r[3] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(std::isnan(trained.Decision(r)), std::isnan(trained.LibsvmDecision(r)));
 }
 
 TEST(SvmClassifierTest, ScalingComesFromTrainingRowsOnly) {
