@@ -52,6 +52,12 @@ struct QueryPolicy {
   AlphaVectors policy;  // empty for Random Legal
 };
 
+std::vector<std::size_t> InstanceCounts(const learn::Dataset& dataset) {
+  std::vector<std::size_t> counts;
+  for (const auto& data : dataset.behaviors) counts.push_back(data.num_instances());
+  return counts;
+}
+
 // What a trial collected: behavior (recorded index) and the recorded instance drawn.
 struct Collected {
   std::size_t behavior = 0;
@@ -76,7 +82,8 @@ class Loop {
   Loop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,
        const LoopOptions& options)
       : recorded_(recorded), attributes_(attributes), options_(options),
-        library_(BuildTrialLibrary(recorded)) {
+        library_(BuildTrialLibrary(recorded)),
+        predictions_(attributes.size(), InstanceCounts(recorded)) {
     options_.Validate();
     n_ = options_.attributes_per_query;
     if (options_.trials_per_batch == 0) options_.trials_per_batch = n_ == 1 ? 40 : 50;
@@ -283,6 +290,7 @@ class Loop {
           if (score.attribute == attributes_[a]) scores_[a].push_back(score);
         }
         owners_[a] = models;  // keeps the classifiers below alive
+        predictions_.Clear(a);
         classifiers_[a].assign(behaviors_.size(), nullptr);
         for (std::size_t b = 0; b < behaviors_.size(); ++b) {
           const int mb = models->BehaviorIndex(behaviors_[b]);
@@ -483,9 +491,12 @@ class Loop {
                 })->state;
         const DrawnTrial drawn = DrawTrial(library_, recorded_behavior_[action], draw.object, rng);
         if (drawn.instance >= 0) {
-          std::vector<const learn::FusedClassifier*> classifiers;
-          for (int a : draw.query) classifiers.push_back(classifiers_[a][action]);
-          observation = ObserveTrial(classifiers, drawn);
+          observation = 0;
+          for (int i = 0; i < n_; ++i) {
+            const learn::FusedClassifier* classifier = classifiers_[draw.query[i]][action];
+            ONRAL_CHECK(classifier != nullptr);
+            if (predictions_.Predict(draw.query[i], recorded_behavior_[action], drawn, *classifier)) observation |= 1 << i;
+          }
           instance = drawn.instance;
           if (collected) collected->push_back({recorded_behavior_[action], static_cast<std::size_t>(instance)});
         }
@@ -675,6 +686,7 @@ class Loop {
   std::vector<std::string> attributes_;
   LoopOptions options_;
   TrialLibrary library_;
+  PredictionCache predictions_;  // of classifiers_ on recorded instances
   int n_ = 1;
   std::vector<int> recorded_attribute_;       // slot -> recorded attribute index
   std::vector<std::string> behaviors_;        // POMDP behavior order

@@ -50,6 +50,34 @@ int ObserveTrial(const std::vector<const learn::FusedClassifier*>& classifiers,
   return z;
 }
 
+PredictionCache::PredictionCache(std::size_t num_slots, const std::vector<std::size_t>& num_instances)
+    : num_instances_(num_instances), values_(num_slots) {
+  for (auto& per_behavior : values_) {
+    for (std::size_t count : num_instances_) per_behavior.push_back(std::make_unique<std::atomic<std::int8_t>[]>(count));
+  }
+  for (std::size_t slot = 0; slot < num_slots; ++slot) Clear(slot);
+}
+
+void PredictionCache::Clear(std::size_t slot) {
+  ONRAL_CHECK(slot < values_.size());
+  for (std::size_t b = 0; b < num_instances_.size(); ++b) {
+    for (std::size_t i = 0; i < num_instances_[b]; ++i) values_[slot][b][i].store(kUnknown, std::memory_order_relaxed);
+  }
+}
+
+bool PredictionCache::Predict(std::size_t slot, std::size_t b, const DrawnTrial& trial,
+                              const learn::FusedClassifier& classifier) const {
+  ONRAL_CHECK(slot < values_.size() && b < num_instances_.size() && trial.instance >= 0 &&
+              static_cast<std::size_t>(trial.instance) < num_instances_[b]);
+  std::atomic<std::int8_t>& value = values_[slot][b][trial.instance];
+  std::int8_t known = value.load(std::memory_order_relaxed);
+  if (known == kUnknown) {
+    known = classifier.Predict(trial.rows) ? 1 : 0;
+    value.store(known, std::memory_order_relaxed);
+  }
+  return known == 1;
+}
+
 std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index) {
   auto mix = [](std::uint64_t x) {
     x += 0x9e3779b97f4a7c15ULL;

@@ -1,7 +1,9 @@
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <random>
 #include <span>
 #include <string>
@@ -40,6 +42,25 @@ DrawnTrial DrawTrial(const TrialLibrary& library, std::size_t b, const std::stri
 /// fused classifier of the i-th queried attribute under the behavior performed).
 int ObserveTrial(const std::vector<const learn::FusedClassifier*>& classifiers,
                  const DrawnTrial& trial);
+
+/// Predictions of the current classifiers on recorded trials, each computed once per
+/// (attribute slot, behavior, recorded instance) until Clear() drops the slot's (its
+/// classifiers changed). Fill from any number of threads: a value depends on its key only.
+class PredictionCache {
+ public:
+  /// `num_instances[b]`: recorded instances of behavior b.
+  PredictionCache(std::size_t num_slots, const std::vector<std::size_t>& num_instances);
+  void Clear(std::size_t slot);
+  /// classifier.Predict(trial.rows), remembered under (slot, b, trial.instance).
+  bool Predict(std::size_t slot, std::size_t b, const DrawnTrial& trial,
+               const learn::FusedClassifier& classifier) const;
+
+ private:
+  static constexpr std::int8_t kUnknown = -1;
+  std::vector<std::size_t> num_instances_;
+  // [slot][b][instance]: 0, 1 or kUnknown.
+  std::vector<std::vector<std::unique_ptr<std::atomic<std::int8_t>[]>>> values_;
+};
 
 /// Seed of an independent random stream: a SplitMix64 mix of (seed, stream, index), so trials
 /// can run in any order or thread and still draw the same numbers.
