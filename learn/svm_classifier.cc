@@ -121,6 +121,54 @@ SvmClassifier::~SvmClassifier() = default;
 
 std::size_t SvmClassifier::num_features() const { return impl_->mean.size(); }
 
+namespace {
+
+// libsvm's precomputed-kernel rows (0:id, 1:K(x, x1) ... n:K(x, xn), terminator) of the linear
+// kernel on the standardised `rows`, each value summed over the features in index order as
+// libsvm's sparse dot sums it (a 0 on either side adds +-0, which leaves the sum unchanged).
+// Lanes are separate pairs of rows, so vectorising changes no rounding. False (nothing
+// written) if a standardised value is not finite: libsvm's sum skips absent values, this one
+// would multiply them.
+bool LinearGramNodes(std::span<const double> rows, std::size_t d, const std::vector<double>& mean,
+                     const std::vector<double>& inverse_std, std::vector<svm_node>* nodes) {
+  const std::size_t n = rows.size() / d;
+  constexpr std::size_t kLanes = 8;
+  const std::size_t padded = (n + kLanes - 1) / kLanes * kLanes;
+  std::vector<double> transposed(d * padded, 0.0);  // [feature][row]
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = 0; j < d; ++j) {
+      const double value = (rows[i * d + j] - mean[j]) * inverse_std[j];
+      if (!std::isfinite(value)) return false;
+      transposed[j * padded + i] = value;
+    }
+  }
+  std::vector<double> gram(n * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t first = i / kLanes * kLanes; first < n; first += kLanes) {
+      double sum[kLanes] = {};
+      for (std::size_t j = 0; j < d; ++j) {
+        const double xi = transposed[j * padded + i];
+        const double* other = transposed.data() + j * padded + first;
+        for (std::size_t lane = 0; lane < kLanes; ++lane) sum[lane] += xi * other[lane];
+      }
+      for (std::size_t lane = 0; lane < kLanes && first + lane < n; ++lane) {
+        if (first + lane < i) continue;
+        gram[i * n + first + lane] = gram[(first + lane) * n + i] = sum[lane];
+      }
+    }
+  }
+  nodes->clear();
+  nodes->reserve(n * (n + 2));
+  for (std::size_t i = 0; i < n; ++i) {
+    nodes->push_back({0, static_cast<double>(i + 1)});
+    for (std::size_t k = 0; k < n; ++k) nodes->push_back({static_cast<int>(k + 1), gram[i * n + k]});
+    nodes->push_back({-1, 0.0});
+  }
+  return true;
+}
+
+}  // namespace
+
 SvmClassifier SvmClassifier::Train(std::span<const double> rows, std::size_t num_features,
                                    const std::vector<bool>& labels, const SvmOptions& options) {
   options.Validate();
@@ -186,7 +234,22 @@ SvmClassifier SvmClassifier::Train(std::span<const double> rows, std::size_t num
   if (const char* error = svm_check_parameter(&problem, &parameter)) {
     throw std::invalid_argument(std::string("libsvm rejected the parameters: ") + error);
   }
+  std::vector<svm_node> gram_nodes;
+  std::vector<svm_node*> gram_rows;
+  const bool precomputed = options.kernel == KernelType::kLinear && options.precompute_linear_kernel &&
+                           LinearGramNodes(rows, num_features, impl->mean, impl->inverse_std, &gram_nodes);
+  if (precomputed) {
+    gram_rows.resize(n);
+    for (std::size_t i = 0; i < n; ++i) gram_rows[i] = gram_nodes.data() + i * (n + 2);
+    problem.x = gram_rows.data();
+    parameter.kernel_type = PRECOMPUTED;
+  }
   impl->model = svm_train(&problem, &parameter);
+  if (precomputed) {
+    // The same model as a linear one: its support vectors are the standardised rows.
+    impl->model->param.kernel_type = LINEAR;
+    for (int k = 0; k < impl->model->l; ++k) impl->model->SV[k] = x[impl->model->sv_indices[k] - 1];
+  }
   // svm_train copies weight arrays into the model's param; it must not keep our stack pointers.
   impl->model->param.weight_label = nullptr;
   impl->model->param.weight = nullptr;

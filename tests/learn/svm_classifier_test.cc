@@ -63,7 +63,8 @@ TEST(SvmClassifierTest, DecisionEqualsLibsvmBitForBit) {
     labels.push_back(r[0] + 0.5 * r[1] + value(rng) > 0);
   }
   const auto trained = SvmClassifier::Train(rows, width, labels, {});
-  const auto path = testing::Scratch("svm_bit_for_bit") / "m.svm";
+  const auto dir = testing::Scratch("svm_bit_for_bit");
+  const auto path = dir / "m.svm";
   trained.Save(path);
   const auto loaded = SvmClassifier::Load(path);
   int positive = 0;
@@ -75,6 +76,17 @@ TEST(SvmClassifierTest, DecisionEqualsLibsvmBitForBit) {
   }
   EXPECT_GT(positive, 20);
   EXPECT_LT(positive, 180);
+  // Trained on libsvm's own kernel instead of the precomputed Gram matrix: the same model.
+  SvmOptions own_kernel;
+  own_kernel.precompute_linear_kernel = false;
+  const auto reference = SvmClassifier::Train(rows, width, labels, own_kernel);
+  const auto reference_path = dir / "reference.svm";
+  reference.Save(reference_path);
+  EXPECT_EQ(ReadFile(reference_path.string()), ReadFile(path.string()));
+  for (int q = 0; q < 50; ++q) {
+    const auto r = row();
+    EXPECT_EQ(reference.Decision(r), trained.Decision(r));
+  }
   // A non-finite feature takes libsvm's path (NaN compares unequal to itself).
   auto r = row();
   r[3] = std::numeric_limits<double>::infinity();
