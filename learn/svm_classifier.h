@@ -23,6 +23,10 @@ struct SvmOptions {
   double gamma = 0.0;            // RBF width; 0 = 1 / num_features
   bool balance_classes = true;   // class weights n / (2 n_class): imbalance does not bias it
   double tolerance = 1e-3;       // libsvm's stopping tolerance (eps)
+  /// Linear kernel: train on a Gram matrix computed beforehand, each value summed as libsvm's
+  /// own dot product sums it, so the model is the same bit for bit; off: libsvm computes the
+  /// kernel itself.
+  bool precompute_linear_kernel = true;
 
   /// @throws std::invalid_argument naming the field, e.g. "SvmOptions::c = -1. Violated constraint: > 0".
   void Validate() const;
@@ -48,6 +52,9 @@ class SvmClassifier {
   bool Predict(std::span<const double> row) const { return Decision(row) > 0; }
   /// Signed decision value: > 0 means the attribute holds.
   double Decision(std::span<const double> row) const;
+  /// The same value through libsvm's own svm_predict_values(), which Decision() reproduces
+  /// bit for bit (tests check it).
+  double LibsvmDecision(std::span<const double> row) const;
   std::size_t num_features() const;
   /// Writes `model_path` (libsvm format) and `model_path + ".scale"`, each atomically.
   void Save(const std::filesystem::path& model_path) const;
