@@ -246,7 +246,10 @@ struct SolveCommand {
     solver_options.max_seconds = 60;
     solve->add_option("model", model_path, "the .pomdp file")->required();
     solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|, >= 0")->capture_default_str();
-    solve->add_option("--time-limit", solver_options.max_seconds, "seconds, in (0, 1e8]")->capture_default_str();
+    solve->add_option("--time-limit", solver_options.max_seconds,
+                      "seconds, in (0, 1e8]; a minute for a person at a terminal (the library's default is 10 s; "
+                      "the experiment configs bound solves by iterations)")
+        ->capture_default_str();
     solve->add_option("--threads", solver_options.threads, "threads for the relaxations and the policy graph (0: one per core)")
         ->capture_default_str()->check(CLI::Range(0, 256));
     solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
@@ -315,7 +318,8 @@ struct SimulateCommand {
     simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")
         ->capture_default_str()->check(CLI::Range(1, kMaxSteps));
     simulate->add_option("--gap", solver_options.target_gap, "when solving: target relative gap, >= 0")->capture_default_str();
-    simulate->add_option("--time-limit", solver_options.max_seconds, "when solving: seconds, in (0, 1e8]")
+    simulate->add_option("--time-limit", solver_options.max_seconds,
+                         "when solving: seconds, in (0, 1e8] (the library's default; solve gives a minute)")
         ->capture_default_str();
     simulate->add_option("--threads", solver_options.threads, "when solving: threads (0: one per core)")
         ->capture_default_str()->check(CLI::Range(0, 256));
