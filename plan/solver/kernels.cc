@@ -1,36 +1,15 @@
-// The solver's kernels: batch scans of the lower bound's vectors, the dominance test, the
-// factored sawtooth and the product grids' tensor passes (solver_internal.h says what each gives).
-#include "plan/solver/solver_internal.h"
+// The solver's kernels (kernels.h says what each gives).
+#include "plan/solver/kernels.h"
 
+#include <cstring>
+#include <limits>
 #include <type_traits>
 
 namespace onral::plan::solver_internal {
 
-void MapAxesToBits(int dims, SubsetTerm* term) {
-  int k = 0;
-  while ((1 << k) < term->size) ++k;
-  term->axis_bit.assign(k, -1);
-  term->axis_flip.assign(k, 0);
-  const int n = static_cast<int>(term->local.size());
-  for (int d = 0; d < k; ++d) {
-    for (int i = 0; i < dims && term->axis_bit[d] < 0; ++i) {
-      for (int flip = 0; flip < 2 && term->axis_bit[d] < 0; ++flip) {
-        bool same = true;
-        for (int y = 0; y < n && same; ++y) same = ((term->local[y] >> d) & 1) == (((y >> i) & 1) ^ flip);
-        if (same) {
-          term->axis_bit[d] = i;
-          term->axis_flip[d] = static_cast<char>(flip);
-        }
-      }
-    }
-    if (term->axis_bit[d] < 0) return;
-  }
-  term->by_bits = true;
-}
-
 namespace {
 
-// ScanColumns() (solver_internal.h says what it gives): lanes of kWidth doubles, GCC / Clang
+// ScanColumns() (kernels.h says what it gives): lanes of kWidth doubles, GCC / Clang
 // vector extensions.
 template <int kWidth>
 struct LaneType;
@@ -139,7 +118,7 @@ template void ScanColumns<16>(const double*, int, int, const double*, int, int*,
 
 namespace {
 
-// Dominated() (solver_internal.h), kWidth entries at a time without branches.
+// Dominated() (kernels.h), kWidth entries at a time without branches.
 template <int kWidth>
 __attribute__((always_inline)) inline int DominatedBody(const double* v, double v_sum, double v_largest,
                                                         const double* alpha, const double* sums,
@@ -192,7 +171,7 @@ int Dominated(const double* v, double v_sum, double v_largest, const double* alp
 
 namespace {
 
-// SawtoothColumns() (solver_internal.h), kWidth points at a time.
+// SawtoothColumns() (kernels.h), kWidth points at a time.
 template <int kWidth>
 __attribute__((always_inline)) inline double SawtoothBody(const std::vector<std::vector<double>>& columns, int dims,
                                                            std::size_t count, const double* p, double mass,
@@ -265,84 +244,6 @@ double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims
   return SawtoothSse2(columns, dims, count, p, mass, start, best_point);
 }
 
-AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
-                              int side) {
-  AxisOperator op;
-  op.width = 2 * static_cast<int>(rep.size());
-  op.column.assign(static_cast<std::size_t>(side) * op.width, 0);
-  op.value.assign(op.column.size(), 0.0);
-  for (int j = 0; j < side; ++j) {
-    for (std::size_t t = 0; t < rep.size(); ++t) {
-      const ProductAxis& ax = *rep[t];
-      const std::size_t at = static_cast<std::size_t>(j) * op.width + 2 * t;
-      const double m = sigma[t] * ax.mass[j];
-      op.column[at] = ax.cell[j];
-      op.column[at + 1] = std::min(ax.cell[j] + 1, side - 1);
-      op.value[at] = m * (1 - ax.weight[j]);
-      op.value[at + 1] = m * ax.weight[j];
-    }
-  }
-  return op;
-}
-
-void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims, int side,
-                    std::vector<TensorTerm>* terms) {
-  constexpr double kSame = 1e-12;
-  std::vector<std::vector<const ProductAxis*>> components(dims);
-  std::vector<std::vector<int>> tuple(branches.size(), std::vector<int>(dims));
-  long combinations = 1;
-  for (int d = 0; d < dims; ++d) {
-    for (std::size_t b = 0; b < branches.size(); ++b) {
-      const ProductAxis& ax = branches[b]->axes[d];
-      int t = 0;
-      while (t < static_cast<int>(components[d].size()) && std::abs(components[d][t]->f1 - ax.f1) > kSame) ++t;
-      if (t == static_cast<int>(components[d].size())) components[d].push_back(&ax);
-      tuple[b][d] = t;
-    }
-    combinations *= static_cast<long>(components[d].size());
-  }
-  bool cartesian = combinations == static_cast<long>(branches.size());
-  if (cartesian) {
-    std::vector<std::vector<int>> sorted = tuple;
-    std::sort(sorted.begin(), sorted.end());
-    cartesian = std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end();
-  }
-  std::vector<std::vector<double>> sigma(dims);
-  if (cartesian) {
-    // sigma from the branches that differ from branch 0 in one axis; then every scale checked.
-    for (int d = 0; d < dims; ++d) {
-      sigma[d].assign(components[d].size(), 1.0);
-      for (std::size_t t = 0; t < components[d].size(); ++t) {
-        std::vector<int> other = tuple[0];
-        other[d] = static_cast<int>(t);
-        const auto at = std::find(tuple.begin(), tuple.end(), other) - tuple.begin();
-        sigma[d][t] = branches[at]->scale / branches[0]->scale;
-      }
-    }
-    for (double& x : sigma[0]) x *= branches[0]->scale;
-    for (std::size_t b = 0; b < branches.size() && cartesian; ++b) {
-      double product = 1;
-      for (int d = 0; d < dims; ++d) product *= sigma[d][tuple[b][d]];
-      cartesian = std::abs(product - branches[b]->scale) <= 1e-9 * branches[b]->scale;
-    }
-  }
-  if (cartesian) {
-    TensorTerm term;
-    term.next = branches[0]->next;
-    for (int d = 0; d < dims; ++d) term.axes.push_back(MakeAxisOperator(components[d], sigma[d], side));
-    terms->push_back(std::move(term));
-    return;
-  }
-  for (const ProductBranch* b : branches) {
-    TensorTerm term;
-    term.next = b->next;
-    for (int d = 0; d < dims; ++d) {
-      term.axes.push_back(MakeAxisOperator({&b->axes[d]}, {d == 0 ? b->scale : 1.0}, side));
-    }
-    terms->push_back(std::move(term));
-  }
-}
-
 // ApplyAlongAxis(): on x86-64 also compiled for AVX2 (lanes of four instead of two, chosen at
 // run time; no fused multiply-add, so the same bits).
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -409,35 +310,6 @@ void MultilinearOnGrid(const std::vector<double>& c, const std::vector<double>& 
     std::swap(current, next);
     low *= side;
   }
-}
-
-std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob) {
-  const int side = static_cast<int>(prob.size()), from = coarse.side;
-  std::vector<int> cell(side);
-  std::vector<double> weight(side);
-  for (int j = 0; j < side; ++j) coarse.axis.Locate(1 - prob[j], prob[j], &cell[j], &weight[j]);
-  std::vector<double> current = coarse.values[group], next;
-  int low = 1;
-  for (int d = 0; d < coarse.dims; ++d) {
-    const int high = static_cast<int>(current.size()) / (low * from);
-    next.resize(static_cast<std::size_t>(low) * side * high);
-    for (int h = 0; h < high; ++h) {
-      for (int j = 0; j < side; ++j) {
-        const double* left = current.data() + (static_cast<std::size_t>(h) * from + cell[j]) * low;
-        const double* right = left + (cell[j] + 1 < from ? low : 0);
-        double* out = next.data() + (static_cast<std::size_t>(h) * side + j) * low;
-        for (int l = 0; l < low; ++l) out[l] = (1 - weight[j]) * left[l] + weight[j] * right[l];
-      }
-    }
-    current.swap(next);
-    low *= side;
-  }
-  return current;
-}
-
-int FindRoot(std::vector<int>& parent, int x) {
-  while (parent[x] != x) x = parent[x] = parent[parent[x]];
-  return x;
 }
 
 }  // namespace onral::plan::solver_internal

@@ -3,6 +3,28 @@
 
 namespace onral::plan::solver_internal {
 
+void MapAxesToBits(int dims, SubsetTerm* term) {
+  int k = 0;
+  while ((1 << k) < term->size) ++k;
+  term->axis_bit.assign(k, -1);
+  term->axis_flip.assign(k, 0);
+  const int n = static_cast<int>(term->local.size());
+  for (int d = 0; d < k; ++d) {
+    for (int i = 0; i < dims && term->axis_bit[d] < 0; ++i) {
+      for (int flip = 0; flip < 2 && term->axis_bit[d] < 0; ++flip) {
+        bool same = true;
+        for (int y = 0; y < n && same; ++y) same = ((term->local[y] >> d) & 1) == (((y >> i) & 1) ^ flip);
+        if (same) {
+          term->axis_bit[d] = i;
+          term->axis_flip[d] = static_cast<char>(flip);
+        }
+      }
+    }
+    if (term->axis_bit[d] < 0) return;
+  }
+  term->by_bits = true;
+}
+
 // The decomposition upper bound. Let G be a product group (states {0,1}^N, y static, every
 // reachable belief a product of its N marginals) and R_i = relaxation i with state map m,
 // action map m_A and observation map m_Z. PrepareRelaxation() checks, for every legal (s, a):

@@ -19,6 +19,12 @@
 
 namespace onral::plan::solver_internal {
 
+int FindRoot(std::vector<int>& parent, int x) {
+  while (parent[x] != x) x = parent[x] = parent[parent[x]];
+  return x;
+}
+
+
 void Solver::BuildGroups() {
   const int S = pomdp_.num_states(), A = pomdp_.num_actions(), Z = pomdp_.num_observations();
   std::vector<int> parent(S);
@@ -625,13 +631,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     std::vector<int> indices;
     std::vector<RelaxationTerms> prepared;
     std::vector<char> ok;
-    std::thread thread;
-    std::atomic<bool> done{false}, stop{false};
-    std::exception_ptr error;
-    ~LateGrids() {  // the solve ended first: stop the sweeps
-      stop = true;
-      if (thread.joinable()) thread.join();
-    }
+    BackgroundPass pass;  // the solve ended first: stopped
   } late_grids;
   if (!factored_dims_.empty()) {
     // Side by side (each grid is the same whichever thread computes it), the largest models
@@ -672,24 +672,20 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     if (!late_grids.indices.empty()) {
       late_grids.prepared.resize(late_grids.indices.size());
       late_grids.ok.assign(late_grids.indices.size(), 0);
-      late_grids.thread = std::thread([this, &late_grids, large_deadline] {
-        try {
-          for (std::size_t j = 0; j < late_grids.indices.size() && !late_grids.stop; ++j) {
-            late_grids.ok[j] = PrepareRelaxation(late_grids.indices[j], 1, large_deadline, large_deadline,
-                                                 &late_grids.prepared[j], false, nullptr, &late_grids.stop);
-          }
-        } catch (...) {
-          late_grids.error = std::current_exception();
-        }
-        late_grids.done = true;
-      });
+      late_grids.pass.Start(
+          [this, &late_grids, large_deadline](const std::atomic<bool>& stop) {
+            for (std::size_t j = 0; j < late_grids.indices.size() && !stop; ++j) {
+              late_grids.ok[j] = PrepareRelaxation(late_grids.indices[j], 1, large_deadline, large_deadline,
+                                                   &late_grids.prepared[j], false, nullptr, &stop);
+            }
+          },
+          true);
     }
   }
   // Attaches the grids computed beside the trials once they are done (the upper bound only
   // tightens: each is a valid bound of its own).
   auto attach_late_grids = [&] {
-    late_grids.thread.join();
-    if (late_grids.error) std::rethrow_exception(late_grids.error);
+    late_grids.pass.Finish();
     for (std::size_t j = 0; j < late_grids.indices.size(); ++j) {
       if (!late_grids.ok[j]) continue;
       AttachRelaxation(late_grids.prepared[j]);
@@ -740,14 +736,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     double seconds = 0;  // the pass's time
     std::unique_ptr<Solver> copy;
     std::vector<long> serials;  // per group: the copy's vectors below these are the snapshot's
-    std::thread thread;
-    std::atomic<bool> done{false};
-    std::exception_ptr error;
-    std::atomic<bool> stop{false};
-    ~PendingGraph() {  // not merged (an exception): stop it soon
-      stop = true;
-      if (thread.joinable()) thread.join();
-    }
+    BackgroundPass pass;  // last: not merged (an exception), it is stopped before the copy goes
   };
   std::unique_ptr<PendingGraph> pending;
   // The graph's scan cache, handed from pass to pass: a pass's graph is mostly the last one's
@@ -758,16 +747,6 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   std::vector<CacheEntry> graph_cache;
   std::size_t graph_cache_writes = 0;
   double last_pass_seconds = 0;
-  auto run_graph = [this, deadline](PendingGraph* graph) {
-    const auto begin = Clock::now();
-    try {
-      graph->copy->EvaluatePolicyGraph(graph->min_mass, options_.policy_graph_max_nodes, deadline);
-    } catch (...) {
-      graph->error = std::current_exception();
-    }
-    graph->seconds = std::chrono::duration<double>(Clock::now() - begin).count();
-    graph->done = true;
-  };
   auto start_graph = [&] {
     pending = std::make_unique<PendingGraph>();
     const double mass = graph_quantized_ ? options_.policy_graph_controller_mass : options_.policy_graph_mass;
@@ -782,7 +761,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     cache.swap(cache_);
     Solver& copy = *pending->copy;
     copy.options_.threads = concurrent ? 1 : options_.threads;
-    copy.stop_ = &pending->stop;
+    copy.stop_ = &pending->pass.stop();
     copy.phase_ = SolverPhase::kPolicyGraph;
     for (const Group& g : copy.groups_) pending->serials.push_back(g.next_serial);
     if (!cache_.empty()) {
@@ -795,16 +774,17 @@ SolverResult Solver::Run(const SolverCallback& callback) {
         copy.cache_writes_ = graph_cache_writes;
       }
     }
-    if (concurrent) pending->thread = std::thread(run_graph, pending.get());
+    pending->pass.Start(
+        [this, deadline, graph = pending.get()](const std::atomic<bool>&) {
+          const auto begin = Clock::now();
+          graph->copy->EvaluatePolicyGraph(graph->min_mass, options_.policy_graph_max_nodes, deadline);
+          graph->seconds = std::chrono::duration<double>(Clock::now() - begin).count();
+        },
+        concurrent);
   };
   auto finish_graph = [&] {
     if (!pending) return;
-    if (pending->thread.joinable()) {
-      pending->thread.join();
-    } else {
-      run_graph(pending.get());
-    }
-    if (pending->error) std::rethrow_exception(pending->error);
+    pending->pass.Finish();
     last_pass_seconds = pending->seconds;
     // Merged by serial numbers, in O(vectors): the snapshot's vectors the copy dropped
     // (dominated by what the graph added) go, the trials' vectors since the snapshot stay, the
@@ -848,7 +828,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     callback(progress);
   };
   while (true) {
-    if (!late_grids.indices.empty() && late_grids.done) {
+    if (!late_grids.indices.empty() && late_grids.pass.done()) {
       attach_late_grids();
       const double before = upper;
       upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
@@ -928,7 +908,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     }
     if (options_.policy_graph_iteration > 0) {
       if (free_running) {
-        if (pending && pending->done) finish_graph();
+        if (pending && pending->pass.done()) finish_graph();
         if (!pending && iteration >= options_.policy_graph_iteration) start_graph();
       } else if (iteration >= next_graph) {
         finish_graph();

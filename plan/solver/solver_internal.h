@@ -1,8 +1,8 @@
-// The solver's parts (SolvePomdp() in solver.h is the interface): the groups, bounds and
-// grids it keeps, the scan and grid kernels, and the Solver that runs the trials. One
-// translation unit per part: solver.cc (groups, bounds, backups, trials),
-// solver_kernels.cc, solver_relaxations.cc (the decomposition upper bound's grids),
-// solver_policy_graph.cc and solver_controller.cc (lower bounds). Not installed: internal.
+// The Solver behind SolvePomdp() (plan/solver.h is the interface): the groups and bounds it
+// keeps and the trials it runs. Its parts: kernels.h (inner loops), grid_bounds.h (the
+// relaxations' grids); the methods in solver.cc (groups, bounds, backups, trials),
+// relaxations.cc (the decomposition upper bound), policy_graph.cc and controller.cc (lower
+// bounds). Internal: not installed.
 #pragma once
 
 #include <algorithm>
@@ -19,6 +19,9 @@
 
 #include "common/parallel.h"
 #include "plan/solver.h"
+#include "plan/solver/background_pass.h"
+#include "plan/solver/grid_bounds.h"
+#include "plan/solver/kernels.h"
 
 namespace onral::plan::solver_internal {
 
@@ -45,200 +48,10 @@ struct UpperPoint {
   mutable int uses = 1;  // times it gave the bound since the last prune
 };
 
-// A relaxation's 1-D upper bound: per relaxation group (1 or 2 states) the values on a grid of
-// P(local state 1): 0, then `points` probabilities uniform in log-odds over [-range, range],
-// then 1. Between grid points the chord: V is convex, so the chord of upper values is an
-// upper bound (the sawtooth argument in 1-D).
-struct GridBound {
-  int points = 0;
-  double range = 24, step = 0;
-  std::vector<double> probability;          // points + 2
-  std::vector<std::vector<double>> values;  // per relaxation group: 1 or points + 2 values
-  // The grid: `n` probabilities uniform in log-odds over [-r, r], between 0 and 1.
-  void SetAxis(int n, double r) {
-    points = n;
-    range = r;
-    step = 2 * range / (points - 1);
-    probability.assign(points + 2, 0.0);
-    probability.back() = 1;
-    for (int j = 1; j <= points; ++j) probability[j] = 1 / (1 + std::exp(range - (j - 1) * step));
-  }
-  // The grid cell [probability[j], probability[j + 1]] holding P(state 1) = q1 / (q0 + q1) and
-  // the weight w of its right end (q0 + q1 > 0).
-  void Locate(double q0, double q1, int* j, double* w) const {
-    if (q1 <= 0) {
-      *j = 0, *w = 0;
-      return;
-    }
-    if (q0 <= 0) {
-      *j = points, *w = 1;
-      return;
-    }
-    Cell(std::log(q1 / q0), q1 / (q0 + q1), j, w);
-  }
-  // Locate() from p = P(state 1) and its log-odds lo = log(p / (1 - p)).
-  void LocateOdds(double p, double lo, int* j, double* w) const {
-    if (p <= 0) {
-      *j = 0, *w = 0;
-      return;
-    }
-    if (p >= 1) {
-      *j = points, *w = 1;
-      return;
-    }
-    Cell(lo, p, j, w);
-  }
-  // The cell of an interior p (log-odds lo).
-  void Cell(double lo, double p, int* j, double* w) const {
-    const double x = (lo + range) / step;
-    *j = x < 0 ? 0 : x >= points - 1 ? points : 1 + static_cast<int>(x);
-    *w = std::clamp((p - probability[*j]) / (probability[*j + 1] - probability[*j]), 0.0, 1.0);
-  }
-  // Upper bound at the (unnormalised) belief mass * (1 - p, p) over the group's local states,
-  // lo the log-odds of p.
-  double EvalOdds(int group, double mass, double p, double lo) const {
-    return Chord(group, mass, [&](int* j, double* w) { LocateOdds(p, lo, j, w); });
-  }
-  // The same at the (unnormalised) belief (q0, q1).
-  double Eval(int group, double q0, double q1) const {
-    return Chord(group, q0 + q1, [&](int* j, double* w) { Locate(q0, q1, j, w); });
-  }
-  // mass times the chord of the group's values in the cell `locate` finds.
-  template <typename LocateCell>
-  double Chord(int group, double mass, LocateCell locate) const {
-    const std::vector<double>& v = values[group];
-    if (v.size() == 1) return mass * v[0];
-    if (mass <= 0) return 0;
-    int j;
-    double w;
-    locate(&j, &w);
-    return mass * (v[j] + w * (v[j + 1] - v[j]));
-  }
-};
-
-constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
-constexpr int kMaxGridDims = 4;           // product grids of up to 4 bits (pairs, triples, quads)
-// Under a time limit only, a grid is worth more soon than settled (the trials wait for it, or
-// it is computed beside them and attached when done): it stops where no value fell by more
-// than this times the value scale in a sweep (about 0.03 for +-300) instead of 1e-8. The
-// bench's N=4 model (60 s cap) to a gap of 1e-2: 10.79 -> 9.13 s with the 4-D grid beside the
-// trials at 1e-6 (medians of 4), then 8.15 -> 6.80 s with the others at 1e-6 too (medians of
-// 6, alternating); the gap after 60 s the same (6.19e-3 against 6.22e-3 with the 4-D grid at
-// 1e-8). Under an iteration limit the grids settle to 1e-8 as before.
-constexpr double kTimeLimitedGridTolerance = 1e-6;
-
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
 struct DecompositionTerm {
   int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
-};
-
-// A relaxation's k-D upper bound (k = 2, 3 or 4 bits): per relaxation group of 2^k states (product
-// beliefs over the bits of the local state) the values on the tensor grid of `axis`'s
-// probabilities; between grid points the multilinear interpolation in the k marginals. That
-// is an upper bound: a product belief inside a cell is the convex combination of the cell's
-// 2^k vertex beliefs with the multilinear weights, and V is convex. Singletons: one value.
-struct ProductGrid {
-  GridBound axis;  // probabilities and the cell lookup (its values unused)
-  int dims = 0, side = 0;  // side = axis.points + 2
-  std::vector<int> stride;  // side^d
-  std::vector<std::vector<double>> values;  // per group: 1 or side^dims (bit 0 fastest)
-  // Multilinear interpolation of v around base with per-axis weights w (dims <= 4). A corner's
-  // weight is the product of its axes' factors in axis order, built up axis by axis (the same
-  // products, shared between corners); the corners summed in order.
-  double Interpolate(const double* v, const double* w) const {
-    double weight[1 << kMaxGridDims] = {1};
-    int offset[1 << kMaxGridDims] = {0};
-    for (int d = 0, count = 1; d < dims; ++d, count *= 2) {
-      for (int c = 0; c < count; ++c) {
-        weight[count + c] = weight[c] * w[d];
-        offset[count + c] = offset[c] + stride[d];
-        weight[c] *= 1 - w[d];
-      }
-    }
-    double total = 0;
-    for (int corner = 0; corner < (1 << dims); ++corner) total += weight[corner] * v[offset[corner]];
-    return total;
-  }
-  // Eval() at a belief of the given mass whose axis d has P(1) = p[d] (log-odds lo[d]).
-  double EvalOdds(int group, double mass, const double* p, const double* lo) const {
-    const std::vector<double>& v = values[group];
-    if (v.size() == 1) return mass * v[0];
-    if (mass <= 0) return 0;
-    int base = 0;
-    double w[kMaxGridDims];
-    for (int d = 0; d < dims; ++d) {
-      int j;
-      axis.LocateOdds(p[d], lo[d], &j, &w[d]);
-      base += j * stride[d];
-    }
-    return mass * Interpolate(v.data() + base, w);
-  }
-  double Eval(int group, const double* b) const {
-    const std::vector<double>& v = values[group];
-    if (v.size() == 1) return b[0] * v[0];
-    const int n = 1 << dims;
-    double mass = 0;
-    for (int y = 0; y < n; ++y) mass += b[y];
-    if (mass <= 0) return 0;
-    int base = 0;
-    double w[kMaxGridDims];
-    for (int d = 0; d < dims; ++d) {
-      double q1 = 0;  // the same sum as adding zeros for the other states
-      for (int y = 0; y < n; ++y) {
-        if ((y >> d) & 1) q1 += b[y];
-      }
-      int j;
-      axis.Locate(mass - q1, q1, &j, &w[d]);
-      base += j * stride[d];
-    }
-    return mass * Interpolate(v.data() + base, w);
-  }
-};
-
-// A branch into a product group as SolveProductGrid() tabulates it: the likelihood is
-// scale * prod_d f_d(y_d) with f_d normalised; per axis d and grid index j the mass factor
-// m = (1 - p_j) f_d(0) + p_j f_d(1) and the successor's cell and weight. Into a singleton:
-// the likelihood per local state.
-struct ProductAxis {
-  double f1 = 0.5;  // f_d(1)
-  std::vector<double> mass, weight;
-  std::vector<int> cell;
-};
-struct ProductBranch {
-  int next = 0;
-  bool product = false;
-  double scale = 0;
-  std::vector<ProductAxis> axes;
-  std::vector<double> likelihood;
-};
-
-// A product grid's backup as tensor products. At vertex j (a product belief) a branch of
-// likelihood scale * prod_d f_d(y_d) contributes scale * prod_d m_d(j_d) times the
-// multilinear interpolation at the successor, whose per-axis cells and weights depend on j_d
-// only: sum_c V[c] prod_d B_d[j_d][c_d], B_d[j][cell] = m_d(j) (1 - w), B_d[j][cell + 1] =
-// m_d(j) w. Over all vertices that is (B_0 x ... x B_{k-1}) V: k passes along one axis each,
-// 2 entries a row. When an action's branches into a group are all combinations of per-axis
-// components (On-RAL: observation z = (z_1 .. z_k), likelihood prod_d Theta_d(y_d, z_d)), their
-// sum is a single tensor product of A_d = sum_t sigma_dt B_dt: k passes with 2T entries a row
-// (T = 2) for all 2^k observations together, instead of 2^k interpolations of 2^k corners at
-// every vertex.
-struct AxisOperator {
-  int width = 0;  // entries per row
-  std::vector<int> column;
-  std::vector<double> value;
-};
-struct TensorTerm {  // sum of branches into group `next`: (A_0 x ... x A_{k-1}) V_next
-  int next = 0;
-  std::vector<AxisOperator> axes;
-};
-struct SeparableAction {
-  // Reward and branches into singletons, linear in the belief: per state y (the per-vertex
-  // values, multilinear in the vertex's probabilities, are expanded at every sweep: about 2
-  // operations a vertex, where storing them for every action cost more in page faults).
-  std::vector<double> c;
-  std::vector<TensorTerm> terms;
-  std::vector<std::pair<int, double>> stays;  // (next, factor): the successor is the vertex itself
 };
 
 // Where a product group's belief meets a relaxation over several bits: its local state y maps
@@ -308,27 +121,6 @@ void KeepVectors(Group& g, Keep keep) {
   g.alpha_max.resize(kept);
 }
 
-// v[0] + ... + v[n-1] left to right, and the largest entry. Rounding is monotone, so where
-// v >= w entry by entry both are at least w's: AddAlpha()'s test reads them first.
-inline double SumInOrder(const double* v, int n) {
-  double s = 0;
-  for (int i = 0; i < n; ++i) s += v[i];
-  return s;
-}
-inline double Largest(const double* v, int n) { return *std::max_element(v, v + n); }
-
-// The product belief over the 2^dims local states of per-bit probabilities p (bit i of y set:
-// p[i], else 1 - p[i]), each entry's factors multiplied in the order of the bits.
-inline void ProductBelief(const double* p, int dims, double* b) {
-  b[0] = 1;
-  for (int i = 0, count = 1; i < dims; ++i, count *= 2) {
-    for (int y = 0; y < count; ++y) {
-      b[count + y] = b[y] * p[i];
-      b[y] *= 1 - p[i];
-    }
-  }
-}
-
 // Appends vector v (g.size() values) with the next serial.
 inline void AppendVector(Group& g, const double* v, int action) {
   g.alpha.insert(g.alpha.end(), v, v + g.size());
@@ -338,68 +130,8 @@ inline void AppendVector(Group& g, const double* v, int action) {
   g.alpha_max.push_back(Largest(v, g.size()));
 }
 
-inline double Dot(const double* a, const double* b, int n) {
-  double s = 0;
-  for (int i = 0; i < n; ++i) s += a[i] * b[i];
-  return s;
-}
-
 // Sets term->by_bits, axis_bit and axis_flip from term->local (`dims` bits of y).
 void MapAxesToBits(int dims, SubsetTerm* term);
-
-// The best of m vectors (n values each, contiguous) at up to kB beliefs given as columns
-// (t[i * kB + j]: belief j at state i): best[j], value[j] as a scan with Dot() would give, bit
-// for bit (each sum a multiply then an add per state, in state order, from 0). Lanes are GCC /
-// Clang vector extensions of kWidth doubles; on x86-64 with AVX2 (checked at run time) lanes of
-// four, else of two (SSE2). AVX2 brings no fused multiply-add, so the bits are the same on
-// every machine.
-// Instantiated for kB = 4, 8 and 16.
-template <int kB>
-void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best, double* value);
-
-// dominated[k] = 1 where v >= w_k entry by entry, for the m vectors w_k (n values each,
-// contiguous; sums[k] and largest[k] theirs, v_sum and v_largest v's); returns how many. A
-// vector whose sum or largest entry is above v's is not (89% of them at N=4); the others are
-// compared without branches, kWidth entries at a time: a test that stops at the first entry
-// where w_k > v mispredicts where it stops. Comparisons are exact: the same on every machine.
-int Dominated(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
-              const double* largest, int m, int n, char* dominated);
-
-// The factored sawtooth over points in columns (column 0: delta < 0, increasing; column
-// 1 + 2i / 2 + 2i: 1 / c_i and 1 / (1 - c_i) of each point's marginals c), at marginals p and
-// mass: min(start, min over points of phi * delta), phi = mass * prod_i min(p_i / c_i,
-// (1 - p_i) / (1 - c_i)); *best_point the point that gave it (else unchanged). The scan stops
-// at the first point with mass * delta >= best. kWidth points at a time, each product in the
-// order of i; a point is taken where every partial product times delta is below the best so
-// far, in point order: the choice (and the bits) of a scan that stops a point's product as
-// soon as it cannot win, one point at a time.
-double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
-                       double mass, double start, std::size_t* best_point);
-
-// One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
-// f_d(1), `rep` gives each component's tabulated axis) weighted by sigma_dt.
-AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
-                              int side);
-
-// The branches of one action into one product group as tensor terms: one term for all when
-// they are the combinations of per-axis components with scales prod_d sigma_d(t_d), else one
-// term per branch (always possible: each likelihood is rank one).
-void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims, int side,
-                    std::vector<TensorTerm>* terms);
-
-// out = A applied along axis d of in (side^dims values, axis d of stride `inner`).
-void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in, double* out);
-
-// sum_y c[y] b_v(y) at every vertex v of a tensor grid (b_v the product belief of the grid
-// probabilities `prob` along each axis; bit d of y is axis d, bit 0 fastest), axis by axis:
-// (2, .., 2) -> (side, 2, .., 2) -> ... -> (side, .., side). Into *out, with *scratch (both
-// reused: no allocation when large enough).
-void MultilinearOnGrid(const std::vector<double>& c, const std::vector<double>& prob, int dims,
-                       std::vector<double>* out, std::vector<double>* scratch);
-
-// A product grid's bound in one group at the vertices of a finer tensor grid with the axis
-// probabilities `prob`: the multilinear interpolation axis by axis, as ProductGrid::Eval().
-std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob);
 
 // The root of x in a union-find forest, halving the path on the way.
 int FindRoot(std::vector<int>& parent, int x);

@@ -1,6 +1,6 @@
 // The solver's kernels against the plain loops they replace: the same answers, bit for bit
 // where the solver relies on it (the scans, the dominance test, the sawtooth, the axis passes).
-#include "plan/solver/solver_internal.h"
+#include "plan/solver/kernels.h"
 
 #include <gtest/gtest.h>
 
