@@ -18,10 +18,10 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   for (std::size_t head = 0; head < order.size(); ++head) {
     const int gi = order[head];
     if (groups_[gi].size() == 1) {
-      if (groups_[gi].num_alpha() == 0) return 0;
+      if (groups_[gi].lower.count() == 0) return 0;
       continue;
     }
-    if (factored_dims_[gi] != D || groups_[gi].num_alpha() == 0) return 0;
+    if (factored_dims_[gi] != D || groups_[gi].lower.count() == 0) return 0;
     product.push_back(gi);
     for (const GroupAction& ga : groups_[gi].actions) {
       for (const Branch& br : ga.branches) {
@@ -78,7 +78,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
         const Group& next = groups_[br.next_group];
         if (next.size() == 1) {
           step.constant = -std::numeric_limits<double>::infinity();
-          for (int a = 0; a < next.num_alpha(); ++a) step.constant = std::max(step.constant, next.vec(a)[0]);
+          for (int a = 0; a < next.lower.count(); ++a) step.constant = std::max(step.constant, next.lower.vec(a)[0]);
         } else {
           std::vector<double> l(n, 0.0);
           for (const Entry& e : br.entries) l[e.from] += e.p;
@@ -166,12 +166,12 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
         belief_of(j.data(), b.data());
         int best = 0;
         double best_value = -std::numeric_limits<double>::infinity();
-        for (int k = 0; k < g.num_alpha(); ++k) {
-          const double x = Dot(g.vec(k), b.data(), n);
+        for (int k = 0; k < g.lower.count(); ++k) {
+          const double x = Dot(g.lower.vec(k), b.data(), n);
           if (x > best_value) best_value = x, best = k;
         }
-        std::copy(g.vec(best), g.vec(best) + n, value[gi].begin() + v * n);
-        start_action[gi][v] = g.alpha_action[best];
+        std::copy(g.lower.vec(best), g.lower.vec(best) + n, value[gi].begin() + v * n);
+        start_action[gi][v] = g.lower.action(best);
       }
     });
   }
@@ -311,7 +311,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     Group& g = groups_[pick.group];
     const int k = plan[pick.group][pick.vertex];
     const int action = k < 0 ? start_action[pick.group][pick.vertex] : g.actions[k].action;
-    AppendVector(g, value[pick.group].data() + pick.vertex * n, action);
+    g.lower.Append(value[pick.group].data() + pick.vertex * n, action);
   }
   return static_cast<long>(picks.size());
 }

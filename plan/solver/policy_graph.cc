@@ -145,7 +145,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       if (static_cast<long>(nodes.size()) >= max_nodes || Late(deadline)) break;
       const int gi = nodes[id].group;
       const Group& g = groups_[gi];
-      if (g.actions.empty() || g.num_alpha() == 0) continue;
+      if (g.actions.empty() || g.lower.count() == 0) continue;
       int best = 0;
       if (nodes[id].prescanned) {
         best = nodes[id].leaf_vector;
@@ -156,7 +156,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       nodes[id].scanned = true;
       int action = -1;
       for (std::size_t k = 0; k < g.actions.size(); ++k) {
-        if (g.actions[k].action == g.alpha_action[best]) action = static_cast<int>(k);
+        if (g.actions[k].action == g.lower.action(best)) action = static_cast<int>(k);
       }
       if (action < 0) continue;
       nodes[id].action = action;
@@ -197,19 +197,19 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   for (std::size_t k = 0; k < nodes.size(); ++k) {
     Node& node = nodes[k];
     const Group& g = groups_[node.group];
-    if (g.num_alpha() == 0) {
+    if (g.lower.count() == 0) {
       node.action = -1;
       node.value = -std::numeric_limits<double>::infinity();
       continue;
     }
     if (node.action >= 0) {
       node.alpha = alphas.size();
-      alphas.insert(alphas.end(), g.vec(node.leaf_vector), g.vec(node.leaf_vector) + g.size());
-      node.alpha_action = g.alpha_action[node.leaf_vector];
+      alphas.insert(alphas.end(), g.lower.vec(node.leaf_vector), g.lower.vec(node.leaf_vector) + g.size());
+      node.alpha_action = g.lower.action(node.leaf_vector);
     }
   }
   auto vector_of = [&](const Node& node) {
-    return node.action >= 0 ? alphas.data() + node.alpha : groups_[node.group].vec(node.leaf_vector);
+    return node.action >= 0 ? alphas.data() + node.alpha : groups_[node.group].lower.vec(node.leaf_vector);
   };
   std::vector<double> alpha;
   for (int sweep = 0; sweep < 1000 && !Late(deadline); ++sweep) {
@@ -230,7 +230,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
           const Branch& br = *children[c].branch;
           const double* w = nullptr;
           if (children[c].node < 0) {
-            if (groups_[br.next_group].num_alpha() > 0) w = groups_[br.next_group].vec(0);
+            if (groups_[br.next_group].lower.count() > 0) w = groups_[br.next_group].lower.vec(0);
           } else if (std::isfinite(nodes[children[c].node].value)) {
             w = vector_of(nodes[children[c].node]);
           }
@@ -259,7 +259,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   // cut short by the deadline keeps the vectors added so far (the root's comes last) and
   // nothing when out of time before. The bound at a node is the best of the vectors there
   // before this loop (scanned side by side) and of those this loop has added so far: the same
-  // value as a scan of the current set, since a vector AddAlpha() drops is dominated by one it
+  // value as a scan of the current set, since a vector VectorStore::Add() drops is dominated by one it
   // keeps.
   scan_ids.clear();
   scan_beliefs.clear();
@@ -274,7 +274,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   }
   // The vectors this loop adds are those from serial start[group] on.
   std::vector<long> start(groups_.size());
-  for (std::size_t gi = 0; gi < groups_.size(); ++gi) start[gi] = groups_[gi].next_serial;
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) start[gi] = groups_[gi].lower.next_serial();
   for (std::size_t j = 0; j < scan_ids.size(); ++j) {
     if (j % 64 == 63 && Late(deadline)) return;
     const Node& node = nodes[scan_ids[j]];
@@ -282,14 +282,13 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     const int n = g.size();
     const double* b = beliefs.data() + node.belief;
     double bound = scan_value[j];
-    const int first = static_cast<int>(
-        std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), start[node.group]) - g.alpha_serial.begin());
-    if (first < g.num_alpha()) {
+    const int first = g.lower.FirstFrom(start[node.group]);
+    if (first < g.lower.count()) {
       int ignored = 0;
-      bound = std::max(bound, BestVectorFrom(g, b, first, &ignored));
+      bound = std::max(bound, g.lower.BestFrom(b, first, &ignored));
     }
     if (node.value > bound + 1e-6 * scale_) {
-      AddAlpha(g, std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
+      g.lower.Add(std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
     }
   }
 }

@@ -87,6 +87,7 @@ void Solver::BuildGroups() {
     local_[s] = g.size();
     g.states.push_back(s);
   }
+  for (Group& g : groups_) g.lower.set_size(g.size());
   group_legal_.assign(groups_.size(), std::vector<char>(A, 0));
   for (int s = 0; s < S; ++s) {
     for (int a = 0; a < A; ++a) {
@@ -230,26 +231,9 @@ void Solver::DetectFactored() {
   factored_dims_ = dims;
 }
 
-void Solver::AddAlpha(Group& g, const std::vector<double>& v, int action, bool better_somewhere) {
-  const int n = g.size();
-  // Skip if an existing vector dominates it pointwise; drop those it dominates.
-  for (int k = 0; k < g.num_alpha() && !better_somewhere; ++k) {
-    const double* w = g.vec(k);
-    bool dominates_new = true;
-    for (int i = 0; i < n && dominates_new; ++i) dominates_new = w[i] >= v[i];
-    if (dominates_new) return;
-  }
-  dominated_.resize(g.num_alpha());
-  if (Dominated(v.data(), SumInOrder(v.data(), n), Largest(v.data(), n), g.alpha.data(), g.alpha_sum.data(),
-                g.alpha_max.data(), g.num_alpha(), n, dominated_.data()) > 0) {
-    KeepVectors(g, [&](int k) { return !dominated_[k]; });
-  }
-  AppendVector(g, v.data(), action);
-}
-
 // Drops the sawtooth points that no bound evaluation used since the last prune; the root's
 // bound may rise, but the reported one never does. Alpha vectors go only when pointwise
-// dominated (AddAlpha()): a vector that no backup chose lately may still be the plan behind
+// dominated (VectorStore::Add()): a vector that no backup chose lately may still be the plan behind
 // the root's, and dropping such vectors left the returned greedy policy below its own lower
 // bound (Solver.PrunedVectorsKeepThePolicyWorthItsBound).
 void Solver::PruneUnused() {
@@ -300,8 +284,8 @@ void Solver::InitLower() {
   WorkMeter meter;
   bool late = false;
   for (int a = 0; a < A && !late; ++a) {
-    std::size_t entries = 0;  // AddAlpha()'s dominance tests: one pass over the vectors
-    for (const Group& g : groups_) entries += g.alpha.size();
+    std::size_t entries = 0;  // VectorStore::Add()'s dominance tests: one pass over the vectors
+    for (const Group& g : groups_) entries += g.lower.num_entries();
     if ((a == 0 || meter.Due(entries)) && Late(deadline_)) break;  // asked at least once
     std::vector<double> v(S, worst), next(S);
     for (int s = 0; s < S; ++s) {
@@ -335,16 +319,16 @@ void Solver::InitLower() {
       Group& g = groups_[gi];
       std::vector<double> local(g.size());
       for (int i = 0; i < g.size(); ++i) local[i] = v[g.states[i]];
-      AddAlpha(g, local, a);
+      g.lower.Add(local, a);
     }
   }
   // A group still without a vector (cut short): `worst`, below any plan's value, under one of
   // its actions, so that every group has a lower bound.
   for (Group& g : groups_) {
-    if (g.num_alpha() > 0) continue;
+    if (g.lower.count() > 0) continue;
     std::vector<double> local(g.size());
     for (int i = 0; i < g.size(); ++i) local[i] = absorbing[g.states[i]] ? 0.0 : worst;
-    AddAlpha(g, local, g.actions[0].action);
+    g.lower.Add(local, g.actions[0].action);
   }
 }
 
@@ -521,7 +505,7 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     const GroupAction& ga = g.actions[k];
     const int num_branches = static_cast<int>(ga.branches.size());
     std::size_t work = n;  // the scans of its successors (at most)
-    for (const Branch& br : ga.branches) work += groups_[br.next_group].alpha.size();
+    for (const Branch& br : ga.branches) work += groups_[br.next_group].lower.num_entries();
     if (best_k >= 0 && meter.Due(work) && Late(deadline_)) break;
     batch_.clear();
     batch_group_.clear();
@@ -543,7 +527,7 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     alpha = ga.reward;
     for (int d = 0; d < num_branches; ++d) {
       const Branch& br = ga.branches[d];
-      const double* w = groups_[br.next_group].vec(branch_best_[d]);
+      const double* w = groups_[br.next_group].lower.vec(branch_best_[d]);
       for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
     }
     const double lower = Dot(alpha.data(), b.data(), n);
@@ -564,7 +548,7 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
   double lower = LowerCached(gi, b.data());
   if (!backup.complete) return lower;
   if (!backup.alpha.empty() && backup.lower > lower + eps) {
-    AddAlpha(g, backup.alpha, backup.alpha_action, true);  // it beats every vector at b
+    g.lower.Add(backup.alpha, backup.alpha_action, true);  // it beats every vector at b
     lower = backup.lower;  // what a scan now gives: the other vectors are below it at b
   }
   if (backup.upper < Upper(g, b.data()) - eps) {
@@ -715,7 +699,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   auto counts = [&](int* vectors, int* points) {
     *vectors = *points = 0;
     for (const Group& g : groups_) {
-      *vectors += g.num_alpha();
+      *vectors += g.lower.count();
       *points += static_cast<int>(g.points.size());
     }
   };
@@ -763,7 +747,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     copy.options_.threads = concurrent ? 1 : options_.threads;
     copy.stop_ = &pending->pass.stop();
     copy.phase_ = SolverPhase::kPolicyGraph;
-    for (const Group& g : copy.groups_) pending->serials.push_back(g.next_serial);
+    for (const Group& g : copy.groups_) pending->serials.push_back(g.lower.next_serial());
     if (!cache_.empty()) {
       copy.cache_limit_ = std::min<std::size_t>(cache_limit_, std::size_t{1} << 18);
       if (graph_cache.empty()) {
@@ -797,15 +781,14 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       const Group& c = copy.groups_[gi];
       const long snapshot = pending->serials[gi];
       int j = 0;
-      KeepVectors(g, [&](int k) {
-        const long serial = g.alpha_serial[k];
+      g.lower.Keep([&](int k) {
+        const long serial = g.lower.serials()[k];
         if (serial >= snapshot) return true;
-        while (j < c.num_alpha() && c.alpha_serial[j] < serial) ++j;
-        return j < c.num_alpha() && c.alpha_serial[j] == serial;
+        while (j < c.lower.count() && c.lower.serials()[j] < serial) ++j;
+        return j < c.lower.count() && c.lower.serials()[j] == serial;
       });
-      const int first_added = static_cast<int>(
-          std::lower_bound(c.alpha_serial.begin(), c.alpha_serial.end(), snapshot) - c.alpha_serial.begin());
-      for (int k = first_added; k < c.num_alpha(); ++k) AppendVector(g, c.vec(k), c.alpha_action[k]);
+      const int first_added = c.lower.FirstFrom(snapshot);
+      for (int k = first_added; k < c.lower.count(); ++k) g.lower.Append(c.lower.vec(k), c.lower.action(k));
     }
     pending.reset();
   };
@@ -935,16 +918,16 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   // every other entry, so a belief inside one group always picks one of that group's vectors.
   double min_entry = 0;
   for (const Group& g : groups_) {
-    for (double x : g.alpha) min_entry = std::min(min_entry, x);
+    for (double x : g.lower.values()) min_entry = std::min(min_entry, x);
   }
   const double fill = min_entry - std::max(1.0, std::abs(min_entry));
   result.policy.num_states = pomdp_.num_states();
   for (const Group& g : groups_) {
-    for (int k = 0; k < g.num_alpha(); ++k) {
+    for (int k = 0; k < g.lower.count(); ++k) {
       AlphaVector v;
-      v.action = g.alpha_action[k];
+      v.action = g.lower.action(k);
       v.values.assign(pomdp_.num_states(), groups_.size() > 1 ? fill : 0.0);
-      for (int i = 0; i < g.size(); ++i) v.values[g.states[i]] = g.vec(k)[i];
+      for (int i = 0; i < g.size(); ++i) v.values[g.states[i]] = g.lower.vec(k)[i];
       result.policy.vectors.push_back(std::move(v));
     }
   }

@@ -22,6 +22,7 @@
 #include "plan/solver/background_pass.h"
 #include "plan/solver/grid_bounds.h"
 #include "plan/solver/kernels.h"
+#include "plan/solver/vector_store.h"
 
 namespace onral::plan::solver_internal {
 
@@ -72,12 +73,7 @@ struct SubsetTerm {
 struct Group {
   std::vector<int> states;
   std::vector<GroupAction> actions;
-  // Lower bound: alpha vectors, n values each, stored contiguously.
-  std::vector<double> alpha;
-  std::vector<int> alpha_action;
-  std::vector<long> alpha_serial;       // increasing: the order vectors were added (the scan cache)
-  std::vector<double> alpha_sum, alpha_max;  // each vector's entries summed in order, and its largest
-  long next_serial = 0;
+  VectorStore lower;  // the lower bound's vectors
   // Upper bound: corner values and sawtooth points.
   std::vector<double> corner;
   std::vector<UpperPoint> points;
@@ -94,41 +90,7 @@ struct Group {
   std::vector<DecompositionTerm> decomposition;
   std::vector<SubsetTerm> subsets;  // relaxations over 2 or 3 bits (product grids)
   int size() const { return static_cast<int>(states.size()); }
-  int num_alpha() const { return static_cast<int>(alpha_action.size()); }
-  const double* vec(int k) const { return alpha.data() + static_cast<std::size_t>(k) * size(); }
 };
-
-// Keeps the vectors k of g for which keep(k) holds, in their order: the scan cache relies on the order of the serials.
-template <typename Keep>
-void KeepVectors(Group& g, Keep keep) {
-  const int n = g.size();
-  int kept = 0;
-  for (int k = 0; k < g.num_alpha(); ++k) {
-    if (!keep(k)) continue;
-    if (kept != k) {
-      std::copy(g.vec(k), g.vec(k) + n, g.alpha.begin() + static_cast<std::ptrdiff_t>(kept) * n);
-      g.alpha_action[kept] = g.alpha_action[k];
-      g.alpha_serial[kept] = g.alpha_serial[k];
-      g.alpha_sum[kept] = g.alpha_sum[k];
-      g.alpha_max[kept] = g.alpha_max[k];
-    }
-    ++kept;
-  }
-  g.alpha.resize(static_cast<std::size_t>(kept) * n);
-  g.alpha_action.resize(kept);
-  g.alpha_serial.resize(kept);
-  g.alpha_sum.resize(kept);
-  g.alpha_max.resize(kept);
-}
-
-// Appends vector v (g.size() values) with the next serial.
-inline void AppendVector(Group& g, const double* v, int action) {
-  g.alpha.insert(g.alpha.end(), v, v + g.size());
-  g.alpha_action.push_back(action);
-  g.alpha_serial.push_back(g.next_serial++);
-  g.alpha_sum.push_back(SumInOrder(v, g.size()));
-  g.alpha_max.push_back(Largest(v, g.size()));
-}
 
 // Sets term->by_bits, axis_bit and axis_flip from term->local (`dims` bits of y).
 void MapAxesToBits(int dims, SubsetTerm* term);
@@ -214,44 +176,8 @@ class Solver {
                            const std::vector<std::vector<std::vector<ProductBranch>>>& table, double tolerance,
                            Clock::time_point deadline);
 
-  // The best vector at b (the first of equals) and its value; touches nothing, so threads can
-  // share it. Four vectors at a time, each sum over the states in order (the bits of Dot()):
-  // four independent sums instead of one chain of additions.
-  double BestVector(const Group& g, const double* b, int* best) const { return BestVectorFrom(g, b, 0, best); }
-  // BestVector() among the vectors from index `first` on (-infinity when there are none).
-  double BestVectorFrom(const Group& g, const double* b, int first, int* best) const {
-    double best_value = -std::numeric_limits<double>::infinity();
-    const int n = g.size(), m = g.num_alpha();
-    *best = first;
-    int k = first;
-    for (; k + 4 <= m; k += 4) {
-      const double* a = g.vec(k);
-      double s[4] = {0, 0, 0, 0};
-      for (int i = 0; i < n; ++i) {
-        const double bi = b[i];
-        s[0] += a[i] * bi;
-        s[1] += a[n + i] * bi;
-        s[2] += a[2 * n + i] * bi;
-        s[3] += a[3 * n + i] * bi;
-      }
-      for (int j = 0; j < 4; ++j) {
-        if (s[j] > best_value) {
-          best_value = s[j];
-          *best = k + j;
-        }
-      }
-    }
-    for (; k < m; ++k) {
-      const double v = Dot(g.vec(k), b, n);
-      if (v > best_value) {
-        best_value = v;
-        *best = k;
-      }
-    }
-    return best_value;
-  }
-  // BestVector() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
-  // options_.threads, each chunk group by group in batches (BestVectorsAt()), beliefs the scan
+  // VectorStore::Best() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
+  // options_.threads, each chunk group by group in batches (VectorStore::BestAt()), beliefs the scan
   // cache has scanning only the newer vectors: the same best vectors and values as one by one,
   // on any thread count. The cache is written after the chunks, in
   // order. False when the deadline passed before every chunk was done (the values are then
@@ -286,35 +212,7 @@ class Solver {
     }
     return true;
   }
-  // BestVectorFrom(g, b[j], from) at `count` beliefs b[0..count) of one group, bit for bit, in
-  // batches of up to 16 (`scratch` holds a batch); touches nothing else, so threads can share
-  // it.
-  void BestVectorsAt(const Group& g, const double* const* b, int count, int* best, double* value,
-                     std::vector<double>* scratch, int from = 0) const {
-    const int n = g.size();
-    for (int first = 0; first < count;) {
-      const int left = count - first;
-      if (left == 1) {
-        value[first] = BestVectorFrom(g, b[first], from, best + first);
-        break;
-      }
-      const int width = left > 8 ? 16 : left > 4 ? 8 : 4;
-      const int take = std::min(left, width);
-      scratch->assign(static_cast<std::size_t>(n) * width, 0.0);
-      for (int j = 0; j < take; ++j) {
-        for (int i = 0; i < n; ++i) (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
-      }
-      const double* t = scratch->data();
-      const int m = g.num_alpha() - from;
-      const double* alpha = g.vec(from);
-      if (width == 16) ScanColumns<16>(alpha, m, n, t, take, best + first, value + first);
-      if (width == 8) ScanColumns<8>(alpha, m, n, t, take, best + first, value + first);
-      if (width == 4) ScanColumns<4>(alpha, m, n, t, take, best + first, value + first);
-      for (int j = first; j < first + take; ++j) best[j] += from;
-      first += take;
-    }
-  }
-  // BestVectorsAt() over runs: entries [u, e) with one group (group[u] == ... == group[e - 1])
+  // VectorStore::BestAt() over runs: entries [u, e) with one group (group[u] == ... == group[e - 1])
   // are scanned together; groups without vectors leave their entries as they are.
   void BestVectorsInRuns(const double* const* at, const int* group, std::size_t count, int* best, double* value,
                          std::vector<double>* scratch) const {
@@ -322,7 +220,7 @@ class Solver {
       std::size_t e = u;
       while (e < count && group[e] == group[u]) ++e;
       const Group& g = groups_[group[u]];
-      if (g.num_alpha() > 0) BestVectorsAt(g, at + u, static_cast<int>(e - u), best + u, value + u, scratch);
+      if (g.lower.count() > 0) g.lower.BestAt(at + u, static_cast<int>(e - u), best + u, value + u, scratch);
       u = e;
     }
   }
@@ -368,10 +266,10 @@ class Solver {
     const CacheEntry& e = cache_[key & cache_mask_];
     if (e.key != key || e.best_serial < 0) return false;
     const Group& g = groups_[gi];
-    const auto first = std::lower_bound(g.alpha_serial.begin(), g.alpha_serial.end(), e.watermark);
-    const auto it = std::lower_bound(g.alpha_serial.begin(), first, e.best_serial);
-    hit->first = static_cast<int>(first - g.alpha_serial.begin());
-    hit->kept = it != first && *it == e.best_serial ? static_cast<int>(it - g.alpha_serial.begin()) : -1;
+    const auto first = std::lower_bound(g.lower.serials().begin(), g.lower.serials().end(), e.watermark);
+    const auto it = std::lower_bound(g.lower.serials().begin(), first, e.best_serial);
+    hit->first = static_cast<int>(first - g.lower.serials().begin());
+    hit->kept = it != first && *it == e.best_serial ? static_cast<int>(it - g.lower.serials().begin()) : -1;
     hit->value = e.value;
     return true;
   }
@@ -391,18 +289,18 @@ class Solver {
     return true;
   }
   // A hit resolved by a scan of the newer vectors at b alone; false where that is slower than
-  // a full scan in a batch (BestVectorsAt(): unless they are few) or does not settle it.
+  // a full scan in a batch (VectorStore::BestAt(): unless they are few) or does not settle it.
   bool ScanNewer(const Group& g, const double* b, const CacheHit& hit, int* best, double* value) const {
-    if (static_cast<long>(g.num_alpha() - hit.first) * kCacheScanRatio > g.num_alpha()) return false;
+    if (static_cast<long>(g.lower.count() - hit.first) * kCacheScanRatio > g.lower.count()) return false;
     int newer_best = hit.first;
-    const double newer_value = hit.first < g.num_alpha() ? BestVectorFrom(g, b, hit.first, &newer_best)
+    const double newer_value = hit.first < g.lower.count() ? g.lower.BestFrom(b, hit.first, &newer_best)
                                                          : -std::numeric_limits<double>::infinity();
     return Resolve(hit, newer_best, newer_value, best, value);
   }
   void Remember(int gi, std::uint64_t key, int best, double value) {
     if (cache_.empty()) return;
     const Group& g = groups_[gi];
-    cache_[key & cache_mask_] = {key, g.alpha_serial[best], g.next_serial, value};
+    cache_[key & cache_mask_] = {key, g.lower.serials()[best], g.lower.next_serial(), value};
     if (++cache_writes_ > 2 * cache_.size() && cache_.size() < cache_limit_) ResetCache(4 * cache_.size());
   }
   // Past the deadline, or told to stop (a policy graph pass whose solve ended early, or
@@ -450,13 +348,13 @@ class Solver {
     hits.clear();
     for (std::size_t u = 0; u < count; ++u) {
       const Group& g = groups_[group[u]];
-      if (g.num_alpha() == 0) continue;
+      if (g.lower.count() == 0) continue;
       keys[u] = BeliefKey(group[u], at[u]);
       CacheHit hit;
       hit.u = u;
       if (!CacheLookup(group[u], keys[u], &hit)) {
         missed.push_back(u);
-      } else if (hit.first < g.num_alpha()) {
+      } else if (hit.first < g.lower.count()) {
         hits.push_back(hit);
       } else if (!Resolve(hit, 0, -std::numeric_limits<double>::infinity(), best + u, value + u)) {
         missed.push_back(u);
@@ -473,7 +371,7 @@ class Solver {
     for (std::size_t i = 0; i < hits.size();) {
       const int gi = group[hits[i].u];
       const Group& g = groups_[gi];
-      const long m = g.num_alpha();
+      const long m = g.lower.count();
       std::size_t j = i;
       while (j < hits.size() && j < i + 16 && group[hits[j].u] == gi) ++j;
       const long take = static_cast<long>(j - i), width = take > 8 ? 16 : take > 4 ? 8 : 4;
@@ -482,7 +380,7 @@ class Solver {
       const bool batch = take > 1 && width / 4 * (m - hits[i].first) <= alone;
       if (batch) {
         for (std::size_t k = i; k < j; ++k) batch_at[k - i] = at[hits[k].u];
-        BestVectorsAt(g, batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
+        g.lower.BestAt(batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
       }
       for (std::size_t k = i; k < j; ++k) {
         const CacheHit& hit = hits[k];
@@ -523,19 +421,19 @@ class Solver {
   // Lower() through the cache.
   double LowerCached(int gi, const double* b) {
     const Group& g = groups_[gi];
-    if (g.num_alpha() == 0) return -std::numeric_limits<double>::infinity();
+    if (g.lower.count() == 0) return -std::numeric_limits<double>::infinity();
     const std::uint64_t key = BeliefKey(gi, b);
     int best = 0;
     double value = 0;
     if (CachedBest(gi, key, b, &best, &value)) return value;
-    value = BestVector(g, b, &best);
+    value = g.lower.Best(b, &best);
     Remember(gi, key, best, value);
     return value;
   }
   // The lower bound at b; with `best`, also the best vector.
   double Lower(const Group& g, const double* b, int* best = nullptr) const {
     int best_k = 0;
-    const double value = BestVector(g, b, &best_k);
+    const double value = g.lower.Best(b, &best_k);
     if (best) *best = best_k;
     return value;
   }
@@ -692,9 +590,6 @@ class Solver {
   // Adds the backup's vector and upper value where they improve the bounds at b; returns the
   // lower bound at b after.
   double Update(int gi, const std::vector<double>& b, const Backup& backup);
-  // better_somewhere: v is known to beat every vector of g at some belief (so none dominates
-  // it); the check is skipped.
-  void AddAlpha(Group& g, const std::vector<double>& v, int action, bool better_somewhere = false);
   void PruneUnused();
   // See SolverOptions::policy_graph_mass.
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
@@ -741,7 +636,6 @@ class Solver {
   std::vector<std::uint64_t> cache_keys_;
   std::vector<std::size_t> cache_scanned_;
   CacheScratch cache_scratch_;
-  std::vector<char> dominated_;  // AddAlpha()'s
 };
 
 }  // namespace onral::plan::solver_internal
