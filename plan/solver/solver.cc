@@ -10,6 +10,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "common/atomic_file.h"
@@ -589,11 +590,7 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
 SolverResult Solver::Run(const SolverCallback& callback) {
   const auto start = start_;
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  if (options_.scan_cache_entries > 0) {
-    cache_limit_ = 1;
-    while (cache_limit_ < static_cast<std::size_t>(options_.scan_cache_entries)) cache_limit_ *= 2;
-    ResetCache(4096);
-  }
+  if (options_.scan_cache_entries > 0) cache_ = ScanCache(static_cast<std::size_t>(options_.scan_cache_entries));
   InitLower();
   InitUpper();
   SolverResult result;
@@ -728,8 +725,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   // added since. Its entries are valid here too: a pass remembers scans only before it adds
   // vectors (so their serials are main's), and what main dropped since is handled as in any
   // hit.
-  std::vector<CacheEntry> graph_cache;
-  std::size_t graph_cache_writes = 0;
+  ScanCache graph_cache;
   double last_pass_seconds = 0;
   auto start_graph = [&] {
     pending = std::make_unique<PendingGraph>();
@@ -739,23 +735,20 @@ SolverResult Solver::Run(const SolverCallback& callback) {
       const double left = options_.max_seconds - elapsed(), need = 1.25 * last_pass_seconds;
       if (need > left) pending->min_mass = std::min(1.0, mass * need / std::max(left, 1e-3));
     }
-    std::vector<CacheEntry> cache;
-    cache.swap(cache_);  // not copied: the copy gets a smaller one of its own
+    ScanCache cache;
+    std::swap(cache, cache_);  // not copied: the copy gets a smaller one of its own
     pending->copy = std::make_unique<Solver>(*this);
-    cache.swap(cache_);
+    std::swap(cache, cache_);
     Solver& copy = *pending->copy;
     copy.options_.threads = concurrent ? 1 : options_.threads;
     copy.stop_ = &pending->pass.stop();
     copy.phase_ = SolverPhase::kPolicyGraph;
     for (const Group& g : copy.groups_) pending->serials.push_back(g.lower.next_serial());
     if (!cache_.empty()) {
-      copy.cache_limit_ = std::min<std::size_t>(cache_limit_, std::size_t{1} << 18);
       if (graph_cache.empty()) {
-        copy.ResetCache(4096);
+        copy.cache_ = ScanCache(std::min<std::size_t>(cache_.limit(), std::size_t{1} << 18));
       } else {
-        copy.cache_.swap(graph_cache);
-        copy.cache_mask_ = copy.cache_.size() - 1;
-        copy.cache_writes_ = graph_cache_writes;
+        copy.cache_ = std::move(graph_cache);
       }
     }
     pending->pass.Start(
@@ -774,8 +767,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     // (dominated by what the graph added) go, the trials' vectors since the snapshot stay, the
     // graph's vectors come last with new serials.
     Solver& copy = *pending->copy;
-    graph_cache.swap(copy.cache_);
-    graph_cache_writes = copy.cache_writes_;
+    graph_cache = std::move(copy.cache_);
     for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
       Group& g = groups_[gi];
       const Group& c = copy.groups_[gi];

@@ -22,6 +22,7 @@
 #include "plan/solver/background_pass.h"
 #include "plan/solver/grid_bounds.h"
 #include "plan/solver/kernels.h"
+#include "plan/solver/scan_cache.h"
 #include "plan/solver/vector_store.h"
 
 namespace onral::plan::solver_internal {
@@ -201,9 +202,9 @@ class Solver {
       std::vector<int> groups(end - begin);
       for (std::size_t j = begin; j < end; ++j) groups[j - begin] = group_of(ids[j]);
       std::vector<std::size_t> scanned;
-      CacheScratch scratch;
-      ScanThroughCache(at.data() + begin, groups.data(), end - begin, best->data() + begin, value->data() + begin,
-                       keys.data() + begin, &scanned, &scratch);
+      ScanCache::Scratch scratch;
+      cache_.Scan(at.data() + begin, groups.data(), end - begin, best->data() + begin, value->data() + begin,
+                  keys.data() + begin, &scanned, &scratch, StoreOf{this});
       for (std::size_t u : scanned) remember[begin + u] = 1;
     });
     if (late) return false;
@@ -212,97 +213,14 @@ class Solver {
     }
     return true;
   }
-  // VectorStore::BestAt() over runs: entries [u, e) with one group (group[u] == ... == group[e - 1])
-  // are scanned together; groups without vectors leave their entries as they are.
-  void BestVectorsInRuns(const double* const* at, const int* group, std::size_t count, int* best, double* value,
-                         std::vector<double>* scratch) const {
-    for (std::size_t u = 0; u < count;) {
-      std::size_t e = u;
-      while (e < count && group[e] == group[u]) ++e;
-      const Group& g = groups_[group[u]];
-      if (g.lower.count() > 0) g.lower.BestAt(at + u, static_cast<int>(e - u), best + u, value + u, scratch);
-      u = e;
-    }
-  }
-  // The scan cache (SolverOptions::scan_cache_entries): per slot the key of a belief, the
-  // serial of its best vector and the first serial added after that scan. Direct-mapped: a
-  // newer belief takes the slot. A hit is exact: the vectors kept since are in the same order
-  // and still below the remembered one there (the first of equals), so only the vectors added
-  // since can beat it. (Were two beliefs ever to share a key, the vector found would be a
-  // valid plan all the same, only not the best one.)
-  static constexpr long kCacheScanRatio = 4;
-  struct CacheEntry {
-    std::uint64_t key = 0;
-    long best_serial = -1;
-    long watermark = 0;
-    double value = 0;  // the best vector's value at the belief
-  };
-  std::uint64_t BeliefKey(int gi, const double* b) const {
-    std::uint64_t h = 0x9E3779B97F4A7C15ull * static_cast<std::uint64_t>(gi + 1);
-    for (int i = 0, n = groups_[gi].size(); i < n; ++i) {
-      std::uint64_t x;
-      std::memcpy(&x, b + i, sizeof x);
-      h = (h ^ x) * 0xBF58476D1CE4E5B9ull;
-      h ^= h >> 31;
-    }
-    return h;
-  }
-  // The best vector at b (and its value) when the cache has b; touches nothing. When the
-  // remembered vector was dropped since, the older vectors kept are still at most its value
-  // there, so a newer vector above that value is the best.
-  bool CachedBest(int gi, std::uint64_t key, const double* b, int* best, double* value) const {
-    CacheHit hit;
-    return CacheLookup(gi, key, &hit) && ScanNewer(groups_[gi], b, hit, best, value);
-  }
-  // What the cache has for a belief: the index of the first vector added since (`first`), the
-  // remembered vector's index (-1: dropped since) and its value there.
-  struct CacheHit {
-    std::size_t u = 0;  // ScanThroughCache()'s belief
-    int first = 0, kept = -1;
-    double value = 0;
-  };
-  bool CacheLookup(int gi, std::uint64_t key, CacheHit* hit) const {
-    if (cache_.empty()) return false;
-    const CacheEntry& e = cache_[key & cache_mask_];
-    if (e.key != key || e.best_serial < 0) return false;
-    const Group& g = groups_[gi];
-    const auto first = std::lower_bound(g.lower.serials().begin(), g.lower.serials().end(), e.watermark);
-    const auto it = std::lower_bound(g.lower.serials().begin(), first, e.best_serial);
-    hit->first = static_cast<int>(first - g.lower.serials().begin());
-    hit->kept = it != first && *it == e.best_serial ? static_cast<int>(it - g.lower.serials().begin()) : -1;
-    hit->value = e.value;
-    return true;
-  }
-  // The best vector from a hit and the best of a scan that covered the newer vectors (and
-  // perhaps some older ones: those are below the remembered value, or equal to it after it);
-  // false when that is not known without a full scan (the remembered vector was dropped and
-  // nothing newer beats its value).
-  static bool Resolve(const CacheHit& hit, int scan_best, double scan_value, int* best, double* value) {
-    if (scan_value > hit.value) {
-      *best = scan_best;
-      *value = scan_value;
-      return true;
-    }
-    if (hit.kept < 0) return false;
-    *best = hit.kept;
-    *value = hit.value;
-    return true;
-  }
-  // A hit resolved by a scan of the newer vectors at b alone; false where that is slower than
-  // a full scan in a batch (VectorStore::BestAt(): unless they are few) or does not settle it.
-  bool ScanNewer(const Group& g, const double* b, const CacheHit& hit, int* best, double* value) const {
-    if (static_cast<long>(g.lower.count() - hit.first) * kCacheScanRatio > g.lower.count()) return false;
-    int newer_best = hit.first;
-    const double newer_value = hit.first < g.lower.count() ? g.lower.BestFrom(b, hit.first, &newer_best)
-                                                         : -std::numeric_limits<double>::infinity();
-    return Resolve(hit, newer_best, newer_value, best, value);
-  }
   void Remember(int gi, std::uint64_t key, int best, double value) {
-    if (cache_.empty()) return;
-    const Group& g = groups_[gi];
-    cache_[key & cache_mask_] = {key, g.lower.serials()[best], g.lower.next_serial(), value};
-    if (++cache_writes_ > 2 * cache_.size() && cache_.size() < cache_limit_) ResetCache(4 * cache_.size());
+    cache_.Remember(groups_[gi].lower, key, best, value);
   }
+  // A group's vectors, for the scan cache.
+  struct StoreOf {
+    const Solver* solver;
+    const VectorStore& operator()(int gi) const { return solver->groups_[gi].lower; }
+  };
   // Past the deadline, or told to stop (a policy graph pass whose solve ended early, or
   // SolverOptions::should_stop).
   bool Late(Clock::time_point deadline) const {
@@ -315,117 +233,20 @@ class Solver {
     stop_state_->stopped = true;
     return true;
   }
-  // An empty cache of min(size, cache_limit_) slots (a power of two). It starts small and
-  // grows (emptied: it is only a cache) as beliefs are written, by a count of writes, so the
-  // same solve does the same; a large table up front cost 0.1 s of page faults in a 7-trial
-  // solve.
-  void ResetCache(std::size_t size) {
-    size = std::min(size, cache_limit_);
-    cache_.assign(size, CacheEntry{});
-    cache_mask_ = size - 1;
-    cache_writes_ = 0;
-  }
-  // Scratch of ScanThroughCache().
-  struct CacheScratch {
-    std::vector<std::size_t> order;
-    std::vector<const double*> at;
-    std::vector<int> group, best;
-    std::vector<double> value, scan;
-    std::vector<CacheHit> hits;
-  };
-  // The best vectors at at[0..count) (belief u in group group[u]) through the scan cache, read
-  // only (threads can share it). Beliefs it has scan only the vectors added since: in batches
-  // of up to 16 of one group from the earliest of them where that costs less (a policy graph
-  // pass finds most of its beliefs with the same mark, the last pass's), else one by one. The
-  // others are scanned in full, in runs of one group. `scanned`: the beliefs scanned (their
-  // keys in keys[u]), for Remember().
-  void ScanThroughCache(const double* const* at, const int* group, std::size_t count, int* best, double* value,
-                        std::uint64_t* keys, std::vector<std::size_t>* scanned, CacheScratch* scratch) const {
-    scanned->clear();
-    std::vector<std::size_t>& missed = scratch->order;
-    missed.clear();
-    std::vector<CacheHit>& hits = scratch->hits;
-    hits.clear();
-    for (std::size_t u = 0; u < count; ++u) {
-      const Group& g = groups_[group[u]];
-      if (g.lower.count() == 0) continue;
-      keys[u] = BeliefKey(group[u], at[u]);
-      CacheHit hit;
-      hit.u = u;
-      if (!CacheLookup(group[u], keys[u], &hit)) {
-        missed.push_back(u);
-      } else if (hit.first < g.lower.count()) {
-        hits.push_back(hit);
-      } else if (!Resolve(hit, 0, -std::numeric_limits<double>::infinity(), best + u, value + u)) {
-        missed.push_back(u);
-      }
-    }
-    std::stable_sort(hits.begin(), hits.end(), [&](const CacheHit& a, const CacheHit& b) {
-      return group[a.u] != group[b.u] ? group[a.u] < group[b.u] : a.first < b.first;
-    });
-    // Costs in single-belief vector scans: a batch of w beliefs costs w / 4 of them per
-    // vector (lanes of four), a belief in a full batch m / 4 (kCacheScanRatio).
-    int batch_best[16];
-    double batch_value[16];
-    const double* batch_at[16];
-    for (std::size_t i = 0; i < hits.size();) {
-      const int gi = group[hits[i].u];
-      const Group& g = groups_[gi];
-      const long m = g.lower.count();
-      std::size_t j = i;
-      while (j < hits.size() && j < i + 16 && group[hits[j].u] == gi) ++j;
-      const long take = static_cast<long>(j - i), width = take > 8 ? 16 : take > 4 ? 8 : 4;
-      long alone = 0;
-      for (std::size_t k = i; k < j; ++k) alone += std::min(m - hits[k].first, m / kCacheScanRatio);
-      const bool batch = take > 1 && width / 4 * (m - hits[i].first) <= alone;
-      if (batch) {
-        for (std::size_t k = i; k < j; ++k) batch_at[k - i] = at[hits[k].u];
-        g.lower.BestAt(batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
-      }
-      for (std::size_t k = i; k < j; ++k) {
-        const CacheHit& hit = hits[k];
-        const bool settled = batch ? Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)
-                                   : ScanNewer(g, at[hit.u], hit, best + hit.u, value + hit.u);
-        (settled ? scanned : &missed)->push_back(hit.u);
-      }
-      i = j;
-    }
-    if (!missed.empty()) {
-      std::sort(missed.begin(), missed.end(), [&](std::size_t a, std::size_t b) {
-        return group[a] != group[b] ? group[a] < group[b] : a < b;
-      });
-      scratch->at.resize(missed.size());
-      scratch->group.resize(missed.size());
-      for (std::size_t r = 0; r < missed.size(); ++r) {
-        scratch->at[r] = at[missed[r]];
-        scratch->group[r] = group[missed[r]];
-      }
-      scratch->best.assign(missed.size(), 0);
-      scratch->value.assign(missed.size(), -std::numeric_limits<double>::infinity());
-      BestVectorsInRuns(scratch->at.data(), scratch->group.data(), missed.size(), scratch->best.data(),
-                        scratch->value.data(), &scratch->scan);
-      for (std::size_t r = 0; r < missed.size(); ++r) {
-        best[missed[r]] = scratch->best[r];
-        value[missed[r]] = scratch->value[r];
-        scanned->push_back(missed[r]);
-      }
-    }
-    std::sort(scanned->begin(), scanned->end());
-  }
-  // ScanThroughCache(), then the scanned beliefs remembered.
+  // The scan cache's Scan(), then the scanned beliefs remembered.
   void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
     cache_keys_.resize(count);
-    ScanThroughCache(at, group, count, best, value, cache_keys_.data(), &cache_scanned_, &cache_scratch_);
+    cache_.Scan(at, group, count, best, value, cache_keys_.data(), &cache_scanned_, &cache_scratch_, StoreOf{this});
     for (std::size_t u : cache_scanned_) Remember(group[u], cache_keys_[u], best[u], value[u]);
   }
   // Lower() through the cache.
   double LowerCached(int gi, const double* b) {
     const Group& g = groups_[gi];
     if (g.lower.count() == 0) return -std::numeric_limits<double>::infinity();
-    const std::uint64_t key = BeliefKey(gi, b);
+    const std::uint64_t key = BeliefKey(gi, b, g.size());
     int best = 0;
     double value = 0;
-    if (CachedBest(gi, key, b, &best, &value)) return value;
+    if (cache_.CachedBest(g.lower, key, b, &best, &value)) return value;
     value = g.lower.Best(b, &best);
     Remember(gi, key, best, value);
     return value;
@@ -624,9 +445,7 @@ class Solver {
   std::vector<int> branch_best_, branch_live_, batch_best_, batch_group_, batch_branch_;
   std::vector<int> action_order_, action_first_branch_;
   std::vector<const double*> batch_;
-  std::vector<CacheEntry> cache_;
-  std::uint64_t cache_mask_ = 0;
-  std::size_t cache_limit_ = 0, cache_writes_ = 0;
+  ScanCache cache_;
   const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
   // Product grids stop where no value fell by more than this times scale_ in a sweep; a
   // relaxation's sub-solver gets it from Run() (kTimeLimitedGridTolerance under a time limit
@@ -635,7 +454,7 @@ class Solver {
   // Scratch of BestVectorsCached().
   std::vector<std::uint64_t> cache_keys_;
   std::vector<std::size_t> cache_scanned_;
-  CacheScratch cache_scratch_;
+  ScanCache::Scratch cache_scratch_;
 };
 
 }  // namespace onral::plan::solver_internal
