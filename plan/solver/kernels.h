@@ -38,6 +38,23 @@ inline void ProductBelief(const double* p, int dims, double* b) {
   }
 }
 
+// Marginals p[i] = P(bit i of the local state) of b (n = 2^k entries, dims <= k bits), each
+// the sum over the states in order divided by the mass (at most 1); returns the mass sum(b).
+inline double ProductMarginals(const double* b, int n, int dims, double* p) {
+  std::fill(p, p + dims, 0.0);
+  double mass = 0;
+  for (int y = 0; y < n; ++y) {
+    mass += b[y];
+    for (int i = 0; i < dims; ++i) {
+      if ((y >> i) & 1) p[i] += b[y];
+    }
+  }
+  if (mass > 0) {
+    for (int i = 0; i < dims; ++i) p[i] = std::min(1.0, p[i] / mass);
+  }
+  return mass;
+}
+
 // The best of m vectors (n values each, contiguous) at up to kB beliefs given as columns
 // (t[i * kB + j]: belief j at state i): best[j], value[j] as a scan with Dot() would give, bit
 // for bit (each sum a multiply then an add per state, in state order, from 0; the first of

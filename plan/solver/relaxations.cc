@@ -286,10 +286,10 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     const Group& g = sub.groups_[gi];
     auto& v = grid->values[gi];
     if (g.size() == 1) {
-      v = {g.corner[0]};
+      v = {g.upper.corner()[0]};
       continue;
     }
-    MultilinearOnGrid(g.corner, prob, dims, &v, &scratch);
+    MultilinearOnGrid(g.upper.corner(), prob, dims, &v, &scratch);
     if (have_coarse) {
       const std::vector<double> start = InterpolateOnGrid(coarse, gi, prob);
       for (int k = 0; k < vertices; ++k) v[k] = std::min(v[k], start[k]);
@@ -513,11 +513,13 @@ void Solver::SolveGrid(Solver& sub, int points, Clock::time_point deadline, Grid
     const Group& g = sub.groups_[gi];
     auto& v = grid->values[gi];
     if (g.size() == 1) {
-      v = {g.corner[0]};
+      const std::vector<double>& corner = g.upper.corner();
+      v = {corner[0]};
     } else {
+      const std::vector<double>& corner = g.upper.corner();
       v.resize(points + 2);
       for (int j = 0; j < points + 2; ++j) {
-        v[j] = (1 - grid->probability[j]) * g.corner[0] + grid->probability[j] * g.corner[1];
+        v[j] = (1 - grid->probability[j]) * corner[0] + grid->probability[j] * corner[1];
       }
     }
   }

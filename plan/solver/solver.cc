@@ -238,18 +238,7 @@ void Solver::DetectFactored() {
 // the root's, and dropping such vectors left the returned greedy policy below its own lower
 // bound (Solver.PrunedVectorsKeepThePolicyWorthItsBound).
 void Solver::PruneUnused() {
-  for (Group& g : groups_) {
-    if (static_cast<int>(g.points.size()) < std::max(64, 2 * g.points_after_prune)) continue;
-    std::vector<UpperPoint> kept;
-    for (auto& pt : g.points) {
-      if (pt.uses == 0) continue;
-      pt.uses = 0;
-      kept.push_back(std::move(pt));
-    }
-    g.points = std::move(kept);
-    IndexPoints(g);
-    g.points_after_prune = static_cast<int>(g.points.size());
-  }
+  for (Group& g : groups_) g.upper.PruneUnused();
   Upper(groups_[root_group_], root_belief_.data());
 }
 
@@ -427,15 +416,17 @@ void Solver::InitUpper() {
   }
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
     Group& g = groups_[gi];
-    g.corner.assign(g.size(), -std::numeric_limits<double>::infinity());
+    std::vector<double> corner(g.size(), -std::numeric_limits<double>::infinity());
     for (const auto& qa : q[gi]) {
-      for (int i = 0; i < g.size(); ++i) g.corner[i] = std::max(g.corner[i], qa[i]);
+      for (int i = 0; i < g.size(); ++i) corner[i] = std::max(corner[i], qa[i]);
     }
+    bool factored = false;
     if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
-      g.factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
+      factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
       g.marginals.assign(factored_dims_[gi], 0.0);
       odds_.resize(std::max(odds_.size(), 4 * g.marginals.size()));
     }
+    g.upper.Init(std::move(corner), factored ? factored_dims_[gi] : -1);
   }
 }
 
@@ -552,38 +543,7 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
     g.lower.Add(backup.alpha, backup.alpha_action, true);  // it beats every vector at b
     lower = backup.lower;  // what a scan now gives: the other vectors are below it at b
   }
-  if (backup.upper < Upper(g, b.data()) - eps) {
-    int support = 0, at = -1;
-    for (int i = 0; i < g.size(); ++i) {
-      if (b[i] > 0) {
-        ++support;
-        at = i;
-      }
-    }
-    if (support == 1) {
-      // A corner improves: re-express every point against the new corners.
-      std::vector<double> values;
-      for (const auto& pt : g.points) values.push_back(pt.delta + Dot(g.corner.data(), pt.belief.data(), g.size()));
-      g.corner[at] = std::min(g.corner[at], backup.upper);
-      std::vector<UpperPoint> kept;
-      for (std::size_t k = 0; k < g.points.size(); ++k) {
-        g.points[k].delta = values[k] - Dot(g.corner.data(), g.points[k].belief.data(), g.size());
-        if (g.points[k].delta < 0) kept.push_back(std::move(g.points[k]));
-      }
-      g.points = std::move(kept);
-      SortPoints(g);
-    } else {
-      UpperPoint pt;
-      pt.belief = b;
-      pt.delta = backup.upper - Dot(g.corner.data(), b.data(), g.size());
-      if (pt.delta < 0) {
-        auto at = std::upper_bound(g.points.begin(), g.points.end(), pt.delta,
-                                   [](double d, const UpperPoint& q) { return d < q.delta; });
-        if (g.factored) InsertColumns(g, static_cast<std::size_t>(at - g.points.begin()), pt);
-        g.points.insert(at, std::move(pt));
-      }
-    }
-  }
+  if (backup.upper < Upper(g, b.data()) - eps) g.upper.Improve(b, backup.upper);
   return lower;
 }
 
@@ -684,7 +644,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   phase_ = SolverPhase::kTrials;
   result.num_groups = static_cast<int>(groups_.size());
   for (const Group& g : groups_) {
-    result.num_factored_groups += g.factored ? 1 : 0;
+    result.num_factored_groups += g.upper.factored() ? 1 : 0;
     result.num_decomposed_groups += g.decomposition.empty() && g.subsets.empty() ? 0 : 1;
   }
   double lower = Lower(groups_[root_group_], root_belief_.data());
@@ -697,7 +657,7 @@ SolverResult Solver::Run(const SolverCallback& callback) {
     *vectors = *points = 0;
     for (const Group& g : groups_) {
       *vectors += g.lower.count();
-      *points += static_cast<int>(g.points.size());
+      *points += static_cast<int>(g.upper.num_points());
     }
   };
   long iteration = 0;

@@ -22,6 +22,7 @@
 #include "plan/solver/background_pass.h"
 #include "plan/solver/grid_bounds.h"
 #include "plan/solver/kernels.h"
+#include "plan/solver/sawtooth.h"
 #include "plan/solver/scan_cache.h"
 #include "plan/solver/vector_store.h"
 
@@ -44,12 +45,6 @@ struct GroupAction {
   std::vector<double> reward;
   std::vector<Branch> branches;
 };
-struct UpperPoint {
-  std::vector<double> belief;
-  double delta = 0;  // v - belief . corner (< 0)
-  mutable int uses = 1;  // times it gave the bound since the last prune
-};
-
 // Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
 // relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
 struct DecompositionTerm {
@@ -75,18 +70,10 @@ struct Group {
   std::vector<int> states;
   std::vector<GroupAction> actions;
   VectorStore lower;  // the lower bound's vectors
-  // Upper bound: corner values and sawtooth points.
-  std::vector<double> corner;
-  std::vector<UpperPoint> points;
-  // Factored groups: the points' deltas (column 0) and per bit i 1 / c_i and 1 / (1 - c_i) of
-  // their marginals c (columns 1 + 2i, 2 + 2i), in the order of `points`: the sawtooth's scan
-  // takes four points at a time.
-  std::vector<std::vector<double>> point_columns;
-  int points_after_prune = 0;
-  // Factored groups (states {0,1}^N, beliefs always products): the sawtooth works on the
-  // per-bit marginals.
-  bool factored = false;
-  std::vector<double> marginals;  // scratch
+  SawtoothBound upper;  // the upper bound's corners and points
+  // Product groups (states {0,1}^N, beliefs always products): scratch of Upper(), the per-bit
+  // marginals.
+  std::vector<double> marginals;
   // Product groups bounded by relaxations too: Upper = min(sawtooth, min over terms of U_i).
   std::vector<DecompositionTerm> decomposition;
   std::vector<SubsetTerm> subsets;  // relaxations over 2 or 3 bits (product grids)
@@ -260,20 +247,8 @@ class Solver {
   }
   // Marginals p_i = P(bit i of the local state) of b, into g.marginals; returns sum(b).
   double Marginals(const Group& g, const double* b) const {
-    const int n = g.size(), dims = static_cast<int>(g.marginals.size());
     double* p = const_cast<double*>(g.marginals.data());
-    std::fill(p, p + dims, 0.0);
-    double mass = 0;
-    for (int y = 0; y < n; ++y) {
-      mass += b[y];
-      for (int i = 0; i < dims; ++i) {
-        if ((y >> i) & 1) p[i] += b[y];
-      }
-    }
-    if (mass > 0) {
-      for (int i = 0; i < dims; ++i) p[i] = std::min(1.0, p[i] / mass);
-    }
-    return mass;
+    return ProductMarginals(b, g.size(), static_cast<int>(g.marginals.size()), p);
   }
   // Upper bound; b may be unnormalized (the bound is homogeneous of degree 1). The
   // decomposition bound (N grid lookups) comes first: the sawtooth then only has to beat it,
@@ -281,7 +256,7 @@ class Solver {
   double Upper(const Group& g, const double* b) const {
     const int n = g.size();
     double mass = 0;
-    if (g.factored || !g.decomposition.empty()) {
+    if (g.upper.factored() || !g.decomposition.empty()) {
       mass = Marginals(g, b);
     } else {
       for (int i = 0; i < n; ++i) mass += b[i];
@@ -322,78 +297,11 @@ class Solver {
       }
       decomposition = std::min(decomposition, u);
     }
-    const double base = Dot(g.corner.data(), b, n);
+    const double base = Dot(g.upper.corner().data(), b, n);
     const double start = std::min(0.0, decomposition - base);
-    const double excess = g.factored ? ProductSawtooth(g, mass, start) : Sawtooth(g, b, mass, start);
+    const double excess = g.upper.Excess(b, g.marginals.data(), mass, start);
     return std::min(base + excess, decomposition);
   }
-  // min(start, min over points of phi * delta) (<= 0), phi = min_y b(y) / c(y) <= mass. For
-  // product beliefs phi = mass * prod_i min over the bit values of p_i(v) / c_i(v), N
-  // operations per point instead of 2^N; needs g.marginals of b. Points are sorted by delta
-  // (most negative first): once mass * delta >= best no later point can do better.
-  double ProductSawtooth(const Group& g, double mass, double start) const {
-    const int dims = static_cast<int>(g.marginals.size());
-    std::size_t best_point = g.points.size();
-    const double best = SawtoothColumns(g.point_columns, dims, g.points.size(), g.marginals.data(), mass, start,
-                                        &best_point);
-    if (best_point < g.points.size()) ++g.points[best_point].uses;
-    return best;
-  }
-  double Sawtooth(const Group& g, const double* b, double mass, double start) const {
-    const int n = g.size();
-    double best = start;
-    const UpperPoint* best_point = nullptr;
-    for (const UpperPoint& pt : g.points) {
-      if (mass * pt.delta >= best) break;
-      double phi = std::numeric_limits<double>::infinity();
-      const double* c = pt.belief.data();
-      bool useless = false;
-      for (int i = 0; i < n; ++i) {
-        if (c[i] > 0) {
-          double r = b[i] / c[i];
-          if (r < phi) {
-            phi = r;
-            if (phi * pt.delta >= best) {
-              useless = true;
-              break;
-            }
-          }
-        }
-      }
-      if (!useless && phi * pt.delta < best) {
-        best = phi * pt.delta;
-        best_point = &pt;
-      }
-    }
-    if (best_point) ++best_point->uses;
-    return best;
-  }
-  void SortPoints(Group& g) const {
-    std::stable_sort(g.points.begin(), g.points.end(),
-                     [](const UpperPoint& a, const UpperPoint& b) { return a.delta < b.delta; });
-    IndexPoints(g);
-  }
-  // g.point_columns from g.points (factored groups).
-  void IndexPoints(Group& g) const {
-    g.point_columns.clear();
-    if (!g.factored) return;
-    for (std::size_t k = 0; k < g.points.size(); ++k) InsertColumns(g, k, g.points[k]);
-  }
-  // Point pt into g.point_columns at position k: its delta and the inverses of its marginals
-  // (a huge number for 0, which only makes phi smaller: still valid).
-  void InsertColumns(Group& g, std::size_t k, const UpperPoint& pt) const {
-    const auto at = static_cast<std::ptrdiff_t>(k);
-    const int dims = static_cast<int>(g.marginals.size());
-    Marginals(g, pt.belief.data());
-    if (g.point_columns.empty()) g.point_columns.assign(1 + 2 * dims, {});
-    g.point_columns[0].insert(g.point_columns[0].begin() + at, pt.delta);
-    for (int i = 0; i < dims; ++i) {
-      const double c = g.marginals[i];
-      g.point_columns[1 + 2 * i].insert(g.point_columns[1 + 2 * i].begin() + at, c > 0 ? 1 / c : 1e300);
-      g.point_columns[2 + 2 * i].insert(g.point_columns[2 + 2 * i].begin() + at, c < 1 ? 1 / (1 - c) : 1e300);
-    }
-  }
-
   struct Backup {
     double lower = -std::numeric_limits<double>::infinity();
     double upper = -std::numeric_limits<double>::infinity();
