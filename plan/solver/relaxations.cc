@@ -551,4 +551,82 @@ void Solver::SolveGrid(Solver& sub, int points, Clock::time_point deadline, Grid
   }
 }
 
+// Side by side (each grid is the same whichever thread computes it), the largest models first
+// where there are several threads (a 4-D grid takes longer than all the others together),
+// attached in order. Under a time limit only, on two threads or more, the grids of 4 bits and
+// the model's own are computed on a thread of their own while the trials start with the
+// others, and attached when done: an easy model does not wait for them. With an iteration
+// limit every grid comes first, so that the result does not depend on the machine's speed.
+void Solver::PrepareRelaxations(RunState* run) {
+  phase_ = SolverPhase::kRelaxations;
+  grids_->resize(options_.relaxations.size());
+  product_grids_->resize(options_.relaxations.size());
+  const auto relaxation_deadline =
+      start_ + std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
+  if (options_.max_iterations == 0) grid_tolerance_ = kTimeLimitedGridTolerance;
+  const bool background_grids = run->free_running;
+  if (factored_dims_.empty()) return;
+  const std::size_t count = options_.relaxations.size();
+  const int parallel = ParallelThreads(count, options_.threads);
+  std::vector<RelaxationTerms> prepared(count);
+  std::vector<char> ok(count, 0);
+  std::vector<std::size_t> order(count);
+  for (std::size_t k = 0; k < count; ++k) order[k] = k;
+  auto states = [&](std::size_t k) {
+    const auto& q = options_.relaxations[k].pomdp;
+    return q ? q->num_states() : 0;
+  };
+  if (parallel > 1) {  // one thread: the largest last, after the others' shares
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return states(a) > states(b); });
+  }
+  const auto large_deadline = std::max(
+      relaxation_deadline,
+      start_ + std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(options_.large_grid_seconds_fraction * options_.max_seconds)));
+  std::vector<char> deferred(count, 0);
+  RunParallel(count, parallel, [&](std::size_t position) {
+    const std::size_t k = order[position];
+    const int remaining = static_cast<int>((count - position + parallel - 1) / parallel);
+    bool later = false;
+    ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, large_deadline, &prepared[k],
+                              background_grids, &later);
+    deferred[k] = later;
+  });
+  LateGrids& late = run->late_grids;
+  for (std::size_t k = 0; k < count; ++k) {
+    if (deferred[k]) late.indices.push_back(static_cast<int>(k));
+    if (!ok[k]) continue;
+    AttachRelaxation(prepared[k]);
+    ++run->result.num_relaxations_used;
+  }
+  if (late.indices.empty()) return;
+  late.prepared.resize(late.indices.size());
+  late.ok.assign(late.indices.size(), 0);
+  late.pass.Start(
+      [this, &late, large_deadline](const std::atomic<bool>& stop) {
+        for (std::size_t j = 0; j < late.indices.size() && !stop; ++j) {
+          late.ok[j] = PrepareRelaxation(late.indices[j], 1, large_deadline, large_deadline, &late.prepared[j], false,
+                                         nullptr, &stop);
+        }
+      },
+      true);
+}
+
+// The grids computed beside the trials, attached once they are done (the upper bound only
+// tightens: each is a valid bound of its own).
+void Solver::AttachLateGrids(RunState* run) {
+  LateGrids& late = run->late_grids;
+  late.pass.Finish();
+  for (std::size_t j = 0; j < late.indices.size(); ++j) {
+    if (!late.ok[j]) continue;
+    AttachRelaxation(late.prepared[j]);
+    ++run->result.num_relaxations_used;
+  }
+  late.indices.clear();
+  const double before = run->upper;
+  run->upper = std::min(run->upper, Upper(groups_[root_group_], root_belief_.data()));
+  if (run->upper < before) Report(*run);
+}
+
 }  // namespace onral::plan::solver_internal

@@ -547,353 +547,130 @@ double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup
   return lower;
 }
 
+// The solve: initial bounds, the relaxations' grids and the controller first, then trials
+// until the gap, the time or the trial limit ends them, with policy graph passes and the
+// large grids beside them; then the policy and the result.
 SolverResult Solver::Run(const SolverCallback& callback) {
-  const auto start = start_;
-  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   if (options_.scan_cache_entries > 0) cache_ = ScanCache(static_cast<std::size_t>(options_.scan_cache_entries));
   InitLower();
   InitUpper();
-  SolverResult result;
-  phase_ = SolverPhase::kRelaxations;
-  grids_->resize(options_.relaxations.size());
-  product_grids_->resize(options_.relaxations.size());
-  const auto relaxation_deadline =
-      start + std::chrono::duration_cast<Clock::duration>(
-                  std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
-  const bool concurrent = ParallelThreads(2, options_.threads) >= 2;
-  const bool free_running = concurrent && options_.max_iterations == 0;
-  if (options_.max_iterations == 0) grid_tolerance_ = kTimeLimitedGridTolerance;
-  // Under a time limit only, on two threads or more, grids of 4 bits (the N=4 model's own,
-  // about 4.5 s) are computed on a thread of their own while the trials start with the others
-  // and attached when done: an easy model does not wait for them. With an iteration limit
-  // every grid comes first, so that the result does not depend on the machine's speed.
-  const bool background_grids = free_running;
-  struct LateGrids {
-    std::vector<int> indices;
-    std::vector<RelaxationTerms> prepared;
-    std::vector<char> ok;
-    BackgroundPass pass;  // the solve ended first: stopped
-  } late_grids;
-  if (!factored_dims_.empty()) {
-    // Side by side (each grid is the same whichever thread computes it), the largest models
-    // first where there are several threads (a 4-D grid takes longer than all the others
-    // together), attached in order.
-    const std::size_t count = options_.relaxations.size();
-    const int parallel = ParallelThreads(count, options_.threads);
-    std::vector<RelaxationTerms> prepared(count);
-    std::vector<char> ok(count, 0);
-    std::vector<std::size_t> order(count);
-    for (std::size_t k = 0; k < count; ++k) order[k] = k;
-    auto states = [&](std::size_t k) {
-      const auto& q = options_.relaxations[k].pomdp;
-      return q ? q->num_states() : 0;
-    };
-    if (parallel > 1) {  // one thread: the largest last, after the others' shares
-      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return states(a) > states(b); });
-    }
-    const auto large_deadline = std::max(
-        relaxation_deadline,
-        start + std::chrono::duration_cast<Clock::duration>(
-                    std::chrono::duration<double>(options_.large_grid_seconds_fraction * options_.max_seconds)));
-    std::vector<char> deferred(count, 0);
-    RunParallel(count, parallel, [&](std::size_t position) {
-      const std::size_t k = order[position];
-      const int remaining = static_cast<int>((count - position + parallel - 1) / parallel);
-      bool later = false;
-      ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, large_deadline, &prepared[k],
-                                background_grids, &later);
-      deferred[k] = later;
-    });
-    for (std::size_t k = 0; k < count; ++k) {
-      if (deferred[k]) late_grids.indices.push_back(static_cast<int>(k));
-      if (!ok[k]) continue;
-      AttachRelaxation(prepared[k]);
-      ++result.num_relaxations_used;
-    }
-    if (!late_grids.indices.empty()) {
-      late_grids.prepared.resize(late_grids.indices.size());
-      late_grids.ok.assign(late_grids.indices.size(), 0);
-      late_grids.pass.Start(
-          [this, &late_grids, large_deadline](const std::atomic<bool>& stop) {
-            for (std::size_t j = 0; j < late_grids.indices.size() && !stop; ++j) {
-              late_grids.ok[j] = PrepareRelaxation(late_grids.indices[j], 1, large_deadline, large_deadline,
-                                                   &late_grids.prepared[j], false, nullptr, &stop);
-            }
-          },
-          true);
-    }
-  }
-  // Attaches the grids computed beside the trials once they are done (the upper bound only
-  // tightens: each is a valid bound of its own).
-  auto attach_late_grids = [&] {
-    late_grids.pass.Finish();
-    for (std::size_t j = 0; j < late_grids.indices.size(); ++j) {
-      if (!late_grids.ok[j]) continue;
-      AttachRelaxation(late_grids.prepared[j]);
-      ++result.num_relaxations_used;
-    }
-    late_grids.indices.clear();
-  };
-  if (options_.controller_grid_points > 0) {
-    phase_ = SolverPhase::kController;
-    result.controller_vectors = ControllerLowerBound(std::min<Clock::time_point>(
-        deadline_, Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                                      options_.controller_seconds_fraction * options_.max_seconds))));
-    graph_quantized_ = result.controller_vectors > 0;
-  }
+  RunState run;
+  run.callback = &callback;
+  run.concurrent = ParallelThreads(2, options_.threads) >= 2;
+  run.free_running = run.concurrent && options_.max_iterations == 0;
+  PrepareRelaxations(&run);
+  if (options_.controller_grid_points > 0) RunController(&run);
   phase_ = SolverPhase::kTrials;
-  result.num_groups = static_cast<int>(groups_.size());
-  for (const Group& g : groups_) {
-    result.num_factored_groups += g.upper.factored() ? 1 : 0;
-    result.num_decomposed_groups += g.decomposition.empty() && g.subsets.empty() ? 0 : 1;
-  }
-  double lower = Lower(groups_[root_group_], root_belief_.data());
-  double upper = Upper(groups_[root_group_], root_belief_.data());
-  auto relative = [](double lo, double up) {
-    double denominator = std::max(std::abs(lo), std::abs(up));
-    return denominator > 0 ? (up - lo) / denominator : 0.0;
-  };
-  auto counts = [&](int* vectors, int* points) {
-    *vectors = *points = 0;
-    for (const Group& g : groups_) {
-      *vectors += g.lower.count();
-      *points += static_cast<int>(g.upper.num_points());
-    }
-  };
-  long iteration = 0;
-  Termination termination = Termination::kIterationLimit;
-  long next_graph = options_.policy_graph_iteration;
-  const auto deadline = deadline_;
-  // The policy graph runs on a copy of the solver taken at the start of a pass (vectors,
-  // points; the grids shared), on a thread of its own where there are two, while the trials
-  // go on; its vectors are merged at the end of the pass. With an iteration limit the passes start at the trials of the schedule
-  // and are merged at the next one (waiting if need be; on one thread the pass runs then),
-  // so the result does not depend on the thread count or the machine's speed. Without one
-  // (a time limit only) a pass is merged as soon as it is done and the next one starts; one
-  // that the last pass's time would take past the limit gets a larger mass threshold in
-  // proportion (fewer nodes), so that it ends in time instead of being cut short.
-  struct PendingGraph {
-    double min_mass = 0;
-    double seconds = 0;  // the pass's time
-    std::unique_ptr<Solver> copy;
-    std::vector<long> serials;  // per group: the copy's vectors below these are the snapshot's
-    BackgroundPass pass;  // last: not merged (an exception), it is stopped before the copy goes
-  };
-  std::unique_ptr<PendingGraph> pending;
-  // The graph's scan cache, handed from pass to pass: a pass's graph is mostly the last one's
-  // (95% of the nodes at N=4), so its scans find their beliefs there and scan only the vectors
-  // added since. Its entries are valid here too: a pass remembers scans only before it adds
-  // vectors (so their serials are main's), and what main dropped since is handled as in any
-  // hit.
-  ScanCache graph_cache;
-  double last_pass_seconds = 0;
-  auto start_graph = [&] {
-    pending = std::make_unique<PendingGraph>();
-    const double mass = graph_quantized_ ? options_.policy_graph_controller_mass : options_.policy_graph_mass;
-    pending->min_mass = mass;
-    if (free_running) {
-      const double left = options_.max_seconds - elapsed(), need = 1.25 * last_pass_seconds;
-      if (need > left) pending->min_mass = std::min(1.0, mass * need / std::max(left, 1e-3));
-    }
-    ScanCache cache;
-    std::swap(cache, cache_);  // not copied: the copy gets a smaller one of its own
-    pending->copy = std::make_unique<Solver>(*this);
-    std::swap(cache, cache_);
-    Solver& copy = *pending->copy;
-    copy.options_.threads = concurrent ? 1 : options_.threads;
-    copy.stop_ = &pending->pass.stop();
-    copy.phase_ = SolverPhase::kPolicyGraph;
-    for (const Group& g : copy.groups_) pending->serials.push_back(g.lower.next_serial());
-    if (!cache_.empty()) {
-      if (graph_cache.empty()) {
-        copy.cache_ = ScanCache(std::min<std::size_t>(cache_.limit(), std::size_t{1} << 18));
-      } else {
-        copy.cache_ = std::move(graph_cache);
-      }
-    }
-    pending->pass.Start(
-        [this, deadline, graph = pending.get()](const std::atomic<bool>&) {
-          const auto begin = Clock::now();
-          graph->copy->EvaluatePolicyGraph(graph->min_mass, options_.policy_graph_max_nodes, deadline);
-          graph->seconds = std::chrono::duration<double>(Clock::now() - begin).count();
-        },
-        concurrent);
-  };
-  auto finish_graph = [&] {
-    if (!pending) return;
-    pending->pass.Finish();
-    last_pass_seconds = pending->seconds;
-    // Merged by serial numbers, in O(vectors): the snapshot's vectors the copy dropped
-    // (dominated by what the graph added) go, the trials' vectors since the snapshot stay, the
-    // graph's vectors come last with new serials.
-    Solver& copy = *pending->copy;
-    graph_cache = std::move(copy.cache_);
-    for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-      Group& g = groups_[gi];
-      const Group& c = copy.groups_[gi];
-      const long snapshot = pending->serials[gi];
-      int j = 0;
-      g.lower.Keep([&](int k) {
-        const long serial = g.lower.serials()[k];
-        if (serial >= snapshot) return true;
-        while (j < c.lower.count() && c.lower.serials()[j] < serial) ++j;
-        return j < c.lower.count() && c.lower.serials()[j] == serial;
-      });
-      const int first_added = c.lower.FirstFrom(snapshot);
-      for (int k = first_added; k < c.lower.count(); ++k) g.lower.Append(c.lower.vec(k), c.lower.action(k));
-    }
-    pending.reset();
-  };
-  struct Node {
-    int group;
-    std::vector<double> belief;
-  };
-  // The bounds now, to the callback: after every trial, and where a grid or a graph pass
-  // merged between trials or at the end moved them (so that the last report is the result's).
-  auto report = [&] {
-    if (!callback) return;
-    SolverProgress progress;
-    progress.iteration = iteration;
-    progress.lower_bound = lower;
-    progress.upper_bound = upper;
-    progress.gap = relative(lower, upper);
-    counts(&progress.num_vectors, &progress.num_belief_points);
-    progress.num_relaxations_used = result.num_relaxations_used;
-    progress.seconds = elapsed();
-    callback(progress);
-  };
+  CountGroups(&run.result);
+  run.lower = Lower(groups_[root_group_], root_belief_.data());
+  run.upper = Upper(groups_[root_group_], root_belief_.data());
+  run.next_graph = options_.policy_graph_iteration;
   while (true) {
-    if (!late_grids.indices.empty() && late_grids.pass.done()) {
-      attach_late_grids();
-      const double before = upper;
-      upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
-      if (upper < before) report();
-    }
-    if (relative(lower, upper) <= options_.target_gap) {
-      termination = Termination::kConverged;
-      break;
-    }
-    if (elapsed() >= options_.max_seconds || StopRequested()) {
-      termination = Termination::kTimeLimit;
-      break;
-    }
-    if (options_.max_iterations > 0 && iteration >= options_.max_iterations) {
-      termination = Termination::kIterationLimit;
-      break;
-    }
-    ++iteration;
-    const double target_abs = options_.target_gap * std::max(std::abs(lower), std::abs(upper));
-    const double epsilon = std::max(0.5 * target_abs, options_.trial_gap_fraction * (upper - lower));
-    std::vector<Node> path{{root_group_, root_belief_}};
-    double threshold = epsilon;
-    for (int depth = 0; depth < options_.max_depth; ++depth) {
-      Node& node = path.back();
-      Backup backup = DoBackup(node.group, node.belief, options_.lower_backup_on_descent);
-      const double lower_here = Update(node.group, node.belief, backup);
-      const Group& g = groups_[node.group];
-      double width = Upper(g, node.belief.data()) - lower_here;
-      if (width <= threshold || elapsed() >= options_.max_seconds || StopRequested()) break;
-      threshold /= gamma_;
-      // The observation of largest weighted excess gap under the upper bound's action.
-      // Every lower_trial_period-th trial follows the lower bound's greedy action (the policy
-      // the solver returns) instead of the upper bound's, so that policy's beliefs get backed up.
-      const bool lower_trial = options_.lower_trial_period > 0 && iteration % options_.lower_trial_period == 0;
-      const bool by_lower = lower_trial && options_.lower_backup_on_descent && !backup.alpha.empty();
-      const GroupAction& ga = g.actions[by_lower ? backup.lower_action : backup.upper_action];
-      // A branch back to the same belief gains nothing from a deeper trial: its node's
-      // backup already accounts for it. The lower bounds of the others in batches per group.
-      std::vector<std::vector<double>> taus;
-      std::vector<double> probability;
-      std::vector<int> next_group;
-      for (const Branch& br : ga.branches) {
-        std::vector<double> tau(groups_[br.next_group].size(), 0.0);
-        double p = 0;
-        for (const Entry& e : br.entries) {
-          double w = node.belief[e.from] * e.p;
-          tau[e.to] += w;
-          p += w;
-        }
-        if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
-        taus.push_back(std::move(tau));
-        probability.push_back(p);
-        next_group.push_back(br.next_group);
-      }
-      std::vector<const double*> at;
-      for (const auto& tau : taus) at.push_back(tau.data());
-      std::vector<double> lowers(taus.size(), -std::numeric_limits<double>::infinity());
-      std::vector<int> ignored(taus.size(), 0);
-      BestVectorsCached(at.data(), next_group.data(), taus.size(), ignored.data(), lowers.data());
-      double best_score = 0;
-      Node child{-1, {}};
-      for (std::size_t c = 0; c < taus.size(); ++c) {
-        const int next = next_group[c];
-        double excess = (Upper(groups_[next], taus[c].data()) - lowers[c]) - probability[c] * threshold;
-        if (excess > best_score) {
-          best_score = excess;
-          for (double& x : taus[c]) x /= probability[c];
-          child = {next, std::move(taus[c])};
-        }
-      }
-      if (child.group < 0) break;
-      path.push_back(std::move(child));
-    }
-    for (auto it = path.rbegin(); it != path.rend(); ++it) {
-      Backup backup = DoBackup(it->group, it->belief);
-      Update(it->group, it->belief, backup);
-    }
-    if (options_.policy_graph_iteration > 0) {
-      if (free_running) {
-        if (pending && pending->pass.done()) finish_graph();
-        if (!pending && iteration >= options_.policy_graph_iteration) start_graph();
-      } else if (iteration >= next_graph) {
-        finish_graph();
-        start_graph();
-        next_graph = std::max(next_graph + 1, static_cast<long>(std::ceil(static_cast<double>(next_graph) *
-                                                                           options_.policy_graph_growth)));
-      }
-    }
-    lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
-    upper = std::min(upper, Upper(groups_[root_group_], root_belief_.data()));
+    if (!run.late_grids.indices.empty() && run.late_grids.pass.done()) AttachLateGrids(&run);
+    if (Ends(&run)) break;
+    ++run.iteration;
+    RunTrial(run.iteration, run.lower, run.upper);
+    if (options_.policy_graph_iteration > 0) ScheduleGraphPass(&run);
+    run.lower = std::max(run.lower, Lower(groups_[root_group_], root_belief_.data()));
+    run.upper = std::min(run.upper, Upper(groups_[root_group_], root_belief_.data()));
     PruneUnused();
-    report();
+    Report(run);
   }
-  if (pending) {
-    finish_graph();
-    const double before = lower;
-    lower = std::max(lower, Lower(groups_[root_group_], root_belief_.data()));
-    if (termination != Termination::kConverged && relative(lower, upper) <= options_.target_gap) {
-      termination = Termination::kConverged;
-    }
-    if (lower > before) report();
+  if (run.graph) MergeLastGraphPass(&run);
+  return Result(&run);
+}
+
+double Solver::Elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+void Solver::RunController(RunState* run) {
+  phase_ = SolverPhase::kController;
+  run->result.controller_vectors = ControllerLowerBound(std::min<Clock::time_point>(
+      deadline_, Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                    options_.controller_seconds_fraction * options_.max_seconds))));
+  graph_quantized_ = run->result.controller_vectors > 0;
+}
+
+void Solver::CountGroups(SolverResult* result) const {
+  result->num_groups = static_cast<int>(groups_.size());
+  for (const Group& g : groups_) {
+    result->num_factored_groups += g.upper.factored() ? 1 : 0;
+    result->num_decomposed_groups += g.decomposition.empty() && g.subsets.empty() ? 0 : 1;
   }
-  // The policy over the full state space: entries outside a vector's group get a value below
-  // every other entry, so a belief inside one group always picks one of that group's vectors.
+}
+
+void Solver::CountVectorsAndPoints(int* vectors, int* points) const {
+  *vectors = *points = 0;
+  for (const Group& g : groups_) {
+    *vectors += g.lower.count();
+    *points += static_cast<int>(g.upper.num_points());
+  }
+}
+
+bool Solver::Ends(RunState* run) {
+  if (RelativeGap(run->lower, run->upper) <= options_.target_gap) {
+    run->termination = Termination::kConverged;
+    return true;
+  }
+  if (Elapsed() >= options_.max_seconds || StopRequested()) {
+    run->termination = Termination::kTimeLimit;
+    return true;
+  }
+  if (options_.max_iterations > 0 && run->iteration >= options_.max_iterations) {
+    run->termination = Termination::kIterationLimit;
+    return true;
+  }
+  return false;
+}
+
+void Solver::Report(const RunState& run) const {
+  if (!*run.callback) return;
+  SolverProgress progress;
+  progress.iteration = run.iteration;
+  progress.lower_bound = run.lower;
+  progress.upper_bound = run.upper;
+  progress.gap = RelativeGap(run.lower, run.upper);
+  CountVectorsAndPoints(&progress.num_vectors, &progress.num_belief_points);
+  progress.num_relaxations_used = run.result.num_relaxations_used;
+  progress.seconds = Elapsed();
+  (*run.callback)(progress);
+}
+
+// The policy over the full state space: entries outside a vector's group get a value below
+// every other entry, so a belief inside one group always picks one of that group's vectors.
+AlphaVectors Solver::Policy() const {
   double min_entry = 0;
   for (const Group& g : groups_) {
     for (double x : g.lower.values()) min_entry = std::min(min_entry, x);
   }
   const double fill = min_entry - std::max(1.0, std::abs(min_entry));
-  result.policy.num_states = pomdp_.num_states();
+  AlphaVectors policy;
+  policy.num_states = pomdp_.num_states();
   for (const Group& g : groups_) {
     for (int k = 0; k < g.lower.count(); ++k) {
       AlphaVector v;
       v.action = g.lower.action(k);
       v.values.assign(pomdp_.num_states(), groups_.size() > 1 ? fill : 0.0);
       for (int i = 0; i < g.size(); ++i) v.values[g.states[i]] = g.lower.vec(k)[i];
-      result.policy.vectors.push_back(std::move(v));
+      policy.vectors.push_back(std::move(v));
     }
   }
-  result.termination = termination;
-  result.lower_bound = lower;
-  result.upper_bound = upper;
-  result.gap = relative(lower, upper);
-  counts(&result.num_vectors, &result.num_belief_points);
-  result.iterations = iteration;
-  result.seconds = elapsed();
-  result.message = TerminationName(termination) + " after " + std::to_string(iteration) +
-                   " trials: lower " + FormatDouble(lower) + ", upper " + FormatDouble(upper) +
+  return policy;
+}
+
+SolverResult Solver::Result(RunState* run) const {
+  SolverResult& result = run->result;
+  result.policy = Policy();
+  result.termination = run->termination;
+  result.lower_bound = run->lower;
+  result.upper_bound = run->upper;
+  result.gap = RelativeGap(run->lower, run->upper);
+  CountVectorsAndPoints(&result.num_vectors, &result.num_belief_points);
+  result.iterations = run->iteration;
+  result.seconds = Elapsed();
+  result.message = TerminationName(run->termination) + " after " + std::to_string(run->iteration) +
+                   " trials: lower " + FormatDouble(run->lower) + ", upper " + FormatDouble(run->upper) +
                    ", relative gap " + FormatDouble(result.gap);
-  return result;
+  return std::move(result);
 }
 
 }  // namespace onral::plan::solver_internal

@@ -107,6 +107,12 @@ struct StopState {
   std::atomic<bool> stopped{false};
 };
 
+// (up - lo) / max(|lo|, |up|): the gap SolverOptions::target_gap is about.
+inline double RelativeGap(double lo, double up) {
+  double denominator = std::max(std::abs(lo), std::abs(up));
+  return denominator > 0 ? (up - lo) / denominator : 0.0;
+}
+
 class Solver {
  public:
   // The time limit counts from here: setting up the groups is part of the solve. A
@@ -320,6 +326,62 @@ class Solver {
   // lower bound at b after.
   double Update(int gi, const std::vector<double>& b, const Backup& backup);
   void PruneUnused();
+
+  // Run()'s steps and what they share.
+  // The grids of 4 bits and the model's own, computed beside the trials (PrepareRelaxations()).
+  struct LateGrids {
+    std::vector<int> indices;
+    std::vector<RelaxationTerms> prepared;
+    std::vector<char> ok;
+    BackgroundPass pass;  // last: the solve ended first, stopped before the rest goes
+  };
+  // A policy graph pass on a copy of the solver (StartGraphPass()).
+  struct GraphPass {
+    double min_mass = 0;
+    double seconds = 0;  // the pass's time
+    std::unique_ptr<Solver> copy;
+    std::vector<long> serials;  // per group: the copy's vectors below these are the snapshot's
+    BackgroundPass pass;        // last: not merged (an exception), stopped before the copy goes
+  };
+  struct RunState {
+    const SolverCallback* callback = nullptr;
+    bool concurrent = false;    // two threads or more: passes beside the trials
+    bool free_running = false;  // concurrent under a time limit only
+    long iteration = 0;         // trials so far
+    double lower = 0, upper = 0;  // the bounds at b0 reported so far
+    Termination termination = Termination::kIterationLimit;
+    SolverResult result;  // filled as the steps go
+    LateGrids late_grids;
+    std::unique_ptr<GraphPass> graph;  // the pass under way
+    ScanCache graph_cache;             // handed from pass to pass
+    double last_pass_seconds = 0;
+    long next_graph = 0;  // with an iteration limit: the trial of the next pass
+  };
+  double Elapsed() const;  // since construction
+  // The relaxations checked and their grids computed (or started beside the trials).
+  void PrepareRelaxations(RunState* run);
+  void AttachLateGrids(RunState* run);
+  void RunController(RunState* run);
+  void CountGroups(SolverResult* result) const;
+  void CountVectorsAndPoints(int* vectors, int* points) const;
+  // The gap, the time or the trial limit: sets run->termination.
+  bool Ends(RunState* run);
+  // The bounds now, to the callback: after every trial, and where a grid or a graph pass
+  // merged between trials or at the end moved them (so that the last report is the result's).
+  void Report(const RunState& run) const;
+  struct TrialNode {
+    int group;
+    std::vector<double> belief;
+  };
+  void RunTrial(long iteration, double lower, double upper);
+  TrialNode ChooseChild(const TrialNode& node, const GroupAction& ga, double threshold);
+  void ScheduleGraphPass(RunState* run);
+  void StartGraphPass(RunState* run);
+  void FinishGraphPass(RunState* run);
+  void MergeGraphVectors(const Solver& copy, const std::vector<long>& serials);
+  void MergeLastGraphPass(RunState* run);
+  AlphaVectors Policy() const;
+  SolverResult Result(RunState* run) const;
   // See SolverOptions::policy_graph_mass.
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
   // See SolverOptions::controller_grid_points. Returns the number of vectors added.
