@@ -33,8 +33,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     }
   }
   std::reverse(product.begin(), product.end());
-  // At most 2^22 vertices a group and 2^27 doubles of vectors (N=5: 59049 vertices, 15 MB of
-  // vectors a group and as much again for a sweep's copy).
+  // At most 2^22 vertices a group and 2^27 doubles of vectors (a sweep copies a group's).
   constexpr int kMaxControllerDims = 22;  // belief_of's array; the vertex limit below allows 13
   if (D > kMaxControllerDims) return 0;
   const int n = 1 << D;
@@ -145,7 +144,7 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
     const std::size_t count = live[gi].size(), size = (count + 63) / 64;
     return std::pair<std::size_t, std::size_t>{std::min(count, c * size), std::min(count, (c + 1) * size)};
   };
-  // Out of time (checked per chunk, so the time limit holds at N=5 too): dropped.
+  // Out of time (checked per chunk, so that the time limit holds on large models): dropped.
   std::atomic<bool> late{false};
   for (int gi : product) {
     const Group& g = groups_[gi];
@@ -181,9 +180,8 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
   const double eps = 1e-9 * scale_;
   std::vector<double> next_value;
   // A controller cut short is a weak bound that only slows the scans: it is dropped where
-  // its first sweep says kMinSweeps would not fit in its time (the N=5 model settles in about 10
-  // sweeps of 0.6 s on two cores), or where the values still rose by more than 1e-4 * scale
-  // in the last sweep.
+  // its first sweep says kMinSweeps would not fit in its time (a controller that settles takes
+  // about ten), or where the values still rose by more than 1e-4 * scale in the last sweep.
   constexpr int kMinSweeps = 6;
   const auto begin = Clock::now();
   bool settled = false;

@@ -38,8 +38,8 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   std::unordered_map<std::string, int> index;
   std::string key;
   // A belief snapped to the log-odds lattice (policy_graph_quantum) in the controller's product
-  // groups: the product of its snapped marginals (summed here: Marginals(), which also
-  // normalizes into the group's scratch, made the bench's N=5 solve slower).
+  // groups: the product of its snapped marginals (summed here: the graph's beliefs are
+  // normalised already).
   const double quantum = options_.policy_graph_quantum;
   std::vector<double> snapped, marginal;
   auto snap = [&](int gi, const double* b) {

@@ -250,8 +250,8 @@ bool Solver::SolveProductGrid(Solver& sub, int dims, int points, double range, C
     const int size = sub.groups_[gi].size();
     if (size != 1 && !(size == n && !sub.factored_dims_.empty() && sub.factored_dims_[gi] == dims)) return false;
   }
-  // A grid half as fine first: its bound at the vertices starts this one near its values (from
-  // the chord of the corners a fine grid needs 30-40 sweeps, from the coarse grid's bound ~20).
+  // A grid half as fine first: its bound at the vertices starts this one near its values (fewer
+  // sweeps than from the chord of the corners).
   // Out of time: the coarse grid as it is (valid), or none at all (false: not used).
   ProductGrid coarse;
   const bool have_coarse = sub.options_.tensor_grid_backups && points >= 2 * kMinCoarseGridPoints &&
