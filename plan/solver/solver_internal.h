@@ -1,8 +1,10 @@
-// The Solver behind SolvePomdp() (plan/solver.h is the interface): the groups and bounds it
-// keeps and the trials it runs. Its parts: kernels.h (inner loops), grid_bounds.h (the
-// relaxations' grids); the methods in solver.cc (groups, bounds, backups, trials),
-// relaxations.cc (the decomposition upper bound), policy_graph.cc and controller.cc (lower
-// bounds). Internal: not installed.
+// The Solver behind SolvePomdp() (plan/solver.h is the interface): it keeps the grouped model
+// and per group the bounds, and runs the trials. Its parts own their data in their own units:
+// grouped_model.h (groups, branches, product groups), vector_store.h (lower bound),
+// sawtooth.h (upper bound), scan_cache.h, grid_bounds.h (the relaxations' grids), kernels.h
+// (inner loops), background_pass.h. Its methods by step: initial_bounds.cc, backups.cc,
+// trial.cc, relaxations.cc (the decomposition upper bound), policy_graph.cc and controller.cc
+// (lower bounds), solver.cc (Run() and the result). Internal: not installed.
 #pragma once
 
 #include <algorithm>
@@ -20,6 +22,7 @@
 #include "common/parallel.h"
 #include "plan/solver.h"
 #include "plan/solver/background_pass.h"
+#include "plan/solver/grouped_model.h"
 #include "plan/solver/grid_bounds.h"
 #include "plan/solver/kernels.h"
 #include "plan/solver/sawtooth.h"
@@ -27,78 +30,6 @@
 #include "plan/solver/vector_store.h"
 
 namespace onral::plan::solver_internal {
-
-using Clock = std::chrono::steady_clock;
-
-struct Entry {
-  int from, to;  // local indices in the group and in the next group
-  double p;      // T(s, a, s') O(z | a, s')
-};
-struct Branch {
-  int observation = 0;
-  int next_group = 0;
-  bool keeps_belief = false;  // leads back to the same belief (a failed action observing none)
-  std::vector<Entry> entries;
-};
-struct GroupAction {
-  int action = 0;
-  std::vector<double> reward;
-  std::vector<Branch> branches;
-};
-// Where a product group's belief meets relaxation `relaxation`: its local bit `bit` is the
-// relaxation's state, local0/local1 (bit 0/1) in relaxation group `group`.
-struct DecompositionTerm {
-  int relaxation = 0, bit = 0, group = 0, local0 = 0, local1 = 1;
-};
-
-// Where a product group's belief meets a relaxation over several bits: its local state y maps
-// to local[y] in the relaxation's group `group` (the projection of a product belief).
-struct SubsetTerm {
-  int relaxation = 0, group = 0, size = 0;  // size: states of that group
-  std::vector<int> local;
-  // Where the relaxation's axis d is bit axis_bit[d] of y (complemented where axis_flip[d]),
-  // for every y (On-RAL: always), the grid reads the group's marginals instead of the
-  // projection: the same quantities, the log-odds of each bit taken once per Upper().
-  bool by_bits = false;
-  std::vector<int> axis_bit;
-  std::vector<char> axis_flip;
-};
-
-
-// One group of states that the observations reveal: beliefs live on its states only.
-struct Group {
-  std::vector<int> states;
-  std::vector<GroupAction> actions;
-  VectorStore lower;  // the lower bound's vectors
-  SawtoothBound upper;  // the upper bound's corners and points
-  // Product groups (states {0,1}^N, beliefs always products): scratch of Upper(), the per-bit
-  // marginals.
-  std::vector<double> marginals;
-  // Product groups bounded by relaxations too: Upper = min(sawtooth, min over terms of U_i).
-  std::vector<DecompositionTerm> decomposition;
-  std::vector<SubsetTerm> subsets;  // relaxations over 2 or 3 bits (product grids)
-  int size() const { return static_cast<int>(states.size()); }
-};
-
-// Sets term->by_bits, axis_bit and axis_flip from term->local (`dims` bits of y).
-void MapAxesToBits(int dims, SubsetTerm* term);
-
-// The root of x in a union-find forest, halving the path on the way.
-int FindRoot(std::vector<int>& parent, int x);
-
-// Work done since the last look at the clock: Due(units) holds once about kCheckWork units
-// (a few tens of microseconds) have gathered, so that a long loop asks Late() often enough
-// and a short one not at all. One per loop and thread.
-struct WorkMeter {
-  static constexpr std::size_t kCheckWork = std::size_t{1} << 16;
-  std::size_t work = 0;
-  bool Due(std::size_t units) {
-    work += units;
-    if (work < kCheckWork) return false;
-    work = 0;
-    return true;
-  }
-};
 
 // SolverOptions::should_stop and whether it said so, shared by a solver, its policy graph
 // copies and its relaxations' sub-solvers: one stop ends them all.
@@ -127,17 +58,20 @@ class Solver {
     start_ = Clock::now();
     deadline_ = start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.max_seconds));
     gamma_ = pomdp.discount();
-    BuildGroups();
-    BuildBranches();
-    DetectFactored();
+    GroupedModel model = BuildGroupedModel(pomdp_, options_, [this] { return Late(deadline_); });
+    groups_ = std::move(model.groups);
+    group_of_ = std::move(model.group_of);
+    local_ = std::move(model.local);
+    group_legal_ = std::move(model.legal);
+    root_group_ = model.root_group;
+    root_belief_ = std::move(model.root_belief);
+    factored_dims_ = std::move(model.factored_dims);
+    scale_ = model.scale;
   }
 
   SolverResult Run(const SolverCallback& callback);
 
  private:
-  void BuildGroups();
-  void BuildBranches();
-  void DetectFactored();
   bool GroupLegal(int s, int a) const { return group_legal_[group_of_[s]][a] != 0; }
   std::vector<char> AbsorbingStates() const;
   void InitLower();

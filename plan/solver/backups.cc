@@ -1,0 +1,135 @@
+// A point-based backup at a belief, and the bounds' updates from it.
+#include "plan/solver/solver_internal.h"
+
+#include <numeric>
+
+namespace onral::plan::solver_internal {
+
+Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_lower) {
+  const Group& g = groups_[gi];
+  const int n = g.size();
+  Backup result;
+  // Every branch of every action (action k's from action_first_branch_[k]): its unnormalised
+  // successor, whether it can happen, and the upper bound there.
+  branch_offset_.clear();
+  action_first_branch_.assign(1, 0);
+  std::size_t total = 0;
+  for (const GroupAction& ga : g.actions) {
+    for (const Branch& br : ga.branches) {
+      branch_offset_.push_back(total);
+      total += groups_[br.next_group].size();
+    }
+    action_first_branch_.push_back(static_cast<int>(branch_offset_.size()));
+  }
+  branch_live_.assign(branch_offset_.size(), 0);
+  taus_.assign(total, 0.0);
+  action_upper_.resize(g.actions.size());
+  // Many actions (a backup may take milliseconds): the deadline is checked between them.
+  WorkMeter meter;
+  for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
+    const GroupAction& ga = g.actions[k];
+    if (meter.Due(n + 4 * ga.branches.size()) && Late(deadline_)) {
+      result.complete = false;
+      return result;
+    }
+    double upper = Dot(ga.reward.data(), b.data(), n);
+    for (const Branch& br : ga.branches) {
+      double* tau = taus_.data() + branch_offset_[c];
+      double p = 0;
+      for (const Entry& e : br.entries) {
+        double w = b[e.from] * e.p;
+        tau[e.to] += w;
+        p += w;
+      }
+      if (p > 0) {
+        branch_live_[c] = 1;
+        upper += gamma_ * Upper(groups_[br.next_group], tau);
+      }
+      ++c;
+    }
+    action_upper_[k] = upper;
+  }
+  for (std::size_t k = 0; k < g.actions.size(); ++k) {
+    if (action_upper_[k] > result.upper) {
+      result.upper = action_upper_[k];
+      result.upper_action = static_cast<int>(k);
+    }
+  }
+  if (!with_lower) return result;
+  // The lower bound's backup, actions in order of their upper bounds: an action whose upper
+  // bound is below the best lower value so far cannot be the best (ties go to the first
+  // action), so with prune_backup_actions its successors are not scanned. An action's
+  // successors are scanned in batches per group, through the scan cache: the failure branch
+  // (the same belief for every action) is scanned once.
+  action_order_.resize(g.actions.size());
+  std::iota(action_order_.begin(), action_order_.end(), 0);
+  std::stable_sort(action_order_.begin(), action_order_.end(),
+                   [&](int x, int y) { return action_upper_[x] > action_upper_[y]; });
+  std::vector<double> alpha(n);
+  int best_k = -1;
+  for (int k : action_order_) {
+    if (options_.prune_backup_actions && best_k >= 0 && action_upper_[k] < result.lower) break;
+    const GroupAction& ga = g.actions[k];
+    const int num_branches = static_cast<int>(ga.branches.size());
+    std::size_t work = n;  // the scans of its successors (at most)
+    for (const Branch& br : ga.branches) work += groups_[br.next_group].lower.num_entries();
+    if (best_k >= 0 && meter.Due(work) && Late(deadline_)) break;
+    batch_.clear();
+    batch_group_.clear();
+    batch_branch_.clear();
+    branch_best_.assign(num_branches, 0);  // a branch that cannot happen: the group's first vector
+    for (int d = 0; d < num_branches; ++d) {
+      const int c = action_first_branch_[k] + d;
+      if (!branch_live_[c]) continue;
+      batch_.push_back(taus_.data() + branch_offset_[c]);
+      batch_group_.push_back(ga.branches[d].next_group);
+      batch_branch_.push_back(d);
+    }
+    batch_best_.assign(batch_.size(), 0);
+    batch_value_.resize(batch_.size());
+    BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data());
+    for (std::size_t u = 0; u < batch_.size(); ++u) {
+      branch_best_[batch_branch_[u]] = batch_best_[u];
+    }
+    alpha = ga.reward;
+    for (int d = 0; d < num_branches; ++d) {
+      const Branch& br = ga.branches[d];
+      const double* w = groups_[br.next_group].lower.vec(branch_best_[d]);
+      for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
+    }
+    const double lower = Dot(alpha.data(), b.data(), n);
+    if (best_k < 0 || lower > result.lower || (lower == result.lower && k < best_k)) {
+      best_k = k;
+      result.lower = lower;
+      result.alpha = alpha;
+      result.alpha_action = ga.action;
+      result.lower_action = k;
+    }
+  }
+  return result;
+}
+
+double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {
+  Group& g = groups_[gi];
+  const double eps = 1e-12 * scale_;
+  double lower = LowerCached(gi, b.data());
+  if (!backup.complete) return lower;
+  if (!backup.alpha.empty() && backup.lower > lower + eps) {
+    g.lower.Add(backup.alpha, backup.alpha_action, true);  // it beats every vector at b
+    lower = backup.lower;  // what a scan now gives: the other vectors are below it at b
+  }
+  if (backup.upper < Upper(g, b.data()) - eps) g.upper.Improve(b, backup.upper);
+  return lower;
+}
+
+// Drops the sawtooth points that no bound evaluation used since the last prune; the root's
+// bound may rise, but the reported one never does. Alpha vectors go only when pointwise
+// dominated (VectorStore::Add()): a vector that no backup chose lately may still be the plan behind
+// the root's, and dropping such vectors left the returned greedy policy below its own lower
+// bound (Solver.PrunedVectorsKeepThePolicyWorthItsBound).
+void Solver::PruneUnused() {
+  for (Group& g : groups_) g.upper.PruneUnused();
+  Upper(groups_[root_group_], root_belief_.data());
+}
+
+}  // namespace onral::plan::solver_internal
