@@ -1,12 +1,14 @@
 // The relaxations' grid upper bounds: 1-D grids (GridBound) and 2-D to 4-D tensor grids
-// (ProductGrid), and the tables and tensor terms their value iteration backs up with.
+// (ProductGrid), their value iteration, and the tables and tensor terms it backs up with.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <utility>
 #include <vector>
 
+#include "plan/solver/group.h"
 #include "plan/solver/kernels.h"
 
 namespace onral::plan::solver_internal {
@@ -207,5 +209,28 @@ void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims,
 // A product grid's bound in one group at the vertices of a finer tensor grid with the axis
 // probabilities `prob`: the multilinear interpolation axis by axis, as ProductGrid::Eval().
 std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob);
+
+// What the grids' value iteration reads of a relaxation's model: its groups (actions,
+// branches, and the fast informed bound's corners to start from), which of them hold product
+// beliefs, and when to stop.
+struct GridModel {
+  const std::vector<Group>& groups;
+  const std::vector<int>& factored_dims;
+  double gamma = 0, scale = 1;
+  bool tensor_backups = true;  // SolverOptions::tensor_grid_backups
+  double tolerance = 1e-8;     // product grids settle where no value fell by more (times scale)
+  std::function<bool(Clock::time_point)> late;  // past the deadline or told to stop
+};
+
+// A 1-D grid of `points` (per group of 1 or 2 states) by value iteration from the chord of the
+// corners, Gauss-Seidel, until the largest change is below 1e-9 of the scale or the deadline;
+// every iterate is an upper bound.
+void SolveGrid(const GridModel& model, int points, Clock::time_point deadline, GridBound* grid);
+
+// A product grid over `dims` bits, `points` per axis over [-range, range] in log-odds. False
+// when a group is neither a product group over `dims` bits nor a singleton, or no grid fits
+// the deadline.
+bool SolveProductGrid(const GridModel& model, int dims, int points, double range, Clock::time_point deadline,
+                      ProductGrid* grid);
 
 }  // namespace onral::plan::solver_internal

@@ -93,16 +93,12 @@ class Solver {
   bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
                          RelaxationTerms* out, bool defer = false, bool* deferred = nullptr,
                          const std::atomic<bool>* cancel = nullptr);
+  // PrepareRelaxation()'s checks (relaxations.cc states them and proves the bound).
+  bool MapsFit(const AttributeRelaxation& r) const;
+  bool ProjectsExactly(const AttributeRelaxation& r, const Solver& sub, Clock::time_point deadline) const;
+  bool ProjectsGroups(int index, const AttributeRelaxation& r, const Solver& sub, bool single, int largest,
+                      RelaxationTerms* out) const;
   void AttachRelaxation(RelaxationTerms& prepared);
-  static void SolveGrid(Solver& sub, int points, Clock::time_point deadline, GridBound* grid);
-  // Both need sub.InitUpper() first. SolveProductGrid(): false when a group of `sub` is
-  // neither a product group over `dims` bits nor a singleton, or no grid fits the deadline.
-  static bool SolveProductGrid(Solver& sub, int dims, int points, double range, Clock::time_point deadline,
-                               ProductGrid* grid);
-  // SolveProductGrid()'s value iteration with tensor-product backups (TensorTerm).
-  static void TensorSweeps(const Solver& sub, ProductGrid& grid,
-                           const std::vector<std::vector<std::vector<ProductBranch>>>& table, double tolerance,
-                           Clock::time_point deadline);
 
   // VectorStore::Best() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
   // options_.threads, each chunk group by group in batches (VectorStore::BestAt()), beliefs the scan
