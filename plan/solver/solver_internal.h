@@ -44,6 +44,8 @@ inline double RelativeGap(double lo, double up) {
   return denominator > 0 ? (up - lo) / denominator : 0.0;
 }
 
+struct ControllerGrid;  // controller.cc
+
 class Solver {
  public:
   // The time limit counts from here: setting up the groups is part of the solve. A
@@ -316,6 +318,13 @@ class Solver {
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
   // See SolverOptions::controller_grid_points. Returns the number of vectors added.
   long ControllerLowerBound(Clock::time_point deadline);
+  // Its steps (controller.cc), on the grid they fill.
+  bool ControllerGroups(ControllerGrid* grid) const;
+  void ControllerSteps(ControllerGrid* grid) const;
+  bool ControllerLiveVertices(ControllerGrid* grid, Clock::time_point deadline) const;
+  bool ControllerStartValues(ControllerGrid* grid, Clock::time_point deadline) const;
+  bool ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) const;
+  long ExportController(const ControllerGrid& grid);
 
   const Pomdp& pomdp_;
   SolverOptions options_;
