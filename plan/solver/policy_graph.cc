@@ -1,10 +1,45 @@
 // The lower bound from the returned policy's belief graph (SolverOptions::policy_graph_mass).
 #include "plan/solver/solver_internal.h"
 
+#include <string>
 #include <tuple>
 #include <unordered_map>
+#include <utility>
 
 namespace onral::plan::solver_internal {
+
+// A node of a pass's graph: a belief, its mass, and its plans.
+struct PolicyGraphNode {
+  int group = 0, action = -1;  // action: index into group.actions; -1: a leaf
+  std::size_t belief = 0;      // offset into beliefs
+  std::size_t alpha = 0;       // offset into alphas (expanded nodes)
+  int alpha_action = 0;        // the first action of the node's plan
+  int leaf_vector = 0;         // the best vector at the start (a leaf keeps it)
+  bool scanned = false;        // leaf_vector and value set
+  bool prescanned = false;     // leaf_vector and value set before expanding, not yet counted
+  double mass = 0, value = 0;
+  int first_child = 0, num_children = 0;
+  // A second plan (policy_graph_lookahead_mass): its action and children.
+  int alt_action = -1, alt_first_child = 0, alt_num_children = 0;
+};
+
+// The graph of a pass: its nodes, their beliefs and vectors, the children of their plans, and
+// the index that merges equal beliefs.
+struct PolicyGraph {
+  using Node = PolicyGraphNode;
+  struct Child {
+    int node;  // -1: a branch the node's belief cannot take (its vector: the group's first)
+    const Branch* branch;
+  };
+  std::vector<Node> nodes;
+  std::vector<double> beliefs, alphas;
+  std::vector<Child> children;
+  std::unordered_map<std::string, int> index;
+  std::string key;                          // GraphNode()'s scratch
+  std::vector<double> snapped, marginal;    // SnapGraphBelief()'s
+  std::vector<double> tau;                  // ExpandGraphNode()'s
+  std::vector<int> next;                    // the layer being built
+};
 
 // The lower bound's greedy policy (the action of the best vector at each belief) on the graph
 // of the beliefs it reaches from b0 with a discounted probability of at least min_mass
@@ -15,105 +50,106 @@ namespace onral::plan::solver_internal {
 // of valid vectors only); a node keeps the better of its new and its previous vector at its
 // belief, so the values only rise. Vectors that beat a node's bound are added.
 void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline) {
-  struct Node {
-    int group = 0, action = -1;  // action: index into group.actions; -1: a leaf
-    std::size_t belief = 0;      // offset into beliefs
-    std::size_t alpha = 0;       // offset into alphas (expanded nodes)
-    int alpha_action = 0;        // the first action of the node's plan
-    int leaf_vector = 0;         // the best vector at the start (a leaf keeps it)
-    bool scanned = false;        // leaf_vector and value set
-    bool prescanned = false;     // leaf_vector and value set before expanding, not yet counted
-    double mass = 0, value = 0;
-    int first_child = 0, num_children = 0;
-    // A second plan (policy_graph_lookahead_mass): its action and children.
-    int alt_action = -1, alt_first_child = 0, alt_num_children = 0;
-  };
-  struct Child {
-    int node;  // -1: a branch the node's belief cannot take (its vector: the group's first)
-    const Branch* branch;
-  };
-  std::vector<Node> nodes;
-  std::vector<double> beliefs, alphas;
-  std::vector<Child> children;
-  std::unordered_map<std::string, int> index;
-  std::string key;
-  // A belief snapped to the log-odds lattice (policy_graph_quantum) in the controller's product
-  // groups: the product of its snapped marginals (summed here: the graph's beliefs are
-  // normalised already).
+  PolicyGraph graph;
+  if (!BuildPolicyGraph(&graph, min_mass, max_nodes, deadline)) return;
+  if (!StartGraphValues(&graph, deadline)) return;
+  SweepPolicyGraph(&graph, deadline);
+  AddGraphVectors(&graph, deadline);
+}
+
+// A belief snapped to the log-odds lattice (policy_graph_quantum) in the controller's product
+// groups: the product of its snapped marginals (summed here: the graph's beliefs are
+// normalised already). Other beliefs as they are.
+const double* Solver::SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const {
   const double quantum = options_.policy_graph_quantum;
-  std::vector<double> snapped, marginal;
-  auto snap = [&](int gi, const double* b) {
-    const Group& g = groups_[gi];
-    const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
-    if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || g.size() != (1 << dims)) return b;
-    marginal.assign(dims, 0.0);
-    for (int y = 0; y < g.size(); ++y) {
-      for (int i = 0; i < dims; ++i) {
-        if ((y >> i) & 1) marginal[i] += b[y];
-      }
+  const Group& g = groups_[gi];
+  const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
+  if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || g.size() != (1 << dims)) return b;
+  graph->marginal.assign(dims, 0.0);
+  for (int y = 0; y < g.size(); ++y) {
+    for (int i = 0; i < dims; ++i) {
+      if ((y >> i) & 1) graph->marginal[i] += b[y];
     }
-    for (double& p : marginal) {
-      if (p <= 0 || p >= 1) continue;
-      const double steps = std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
-      p = 1 / (1 + std::exp(-steps * quantum));
+  }
+  for (double& p : graph->marginal) {
+    if (p <= 0 || p >= 1) continue;
+    const double steps = std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
+    p = 1 / (1 + std::exp(-steps * quantum));
+  }
+  graph->snapped.resize(g.size());
+  ProductBelief(graph->marginal.data(), dims, graph->snapped.data());
+  return static_cast<const double*>(graph->snapped.data());
+}
+
+// The node of belief b in group gi (equal beliefs merged; those after the root snapped), added
+// where new.
+int Solver::GraphNode(PolicyGraph* graph, int gi, const double* b) const {
+  using Node = PolicyGraph::Node;
+  std::vector<PolicyGraphNode>& nodes = graph->nodes;
+  std::vector<double>& beliefs = graph->beliefs;
+  std::string& key = graph->key;
+  const int n = groups_[gi].size();
+  if (!nodes.empty()) b = SnapGraphBelief(graph, gi, b);
+  key.assign(reinterpret_cast<const char*>(&gi), sizeof gi);
+  for (int i = 0; i < n; ++i) {
+    const long long q = std::llround(b[i] * 1e12);
+    key.append(reinterpret_cast<const char*>(&q), sizeof q);
+  }
+  auto [it, inserted] = graph->index.emplace(key, static_cast<int>(nodes.size()));
+  if (!inserted) return it->second;
+  Node node;
+  node.group = gi;
+  node.belief = beliefs.size();
+  beliefs.insert(beliefs.end(), b, b + n);
+  nodes.push_back(node);
+  return it->second;
+}
+
+// Adds the children of node id under group action `action` (beliefs merged with equal ones)
+// and their masses; new ones go to graph->next (the next layer). Returns (first child, count);
+// `nodes` may grow, so no references into it.
+std::pair<int, int> Solver::ExpandGraphNode(PolicyGraph* graph, int id, int action) const {
+  std::vector<PolicyGraphNode>& nodes = graph->nodes;
+  std::vector<double>& beliefs = graph->beliefs;
+  std::vector<double>& tau = graph->tau;
+  const Group& g = groups_[nodes[id].group];
+  const int first_child = static_cast<int>(graph->children.size());
+  int num_children = 0;
+  for (const Branch& br : g.actions[action].branches) {
+    tau.assign(groups_[br.next_group].size(), 0.0);
+    double p = 0;
+    for (const Entry& e : br.entries) {
+      const double w = beliefs[nodes[id].belief + e.from] * e.p;
+      tau[e.to] += w;
+      p += w;
     }
-    snapped.resize(g.size());
-    ProductBelief(marginal.data(), dims, snapped.data());
-    return static_cast<const double*>(snapped.data());
-  };
-  auto find_or_add = [&](int gi, const double* b) {
-    const int n = groups_[gi].size();
-    if (!nodes.empty()) b = snap(gi, b);
-    key.assign(reinterpret_cast<const char*>(&gi), sizeof gi);
-    for (int i = 0; i < n; ++i) {
-      const long long q = std::llround(b[i] * 1e12);
-      key.append(reinterpret_cast<const char*>(&q), sizeof q);
+    ++num_children;
+    if (p <= 0) {
+      // Still part of the plan for the states outside the belief's support.
+      graph->children.push_back({-1, &br});
+      continue;
     }
-    auto [it, inserted] = index.emplace(key, static_cast<int>(nodes.size()));
-    if (!inserted) return it->second;
-    Node node;
-    node.group = gi;
-    node.belief = beliefs.size();
-    beliefs.insert(beliefs.end(), b, b + n);
-    nodes.push_back(node);
-    return it->second;
-  };
-  find_or_add(root_group_, root_belief_.data());
+    for (double& x : tau) x /= p;
+    const std::size_t before = nodes.size();
+    const int child = GraphNode(graph, br.next_group, tau.data());
+    graph->children.push_back({child, &br});
+    if (child == id) continue;
+    nodes[child].mass += nodes[id].mass * p * gamma_;
+    if (nodes.size() > before) graph->next.push_back(child);
+  }
+  return std::pair<int, int>{first_child, num_children};
+}
+
+// The nodes the greedy policy of the vectors reaches from b0 with a mass of at least min_mass,
+// layer by layer (at most max_nodes); false: out of time.
+bool Solver::BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes, Clock::time_point deadline) {
+  using Node = PolicyGraph::Node;
+  std::vector<PolicyGraphNode>& nodes = graph->nodes;
+  std::vector<double>& beliefs = graph->beliefs;
+  GraphNode(graph, root_group_, root_belief_.data());
   nodes[0].mass = 1;
   std::vector<int> layer{0};
-  // Adds the children of node id under group action `action` (beliefs merged with equal ones)
-  // and their masses; new ones go to the next layer. Returns (first child, count); `nodes`
-  // may grow, so no references into it.
-  std::vector<int> next;
-  std::vector<double> tau;
-  auto expand = [&](int id, int action) {
-    const Group& g = groups_[nodes[id].group];
-    const int first_child = static_cast<int>(children.size());
-    int num_children = 0;
-    for (const Branch& br : g.actions[action].branches) {
-      tau.assign(groups_[br.next_group].size(), 0.0);
-      double p = 0;
-      for (const Entry& e : br.entries) {
-        const double w = beliefs[nodes[id].belief + e.from] * e.p;
-        tau[e.to] += w;
-        p += w;
-      }
-      ++num_children;
-      if (p <= 0) {
-        // Still part of the plan for the states outside the belief's support.
-        children.push_back({-1, &br});
-        continue;
-      }
-      for (double& x : tau) x /= p;
-      const std::size_t before = nodes.size();
-      const int child = find_or_add(br.next_group, tau.data());
-      children.push_back({child, &br});
-      if (child == id) continue;
-      nodes[child].mass += nodes[id].mass * p * gamma_;
-      if (nodes.size() > before) next.push_back(child);
-    }
-    return std::pair<int, int>{first_child, num_children};
-  };
+  std::vector<int>& next = graph->next;
   std::vector<int> scan_ids;
   std::vector<const double*> scan_beliefs;
   std::vector<int> scan_best;
@@ -132,7 +168,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
                      deadline)) {
-      return;  // out of time: nothing added
+      return false;  // out of time: nothing added
     }
     for (std::size_t j = 0; j < scan_ids.size(); ++j) {
       Node& node = nodes[scan_ids[j]];
@@ -160,7 +196,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       }
       if (action < 0) continue;
       nodes[id].action = action;
-      std::tie(nodes[id].first_child, nodes[id].num_children) = expand(id, action);
+      std::tie(nodes[id].first_child, nodes[id].num_children) = ExpandGraphNode(graph, id, action);
       // A node of large mass also gets the action of a full backup at its belief (one step of
       // lookahead over the vectors), where that differs; the sweeps keep the better plan.
       if (nodes[id].mass >= options_.policy_graph_lookahead_mass) {
@@ -169,7 +205,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
         const Backup backup = DoBackup(gi, b);
         if (!backup.alpha.empty() && backup.lower_action != action) {
           nodes[id].alt_action = backup.lower_action;
-          const auto [first, count] = expand(id, backup.lower_action);
+          const auto [first, count] = ExpandGraphNode(graph, id, backup.lower_action);
           nodes[id].alt_first_child = first;
           nodes[id].alt_num_children = count;
         }
@@ -177,8 +213,20 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     layer.swap(next);
   }
-  // Start values: every node's best vector (leaves keep theirs), the scans side by side (the
-  // same vectors on any thread count). Out of time: nothing added.
+  return true;
+}
+
+// Every node's best vector (leaves keep theirs), the scans side by side (the same vectors on
+// any thread count), and the expanded nodes' own vectors to improve; false: out of time.
+bool Solver::StartGraphValues(PolicyGraph* graph, Clock::time_point deadline) {
+  using Node = PolicyGraph::Node;
+  std::vector<PolicyGraphNode>& nodes = graph->nodes;
+  std::vector<double>& beliefs = graph->beliefs;
+  std::vector<double>& alphas = graph->alphas;
+  std::vector<int> scan_ids;
+  std::vector<const double*> scan_beliefs;
+  std::vector<int> scan_best;
+  std::vector<double> scan_value;
   scan_ids.clear();
   scan_beliefs.clear();
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -188,7 +236,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
   }
   if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
                    deadline)) {
-    return;
+    return false;
   }
   for (std::size_t j = 0; j < scan_ids.size(); ++j) {
     nodes[scan_ids[j]].value = scan_value[j];
@@ -208,9 +256,22 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       node.alpha_action = g.lower.action(node.leaf_vector);
     }
   }
-  auto vector_of = [&](const Node& node) {
-    return node.action >= 0 ? alphas.data() + node.alpha : groups_[node.group].lower.vec(node.leaf_vector);
-  };
+  return true;
+}
+
+// The vector of a node's plan: its own (expanded nodes) or its best one (leaves).
+const double* Solver::GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const {
+  return node.action >= 0 ? graph.alphas.data() + node.alpha : groups_[node.group].lower.vec(node.leaf_vector);
+}
+
+// Backups along the graph, deepest first, repeated until they settle: each node takes the
+// better of its plans (its action, then per observation the plan of the child) at its belief.
+void Solver::SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) const {
+  using Node = PolicyGraph::Node;
+  std::vector<PolicyGraphNode>& nodes = graph->nodes;
+  const std::vector<double>& beliefs = graph->beliefs;
+  std::vector<double>& alphas = graph->alphas;
+  const std::vector<PolicyGraph::Child>& children = graph->children;
   std::vector<double> alpha;
   for (int sweep = 0; sweep < 1000 && !Late(deadline); ++sweep) {
     double change = 0;
@@ -232,7 +293,7 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
           if (children[c].node < 0) {
             if (groups_[br.next_group].lower.count() > 0) w = groups_[br.next_group].lower.vec(0);
           } else if (std::isfinite(nodes[children[c].node].value)) {
-            w = vector_of(nodes[children[c].node]);
+            w = GraphVector(*graph, nodes[children[c].node]);
           }
           if (!w) {
             valid = false;
@@ -253,6 +314,16 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
     }
     if (change <= 1e-9 * scale_) break;
   }
+}
+
+void Solver::AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline) {
+  using Node = PolicyGraph::Node;
+  const std::vector<PolicyGraphNode>& nodes = graph->nodes;
+  const std::vector<double>& beliefs = graph->beliefs;
+  std::vector<int> scan_ids;
+  std::vector<const double*> scan_beliefs;
+  std::vector<int> scan_best;
+  std::vector<double> scan_value;
   // The deepest nodes first: a node's plan goes on with its children's, so its vector may
   // only join once theirs have (or the set is at least as good at their beliefs), else the
   // greedy policy of the vectors would not follow the plan and fall short of its value. A pass
@@ -288,10 +359,11 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
       bound = std::max(bound, g.lower.BestFrom(b, first, &ignored));
     }
     if (node.value > bound + 1e-6 * scale_) {
-      g.lower.Add(std::vector<double>(vector_of(node), vector_of(node) + n), node.alpha_action, true);
+      g.lower.Add(std::vector<double>(GraphVector(*graph, node), GraphVector(*graph, node) + n), node.alpha_action, true);
     }
   }
 }
+
 
 // The passes' schedule. With an iteration limit a pass starts at the trials k, k * growth,
 // k * growth^2, ... and is merged at the next of them (waiting if need be; on one thread the

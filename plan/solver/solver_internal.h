@@ -45,6 +45,8 @@ inline double RelativeGap(double lo, double up) {
 }
 
 struct ControllerGrid;  // controller.cc
+struct PolicyGraph;     // policy_graph.cc
+struct PolicyGraphNode;
 
 class Solver {
  public:
@@ -316,6 +318,15 @@ class Solver {
   SolverResult Result(RunState* run) const;
   // See SolverOptions::policy_graph_mass.
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
+  // Its steps (policy_graph.cc), on the graph they fill.
+  const double* SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const;
+  int GraphNode(PolicyGraph* graph, int gi, const double* b) const;
+  std::pair<int, int> ExpandGraphNode(PolicyGraph* graph, int id, int action) const;
+  bool BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes, Clock::time_point deadline);
+  bool StartGraphValues(PolicyGraph* graph, Clock::time_point deadline);
+  const double* GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const;
+  void SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) const;
+  void AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline);
   // See SolverOptions::controller_grid_points. Returns the number of vectors added.
   long ControllerLowerBound(Clock::time_point deadline);
   // Its steps (controller.cc), on the grid they fill.
