@@ -11,7 +11,7 @@ namespace onral::plan {
 /// to 4 bits (On-RAL: BuildOnralRelaxations(), attributes, pairs, triples, and the model
 /// itself where N <= 4). SolvePomdp() checks it against the model (rewards dominated, T and
 /// O project exactly, the other bits' likelihood independent of the bits in K) and ignores
-/// it when a check fails; then V(b) <= V_K(b_K) (plan/solver/relaxations.cc proves it),
+/// it when a check fails; then V(b) <= V_K(b_K) (plan/solver/relaxation_bound.cc proves it),
 /// bounded above by a 1-D to 4-D grid.
 struct AttributeRelaxation {
   std::shared_ptr<const Pomdp> pomdp;  // every group of 1 or 2^|K| states

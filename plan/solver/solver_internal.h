@@ -3,7 +3,7 @@
 // grouped_model.h (groups, branches, product groups), vector_store.h (lower bound),
 // sawtooth.h (upper bound), scan_cache.h, grid_bounds.h (the relaxations' grids), kernels.h
 // (inner loops), background_pass.h. Its methods by step: initial_bounds.cc, backups.cc,
-// trial.cc, relaxations.cc (the decomposition upper bound), policy_graph.cc and controller.cc
+// trial.cc, relaxation_bound.cc (the decomposition upper bound), policy_graph.cc and controller.cc
 // (lower bounds), solver.cc (Run() and the result). Internal: not installed.
 #pragma once
 
@@ -97,7 +97,7 @@ class Solver {
   bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
                          RelaxationTerms* out, bool defer = false, bool* deferred = nullptr,
                          const std::atomic<bool>* cancel = nullptr);
-  // PrepareRelaxation()'s checks (relaxations.cc states them and proves the bound).
+  // PrepareRelaxation()'s checks (relaxation_bound.cc states them and proves the bound).
   bool MapsFit(const AttributeRelaxation& r) const;
   bool ProjectsExactly(const AttributeRelaxation& r, const Solver& sub, Clock::time_point deadline) const;
   bool ProjectsGroups(int index, const AttributeRelaxation& r, const Solver& sub, bool single, int largest,

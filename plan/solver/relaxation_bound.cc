@@ -1,4 +1,5 @@
-// The decomposition upper bound: relaxations checked against the model, their 1-D to 4-D grids.
+// The decomposition upper bound: relaxations checked against the model (the proof beside the
+// checks), their grids computed (grid_bounds.h) and attached to the product groups.
 #include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
