@@ -5,12 +5,22 @@
 
 namespace onral::plan::solver_internal {
 
+// Many actions (a backup may take milliseconds): the deadline is checked between them, by one
+// meter for both passes.
 Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_lower) {
+  Backup result;
+  WorkMeter meter;
+  if (!UpperBackup(gi, b, &meter, &result)) return result;
+  if (with_lower) LowerBackup(gi, b, &meter, &result);
+  return result;
+}
+
+// Every branch of every action (action k's from action_first_branch_[k]): its unnormalised
+// successor, whether it can happen, and the upper bound there; false where the deadline cut
+// it short.
+bool Solver::UpperBackup(int gi, const std::vector<double>& b, WorkMeter* meter, Backup* result) {
   const Group& g = groups_[gi];
   const int n = g.size();
-  Backup result;
-  // Every branch of every action (action k's from action_first_branch_[k]): its unnormalised
-  // successor, whether it can happen, and the upper bound there.
   branch_offset_.clear();
   action_first_branch_.assign(1, 0);
   std::size_t total = 0;
@@ -24,13 +34,11 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   branch_live_.assign(branch_offset_.size(), 0);
   taus_.assign(total, 0.0);
   action_upper_.resize(g.actions.size());
-  // Many actions (a backup may take milliseconds): the deadline is checked between them.
-  WorkMeter meter;
   for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
     const GroupAction& ga = g.actions[k];
-    if (meter.Due(n + 4 * ga.branches.size()) && Late(deadline_)) {
-      result.complete = false;
-      return result;
+    if (meter->Due(n + 4 * ga.branches.size()) && Late(deadline_)) {
+      result->complete = false;
+      return false;
     }
     double upper = Dot(ga.reward.data(), b.data(), n);
     for (const Branch& br : ga.branches) {
@@ -50,17 +58,22 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
     action_upper_[k] = upper;
   }
   for (std::size_t k = 0; k < g.actions.size(); ++k) {
-    if (action_upper_[k] > result.upper) {
-      result.upper = action_upper_[k];
-      result.upper_action = static_cast<int>(k);
+    if (action_upper_[k] > result->upper) {
+      result->upper = action_upper_[k];
+      result->upper_action = static_cast<int>(k);
     }
   }
-  if (!with_lower) return result;
-  // The lower bound's backup, actions in order of their upper bounds: an action whose upper
-  // bound is below the best lower value so far cannot be the best (ties go to the first
-  // action), so with prune_backup_actions its successors are not scanned. An action's
-  // successors are scanned in batches per group, through the scan cache: the failure branch
-  // (the same belief for every action) is scanned once.
+  return true;
+}
+
+// The lower bound's backup, actions in order of their upper bounds: an action whose upper
+// bound is below the best lower value so far cannot be the best (ties go to the first
+// action), so with prune_backup_actions its successors are not scanned. An action's
+// successors are scanned in batches per group, through the scan cache: the failure branch
+// (the same belief for every action) is scanned once. Reads UpperBackup()'s successors.
+void Solver::LowerBackup(int gi, const std::vector<double>& b, WorkMeter* meter, Backup* result) {
+  const Group& g = groups_[gi];
+  const int n = g.size();
   action_order_.resize(g.actions.size());
   std::iota(action_order_.begin(), action_order_.end(), 0);
   std::stable_sort(action_order_.begin(), action_order_.end(),
@@ -68,12 +81,12 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   std::vector<double> alpha(n);
   int best_k = -1;
   for (int k : action_order_) {
-    if (options_.prune_backup_actions && best_k >= 0 && action_upper_[k] < result.lower) break;
+    if (options_.prune_backup_actions && best_k >= 0 && action_upper_[k] < result->lower) break;
     const GroupAction& ga = g.actions[k];
     const int num_branches = static_cast<int>(ga.branches.size());
     std::size_t work = n;  // the scans of its successors (at most)
     for (const Branch& br : ga.branches) work += groups_[br.next_group].lower.num_entries();
-    if (best_k >= 0 && meter.Due(work) && Late(deadline_)) break;
+    if (best_k >= 0 && meter->Due(work) && Late(deadline_)) break;
     batch_.clear();
     batch_group_.clear();
     batch_branch_.clear();
@@ -98,15 +111,14 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
       for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
     }
     const double lower = Dot(alpha.data(), b.data(), n);
-    if (best_k < 0 || lower > result.lower || (lower == result.lower && k < best_k)) {
+    if (best_k < 0 || lower > result->lower || (lower == result->lower && k < best_k)) {
       best_k = k;
-      result.lower = lower;
-      result.alpha = alpha;
-      result.alpha_action = ga.action;
-      result.lower_action = k;
+      result->lower = lower;
+      result->alpha = alpha;
+      result->alpha_action = ga.action;
+      result->lower_action = k;
     }
   }
-  return result;
 }
 
 double Solver::Update(int gi, const std::vector<double>& b, const Backup& backup) {

@@ -84,6 +84,29 @@ void Solver::InitLower() {
 }
 
 void Solver::InitUpper() {
+  WorkMeter meter;
+  bool late = false;
+  const std::vector<double> v = MdpUpperBound(&meter, &late);
+  const std::vector<std::vector<std::vector<double>>> q = FastInformedBound(v, &meter, &late);
+  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
+    Group& g = groups_[gi];
+    std::vector<double> corner(g.size(), -std::numeric_limits<double>::infinity());
+    for (const auto& qa : q[gi]) {
+      for (int i = 0; i < g.size(); ++i) corner[i] = std::max(corner[i], qa[i]);
+    }
+    bool factored = false;
+    if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
+      factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
+      g.marginals.assign(factored_dims_[gi], 0.0);
+      odds_.resize(std::max(odds_.size(), 4 * g.marginals.size()));
+    }
+    g.upper.Init(std::move(corner), factored ? factored_dims_[gi] : -1);
+  }
+}
+
+// The MDP's value by value iteration from above: each iterate is an upper bound (so the
+// deadline may end it, between sweeps or within one: `next` is then dropped; *late set).
+std::vector<double> Solver::MdpUpperBound(WorkMeter* meter, bool* late) const {
   const int S = pomdp_.num_states(), A = pomdp_.num_actions();
   const double tolerance = 1e-10 * scale_;
   double max_reward = -std::numeric_limits<double>::infinity();
@@ -93,16 +116,12 @@ void Solver::InitUpper() {
     }
   }
   const std::vector<char> absorbing = AbsorbingStates();
-  // MDP value iteration from above: each iterate is an upper bound (so the deadline may end
-  // it, between sweeps or within one: `next` is then dropped).
   std::vector<double> v(S), next(S);
   for (int s = 0; s < S; ++s) v[s] = absorbing[s] ? 0.0 : max_reward / (1 - gamma_);
-  WorkMeter meter;
-  bool late = false;
-  for (int iteration = 0; iteration < 100000 && !late; ++iteration) {
+  for (int iteration = 0; iteration < 100000 && !*late; ++iteration) {
     double change = 0;
-    for (int s = 0; s < S && !late; ++s) {
-      late = meter.Due(A) && Late(deadline_);
+    for (int s = 0; s < S && !*late; ++s) {
+      *late = meter->Due(A) && Late(deadline_);
       double best = -std::numeric_limits<double>::infinity();
       for (int a = 0; a < A; ++a) {
         if (!GroupLegal(s, a)) continue;
@@ -113,14 +132,21 @@ void Solver::InitUpper() {
       next[s] = absorbing[s] ? 0.0 : best;
       change = std::max(change, std::abs(next[s] - v[s]));
     }
-    if (late) break;
+    if (*late) break;
     v.swap(next);
     if (change < tolerance) break;
   }
-  // Fast informed bound per group, started from the MDP bound (so it only decreases).
+  return v;
+}
+
+// The fast informed bound per group and action ([group][action index][local state]), started
+// from the MDP bound v (so it only decreases).
+std::vector<std::vector<std::vector<double>>> Solver::FastInformedBound(const std::vector<double>& v,
+                                                                        WorkMeter* meter, bool* late) const {
+  const double tolerance = 1e-10 * scale_;
   std::vector<std::vector<std::vector<double>>> q(groups_.size());  // [g][action idx][local]
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-    Group& g = groups_[gi];
+    const Group& g = groups_[gi];
     q[gi].assign(g.actions.size(), std::vector<double>(g.size()));
     for (std::size_t k = 0; k < g.actions.size(); ++k) {
       for (int i = 0; i < g.size(); ++i) {
@@ -136,17 +162,17 @@ void Solver::InitUpper() {
   const auto deadline = std::min<Clock::time_point>(
       deadline_, Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                     std::chrono::duration<double>(0.2 * options_.max_seconds)));
-  for (int iteration = 0; iteration < 100000 && !late && !Late(deadline); ++iteration) {
+  for (int iteration = 0; iteration < 100000 && !*late && !Late(deadline); ++iteration) {
     double change = 0;
     auto updated = q;
-    for (std::size_t gi = 0; gi < groups_.size() && !late; ++gi) {
-      Group& g = groups_[gi];
-      for (std::size_t k = 0; k < g.actions.size() && !late; ++k) {
+    for (std::size_t gi = 0; gi < groups_.size() && !*late; ++gi) {
+      const Group& g = groups_[gi];
+      for (std::size_t k = 0; k < g.actions.size() && !*late; ++k) {
         const GroupAction& ga = g.actions[k];
         std::size_t work = 0;
         for (const Branch& br : ga.branches) work += q[br.next_group].size() * (br.entries.size() + g.size());
-        if (meter.Due(work) && Late(deadline)) {
-          late = true;
+        if (meter->Due(work) && Late(deadline)) {
+          *late = true;
           break;
         }
         std::vector<double> value = ga.reward;
@@ -175,20 +201,7 @@ void Solver::InitUpper() {
     q.swap(updated);
     if (change < tolerance) break;
   }
-  for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
-    Group& g = groups_[gi];
-    std::vector<double> corner(g.size(), -std::numeric_limits<double>::infinity());
-    for (const auto& qa : q[gi]) {
-      for (int i = 0; i < g.size(); ++i) corner[i] = std::max(corner[i], qa[i]);
-    }
-    bool factored = false;
-    if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
-      factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
-      g.marginals.assign(factored_dims_[gi], 0.0);
-      odds_.resize(std::max(odds_.size(), 4 * g.marginals.size()));
-    }
-    g.upper.Init(std::move(corner), factored ? factored_dims_[gi] : -1);
-  }
+  return q;
 }
 
 }  // namespace onral::plan::solver_internal

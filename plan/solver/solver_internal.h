@@ -80,6 +80,10 @@ class Solver {
   std::vector<char> AbsorbingStates() const;
   void InitLower();
   void InitUpper();
+  // InitUpper()'s steps (initial_bounds.cc).
+  std::vector<double> MdpUpperBound(WorkMeter* meter, bool* late) const;
+  std::vector<std::vector<std::vector<double>>> FastInformedBound(const std::vector<double>& v, WorkMeter* meter,
+                                                                  bool* late) const;
   // What a relaxation adds to the product groups (AttachRelaxation()).
   struct RelaxationTerms {
     bool single = false;
@@ -256,6 +260,9 @@ class Solver {
   };
   // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
   Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
+  // DoBackup()'s passes (backups.cc).
+  bool UpperBackup(int gi, const std::vector<double>& b, WorkMeter* meter, Backup* result);
+  void LowerBackup(int gi, const std::vector<double>& b, WorkMeter* meter, Backup* result);
   // Adds the backup's vector and upper value where they improve the bounds at b; returns the
   // lower bound at b after.
   double Update(int gi, const std::vector<double>& b, const Backup& backup);
