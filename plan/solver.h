@@ -180,7 +180,7 @@ struct SolverResult {
   double lower_bound = 0, upper_bound = 0;
   double gap = 0;  // relative
   int num_vectors = 0, num_belief_points = 0, num_groups = 0;
-  int num_factored_groups = 0;  // groups whose beliefs are products over {0,1}^N
+  int num_factored_groups = 0;    // groups whose beliefs are products over {0,1}^N
   int num_decomposed_groups = 0;  // groups bounded by the relaxations too
   int num_relaxations_used = 0;   // relaxations that passed the checks
   long controller_vectors = 0;    // vectors the controller lower bound added (0: not run, dropped)

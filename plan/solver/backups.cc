@@ -1,7 +1,7 @@
 // A point-based backup at a belief, and the bounds' updates from it.
-#include "plan/solver/solver_internal.h"
-
 #include <numeric>
+
+#include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
 
@@ -100,7 +100,8 @@ void Solver::LowerBackup(int gi, const std::vector<double>& b, WorkMeter* meter,
     }
     batch_best_.assign(batch_.size(), 0);
     batch_value_.resize(batch_.size());
-    BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(), batch_value_.data());
+    BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(),
+                      batch_value_.data());
     for (std::size_t u = 0; u < batch_.size(); ++u) {
       branch_best_[batch_branch_[u]] = batch_best_[u];
     }

@@ -1,7 +1,7 @@
 // The controller lower bound of product groups (SolverOptions::controller_grid_points).
-#include "plan/solver/solver_internal.h"
-
 #include <utility>
+
+#include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
 
@@ -22,8 +22,8 @@ struct ControllerGrid {
     double constant = 0;
   };
   std::vector<std::vector<std::vector<Step>>> steps;  // per group, action and branch
-  std::vector<std::vector<long>> live;                // per group: the vertices b0 reaches, in order
-  std::vector<std::vector<double>> value;             // per group: V vectors of n values
+  std::vector<std::vector<long>> live;     // per group: the vertices b0 reaches, in order
+  std::vector<std::vector<double>> value;  // per group: V vectors of n values
   std::vector<std::vector<int>> plan;  // per vertex: index into group.actions, -1: its start vector
   std::vector<std::vector<int>> start_action;
 
@@ -37,7 +37,8 @@ struct ControllerGrid {
     }
     if (f <= 0) return -G;
     if (f >= total) return G;
-    return static_cast<int>(std::clamp<long>(std::lround(std::log(f / (total - f)) / spacing), -G, G));
+    return static_cast<int>(
+        std::clamp<long>(std::lround(std::log(f / (total - f)) / spacing), -G, G));
   }
   // A vertex's grid index per axis (its digits), its belief, and its successor under a shift.
   void Digits(long v, int* j) const {
@@ -113,7 +114,9 @@ bool Solver::ControllerGroups(ControllerGrid* grid) const {
     V *= G;
     if (V > (1L << 22)) return false;
   }
-  if (static_cast<double>(V) * n * static_cast<double>(product.size()) * 2 > static_cast<double>(1L << 27)) return false;
+  if (static_cast<double>(V) * n * static_cast<double>(product.size()) * 2 >
+      static_cast<double>(1L << 27))
+    return false;
   grid->G = G;
   grid->D = D;
   grid->n = n;
@@ -140,7 +143,8 @@ void Solver::ControllerSteps(ControllerGrid* grid) const {
         const Group& next = groups_[br.next_group];
         if (next.size() == 1) {
           step.constant = -std::numeric_limits<double>::infinity();
-          for (int a = 0; a < next.lower.count(); ++a) step.constant = std::max(step.constant, next.lower.vec(a)[0]);
+          for (int a = 0; a < next.lower.count(); ++a)
+            step.constant = std::max(step.constant, next.lower.vec(a)[0]);
         } else {
           std::vector<double> l(n, 0.0);
           for (const Entry& e : br.entries) l[e.from] += e.p;
@@ -161,7 +165,8 @@ bool Solver::ControllerLiveVertices(ControllerGrid* grid, Clock::time_point dead
   const int G = grid->G, D = grid->D;
   const int num_groups = static_cast<int>(groups_.size());
   long root = 0;
-  for (int i = 0; i < D; ++i) root += std::clamp(grid->OddsSteps(root_belief_.data(), i) + G / 2, 0, G - 1) * grid->stride[i];
+  for (int i = 0; i < D; ++i)
+    root += std::clamp(grid->OddsSteps(root_belief_.data(), i) + G / 2, 0, G - 1) * grid->stride[i];
   grid->root = root;
   std::vector<std::vector<char>> seen(num_groups);
   std::vector<std::vector<long>>& live = grid->live;
@@ -356,7 +361,8 @@ long Solver::ExportController(const ControllerGrid& grid) {
           if (step.shift.empty()) continue;
           double p = 0;
           for (const Entry& e : ga.branches[r].entries) p += b[e.from] * e.p;
-          next_layer[ga.branches[r].next_group][grid.Successor(digits.data(), step.shift)] += gamma_ * p * mass;
+          next_layer[ga.branches[r].next_group][grid.Successor(digits.data(), step.shift)] +=
+              gamma_ * p * mass;
         }
       }
     }
@@ -374,14 +380,16 @@ long Solver::ExportController(const ControllerGrid& grid) {
   std::vector<Pick> picks;
   for (int gi : grid.product) {
     for (long v = 0; v < V; ++v) {
-      if (occupancy[gi][v] >= options_.controller_export_mass) picks.push_back({occupancy[gi][v], gi, v});
+      if (occupancy[gi][v] >= options_.controller_export_mass)
+        picks.push_back({occupancy[gi][v], gi, v});
     }
   }
   std::sort(picks.begin(), picks.end(), [](const Pick& a, const Pick& b) {
     if (a.mass != b.mass) return a.mass > b.mass;
     return a.group != b.group ? a.group < b.group : a.vertex < b.vertex;
   });
-  if (static_cast<long>(picks.size()) > options_.controller_max_vectors) picks.resize(options_.controller_max_vectors);
+  if (static_cast<long>(picks.size()) > options_.controller_max_vectors)
+    picks.resize(options_.controller_max_vectors);
   for (const Pick& pick : picks) {
     Group& g = groups_[pick.group];
     const int k = grid.plan[pick.group][pick.vertex];

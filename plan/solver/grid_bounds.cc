@@ -9,8 +9,8 @@
 
 namespace onral::plan::solver_internal {
 
-AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
-                              int side) {
+AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep,
+                              const std::vector<double>& sigma, int side) {
   AxisOperator op;
   op.width = 2 * static_cast<int>(rep.size());
   op.column.assign(static_cast<std::size_t>(side) * op.width, 0);
@@ -39,7 +39,9 @@ void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims,
     for (std::size_t b = 0; b < branches.size(); ++b) {
       const ProductAxis& ax = branches[b]->axes[d];
       int t = 0;
-      while (t < static_cast<int>(components[d].size()) && std::abs(components[d][t]->f1 - ax.f1) > kSame) ++t;
+      while (t < static_cast<int>(components[d].size()) &&
+             std::abs(components[d][t]->f1 - ax.f1) > kSame)
+        ++t;
       if (t == static_cast<int>(components[d].size())) components[d].push_back(&ax);
       tuple[b][d] = t;
     }
@@ -73,7 +75,8 @@ void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims,
   if (cartesian) {
     TensorTerm term;
     term.next = branches[0]->next;
-    for (int d = 0; d < dims; ++d) term.axes.push_back(MakeAxisOperator(components[d], sigma[d], side));
+    for (int d = 0; d < dims; ++d)
+      term.axes.push_back(MakeAxisOperator(components[d], sigma[d], side));
     terms->push_back(std::move(term));
     return;
   }
@@ -87,7 +90,8 @@ void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims,
   }
 }
 
-std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob) {
+std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group,
+                                      const std::vector<double>& prob) {
   const int side = static_cast<int>(prob.size()), from = coarse.side;
   std::vector<int> cell(side);
   std::vector<double> weight(side);
@@ -113,14 +117,16 @@ std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, cons
 
 namespace {
 
-using BranchTable = std::vector<std::vector<std::vector<ProductBranch>>>;  // [group][action][branch]
+using BranchTable =
+    std::vector<std::vector<std::vector<ProductBranch>>>;  // [group][action][branch]
 
 // Per (group, action, branch) of the product groups: into a product group, per axis and grid
 // index the mass factor m = (1 - p) f(0) + p f(1), the successor's cell and weight; into a
 // singleton, the likelihood per local state. False where a branch into a product group moves
 // the local state (no grid then).
 bool TabulateBranches(const GridModel& model, int dims, const GridBound& axis, BranchTable* out) {
-  const int num_groups = static_cast<int>(model.groups.size()), n = 1 << dims, side = axis.points + 2;
+  const int num_groups = static_cast<int>(model.groups.size()), n = 1 << dims,
+            side = axis.points + 2;
   const std::vector<double>& prob = axis.probability;
   BranchTable& table = *out;
   table.assign(num_groups, {});
@@ -168,8 +174,8 @@ bool TabulateBranches(const GridModel& model, int dims, const GridBound& axis, B
 
 // SolveProductGrid()'s sweeps vertex by vertex (Gauss-Seidel): each vertex's backup
 // interpolates its successors on the grid.
-void VertexSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& table, double tolerance,
-                  Clock::time_point deadline) {
+void VertexSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& table,
+                  double tolerance, Clock::time_point deadline) {
   const int dims = grid.dims, side = grid.side, n = 1 << dims;
   const int num_groups = static_cast<int>(model.groups.size());
   const int vertices = grid.stride[dims - 1] * side;
@@ -231,8 +237,8 @@ void VertexSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
 // over the groups (last first: On-RAL's x4 .. x0, against the order of the steps), each
 // group's vertices at once from the values before its update, every value the min of itself
 // and its backup (valid as in SolveGrid()).
-void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& table, double tolerance,
-                  Clock::time_point deadline) {
+void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& table,
+                  double tolerance, Clock::time_point deadline) {
   const int dims = grid.dims, side = grid.side, n = 1 << dims;
   const int vertices = grid.stride[dims - 1] * side;
   const int num_groups = static_cast<int>(model.groups.size());
@@ -261,15 +267,19 @@ void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
           into[pb.next].push_back(&pb);
         }
       }
-      const bool constant_action = sa.stays.empty() &&
+      const bool constant_action =
+          sa.stays.empty() &&
           std::all_of(into.begin(), into.end(), [](const auto& v) { return v.empty(); });
-      std::vector<double> c = g.actions[a].reward;  // reward and branches into singletons: linear in b
+      std::vector<double> c =
+          g.actions[a].reward;  // reward and branches into singletons: linear in b
       for (const ProductBranch* pb : singles) {
-        for (int y = 0; y < n; ++y) c[y] += model.gamma * pb->likelihood[y] * grid.values[pb->next][0];
+        for (int y = 0; y < n; ++y)
+          c[y] += model.gamma * pb->likelihood[y] * grid.values[pb->next][0];
       }
       if (constant_action) {
         MultilinearOnGrid(c, prob, dims, &scratch0, &scratch1);
-        for (int v = 0; v < vertices; ++v) constant_best[gi][v] = std::max(constant_best[gi][v], scratch0[v]);
+        for (int v = 0; v < vertices; ++v)
+          constant_best[gi][v] = std::max(constant_best[gi][v], scratch0[v]);
         continue;
       }
       sa.c = std::move(c);
@@ -279,7 +289,8 @@ void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
       actions[gi].push_back(std::move(sa));
     }
   }
-  std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices), constant;
+  std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices),
+      constant;
   for (int sweep = 0; sweep < 100000 && !model.late(deadline); ++sweep) {
     double change = 0;
     for (int gi = num_groups - 1; gi >= 0; --gi) {
@@ -302,11 +313,13 @@ void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
           const double gamma = model.gamma;
           if (&term == &sa.terms.back() && sa.stays.size() <= 1) {
             if (sa.stays.empty()) {
-              for (int v = 0; v < vertices; ++v) best[v] = std::max(best[v], partial[v] + gamma * in[v]);
+              for (int v = 0; v < vertices; ++v)
+                best[v] = std::max(best[v], partial[v] + gamma * in[v]);
             } else {
               const double* nv = grid.values[sa.stays[0].first].data();
               const double f = sa.stays[0].second;
-              for (int v = 0; v < vertices; ++v) best[v] = std::max(best[v], partial[v] + gamma * (in[v] + f * nv[v]));
+              for (int v = 0; v < vertices; ++v)
+                best[v] = std::max(best[v], partial[v] + gamma * (in[v] + f * nv[v]));
             }
             done = true;
             break;
@@ -352,12 +365,14 @@ void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
 // multiplies it by a rank-one likelihood c prod_d f_d(y_d) (DetectFactored() checked it), so
 // a vertex's successor is the product of per-axis updates: tabulated once per (branch, axis,
 // grid index).
-bool SolveProductGrid(const GridModel& model, int dims, int points, double range, Clock::time_point deadline,
-                      ProductGrid* grid) {
+bool SolveProductGrid(const GridModel& model, int dims, int points, double range,
+                      Clock::time_point deadline, ProductGrid* grid) {
   const int num_groups = static_cast<int>(model.groups.size()), n = 1 << dims;
   for (int gi = 0; gi < num_groups; ++gi) {
     const int size = model.groups[gi].size();
-    if (size != 1 && !(size == n && !model.factored_dims.empty() && model.factored_dims[gi] == dims)) return false;
+    if (size != 1 &&
+        !(size == n && !model.factored_dims.empty() && model.factored_dims[gi] == dims))
+      return false;
   }
   // A grid half as fine first: its bound at the vertices starts this one near its values (fewer
   // sweeps than from the chord of the corners).

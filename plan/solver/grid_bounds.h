@@ -84,8 +84,9 @@ struct GridBound {
   }
 };
 
-constexpr int kMinCoarseGridPoints = 15;  // SolveProductGrid() starts finer grids from a coarser one
-constexpr int kMaxGridDims = 4;           // product grids of up to 4 bits (pairs, triples, quads)
+constexpr int kMinCoarseGridPoints =
+    15;                          // SolveProductGrid() starts finer grids from a coarser one
+constexpr int kMaxGridDims = 4;  // product grids of up to 4 bits (pairs, triples, quads)
 // Under a time limit only, a grid is worth more soon than settled (the trials wait for it, or
 // it is computed beside them and attached when done): it stops where no value fell by more
 // than this times the value scale in a sweep instead of 1e-8 (docs/notes/solver.md has the
@@ -98,9 +99,9 @@ constexpr double kTimeLimitedGridTolerance = 1e-6;
 // is an upper bound: a product belief inside a cell is the convex combination of the cell's
 // 2^k vertex beliefs with the multilinear weights, and V is convex. Singletons: one value.
 struct ProductGrid {
-  GridBound axis;  // probabilities and the cell lookup (its values unused)
-  int dims = 0, side = 0;  // side = axis.points + 2
-  std::vector<int> stride;  // side^d
+  GridBound axis;                           // probabilities and the cell lookup (its values unused)
+  int dims = 0, side = 0;                   // side = axis.points + 2
+  std::vector<int> stride;                  // side^d
   std::vector<std::vector<double>> values;  // per group: 1 or side^dims (bit 0 fastest)
   // Multilinear interpolation of v around base with per-axis weights w (dims <= 4). A corner's
   // weight is the product of its axes' factors in axis order, built up axis by axis (the same
@@ -116,7 +117,8 @@ struct ProductGrid {
       }
     }
     double total = 0;
-    for (int corner = 0; corner < (1 << dims); ++corner) total += weight[corner] * v[offset[corner]];
+    for (int corner = 0; corner < (1 << dims); ++corner)
+      total += weight[corner] * v[offset[corner]];
     return total;
   }
   // Eval() at a belief of the given mass whose axis d has P(1) = p[d] (log-odds lo[d]).
@@ -197,8 +199,8 @@ struct SeparableAction {
 
 // One axis of a tensor term: the per-component matrices B_dt (component t = the branches'
 // f_d(1), `rep` gives each component's tabulated axis) weighted by sigma_dt.
-AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep, const std::vector<double>& sigma,
-                              int side);
+AxisOperator MakeAxisOperator(const std::vector<const ProductAxis*>& rep,
+                              const std::vector<double>& sigma, int side);
 
 // The branches of one action into one product group as tensor terms: one term for all when
 // they are the combinations of per-axis components with scales prod_d sigma_d(t_d), else one
@@ -208,7 +210,8 @@ void AddTensorTerms(const std::vector<const ProductBranch*>& branches, int dims,
 
 // A product grid's bound in one group at the vertices of a finer tensor grid with the axis
 // probabilities `prob`: the multilinear interpolation axis by axis, as ProductGrid::Eval().
-std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group, const std::vector<double>& prob);
+std::vector<double> InterpolateOnGrid(const ProductGrid& coarse, int group,
+                                      const std::vector<double>& prob);
 
 // What the grids' value iteration reads of a relaxation's model: its groups (actions,
 // branches, and the fast informed bound's corners to start from), which of them hold product
@@ -230,7 +233,7 @@ void SolveGrid(const GridModel& model, int points, Clock::time_point deadline, G
 // A product grid over `dims` bits, `points` per axis over [-range, range] in log-odds. False
 // when a group is neither a product group over `dims` bits nor a singleton, or no grid fits
 // the deadline.
-bool SolveProductGrid(const GridModel& model, int dims, int points, double range, Clock::time_point deadline,
-                      ProductGrid* grid);
+bool SolveProductGrid(const GridModel& model, int dims, int points, double range,
+                      Clock::time_point deadline, ProductGrid* grid);
 
 }  // namespace onral::plan::solver_internal

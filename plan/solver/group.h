@@ -51,7 +51,7 @@ struct SubsetTerm {
 struct Group {
   std::vector<int> states;
   std::vector<GroupAction> actions;
-  VectorStore lower;  // the lower bound's vectors
+  VectorStore lower;    // the lower bound's vectors
   SawtoothBound upper;  // the upper bound's corners and points
   // Product groups (states {0,1}^N, beliefs always products): scratch of Upper(), the per-bit
   // marginals.

@@ -16,9 +16,8 @@ int FindRoot(std::vector<int>& parent, int x) {
   return x;
 }
 
-
-void BuildGroups(const Pomdp& pomdp, const SolverOptions& options, const std::function<bool()>& is_late,
-                 GroupedModel* m) {
+void BuildGroups(const Pomdp& pomdp, const SolverOptions& options,
+                 const std::function<bool()>& is_late, GroupedModel* m) {
   const int S = pomdp.num_states(), A = pomdp.num_actions(), Z = pomdp.num_observations();
   std::vector<int> parent(S);
   std::iota(parent.begin(), parent.end(), 0);
@@ -35,7 +34,10 @@ void BuildGroups(const Pomdp& pomdp, const SolverOptions& options, const std::fu
   int first = -1;
   for (int s = 0; s < S; ++s) {
     if (pomdp.initial_belief()[s] > 0) {
-      if (first < 0) first = s; else unite(first, s);
+      if (first < 0)
+        first = s;
+      else
+        unite(first, s);
     }
   }
   // Merge until every (group, action, observation) leads into a single group. Out of time:
@@ -55,7 +57,10 @@ void BuildGroups(const Pomdp& pomdp, const SolverOptions& options, const std::fu
           for (int s : members[r]) {
             for (const Transition& t : pomdp.transitions(a, s)) {
               if (t.probability > 0 && pomdp.observation_probability(a, t.state, z) > 0) {
-                if (target < 0) target = t.state; else changed |= unite(target, t.state);
+                if (target < 0)
+                  target = t.state;
+                else
+                  changed |= unite(target, t.state);
               }
             }
           }
@@ -126,7 +131,8 @@ void BuildBranches(const Pomdp& pomdp, GroupedModel* m) {
           std::vector<char> seen(g.size(), 0);
           br.keeps_belief = true;
           for (const Entry& e : br.entries) {
-            if (e.from != e.to || seen[e.from] || std::abs(e.p - br.entries[0].p) > 1e-12) br.keeps_belief = false;
+            if (e.from != e.to || seen[e.from] || std::abs(e.p - br.entries[0].p) > 1e-12)
+              br.keeps_belief = false;
             seen[e.from] = 1;
           }
         }
@@ -143,7 +149,8 @@ void BuildBranches(const Pomdp& pomdp, GroupedModel* m) {
 // group of the same size, keeps the local state (y static) and has a likelihood over y that
 // is a product of per-bit factors (O = prod_i Theta_i); the initial belief, if in it, is a
 // product too. Then every reachable belief in it is a product of per-bit marginals.
-void DetectFactored(const SolverOptions& options, const std::function<bool()>& is_late, GroupedModel* m) {
+void DetectFactored(const SolverOptions& options, const std::function<bool()>& is_late,
+                    GroupedModel* m) {
   if (!options.factored_upper_bound && options.relaxations.empty()) return;
   const int num_groups = static_cast<int>(m->groups.size());
   std::vector<int> dims(num_groups, -1);
@@ -226,7 +233,8 @@ void DetectFactored(const SolverOptions& options, const std::function<bool()>& i
 
 }  // namespace
 
-GroupedModel BuildGroupedModel(const Pomdp& pomdp, const SolverOptions& options, const std::function<bool()>& late) {
+GroupedModel BuildGroupedModel(const Pomdp& pomdp, const SolverOptions& options,
+                               const std::function<bool()>& late) {
   GroupedModel model;
   BuildGroups(pomdp, options, late, &model);
   BuildBranches(pomdp, &model);

@@ -13,11 +13,11 @@
 namespace onral::plan::solver_internal {
 
 struct GroupedModel {
-  std::vector<Group> groups;          // their bounds still empty
-  std::vector<int> group_of, local;   // per model state: its group and its index there
+  std::vector<Group> groups;             // their bounds still empty
+  std::vector<int> group_of, local;      // per model state: its group and its index there
   std::vector<std::vector<char>> legal;  // per group and model action: legal in some state
-  int root_group = 0;                 // b0's
-  std::vector<double> root_belief;    // b0 over the root group's states
+  int root_group = 0;                    // b0's
+  std::vector<double> root_belief;       // b0 over the root group's states
   // Per group: N where every belief b0 reaches in it is a product over N bits, else -1. Empty
   // where neither options.factored_upper_bound nor options.relaxations asked for it.
   std::vector<int> factored_dims;
@@ -29,6 +29,7 @@ struct GroupedModel {
 // groups. `late` is asked every few milliseconds of work: once true, the groups fall back to
 // one group of all states and no group is taken as factored (valid, only slower); the
 // branches, linear in the model's size, are always built.
-GroupedModel BuildGroupedModel(const Pomdp& pomdp, const SolverOptions& options, const std::function<bool()>& late);
+GroupedModel BuildGroupedModel(const Pomdp& pomdp, const SolverOptions& options,
+                               const std::function<bool()>& late);
 
 }  // namespace onral::plan::solver_internal

@@ -58,7 +58,8 @@ void Solver::InitLower() {
           continue;
         }
         double q = pomdp_.reward(s, a);
-        for (const Transition& t : pomdp_.transitions(a, s)) q += gamma_ * t.probability * v[t.state];
+        for (const Transition& t : pomdp_.transitions(a, s))
+          q += gamma_ * t.probability * v[t.state];
         next[s] = q;
         change = std::max(change, std::abs(q - v[s]));
       }
@@ -126,7 +127,8 @@ std::vector<double> Solver::MdpUpperBound(WorkMeter* meter, bool* late) const {
       for (int a = 0; a < A; ++a) {
         if (!GroupLegal(s, a)) continue;
         double q = pomdp_.reward(s, a);
-        for (const Transition& t : pomdp_.transitions(a, s)) q += gamma_ * t.probability * v[t.state];
+        for (const Transition& t : pomdp_.transitions(a, s))
+          q += gamma_ * t.probability * v[t.state];
         best = std::max(best, q);
       }
       next[s] = absorbing[s] ? 0.0 : best;
@@ -141,8 +143,8 @@ std::vector<double> Solver::MdpUpperBound(WorkMeter* meter, bool* late) const {
 
 // The fast informed bound per group and action ([group][action index][local state]), started
 // from the MDP bound v (so it only decreases).
-std::vector<std::vector<std::vector<double>>> Solver::FastInformedBound(const std::vector<double>& v,
-                                                                        WorkMeter* meter, bool* late) const {
+std::vector<std::vector<std::vector<double>>> Solver::FastInformedBound(
+    const std::vector<double>& v, WorkMeter* meter, bool* late) const {
   const double tolerance = 1e-10 * scale_;
   std::vector<std::vector<std::vector<double>>> q(groups_.size());  // [g][action idx][local]
   for (std::size_t gi = 0; gi < groups_.size(); ++gi) {
@@ -152,7 +154,8 @@ std::vector<std::vector<std::vector<double>>> Solver::FastInformedBound(const st
       for (int i = 0; i < g.size(); ++i) {
         int s = g.states[i], a = g.actions[k].action;
         double value = pomdp_.reward(s, a);
-        for (const Transition& t : pomdp_.transitions(a, s)) value += gamma_ * t.probability * v[t.state];
+        for (const Transition& t : pomdp_.transitions(a, s))
+          value += gamma_ * t.probability * v[t.state];
         q[gi][k][i] = value;
       }
     }
@@ -170,7 +173,8 @@ std::vector<std::vector<std::vector<double>>> Solver::FastInformedBound(const st
       for (std::size_t k = 0; k < g.actions.size() && !*late; ++k) {
         const GroupAction& ga = g.actions[k];
         std::size_t work = 0;
-        for (const Branch& br : ga.branches) work += q[br.next_group].size() * (br.entries.size() + g.size());
+        for (const Branch& br : ga.branches)
+          work += q[br.next_group].size() * (br.entries.size() + g.size());
         if (meter->Due(work) && Late(deadline)) {
           *late = true;
           break;

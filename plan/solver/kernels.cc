@@ -23,8 +23,9 @@ struct LaneType<4> {
 };
 
 template <int kB, int kWidth>
-__attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, int m, int n, const double* t,
-                                                           int count, int* best, double* value) {
+__attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, int m, int n,
+                                                           const double* t, int count, int* best,
+                                                           double* value) {
   typedef typename LaneType<kWidth>::type Lanes;
   constexpr int kL = kB / kWidth;
   // The best so far per belief and its vector's index (as a double: exact), kept in lanes;
@@ -46,7 +47,7 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
     }
   };
   // The sums of kV vectors from a at the kB beliefs, side by side.
-  auto sums = [&](const double* a, auto vectors, Lanes (*acc)[kL]) {
+  auto sums = [&](const double* a, auto vectors, Lanes(*acc)[kL]) {
     constexpr int kV = decltype(vectors)::value;
     for (int v = 0; v < kV; ++v) {
       for (int l = 0; l < kL; ++l) acc[v][l] = Lanes{};
@@ -84,14 +85,16 @@ __attribute__((always_inline)) inline void ScanColumnsBody(const double* alpha, 
 }
 
 template <int kB>
-void ScanColumnsSse2(const double* alpha, int m, int n, const double* t, int count, int* best, double* value) {
+void ScanColumnsSse2(const double* alpha, int m, int n, const double* t, int count, int* best,
+                     double* value) {
   ScanColumnsBody<kB, 2>(alpha, m, n, t, count, best, value);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 template <int kB>
-__attribute__((target("avx2"))) void ScanColumnsAvx2(const double* alpha, int m, int n, const double* t, int count,
-                                                     int* best, double* value) {
+__attribute__((target("avx2"))) void ScanColumnsAvx2(const double* alpha, int m, int n,
+                                                     const double* t, int count, int* best,
+                                                     double* value) {
   ScanColumnsBody<kB, 4>(alpha, m, n, t, count, best, value);
 }
 bool HasAvx2() {
@@ -103,7 +106,8 @@ bool HasAvx2() {
 }  // namespace
 
 template <int kB>
-void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best, double* value) {
+void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best,
+                 double* value) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (kB >= 4 && HasAvx2()) {
     ScanColumnsAvx2<kB>(alpha, m, n, t, count, best, value);
@@ -120,9 +124,10 @@ namespace {
 
 // Dominated() (kernels.h), kWidth entries at a time without branches.
 template <int kWidth>
-__attribute__((always_inline)) inline int DominatedBody(const double* v, double v_sum, double v_largest,
-                                                        const double* alpha, const double* sums,
-                                                        const double* largest, int m, int n, char* dominated) {
+__attribute__((always_inline)) inline int DominatedBody(const double* v, double v_sum,
+                                                        double v_largest, const double* alpha,
+                                                        const double* sums, const double* largest,
+                                                        int m, int n, char* dominated) {
   typedef typename LaneType<kWidth>::type Lanes;
   const int whole = n / kWidth * kWidth;
   int count = 0;
@@ -146,23 +151,24 @@ __attribute__((always_inline)) inline int DominatedBody(const double* v, double 
   return count;
 }
 
-int DominatedSse2(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
-                  const double* largest, int m, int n, char* dominated) {
+int DominatedSse2(const double* v, double v_sum, double v_largest, const double* alpha,
+                  const double* sums, const double* largest, int m, int n, char* dominated) {
   return DominatedBody<2>(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target("avx2"))) int DominatedAvx2(const double* v, double v_sum, double v_largest,
-                                                  const double* alpha, const double* sums, const double* largest,
-                                                  int m, int n, char* dominated) {
+                                                  const double* alpha, const double* sums,
+                                                  const double* largest, int m, int n,
+                                                  char* dominated) {
   return DominatedBody<4>(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 }
 #endif
 
 }  // namespace
 
-int Dominated(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
-              const double* largest, int m, int n, char* dominated) {
+int Dominated(const double* v, double v_sum, double v_largest, const double* alpha,
+              const double* sums, const double* largest, int m, int n, char* dominated) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (HasAvx2()) return DominatedAvx2(v, v_sum, v_largest, alpha, sums, largest, m, n, dominated);
 #endif
@@ -173,9 +179,9 @@ namespace {
 
 // SawtoothColumns() (kernels.h), kWidth points at a time.
 template <int kWidth>
-__attribute__((always_inline)) inline double SawtoothBody(const std::vector<std::vector<double>>& columns, int dims,
-                                                           std::size_t count, const double* p, double mass,
-                                                           double start, std::size_t* best_point) {
+__attribute__((always_inline)) inline double SawtoothBody(
+    const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
+    double mass, double start, std::size_t* best_point) {
   typedef typename LaneType<kWidth>::type Lanes;
   const double* delta = columns[0].data();
   double best = start;
@@ -220,14 +226,15 @@ __attribute__((always_inline)) inline double SawtoothBody(const std::vector<std:
   return best;
 }
 
-double SawtoothSse2(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
-                    double mass, double start, std::size_t* best_point) {
+double SawtoothSse2(const std::vector<std::vector<double>>& columns, int dims, std::size_t count,
+                    const double* p, double mass, double start, std::size_t* best_point) {
   return SawtoothBody<2>(columns, dims, count, p, mass, start, best_point);
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2"))) double SawtoothAvx2(const std::vector<std::vector<double>>& columns, int dims,
-                                                    std::size_t count, const double* p, double mass, double start,
+__attribute__((target("avx2"))) double SawtoothAvx2(const std::vector<std::vector<double>>& columns,
+                                                    int dims, std::size_t count, const double* p,
+                                                    double mass, double start,
                                                     std::size_t* best_point) {
   return SawtoothBody<4>(columns, dims, count, p, mass, start, best_point);
 }
@@ -235,8 +242,8 @@ __attribute__((target("avx2"))) double SawtoothAvx2(const std::vector<std::vecto
 
 }  // namespace
 
-double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
-                       double mass, double start, std::size_t* best_point) {
+double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count,
+                       const double* p, double mass, double start, std::size_t* best_point) {
   if (count == 0) return start;
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (HasAvx2()) return SawtoothAvx2(columns, dims, count, p, mass, start, best_point);

@@ -60,15 +60,16 @@ inline double ProductMarginals(const double* b, int n, int dims, double* p) {
 // for bit (each sum a multiply then an add per state, in state order, from 0; the first of
 // equals). Instantiated for kB = 4, 8 and 16.
 template <int kB>
-void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best, double* value);
+void ScanColumns(const double* alpha, int m, int n, const double* t, int count, int* best,
+                 double* value);
 
 // dominated[k] = 1 where v >= w_k entry by entry, for the m vectors w_k (n values each,
 // contiguous; sums[k] and largest[k] theirs, v_sum and v_largest v's); returns how many. A
 // vector whose sum or largest entry is above v's is not (most of them); the others are
 // compared without branches, kWidth entries at a time: a test that stops at the first entry
 // where w_k > v mispredicts where it stops. Comparisons are exact: the same on every machine.
-int Dominated(const double* v, double v_sum, double v_largest, const double* alpha, const double* sums,
-              const double* largest, int m, int n, char* dominated);
+int Dominated(const double* v, double v_sum, double v_largest, const double* alpha,
+              const double* sums, const double* largest, int m, int n, char* dominated);
 
 // The factored sawtooth over points in columns (column 0: delta < 0, increasing; column
 // 1 + 2i / 2 + 2i: 1 / c_i and 1 / (1 - c_i) of each point's marginals c), at marginals p and
@@ -78,8 +79,8 @@ int Dominated(const double* v, double v_sum, double v_largest, const double* alp
 // order of i; a point is taken where every partial product times delta is below the best so
 // far, in point order: the choice (and the bits) of a scan that stops a point's product as
 // soon as it cannot win, one point at a time.
-double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count, const double* p,
-                       double mass, double start, std::size_t* best_point);
+double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims, std::size_t count,
+                       const double* p, double mass, double start, std::size_t* best_point);
 
 // A sparse matrix along one axis of a tensor grid: `width` entries a row, row j's columns and
 // values at j * width.
@@ -90,7 +91,8 @@ struct AxisOperator {
 };
 
 // out = A applied along axis d of in (side^dims values, axis d of stride `inner`).
-void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in, double* out);
+void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in,
+                    double* out);
 
 // sum_y c[y] b_v(y) at every vertex v of a tensor grid (b_v the product belief of the grid
 // probabilities `prob` along each axis; bit d of y is axis d, bit 0 fastest), axis by axis:

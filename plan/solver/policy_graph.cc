@@ -1,10 +1,10 @@
 // The lower bound from the returned policy's belief graph (SolverOptions::policy_graph_mass).
-#include "plan/solver/solver_internal.h"
-
 #include <string>
 #include <tuple>
 #include <unordered_map>
 #include <utility>
+
+#include "plan/solver/solver_internal.h"
 
 namespace onral::plan::solver_internal {
 
@@ -35,10 +35,10 @@ struct PolicyGraph {
   std::vector<double> beliefs, alphas;
   std::vector<Child> children;
   std::unordered_map<std::string, int> index;
-  std::string key;                          // GraphNode()'s scratch
-  std::vector<double> snapped, marginal;    // SnapGraphBelief()'s
-  std::vector<double> tau;                  // ExpandGraphNode()'s
-  std::vector<int> next;                    // the layer being built
+  std::string key;                        // GraphNode()'s scratch
+  std::vector<double> snapped, marginal;  // SnapGraphBelief()'s
+  std::vector<double> tau;                // ExpandGraphNode()'s
+  std::vector<int> next;                  // the layer being built
 };
 
 // The lower bound's greedy policy (the action of the best vector at each belief) on the graph
@@ -64,7 +64,9 @@ const double* Solver::SnapGraphBelief(PolicyGraph* graph, int gi, const double* 
   const double quantum = options_.policy_graph_quantum;
   const Group& g = groups_[gi];
   const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
-  if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims || g.size() != (1 << dims)) return b;
+  if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims ||
+      g.size() != (1 << dims))
+    return b;
   graph->marginal.assign(dims, 0.0);
   for (int y = 0; y < g.size(); ++y) {
     for (int i = 0; i < dims; ++i) {
@@ -73,7 +75,8 @@ const double* Solver::SnapGraphBelief(PolicyGraph* graph, int gi, const double* 
   }
   for (double& p : graph->marginal) {
     if (p <= 0 || p >= 1) continue;
-    const double steps = std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
+    const double steps =
+        std::clamp(std::round(std::log(p / (1 - p)) / quantum), -40 / quantum, 40 / quantum);
     p = 1 / (1 + std::exp(-steps * quantum));
   }
   graph->snapped.resize(g.size());
@@ -142,7 +145,8 @@ std::pair<int, int> Solver::ExpandGraphNode(PolicyGraph* graph, int id, int acti
 
 // The nodes the greedy policy of the vectors reaches from b0 with a mass of at least min_mass,
 // layer by layer (at most max_nodes); false: out of time.
-bool Solver::BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes, Clock::time_point deadline) {
+bool Solver::BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes,
+                              Clock::time_point deadline) {
   using Node = PolicyGraph::Node;
   std::vector<PolicyGraphNode>& nodes = graph->nodes;
   std::vector<double>& beliefs = graph->beliefs;
@@ -166,8 +170,9 @@ bool Solver::BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_node
       scan_ids.push_back(id);
       scan_beliefs.push_back(beliefs.data() + node.belief);
     }
-    if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
-                     deadline)) {
+    if (!ScanBeliefs(
+            scan_ids, scan_beliefs, &scan_best, &scan_value,
+            [&](int id) { return nodes[id].group; }, deadline)) {
       return false;  // out of time: nothing added
     }
     for (std::size_t j = 0; j < scan_ids.size(); ++j) {
@@ -200,8 +205,9 @@ bool Solver::BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_node
       // A node of large mass also gets the action of a full backup at its belief (one step of
       // lookahead over the vectors), where that differs; the sweeps keep the better plan.
       if (nodes[id].mass >= options_.policy_graph_lookahead_mass) {
-        std::vector<double> b(beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief),
-                              beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief) + g.size());
+        std::vector<double> b(
+            beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief),
+            beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief) + g.size());
         const Backup backup = DoBackup(gi, b);
         if (!backup.alpha.empty() && backup.lower_action != action) {
           nodes[id].alt_action = backup.lower_action;
@@ -234,8 +240,9 @@ bool Solver::StartGraphValues(PolicyGraph* graph, Clock::time_point deadline) {
     scan_ids.push_back(static_cast<int>(k));
     scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
   }
-  if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
-                   deadline)) {
+  if (!ScanBeliefs(
+          scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+          deadline)) {
     return false;
   }
   for (std::size_t j = 0; j < scan_ids.size(); ++j) {
@@ -252,7 +259,8 @@ bool Solver::StartGraphValues(PolicyGraph* graph, Clock::time_point deadline) {
     }
     if (node.action >= 0) {
       node.alpha = alphas.size();
-      alphas.insert(alphas.end(), g.lower.vec(node.leaf_vector), g.lower.vec(node.leaf_vector) + g.size());
+      alphas.insert(alphas.end(), g.lower.vec(node.leaf_vector),
+                    g.lower.vec(node.leaf_vector) + g.size());
       node.alpha_action = g.lower.action(node.leaf_vector);
     }
   }
@@ -261,7 +269,8 @@ bool Solver::StartGraphValues(PolicyGraph* graph, Clock::time_point deadline) {
 
 // The vector of a node's plan: its own (expanded nodes) or its best one (leaves).
 const double* Solver::GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const {
-  return node.action >= 0 ? graph.alphas.data() + node.alpha : groups_[node.group].lower.vec(node.leaf_vector);
+  return node.action >= 0 ? graph.alphas.data() + node.alpha
+                          : groups_[node.group].lower.vec(node.leaf_vector);
 }
 
 // Backups along the graph, deepest first, repeated until they settle: each node takes the
@@ -307,7 +316,8 @@ void Solver::SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) co
         if (value > node.value) {
           change = std::max(change, value - node.value);
           node.value = value;
-          std::copy(alpha.begin(), alpha.end(), alphas.begin() + static_cast<std::ptrdiff_t>(node.alpha));
+          std::copy(alpha.begin(), alpha.end(),
+                    alphas.begin() + static_cast<std::ptrdiff_t>(node.alpha));
           node.alpha_action = ga.action;
         }
       }
@@ -330,8 +340,8 @@ void Solver::AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline) {
   // cut short by the deadline keeps the vectors added so far (the root's comes last) and
   // nothing when out of time before. The bound at a node is the best of the vectors there
   // before this loop (scanned side by side) and of those this loop has added so far: the same
-  // value as a scan of the current set, since a vector VectorStore::Add() drops is dominated by one it
-  // keeps.
+  // value as a scan of the current set, since a vector VectorStore::Add() drops is dominated by one
+  // it keeps.
   scan_ids.clear();
   scan_beliefs.clear();
   for (std::size_t k = nodes.size(); k-- > 0;) {
@@ -339,8 +349,9 @@ void Solver::AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline) {
     scan_ids.push_back(static_cast<int>(k));
     scan_beliefs.push_back(beliefs.data() + nodes[k].belief);
   }
-  if (!ScanBeliefs(scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
-                   deadline)) {
+  if (!ScanBeliefs(
+          scan_ids, scan_beliefs, &scan_best, &scan_value, [&](int id) { return nodes[id].group; },
+          deadline)) {
     return;
   }
   // The vectors this loop adds are those from serial start[group] on.
@@ -359,11 +370,11 @@ void Solver::AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline) {
       bound = std::max(bound, g.lower.BestFrom(b, first, &ignored));
     }
     if (node.value > bound + 1e-6 * scale_) {
-      g.lower.Add(std::vector<double>(GraphVector(*graph, node), GraphVector(*graph, node) + n), node.alpha_action, true);
+      g.lower.Add(std::vector<double>(GraphVector(*graph, node), GraphVector(*graph, node) + n),
+                  node.alpha_action, true);
     }
   }
 }
-
 
 // The passes' schedule. With an iteration limit a pass starts at the trials k, k * growth,
 // k * growth^2, ... and is merged at the next of them (waiting if need be; on one thread the
@@ -376,8 +387,9 @@ void Solver::ScheduleGraphPass(RunState* run) {
   } else if (run->iteration >= run->next_graph) {
     FinishGraphPass(run);
     StartGraphPass(run);
-    run->next_graph = std::max(run->next_graph + 1, static_cast<long>(std::ceil(static_cast<double>(run->next_graph) *
-                                                                                options_.policy_graph_growth)));
+    run->next_graph = std::max(run->next_graph + 1,
+                               static_cast<long>(std::ceil(static_cast<double>(run->next_graph) *
+                                                           options_.policy_graph_growth)));
   }
 }
 
@@ -388,7 +400,8 @@ void Solver::ScheduleGraphPass(RunState* run) {
 void Solver::StartGraphPass(RunState* run) {
   run->graph = std::make_unique<GraphPass>();
   GraphPass& graph = *run->graph;
-  const double mass = graph_quantized_ ? options_.policy_graph_controller_mass : options_.policy_graph_mass;
+  const double mass =
+      graph_quantized_ ? options_.policy_graph_controller_mass : options_.policy_graph_mass;
   graph.min_mass = mass;
   if (run->free_running) {
     const double left = options_.max_seconds - Elapsed(), need = 1.25 * run->last_pass_seconds;
@@ -449,7 +462,8 @@ void Solver::MergeGraphVectors(const Solver& copy, const std::vector<long>& seri
       return j < c.lower.count() && c.lower.serials()[j] == serial;
     });
     const int first_added = c.lower.FirstFrom(snapshot);
-    for (int k = first_added; k < c.lower.count(); ++k) g.lower.Append(c.lower.vec(k), c.lower.action(k));
+    for (int k = first_added; k < c.lower.count(); ++k)
+      g.lower.Append(c.lower.vec(k), c.lower.action(k));
   }
 }
 
@@ -459,7 +473,8 @@ void Solver::MergeLastGraphPass(RunState* run) {
   FinishGraphPass(run);
   const double before = run->lower;
   run->lower = std::max(run->lower, Lower(groups_[root_group_], root_belief_.data()));
-  if (run->termination != Termination::kConverged && RelativeGap(run->lower, run->upper) <= options_.target_gap) {
+  if (run->termination != Termination::kConverged &&
+      RelativeGap(run->lower, run->upper) <= options_.target_gap) {
     run->termination = Termination::kConverged;
   }
   if (run->lower > before) Report(*run);

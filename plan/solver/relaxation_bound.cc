@@ -18,7 +18,8 @@ void MapAxesToBits(int dims, SubsetTerm* term) {
     for (int i = 0; i < dims && term->axis_bit[d] < 0; ++i) {
       for (int flip = 0; flip < 2 && term->axis_bit[d] < 0; ++flip) {
         bool same = true;
-        for (int y = 0; y < n && same; ++y) same = ((term->local[y] >> d) & 1) == (((y >> i) & 1) ^ flip);
+        for (int y = 0; y < n && same; ++y)
+          same = ((term->local[y] >> d) & 1) == (((y >> i) & 1) ^ flip);
         if (same) {
           term->axis_bit[d] = i;
           term->axis_flip[d] = static_cast<char>(flip);
@@ -53,8 +54,9 @@ void MapAxesToBits(int dims, SubsetTerm* term) {
 // sawtooth is, for unnormalised b.
 // On-RAL: report_r pays +300 iff all N bits are right, so at most report_{r_K}'s reward in
 // R_i; the costs are the same behaviors'.
-bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
-                               RelaxationTerms* out, bool defer, bool* deferred, const std::atomic<bool>* cancel) {
+bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadline,
+                               Clock::time_point large_deadline, RelaxationTerms* out, bool defer,
+                               bool* deferred, const std::atomic<bool>* cancel) {
   const AttributeRelaxation& r = options_.relaxations[index];
   if (!MapsFit(r)) return false;
   const Pomdp& q = *r.pomdp;
@@ -71,7 +73,8 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   if (largest != 1 << grid_dims || grid_dims > kMaxGridDims) return false;
   // The model's own grid (all of its bits) and grids of 4 bits: all of their own time (on a
   // thread of their own where there are several).
-  const bool whole = grid_dims >= 2 && grid_dims == *std::max_element(factored_dims_.begin(), factored_dims_.end());
+  const bool whole = grid_dims >= 2 &&
+                     grid_dims == *std::max_element(factored_dims_.begin(), factored_dims_.end());
   if (grid_dims == 4 || whole) {
     if (defer) {
       *deferred = true;
@@ -85,8 +88,13 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   if (!ProjectsExactly(r, sub, deadline)) return false;
   if (!ProjectsGroups(index, r, sub, single, largest, out)) return false;
   sub.InitUpper();  // the grids start from its corners
-  const GridModel grid_model{sub.groups_, sub.factored_dims_, sub.gamma_, sub.scale_, sub.options_.tensor_grid_backups,
-                             sub.grid_tolerance_, [&sub](Clock::time_point d) { return sub.Late(d); }};
+  const GridModel grid_model{sub.groups_,
+                             sub.factored_dims_,
+                             sub.gamma_,
+                             sub.scale_,
+                             sub.options_.tensor_grid_backups,
+                             sub.grid_tolerance_,
+                             [&sub](Clock::time_point d) { return sub.Late(d); }};
   if (single) {
     SolveGrid(grid_model, options_.relaxation_grid_points, deadline, &(*grids_)[index]);
   } else {
@@ -96,7 +104,8 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
     const int points = grid_dims == 2   ? options_.pair_grid_points
                        : grid_dims == 3 ? options_.triple_grid_points
                                         : options_.quad_grid_points;
-    if (!SolveProductGrid(grid_model, grid_dims, points, options_.product_grid_range, share, &(*product_grids_)[index])) {
+    if (!SolveProductGrid(grid_model, grid_dims, points, options_.product_grid_range, share,
+                          &(*product_grids_)[index])) {
       return false;
     }
   }
@@ -125,7 +134,8 @@ bool Solver::MapsFit(const AttributeRelaxation& r) const {
 }
 
 // Checks (1) and (2) for every legal (s, a); out of time during the checks: false (not used).
-bool Solver::ProjectsExactly(const AttributeRelaxation& r, const Solver& sub, Clock::time_point deadline) const {
+bool Solver::ProjectsExactly(const AttributeRelaxation& r, const Solver& sub,
+                             Clock::time_point deadline) const {
   const Pomdp& q = *r.pomdp;
   const int S = pomdp_.num_states(), A = pomdp_.num_actions(), Z = pomdp_.num_observations();
   const double reward_tolerance = 1e-9 * scale_;
@@ -134,20 +144,26 @@ bool Solver::ProjectsExactly(const AttributeRelaxation& r, const Solver& sub, Cl
   for (int s = 0; s < S; ++s) {
     const int t = r.state_map[s];
     for (int a = 0; a < A; ++a) {
-      if (meter.Due(projection.size() * (1 + pomdp_.transitions(a, s).size())) && sub.Late(deadline)) return false;
+      if (meter.Due(projection.size() * (1 + pomdp_.transitions(a, s).size())) &&
+          sub.Late(deadline))
+        return false;
       if (!GroupLegal(s, a)) continue;
       const int b = r.action_map[a];
-      if (!sub.GroupLegal(t, b) || pomdp_.reward(s, a) > q.reward(t, b) + reward_tolerance) return false;
-      for (const Transition& tr : pomdp_.transitions(a, s)) projection[r.state_map[tr.state]] += tr.probability;
+      if (!sub.GroupLegal(t, b) || pomdp_.reward(s, a) > q.reward(t, b) + reward_tolerance)
+        return false;
+      for (const Transition& tr : pomdp_.transitions(a, s))
+        projection[r.state_map[tr.state]] += tr.probability;
       for (const Transition& tr : q.transitions(b, t)) projection[tr.state] -= tr.probability;
       for (double& x : projection) {
         if (std::abs(x) > kTolerance) return false;
         x = 0;
       }
       for (const Transition& tr : pomdp_.transitions(a, s)) {
-        for (int z = 0; z < Z; ++z) projection[r.observation_map[z]] += pomdp_.observation_probability(a, tr.state, z);
+        for (int z = 0; z < Z; ++z)
+          projection[r.observation_map[z]] += pomdp_.observation_probability(a, tr.state, z);
         const int u = r.state_map[tr.state];
-        for (int z = 0; z < q.num_observations(); ++z) projection[z] -= q.observation_probability(b, u, z);
+        for (int z = 0; z < q.num_observations(); ++z)
+          projection[z] -= q.observation_probability(b, u, z);
         for (double& x : projection) {
           if (std::abs(x) > kTolerance) return false;
           x = 0;
@@ -160,8 +176,8 @@ bool Solver::ProjectsExactly(const AttributeRelaxation& r, const Solver& sub, Cl
 
 // Checks (3) and (4), and the terms the product groups get: per product group the bits K the
 // state map depends on, mapped one to one into a relaxation group of `largest` states.
-bool Solver::ProjectsGroups(int index, const AttributeRelaxation& r, const Solver& sub, bool single, int largest,
-                            RelaxationTerms* out) const {
+bool Solver::ProjectsGroups(int index, const AttributeRelaxation& r, const Solver& sub, bool single,
+                            int largest, RelaxationTerms* out) const {
   const Pomdp& q = *r.pomdp;
   std::vector<DecompositionTerm>& terms = out->terms;
   std::vector<SubsetTerm>& subset_terms = out->subset_terms;
@@ -277,8 +293,8 @@ void Solver::PrepareRelaxations(RunState* run) {
   grids_->resize(options_.relaxations.size());
   product_grids_->resize(options_.relaxations.size());
   const auto relaxation_deadline =
-      start_ + std::chrono::duration_cast<Clock::duration>(
-                   std::chrono::duration<double>(options_.relaxation_seconds_fraction * options_.max_seconds));
+      start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                   options_.relaxation_seconds_fraction * options_.max_seconds));
   if (options_.max_iterations == 0) grid_tolerance_ = kTimeLimitedGridTolerance;
   const bool background_grids = run->free_running;
   if (factored_dims_.empty()) return;
@@ -293,19 +309,20 @@ void Solver::PrepareRelaxations(RunState* run) {
     return q ? q->num_states() : 0;
   };
   if (parallel > 1) {  // one thread: the largest last, after the others' shares
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return states(a) > states(b); });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return states(a) > states(b); });
   }
-  const auto large_deadline = std::max(
-      relaxation_deadline,
-      start_ + std::chrono::duration_cast<Clock::duration>(
-                   std::chrono::duration<double>(options_.large_grid_seconds_fraction * options_.max_seconds)));
+  const auto large_deadline =
+      std::max(relaxation_deadline,
+               start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                            options_.large_grid_seconds_fraction * options_.max_seconds)));
   std::vector<char> deferred(count, 0);
   RunParallel(count, parallel, [&](std::size_t position) {
     const std::size_t k = order[position];
     const int remaining = static_cast<int>((count - position + parallel - 1) / parallel);
     bool later = false;
-    ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, large_deadline, &prepared[k],
-                              background_grids, &later);
+    ok[k] = PrepareRelaxation(static_cast<int>(k), remaining, relaxation_deadline, large_deadline,
+                              &prepared[k], background_grids, &later);
     deferred[k] = later;
   });
   LateGrids& late = run->late_grids;
@@ -321,8 +338,8 @@ void Solver::PrepareRelaxations(RunState* run) {
   late.pass.Start(
       [this, &late, large_deadline](const std::atomic<bool>& stop) {
         for (std::size_t j = 0; j < late.indices.size() && !stop; ++j) {
-          late.ok[j] = PrepareRelaxation(late.indices[j], 1, large_deadline, large_deadline, &late.prepared[j], false,
-                                         nullptr, &stop);
+          late.ok[j] = PrepareRelaxation(late.indices[j], 1, large_deadline, large_deadline,
+                                         &late.prepared[j], false, nullptr, &stop);
         }
       },
       true);

@@ -15,7 +15,8 @@ void SawtoothBound::Improve(const std::vector<double>& b, double upper) {
   }
   if (support == 1) {
     std::vector<double> values;
-    for (const auto& pt : points_) values.push_back(pt.delta + Dot(corner_.data(), pt.belief.data(), n));
+    for (const auto& pt : points_)
+      values.push_back(pt.delta + Dot(corner_.data(), pt.belief.data(), n));
     corner_[at] = std::min(corner_[at], upper);
     std::vector<UpperPoint> kept;
     for (std::size_t k = 0; k < points_.size(); ++k) {

@@ -50,7 +50,8 @@ class SawtoothBound {
  private:
   double ProductExcess(const double* marginals, double mass, double start) const {
     std::size_t best_point = points_.size();
-    const double best = SawtoothColumns(columns_, dims_, points_.size(), marginals, mass, start, &best_point);
+    const double best =
+        SawtoothColumns(columns_, dims_, points_.size(), marginals, mass, start, &best_point);
     if (best_point < points_.size()) ++points_[best_point].uses;
     return best;
   }

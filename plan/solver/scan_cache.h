@@ -83,7 +83,8 @@ class ScanCache {
   // The best vector at b (and its value) when the cache has b; touches nothing. When the
   // remembered vector was dropped since, the older vectors kept are still at most its value
   // there, so a newer vector above that value is the best.
-  bool CachedBest(const VectorStore& store, std::uint64_t key, const double* b, int* best, double* value) const {
+  bool CachedBest(const VectorStore& store, std::uint64_t key, const double* b, int* best,
+                  double* value) const {
     Hit hit;
     return Lookup(store, key, &hit) && ScanNewer(store, b, hit, best, value);
   }
@@ -104,7 +105,8 @@ class ScanCache {
   }
   // A hit resolved by a scan of the newer vectors at b alone; false where that is slower than
   // a full scan in a batch (VectorStore::BestAt(): unless they are few) or does not settle it.
-  static bool ScanNewer(const VectorStore& store, const double* b, const Hit& hit, int* best, double* value) {
+  static bool ScanNewer(const VectorStore& store, const double* b, const Hit& hit, int* best,
+                        double* value) {
     if (static_cast<long>(store.count() - hit.first) * kScanRatio > store.count()) return false;
     int newer_best = hit.first;
     const double newer_value = hit.first < store.count() ? store.BestFrom(b, hit.first, &newer_best)
@@ -119,7 +121,8 @@ class ScanCache {
   // `scanned`: the beliefs scanned (their keys in keys[u]), for Remember().
   template <typename StoreOf>
   void Scan(const double* const* at, const int* group, std::size_t count, int* best, double* value,
-            std::uint64_t* keys, std::vector<std::size_t>* scanned, Scratch* scratch, StoreOf store_of) const {
+            std::uint64_t* keys, std::vector<std::size_t>* scanned, Scratch* scratch,
+            StoreOf store_of) const {
     scanned->clear();
     std::vector<std::size_t>& missed = scratch->order;
     missed.clear();
@@ -159,12 +162,14 @@ class ScanCache {
       const bool batch = take > 1 && width / 4 * (m - hits[i].first) <= alone;
       if (batch) {
         for (std::size_t k = i; k < j; ++k) batch_at[k - i] = at[hits[k].u];
-        g.BestAt(batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan, hits[i].first);
+        g.BestAt(batch_at, static_cast<int>(take), batch_best, batch_value, &scratch->scan,
+                 hits[i].first);
       }
       for (std::size_t k = i; k < j; ++k) {
         const Hit& hit = hits[k];
-        const bool settled = batch ? Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)
-                                   : ScanNewer(g, at[hit.u], hit, best + hit.u, value + hit.u);
+        const bool settled =
+            batch ? Resolve(hit, batch_best[k - i], batch_value[k - i], best + hit.u, value + hit.u)
+                  : ScanNewer(g, at[hit.u], hit, best + hit.u, value + hit.u);
         (settled ? scanned : &missed)->push_back(hit.u);
       }
       i = j;
@@ -195,13 +200,14 @@ class ScanCache {
   // VectorStore::BestAt() over runs: entries [u, e) with one group (group[u] == ... ==
   // group[e - 1]) are scanned together; groups without vectors leave their entries as they are.
   template <typename StoreOf>
-  static void BestInRuns(const double* const* at, const int* group, std::size_t count, int* best, double* value,
-                         std::vector<double>* scratch, StoreOf store_of) {
+  static void BestInRuns(const double* const* at, const int* group, std::size_t count, int* best,
+                         double* value, std::vector<double>* scratch, StoreOf store_of) {
     for (std::size_t u = 0; u < count;) {
       std::size_t e = u;
       while (e < count && group[e] == group[u]) ++e;
       const VectorStore& store = store_of(group[u]);
-      if (store.count() > 0) store.BestAt(at + u, static_cast<int>(e - u), best + u, value + u, scratch);
+      if (store.count() > 0)
+        store.BestAt(at + u, static_cast<int>(e - u), best + u, value + u, scratch);
       u = e;
     }
   }

@@ -24,7 +24,8 @@ namespace onral::plan::solver_internal {
 // until the gap, the time or the trial limit ends them, with policy graph passes and the
 // large grids beside them; then the policy and the result.
 SolverResult Solver::Run(const SolverCallback& callback) {
-  if (options_.scan_cache_entries > 0) cache_ = ScanCache(static_cast<std::size_t>(options_.scan_cache_entries));
+  if (options_.scan_cache_entries > 0)
+    cache_ = ScanCache(static_cast<std::size_t>(options_.scan_cache_entries));
   InitLower();
   InitUpper();
   RunState run;
@@ -53,13 +54,16 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   return Result(&run);
 }
 
-double Solver::Elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+double Solver::Elapsed() const {
+  return std::chrono::duration<double>(Clock::now() - start_).count();
+}
 
 void Solver::RunController(RunState* run) {
   phase_ = SolverPhase::kController;
   run->result.controller_vectors = ControllerLowerBound(std::min<Clock::time_point>(
-      deadline_, Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                                    options_.controller_seconds_fraction * options_.max_seconds))));
+      deadline_,
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                         options_.controller_seconds_fraction * options_.max_seconds))));
   graph_quantized_ = run->result.controller_vectors > 0;
 }
 
@@ -141,8 +145,8 @@ SolverResult Solver::Result(RunState* run) const {
   result.iterations = run->iteration;
   result.seconds = Elapsed();
   result.message = TerminationName(run->termination) + " after " + std::to_string(run->iteration) +
-                   " trials: lower " + FormatDouble(run->lower) + ", upper " + FormatDouble(run->upper) +
-                   ", relative gap " + FormatDouble(result.gap);
+                   " trials: lower " + FormatDouble(run->lower) + ", upper " +
+                   FormatDouble(run->upper) + ", relative gap " + FormatDouble(result.gap);
   return std::move(result);
 }
 
@@ -158,12 +162,16 @@ void SolverOptions::Validate() const {
   if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
   }
-  if (relaxation_grid_points < 2) throw std::invalid_argument("SolverOptions::relaxation_grid_points must be >= 2");
+  if (relaxation_grid_points < 2)
+    throw std::invalid_argument("SolverOptions::relaxation_grid_points must be >= 2");
   if (pair_grid_points < 2 || triple_grid_points < 2 || quad_grid_points < 2) {
-    throw std::invalid_argument("SolverOptions::pair_grid_points, triple_grid_points and quad_grid_points must be >= 2");
+    throw std::invalid_argument(
+        "SolverOptions::pair_grid_points, triple_grid_points and quad_grid_points must be >= 2");
   }
-  if (!(product_grid_range > 0)) throw std::invalid_argument("SolverOptions::product_grid_range must be > 0");
-  if (lower_trial_period < 0) throw std::invalid_argument("SolverOptions::lower_trial_period must be >= 0");
+  if (!(product_grid_range > 0))
+    throw std::invalid_argument("SolverOptions::product_grid_range must be > 0");
+  if (lower_trial_period < 0)
+    throw std::invalid_argument("SolverOptions::lower_trial_period must be >= 0");
   if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
     throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
   }
@@ -173,24 +181,31 @@ void SolverOptions::Validate() const {
   if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
     throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");
   }
-  if (policy_graph_iteration < 0) throw std::invalid_argument("SolverOptions::policy_graph_iteration must be >= 0");
-  if (!(policy_graph_growth >= 1)) throw std::invalid_argument("SolverOptions::policy_graph_growth must be >= 1");
+  if (policy_graph_iteration < 0)
+    throw std::invalid_argument("SolverOptions::policy_graph_iteration must be >= 0");
+  if (!(policy_graph_growth >= 1))
+    throw std::invalid_argument("SolverOptions::policy_graph_growth must be >= 1");
   if (!(policy_graph_mass > 0 && policy_graph_mass <= 1)) {
     throw std::invalid_argument("SolverOptions::policy_graph_mass must be in (0, 1]");
   }
-  if (policy_graph_max_nodes < 1) throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
-  if (controller_grid_points != 0 && (controller_grid_points < 3 || controller_grid_points % 2 == 0)) {
+  if (policy_graph_max_nodes < 1)
+    throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
+  if (controller_grid_points != 0 &&
+      (controller_grid_points < 3 || controller_grid_points % 2 == 0)) {
     throw std::invalid_argument("SolverOptions::controller_grid_points must be 0 or odd and >= 3");
   }
-  if (!(controller_spacing > 0)) throw std::invalid_argument("SolverOptions::controller_spacing must be > 0");
-  if (controller_min_dims < 1) throw std::invalid_argument("SolverOptions::controller_min_dims must be >= 1");
+  if (!(controller_spacing > 0))
+    throw std::invalid_argument("SolverOptions::controller_spacing must be > 0");
+  if (controller_min_dims < 1)
+    throw std::invalid_argument("SolverOptions::controller_min_dims must be >= 1");
   if (!(controller_seconds_fraction > 0 && controller_seconds_fraction <= 1)) {
     throw std::invalid_argument("SolverOptions::controller_seconds_fraction must be in (0, 1]");
   }
   if (!(controller_export_mass > 0 && controller_export_mass <= 1)) {
     throw std::invalid_argument("SolverOptions::controller_export_mass must be in (0, 1]");
   }
-  if (controller_max_vectors < 1) throw std::invalid_argument("SolverOptions::controller_max_vectors must be >= 1");
+  if (controller_max_vectors < 1)
+    throw std::invalid_argument("SolverOptions::controller_max_vectors must be >= 1");
   if (!(policy_graph_lookahead_mass >= 0)) {
     throw std::invalid_argument("SolverOptions::policy_graph_lookahead_mass must be >= 0");
   }
@@ -201,30 +216,40 @@ void SolverOptions::Validate() const {
     throw std::invalid_argument("SolverOptions::policy_graph_controller_mass must be in (0, 1]");
   }
   if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
-  if (scan_cache_entries < 0) throw std::invalid_argument("SolverOptions::scan_cache_entries must be >= 0");
+  if (scan_cache_entries < 0)
+    throw std::invalid_argument("SolverOptions::scan_cache_entries must be >= 0");
 }
 
 std::string SolverPhaseName(SolverPhase phase) {
   switch (phase) {
-    case SolverPhase::kSetup: return "setup";
-    case SolverPhase::kRelaxations: return "relaxations";
-    case SolverPhase::kController: return "controller";
-    case SolverPhase::kTrials: return "trials";
-    case SolverPhase::kPolicyGraph: return "policy_graph";
+    case SolverPhase::kSetup:
+      return "setup";
+    case SolverPhase::kRelaxations:
+      return "relaxations";
+    case SolverPhase::kController:
+      return "controller";
+    case SolverPhase::kTrials:
+      return "trials";
+    case SolverPhase::kPolicyGraph:
+      return "policy_graph";
   }
   return "unknown";
 }
 
 std::string TerminationName(Termination termination) {
   switch (termination) {
-    case Termination::kConverged: return "converged";
-    case Termination::kTimeLimit: return "time_limit";
-    case Termination::kIterationLimit: return "iteration_limit";
+    case Termination::kConverged:
+      return "converged";
+    case Termination::kTimeLimit:
+      return "time_limit";
+    case Termination::kIterationLimit:
+      return "iteration_limit";
   }
   return "unknown";
 }
 
-SolverResult SolvePomdp(const Pomdp& pomdp, const SolverOptions& options, const SolverCallback& callback) {
+SolverResult SolvePomdp(const Pomdp& pomdp, const SolverOptions& options,
+                        const SolverCallback& callback) {
   options.Validate();
   if (!(pomdp.discount() < 1)) throw std::invalid_argument("SolvePomdp: discount must be < 1");
   solver_internal::Solver solver(pomdp, options);

@@ -22,8 +22,8 @@
 #include "common/parallel.h"
 #include "plan/solver.h"
 #include "plan/solver/background_pass.h"
-#include "plan/solver/grouped_model.h"
 #include "plan/solver/grid_bounds.h"
+#include "plan/solver/grouped_model.h"
 #include "plan/solver/kernels.h"
 #include "plan/solver/sawtooth.h"
 #include "plan/solver/scan_cache.h"
@@ -52,15 +52,16 @@ class Solver {
  public:
   // The time limit counts from here: setting up the groups is part of the solve. A
   // relaxation's sub-solver shares its parent's `stop` and asks it in `phase`.
-  Solver(const Pomdp& pomdp, const SolverOptions& options, std::shared_ptr<StopState> stop = nullptr,
-         SolverPhase phase = SolverPhase::kSetup)
+  Solver(const Pomdp& pomdp, const SolverOptions& options,
+         std::shared_ptr<StopState> stop = nullptr, SolverPhase phase = SolverPhase::kSetup)
       : pomdp_(pomdp), options_(options), phase_(phase), stop_state_(std::move(stop)) {
     if (!stop_state_) {
       stop_state_ = std::make_shared<StopState>();
       stop_state_->should_stop = options_.should_stop;
     }
     start_ = Clock::now();
-    deadline_ = start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.max_seconds));
+    deadline_ = start_ + std::chrono::duration_cast<Clock::duration>(
+                             std::chrono::duration<double>(options_.max_seconds));
     gamma_ = pomdp.discount();
     GroupedModel model = BuildGroupedModel(pomdp_, options_, [this] { return Late(deadline_); });
     groups_ = std::move(model.groups);
@@ -82,7 +83,8 @@ class Solver {
   void InitUpper();
   // InitUpper()'s steps (initial_bounds.cc).
   std::vector<double> MdpUpperBound(WorkMeter* meter, bool* late) const;
-  std::vector<std::vector<std::vector<double>>> FastInformedBound(const std::vector<double>& v, WorkMeter* meter,
+  std::vector<std::vector<std::vector<double>>> FastInformedBound(const std::vector<double>& v,
+                                                                  WorkMeter* meter,
                                                                   bool* late) const;
   // What a relaxation adds to the product groups (AttachRelaxation()).
   struct RelaxationTerms {
@@ -98,25 +100,26 @@ class Solver {
   // relaxation's own grid, so relaxations can be prepared on several threads. With `defer`,
   // those large grids are not computed: *deferred is set and false returned. The grids'
   // sweeps stop early where `cancel` is set.
-  bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline, Clock::time_point large_deadline,
-                         RelaxationTerms* out, bool defer = false, bool* deferred = nullptr,
-                         const std::atomic<bool>* cancel = nullptr);
+  bool PrepareRelaxation(int index, int remaining, Clock::time_point deadline,
+                         Clock::time_point large_deadline, RelaxationTerms* out, bool defer = false,
+                         bool* deferred = nullptr, const std::atomic<bool>* cancel = nullptr);
   // PrepareRelaxation()'s checks (relaxation_bound.cc states them and proves the bound).
   bool MapsFit(const AttributeRelaxation& r) const;
-  bool ProjectsExactly(const AttributeRelaxation& r, const Solver& sub, Clock::time_point deadline) const;
-  bool ProjectsGroups(int index, const AttributeRelaxation& r, const Solver& sub, bool single, int largest,
-                      RelaxationTerms* out) const;
+  bool ProjectsExactly(const AttributeRelaxation& r, const Solver& sub,
+                       Clock::time_point deadline) const;
+  bool ProjectsGroups(int index, const AttributeRelaxation& r, const Solver& sub, bool single,
+                      int largest, RelaxationTerms* out) const;
   void AttachRelaxation(RelaxationTerms& prepared);
 
-  // VectorStore::Best() at many beliefs (belief j in group group_of(ids[j])), in chunks side by side on
-  // options_.threads, each chunk group by group in batches (VectorStore::BestAt()), beliefs the scan
-  // cache has scanning only the newer vectors: the same best vectors and values as one by one,
-  // on any thread count. The cache is written after the chunks, in
+  // VectorStore::Best() at many beliefs (belief j in group group_of(ids[j])), in chunks side
+  // by side on options_.threads, each chunk group by group in batches (VectorStore::BestAt()),
+  // beliefs the scan cache has scanning only the newer vectors: the same best vectors and
+  // values as one by one, on any thread count. The cache is written after the chunks, in
   // order. False when the deadline passed before every chunk was done (the values are then
   // incomplete).
   template <typename GroupOf>
-  bool ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at, std::vector<int>* best,
-                   std::vector<double>* value, GroupOf group_of,
+  bool ScanBeliefs(const std::vector<int>& ids, const std::vector<const double*>& at,
+                   std::vector<int>* best, std::vector<double>* value, GroupOf group_of,
                    Clock::time_point deadline = Clock::time_point::max()) {
     best->assign(ids.size(), 0);
     value->assign(ids.size(), -std::numeric_limits<double>::infinity());
@@ -134,8 +137,8 @@ class Solver {
       for (std::size_t j = begin; j < end; ++j) groups[j - begin] = group_of(ids[j]);
       std::vector<std::size_t> scanned;
       ScanCache::Scratch scratch;
-      cache_.Scan(at.data() + begin, groups.data(), end - begin, best->data() + begin, value->data() + begin,
-                  keys.data() + begin, &scanned, &scratch, StoreOf{this});
+      cache_.Scan(at.data() + begin, groups.data(), end - begin, best->data() + begin,
+                  value->data() + begin, keys.data() + begin, &scanned, &scratch, StoreOf{this});
       for (std::size_t u : scanned) remember[begin + u] = 1;
     });
     if (late) return false;
@@ -165,9 +168,11 @@ class Solver {
     return true;
   }
   // The scan cache's Scan(), then the scanned beliefs remembered.
-  void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best, double* value) {
+  void BestVectorsCached(const double* const* at, const int* group, std::size_t count, int* best,
+                         double* value) {
     cache_keys_.resize(count);
-    cache_.Scan(at, group, count, best, value, cache_keys_.data(), &cache_scanned_, &cache_scratch_, StoreOf{this});
+    cache_.Scan(at, group, count, best, value, cache_keys_.data(), &cache_scanned_, &cache_scratch_,
+                StoreOf{this});
     for (std::size_t u : cache_scanned_) Remember(group[u], cache_keys_[u], best[u], value[u]);
   }
   // Lower() through the cache.
@@ -220,7 +225,8 @@ class Solver {
     }
     for (const DecompositionTerm& term : g.decomposition) {
       const double* o = odds + 4 * term.bit + (term.local0 == 0 ? 0 : 2);
-      decomposition = std::min(decomposition, (*grids_)[term.relaxation].EvalOdds(term.group, mass, o[0], o[1]));
+      decomposition = std::min(decomposition,
+                               (*grids_)[term.relaxation].EvalOdds(term.group, mass, o[0], o[1]));
     }
     for (const SubsetTerm& term : g.subsets) {
       const ProductGrid& grid = (*product_grids_)[term.relaxation];
@@ -286,9 +292,9 @@ class Solver {
   };
   struct RunState {
     const SolverCallback* callback = nullptr;
-    bool concurrent = false;    // two threads or more: passes beside the trials
-    bool free_running = false;  // concurrent under a time limit only
-    long iteration = 0;         // trials so far
+    bool concurrent = false;      // two threads or more: passes beside the trials
+    bool free_running = false;    // concurrent under a time limit only
+    long iteration = 0;           // trials so far
     double lower = 0, upper = 0;  // the bounds at b0 reported so far
     Termination termination = Termination::kIterationLimit;
     SolverResult result;  // filled as the steps go
@@ -329,7 +335,8 @@ class Solver {
   const double* SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const;
   int GraphNode(PolicyGraph* graph, int gi, const double* b) const;
   std::pair<int, int> ExpandGraphNode(PolicyGraph* graph, int id, int action) const;
-  bool BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes, Clock::time_point deadline);
+  bool BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes,
+                        Clock::time_point deadline);
   bool StartGraphValues(PolicyGraph* graph, Clock::time_point deadline);
   const double* GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const;
   void SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) const;
@@ -360,20 +367,21 @@ class Solver {
   // (SolverOptions::policy_graph_quantum).
   bool graph_quantized_ = false;
   // Per relaxation (unused ones stay empty); set up once, then only read, so a copy of the
-  // solver (the policy graph's, in Run()) shares them.
+  // solver (a policy graph pass's) shares them.
   std::shared_ptr<std::vector<GridBound>> grids_ = std::make_shared<std::vector<GridBound>>();
-  std::shared_ptr<std::vector<ProductGrid>> product_grids_ = std::make_shared<std::vector<ProductGrid>>();
-  mutable std::vector<double> projection_;         // scratch of Upper()
-  mutable std::vector<double> odds_;               // scratch of Upper(): 4 per bit
+  std::shared_ptr<std::vector<ProductGrid>> product_grids_ =
+      std::make_shared<std::vector<ProductGrid>>();
+  mutable std::vector<double> projection_;  // scratch of Upper()
+  mutable std::vector<double> odds_;        // scratch of Upper(): 4 per bit
   std::vector<double> root_belief_;
-  // Scratch of DoBackup().
-  std::vector<double> taus_, scan_, action_upper_, batch_value_;
+  // Scratch of UpperBackup() and LowerBackup().
+  std::vector<double> taus_, action_upper_, batch_value_;
   std::vector<std::size_t> branch_offset_;
   std::vector<int> branch_best_, branch_live_, batch_best_, batch_group_, batch_branch_;
   std::vector<int> action_order_, action_first_branch_;
   std::vector<const double*> batch_;
   ScanCache cache_;
-  const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: PendingGraph::stop
+  const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: its GraphPass's stop flag
   // Product grids stop where no value fell by more than this times scale_ in a sweep; a
   // relaxation's sub-solver gets it from Run() (kTimeLimitedGridTolerance under a time limit
   // only).

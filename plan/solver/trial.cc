@@ -21,9 +21,11 @@ void Solver::RunTrial(long iteration, double lower, double upper) {
     threshold /= gamma_;
     // Every lower_trial_period-th trial follows the lower bound's greedy action (the policy
     // the solver returns) instead of the upper bound's, so that policy's beliefs get backed up.
-    const bool lower_trial = options_.lower_trial_period > 0 && iteration % options_.lower_trial_period == 0;
+    const bool lower_trial =
+        options_.lower_trial_period > 0 && iteration % options_.lower_trial_period == 0;
     const bool by_lower = lower_trial && options_.lower_backup_on_descent && !backup.alpha.empty();
-    TrialNode child = ChooseChild(node, g.actions[by_lower ? backup.lower_action : backup.upper_action], threshold);
+    TrialNode child = ChooseChild(
+        node, g.actions[by_lower ? backup.lower_action : backup.upper_action], threshold);
     if (child.group < 0) break;
     path.push_back(std::move(child));
   }
@@ -36,7 +38,8 @@ void Solver::RunTrial(long iteration, double lower, double upper) {
 // The observation of largest weighted excess gap under action `ga`. A branch back to the same
 // belief gains nothing from a deeper trial: its node's backup already accounts for it. The
 // lower bounds of the others in batches per group.
-Solver::TrialNode Solver::ChooseChild(const TrialNode& node, const GroupAction& ga, double threshold) {
+Solver::TrialNode Solver::ChooseChild(const TrialNode& node, const GroupAction& ga,
+                                      double threshold) {
   std::vector<std::vector<double>> taus;
   std::vector<double> probability;
   std::vector<int> next_group;

@@ -11,15 +11,15 @@ void VectorStore::Add(const std::vector<double>& v, int action, bool better_some
     if (dominates_new) return;
   }
   dominated_.resize(count());
-  if (Dominated(v.data(), SumInOrder(v.data(), n), Largest(v.data(), n), values_.data(), sum_.data(), max_.data(),
-                count(), n, dominated_.data()) > 0) {
+  if (Dominated(v.data(), SumInOrder(v.data(), n), Largest(v.data(), n), values_.data(),
+                sum_.data(), max_.data(), count(), n, dominated_.data()) > 0) {
     Keep([&](int k) { return !dominated_[k]; });
   }
   Append(v.data(), action);
 }
 
-void VectorStore::BestAt(const double* const* b, int count, int* best, double* value, std::vector<double>* scratch,
-                         int from) const {
+void VectorStore::BestAt(const double* const* b, int count, int* best, double* value,
+                         std::vector<double>* scratch, int from) const {
   const int n = n_;
   for (int first = 0; first < count;) {
     const int left = count - first;
@@ -31,7 +31,8 @@ void VectorStore::BestAt(const double* const* b, int count, int* best, double* v
     const int take = std::min(left, width);
     scratch->assign(static_cast<std::size_t>(n) * width, 0.0);
     for (int j = 0; j < take; ++j) {
-      for (int i = 0; i < n; ++i) (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
+      for (int i = 0; i < n; ++i)
+        (*scratch)[static_cast<std::size_t>(i) * width + j] = b[first + j][i];
     }
     const double* t = scratch->data();
     const int m = this->count() - from;

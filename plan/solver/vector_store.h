@@ -23,7 +23,8 @@ class VectorStore {
   long next_serial() const { return next_serial_; }
   // The index of the first vector of serial `serial` or later.
   int FirstFrom(long serial) const {
-    return static_cast<int>(std::lower_bound(serial_.begin(), serial_.end(), serial) - serial_.begin());
+    return static_cast<int>(std::lower_bound(serial_.begin(), serial_.end(), serial) -
+                            serial_.begin());
   }
   const std::vector<double>& values() const { return values_; }  // all entries, vector by vector
   std::size_t num_entries() const { return values_.size(); }
@@ -100,8 +101,8 @@ class VectorStore {
   }
   // BestFrom(b[j], from) at `count` beliefs b[0..count), bit for bit, in batches of up to 16
   // (`scratch` holds a batch). Reads only: threads can share a store.
-  void BestAt(const double* const* b, int count, int* best, double* value, std::vector<double>* scratch,
-              int from = 0) const;
+  void BestAt(const double* const* b, int count, int* best, double* value,
+              std::vector<double>* scratch, int from = 0) const;
 
  private:
   int n_ = 0;

@@ -36,7 +36,8 @@ TEST(VectorStore, BestTakesTheFirstOfEquals) {
   VectorStore store;
   store.set_size(2);
   const std::vector<std::vector<double>> vectors = {{0, 2}, {2, 0}, {1, 1}, {2, 0}, {0, 0}};
-  for (std::size_t k = 0; k < vectors.size(); ++k) store.Append(vectors[k].data(), static_cast<int>(k));
+  for (std::size_t k = 0; k < vectors.size(); ++k)
+    store.Append(vectors[k].data(), static_cast<int>(k));
   const double b[2] = {0.75, 0.25};
   int best = -1;
   EXPECT_DOUBLE_EQ(store.Best(b, &best), 1.5);
@@ -86,7 +87,7 @@ TEST(SawtoothBound, APointLowersTheBoundBetweenTheCorners) {
   upper.Init({10, 20}, -1);
   const double mid[2] = {0.5, 0.5};
   EXPECT_EQ(upper.Excess(mid, nullptr, 1, 0), 0);  // no points: the corners' plane
-  upper.Improve({0.5, 0.5}, 12);                    // 3 below the plane's 15
+  upper.Improve({0.5, 0.5}, 12);                   // 3 below the plane's 15
   ASSERT_EQ(upper.num_points(), 1u);
   EXPECT_DOUBLE_EQ(upper.Excess(mid, nullptr, 1, 0), -3);
   const double near_corner[2] = {0.9, 0.1};  // phi = min(0.9 / 0.5, 0.1 / 0.5) = 0.2
