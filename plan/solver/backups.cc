@@ -15,25 +15,25 @@ Solver::Backup Solver::DoBackup(int gi, const std::vector<double>& b, bool with_
   return result;
 }
 
-// Every branch of every action (action k's from action_first_branch_[k]): its unnormalised
+// Every branch of every action (BackupScratch says where): its unnormalised
 // successor, whether it can happen, and the upper bound there; false where the deadline cut
 // it short.
 bool Solver::UpperBackup(int gi, const std::vector<double>& b, WorkMeter* meter, Backup* result) {
   const Group& g = groups_[gi];
   const int n = g.size();
-  branch_offset_.clear();
-  action_first_branch_.assign(1, 0);
+  scratch_.branch_offset.clear();
+  scratch_.action_first_branch.assign(1, 0);
   std::size_t total = 0;
   for (const GroupAction& ga : g.actions) {
     for (const Branch& br : ga.branches) {
-      branch_offset_.push_back(total);
+      scratch_.branch_offset.push_back(total);
       total += groups_[br.next_group].size();
     }
-    action_first_branch_.push_back(static_cast<int>(branch_offset_.size()));
+    scratch_.action_first_branch.push_back(static_cast<int>(scratch_.branch_offset.size()));
   }
-  branch_live_.assign(branch_offset_.size(), 0);
-  taus_.assign(total, 0.0);
-  action_upper_.resize(g.actions.size());
+  scratch_.branch_live.assign(scratch_.branch_offset.size(), 0);
+  scratch_.taus.assign(total, 0.0);
+  scratch_.action_upper.resize(g.actions.size());
   for (std::size_t k = 0, c = 0; k < g.actions.size(); ++k) {
     const GroupAction& ga = g.actions[k];
     if (meter->Due(n + 4 * ga.branches.size()) && Late(deadline_)) {
@@ -42,7 +42,7 @@ bool Solver::UpperBackup(int gi, const std::vector<double>& b, WorkMeter* meter,
     }
     double upper = Dot(ga.reward.data(), b.data(), n);
     for (const Branch& br : ga.branches) {
-      double* tau = taus_.data() + branch_offset_[c];
+      double* tau = scratch_.taus.data() + scratch_.branch_offset[c];
       double p = 0;
       for (const Entry& e : br.entries) {
         double w = b[e.from] * e.p;
@@ -50,16 +50,16 @@ bool Solver::UpperBackup(int gi, const std::vector<double>& b, WorkMeter* meter,
         p += w;
       }
       if (p > 0) {
-        branch_live_[c] = 1;
+        scratch_.branch_live[c] = 1;
         upper += gamma_ * Upper(groups_[br.next_group], tau);
       }
       ++c;
     }
-    action_upper_[k] = upper;
+    scratch_.action_upper[k] = upper;
   }
   for (std::size_t k = 0; k < g.actions.size(); ++k) {
-    if (action_upper_[k] > result->upper) {
-      result->upper = action_upper_[k];
+    if (scratch_.action_upper[k] > result->upper) {
+      result->upper = scratch_.action_upper[k];
       result->upper_action = static_cast<int>(k);
     }
   }
@@ -74,41 +74,44 @@ bool Solver::UpperBackup(int gi, const std::vector<double>& b, WorkMeter* meter,
 void Solver::LowerBackup(int gi, const std::vector<double>& b, WorkMeter* meter, Backup* result) {
   const Group& g = groups_[gi];
   const int n = g.size();
-  action_order_.resize(g.actions.size());
-  std::iota(action_order_.begin(), action_order_.end(), 0);
-  std::stable_sort(action_order_.begin(), action_order_.end(),
-                   [&](int x, int y) { return action_upper_[x] > action_upper_[y]; });
+  scratch_.action_order.resize(g.actions.size());
+  std::iota(scratch_.action_order.begin(), scratch_.action_order.end(), 0);
+  std::stable_sort(scratch_.action_order.begin(), scratch_.action_order.end(), [&](int x, int y) {
+    return scratch_.action_upper[x] > scratch_.action_upper[y];
+  });
   std::vector<double> alpha(n);
   int best_k = -1;
-  for (int k : action_order_) {
-    if (options_.prune_backup_actions && best_k >= 0 && action_upper_[k] < result->lower) break;
+  for (int k : scratch_.action_order) {
+    if (options_.prune_backup_actions && best_k >= 0 && scratch_.action_upper[k] < result->lower)
+      break;
     const GroupAction& ga = g.actions[k];
     const int num_branches = static_cast<int>(ga.branches.size());
     std::size_t work = n;  // the scans of its successors (at most)
     for (const Branch& br : ga.branches) work += groups_[br.next_group].lower.num_entries();
     if (best_k >= 0 && meter->Due(work) && Late(deadline_)) break;
-    batch_.clear();
-    batch_group_.clear();
-    batch_branch_.clear();
-    branch_best_.assign(num_branches, 0);  // a branch that cannot happen: the group's first vector
+    scratch_.batch.clear();
+    scratch_.batch_group.clear();
+    scratch_.batch_branch.clear();
+    scratch_.branch_best.assign(num_branches,
+                                0);  // a branch that cannot happen: the group's first vector
     for (int d = 0; d < num_branches; ++d) {
-      const int c = action_first_branch_[k] + d;
-      if (!branch_live_[c]) continue;
-      batch_.push_back(taus_.data() + branch_offset_[c]);
-      batch_group_.push_back(ga.branches[d].next_group);
-      batch_branch_.push_back(d);
+      const int c = scratch_.action_first_branch[k] + d;
+      if (!scratch_.branch_live[c]) continue;
+      scratch_.batch.push_back(scratch_.taus.data() + scratch_.branch_offset[c]);
+      scratch_.batch_group.push_back(ga.branches[d].next_group);
+      scratch_.batch_branch.push_back(d);
     }
-    batch_best_.assign(batch_.size(), 0);
-    batch_value_.resize(batch_.size());
-    BestVectorsCached(batch_.data(), batch_group_.data(), batch_.size(), batch_best_.data(),
-                      batch_value_.data());
-    for (std::size_t u = 0; u < batch_.size(); ++u) {
-      branch_best_[batch_branch_[u]] = batch_best_[u];
+    scratch_.batch_best.assign(scratch_.batch.size(), 0);
+    scratch_.batch_value.resize(scratch_.batch.size());
+    BestVectorsCached(scratch_.batch.data(), scratch_.batch_group.data(), scratch_.batch.size(),
+                      scratch_.batch_best.data(), scratch_.batch_value.data());
+    for (std::size_t u = 0; u < scratch_.batch.size(); ++u) {
+      scratch_.branch_best[scratch_.batch_branch[u]] = scratch_.batch_best[u];
     }
     alpha = ga.reward;
     for (int d = 0; d < num_branches; ++d) {
       const Branch& br = ga.branches[d];
-      const double* w = groups_[br.next_group].lower.vec(branch_best_[d]);
+      const double* w = groups_[br.next_group].lower.vec(scratch_.branch_best[d]);
       for (const Entry& e : br.entries) alpha[e.from] += gamma_ * e.p * w[e.to];
     }
     const double lower = Dot(alpha.data(), b.data(), n);

@@ -256,7 +256,8 @@ double SawtoothColumns(const std::vector<std::vector<double>>& columns, int dims
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target_clones("avx2", "default")))
 #endif
-void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in, double* out) {
+void ApplyAlongAxis(const AxisOperator& op, int side, int inner, int vertices, const double* in,
+                    double* out) {
   const int block = inner * side;
   for (int o = 0; o < vertices; o += block) {
     for (int j = 0; j < side; ++j) {

@@ -264,6 +264,16 @@ class Solver {
     // is still a plan's).
     bool complete = true;
   };
+  // What UpperBackup() leaves for LowerBackup(): every branch's unnormalised successor (action
+  // k's branches from action_first_branch[k], branch c's at taus[branch_offset[c]]), whether it
+  // can happen, each action's upper value; and LowerBackup()'s batches of successors to scan.
+  struct BackupScratch {
+    std::vector<double> taus, action_upper, batch_value;
+    std::vector<std::size_t> branch_offset;
+    std::vector<int> branch_best, branch_live, batch_best, batch_group, batch_branch;
+    std::vector<int> action_order, action_first_branch;
+    std::vector<const double*> batch;
+  };
   // with_lower = false: the upper bound only (no alpha vector), for choosing a trial's action.
   Backup DoBackup(int gi, const std::vector<double>& b, bool with_lower = true);
   // DoBackup()'s passes (backups.cc).
@@ -374,12 +384,7 @@ class Solver {
   mutable std::vector<double> projection_;  // scratch of Upper()
   mutable std::vector<double> odds_;        // scratch of Upper(): 4 per bit
   std::vector<double> root_belief_;
-  // Scratch of UpperBackup() and LowerBackup().
-  std::vector<double> taus_, action_upper_, batch_value_;
-  std::vector<std::size_t> branch_offset_;
-  std::vector<int> branch_best_, branch_live_, batch_best_, batch_group_, batch_branch_;
-  std::vector<int> action_order_, action_first_branch_;
-  std::vector<const double*> batch_;
+  BackupScratch scratch_;
   ScanCache cache_;
   const std::atomic<bool>* stop_ = nullptr;  // a graph copy's: its GraphPass's stop flag
   // Product grids stop where no value fell by more than this times scale_ in a sweep; a
