@@ -232,19 +232,20 @@ void VertexSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
   }
 }
 
-// Per product group: the best constant action (all branches into singletons: reports) per
-// vertex, and per other action its constant part and tensor terms; then block Gauss-Seidel
-// over the groups (last first: On-RAL's x4 .. x0, against the order of the steps), each
-// group's vertices at once from the values before its update, every value the min of itself
-// and its backup (valid as in SolveGrid()).
-void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& table,
-                  double tolerance, Clock::time_point deadline) {
+// Per product group: the best constant action's values at the vertices (its branches all into
+// singletons: On-RAL's reports), and the other actions as separable ones (their constant part
+// and tensor terms).
+void SeparateActions(const GridModel& model, const ProductGrid& grid, const BranchTable& table,
+                     std::vector<std::vector<double>>* best_constant,
+                     std::vector<std::vector<SeparableAction>>* separable) {
   const int dims = grid.dims, side = grid.side, n = 1 << dims;
   const int vertices = grid.stride[dims - 1] * side;
   const int num_groups = static_cast<int>(model.groups.size());
   const std::vector<double>& prob = grid.axis.probability;
-  std::vector<std::vector<double>> constant_best(num_groups);
-  std::vector<std::vector<SeparableAction>> actions(num_groups);
+  std::vector<std::vector<double>>& constant_best = *best_constant;
+  std::vector<std::vector<SeparableAction>>& actions = *separable;
+  constant_best.assign(num_groups, {});
+  actions.assign(num_groups, {});
   std::vector<double> scratch0, scratch1;
   for (int gi = 0; gi < num_groups; ++gi) {
     const Group& g = model.groups[gi];
@@ -289,6 +290,21 @@ void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& 
       actions[gi].push_back(std::move(sa));
     }
   }
+}
+
+// SeparateActions(), then block Gauss-Seidel over the groups (last first: On-RAL's x4 .. x0,
+// against the order of the steps), each group's vertices at once from the values before its
+// update, every value the min of itself and its backup (valid as in SolveGrid()).
+void TensorSweeps(const GridModel& model, ProductGrid& grid, const BranchTable& table,
+                  double tolerance, Clock::time_point deadline) {
+  const int dims = grid.dims, side = grid.side;
+  const int vertices = grid.stride[dims - 1] * side;
+  const int num_groups = static_cast<int>(model.groups.size());
+  const std::vector<double>& prob = grid.axis.probability;
+  std::vector<std::vector<double>> constant_best;
+  std::vector<std::vector<SeparableAction>> actions;
+  SeparateActions(model, grid, table, &constant_best, &actions);
+  std::vector<double> scratch1;
   std::vector<double> best(vertices), value(vertices), buffer0(vertices), buffer1(vertices),
       constant;
   for (int sweep = 0; sweep < 100000 && !model.late(deadline); ++sweep) {
