@@ -1,6 +1,7 @@
 #include "plan/experiment/loop.h"
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -411,12 +412,7 @@ class Loop {
     return query;
   }
 
-  std::vector<double> MarginalY(const std::vector<double>& belief) const {
-    const int Y = 1 << n_;
-    std::vector<double> y(Y, 0.0);
-    for (int s = 0; s + 1 < static_cast<int>(belief.size()); ++s) y[s % Y] += belief[s];
-    return y;
-  }
+  std::vector<double> MarginalY(const std::vector<double>& belief) const { return plan::MarginalY(belief, n_); }
 
   // One trial under the current models and policies; `collected` receives what it sensed.
   TrialLog RunTrial(const TrialDraw& draw, std::mt19937_64* rng, std::vector<Collected>* collected,
@@ -449,23 +445,21 @@ class Loop {
           const int a = legal[any(*rng) % legal.size()];
           if (log.cost + Cost(a) <= options_.budget_seconds) action = a;
         }
-      } else if (step < options_.max_steps && log.cost < options_.max_trial_seconds) {
-        double best = -std::numeric_limits<double>::infinity();
-        for (const auto& v : qp.policy.vectors) {
-          if (!pomdp.legal(state, v.action)) continue;
-          double value = 0;
-          for (std::size_t s = 0; s < belief.size(); ++s) value += v.values[s] * belief[s];
-          if (value > best) best = value, action = v.action;
+      } else {
+        const LoopStep next = ChooseLoopStep(pomdp, qp.policy, belief, state, step, log.cost, options_.max_steps,
+                                             options_.max_trial_seconds);
+        action = next.action;
+        if (action < 0) {
+          answer = next.answer;
+          log.forced = next.forced;
+          log.actions.push_back("report_" + Bits(answer, n_));
+          break;
         }
       }
-      if (action < 0 || action >= B) {
-        if (action >= B) {
-          answer = action - B;
-        } else {
-          const auto y = MarginalY(belief);
-          answer = static_cast<int>(std::max_element(y.begin(), y.end()) - y.begin());
-          log.forced = true;
-        }
+      if (action < 0) {
+        const auto y = MarginalY(belief);
+        answer = static_cast<int>(std::max_element(y.begin(), y.end()) - y.begin());
+        log.forced = true;
         log.actions.push_back("report_" + Bits(answer, n_));
         break;
       }
@@ -477,10 +471,7 @@ class Loop {
       long instance = -1;
       if (unit(*rng) >= options_.failure_probability) {
         // Success: the most likely transition is the behavior's effect on x.
-        const auto& row = pomdp.transitions(action, state);
-        state = std::max_element(row.begin(), row.end(), [](const Transition& a, const Transition& b) {
-                  return a.probability < b.probability;
-                })->state;
+        state = LoopSuccessorState(pomdp, action, state);
         const DrawnTrial drawn = DrawTrial(library_, recorded_behavior_[action], draw.object, rng);
         if (drawn.instance >= 0) {
           std::vector<const learn::FusedClassifier*> classifiers;
@@ -546,10 +537,7 @@ class Loop {
       *training_seconds += log.cost;
       steps_ += steps[t];
       // Feedback: N = 1 the truth; N > 1 the values only when the answer was right.
-      std::vector<std::int8_t> labels(attributes_.size(), -1);
-      if (n_ == 1 || log.correct) {
-        for (int i = 0; i < n_; ++i) labels[draws[t].query[i]] = (log.truth >> i) & 1;
-      }
+      const std::vector<std::int8_t> labels = FeedbackLabels(draws[t].query, log.truth, log.correct, attributes_.size());
       // Every trial's feedback counts: a wrong N = 2 answer says which y it was not.
       // Unseen: the classifiers of this batch were trained with no label of the object for the query.
       const auto known = object_labels_.find(log.object);
@@ -697,6 +685,58 @@ class Loop {
 };
 
 }  // namespace
+
+LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy, const std::vector<double>& belief,
+                        int state, int steps, double cost, int max_steps, double max_trial_seconds) {
+  LoopStep next;
+  int action = -1;
+  if (steps < max_steps && cost < max_trial_seconds) {
+    double best = -std::numeric_limits<double>::infinity();
+    for (const auto& v : policy.vectors) {
+      if (!pomdp.legal(state, v.action)) continue;
+      double value = 0;
+      for (std::size_t s = 0; s < belief.size(); ++s) value += v.values[s] * belief[s];
+      if (value > best) best = value, action = v.action;
+    }
+  }
+  // Observations z_<y> for the 2^N values of y, then none; actions the behaviors, then report_<y>.
+  const int reports = pomdp.num_observations() - 1;
+  const int num_attributes = std::countr_zero(static_cast<unsigned>(reports));
+  const int behaviors = pomdp.num_actions() - reports;
+  if (action >= 0 && action < behaviors) {
+    next.action = action;
+  } else if (action >= behaviors) {
+    next.answer = action - behaviors;
+  } else {
+    const auto y = MarginalY(belief, num_attributes);
+    next.answer = static_cast<int>(std::max_element(y.begin(), y.end()) - y.begin());
+    next.forced = true;
+  }
+  return next;
+}
+
+int LoopSuccessorState(const Pomdp& pomdp, int action, int state) {
+  const auto& row = pomdp.transitions(action, state);
+  return std::max_element(row.begin(), row.end(), [](const Transition& a, const Transition& b) {
+           return a.probability < b.probability;
+         })->state;
+}
+
+std::vector<double> MarginalY(const std::vector<double>& belief, int num_attributes) {
+  const int Y = 1 << num_attributes;
+  std::vector<double> y(Y, 0.0);
+  for (int s = 0; s + 1 < static_cast<int>(belief.size()); ++s) y[s % Y] += belief[s];
+  return y;
+}
+
+std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth, bool correct, std::size_t num_slots,
+                                        bool always_learn) {
+  std::vector<std::int8_t> labels(num_slots, -1);
+  if (query.size() == 1 || correct || always_learn) {
+    for (std::size_t i = 0; i < query.size(); ++i) labels[query[i]] = (truth >> i) & 1;
+  }
+  return labels;
+}
 
 Strategy StrategyFromString(const std::string& name) {
   for (Strategy s : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline, Strategy::kRepeatedAssembly, Strategy::kItrs,

@@ -10,7 +10,9 @@
 #include "learn/dataset.h"
 #include "learn/observation_model.h"
 #include "plan/experiment/belief_calibration.h"
+#include "plan/alpha_vectors.h"
 #include "plan/itrs_reward.h"
+#include "plan/pomdp.h"
 #include "plan/solver.h"
 
 namespace onral::plan {
@@ -175,6 +177,33 @@ struct LoopResult {
   /// sensed instances in trial order. Filled only when LoopOptions::keep_dataset.
   learn::Dataset dataset;
 };
+
+/// What a POMDP strategy does at one step of a trial (RunOnralLoop()'s rule, shared with live
+/// sessions): `action` a behavior index, or -1 when it reports `answer` (y, bit i = queried
+/// attribute i); `forced` when the report came from the step or time limit, not the policy.
+struct LoopStep {
+  int action = -1;
+  int answer = -1;
+  bool forced = false;
+};
+
+/// The step after `steps` actions costing `cost` seconds: the action of the policy's best
+/// vector at `belief` among those legal in the robot's state x = `state`; past `max_steps`
+/// or `max_trial_seconds`, or when no vector is legal, the most likely y of the belief.
+LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy, const std::vector<double>& belief,
+                        int state, int steps, double cost, int max_steps, double max_trial_seconds);
+
+/// x after a successful `action` in `state`: its most likely transition.
+int LoopSuccessorState(const Pomdp& pomdp, int action, int state);
+
+/// P(y) of an On-RAL belief over x<k>_<y> and term (2^num_attributes values).
+std::vector<double> MarginalY(const std::vector<double>& belief, int num_attributes);
+
+/// The feedback rule: the labels (per attribute slot of `num_slots`; -1 unknown) a trial of
+/// `query` (slots) with true y `truth` adds. One attribute: the truth; more: the values only
+/// when the answer was right, unless `always_learn`.
+std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth, bool correct, std::size_t num_slots,
+                                        bool always_learn = false);
 
 using LoopCallback = std::function<void(const CurvePoint&)>;
 
