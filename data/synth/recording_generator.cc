@@ -224,4 +224,30 @@ GeneratorResult GenerateRecordings(const GeneratorOptions& options,
   return result;
 }
 
+fs::path GenerateTrial(const GeneratorOptions& options, const std::string& object, Behavior behavior, int trial) {
+  options.Validate();
+  if (trial < 1) throw std::invalid_argument("trial must be >= 1, got " + std::to_string(trial));
+  const std::vector<ObjectProperties> objects = ListObjects(options);
+  const auto it = std::find_if(objects.begin(), objects.end(), [&](const ObjectProperties& o) { return o.name == object; });
+  if (it == objects.end()) {
+    std::string names = objects.empty() ? "none" : objects.front().name + ".." + objects.back().name;
+    throw std::invalid_argument("object '" + object + "' is not one of the " + std::to_string(objects.size()) +
+                                " objects of this generation (" + names + ")");
+  }
+  const fs::path folder = options.out_dir / object / ToString(behavior) / ("trial_" + std::to_string(trial));
+  for (const TrialFile& file : RenderTrial(*it, behavior, trial, options.seed, options.render)) {
+    std::error_code ignored;
+    if (!options.force && fs::exists(folder / file.name, ignored)) continue;
+    WriteFileAtomically(folder / file.name, file.bytes);
+  }
+  // The background batch mode writes nearest to this trial (see GenerateRecordings()).
+  if (behavior == Behavior::kLook) {
+    WriteIfChanged(options.out_dir / object / ToString(Behavior::kLook) / "background.png",
+                   RenderBackground(options.render.camera, true));
+  } else {
+    WriteIfChanged(options.out_dir / "background.png", RenderBackground(options.render.camera, false));
+  }
+  return folder;
+}
+
 }  // namespace onral::synth

@@ -75,4 +75,13 @@ struct GeneratorResult {
 GeneratorResult GenerateRecordings(const GeneratorOptions& options,
                                    const std::function<void(const GeneratorProgress&)>& progress = {});
 
+/// One trial on demand (a live robot's stand-in): the trial `trial` of `behavior` on the object
+/// named `object` among ListObjects(options), rendered as GenerateRecordings() would render it,
+/// written under options.out_dir/<object>/<behavior>/trial_<trial>/ with the background image
+/// extraction looks up for it (look's close-up, or the workspace camera's). Existing files are
+/// kept unless options.force. Returns the trial folder. @throws std::invalid_argument naming
+/// the object when it is not one of the generation's; std::runtime_error on I/O errors.
+std::filesystem::path GenerateTrial(const GeneratorOptions& options, const std::string& object, Behavior behavior,
+                                    int trial);
+
 }  // namespace onral::synth

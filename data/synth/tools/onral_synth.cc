@@ -28,9 +28,60 @@ T ParseFlag(const std::string& flag, const std::string& text, T min, T max) {
   return value;
 }
 
+// `onral-synth trial ...`: one trial on demand, as batch mode with the same seed renders it.
+int RunTrialMode(int argc, char** argv) {
+  namespace synth = onral::synth;
+  CLI::App app{
+      "Record one trial on demand: DIR/<object>/<behavior>/trial_<k>/ (and the background image "
+      "extraction uses), byte for byte what batch mode with the same --objects, --seed and "
+      "--config writes for that trial."};
+  app.name("onral-synth trial");
+  std::string out, config, object, behavior_name, trial, objects, seed;
+  bool force = false;
+  app.add_option("--out", out, "the recordings folder")->required();
+  app.add_option("--object", object, "object name, e.g. obj_003")->required();
+  app.add_option("--behavior", behavior_name, "one of look,grasp,lift,hold,shake,drop,push,tap,poke,press")->required();
+  app.add_option("--trial", trial, "trial number, 1..9999")->required();
+  app.add_option("--objects", objects, "number of sampled objects, as in batch mode (default 30)");
+  app.add_option("--seed", seed, "master seed, as in batch mode (default 1)");
+  app.add_option("--config", config, "JSON config, as in batch mode");
+  app.add_flag("--force", force, "rewrite existing files");
+  onral::ParseCommandLine(app, argc, argv);
+  synth::GeneratorOptions options;
+  const int number = ParseFlag("--trial", trial, 1, 9999);
+  synth::Behavior behavior;
+  try {
+    behavior = synth::BehaviorFromString(behavior_name);
+  } catch (const std::invalid_argument& e) {
+    throw onral::UsageError(std::string("--behavior: ") + e.what());
+  }
+  if (app.count("--config") > 0) synth::ApplyConfigFile(config, options);
+  if (app.count("--objects") > 0) options.num_objects = ParseFlag("--objects", objects, 0, 999);
+  if (app.count("--seed") > 0) options.seed = ParseFlag<std::uint64_t>("--seed", seed, 0, UINT64_MAX);
+  options.out_dir = out;
+  options.force = force;
+  try {
+    options.Validate();
+  } catch (const std::invalid_argument& e) {
+    throw onral::UsageError(e.what());
+  }
+  onral::CheckWritableFolder(options.out_dir, "--out");
+  std::filesystem::path folder;
+  try {
+    folder = synth::GenerateTrial(options, object, behavior, number);
+  } catch (const std::invalid_argument& e) {
+    throw onral::UsageError(std::string("--object: ") + e.what());
+  }
+  std::printf("%s\n", folder.string().c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string(argv[1]) == "trial") {
+    return onral::RunTool("onral-synth", [&]() { return RunTrialMode(argc - 1, argv + 1); });
+  }
   return onral::RunTool("onral-synth", [&]() {
     namespace synth = onral::synth;
     namespace fs = std::filesystem;
