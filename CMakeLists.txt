@@ -59,7 +59,7 @@ endif()
 # Every stage folder is always added: its light core (file formats) always builds, its heavy
 # parts only when its ONRAL_BUILD_<STAGE> option is on.
 add_subdirectory(common)
-foreach(stage extract learn plan data)
+foreach(stage extract learn plan data session)
   if(EXISTS ${CMAKE_SOURCE_DIR}/${stage}/CMakeLists.txt)
     add_subdirectory(${stage})
   endif()
