@@ -265,11 +265,17 @@ class Session::Impl {
         if (state_.pending) throw RequestError("retrain: a query is pending; finish it (and label it) first");
         reply = {{"retrained", Retrain()}};
         CommitState();
+      } else if (cmd == "cancel") {
+        CheckFields(request, {"cmd"});
+        if (!state_.pending) throw RequestError("cancel: no query is pending");
+        reply = {{"cancelled", state_.pending->object}, {"steps", state_.pending->steps.size()}};
+        state_.pending.reset();
+        CommitState();
       } else if (cmd == "status") {
         CheckFields(request, {"cmd"});
         reply = Status();
       } else {
-        throw RequestError("field 'cmd': unknown command '" + cmd + "' (query, observed, failed, label, retrain, status)");
+        throw RequestError("field 'cmd': unknown command '" + cmd + "' (query, observed, failed, label, cancel, retrain, status)");
       }
       return reply.dump();
     } catch (const RequestError& e) {

@@ -29,7 +29,7 @@ struct SessionOptions {
 };
 
 /// A live On-RAL loop driven one request at a time (the line protocol of docs/session.md):
-/// query, observed, failed, label, retrain, status. Every state change is written under
+/// query, observed, failed, label, cancel, retrain, status. Every state change is written under
 /// state_dir atomically before Handle() returns its reply, so a session killed at any point
 /// and opened again on the same state answers the next request exactly as the killed one
 /// would have. One session at a time per state_dir (a lock held while the object lives).
