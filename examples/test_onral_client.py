@@ -69,6 +69,22 @@ class ClientTest(unittest.TestCase):
             status = s.status()
             self.assertEqual((status["labeled"], status["generation"], status["instances_added"]), (2, 1, added))
 
+    def test_synth_trial_is_the_batch_trial(self):
+        for obj, behavior in [("obj_002", "lift"), ("obj_011", "look")]:
+            folder = self.robot.perform(obj, behavior, 2)
+            batch = os.path.join(WORK, "rec", obj, behavior, "trial_2")
+            names = sorted(os.path.relpath(os.path.join(d, f), batch) for d, _, fs in os.walk(batch) for f in fs)
+            self.assertEqual(names, sorted(os.path.relpath(os.path.join(d, f), folder)
+                                           for d, _, fs in os.walk(folder) for f in fs))
+            for name in names:
+                with open(os.path.join(batch, name), "rb") as a, open(os.path.join(folder, name), "rb") as b:
+                    self.assertEqual(a.read(), b.read(), name)
+        bad = subprocess.run([os.path.join(BIN, "onral-synth"), "trial", "--out", os.path.join(WORK, "live"),
+                              "--object", "obj_013", "--behavior", "look", "--trial", "1", "--objects", "12"],
+                             capture_output=True, text=True)
+        self.assertEqual(bad.returncode, 2)
+        self.assertIn("object 'obj_013' is not one of the 12 objects", bad.stderr)
+
     def test_cancel_learns_nothing(self):
         with self.start("cancel") as s:
             s.query("obj_004", ["heavy"])
