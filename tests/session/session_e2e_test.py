@@ -95,8 +95,7 @@ if retrainings != NUM_QUERIES // BATCH or status["generation"] != NUM_QUERIES //
     fail("expected %d retrainings, got %d" % (NUM_QUERIES // BATCH, retrainings))
 print("session_e2e_test: test accuracy after 0, 50, 100 labeled queries: %.3f %.3f %.3f; %d instances added"
       % (accuracy[0], accuracy[5], accuracy[10], status["instances_added"]))
-if not accuracy[10] > accuracy[0]:
-    fail("test accuracy did not rise: %.3f after pretraining, %.3f after 100 labeled queries" % (accuracy[0], accuracy[10]))
+
 
 # The same session killed (SIGKILL) with a request in flight at fixed request counts, restarted
 # on its state each time; the client resumes from the status.
@@ -150,4 +149,7 @@ second = subprocess.run([os.path.join(bin_dir, "onral-session"), "--state", os.p
 holder.close()
 if second.returncode != 1 or "another onral-session is using it" not in second.stderr:
     fail("a second session on a held state: status %d, %r" % (second.returncode, second.stderr))
+# Checked last, so the resume checks above run whatever the learning did.
+if not accuracy[10] > accuracy[0]:
+    fail("test accuracy did not rise: %.3f after pretraining, %.3f after 100 labeled queries" % (accuracy[0], accuracy[10]))
 print("session_e2e_test: OK")
