@@ -1,7 +1,7 @@
 // session_bench: onral-session's reply times, in process: `observed` to the next reply on a
 // synthetic robot's trial with video (extract, classify, belief update, next action), `query`
-// with a cached policy, and the retraining after 40 new trials of a CY101-sized dataset
-// through learn's caches (as a session retrains).
+// with a cached policy, and the retraining after 40 labeled queries on a CY101-sized dataset
+// (WriteGeneration, as a session retrains).
 // Usage: session_bench [CY101_DATASET_DIR] (default $OUT_DIR/cy101, written by onral-import
 // and onral-learn; that part is skipped without it).
 #include <algorithm>
@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <unistd.h>
 #include <filesystem>
+#include <random>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -21,9 +23,9 @@
 #include "learn/artefacts.h"
 #include "learn/cross_validation.h"
 #include "learn/dataset.h"
-#include "learn/learn_cache.h"
 #include "learn/models.h"
 #include "plan/onral_model.h"
+#include "session/retraining.h"
 #include "session/session.h"
 
 namespace {
@@ -118,56 +120,123 @@ void BenchReplies(const fs::path& work) {
               query.size());
 }
 
-// The session's retraining (Session's Retrain: cached CV, cached models, Theta) after 40 new
-// trials spread over the behaviors, as 40 queries of look plus one other behavior add them.
-void BenchRetrain(const fs::path& dir, const fs::path& work) {
+// Copies instance i of `from` to `to` with `labels` (the rows are copied first: AddInstance
+// may grow the storage a span of the same dataset points into).
+void CopyInstance(const onral::learn::BehaviorData& from, std::size_t i, onral::learn::BehaviorData* to, int trial,
+                  const std::vector<std::int8_t>& labels) {
+  std::vector<std::vector<double>> copies(from.modalities.size());
+  std::vector<std::span<const double>> rows(from.modalities.size());
+  for (std::size_t m = 0; m < from.modalities.size(); ++m) {
+    if (!from.present[m][i]) continue;
+    const auto row = from.row(m, i);
+    copies[m].assign(row.begin(), row.end());
+    rows[m] = copies[m];
+  }
+  onral::learn::AddInstance(to, from.object[i], trial, rows, labels);
+}
+
+// The behaviors' structure of `dataset` without instances.
+onral::learn::Dataset EmptyLike(const onral::learn::Dataset& dataset) {
+  onral::learn::Dataset empty;
+  empty.attributes = dataset.attributes;
+  for (const auto& data : dataset.behaviors) {
+    onral::learn::BehaviorData b;
+    b.behavior = data.behavior;
+    b.modalities = data.modalities;
+    b.widths = data.widths;
+    b.values.resize(data.modalities.size());
+    b.present.resize(data.modalities.size());
+    b.labels.resize(dataset.attributes.size());
+    empty.behaviors.push_back(std::move(b));
+  }
+  return empty;
+}
+
+// The session's retraining (WriteGeneration, as Session retrains) after 40 labeled N = 1
+// queries that each performed three behaviors on a training object, labeled for the queried
+// attribute. `robot`: the data before them; `queried`: the attributes the queries draw from.
+void TimeRetrain(const std::string& what, const onral::learn::Dataset& robot, const onral::learn::Dataset& recorded,
+                 const std::vector<std::string>& training_objects, const std::vector<std::string>& attributes,
+                 const std::vector<int>& indices, const std::vector<int>& queried, const fs::path& work) {
   using namespace onral::learn;
-  Dataset dataset = LoadDataset(dir / "features", dir / "labels.csv");
-  std::vector<int> indices;
-  std::vector<std::string> attributes = ReadAttributes(dir / "attributes.txt");
-  for (const auto& name : attributes) indices.push_back(dataset.AttributeIndex(name));
   LearnOptions options;
   options.num_threads = 2;
-  const fs::path cache = work / "learn_cache", models_a = work / "gen_a", models_b = work / "gen_b";
+  const fs::path gen_a = work / (what + "_a"), gen_b = work / (what + "_b");
+  std::set<int> all;
+  for (int s = 0; s < static_cast<int>(attributes.size()); ++s) all.insert(s);
   auto start = Clock::now();
-  CachedCrossValidation cached = CrossValidateCached(dataset, indices, options, cache);
-  ModelSet models = TrainModelsCached(dataset, indices, cached, options, models_a / "models", models_a);
-  SaveModels(models, models_a / "models");
-  RecordModels(models, cached.keys, models_a);
-  const double cold = Seconds(start);
-  for (const int spread : {1, 0}) {
-    Dataset grown = dataset;
-    // 40 new trials: copies of existing instances under new trial numbers, labeled as their object.
-    for (int k = 0; k < 40; ++k) {
-      auto& behavior = grown.behaviors[spread ? (k % 2 == 0 ? 0 : 1 + (k / 2) % (grown.behaviors.size() - 1)) : 0];
-      const std::size_t i = (7 * k) % behavior.num_instances();
-      std::vector<std::span<const double>> rows;
-      for (std::size_t m = 0; m < behavior.modalities.size(); ++m) {
-        rows.push_back(behavior.present[m][i] ? behavior.row(m, i) : std::span<const double>{});
+  onral::session::WriteGeneration(robot, attributes, indices, all, options, {}, gen_a);
+  const double first = Seconds(start);
+  Dataset grown = robot;
+  std::mt19937_64 rng(7);
+  std::set<int> changed;
+  int added = 0;
+  for (int q = 0; q < 40; ++q) {
+    const std::string& object = training_objects[rng() % training_objects.size()];
+    const int slot = queried[rng() % queried.size()];
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t b = rng() % recorded.behaviors.size();
+      const auto& data = recorded.behaviors[b];
+      std::vector<std::size_t> of_object;
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        if (data.object[i] == object) of_object.push_back(i);
       }
-      std::vector<std::int8_t> labels;
-      for (std::size_t a = 0; a < grown.attributes.size(); ++a) labels.push_back(behavior.labels[a][i]);
-      // Copy the rows first: AddInstance may move the storage they point into.
-      std::vector<std::vector<double>> copies;
-      for (auto row : rows) copies.emplace_back(row.begin(), row.end());
-      for (std::size_t m = 0; m < rows.size(); ++m) rows[m] = rows[m].empty() ? rows[m] : std::span<const double>(copies[m]);
-      AddInstance(&behavior, behavior.object[i], 5000 + k, rows, labels);
+      if (of_object.empty()) continue;
+      std::vector<std::int8_t> labels(recorded.attributes.size(), -1);
+      const std::size_t i = of_object[rng() % of_object.size()];
+      labels[indices[slot]] = data.labels[indices[slot]][i];
+      if (labels[indices[slot]] < 0) continue;
+      CopyInstance(data, i, &grown.behaviors[b], 5000 + 3 * q + k, labels);
+      changed.insert(slot);
+      ++added;
     }
-    fs::remove_all(models_b);
-    start = Clock::now();
-    CachedCrossValidation again = CrossValidateCached(grown, indices, options, cache);
-    ModelSet retrained = TrainModelsCached(grown, indices, again, options, models_a / "models", models_a);
-    SaveModels(retrained, models_b / "models");
-    RecordModels(retrained, again.keys, models_b);
-    WriteObservationModel(models_b / "observation_model.csv", BuildObservationModel(grown, again.cv, attributes));
-    const double seconds = Seconds(start);
-    int recomputed = 0;
-    for (const auto& change : again.changes) recomputed += change.recomputed;
-    std::printf("session_bench: retrain after 40 new trials (%s) of %s, %zu attributes: %.2f s, %d of %zu behaviors "
-                "recomputed (target <= 2 s; first, cold: %.2f s)\n",
-                spread ? "look and the others" : "one behavior", dir.filename().string().c_str(), attributes.size(),
-                seconds, recomputed, grown.behaviors.size(), cold);
   }
+  start = Clock::now();
+  const auto update = onral::session::WriteGeneration(grown, attributes, indices, changed, options, gen_a, gen_b);
+  const double seconds = Seconds(start);
+  std::size_t before = 0;
+  for (const auto& data : robot.behaviors) before += data.num_instances();
+  std::printf("session_bench: retrain after 40 queries (%d new instances) on %s (%zu instances, %zu attributes, %zu "
+              "behaviors): %.2f s, %zu attributes retrained (target <= 2 s; generation 0: %.2f s)\n",
+              added, what.c_str(), before, attributes.size(), robot.behaviors.size(), seconds, update.retrained.size(),
+              first);
+}
+
+// Retraining on a CY101-sized dataset: the robot's data as the loop's pretraining leaves it
+// (each behavior once on each object of a seeded third), with queries on all attributes and
+// on one; then the whole dataset folder as the robot's data.
+void BenchRetrain(const fs::path& dir, const fs::path& work) {
+  using namespace onral::learn;
+  const Dataset dataset = LoadDataset(dir / "features", dir / "labels.csv");
+  const std::vector<std::string> attributes = ReadAttributes(dir / "attributes.txt");
+  std::vector<int> indices;
+  for (const auto& name : attributes) indices.push_back(dataset.AttributeIndex(name));
+  std::set<std::string> names;
+  for (const auto& data : dataset.behaviors) names.insert(data.object.begin(), data.object.end());
+  std::vector<std::string> objects(names.begin(), names.end());
+  std::mt19937_64 rng(1);
+  std::shuffle(objects.begin(), objects.end(), rng);
+  const std::size_t third = objects.size() / 3;
+  const std::set<std::string> pretraining(objects.begin(), objects.begin() + third);
+  const std::vector<std::string> training(objects.begin() + third, objects.begin() + 2 * third);
+  Dataset robot = EmptyLike(dataset);
+  for (std::size_t b = 0; b < dataset.behaviors.size(); ++b) {
+    std::set<std::string> done;
+    const auto& data = dataset.behaviors[b];
+    for (std::size_t i = 0; i < data.num_instances(); ++i) {
+      if (!pretraining.count(data.object[i]) || !done.insert(data.object[i]).second) continue;
+      std::vector<std::int8_t> labels;
+      for (std::size_t a = 0; a < dataset.attributes.size(); ++a) labels.push_back(data.labels[a][i]);
+      CopyInstance(data, i, &robot.behaviors[b], data.trial[i], labels);
+    }
+  }
+  std::vector<int> every(attributes.size());
+  for (std::size_t s = 0; s < every.size(); ++s) every[s] = static_cast<int>(s);
+  const std::string name = dir.filename().string();
+  TimeRetrain(name + " pretraining, all attributes queried", robot, dataset, training, attributes, indices, every, work);
+  TimeRetrain(name + " pretraining, one attribute queried", robot, dataset, training, attributes, indices, {0}, work);
+  TimeRetrain(name + " whole dataset, all attributes queried", dataset, dataset, training, attributes, indices, every,
+              work);
 }
 
 }  // namespace

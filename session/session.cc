@@ -25,6 +25,7 @@
 #include "plan/belief.h"
 #include "plan/experiment/recorded_trials.h"
 #include "plan/onral_model.h"
+#include "session/retraining.h"
 #include "session/trial_features.h"
 
 namespace onral::session {
@@ -70,6 +71,7 @@ struct State {
   std::size_t num_instances = 0;  // committed lines of instances.jsonl
   std::uintmax_t journal_bytes = 0;
   int labeled_since_retrain = 0;
+  std::set<int> changed;        // attribute slots whose labeled data changed since the last retraining
   int num_queries = 0, num_labeled = 0, num_correct = 0;
   std::optional<Pending> pending;
   json last_retrain;  // what the last retraining did (null before the first)
@@ -108,6 +110,7 @@ json StateToJson(const State& s) {
             {"num_instances", s.num_instances},
             {"journal_bytes", s.journal_bytes},
             {"labeled_since_retrain", s.labeled_since_retrain},
+            {"changed", s.changed},
             {"num_queries", s.num_queries},
             {"num_labeled", s.num_labeled},
             {"num_correct", s.num_correct},
@@ -133,6 +136,7 @@ State StateFromJson(const json& j) {
   s.num_instances = j.at("num_instances").get<std::size_t>();
   s.journal_bytes = j.at("journal_bytes").get<std::uintmax_t>();
   s.labeled_since_retrain = j.at("labeled_since_retrain").get<int>();
+  s.changed = j.at("changed").get<std::set<int>>();
   s.num_queries = j.at("num_queries").get<int>();
   s.num_labeled = j.at("num_labeled").get<int>();
   s.num_correct = j.at("num_correct").get<int>();
@@ -154,11 +158,6 @@ State StateFromJson(const json& j) {
   return s;
 }
 
-std::string Bits(int y, int n) {
-  std::string s;
-  for (int i = 0; i < n; ++i) s += ((y >> i) & 1) ? '1' : '0';
-  return s;
-}
 
 // The exclusive lock of a state folder, released when the process ends, however it ends.
 class StateLock {
@@ -333,17 +332,15 @@ class Session::Impl {
     return static_cast<double>(most + 1);
   }
 
-  // First use: generation 0 is the dataset folder's models and Theta, copied.
+  // First use: generation 0 is trained as the loop trains after pretraining (every attribute,
+  // on the dataset folder's instances), so every generation's Theta is the loop's for its data.
   void Initialise() {
     state_ = State{};
     state_.dataset_dir = fs::absolute(options_.dataset_dir).lexically_normal().string();
-    state_.delta = options_.loop.auto_delta ? AutoDelta() : options_.loop.itrs.delta;
     const fs::path gen = GenerationDir(0);
     fs::remove_all(gen);
-    const learn::ModelSet models = learn::LoadModels(options_.dataset_dir / "models");
-    learn::SaveModels(models, gen / "models");
-    learn::WriteObservationModel(gen / "observation_model.csv",
-                                 learn::ReadObservationModel(options_.dataset_dir / "observation_model.csv"));
+    for (int slot = 0; slot < static_cast<int>(attributes_.size()); ++slot) state_.changed.insert(slot);
+    Retrain(false);
     std::ofstream(JournalPath(), std::ios::trunc).close();
     CommitState();
   }
@@ -646,6 +643,10 @@ class Session::Impl {
     for (std::size_t a = 0; a < attributes_.size(); ++a) {
       if (slot_labels[a] >= 0) labels[attributes_[a]] = static_cast<int>(slot_labels[a]);
     }
+    std::set<int> learned;  // as the loop: an attribute changes when a sensed instance got its label
+    for (int a : p.slots) {
+      if (slot_labels[a] >= 0) learned.insert(a);
+    }
     // Journal first, then session.json: a kill in between leaves lines the next start cuts off.
     std::string lines;
     int added = 0;
@@ -656,6 +657,7 @@ class Session::Impl {
       lines += record.dump() + "\n";
       ApplyInstance(record);
       ++added;
+      state_.changed.insert(learned.begin(), learned.end());
     }
     {
       std::ofstream out(JournalPath(), std::ios::app | std::ios::binary);
@@ -679,32 +681,26 @@ class Session::Impl {
             {"theta", ThetaOf(p.slots)}};
   }
 
-  // Cross-validation and final models of every learned attribute through learn's caches:
-  // only behaviors whose data changed are recomputed. A new generation, named last.
-  json Retrain() {
+  // The loop's retraining: the attributes whose labeled data changed since the last one are
+  // cross-validated and trained (the others keep theirs), Theta rebuilt; a new generation,
+  // named in session.json last. `next`: false for generation 0 (no previous one).
+  json Retrain(bool next = true) {
     learn::LearnOptions learn = options_.loop.learn;
     learn.num_threads = options_.num_threads;
-    const learn::CachedCrossValidation cached =
-        learn::CrossValidateCached(dataset_, slot_index_, learn, options_.state_dir / "learn_cache");
-    const fs::path previous = GenerationDir(state_.generation), next = GenerationDir(state_.generation + 1);
-    fs::remove_all(next);
-    learn::ModelReuse reuse;
-    const learn::ModelSet models =
-        learn::TrainModelsCached(dataset_, slot_index_, cached, learn, previous / "models", previous, &reuse);
-    learn::SaveModels(models, next / "models");
-    learn::RecordModels(models, cached.keys, next);
-    learn::WriteObservationModel(next / "observation_model.csv", learn::BuildObservationModel(dataset_, cached.cv, attributes_));
-    json recomputed = json::array(), reused = json::array();
-    for (const auto& change : cached.changes) (change.recomputed ? recomputed : reused).push_back(change.behavior);
-    ++state_.generation;
+    learn.folds.seed = plan::DeriveSeed(options_.loop.seed, 0, 0);  // the loop's fold seed
+    const int generation = state_.generation + (next ? 1 : 0);
+    const fs::path previous = next ? GenerationDir(state_.generation) : fs::path();
+    fs::remove_all(GenerationDir(generation));
+    const GenerationUpdate update = WriteGeneration(dataset_, attributes_, slot_index_, state_.changed, learn, previous,
+                                                    GenerationDir(generation));
+    state_.generation = generation;
     state_.delta = options_.loop.auto_delta ? AutoDelta() : options_.loop.itrs.delta;
     state_.labeled_since_retrain = 0;
+    state_.changed.clear();
     state_.last_retrain = {{"generation", state_.generation},
                            {"instances", state_.num_instances},
-                           {"cv_recomputed", recomputed},
-                           {"cv_reused", reused},
-                           {"models_trained", reuse.trained},
-                           {"models_reused", reuse.reused}};
+                           {"retrained", update.retrained},
+                           {"kept", update.kept}};
     LoadGeneration();
     return state_.last_retrain;
   }
