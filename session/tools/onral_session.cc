@@ -24,7 +24,8 @@ int main(int argc, char** argv) {
     bool always_learn = false;
     app.add_option("--state", state_dir, "the session's folder (created on first use, resumed after)")->required();
     app.add_option("--dataset-dir", dataset_dir, "a learned dataset folder (onral-learn run)")->required();
-    app.add_option("--config", config_path, "an experiment config (pipelines/configs/*.json): strategy, costs, ITRS, solver, learn");
+    app.add_option("--config", config_path, "an experiment config (pipelines/configs/*.json): strategy, costs, ITRS, solver, learn; "
+                 "strategy must be itrs or repeated-assembly (the others are refused)");
     app.add_option("--set", overrides, "key=value over the config (as onral-experiment)");
     app.add_option("--recordings", recordings_dir, "relative trial_dir of observed requests are taken from here");
     app.add_option("--batch", batch, "labeled queries that trigger a retraining (0: the config's trials_per_batch, else 40 for N = 1, 50 for N > 1)")
