@@ -41,4 +41,6 @@ run=$d/runs/first
 python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert isinstance(r['warnings'], list)" $run/run.json
 # No other library speaks on our stderr: every line is one of ours.
 if grep -v '^onral-[a-z-]*: \|^  batch ' stderr.txt; then fail "lines above are not from an onral tool"; fi
+# The live loop's transcript, replayed against onral-session, and the client block.
+PATH="$bin:$PATH" python3 "$src/tests/pipeline/readme_live_loop_check.py" "$src/README.md" || fail "live loop"
 echo "README own-robot section: $(wc -l < own_robot.sh) lines run; $attribute planned; $(grep -c . $run/curve.csv) curve lines"
