@@ -148,12 +148,12 @@ def step(session, robot, truth, objects, attributes, seed, num_queries):
 def evaluate(session, robot, truth, test_queries):
     """Test accuracy of the session's current models: each (object, attributes) asked and
     answered, then cancelled, so nothing is learned. Test trial k of a query records as
-    trial 8000 + 60 * query + k (the same recordings at every evaluation)."""
+    trial 5000 + 40 * query + k (the same recordings at every evaluation; up to 120 queries)."""
     right = 0
     for index, (obj, attrs) in enumerate(test_queries):
         reply = session.query(obj, attrs)
         while "action" in reply:
-            trial = 8000 + 60 * index + len(session.status()["pending"]["steps"])
+            trial = 5000 + 40 * index + len(session.status()["pending"]["steps"])
             reply = session.observed(robot.perform(obj, reply["action"], trial))
         right += all(reply["answer"][a] == truth[obj][a] for a in attrs)
         session.cancel()

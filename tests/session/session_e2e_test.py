@@ -19,6 +19,7 @@ NUM_QUERIES = 100
 BATCH = 10
 SEED = 5
 ATTRIBUTES = ["full", "heavy", "red"]
+NUM_OBJECTS = 72
 
 
 def fail(message):
@@ -33,23 +34,25 @@ def run(*args):
 
 shutil.rmtree(work, ignore_errors=True)
 os.makedirs(work)
-# What the robot knew before: 12 objects, 2 trials of each behavior.
-run("onral-synth", "--out", "rec", "--objects", "12", "--trials", "2", "--seed", str(SEED),
-    "--behaviors", "look,lift,shake", "--quiet")
+# What the robot knew before, as the loop's pretraining leaves it: each behavior performed once
+# on each of 12 objects. Each attribute needs its own behavior, reached through others: red by
+# look, heavy by lift (after grasp), full by shake (after grasp and lift).
+run("onral-synth", "--out", "rec", "--objects", "12", "--trials", "1", "--seed", str(SEED),
+    "--behaviors", "look,grasp,lift,shake", "--quiet")
 run("onral-extract", "--recordings", "rec", "--out", "ds", "--behaviors", "look", "--modalities", "color")
-run("onral-extract", "--recordings", "rec", "--out", "ds", "--behaviors", "lift,shake", "--modalities",
+run("onral-extract", "--recordings", "rec", "--out", "ds", "--behaviors", "grasp,lift,shake", "--modalities",
     "audio,haptics")
 shutil.copy(os.path.join(src, "pipelines", "synth_costs.csv"), os.path.join(work, "ds", "costs.csv"))
 with open(os.path.join(work, "attributes.txt"), "w") as f:
     f.write("\n".join(ATTRIBUTES) + "\n")
 run("onral-learn", "run", "--dataset-dir", "ds", "--attributes", "attributes.txt", "--folds", "3")
-# The truth of the 40 objects the robot meets (the first 12 are the known ones).
-run("onral-synth", "--out", "truth", "--objects", "40", "--trials", "1", "--seed", str(SEED),
+# The truth of the objects the robot meets: the 12 known ones, 20 to learn on, 40 held out.
+run("onral-synth", "--out", "truth", "--objects", str(NUM_OBJECTS), "--trials", "1", "--seed", str(SEED),
     "--behaviors", "look", "--quiet")
 truth = onral_client.read_labels(os.path.join(work, "truth", "labels.csv"))
 objects = sorted(o for o in truth if "obj_012" < o <= "obj_032")   # training objects
-test_queries = [(o, [a]) for o in sorted(truth) if o > "obj_032" for a in ATTRIBUTES]  # 24 test queries
-robot = onral_client.SynthRobot(bin_dir, os.path.join(work, "live"), 40, SEED)
+test_queries = [(o, [a]) for o in sorted(truth) if o > "obj_032" for a in ATTRIBUTES]  # 120 test queries
+robot = onral_client.SynthRobot(bin_dir, os.path.join(work, "live"), NUM_OBJECTS, SEED)
 
 
 def start(state):
