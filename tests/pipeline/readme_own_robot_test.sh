@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # README.md's own-robot section, as written: the sh block after its marker line is taken from
 # README.md itself and run with the build's binaries on the PATH, from a folder that holds the
-# repository's pipelines/ (as the repository root does); then its outputs are checked.
+# repository's pipelines/ and examples/ and the binaries as build/bin (as the repository root
+# does after `make`); then its outputs are checked.
 # Usage: readme_own_robot_test.sh SOURCE_DIR BIN_DIR WORK_DIR
 set -euo pipefail
 src=$1 bin=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
 cd "$work"
 ln -s "$src/pipelines" pipelines
+ln -s "$src/examples" examples
+mkdir build && ln -s "$bin" build/bin
 awk '/readme_own_robot_test.sh runs the block below as written/ {marker = 1; next}
      marker && !block && /^```sh$/ {block = 1; next}
      block && /^```$/ {exit}
