@@ -145,19 +145,28 @@ def step(session, robot, truth, objects, attributes, seed, num_queries):
     return session.label(values)
 
 
-def evaluate(session, robot, truth, test_queries):
-    """Test accuracy of the session's current models: each (object, attributes) asked and
-    answered, then cancelled, so nothing is learned. Test trial k of a query records as
-    trial 5000 + 40 * query + k (the same recordings at every evaluation; up to 120 queries)."""
-    right = 0
+def answers_right(session, robot, truth, test_queries):
+    """Whether the session's current models answer each test query right, one bool per query:
+    each (object, attributes) asked and answered, then cancelled, so nothing is learned. Step k
+    of test query i records trial 5000 + 40 * i + k (k < 40), so every evaluation of the same
+    queries sees the same recordings where it takes the same actions: two generations compared
+    query by query."""
+    right = []
     for index, (obj, attrs) in enumerate(test_queries):
         reply = session.query(obj, attrs)
+        steps = 0
         while "action" in reply:
-            trial = 5000 + 40 * index + len(session.status()["pending"]["steps"])
-            reply = session.observed(robot.perform(obj, reply["action"], trial))
-        right += all(reply["answer"][a] == truth[obj][a] for a in attrs)
+            reply = session.observed(robot.perform(obj, reply["action"], 5000 + 40 * index + steps))
+            steps += 1
+        right.append(all(reply["answer"][a] == truth[obj][a] for a in attrs))
         session.cancel()
-    return right / len(test_queries)
+    return right
+
+
+def evaluate(session, robot, truth, test_queries):
+    """Test accuracy of the session's current models (answers_right(), as a fraction)."""
+    right = answers_right(session, robot, truth, test_queries)
+    return sum(right) / len(right)
 
 
 def main(argv=None):

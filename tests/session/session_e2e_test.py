@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""End to end: onral-session for 100 queries with the synthetic robot answering every action
-(onral-synth trial), through the example client. Checks that the answers get better as labels
-arrive, and that a session SIGKILLed in the middle of requests (retrainings included) and
-restarted ends byte for byte where an uninterrupted one does: no instance lost or added twice.
-Usage: session_e2e_test.py SOURCE_DIR BIN_DIR WORK_DIR"""
+"""End to end: onral-session for 120 queries with the synthetic robot answering every action
+(onral-synth trial), through the example client. Checks that the labels make the answers
+better (the same held-out queries, answered before and after, compared query by query), and
+that a session SIGKILLed in the middle of requests (retrainings included) and restarted ends
+byte for byte where an uninterrupted one does: no instance lost or added twice. Every limit
+is a count, none a time. Usage: session_e2e_test.py SOURCE_DIR BIN_DIR WORK_DIR"""
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -15,11 +17,18 @@ sys.path.insert(0, os.path.join(sys.argv[1], "examples"))
 import onral_client  # noqa: E402
 
 src, bin_dir, work = sys.argv[1:4]
-NUM_QUERIES = 100
+NUM_QUERIES = 120
 BATCH = 10
 SEED = 5
 ATTRIBUTES = ["full", "heavy", "red"]
-NUM_OBJECTS = 72
+KILLED_QUERIES = 60     # the killed run's length: six retrainings, half the reference's queries
+PRETRAIN_OBJECTS = 8   # obj_001..obj_008: few, so the start is weak and the labels have room to help
+TRAIN_LAST = "obj_032"  # obj_009..obj_032: the objects the queries ask about
+NUM_OBJECTS = 72        # obj_033..obj_072 held out: 40 objects x 3 attributes = 120 test queries
+# The sign test's level: the held-out queries that became right must outnumber those that
+# became wrong so clearly that equal odds either way (labels that do not help) would give as
+# many or more with probability below this.
+SIGN_TEST_P = 0.05
 
 
 def fail(message):
@@ -35,9 +44,9 @@ def run(*args):
 shutil.rmtree(work, ignore_errors=True)
 os.makedirs(work)
 # What the robot knew before, as the loop's pretraining leaves it: each behavior performed once
-# on each of 12 objects. Each attribute needs its own behavior, reached through others: red by
-# look, heavy by lift (after grasp), full by shake (after grasp and lift).
-run("onral-synth", "--out", "rec", "--objects", "12", "--trials", "1", "--seed", str(SEED),
+# on each of a few objects. Each attribute needs its own behavior, reached through others: red
+# by look, heavy by lift (after grasp), full by shake (after grasp and lift).
+run("onral-synth", "--out", "rec", "--objects", str(PRETRAIN_OBJECTS), "--trials", "1", "--seed", str(SEED),
     "--behaviors", "look,grasp,lift,shake", "--quiet")
 run("onral-extract", "--recordings", "rec", "--out", "ds", "--behaviors", "look", "--modalities", "color")
 run("onral-extract", "--recordings", "rec", "--out", "ds", "--behaviors", "grasp,lift,shake", "--modalities",
@@ -46,12 +55,14 @@ shutil.copy(os.path.join(src, "pipelines", "synth_costs.csv"), os.path.join(work
 with open(os.path.join(work, "attributes.txt"), "w") as f:
     f.write("\n".join(ATTRIBUTES) + "\n")
 run("onral-learn", "run", "--dataset-dir", "ds", "--attributes", "attributes.txt", "--folds", "3")
-# The truth of the objects the robot meets: the 12 known ones, 20 to learn on, 40 held out.
+# The truth of the objects the robot meets (onral-synth makes the same first objects whatever
+# --objects says, so the pretraining ones are among them).
 run("onral-synth", "--out", "truth", "--objects", str(NUM_OBJECTS), "--trials", "1", "--seed", str(SEED),
     "--behaviors", "look", "--quiet")
 truth = onral_client.read_labels(os.path.join(work, "truth", "labels.csv"))
-objects = sorted(o for o in truth if "obj_012" < o <= "obj_032")   # training objects
-test_queries = [(o, [a]) for o in sorted(truth) if o > "obj_032" for a in ATTRIBUTES]  # 120 test queries
+pretrained = sorted(truth)[:PRETRAIN_OBJECTS]
+objects = sorted(o for o in truth if pretrained[-1] < o <= TRAIN_LAST)
+test_queries = [(o, [a]) for o in sorted(truth) if o > TRAIN_LAST for a in ATTRIBUTES]
 robot = onral_client.SynthRobot(bin_dir, os.path.join(work, "live"), NUM_OBJECTS, SEED)
 
 
@@ -66,23 +77,33 @@ def next_step(session):
     return onral_client.step(session, robot, truth, objects, ATTRIBUTES, SEED, NUM_QUERIES)
 
 
-def test_accuracy(generation):
-    """Test accuracy on a copy of the reference state (the reference itself is left as is)."""
-    copy = "eval_%d" % generation
-    shutil.copytree(os.path.join(work, "reference"), os.path.join(work, copy), ignore=shutil.ignore_patterns("lock"))
-    with start(copy) as evaluation:
-        return onral_client.evaluate(evaluation, robot, truth, test_queries)
+def answers_right(name):
+    """Each test query answered right or not, on a copy of the reference state (the reference
+    itself is left as is: evaluation queries are cancelled, but they would count as queries)."""
+    shutil.copytree(os.path.join(work, "reference"), os.path.join(work, name), ignore=shutil.ignore_patterns("lock"))
+    with start(name) as evaluation:
+        return onral_client.answers_right(evaluation, robot, truth, test_queries)
 
 
-# The uninterrupted session, with its test accuracy after pretraining and some retrainings.
+def sign_test_p(better, worse):
+    """One-sided sign test: P(at least `better` of better + worse fair coin flips)."""
+    n = better + worse
+    return sum(math.comb(n, k) for k in range(better, n + 1)) / 2 ** n
+
+
+# The uninterrupted session: held-out answers after pretraining (generation 0), then all its
+# queries labeled, then the held-out answers again.
 session = start("reference")
-outcomes, retrainings, accuracy = [], 0, {}
+session.close()
+before = answers_right("eval_before")
+session = start("reference")
+outcomes, retrainings = [], 0
 while True:
-    status = session.status()
-    if status["pending"] is None and status["generation"] in (0, 5, 10) and status["generation"] not in accuracy:
-        session.close()
-        accuracy[status["generation"]] = test_accuracy(status["generation"])
-        session = start("reference")
+    if len(outcomes) == KILLED_QUERIES and session.status()["pending"] is None:
+        # Where the killed run below must end: a copy between two requests (each reply follows
+        # the write of its state, so the state is whole), without the lock.
+        shutil.copytree(os.path.join(work, "reference"), os.path.join(work, "reference_%d" % KILLED_QUERIES),
+                        ignore=shutil.ignore_patterns("lock"))
     reply = next_step(session)
     if reply is None:
         break
@@ -96,19 +117,26 @@ if len(outcomes) != NUM_QUERIES or status["labeled"] != NUM_QUERIES:
     fail("expected %d labeled queries, got %d" % (NUM_QUERIES, len(outcomes)))
 if retrainings != NUM_QUERIES // BATCH or status["generation"] != NUM_QUERIES // BATCH:
     fail("expected %d retrainings, got %d" % (NUM_QUERIES // BATCH, retrainings))
-print("session_e2e_test: test accuracy after 0, 50, 100 labeled queries: %.3f %.3f %.3f; %d instances added"
-      % (accuracy[0], accuracy[5], accuracy[10], status["instances_added"]))
+after = answers_right("eval_after")
+better = sum(not b and a for b, a in zip(before, after))
+worse = sum(b and not a for b, a in zip(before, after))
+p_value = sign_test_p(better, worse)
+print("session_e2e_test: %d held-out queries right after pretraining, %d after %d labeled queries "
+      "(of %d): %d became right, %d became wrong, sign test p = %.2g; %d instances added, %d answered right"
+      % (sum(before), sum(after), NUM_QUERIES, len(test_queries), better, worse, p_value,
+         status["instances_added"], sum(outcomes)))
 
 
-# The same session killed (SIGKILL) with a request in flight at fixed request counts, restarted
-# on its state each time; the client resumes from the status.
-kill_after = {5, 17, 18, 40, 63, 99, 150, 151, 152, 230}
+# The same session killed (SIGKILL) with a request in flight at fixed request counts, and
+# with the label that retrains in flight, restarted on its state each time; the client resumes
+# from the status. It runs KILLED_QUERIES queries and is compared with the reference's copy.
+kill_after = {5, 17, 18, 40, 63, 99, 150, 151, 152, 190}
 session = start("killed")
 requests, kills = 0, 0
 while True:
     status = session.status()
     pending = status["pending"]
-    if pending is None and status["labeled"] >= NUM_QUERIES:
+    if pending is None and status["labeled"] >= KILLED_QUERIES:
         break
     requests += 1
     if requests in kill_after or (pending is not None and pending["waiting_for"] == "label" and
@@ -129,7 +157,9 @@ while True:
     next_step(session)
 if session.close() != 0:
     fail("the restarted onral-session did not end with status 0")
-print("session_e2e_test: %d kills" % kills)
+if status["generation"] != KILLED_QUERIES // BATCH:
+    fail("the killed run ended at generation %d, not %d" % (status["generation"], KILLED_QUERIES // BATCH))
+print("session_e2e_test: %d kills in %d requests" % (kills, requests))
 
 
 def read(state, name):
@@ -138,7 +168,7 @@ def read(state, name):
 
 
 for name in ["session.json", "instances.jsonl", "gen_%d/observation_model.csv" % status["generation"]]:
-    if read("reference", name) != read("killed", name):
+    if read("reference_%d" % KILLED_QUERIES, name) != read("killed", name):
         fail("%s of the killed session differs from the uninterrupted one's" % name)
 keys = [(r["behavior"], r["object"], r["trial"]) for r in map(json.loads, read("killed", "instances.jsonl").splitlines())]
 if len(keys) != len(set(keys)) or len(keys) != status["instances_added"]:
@@ -153,6 +183,7 @@ holder.close()
 if second.returncode != 1 or "another onral-session is using it" not in second.stderr:
     fail("a second session on a held state: status %d, %r" % (second.returncode, second.stderr))
 # Checked last, so the resume checks above run whatever the learning did.
-if not accuracy[10] > accuracy[0]:
-    fail("test accuracy did not rise: %.3f after pretraining, %.3f after 100 labeled queries" % (accuracy[0], accuracy[10]))
+if not (better > worse and p_value < SIGN_TEST_P):
+    fail("the labels did not make the held-out answers better: %d became right, %d became wrong (sign test "
+         "p = %.2g, needed < %g)" % (better, worse, p_value, SIGN_TEST_P))
 print("session_e2e_test: OK")
