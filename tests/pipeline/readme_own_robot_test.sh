@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # README.md's own-robot section, as written: the sh block after its marker line is taken from
 # README.md itself and run with the build's binaries on the PATH, from a folder that holds the
-# repository's pipelines/ (as the repository root does); then its outputs are checked.
+# repository's pipelines/ and examples/ and the binaries as build/bin (as the repository root
+# does after `make`); then its outputs are checked.
 # Usage: readme_own_robot_test.sh SOURCE_DIR BIN_DIR WORK_DIR
 set -euo pipefail
 src=$1 bin=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
 cd "$work"
 ln -s "$src/pipelines" pipelines
+ln -s "$src/examples" examples
+mkdir build && ln -s "$bin" build/bin
 awk '/readme_own_robot_test.sh runs the block below as written/ {marker = 1; next}
      marker && !block && /^```sh$/ {block = 1; next}
      block && /^```$/ {exit}
@@ -41,4 +44,6 @@ run=$d/runs/first
 python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert isinstance(r['warnings'], list)" $run/run.json
 # No other library speaks on our stderr: every line is one of ours.
 if grep -v '^onral-[a-z-]*: \|^  batch ' stderr.txt; then fail "lines above are not from an onral tool"; fi
+# The live loop's transcript, replayed against onral-session, and the client block.
+PATH="$bin:$PATH" python3 "$src/tests/pipeline/readme_live_loop_check.py" "$src/README.md" || fail "live loop"
 echo "README own-robot section: $(wc -l < own_robot.sh) lines run; $attribute planned; $(grep -c . $run/curve.csv) curve lines"
