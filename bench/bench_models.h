@@ -19,7 +19,7 @@ struct BenchModel {
   plan::Pomdp pomdp;
   std::vector<plan::AttributeRelaxation> relaxations;  // up to `subset` bits, the model's own grid
   std::vector<plan::AttributeRelaxation> pairs;        // at most pairs: the previous algorithm's
-  std::vector<plan::AttributeRelaxation> parts;        // up to triples, without the model's own grid
+  std::vector<plan::AttributeRelaxation> parts;  // up to triples, without the model's own grid
 };
 
 /// The first n + skip attributes of the seed's draws, without the first `skip` of them;
@@ -48,7 +48,8 @@ inline BenchModel MakeBenchModel(int n, std::uint64_t seed, double fixed_diagona
   }
   options.costs = plan::Cy101Costs();
   // The previous algorithm had no grid of the model itself (all n bits).
-  return {plan::BuildOnralModel(theta, options), plan::BuildOnralRelaxations(theta, options, subset),
+  return {plan::BuildOnralModel(theta, options),
+          plan::BuildOnralRelaxations(theta, options, subset),
           plan::BuildOnralRelaxations(theta, options, std::clamp(n - 1, 1, 2), false),
           plan::BuildOnralRelaxations(theta, options, std::clamp(n - 1, 1, 3), false)};
 }

@@ -39,7 +39,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> attributes;
   LoopOptions options;
   std::string name;
-  if (fs::exists(dir / "features") && fs::exists(dir / "attributes.txt") && fs::exists(dir / "costs.csv")) {
+  if (fs::exists(dir / "features") && fs::exists(dir / "attributes.txt") &&
+      fs::exists(dir / "costs.csv")) {
     recorded = learn::LoadDataset(dir / "features", dir / "labels.csv");
     attributes = learn::ReadAttributes(dir / "attributes.txt");
     options.costs = ReadActionCosts(dir / "costs.csv");
@@ -60,7 +61,8 @@ int main(int argc, char** argv) {
   options.itrs = {.alpha = 1, .beta = 40, .delta = 10000};
   options.learn.nested_fusion_weights = true;
   std::printf("experiment_bench: %s, 1 thread, median of 3\n", name.c_str());
-  std::printf("%-18s %14s %16s %14s %8s\n", "strategy", "loop trials/s", "test trials/s", "actions/s", "ratio");
+  std::printf("%-18s %14s %16s %14s %8s\n", "strategy", "loop trials/s", "test trials/s",
+              "actions/s", "ratio");
   double baseline = 0;
   for (Strategy strategy : {Strategy::kRandomLegal, Strategy::kRepeatedAssembly, Strategy::kItrs}) {
     options.strategy = strategy;
@@ -71,18 +73,21 @@ int main(int argc, char** argv) {
       const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
       double trial_seconds = 0;
       for (const auto& p : r.curve) trial_seconds += p.trial_seconds;
-      const double trials = static_cast<double>(r.trials.size()) + r.curve.size() * options.num_test_trials;
+      const double trials =
+          static_cast<double>(r.trials.size()) + r.curve.size() * options.num_test_trials;
       loop_rate.push_back(trials / seconds);
       test_rate.push_back(trials / trial_seconds);
       action_rate.push_back(r.num_simulated_steps / seconds);
     }
     const double rate = Median(test_rate);
     if (strategy == Strategy::kRandomLegal) baseline = rate;
-    std::printf("%-18s %14.0f %16.0f %14.0f %7.2fx\n", StrategyName(strategy).c_str(), Median(loop_rate), rate,
-                Median(action_rate), rate / baseline);
+    std::printf("%-18s %14.0f %16.0f %14.0f %7.2fx\n", StrategyName(strategy).c_str(),
+                Median(loop_rate), rate, Median(action_rate), rate / baseline);
   }
-  std::printf("(loop: the whole loop incl. learning and solving; test: trial simulation only; ratio: test trials/s "
-              "against random-legal)\n");
+  std::printf(
+      "(loop: the whole loop incl. learning and solving; test: trial simulation only; ratio: test "
+      "trials/s "
+      "against random-legal)\n");
   const char* timing_env = std::getenv("ONRAL_EXPERIMENTS_TIMING");
   const fs::path timing = timing_env ? fs::path(timing_env) : out_dir / "timing.csv";
   std::ifstream in(timing);
@@ -91,10 +96,11 @@ int main(int argc, char** argv) {
     if (!line.empty() && line.rfind("finished", 0) != 0) last = line;
   }
   if (last.empty()) {
-    std::printf("make experiments: no timing in %s (run make experiments first)\n", timing.string().c_str());
+    std::printf("make experiments: no timing in %s (run make experiments first)\n",
+                timing.string().c_str());
   } else {
-    std::printf("make experiments: last full run (finished,seconds,makeflags) from %s: %s\n", timing.string().c_str(),
-                last.c_str());
+    std::printf("make experiments: last full run (finished,seconds,makeflags) from %s: %s\n",
+                timing.string().c_str(), last.c_str());
   }
   return 0;
 }

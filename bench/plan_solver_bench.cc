@@ -83,25 +83,30 @@ int main() {
   const double cap = cap_env ? std::atof(cap_env) : 60.0;
   const char* baseline_env = std::getenv("ONRAL_BENCH_BASELINE");
   const bool baseline = !(baseline_env && std::string(baseline_env) == "0");
-  std::printf("On-RAL models, seed 7, target 1e-3 relative to |V(b0)|, cap %.0f s per run; 'prev' rows:\n"
-              "the previous algorithm in the same run\n", cap);
-  std::printf("%-5s %2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s %8s %10s\n", "run", "N", "states", "actions", "obs",
-              "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap", "vectors", "points", "trials", "decomposed");
+  std::printf(
+      "On-RAL models, seed 7, target 1e-3 relative to |V(b0)|, cap %.0f s per run; 'prev' rows:\n"
+      "the previous algorithm in the same run\n",
+      cap);
+  std::printf("%-5s %2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s %8s %10s\n", "run", "N",
+              "states", "actions", "obs", "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap",
+              "vectors", "points", "trials", "decomposed");
   auto row = [&](const char* name, const Pomdp& pomdp, const char* n, const Run& run) {
     const SolverResult& r = run.result;
-    std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld %10d\n", name, n, pomdp.num_states(),
-                pomdp.num_actions(), pomdp.num_observations(), Seconds(run.seconds_to_1e2, cap).c_str(),
-                Seconds(run.seconds_to_1e3, cap).c_str(), r.lower_bound, r.upper_bound, r.gap, r.num_vectors,
-                r.num_belief_points, r.iterations, r.num_decomposed_groups);
+    std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld %10d\n", name, n,
+                pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations(),
+                Seconds(run.seconds_to_1e2, cap).c_str(), Seconds(run.seconds_to_1e3, cap).c_str(),
+                r.lower_bound, r.upper_bound, r.gap, r.num_vectors, r.num_belief_points,
+                r.iterations, r.num_decomposed_groups);
     if (const char* trials = std::getenv("ONRAL_BENCH_SIMULATE")) {
       SimulationOptions sim;
       sim.num_trials = std::atoi(trials);
       SimulationResult s = Simulate(pomdp, r.policy, sim);
       std::printf(
-          "      N=%s: the returned policy's simulated return %.3f +- %.3f, expected given the histories %.3f +- %.3f "
+          "      N=%s: the returned policy's simulated return %.3f +- %.3f, expected given the "
+          "histories %.3f +- %.3f "
           "(%d trials, %d at the step limit)\n",
-          n, s.mean_discounted_return, s.standard_error, s.mean_expected_return, s.expected_standard_error,
-          sim.num_trials, s.trials_at_step_limit);
+          n, s.mean_discounted_return, s.standard_error, s.mean_expected_return,
+          s.expected_standard_error, sim.num_trials, s.trials_at_step_limit);
     }
     std::fflush(stdout);
   };
@@ -131,8 +136,10 @@ int main() {
     Run split = Solve(pomdp, 1e-2, cap, true);
     Run single = Solve(pomdp, 1e-2, cap, false);
     double a = split.result.seconds, b = single.result.seconds;
-    std::printf("N=%d to gap 1e-2: split x %.3f s (gap %.2e), single belief %.3f s (gap %.2e), ratio %.1fx\n", n, a,
-                split.result.gap, b, single.result.gap, b / std::max(a, 1e-6));
+    std::printf(
+        "N=%d to gap 1e-2: split x %.3f s (gap %.2e), single belief %.3f s (gap %.2e), ratio "
+        "%.1fx\n",
+        n, a, split.result.gap, b, single.result.gap, b / std::max(a, 1e-6));
   }
   // The relaxations' grids of the N=4 model (40 points per triple axis, one trial): tensor
   // backups on every core against vertex by vertex on one thread.
@@ -148,10 +155,12 @@ int main() {
     options.tensor_grid_backups = false;
     options.threads = 1;
     const SolverResult vertex = SolvePomdp(m4.pomdp, options);
-    std::printf("N=4 grids (%d relaxations, triples 40 per axis): tensor %.2f s (upper %.4f), vertex by vertex "
-                "%.2f s (upper %.4f), ratio %.1fx\n",
-                tensor.num_relaxations_used, tensor.seconds, tensor.upper_bound, vertex.seconds, vertex.upper_bound,
-                vertex.seconds / std::max(tensor.seconds, 1e-6));
+    std::printf(
+        "N=4 grids (%d relaxations, triples 40 per axis): tensor %.2f s (upper %.4f), vertex by "
+        "vertex "
+        "%.2f s (upper %.4f), ratio %.1fx\n",
+        tensor.num_relaxations_used, tensor.seconds, tensor.upper_bound, vertex.seconds,
+        vertex.upper_bound, vertex.seconds / std::max(tensor.seconds, 1e-6));
   }
   // Parse time of the N=5 file: median of 7.
   Pomdp model = MakeModel(std::min(5, std::max(1, max_n)), 7).pomdp;
@@ -160,11 +169,14 @@ int main() {
   for (int k = 0; k < 7; ++k) {
     auto start = std::chrono::steady_clock::now();
     Pomdp parsed = ParsePomdp(text, "bench.pomdp");
-    times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    times.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
     if (parsed.num_states() != model.num_states()) return 1;
   }
   std::sort(times.begin(), times.end());
-  std::printf("parse N=%d .pomdp (%zu bytes): median %.1f ms\n", std::min(5, max_n), text.size(), times[3]);
+  std::printf("parse N=%d .pomdp (%zu bytes): median %.1f ms\n", std::min(5, max_n), text.size(),
+              times[3]);
   // The time limit on a model whose setup alone is long: 2 states, 100000 actions, 1 s.
   PomdpSpec wide;
   wide.discount = 0.95;
@@ -186,8 +198,10 @@ int main() {
   limited.target_gap = 0;
   const auto start = std::chrono::steady_clock::now();
   const SolverResult limited_result = SolvePomdp(wide_model, limited);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("time limit 1 s, 2 states x %d actions: stopped after %.3f s (ratio %.2f), %s\n", num_actions, wall,
-              wall / limited.max_seconds, limited_result.termination == Termination::kTimeLimit ? "time limit" : "converged");
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("time limit 1 s, 2 states x %d actions: stopped after %.3f s (ratio %.2f), %s\n",
+              num_actions, wall, wall / limited.max_seconds,
+              limited_result.termination == Termination::kTimeLimit ? "time limit" : "converged");
   return 0;
 }

@@ -4,18 +4,18 @@
 // (WriteGeneration, as a session retrains).
 // Usage: session_bench [CY101_DATASET_DIR] (default $OUT_DIR/cy101, written by onral-import
 // and onral-learn; that part is skipped without it).
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <unistd.h>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
 #include "data/synth/recording_generator.h"
@@ -33,7 +33,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+double Seconds(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -60,7 +62,8 @@ void MakeSyntheticDataset(const fs::path& work) {
   extract.modalities = {Modality::kColor, Modality::kSurf, Modality::kShape};
   onral::extract::ExtractRecordings(extract);
   extract.behaviors = {"lift", "shake"};
-  extract.modalities = {Modality::kSurf, Modality::kFlow, Modality::kAudio, Modality::kVibro, Modality::kHaptics};
+  extract.modalities = {Modality::kSurf, Modality::kFlow, Modality::kAudio, Modality::kVibro,
+                        Modality::kHaptics};
   onral::extract::ExtractRecordings(extract);
   using namespace onral::learn;
   const Dataset dataset = LoadDataset(work / "ds" / "features", work / "ds" / "labels.csv");
@@ -72,11 +75,14 @@ void MakeSyntheticDataset(const fs::path& work) {
   const CrossValidationResult cv = CrossValidate(dataset, indices, options);
   SaveModels(TrainModels(dataset, indices, cv, options), work / "ds" / "models");
   WriteAttributes(work / "ds" / "attributes.txt", attributes);
-  WriteObservationModel(work / "ds" / "observation_model.csv", BuildObservationModel(dataset, cv, attributes));
+  WriteObservationModel(work / "ds" / "observation_model.csv",
+                        BuildObservationModel(dataset, cv, attributes));
   std::string costs = "behavior,cost\n";
-  for (const auto& [role, cost] : onral::plan::Cy101Costs()) costs += role + "," + std::to_string(cost) + "\n";
+  for (const auto& [role, cost] : onral::plan::Cy101Costs())
+    costs += role + "," + std::to_string(cost) + "\n";
   onral::WriteFileAtomically(work / "ds" / "costs.csv", costs);
-  onral::WriteFileAtomically(work / "ds" / kLearnCompleteFile, "attributes.txt\nmodels/\nobservation_model.csv\n");
+  onral::WriteFileAtomically(work / "ds" / kLearnCompleteFile,
+                             "attributes.txt\nmodels/\nobservation_model.csv\n");
 }
 
 void BenchReplies(const fs::path& work) {
@@ -100,29 +106,34 @@ void BenchReplies(const fs::path& work) {
   for (int q = 0; q < 30; ++q) {
     const std::string object = "obj_0" + std::to_string(13 + q % 20);
     const std::string request =
-        nlohmann::json{{"cmd", "query"}, {"object", object}, {"attributes", {attributes[q % 3]}}}.dump();
+        nlohmann::json{{"cmd", "query"}, {"object", object}, {"attributes", {attributes[q % 3]}}}
+            .dump();
     auto start = Clock::now();
     nlohmann::json reply = nlohmann::json::parse(session->Handle(request));
     if (q >= 3) query.push_back(Seconds(start));  // the first of each attribute solves its policy
     for (int step = 0; reply.contains("action"); ++step) {
-      const fs::path trial = synth::GenerateTrial(robot, object, synth::BehaviorFromString(reply["action"]),
-                                                  1000 + 60 * q + step);
+      const fs::path trial = synth::GenerateTrial(
+          robot, object, synth::BehaviorFromString(reply["action"]), 1000 + 60 * q + step);
       start = Clock::now();
-      reply = nlohmann::json::parse(session->Handle(nlohmann::json{{"cmd", "observed"}, {"trial_dir", trial.string()}}.dump()));
+      reply = nlohmann::json::parse(session->Handle(
+          nlohmann::json{{"cmd", "observed"}, {"trial_dir", trial.string()}}.dump()));
       observed.push_back(Seconds(start));
     }
     session->Handle(R"({"cmd":"cancel"})");
   }
-  std::printf("session_bench: observed -> next reply (synthetic trial with video: extract, classify, belief, next "
-              "action): median %.1f ms of %zu (target <= 200 ms)\n",
-              1e3 * Median(observed), observed.size());
-  std::printf("session_bench: query with a cached policy: median %.2f ms of %zu (target < 50 ms)\n", 1e3 * Median(query),
-              query.size());
+  std::printf(
+      "session_bench: observed -> next reply (synthetic trial with video: extract, classify, "
+      "belief, next "
+      "action): median %.1f ms of %zu (target <= 200 ms)\n",
+      1e3 * Median(observed), observed.size());
+  std::printf("session_bench: query with a cached policy: median %.2f ms of %zu (target < 50 ms)\n",
+              1e3 * Median(query), query.size());
 }
 
 // Copies instance i of `from` to `to` with `labels` (the rows are copied first: AddInstance
 // may grow the storage a span of the same dataset points into).
-void CopyInstance(const onral::learn::BehaviorData& from, std::size_t i, onral::learn::BehaviorData* to, int trial,
+void CopyInstance(const onral::learn::BehaviorData& from, std::size_t i,
+                  onral::learn::BehaviorData* to, int trial,
                   const std::vector<std::int8_t>& labels) {
   std::vector<std::vector<double>> copies(from.modalities.size());
   std::vector<std::span<const double>> rows(from.modalities.size());
@@ -155,9 +166,11 @@ onral::learn::Dataset EmptyLike(const onral::learn::Dataset& dataset) {
 // The session's retraining (WriteGeneration, as Session retrains) after 40 labeled N = 1
 // queries that each performed three behaviors on a training object, labeled for the queried
 // attribute. `robot`: the data before them; `queried`: the attributes the queries draw from.
-void TimeRetrain(const std::string& what, const onral::learn::Dataset& robot, const onral::learn::Dataset& recorded,
-                 const std::vector<std::string>& training_objects, const std::vector<std::string>& attributes,
-                 const std::vector<int>& indices, const std::vector<int>& queried, const fs::path& work) {
+void TimeRetrain(const std::string& what, const onral::learn::Dataset& robot,
+                 const onral::learn::Dataset& recorded,
+                 const std::vector<std::string>& training_objects,
+                 const std::vector<std::string>& attributes, const std::vector<int>& indices,
+                 const std::vector<int>& queried, const fs::path& work) {
   using namespace onral::learn;
   LearnOptions options;
   options.num_threads = 2;
@@ -192,14 +205,17 @@ void TimeRetrain(const std::string& what, const onral::learn::Dataset& robot, co
     }
   }
   start = Clock::now();
-  const auto update = onral::session::WriteGeneration(grown, attributes, indices, changed, options, gen_a, gen_b);
+  const auto update =
+      onral::session::WriteGeneration(grown, attributes, indices, changed, options, gen_a, gen_b);
   const double seconds = Seconds(start);
   std::size_t before = 0;
   for (const auto& data : robot.behaviors) before += data.num_instances();
-  std::printf("session_bench: retrain after 40 queries (%d new instances) on %s (%zu instances, %zu attributes, %zu "
-              "behaviors): %.2f s, %zu attributes retrained (target <= 2 s; generation 0: %.2f s)\n",
-              added, what.c_str(), before, attributes.size(), robot.behaviors.size(), seconds, update.retrained.size(),
-              first);
+  std::printf(
+      "session_bench: retrain after 40 queries (%d new instances) on %s (%zu instances, %zu "
+      "attributes, %zu "
+      "behaviors): %.2f s, %zu attributes retrained (target <= 2 s; generation 0: %.2f s)\n",
+      added, what.c_str(), before, attributes.size(), robot.behaviors.size(), seconds,
+      update.retrained.size(), first);
 }
 
 // Retraining on a CY101-sized dataset: the robot's data as the loop's pretraining leaves it
@@ -226,17 +242,20 @@ void BenchRetrain(const fs::path& dir, const fs::path& work) {
     for (std::size_t i = 0; i < data.num_instances(); ++i) {
       if (!pretraining.count(data.object[i]) || !done.insert(data.object[i]).second) continue;
       std::vector<std::int8_t> labels;
-      for (std::size_t a = 0; a < dataset.attributes.size(); ++a) labels.push_back(data.labels[a][i]);
+      for (std::size_t a = 0; a < dataset.attributes.size(); ++a)
+        labels.push_back(data.labels[a][i]);
       CopyInstance(data, i, &robot.behaviors[b], data.trial[i], labels);
     }
   }
   std::vector<int> every(attributes.size());
   for (std::size_t s = 0; s < every.size(); ++s) every[s] = static_cast<int>(s);
   const std::string name = dir.filename().string();
-  TimeRetrain(name + " pretraining, all attributes queried", robot, dataset, training, attributes, indices, every, work);
-  TimeRetrain(name + " pretraining, one attribute queried", robot, dataset, training, attributes, indices, {0}, work);
-  TimeRetrain(name + " whole dataset, all attributes queried", dataset, dataset, training, attributes, indices, every,
-              work);
+  TimeRetrain(name + " pretraining, all attributes queried", robot, dataset, training, attributes,
+              indices, every, work);
+  TimeRetrain(name + " pretraining, one attribute queried", robot, dataset, training, attributes,
+              indices, {0}, work);
+  TimeRetrain(name + " whole dataset, all attributes queried", dataset, dataset, training,
+              attributes, indices, every, work);
 }
 
 }  // namespace
@@ -250,8 +269,10 @@ int main(int argc, char** argv) {
   if (fs::exists(dir / "features") && fs::exists(dir / "attributes.txt")) {
     BenchRetrain(dir, work / "retrain");
   } else {
-    std::printf("session_bench: retrain skipped: %s has no features/ and attributes.txt (run make experiments first)\n",
-                dir.string().c_str());
+    std::printf(
+        "session_bench: retrain skipped: %s has no features/ and attributes.txt (run make "
+        "experiments first)\n",
+        dir.string().c_str());
   }
   fs::remove_all(work);
   return 0;

@@ -20,8 +20,9 @@ void BM_MotionOnly(benchmark::State& state) {
       benchmark::DoNotOptimize(synth::SimulateBehavior(behavior, object, random));
     }
   }
-  state.counters["recordings/s"] = benchmark::Counter(
-      static_cast<double>(state.iterations() * synth::AllBehaviors().size()), benchmark::Counter::kIsRate);
+  state.counters["recordings/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * synth::AllBehaviors().size()),
+                         benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_MotionOnly)->Unit(benchmark::kMillisecond);
 
@@ -32,15 +33,17 @@ void BM_RenderAllBehaviors(benchmark::State& state) {
   std::size_t bytes = 0;
   for (auto _ : state) {
     ++trial;
-    const synth::ObjectProperties object = synth::SampleObject(1, synth::ObjectName(1 + trial % 30));
+    const synth::ObjectProperties object =
+        synth::SampleObject(1, synth::ObjectName(1 + trial % 30));
     for (synth::Behavior behavior : synth::AllBehaviors()) {
       for (const synth::TrialFile& file : synth::RenderTrial(object, behavior, trial, 1, render)) {
         bytes += file.bytes.size();
       }
     }
   }
-  state.counters["recordings/s"] = benchmark::Counter(
-      static_cast<double>(state.iterations() * synth::AllBehaviors().size()), benchmark::Counter::kIsRate);
+  state.counters["recordings/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * synth::AllBehaviors().size()),
+                         benchmark::Counter::kIsRate);
   state.counters["KB/recording"] =
       bytes / 1024.0 / static_cast<double>(state.iterations() * synth::AllBehaviors().size());
 }
@@ -51,10 +54,11 @@ void BM_RenderBehavior(benchmark::State& state) {
   const synth::Behavior behavior = synth::AllBehaviors()[state.range(0)];
   const synth::ObjectProperties object = synth::SampleObject(1, "obj_002");
   int trial = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(synth::RenderTrial(object, behavior, ++trial, 1, render));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(synth::RenderTrial(object, behavior, ++trial, 1, render));
   state.SetLabel(synth::ToString(behavior));
-  state.counters["recordings/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                      benchmark::Counter::kIsRate);
+  state.counters["recordings/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_RenderBehavior)->DenseRange(0, 9)->Unit(benchmark::kMillisecond)->MinTime(0.2);
 

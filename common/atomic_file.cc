@@ -1,5 +1,8 @@
 #include "common/atomic_file.h"
 
+#include <sys/types.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cerrno>
 #include <charconv>
@@ -8,9 +11,6 @@
 #include <stdexcept>
 #include <system_error>
 #include <vector>
-
-#include <sys/types.h>
-#include <unistd.h>
 
 #include "common/csv.h"
 
@@ -51,7 +51,8 @@ void AtomicFileWriter::Commit() {
   stream_.close();
   std::error_code error;
   std::filesystem::rename(temporary_path_, path_, error);
-  if (error) throw std::runtime_error(path_.string() + ": cannot rename into place: " + error.message());
+  if (error)
+    throw std::runtime_error(path_.string() + ": cannot rename into place: " + error.message());
   committed_ = true;
 }
 
@@ -62,7 +63,8 @@ long TemporaryWriterPid(const std::string& name) {
   const auto last_dot = name.rfind('.');
   if (last_dot == std::string::npos || last_dot == 0) return -1;
   const auto pid_dot = name.rfind('.', last_dot - 1);
-  if (pid_dot == std::string::npos || pid_dot < 5 || name.compare(pid_dot - 4, 4, ".tmp") != 0) return -1;
+  if (pid_dot == std::string::npos || pid_dot < 5 || name.compare(pid_dot - 4, 4, ".tmp") != 0)
+    return -1;
   long pid = -1;
   unsigned counter = 0;
   const char* begin = name.data();
@@ -124,7 +126,8 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
 std::string ReadFile(const std::filesystem::path& path) {
   std::error_code error;
   // An ifstream opens a directory without complaint and then reads nothing.
-  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
+  if (std::filesystem::is_directory(path, error))
+    throw InputError(path.string() + ": is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open for reading");
   std::ostringstream buffer;

@@ -97,7 +97,8 @@ bool CsvReader::Next() {
       std::size_t start = i;
       while (i < n && text_[i] != delimiter_ && text_[i] != '\n') ++i;
       std::string_view field = std::string_view(text_).substr(start, i - start);
-      if (!field.empty() && field.back() == '\r' && (i >= n || text_[i] == '\n')) field.remove_suffix(1);
+      if (!field.empty() && field.back() == '\r' && (i >= n || text_[i] == '\n'))
+        field.remove_suffix(1);
       fields_.push_back(field);
     }
     if (i < n && text_[i] == delimiter_) {
@@ -132,8 +133,8 @@ long CsvReader::Integer(std::size_t i, std::string_view what) const {
   // Converting a double outside long's range (or infinite) is undefined behaviour.
   constexpr double kLimit = -static_cast<double>(std::numeric_limits<long>::min());  // 2^63, exact
   if (!(value >= -kLimit && value < kLimit)) {
-    Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) + "): integer out of range, got '" +
-         std::string(fields_[i]) + "'");
+    Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) +
+         "): integer out of range, got '" + std::string(fields_[i]) + "'");
   }
   return static_cast<long>(value);
 }

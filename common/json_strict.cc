@@ -17,8 +17,12 @@ class DuplicateKeyCheck {
 
   bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
     switch (event) {
-      case Json::parse_event_t::object_start: frames_.push_back({true, {}, {}}); break;
-      case Json::parse_event_t::array_start: frames_.push_back({false, {}, {}}); break;
+      case Json::parse_event_t::object_start:
+        frames_.push_back({true, {}, {}});
+        break;
+      case Json::parse_event_t::array_start:
+        frames_.push_back({false, {}, {}});
+        break;
       case Json::parse_event_t::object_end:
       case Json::parse_event_t::array_end:
         if (!frames_.empty()) frames_.pop_back();
@@ -27,11 +31,13 @@ class DuplicateKeyCheck {
         Frame& frame = frames_.back();
         frame.last_key = parsed.get<std::string>();
         if (!frame.keys.insert(frame.last_key).second) {
-          throw InputError(name_ + ": key '" + Path() + "' appears twice (JSON keeps only the last one)");
+          throw InputError(name_ + ": key '" + Path() +
+                           "' appears twice (JSON keeps only the last one)");
         }
         break;
       }
-      case Json::parse_event_t::value: break;
+      case Json::parse_event_t::value:
+        break;
     }
     return true;
   }

@@ -14,8 +14,10 @@ namespace onral {
 /// The threads RunParallel() uses for `count` jobs: num_threads (0: one per core), at most
 /// count, at least 1.
 inline int ParallelThreads(std::size_t count, int num_threads) {
-  const int threads = num_threads > 0 ? num_threads : static_cast<int>(std::thread::hardware_concurrency());
-  return static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(std::max(threads, 1), count)));
+  const int threads =
+      num_threads > 0 ? num_threads : static_cast<int>(std::thread::hardware_concurrency());
+  return static_cast<int>(
+      std::max<std::size_t>(1, std::min<std::size_t>(std::max(threads, 1), count)));
 }
 
 /// Runs job(0) .. job(count - 1) on ParallelThreads(count, num_threads) threads, the calling

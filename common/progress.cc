@@ -4,7 +4,8 @@
 
 namespace onral {
 
-Progress::Progress(std::string label, std::size_t total, bool terminal, int plain_every, std::string unit)
+Progress::Progress(std::string label, std::size_t total, bool terminal, int plain_every,
+                   std::string unit)
     : label_(std::move(label)),
       unit_(unit.empty() ? unit : " " + unit),
       total_(total),
@@ -29,8 +30,10 @@ void Progress::Finish() {
     Draw();
     std::fputc('\n', stderr);
   } else {
-    double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    std::fprintf(stderr, "%s: %zu/%zu%s done in %.1f s\n", label_.c_str(), done_, total_, unit_.c_str(), seconds);
+    double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    std::fprintf(stderr, "%s: %zu/%zu%s done in %.1f s\n", label_.c_str(), done_, total_,
+                 unit_.c_str(), seconds);
   }
 }
 
@@ -45,13 +48,14 @@ void Progress::Draw() {
     std::string bar(filled, '#');
     bar.resize(width, '.');
     double seconds = std::chrono::duration<double>(now - start_).count();
-    std::fprintf(stderr, "\r%s [%s] %3d%% %zu/%zu%s %.1fs", label_.c_str(), bar.c_str(), percent, done_, total_,
-                 unit_.c_str(), seconds);
+    std::fprintf(stderr, "\r%s [%s] %3d%% %zu/%zu%s %.1fs", label_.c_str(), bar.c_str(), percent,
+                 done_, total_, unit_.c_str(), seconds);
     std::fflush(stderr);
   } else if (done_ != total_ && percent / plain_every_ > last_plain_percent_ / plain_every_ &&
              percent > 0) {
     last_plain_percent_ = percent;
-    std::fprintf(stderr, "%s: %zu/%zu%s (%d%%)\n", label_.c_str(), done_, total_, unit_.c_str(), percent);
+    std::fprintf(stderr, "%s: %zu/%zu%s (%d%%)\n", label_.c_str(), done_, total_, unit_.c_str(),
+                 percent);
   }
 }
 

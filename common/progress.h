@@ -11,7 +11,8 @@ namespace onral {
 /// every line (the tool's name); `unit` names what is counted ("trials").
 class Progress {
  public:
-  Progress(std::string label, std::size_t total, bool terminal, int plain_every = 10, std::string unit = "");
+  Progress(std::string label, std::size_t total, bool terminal, int plain_every = 10,
+           std::string unit = "");
   ~Progress();
   void Advance(std::size_t steps = 1);
   void Finish();

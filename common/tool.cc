@@ -1,12 +1,11 @@
 #include "common/tool.h"
 
-#include <cstdio>
-#include <cstdlib>
-#include <exception>
-
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
 
 namespace onral {
 

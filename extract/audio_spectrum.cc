@@ -1,5 +1,7 @@
 #include "extract/audio_spectrum.h"
 
+#include <fftw3.h>
+
 #include <algorithm>
 #include <cmath>
 #include <mutex>
@@ -7,8 +9,6 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <fftw3.h>
 
 namespace onral::extract {
 
@@ -20,7 +20,9 @@ std::mutex& PlannerMutex() {
 }  // namespace
 
 void AudioSpectrumOptions::Validate() const {
-  auto fail = [](const char* what) { throw std::invalid_argument(std::string("AudioSpectrumOptions::") + what); };
+  auto fail = [](const char* what) {
+    throw std::invalid_argument(std::string("AudioSpectrumOptions::") + what);
+  };
   if (window_size < 16) fail("window_size must be >= 16");
   if (hop_size < 1) fail("hop_size must be >= 1");
   if (time_bins < 1) fail("time_bins must be >= 1");
@@ -30,7 +32,9 @@ void AudioSpectrumOptions::Validate() const {
 std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptions& options) {
   options.Validate();
   const int n = static_cast<int>(signal.num_samples());
-  if (n < 16) throw std::runtime_error("audio spectrum: signal has " + std::to_string(n) + " samples, need >= 16");
+  if (n < 16)
+    throw std::runtime_error("audio spectrum: signal has " + std::to_string(n) +
+                             " samples, need >= 16");
   int window = options.window_size;
   int hop = options.hop_size;
   while (window > n) {
@@ -57,7 +61,8 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
   std::vector<int> band(half);
   std::vector<int> band_size(F, 0);
   for (int k = 0; k < half; ++k) {
-    band[k] = std::min(F - 1, static_cast<int>(static_cast<long long>(k) * F / (half - 1 > 0 ? half - 1 : 1)));
+    band[k] = std::min(
+        F - 1, static_cast<int>(static_cast<long long>(k) * F / (half - 1 > 0 ? half - 1 : 1)));
     ++band_size[band[k]];
   }
   std::vector<double> grid(static_cast<std::size_t>(T) * F, 0.0);
@@ -66,7 +71,8 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
   const double num_channels = static_cast<double>(signal.channels.size());
   std::vector<double> means;
   for (const auto& channel : signal.channels) {
-    if (channel.size() != static_cast<std::size_t>(n)) throw std::invalid_argument("audio spectrum: channels differ in length");
+    if (channel.size() != static_cast<std::size_t>(n))
+      throw std::invalid_argument("audio spectrum: channels differ in length");
     double sum = 0;
     for (double v : channel) sum += v;
     means.push_back(sum / n);
@@ -84,7 +90,8 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
     // Time bin of this frame (frames split evenly over the bins).
     const int t = std::min(T - 1, static_cast<int>(static_cast<long long>(f) * T / num_frames));
     ++frames_in_bin[t];
-    for (int k = 0; k < F; ++k) grid[t * F + k] += band_size[k] > 0 ? frame_bands[k] / band_size[k] : 0.0;
+    for (int k = 0; k < F; ++k)
+      grid[t * F + k] += band_size[k] > 0 ? frame_bands[k] / band_size[k] : 0.0;
   }
   {
     std::lock_guard<std::mutex> lock(PlannerMutex());
@@ -94,7 +101,8 @@ std::vector<double> AudioSpectrum(const Signal& signal, const AudioSpectrumOptio
   }
   for (int t = 0; t < T; ++t) {
     if (frames_in_bin[t] > 0) {
-      for (int k = 0; k < F; ++k) grid[t * F + k] = std::log(grid[t * F + k] / frames_in_bin[t] + 1e-6);
+      for (int k = 0; k < F; ++k)
+        grid[t * F + k] = std::log(grid[t * F + k] / frames_in_bin[t] + 1e-6);
     }
   }
   // Fewer frames than time bins: fill empty bins from the nearest earlier filled one.

@@ -22,7 +22,7 @@ struct ColorHistogramOptions {
 /// `used_background` false). @throws std::runtime_error if sizes differ or a frame is not RGB.
 struct ColorHistogramResult {
   std::vector<double> histogram;
-  long num_pixels = 0;           // pixels counted
+  long num_pixels = 0;  // pixels counted
   bool used_background = false;
 };
 ColorHistogramResult ColorHistogram(const std::vector<Image>& frames, const Image* background,

@@ -29,13 +29,13 @@ constexpr BehaviorName kCy101Behaviors[] = {
     {"lift_slow", "lift"}, {"low_drop", "drop"}, {"crush", "press"}, {"look", "look"},
     {"grasp", "grasp"},    {"hold", "hold"},     {"shake", "shake"}, {"push", "push"},
     {"tap", "tap"},        {"poke", "poke"}};
-constexpr BehaviorName kIspy32Behaviors[] = {
-    {"look", "look"}, {"grasp", "grasp"}, {"lift", "lift"}, {"hold", "hold"},
-    {"lower", "lower"}, {"drop", "drop"}, {"push", "push"}, {"press", "press"}};
+constexpr BehaviorName kIspy32Behaviors[] = {{"look", "look"}, {"grasp", "grasp"}, {"lift", "lift"},
+                                             {"hold", "hold"}, {"lower", "lower"}, {"drop", "drop"},
+                                             {"push", "push"}, {"press", "press"}};
 
 // docs/design.md "Costs": CY101's action_costs.txt lacks hold and press (crush).
 const std::map<std::string, double> kCy101DesignCosts = {
-    {"look", 0.5}, {"grasp", 4.5}, {"lift", 2.6}, {"hold", 1.0},  {"shake", 3.8},
+    {"look", 0.5}, {"grasp", 4.5}, {"lift", 2.6}, {"hold", 1.0}, {"shake", 3.8},
     {"drop", 2.6}, {"push", 4.5},  {"tap", 4.2},  {"poke", 4.1}, {"press", 22.0}};
 
 std::string Join(const std::vector<std::string>& items, std::size_t max_items) {
@@ -66,7 +66,8 @@ std::vector<fs::path> FeatureFiles(const fs::path& dir) {
   if (!fs::is_directory(dir)) throw InputError(dir.string() + ": no such folder");
   std::vector<fs::path> files;
   for (const auto& entry : fs::directory_iterator(dir)) {
-    if (entry.is_regular_file() && entry.path().extension() == ".txt") files.push_back(entry.path());
+    if (entry.is_regular_file() && entry.path().extension() == ".txt")
+      files.push_back(entry.path());
   }
   std::sort(files.begin(), files.end());
   return files;
@@ -78,10 +79,10 @@ struct ContextRows {
   int rows_read = 0;
   int no_object_rows = 0;
   int alias_rows = 0;
-  std::vector<std::string> unknown_keys;   // "key (line n)"
-  std::vector<std::string> non_finite;     // "object trial k (line n)"
-  std::vector<std::string> duplicates;     // "object trial k (line n)"
-  std::vector<std::string> wrong_width;    // "key (line n: c columns, expected m)"
+  std::vector<std::string> unknown_keys;  // "key (line n)"
+  std::vector<std::string> non_finite;    // "object trial k (line n)"
+  std::vector<std::string> duplicates;    // "object trial k (line n)"
+  std::vector<std::string> wrong_width;   // "key (line n: c columns, expected m)"
 };
 
 void AddChecked(ContextRows* rows, const CsvReader& reader, const std::string& object, int trial,
@@ -109,18 +110,18 @@ std::size_t ModalColumnCount(const fs::path& file) {
   while (reader.Next()) ++count[reader.size()];
   if (count.empty()) throw InputError(file.string() + ": empty file (expected feature rows)");
   return std::max_element(count.begin(), count.end(),
-                          [](auto& a, auto& b) { return a.second < b.second; })->first;
+                          [](auto& a, auto& b) { return a.second < b.second; })
+      ->first;
 }
 
 // Reads feature values from column `first` on; false (and reported) if the row's width is
 // not the file's.
-bool ReadValues(const CsvReader& reader, std::size_t first, std::size_t columns,
-                ContextRows* rows, std::vector<double>* values) {
+bool ReadValues(const CsvReader& reader, std::size_t first, std::size_t columns, ContextRows* rows,
+                std::vector<double>* values) {
   if (reader.size() != columns) {
-    rows->wrong_width.push_back(std::string(Trim(reader.field(0))) + " (line " +
-                                std::to_string(reader.line()) + ": " +
-                                std::to_string(reader.size()) + " columns, expected " +
-                                std::to_string(columns) + ")");
+    rows->wrong_width.push_back(
+        std::string(Trim(reader.field(0))) + " (line " + std::to_string(reader.line()) + ": " +
+        std::to_string(reader.size()) + " columns, expected " + std::to_string(columns) + ")");
     return false;
   }
   if (columns <= first) reader.Fail("row has no feature values");
@@ -148,20 +149,23 @@ std::string DescribeContext(const std::string& dataset, const std::string& file,
                             const std::string& context, const ContextRows& rows,
                             const std::vector<std::string>& objects) {
   std::ostringstream line;
-  line << dataset << ": " << file << " -> " << context << ".csv: " << rows.rows_read
-       << " rows, " << rows.table.num_rows() << " kept, width " << rows.table.num_features;
+  line << dataset << ": " << file << " -> " << context << ".csv: " << rows.rows_read << " rows, "
+       << rows.table.num_rows() << " kept, width " << rows.table.num_features;
   if (rows.no_object_rows) line << "; " << rows.no_object_rows << " no_object rows skipped";
-  if (rows.alias_rows) line << "; " << rows.alias_rows << " <family>_t1_<k> keys read as <family>_1 trial k";
+  if (rows.alias_rows)
+    line << "; " << rows.alias_rows << " <family>_t1_<k> keys read as <family>_1 trial k";
   if (!rows.unknown_keys.empty())
-    line << "; " << rows.unknown_keys.size() << " unknown keys skipped: " << Join(rows.unknown_keys, 3);
+    line << "; " << rows.unknown_keys.size()
+         << " unknown keys skipped: " << Join(rows.unknown_keys, 3);
   if (!rows.non_finite.empty())
-    line << "; " << rows.non_finite.size() << " non-finite rows dropped: " << Join(rows.non_finite, 3);
+    line << "; " << rows.non_finite.size()
+         << " non-finite rows dropped: " << Join(rows.non_finite, 3);
   if (!rows.wrong_width.empty())
-    line << "; " << rows.wrong_width.size() << " rows of the wrong width dropped: "
-         << Join(rows.wrong_width, 3);
+    line << "; " << rows.wrong_width.size()
+         << " rows of the wrong width dropped: " << Join(rows.wrong_width, 3);
   if (!rows.duplicates.empty())
-    line << "; " << rows.duplicates.size() << " duplicate rows skipped (first kept): "
-         << Join(rows.duplicates, 3);
+    line << "; " << rows.duplicates.size()
+         << " duplicate rows skipped (first kept): " << Join(rows.duplicates, 3);
   std::set<std::pair<std::string, int>> present;
   for (std::size_t i = 0; i < rows.table.num_rows(); ++i)
     present.emplace(rows.table.object[i], rows.table.trial[i]);
@@ -181,7 +185,8 @@ std::map<std::string, double> ReadCosts(const fs::path& path, char delimiter,
   auto reader = CsvReader::FromFile(path, delimiter);
   std::map<std::string, double> costs;
   while (reader.Next()) {
-    if (reader.size() < 2) reader.Fail("expected 'behavior cost', got " + std::to_string(reader.size()) + " fields");
+    if (reader.size() < 2)
+      reader.Fail("expected 'behavior cost', got " + std::to_string(reader.size()) + " fields");
     std::string name(Trim(reader.field(0)));
     std::string canonical;
     for (auto it = begin; it != end; ++it) {
@@ -199,7 +204,8 @@ std::map<std::string, double> ReadCosts(const fs::path& path, char delimiter,
 void WriteCosts(const fs::path& path, const std::map<std::string, double>& costs) {
   AtomicFileWriter writer(path);
   writer.stream() << "behavior,cost\n";
-  for (const auto& [behavior, cost] : costs) writer.stream() << behavior << ',' << FormatDouble(cost) << '\n';
+  for (const auto& [behavior, cost] : costs)
+    writer.stream() << behavior << ',' << FormatDouble(cost) << '\n';
   writer.Commit();
 }
 
@@ -213,12 +219,14 @@ ImportReport ImportCy101(const ImportOptions& options) {
     while (reader.Next()) {
       std::string name(Trim(reader.field(0)));
       if (name == "no_object") {
-        report.summary.push_back("cy101: objects.txt: 'no_object' (recordings without an object) left out");
+        report.summary.push_back(
+            "cy101: objects.txt: 'no_object' (recordings without an object) left out");
         continue;
       }
       objects.push_back(name);
     }
-    if (objects.empty()) throw InputError((src / "objects.txt").string() + ": empty file (expected object names)");
+    if (objects.empty())
+      throw InputError((src / "objects.txt").string() + ": empty file (expected object names)");
   }
   const std::set<std::string> known(objects.begin(), objects.end());
 
@@ -233,7 +241,8 @@ ImportReport ImportCy101(const ImportOptions& options) {
     std::vector<std::string> unknown_objects;
     int trimmed = 0;
     while (reader.Next()) {
-      if (reader.size() != 2) reader.Fail("expected 2 columns (object,\"words\"), got " + std::to_string(reader.size()));
+      if (reader.size() != 2)
+        reader.Fail("expected 2 columns (object,\"words\"), got " + std::to_string(reader.size()));
       std::string object(Trim(reader.field(0)));
       if (!known.count(object)) {
         if (object != "no_object") unknown_objects.push_back(object);
@@ -269,8 +278,10 @@ ImportReport ImportCy101(const ImportOptions& options) {
     line << "cy101: cy101_labels.csv: " << vocabulary.size() << " attribute words over "
          << words_of.size() << " objects (absent word = false); " << trimmed
          << " words had stray spaces, trimmed";
-    if (!unknown_objects.empty()) line << "; rows of objects not in objects.txt skipped: " << Join(unknown_objects, 3);
-    if (!unlabeled.empty()) line << "; objects without a label row (no labels): " << Join(unlabeled, 3);
+    if (!unknown_objects.empty())
+      line << "; rows of objects not in objects.txt skipped: " << Join(unknown_objects, 3);
+    if (!unlabeled.empty())
+      line << "; objects without a label row (no labels): " << Join(unlabeled, 3);
     report.summary.push_back(line.str());
   }
 
@@ -279,7 +290,8 @@ ImportReport ImportCy101(const ImportOptions& options) {
     std::string behavior, modality;
     if (!SplitContext(file.stem().string(), std::begin(kCy101Behaviors), std::end(kCy101Behaviors),
                       &behavior, &modality)) {
-      report.summary.push_back("cy101: " + file.filename().string() + ": not a <behavior>_<modality> file, skipped");
+      report.summary.push_back("cy101: " + file.filename().string() +
+                               ": not a <behavior>_<modality> file, skipped");
       continue;
     }
     const std::size_t columns = ModalColumnCount(file);
@@ -305,10 +317,12 @@ ImportReport ImportCy101(const ImportOptions& options) {
       if (alias) ++rows.alias_rows;
       AddChecked(&rows, reader, object, trial, values, &seen);
     }
-    if (rows.rows_read == 0) throw InputError(file.string() + ": empty file (expected feature rows)");
+    if (rows.rows_read == 0)
+      throw InputError(file.string() + ": empty file (expected feature rows)");
     const std::string context = behavior + "_" + modality;
     WriteFeatureTable(options.out_dir / "features" / (context + ".csv"), Sorted(rows.table));
-    report.summary.push_back(DescribeContext("cy101", file.filename().string(), context, rows, objects));
+    report.summary.push_back(
+        DescribeContext("cy101", file.filename().string(), context, rows, objects));
     ++report.num_contexts;
   }
 
@@ -339,13 +353,16 @@ ImportReport ImportIspy32(const ImportOptions& options) {
   {
     auto reader = CsvReader::FromFile(src / "object_list.csv");
     while (reader.Next()) {
-      if (reader.size() != 2) reader.Fail("expected 'name,id', got " + std::to_string(reader.size()) + " fields");
+      if (reader.size() != 2)
+        reader.Fail("expected 'name,id', got " + std::to_string(reader.size()) + " fields");
       std::string name(Trim(reader.field(0)));
       long id = reader.Integer(1, "id");
-      if (!name_of.emplace(id, name).second) reader.Fail("duplicate object id " + std::to_string(id));
+      if (!name_of.emplace(id, name).second)
+        reader.Fail("duplicate object id " + std::to_string(id));
       objects.push_back(name);
     }
-    if (objects.empty()) throw InputError((src / "object_list.csv").string() + ": empty file (expected name,id rows)");
+    if (objects.empty())
+      throw InputError((src / "object_list.csv").string() + ": empty file (expected name,id rows)");
   }
   std::sort(objects.begin(), objects.end());
 
@@ -357,13 +374,17 @@ ImportReport ImportIspy32(const ImportOptions& options) {
     std::vector<long> ids;
     for (std::size_t j = 1; j < reader.size(); ++j) {
       long id = reader.Integer(j, "object id");
-      if (!name_of.count(id)) reader.Fail("unknown object id " + std::to_string(id) + " (column " + std::to_string(j + 1) + ")");
+      if (!name_of.count(id))
+        reader.Fail("unknown object id " + std::to_string(id) + " (column " +
+                    std::to_string(j + 1) + ")");
       ids.push_back(id);
     }
     const std::size_t columns = reader.size();
     int attributes = 0, known_values = 0, unknown_values = 0;
     while (reader.Next()) {
-      if (reader.size() != columns) reader.Fail("expected " + std::to_string(columns) + " columns, got " + std::to_string(reader.size()));
+      if (reader.size() != columns)
+        reader.Fail("expected " + std::to_string(columns) + " columns, got " +
+                    std::to_string(reader.size()));
       std::string attribute(Trim(reader.field(0)));
       ++attributes;
       for (std::size_t j = 1; j < columns; ++j) {
@@ -377,7 +398,8 @@ ImportReport ImportIspy32(const ImportOptions& options) {
         } else if (v == 0.0) {
           ++unknown_values;
         } else {
-          reader.Fail("field object " + std::to_string(ids[j - 1]) + ": expected 1, -1 or 0, got " + std::string(reader.field(j)));
+          reader.Fail("field object " + std::to_string(ids[j - 1]) + ": expected 1, -1 or 0, got " +
+                      std::string(reader.field(j)));
         }
       }
     }
@@ -393,16 +415,18 @@ ImportReport ImportIspy32(const ImportOptions& options) {
     const std::string stem = file.stem().string();
     if (stem == "look_vgg_ids") continue;
     std::string behavior, modality;
-    if (!SplitContext(stem, std::begin(kIspy32Behaviors), std::end(kIspy32Behaviors), &behavior, &modality)) {
-      report.summary.push_back("ispy32: " + file.filename().string() + ": not a <behavior>_<modality> file, skipped");
+    if (!SplitContext(stem, std::begin(kIspy32Behaviors), std::end(kIspy32Behaviors), &behavior,
+                      &modality)) {
+      report.summary.push_back("ispy32: " + file.filename().string() +
+                               ": not a <behavior>_<modality> file, skipped");
       continue;
     }
     if (modality == "position") {
       fs::path effort = dir / (stem.substr(0, stem.size() - 8) + "effort.txt");
       if (fs::exists(effort) && ReadFile(effort) == ReadFile(file)) {
         report.summary.push_back("ispy32: " + file.filename().string() + " is byte-identical to " +
-                                 effort.filename().string() +
-                                 ": loaded once (as " + behavior + "_haptics), not counted twice");
+                                 effort.filename().string() + ": loaded once (as " + behavior +
+                                 "_haptics), not counted twice");
         continue;
       }
     }
@@ -423,7 +447,8 @@ ImportReport ImportIspy32(const ImportOptions& options) {
       long id = 0, trial = 0;
       if (vgg) {
         if (static_cast<std::size_t>(rows.rows_read) >= vgg_ids.size())
-          reader.Fail("more rows than look_vgg_ids.txt has ids (" + std::to_string(vgg_ids.size()) + ")");
+          reader.Fail("more rows than look_vgg_ids.txt has ids (" + std::to_string(vgg_ids.size()) +
+                      ")");
         std::tie(id, trial) = vgg_ids[rows.rows_read];
         ++rows.rows_read;
         if (!ReadValues(reader, 1, columns, &rows, &values)) continue;
@@ -435,19 +460,23 @@ ImportReport ImportIspy32(const ImportOptions& options) {
       }
       auto it = name_of.find(id);
       if (it == name_of.end()) {
-        rows.unknown_keys.push_back("object id " + std::to_string(id) + " (line " + std::to_string(reader.line()) + ")");
+        rows.unknown_keys.push_back("object id " + std::to_string(id) + " (line " +
+                                    std::to_string(reader.line()) + ")");
         continue;
       }
       AddChecked(&rows, reader, it->second, static_cast<int>(trial), values, &seen);
     }
-    if (rows.rows_read == 0) throw InputError(file.string() + ": empty file (expected feature rows)");
+    if (rows.rows_read == 0)
+      throw InputError(file.string() + ": empty file (expected feature rows)");
     if (vgg && static_cast<std::size_t>(rows.rows_read) != vgg_ids.size()) {
       report.summary.push_back("ispy32: look_vgg.txt has " + std::to_string(rows.rows_read) +
-                               " rows but look_vgg_ids.txt " + std::to_string(vgg_ids.size()) + " ids");
+                               " rows but look_vgg_ids.txt " + std::to_string(vgg_ids.size()) +
+                               " ids");
     }
     const std::string context = behavior + "_" + modality;
     WriteFeatureTable(options.out_dir / "features" / (context + ".csv"), Sorted(rows.table));
-    report.summary.push_back(DescribeContext("ispy32", file.filename().string(), context, rows, objects));
+    report.summary.push_back(
+        DescribeContext("ispy32", file.filename().string(), context, rows, objects));
     ++report.num_contexts;
   }
 
@@ -474,7 +503,8 @@ std::string ToString(PublishedDataset dataset) {
 
 bool ParseCy101Key(const std::string& key, std::string* object, int* trial, bool* was_alias) {
   auto digits = [](std::string_view s) {
-    return !s.empty() && s.size() < 6 && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+    return !s.empty() && s.size() < 6 &&
+           std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
   };
   const std::size_t at = key.rfind("_t");
   if (at == std::string::npos || at == 0) return false;

@@ -20,10 +20,9 @@ void FeatureTable::AddRow(const std::string& object_name, int trial_number,
                           std::span<const double> features) {
   if (object.empty() && values.empty()) num_features = features.size();
   if (features.size() != num_features) {
-    throw std::invalid_argument("feature row of " + object_name + " trial " +
-                                std::to_string(trial_number) + " has " +
-                                std::to_string(features.size()) + " values, expected " +
-                                std::to_string(num_features));
+    throw std::invalid_argument(
+        "feature row of " + object_name + " trial " + std::to_string(trial_number) + " has " +
+        std::to_string(features.size()) + " values, expected " + std::to_string(num_features));
   }
   object.push_back(object_name);
   trial.push_back(trial_number);
@@ -36,7 +35,8 @@ namespace {
 // (spreadsheets write one) so the header reads as typed.
 CsvReader OpenCsv(const std::filesystem::path& path) {
   std::error_code error;
-  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a CSV file");
+  if (std::filesystem::is_directory(path, error))
+    throw InputError(path.string() + ": is a directory, expected a CSV file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open for reading");
   std::ostringstream buffer;
@@ -52,10 +52,11 @@ int ParseTrial(const CsvReader& reader, std::size_t column) {
   const std::string_view text = Trim(reader.field(column));
   long long value = -1;
   const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size() || value < 0 ||
-      value > INT_MAX) {
-    reader.Fail("field trial (column " + std::to_string(column + 1) + "): expected a trial number 0.." +
-                std::to_string(INT_MAX) + ", got '" + std::string(text) + "'");
+  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size() ||
+      value < 0 || value > INT_MAX) {
+    reader.Fail("field trial (column " + std::to_string(column + 1) +
+                "): expected a trial number 0.." + std::to_string(INT_MAX) + ", got '" +
+                std::string(text) + "'");
   }
   return static_cast<int>(value);
 }
@@ -79,15 +80,17 @@ FeatureTable ReadFeatureTable(const std::filesystem::path& path) {
     std::map<std::string_view, std::size_t> names;  // column name -> 1-based column
     for (std::size_t j = 0; j < reader.size(); ++j) {
       const std::string_view name = Trim(reader.field(j));
-      if (name.empty()) reader.Fail("column " + std::to_string(j + 1) + " of the header has no name");
+      if (name.empty())
+        reader.Fail("column " + std::to_string(j + 1) + " of the header has no name");
       const auto [it, fresh] = names.emplace(name, j + 1);
       if (!fresh) {
-        reader.Fail("duplicate column name '" + std::string(name) + "' (columns " + std::to_string(it->second) +
-                    " and " + std::to_string(j + 1) + ")");
+        reader.Fail("duplicate column name '" + std::string(name) + "' (columns " +
+                    std::to_string(it->second) + " and " + std::to_string(j + 1) + ")");
       }
     }
   }
-  if (reader.size() == 2) reader.Fail("header has no feature columns (expected 'object,trial,f0,...')");
+  if (reader.size() == 2)
+    reader.Fail("header has no feature columns (expected 'object,trial,f0,...')");
   const int header_line = reader.line();
   FeatureTable table;
   table.num_features = reader.size() - 2;
@@ -104,8 +107,8 @@ FeatureTable ReadFeatureTable(const std::filesystem::path& path) {
     const int trial = ParseTrial(reader, 1);
     for (std::size_t j = 0; j < table.num_features; ++j) {
       if (!ParseDouble(reader.field(j + 2), &row[j])) {
-        reader.Fail("field f" + std::to_string(j) + " (column " + std::to_string(j + 3) + "): expected a number, got '" +
-                    std::string(reader.field(j + 2)) + "'");
+        reader.Fail("field f" + std::to_string(j) + " (column " + std::to_string(j + 3) +
+                    "): expected a number, got '" + std::string(reader.field(j + 2)) + "'");
       }
       if (!std::isfinite(row[j])) {
         reader.Fail("field f" + std::to_string(j) + " (column " + std::to_string(j + 3) +
@@ -114,13 +117,14 @@ FeatureTable ReadFeatureTable(const std::filesystem::path& path) {
     }
     const auto [it, fresh] = seen.emplace(std::make_pair(object, trial), reader.line());
     if (!fresh) {
-      reader.Fail("duplicate row for object " + object + " trial " + std::to_string(trial) + " (also at line " +
-                  std::to_string(it->second) + ")");
+      reader.Fail("duplicate row for object " + object + " trial " + std::to_string(trial) +
+                  " (also at line " + std::to_string(it->second) + ")");
     }
     table.AddRow(object, trial, row);
   }
   if (table.num_rows() == 0) {
-    throw InputError(path.string() + ":" + std::to_string(header_line) + ": a header and no rows (expected one row per trial)");
+    throw InputError(path.string() + ":" + std::to_string(header_line) +
+                     ": a header and no rows (expected one row per trial)");
   }
   return table;
 }
@@ -159,14 +163,16 @@ LabelTable ReadLabelTable(const std::filesystem::path& path) {
     if (value != 0 && value != 1) reader.Fail("field value (column 3): expected 0 or 1");
     if (!IsPlainName(attribute)) {
       reader.Fail("field attribute (column 2): '" + attribute +
-                  "' is not a plain name (no '/', '\\', ',', quote, line break, '.' or '..'; it names a models/ folder)");
+                  "' is not a plain name (no '/', '\\', ',', quote, line break, '.' or '..'; it "
+                  "names a models/ folder)");
     }
     const auto [it, fresh] = seen.emplace(std::make_pair(object, attribute), reader.line());
     if (!fresh) {
       const auto previous = labels.by_attribute[attribute].at(object);
       if (previous != (value == 1)) {
-        reader.Fail("object " + object + " attribute " + attribute + " is " + std::to_string(value) + " here but " +
-                    (previous ? "1" : "0") + " at line " + std::to_string(it->second));
+        reader.Fail("object " + object + " attribute " + attribute + " is " +
+                    std::to_string(value) + " here but " + (previous ? "1" : "0") + " at line " +
+                    std::to_string(it->second));
       }
       continue;  // the same label twice
     }

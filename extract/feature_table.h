@@ -16,7 +16,7 @@ struct FeatureTable {
   std::vector<std::string> object;  // object of row i
   std::vector<int> trial;           // trial number of row i (1-based as recorded)
   std::size_t num_features = 0;
-  std::vector<double> values;       // row-major, num_rows() x num_features
+  std::vector<double> values;  // row-major, num_rows() x num_features
 
   std::size_t num_rows() const { return object.size(); }
   std::span<const double> row(std::size_t i) const {

@@ -1,15 +1,6 @@
 // The only unit that includes PCL (its headers compile slowly).
 #include "extract/fpfh_shape.h"
 
-#include <algorithm>
-#include <cmath>
-#include <cstring>
-#include <numeric>
-#include <optional>
-#include <random>
-#include <stdexcept>
-#include <string>
-
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh.h>
 #include <pcl/features/normal_3d.h>
@@ -19,25 +10,39 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <optional>
+#include <random>
+#include <stdexcept>
+#include <string>
+
 #include "common/atomic_file.h"
 
 namespace onral::extract {
 
 void FpfhShapeOptions::Validate() const {
-  auto fail = [](const char* what) { throw std::invalid_argument(std::string("FpfhShapeOptions::") + what); };
+  auto fail = [](const char* what) {
+    throw std::invalid_argument(std::string("FpfhShapeOptions::") + what);
+  };
   if (normal_neighbors < 3) fail("normal_neighbors must be >= 3");
   if (feature_neighbors < 3) fail("feature_neighbors must be >= 3");
   if (max_points < 0) fail("max_points must be >= 0");
 }
 
-std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points, const FpfhShapeOptions& options) {
+std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points,
+                              const FpfhShapeOptions& options) {
   options.Validate();
   std::vector<std::size_t> keep;
   for (std::size_t i = 0; i < points.size(); ++i) {
-    if (std::isfinite(points[i][0]) && std::isfinite(points[i][1]) && std::isfinite(points[i][2])) keep.push_back(i);
+    if (std::isfinite(points[i][0]) && std::isfinite(points[i][1]) && std::isfinite(points[i][2]))
+      keep.push_back(i);
   }
   if (keep.size() < static_cast<std::size_t>(options.feature_neighbors) + 1) {
-    throw std::runtime_error("shape: cloud has " + std::to_string(keep.size()) + " finite points, need at least " +
+    throw std::runtime_error("shape: cloud has " + std::to_string(keep.size()) +
+                             " finite points, need at least " +
                              std::to_string(options.feature_neighbors + 1));
   }
   if (options.max_points > 0 && keep.size() > static_cast<std::size_t>(options.max_points)) {
@@ -48,7 +53,8 @@ std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points, c
   }
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
   cloud->reserve(keep.size());
-  for (std::size_t i : keep) cloud->push_back(pcl::PointXYZ(points[i][0], points[i][1], points[i][2]));
+  for (std::size_t i : keep)
+    cloud->push_back(pcl::PointXYZ(points[i][0], points[i][1], points[i][2]));
 
   pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
   pcl::PointCloud<pcl::Normal>::Ptr normals(new pcl::PointCloud<pcl::Normal>);
@@ -77,8 +83,10 @@ std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points, c
   }
   if (used == 0) throw std::runtime_error("shape: no point has a finite FPFH (degenerate cloud)");
   for (int part = 0; part < 3; ++part) {
-    const double total = std::accumulate(pooled.begin() + part * 11, pooled.begin() + part * 11 + 11, 0.0);
-    for (int k = 0; k < 11; ++k) pooled[part * 11 + k] = total > 0 ? pooled[part * 11 + k] / total : 0.0;
+    const double total =
+        std::accumulate(pooled.begin() + part * 11, pooled.begin() + part * 11 + 11, 0.0);
+    for (int k = 0; k < 11; ++k)
+      pooled[part * 11 + k] = total > 0 ? pooled[part * 11 + k] / total : 0.0;
   }
   return pooled;
 }
@@ -135,7 +143,8 @@ float ReadBinaryFloat(const char* bytes, int size) {
 std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& path) {
   const std::string name = path.string();
   std::error_code error;
-  if (std::filesystem::is_directory(path, error)) throw std::runtime_error(name + ": is a directory");
+  if (std::filesystem::is_directory(path, error))
+    throw std::runtime_error(name + ": is a directory");
   const std::string bytes = ReadFile(path);
   if (bytes.empty()) throw std::runtime_error(name + ": is empty, not a PCD file");
 
@@ -160,7 +169,8 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
     const std::string line = bytes.substr(pos, end - pos);
     pos = std::min(end + 1, bytes.size());
     ++line_number;
-    if (line.find('\0') != std::string::npos) throw fail(line_number, "not a PCD header (NUL byte)");
+    if (line.find('\0') != std::string::npos)
+      throw fail(line_number, "not a PCD header (NUL byte)");
     const std::vector<std::string> words = Words(line);
     if (words.empty() || words[0][0] == '#') continue;
     const std::string& key = words[0];
@@ -173,19 +183,23 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
     } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
       if (fields.empty()) throw fail(line_number, key + " before FIELDS");
       if (n != fields.size()) {
-        throw fail(line_number, key + " has " + std::to_string(n) + " entries, FIELDS has " + std::to_string(fields.size()));
+        throw fail(line_number, key + " has " + std::to_string(n) + " entries, FIELDS has " +
+                                    std::to_string(fields.size()));
       }
       for (std::size_t k = 0; k < n; ++k) {
         const std::string& w = words[k + 1];
         if (key == "SIZE") {
-          if (w != "1" && w != "2" && w != "4" && w != "8") throw fail(line_number, "SIZE '" + w + "' is not 1, 2, 4 or 8");
+          if (w != "1" && w != "2" && w != "4" && w != "8")
+            throw fail(line_number, "SIZE '" + w + "' is not 1, 2, 4 or 8");
           fields[k].size = w[0] - '0';
         } else if (key == "TYPE") {
-          if (w != "F" && w != "I" && w != "U") throw fail(line_number, "TYPE '" + w + "' is not F, I or U");
+          if (w != "F" && w != "I" && w != "U")
+            throw fail(line_number, "TYPE '" + w + "' is not F, I or U");
           fields[k].type = w[0];
         } else {
           const auto count = Count(w, 1 << 20);
-          if (!count || *count == 0) throw fail(line_number, "COUNT '" + w + "' is not a count from 1 to 2^20");
+          if (!count || *count == 0)
+            throw fail(line_number, "COUNT '" + w + "' is not a count from 1 to 2^20");
           fields[k].count = static_cast<int>(*count);
         }
       }
@@ -198,12 +212,14 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
     } else if (key == "VIEWPOINT") {
       continue;
     } else if (key == "DATA") {
-      if (n != 1 || (words[1] != "ascii" && words[1] != "binary" && words[1] != "binary_compressed")) {
+      if (n != 1 ||
+          (words[1] != "ascii" && words[1] != "binary" && words[1] != "binary_compressed")) {
         throw fail(line_number, "DATA must be ascii, binary or binary_compressed");
       }
       data_kind = words[1];
     } else {
-      throw fail(line_number, "not a PCD header line (unknown keyword '" + key.substr(0, 40) + "')");
+      throw fail(line_number,
+                 "not a PCD header line (unknown keyword '" + key.substr(0, 40) + "')");
     }
   }
   const int data_line = line_number;
@@ -212,7 +228,8 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
   (void)have_count;  // COUNT is optional (1 each)
   std::size_t step = 0, values_per_point = 0;
   for (PcdField& field : fields) {
-    if (field.type == 'F' && field.size != 4 && field.size != 8) throw fail(data_line, "field " + field.name + ": TYPE F needs SIZE 4 or 8");
+    if (field.type == 'F' && field.size != 4 && field.size != 8)
+      throw fail(data_line, "field " + field.name + ": TYPE F needs SIZE 4 or 8");
     field.offset = step;
     step += static_cast<std::size_t>(field.size) * field.count;
     values_per_point += field.count;
@@ -224,7 +241,9 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
   for (const PcdField& field : fields) {
     for (int axis = 0; axis < 3; ++axis) {
       if (field.name == std::string(1, "xyz"[axis]) && xyz[axis] == nullptr) {
-        if (field.type != 'F' || field.count != 1) throw fail(data_line, std::string(1, "xyz"[axis]) + " must be one float (TYPE F, COUNT 1)");
+        if (field.type != 'F' || field.count != 1)
+          throw fail(data_line,
+                     std::string(1, "xyz"[axis]) + " must be one float (TYPE F, COUNT 1)");
         xyz[axis] = &field;
         column[axis] = value_index;
       }
@@ -232,12 +251,14 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
     value_index += field.count;
   }
   for (int axis = 0; axis < 3; ++axis) {
-    if (xyz[axis] == nullptr) throw fail(data_line, std::string("FIELDS has no ") + "xyz"[axis] + " (no x y z point data)");
+    if (xyz[axis] == nullptr)
+      throw fail(data_line, std::string("FIELDS has no ") + "xyz"[axis] + " (no x y z point data)");
   }
   if (width == 0 && !points_declared) throw fail(data_line, "header has neither WIDTH nor POINTS");
   const std::uint64_t num_points = points_declared.value_or(width * height);
   if (width != 0 && width * height != num_points) {
-    throw fail(points_line, "POINTS " + std::to_string(num_points) + " is not WIDTH x HEIGHT = " + std::to_string(width * height));
+    throw fail(points_line, "POINTS " + std::to_string(num_points) +
+                                " is not WIDTH x HEIGHT = " + std::to_string(width * height));
   }
 
   std::vector<std::array<float, 3>> points;
@@ -247,11 +268,13 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
   const std::size_t data_bytes = bytes.size() - pos;
   if (data_kind == "ascii") {
     // Each point is a line of its own: a count the lines cannot hold is refused before reserving.
-    points.reserve(static_cast<std::size_t>(std::min<std::uint64_t>(num_points, data_bytes / 2 + 1)));
+    points.reserve(
+        static_cast<std::size_t>(std::min<std::uint64_t>(num_points, data_bytes / 2 + 1)));
     std::uint64_t read = 0;
     while (read < num_points) {
       if (pos >= bytes.size()) {
-        throw fail(line_number + 1, "POINTS says " + std::to_string(num_points) + ", the file ends after " + std::to_string(read));
+        throw fail(line_number + 1, "POINTS says " + std::to_string(num_points) +
+                                        ", the file ends after " + std::to_string(read));
       }
       std::size_t end = bytes.find('\n', pos);
       if (end == std::string::npos) end = bytes.size();
@@ -261,59 +284,68 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
       const std::vector<std::string> words = Words(line);
       if (words.empty()) continue;
       if (words.size() != values_per_point) {
-        throw fail(line_number, "expected " + std::to_string(values_per_point) + " values, got " + std::to_string(words.size()));
+        throw fail(line_number, "expected " + std::to_string(values_per_point) + " values, got " +
+                                    std::to_string(words.size()));
       }
       float value[3];
       for (int axis = 0; axis < 3; ++axis) {
         const std::string& w = words[column[axis]];
         char* stop = nullptr;
         value[axis] = std::strtof(w.c_str(), &stop);
-        if (stop != w.c_str() + w.size()) throw fail(line_number, "'" + w.substr(0, 40) + "' is not a number");
+        if (stop != w.c_str() + w.size())
+          throw fail(line_number, "'" + w.substr(0, 40) + "' is not a number");
       }
       keep(value[0], value[1], value[2]);
       ++read;
     }
     for (; pos < bytes.size(); ++pos) {
       const char c = bytes[pos];
-      if (c != ' ' && c != '\t' && c != '\r' && c != '\n') throw fail(line_number + 1, "more data than POINTS " + std::to_string(num_points));
+      if (c != ' ' && c != '\t' && c != '\r' && c != '\n')
+        throw fail(line_number + 1, "more data than POINTS " + std::to_string(num_points));
     }
   } else if (data_kind == "binary") {
     if (num_points * step != data_bytes) {
-      throw fail(data_line, "POINTS " + std::to_string(num_points) + " of " + std::to_string(step) + " bytes need " +
-                                std::to_string(num_points * step) + " bytes of data, the file has " + std::to_string(data_bytes));
+      throw fail(data_line, "POINTS " + std::to_string(num_points) + " of " + std::to_string(step) +
+                                " bytes need " + std::to_string(num_points * step) +
+                                " bytes of data, the file has " + std::to_string(data_bytes));
     }
     points.reserve(num_points);
     for (std::uint64_t i = 0; i < num_points; ++i) {
       const char* point = bytes.data() + pos + i * step;
-      keep(ReadBinaryFloat(point + xyz[0]->offset, xyz[0]->size), ReadBinaryFloat(point + xyz[1]->offset, xyz[1]->size),
+      keep(ReadBinaryFloat(point + xyz[0]->offset, xyz[0]->size),
+           ReadBinaryFloat(point + xyz[1]->offset, xyz[1]->size),
            ReadBinaryFloat(point + xyz[2]->offset, xyz[2]->size));
     }
   } else {
     // binary_compressed: two 32-bit sizes, then LZF data that expands to each field's values
     // for all points in turn (PCL's layout).
     std::uint32_t compressed = 0, uncompressed = 0;
-    if (data_bytes < 8) throw fail(data_line, "binary_compressed data is shorter than its 8-byte size header");
+    if (data_bytes < 8)
+      throw fail(data_line, "binary_compressed data is shorter than its 8-byte size header");
     std::memcpy(&compressed, bytes.data() + pos, 4);
     std::memcpy(&uncompressed, bytes.data() + pos + 4, 4);
     if (compressed > data_bytes - 8) {
-      throw fail(data_line, "compressed size " + std::to_string(compressed) + " exceeds the " + std::to_string(data_bytes - 8) +
-                                " bytes of data");
+      throw fail(data_line, "compressed size " + std::to_string(compressed) + " exceeds the " +
+                                std::to_string(data_bytes - 8) + " bytes of data");
     }
     if (uncompressed != num_points * step) {
-      throw fail(data_line, "uncompressed size " + std::to_string(uncompressed) + " is not POINTS x point size = " +
-                                std::to_string(num_points * step));
+      throw fail(data_line,
+                 "uncompressed size " + std::to_string(uncompressed) +
+                     " is not POINTS x point size = " + std::to_string(num_points * step));
     }
     std::vector<char> raw(uncompressed);
-    if (uncompressed > 0 &&
-        pcl::lzfDecompress(bytes.data() + pos + 8, compressed, raw.data(), uncompressed) != uncompressed) {
-      throw fail(data_line, "binary_compressed data does not decompress to " + std::to_string(uncompressed) + " bytes");
+    if (uncompressed > 0 && pcl::lzfDecompress(bytes.data() + pos + 8, compressed, raw.data(),
+                                               uncompressed) != uncompressed) {
+      throw fail(data_line, "binary_compressed data does not decompress to " +
+                                std::to_string(uncompressed) + " bytes");
     }
     points.reserve(num_points);
     for (std::uint64_t i = 0; i < num_points; ++i) {
       float value[3];
       for (int axis = 0; axis < 3; ++axis) {
         const PcdField& field = *xyz[axis];
-        value[axis] = ReadBinaryFloat(raw.data() + field.offset * num_points + i * field.size, field.size);
+        value[axis] =
+            ReadBinaryFloat(raw.data() + field.offset * num_points + i * field.size, field.size);
       }
       keep(value[0], value[1], value[2]);
     }
@@ -322,12 +354,14 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
   return points;
 }
 
-void WritePointCloud(const std::filesystem::path& path, const std::vector<std::array<float, 3>>& points, PcdData data) {
+void WritePointCloud(const std::filesystem::path& path,
+                     const std::vector<std::array<float, 3>>& points, PcdData data) {
   pcl::PointCloud<pcl::PointXYZ> cloud;
   for (const auto& p : points) cloud.push_back(pcl::PointXYZ(p[0], p[1], p[2]));
-  const int status = data == PcdData::kAscii    ? pcl::io::savePCDFileASCII(path.string(), cloud)
-                     : data == PcdData::kBinary ? pcl::io::savePCDFileBinary(path.string(), cloud)
-                                                : pcl::io::savePCDFileBinaryCompressed(path.string(), cloud);
+  const int status = data == PcdData::kAscii ? pcl::io::savePCDFileASCII(path.string(), cloud)
+                     : data == PcdData::kBinary
+                         ? pcl::io::savePCDFileBinary(path.string(), cloud)
+                         : pcl::io::savePCDFileBinaryCompressed(path.string(), cloud);
   if (status < 0) throw std::runtime_error(path.string() + ": cannot write PCD");
 }
 

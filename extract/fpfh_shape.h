@@ -20,7 +20,8 @@ struct FpfhShapeOptions {
 /// 33 values: the mean FPFH over the cloud's points, each of its three 11-bin
 /// sub-histograms (f[0..10] angle theta, f[11..21] alpha, f[22..32] phi, PCL's order) scaled
 /// to sum 1. @throws std::runtime_error with fewer than feature_neighbors + 1 finite points.
-std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points, const FpfhShapeOptions& options = {});
+std::vector<double> FpfhShape(const std::vector<std::array<float, 3>>& points,
+                              const FpfhShapeOptions& options = {});
 
 /// Reads the x, y, z of a PCD file (DATA ascii, binary or binary_compressed), dropping
 /// non-finite points. The header is checked against itself and its point count against
@@ -33,7 +34,8 @@ std::vector<std::array<float, 3>> ReadPointCloud(const std::filesystem::path& pa
 /// The encodings of a PCD file's DATA section.
 enum class PcdData { kAscii, kBinary, kBinaryCompressed };
 /// Writes a PCD file through PCL's writer; for tests and fixtures.
-void WritePointCloud(const std::filesystem::path& path, const std::vector<std::array<float, 3>>& points,
+void WritePointCloud(const std::filesystem::path& path,
+                     const std::vector<std::array<float, 3>>& points,
                      PcdData data = PcdData::kAscii);
 
 }  // namespace onral::extract

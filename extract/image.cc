@@ -3,15 +3,14 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
-#include <stdexcept>
-#include <string>
-
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <opencv2/videoio/registry.hpp>
+#include <stdexcept>
+#include <string>
 
 namespace onral::extract {
 namespace {
@@ -46,7 +45,8 @@ Image FromMat(const cv::Mat& bgr) {
 
 bool IsImageFile(const fs::path& path) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp";
 }
 
@@ -73,8 +73,12 @@ void WriteImage(const fs::path& path, const Image& image) {
   cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
               const_cast<std::uint8_t*>(image.pixels.data()));
   cv::Mat out;
-  if (image.channels == 3) cv::cvtColor(mat, out, cv::COLOR_RGB2BGR); else out = mat;
-  if (!cv::imwrite(path.string(), out)) throw std::runtime_error(path.string() + ": cannot write image");
+  if (image.channels == 3)
+    cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
+  else
+    out = mat;
+  if (!cv::imwrite(path.string(), out))
+    throw std::runtime_error(path.string() + ": cannot write image");
 }
 
 Image ToGray(const Image& image) {
@@ -84,7 +88,8 @@ Image ToGray(const Image& image) {
   const std::uint8_t* p = image.pixels.data();
   for (std::size_t i = 0; i < n; ++i, p += 3) {
     // ITU-R BT.601 luma in fixed point, as cv::cvtColor.
-    gray.pixels[i] = static_cast<std::uint8_t>((p[0] * 4899 + p[1] * 9617 + p[2] * 1868 + 8192) >> 14);
+    gray.pixels[i] =
+        static_cast<std::uint8_t>((p[0] * 4899 + p[1] * 9617 + p[2] * 1868 + 8192) >> 14);
   }
   return gray;
 }
@@ -93,7 +98,8 @@ Image Rotate90(const Image& image) {
   Image out(image.height, image.width, image.channels);
   for (int y = 0; y < image.height; ++y) {
     for (int x = 0; x < image.width; ++x) {
-      for (int c = 0; c < image.channels; ++c) out.at(image.height - 1 - y, x, c) = image.at(x, y, c);
+      for (int c = 0; c < image.channels; ++c)
+        out.at(image.height - 1 - y, x, c) = image.at(x, y, c);
     }
   }
   return out;
@@ -103,9 +109,11 @@ Image MedianImage(const std::vector<Image>& images) {
   if (images.empty()) throw std::runtime_error("median image: no images");
   const Image& first = images.front();
   for (const Image& image : images) {
-    if (image.width != first.width || image.height != first.height || image.channels != first.channels) {
-      throw std::runtime_error("median image: images differ in size (" + std::to_string(image.width) + "x" +
-                               std::to_string(image.height) + " vs " + std::to_string(first.width) + "x" +
+    if (image.width != first.width || image.height != first.height ||
+        image.channels != first.channels) {
+      throw std::runtime_error("median image: images differ in size (" +
+                               std::to_string(image.width) + "x" + std::to_string(image.height) +
+                               " vs " + std::to_string(first.width) + "x" +
                                std::to_string(first.height) + ")");
     }
   }
@@ -120,23 +128,26 @@ Image MedianImage(const std::vector<Image>& images) {
 }
 
 Image ForegroundMask(const Image& image, const Image& background, int threshold, int open_radius) {
-  if (image.width != background.width || image.height != background.height || image.channels != background.channels) {
+  if (image.width != background.width || image.height != background.height ||
+      image.channels != background.channels) {
     throw std::runtime_error("background is " + std::to_string(background.width) + "x" +
-                             std::to_string(background.height) + ", frame is " + std::to_string(image.width) + "x" +
-                             std::to_string(image.height));
+                             std::to_string(background.height) + ", frame is " +
+                             std::to_string(image.width) + "x" + std::to_string(image.height));
   }
   Image mask(image.width, image.height, 1);
   const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
   for (std::size_t i = 0; i < n; ++i) {
     int diff = 0;
     for (int c = 0; c < image.channels; ++c) {
-      diff += std::abs(image.pixels[i * image.channels + c] - background.pixels[i * image.channels + c]);
+      diff += std::abs(image.pixels[i * image.channels + c] -
+                       background.pixels[i * image.channels + c]);
     }
     mask.pixels[i] = diff > threshold ? 255 : 0;
   }
   if (open_radius > 0) {
     cv::Mat mat(mask.height, mask.width, CV_8UC1, mask.pixels.data());
-    const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * open_radius + 1, 2 * open_radius + 1));
+    const cv::Mat kernel = cv::getStructuringElement(
+        cv::MORPH_RECT, cv::Size(2 * open_radius + 1, 2 * open_radius + 1));
     cv::morphologyEx(mat, mat, cv::MORPH_OPEN, kernel);  // in place on mask's pixels
   }
   return mask;
@@ -165,8 +176,10 @@ std::vector<Image> ReadFrames(const fs::path& video_or_folder, int max_frames) {
       if (entry.is_regular_file() && IsImageFile(entry.path())) files.push_back(entry.path());
     }
     std::sort(files.begin(), files.end());
-    if (files.empty()) throw std::runtime_error(video_or_folder.string() + ": no frame images (png, jpg)");
-    for (std::size_t i : EvenlySpaced(files.size(), max_frames)) frames.push_back(ReadImage(files[i]));
+    if (files.empty())
+      throw std::runtime_error(video_or_folder.string() + ": no frame images (png, jpg)");
+    for (std::size_t i : EvenlySpaced(files.size(), max_frames))
+      frames.push_back(ReadImage(files[i]));
     return frames;
   }
   // Named backends only: with CAP_ANY, OpenCV also offers the file name to its camera
@@ -174,9 +187,11 @@ std::vector<Image> ReadFrames(const fs::path& video_or_folder, int max_frames) {
   // videos from several threads). FFmpeg reads every container we accept; OpenCV's own
   // MJPEG reader stands in for a build without FFmpeg.
   SilenceOpenCvLog();
-  const int backend = cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_OPENCV_MJPEG;
+  const int backend =
+      cv::videoio_registry::hasBackend(cv::CAP_FFMPEG) ? cv::CAP_FFMPEG : cv::CAP_OPENCV_MJPEG;
   cv::VideoCapture capture(video_or_folder.string(), backend);
-  if (!capture.isOpened()) throw std::runtime_error(video_or_folder.string() + ": cannot open video");
+  if (!capture.isOpened())
+    throw std::runtime_error(video_or_folder.string() + ": cannot open video");
   std::vector<cv::Mat> all;
   cv::Mat frame;
   while (capture.read(frame) && !frame.empty()) all.push_back(frame.clone());

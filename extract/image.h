@@ -43,7 +43,8 @@ Image MedianImage(const std::vector<Image>& images);
 /// channels exceeds `threshold`, then a morphological opening with a square of side
 /// 2 open_radius + 1 (removes thin edges of things that moved a little, e.g. an arm).
 /// @throws std::runtime_error if the sizes differ.
-Image ForegroundMask(const Image& image, const Image& background, int threshold, int open_radius = 2);
+Image ForegroundMask(const Image& image, const Image& background, int threshold,
+                     int open_radius = 2);
 
 /// The camera frames of a trial: `video.avi` (any container OpenCV reads) or the images of a
 /// `frames/` folder sorted by name (png, jpg, jpeg). At most `max_frames` (evenly spaced;

@@ -2,15 +2,16 @@
 
 #include <cmath>
 #include <numbers>
-#include <stdexcept>
-
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <stdexcept>
 
 namespace onral::extract {
 
 void OpticalFlowOptions::Validate() const {
-  auto fail = [](const char* what) { throw std::invalid_argument(std::string("OpticalFlowOptions::") + what); };
+  auto fail = [](const char* what) {
+    throw std::invalid_argument(std::string("OpticalFlowOptions::") + what);
+  };
   if (num_directions < 1) fail("num_directions must be >= 1");
   if (max_width < 0) fail("max_width must be >= 0");
   if (!(pyramid_scale > 0 && pyramid_scale < 1)) fail("pyramid_scale must be in (0, 1)");
@@ -19,22 +20,29 @@ void OpticalFlowOptions::Validate() const {
   if (iterations < 1) fail("iterations must be >= 1");
 }
 
-std::vector<double> OpticalFlowSummary(const std::vector<Image>& frames, const OpticalFlowOptions& options) {
+std::vector<double> OpticalFlowSummary(const std::vector<Image>& frames,
+                                       const OpticalFlowOptions& options) {
   options.Validate();
-  if (frames.size() < 2) throw std::runtime_error("optical flow needs at least 2 frames, got " + std::to_string(frames.size()));
+  if (frames.size() < 2)
+    throw std::runtime_error("optical flow needs at least 2 frames, got " +
+                             std::to_string(frames.size()));
   const int width = frames[0].width, height = frames[0].height;
   double scale = 1.0;
-  if (options.max_width > 0 && width > options.max_width) scale = static_cast<double>(options.max_width) / width;
+  if (options.max_width > 0 && width > options.max_width)
+    scale = static_cast<double>(options.max_width) / width;
   auto prepare = [&](const Image& frame) {
     if (frame.width != width || frame.height != height) {
-      throw std::runtime_error("optical flow: frames differ in size (" + std::to_string(frame.width) + "x" +
-                               std::to_string(frame.height) + " vs " + std::to_string(width) + "x" +
-                               std::to_string(height) + ")");
+      throw std::runtime_error("optical flow: frames differ in size (" +
+                               std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                               " vs " + std::to_string(width) + "x" + std::to_string(height) + ")");
     }
     const Image gray = ToGray(frame);
     cv::Mat mat(gray.height, gray.width, CV_8UC1, const_cast<std::uint8_t*>(gray.pixels.data()));
     cv::Mat out;
-    if (scale < 1.0) cv::resize(mat, out, cv::Size(), scale, scale, cv::INTER_AREA); else out = mat.clone();
+    if (scale < 1.0)
+      cv::resize(mat, out, cv::Size(), scale, scale, cv::INTER_AREA);
+    else
+      out = mat.clone();
     return out;
   };
   const int D = options.num_directions;

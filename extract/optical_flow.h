@@ -24,6 +24,7 @@ struct OpticalFlowOptions {
 ///   fD          mean flow magnitude, pixels of the original frame per frame step
 ///   fD+1        standard deviation of the flow magnitude (same unit)
 /// @throws std::runtime_error with fewer than 2 frames or frames of different sizes.
-std::vector<double> OpticalFlowSummary(const std::vector<Image>& frames, const OpticalFlowOptions& options = {});
+std::vector<double> OpticalFlowSummary(const std::vector<Image>& frames,
+                                       const OpticalFlowOptions& options = {});
 
 }  // namespace onral::extract

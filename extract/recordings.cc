@@ -1,13 +1,13 @@
 #include "extract/recordings.h"
 
 #include <algorithm>
-#include <mutex>
-#include <tuple>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 #include "common/csv.h"
 #include "common/parallel.h"
@@ -22,8 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr Modality kModalities[] = {Modality::kColor, Modality::kSurf,    Modality::kFlow,    Modality::kAudio,
-                                    Modality::kVibro, Modality::kHaptics, Modality::kFingers, Modality::kShape};
+constexpr Modality kModalities[] = {Modality::kColor,   Modality::kSurf,  Modality::kFlow,
+                                    Modality::kAudio,   Modality::kVibro, Modality::kHaptics,
+                                    Modality::kFingers, Modality::kShape};
 
 struct Trial {
   std::string object, behavior;
@@ -48,7 +49,8 @@ std::vector<Trial> FindTrials(const ExtractOptions& options, std::vector<std::st
         const std::string name = trial.path().filename().string();
         int number = 0;
         if (name.rfind("trial_", 0) != 0 || name.size() == 6 ||
-            name.find_first_not_of("0123456789", 6) != std::string::npos || (number = std::stoi(name.substr(6))) < 1) {
+            name.find_first_not_of("0123456789", 6) != std::string::npos ||
+            (number = std::stoi(name.substr(6))) < 1) {
           skipped.push_back(trial.path().string() + ": not a trial_<k> folder (k >= 1), ignored");
           continue;
         }
@@ -107,13 +109,20 @@ std::vector<fs::path> ModalityInputs(const Trial& trial, Modality modality) {
 const char* ExpectedFiles(Modality modality) {
   switch (modality) {
     case Modality::kColor:
-    case Modality::kSurf: return "video.avi or frames/*.png";
-    case Modality::kFlow: return "video.avi or at least 2 frames/*.png";
-    case Modality::kAudio: return "audio.wav or audio.csv";
-    case Modality::kVibro: return "vibro.csv or vibro.wav";
-    case Modality::kHaptics: return "haptics.csv";
-    case Modality::kFingers: return "fingers.csv";
-    case Modality::kShape: return "cloud.pcd";
+    case Modality::kSurf:
+      return "video.avi or frames/*.png";
+    case Modality::kFlow:
+      return "video.avi or at least 2 frames/*.png";
+    case Modality::kAudio:
+      return "audio.wav or audio.csv";
+    case Modality::kVibro:
+      return "vibro.csv or vibro.wav";
+    case Modality::kHaptics:
+      return "haptics.csv";
+    case Modality::kFingers:
+      return "fingers.csv";
+    case Modality::kShape:
+      return "cloud.pcd";
   }
   return "";
 }
@@ -138,12 +147,17 @@ fs::path CameraSource(const std::vector<fs::path>& inputs) {
 // results of the old code are not reused.
 int AlgorithmVersion(Modality modality) {
   switch (modality) {
-    case Modality::kColor: return 2;    // opened foreground mask
-    case Modality::kSurf: return 2;     // keypoints on object pixels
+    case Modality::kColor:
+      return 2;  // opened foreground mask
+    case Modality::kSurf:
+      return 2;  // keypoints on object pixels
     case Modality::kAudio:
-    case Modality::kVibro: return 2;    // per-channel spectra, mean removed, log of pooled |X|
-    case Modality::kFingers: return 2;  // final positions by default
-    default: return 1;
+    case Modality::kVibro:
+      return 2;  // per-channel spectra, mean removed, log of pooled |X|
+    case Modality::kFingers:
+      return 2;  // final positions by default
+    default:
+      return 1;
   }
 }
 
@@ -152,26 +166,29 @@ std::string ExtractorText(const ExtractOptions& o, Modality modality) {
   t << ModalityName(modality) << " v" << AlgorithmVersion(modality) << ' ';
   switch (modality) {
     case Modality::kColor:
-      t << "bins=" << o.color.bins_per_channel << " threshold=" << o.color.foreground_threshold << " open=" << o.color.open_radius
-        << " frames=" << o.color_max_frames;
+      t << "bins=" << o.color.bins_per_channel << " threshold=" << o.color.foreground_threshold
+        << " open=" << o.color.open_radius << " frames=" << o.color_max_frames;
       break;
     case Modality::kSurf:
       t << "hessian=" << o.surf.hessian_threshold << " octaves=" << o.surf.num_octaves
-        << " intervals=" << o.surf.num_intervals << " extended=" << o.surf.extended << " upright=" << o.surf.upright
-        << " max_keypoints=" << o.surf.max_keypoints << " frames=" << o.surf_max_frames
+        << " intervals=" << o.surf.num_intervals << " extended=" << o.surf.extended
+        << " upright=" << o.surf.upright << " max_keypoints=" << o.surf.max_keypoints
+        << " frames=" << o.surf_max_frames
         << " pooling=" << (o.surf_pooling == SurfPooling::kMean ? "mean" : "descriptors")
         << " object_only=" << o.surf_on_object_only << " threshold=" << o.color.foreground_threshold
         << " open=" << o.color.open_radius;
       break;
     case Modality::kFlow:
-      t << "directions=" << o.flow.num_directions << " max_width=" << o.flow.max_width << " scale=" << o.flow.pyramid_scale
-        << " levels=" << o.flow.levels << " window=" << o.flow.window_size << " iterations=" << o.flow.iterations
+      t << "directions=" << o.flow.num_directions << " max_width=" << o.flow.max_width
+        << " scale=" << o.flow.pyramid_scale << " levels=" << o.flow.levels
+        << " window=" << o.flow.window_size << " iterations=" << o.flow.iterations
         << " frames=" << o.flow_max_frames;
       break;
     case Modality::kAudio:
     case Modality::kVibro: {
       const auto& a = modality == Modality::kAudio ? o.audio : o.vibro;
-      t << "window=" << a.window_size << " hop=" << a.hop_size << " T=" << a.time_bins << " F=" << a.frequency_bins;
+      t << "window=" << a.window_size << " hop=" << a.hop_size << " T=" << a.time_bins
+        << " F=" << a.frequency_bins;
       break;
     }
     case Modality::kHaptics:
@@ -188,13 +205,14 @@ std::string ExtractorText(const ExtractOptions& o, Modality modality) {
   return t.str();
 }
 
-DescriptorSet SurfDescriptors(const std::vector<Image>& frames, const SurfOptions& options, const Image* background,
-                              const ColorHistogramOptions& masking) {
+DescriptorSet SurfDescriptors(const std::vector<Image>& frames, const SurfOptions& options,
+                              const Image* background, const ColorHistogramOptions& masking) {
   DescriptorSet set;
   set.width = options.extended ? 128 : 64;
   for (const Image& frame : frames) {
     std::optional<Image> mask;
-    if (background != nullptr) mask = ForegroundMask(frame, *background, masking.foreground_threshold, masking.open_radius);
+    if (background != nullptr)
+      mask = ForegroundMask(frame, *background, masking.foreground_threshold, masking.open_radius);
     const SurfFeatures features = DetectAndDescribeSurf(frame, options, mask ? &*mask : nullptr);
     set.values.insert(set.values.end(), features.descriptors.begin(), features.descriptors.end());
   }
@@ -250,12 +268,14 @@ CachedTrial Compute(const ExtractOptions& o, Modality modality, const std::vecto
 }
 
 // Error line naming the file: messages of our readers already start with the path.
-std::string ErrorLine(const std::vector<fs::path>& inputs, const fs::path& trial_dir, const std::string& message) {
+std::string ErrorLine(const std::vector<fs::path>& inputs, const fs::path& trial_dir,
+                      const std::string& message) {
   for (const auto& input : inputs) {
     if (message.rfind(input.string(), 0) == 0) return message;
   }
   if (message.rfind(trial_dir.string(), 0) == 0) return message;
-  const fs::path named = inputs.size() == 1 ? inputs[0] : (inputs.empty() ? trial_dir : inputs[0].parent_path());
+  const fs::path named =
+      inputs.size() == 1 ? inputs[0] : (inputs.empty() ? trial_dir : inputs[0].parent_path());
   return named.string() + ": " + message;
 }
 
@@ -268,14 +288,22 @@ struct ContextRows {
 
 const char* ModalityName(Modality modality) {
   switch (modality) {
-    case Modality::kColor: return "color";
-    case Modality::kSurf: return "surf";
-    case Modality::kFlow: return "flow";
-    case Modality::kAudio: return "audio";
-    case Modality::kVibro: return "vibro";
-    case Modality::kHaptics: return "haptics";
-    case Modality::kFingers: return "fingers";
-    case Modality::kShape: return "shape";
+    case Modality::kColor:
+      return "color";
+    case Modality::kSurf:
+      return "surf";
+    case Modality::kFlow:
+      return "flow";
+    case Modality::kAudio:
+      return "audio";
+    case Modality::kVibro:
+      return "vibro";
+    case Modality::kHaptics:
+      return "haptics";
+    case Modality::kFingers:
+      return "fingers";
+    case Modality::kShape:
+      return "shape";
   }
   return "";
 }
@@ -284,8 +312,9 @@ Modality ModalityFromString(const std::string& name) {
   for (Modality m : kModalities) {
     if (name == ModalityName(m)) return m;
   }
-  throw std::invalid_argument("unknown modality '" + name +
-                              "' (known: color, surf, flow, audio, vibro, haptics, fingers, shape)");
+  throw std::invalid_argument(
+      "unknown modality '" + name +
+      "' (known: color, surf, flow, audio, vibro, haptics, fingers, shape)");
 }
 
 std::vector<Modality> AllModalities() { return {std::begin(kModalities), std::end(kModalities)}; }
@@ -298,11 +327,14 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
   options.vibro.Validate();
   options.shape.Validate();
   if (options.surf_pooling == SurfPooling::kBagOfWords) options.codebook.Validate();
-  if (options.haptic_time_bins < 1) throw std::invalid_argument("ExtractOptions::haptic_time_bins must be >= 1");
+  if (options.haptic_time_bins < 1)
+    throw std::invalid_argument("ExtractOptions::haptic_time_bins must be >= 1");
 
   ExtractReport report;
   const std::vector<Trial> trials = FindTrials(options, report.skipped);
-  if (trials.empty()) throw std::runtime_error(options.recordings_dir.string() + ": no <object>/<behavior>/trial_<k>/ folders");
+  if (trials.empty())
+    throw std::runtime_error(options.recordings_dir.string() +
+                             ": no <object>/<behavior>/trial_<k>/ folders");
   report.num_trials = static_cast<int>(trials.size());
 
   // Which (behavior, modality) contexts exist: any trial of the behavior has the modality.
@@ -331,16 +363,19 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
       task.context = trial.behavior + "_" + ModalityName(m);
       task.inputs = ModalityInputs(trial, m);
       if (task.inputs.empty()) {
-        report.skipped.push_back(trial.dir.string() + ": no " + ModalityName(m) + " input (" + ExpectedFiles(m) +
-                                 "), trial left out of features/" + task.context + ".csv");
+        report.skipped.push_back(trial.dir.string() + ": no " + ModalityName(m) + " input (" +
+                                 ExpectedFiles(m) + "), trial left out of features/" +
+                                 task.context + ".csv");
         continue;
       }
-      const bool masked = m == Modality::kColor || (m == Modality::kSurf && options.surf_on_object_only);
+      const bool masked =
+          m == Modality::kColor || (m == Modality::kSurf && options.surf_on_object_only);
       if (masked) task.background = BackgroundFile(trial);
       std::vector<fs::path> fingerprinted = task.inputs;
       if (!task.background.empty()) fingerprinted.push_back(task.background);
       task.fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));
-      task.cache_file = cache_root / task.context / trial.object / ("trial_" + std::to_string(trial.number) + ".csv");
+      task.cache_file = cache_root / task.context / trial.object /
+                        ("trial_" + std::to_string(trial.number) + ".csv");
       if (options.use_cache) task.result = LoadCachedTrial(task.cache_file, task.fingerprint);
       if (task.result) ++report.num_cached;
       tasks.push_back(std::move(task));
@@ -365,7 +400,8 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
       StoreCachedTrial(task.cache_file, task.fingerprint, result);
       task.result = std::move(result);
     } catch (const std::exception& error) {
-      task.error = ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
+      task.error =
+          ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
     }
     std::lock_guard<std::mutex> lock(progress_mutex);
     if (--remaining[task.trial] > 0) return;
@@ -381,7 +417,8 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
       ++rows.failures;
       continue;
     }
-    if (std::find(to_compute.begin(), to_compute.end(), &task) != to_compute.end()) ++report.num_computed;
+    if (std::find(to_compute.begin(), to_compute.end(), &task) != to_compute.end())
+      ++report.num_computed;
     rows.rows.emplace_back(task.trial, std::move(*task.result));
   }
 
@@ -390,14 +427,17 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
     std::vector<std::vector<double>> vectors;
     if (rows.failures == 0 && options.surf_pooling == SurfPooling::kBagOfWords &&
         context.size() > 5 && context.ends_with("_surf")) {
-      const std::set<std::string> chosen(options.codebook_objects.begin(), options.codebook_objects.end());
+      const std::set<std::string> chosen(options.codebook_objects.begin(),
+                                         options.codebook_objects.end());
       std::vector<DescriptorSet> training;
       for (const auto& [trial, result] : rows.rows) {
-        if (chosen.empty() || chosen.contains(trial->object)) training.push_back(result.descriptors);
+        if (chosen.empty() || chosen.contains(trial->object))
+          training.push_back(result.descriptors);
       }
       try {
         const DescriptorSet codebook = FitCodebook(training, options.codebook);
-        for (auto& [trial, result] : rows.rows) result.values = BagOfWords(result.descriptors, codebook);
+        for (auto& [trial, result] : rows.rows)
+          result.values = BagOfWords(result.descriptors, codebook);
       } catch (const std::exception& error) {
         report.errors.push_back(file.string() + ": bag of words: " + error.what());
         ++rows.failures;
@@ -409,7 +449,8 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
       try {
         table.AddRow(trial->object, trial->number, result.values);
       } catch (const std::invalid_argument&) {
-        report.errors.push_back(trial->dir.string() + ": " + context + " has " + std::to_string(result.values.size()) +
+        report.errors.push_back(trial->dir.string() + ": " + context + " has " +
+                                std::to_string(result.values.size()) +
                                 " values, other trials have " + std::to_string(table.num_features));
         ++rows.failures;
       }
@@ -420,8 +461,8 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
         report.removed.push_back(file.string());
       }
       if (rows.failures > 0) {
-        report.errors.push_back(file.string() + ": not written (" + std::to_string(rows.failures) + " failed trial" +
-                                (rows.failures == 1 ? "" : "s") + ")");
+        report.errors.push_back(file.string() + ": not written (" + std::to_string(rows.failures) +
+                                " failed trial" + (rows.failures == 1 ? "" : "s") + ")");
       }
       continue;
     }

@@ -30,24 +30,24 @@ struct ExtractOptions {
   std::filesystem::path recordings_dir;  // recordings/<object>/<behavior>/trial_<k>/
   std::filesystem::path out_dir;         // features/, labels.csv, extract_cache/
   std::vector<Modality> modalities = AllModalities();
-  std::vector<std::string> behaviors;    // only these (empty = all found)
+  std::vector<std::string> behaviors;  // only these (empty = all found)
   bool use_cache = true;
-  int num_threads = 0;                   // trials extracted at once (0 = hardware threads)
+  int num_threads = 0;  // trials extracted at once (0 = hardware threads)
 
   ColorHistogramOptions color;
-  int color_max_frames = 30;             // evenly spaced frames per trial (0 = all)
+  int color_max_frames = 30;  // evenly spaced frames per trial (0 = all)
   SurfOptions surf;
   int surf_max_frames = 3;
-  bool surf_on_object_only = true;       // with a background image: keypoints on object pixels only
+  bool surf_on_object_only = true;  // with a background image: keypoints on object pixels only
   SurfPooling surf_pooling = SurfPooling::kMean;
-  CodebookOptions codebook;              // bag of words only
+  CodebookOptions codebook;                   // bag of words only
   std::vector<std::string> codebook_objects;  // objects the codebook is fitted on (empty = all)
   OpticalFlowOptions flow;
   int flow_max_frames = 0;
   AudioSpectrumOptions audio;
   AudioSpectrumOptions vibro;
   int haptic_time_bins = 10;
-  int num_joints = 0;                    // required haptics channels (0 = whatever the file has)
+  int num_joints = 0;  // required haptics channels (0 = whatever the file has)
   FingerSummaryKind finger_summary = FingerSummaryKind::kFinal;
   FpfhShapeOptions shape;
 };
@@ -58,9 +58,9 @@ struct ExtractReport {
   std::vector<std::string> skipped;            // e.g. a trial without a modality
   std::vector<std::string> removed;            // stale feature files of failed contexts
   int num_trials = 0;
-  int num_trials_computed = 0;                 // trials with at least one result computed
-  int num_computed = 0;                        // (trial, modality) results computed
-  int num_cached = 0;                          // ... taken from the cache
+  int num_trials_computed = 0;  // trials with at least one result computed
+  int num_computed = 0;         // (trial, modality) results computed
+  int num_cached = 0;           // ... taken from the cache
   bool ok() const { return errors.empty(); }
 };
 
@@ -68,13 +68,15 @@ struct ExtractReport {
 /// result to compute of a trial is done, with that trial's folder, the trials done and the
 /// trials with something to compute (trials wholly in the cache are not counted). Calls are
 /// serialised.
-using ExtractProgress = std::function<void(const std::filesystem::path& trial_dir, int done, int total)>;
+using ExtractProgress =
+    std::function<void(const std::filesystem::path& trial_dir, int done, int total)>;
 
 /// Walks the recordings, extracts every (behavior, modality) present and writes
 /// out_dir/features/<behavior>_<modality>.csv and out_dir/labels.csv (from recordings/labels.csv).
 /// Bad input of one trial is an error line in the report; the other trials go on, and a
 /// feature file with a failed trial is not written (an older one is removed).
 /// @throws std::runtime_error if recordings_dir is not a folder or holds no trial.
-ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProgress& progress = {});
+ExtractReport ExtractRecordings(const ExtractOptions& options,
+                                const ExtractProgress& progress = {});
 
 }  // namespace onral::extract

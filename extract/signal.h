@@ -19,6 +19,7 @@ struct Signal {
 Signal ReadSignal(const std::filesystem::path& path);
 
 /// Writes a mono 16-bit PCM WAV (values in [-1, 1]); for tests and fixtures.
-void WriteWav(const std::filesystem::path& path, const std::vector<double>& samples, int sample_rate);
+void WriteWav(const std::filesystem::path& path, const std::vector<double>& samples,
+              int sample_rate);
 
 }  // namespace onral::extract

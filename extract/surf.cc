@@ -5,10 +5,9 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <opencv2/core.hpp>
 #include <stdexcept>
 #include <string>
-
-#include <opencv2/core.hpp>
 
 #include "common/check.h"
 
@@ -23,9 +22,7 @@
 namespace onral::extract {
 
 void SurfOptions::Validate() const {
-  auto fail = [](const std::string& what) {
-    throw std::invalid_argument("SurfOptions::" + what);
-  };
+  auto fail = [](const std::string& what) { throw std::invalid_argument("SurfOptions::" + what); };
   if (!(hessian_threshold >= 0)) fail("hessian_threshold must be >= 0");
   if (num_octaves < 1 || num_octaves > 8) fail("num_octaves must be in [1, 8]");
   if (num_intervals < 1 || num_intervals > 8) fail("num_intervals must be in [1, 8]");
@@ -35,7 +32,7 @@ void SurfOptions::Validate() const {
 
 namespace {
 
-constexpr int kBaseSize = 9;      // smallest box filter (sigma 1.2)
+constexpr int kBaseSize = 9;       // smallest box filter (sigma 1.2)
 constexpr int kSizeIncrement = 6;  // per interval in the first octave
 constexpr int kPatch = 20;         // descriptor window: 20 s
 constexpr float kDescriptorSigma = 3.3f;
@@ -47,7 +44,9 @@ constexpr int kOrientationRadius = 6;
 struct Integral {
   int width = 0, height = 0, stride = 0;
   std::vector<std::uint32_t> sum;
-  const std::uint32_t* row(int y) const { return sum.data() + static_cast<std::size_t>(y) * stride; }
+  const std::uint32_t* row(int y) const {
+    return sum.data() + static_cast<std::size_t>(y) * stride;
+  }
   // Sum over pixels [x0, x1) x [y0, y1).
   std::int32_t Box(int x0, int y0, int x1, int y1) const {
     const std::uint32_t* a = row(y0);
@@ -79,8 +78,8 @@ Integral ComputeIntegral(const Image& gray) {
 // lobe geometry and area normalisation of OpenCV's SURF (so thresholds carry over).
 struct Pattern {
   int size = 0;
-  int third = 0;           // lobe length L/3
-  int a2 = 0, a7 = 0;      // lobe extent across: [a2, a7)
+  int third = 0;                       // lobe length L/3
+  int a2 = 0, a7 = 0;                  // lobe extent across: [a2, a7)
   int b1 = 0, b4 = 0, b5 = 0, b8 = 0;  // Dxy quadrant bounds
   float w_xx = 0, w_xy[4] = {0, 0, 0, 0};
 };
@@ -127,13 +126,20 @@ void HessianRow(const std::uint32_t* sum, int stride, int x0, int y0, int count,
   auto kernel = [&](int i) {
     // Dxx: whole 3-lobe box minus 3x the middle lobe; Dyy the same transposed.
     const std::int32_t xx_all = static_cast<std::int32_t>(xb[i + L] - xb[i] - xa[i + L] + xa[i]);
-    const std::int32_t xx_mid = static_cast<std::int32_t>(xb[i + 2 * t] - xb[i + t] - xa[i + 2 * t] + xa[i + t]);
-    const std::int32_t yy_all = static_cast<std::int32_t>(y_3[i + a7] - y_3[i + a2] - y_0[i + a7] + y_0[i + a2]);
-    const std::int32_t yy_mid = static_cast<std::int32_t>(y_2[i + a7] - y_2[i + a2] - y_1[i + a7] + y_1[i + a2]);
-    const std::int32_t s0 = static_cast<std::int32_t>(q4[i + b4] - q4[i + b1] - q1[i + b4] + q1[i + b1]);
-    const std::int32_t s1 = static_cast<std::int32_t>(q4[i + b8] - q4[i + b5] - q1[i + b8] + q1[i + b5]);
-    const std::int32_t s2 = static_cast<std::int32_t>(q8[i + b4] - q8[i + b1] - q5[i + b4] + q5[i + b1]);
-    const std::int32_t s3 = static_cast<std::int32_t>(q8[i + b8] - q8[i + b5] - q5[i + b8] + q5[i + b5]);
+    const std::int32_t xx_mid =
+        static_cast<std::int32_t>(xb[i + 2 * t] - xb[i + t] - xa[i + 2 * t] + xa[i + t]);
+    const std::int32_t yy_all =
+        static_cast<std::int32_t>(y_3[i + a7] - y_3[i + a2] - y_0[i + a7] + y_0[i + a2]);
+    const std::int32_t yy_mid =
+        static_cast<std::int32_t>(y_2[i + a7] - y_2[i + a2] - y_1[i + a7] + y_1[i + a2]);
+    const std::int32_t s0 =
+        static_cast<std::int32_t>(q4[i + b4] - q4[i + b1] - q1[i + b4] + q1[i + b1]);
+    const std::int32_t s1 =
+        static_cast<std::int32_t>(q4[i + b8] - q4[i + b5] - q1[i + b8] + q1[i + b5]);
+    const std::int32_t s2 =
+        static_cast<std::int32_t>(q8[i + b4] - q8[i + b1] - q5[i + b4] + q5[i + b1]);
+    const std::int32_t s3 =
+        static_cast<std::int32_t>(q8[i + b8] - q8[i + b5] - q5[i + b8] + q5[i + b5]);
     const float dxx = w * static_cast<float>(xx_all - 3 * xx_mid);
     const float dyy = w * static_cast<float>(yy_all - 3 * yy_mid);
     const float dxy = w0 * static_cast<float>(s0) - w1 * static_cast<float>(s1) -
@@ -150,10 +156,12 @@ void HessianRow(const std::uint32_t* sum, int stride, int x0, int y0, int count,
 // Trace of the approximated Hessian at one position (sign = Laplacian).
 float HessianTrace(const Integral& in, int x0, int y0, const Pattern& p) {
   const int L = p.size, t = p.third;
-  const float dxx = p.w_xx * static_cast<float>(in.Box(x0, y0 + p.a2, x0 + L, y0 + p.a7) -
-                                                3 * in.Box(x0 + t, y0 + p.a2, x0 + 2 * t, y0 + p.a7));
-  const float dyy = p.w_xx * static_cast<float>(in.Box(x0 + p.a2, y0, x0 + p.a7, y0 + L) -
-                                                3 * in.Box(x0 + p.a2, y0 + t, x0 + p.a7, y0 + 2 * t));
+  const float dxx =
+      p.w_xx * static_cast<float>(in.Box(x0, y0 + p.a2, x0 + L, y0 + p.a7) -
+                                  3 * in.Box(x0 + t, y0 + p.a2, x0 + 2 * t, y0 + p.a7));
+  const float dyy =
+      p.w_xx * static_cast<float>(in.Box(x0 + p.a2, y0, x0 + p.a7, y0 + L) -
+                                  3 * in.Box(x0 + p.a2, y0 + t, x0 + p.a7, y0 + 2 * t));
   return dxx + dyy;
 }
 
@@ -174,7 +182,8 @@ void ParallelFor(int count, int num_threads, const Body& body) {
     body(0, count);
     return;
   }
-  cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) { body(range.start, range.end); });
+  cv::parallel_for_(cv::Range(0, count),
+                    [&](const cv::Range& range) { body(range.start, range.end); });
 }
 
 void ComputeLayer(const Integral& in, Layer& layer, int num_threads) {
@@ -297,7 +306,8 @@ std::vector<OrientationSample> MakeOrientationSamples() {
   for (int i = -kOrientationRadius; i <= kOrientationRadius; ++i) {
     for (int j = -kOrientationRadius; j <= kOrientationRadius; ++j) {
       if (i * i + j * j > kOrientationRadius * kOrientationRadius) continue;
-      samples.push_back({i, j, std::exp(-(i * i + j * j) / (2 * kOrientationSigma * kOrientationSigma))});
+      samples.push_back(
+          {i, j, std::exp(-(i * i + j * j) / (2 * kOrientationSigma * kOrientationSigma))});
     }
   }
   return samples;
@@ -305,7 +315,8 @@ std::vector<OrientationSample> MakeOrientationSamples() {
 
 // Dominant orientation: Gaussian-weighted Haar responses (side 4 s) at radius 6 s, summed in
 // a sliding pi/3 window over 5-degree bins; the window with the longest vector wins.
-float Orientation(const Integral& in, const SurfKeypoint& kp, const std::vector<OrientationSample>& samples) {
+float Orientation(const Integral& in, const SurfKeypoint& kp,
+                  const std::vector<OrientationSample>& samples) {
   const float s = kp.size * 1.2f / 9.0f;
   const int wav = std::max(2, 2 * static_cast<int>(std::lrint(2 * s)));
   const int half = wav / 2;
@@ -319,10 +330,14 @@ float Orientation(const Integral& in, const SurfKeypoint& kp, const std::vector<
     const std::uint32_t* top = in.row(y);
     const std::uint32_t* middle = in.row(y + half);
     const std::uint32_t* bottom = in.row(y + wav);
-    const auto left = static_cast<std::int32_t>(bottom[x + half] - bottom[x] - top[x + half] + top[x]);
-    const auto right = static_cast<std::int32_t>(bottom[x + wav] - bottom[x + half] - top[x + wav] + top[x + half]);
-    const auto upper = static_cast<std::int32_t>(middle[x + wav] - middle[x] - top[x + wav] + top[x]);
-    const auto lower = static_cast<std::int32_t>(bottom[x + wav] - bottom[x] - middle[x + wav] + middle[x]);
+    const auto left =
+        static_cast<std::int32_t>(bottom[x + half] - bottom[x] - top[x + half] + top[x]);
+    const auto right = static_cast<std::int32_t>(bottom[x + wav] - bottom[x + half] - top[x + wav] +
+                                                 top[x + half]);
+    const auto upper =
+        static_cast<std::int32_t>(middle[x + wav] - middle[x] - top[x + wav] + top[x]);
+    const auto lower =
+        static_cast<std::int32_t>(bottom[x + wav] - bottom[x] - middle[x + wav] + middle[x]);
     const float vx = sample.weight * static_cast<float>(right - left);
     const float vy = sample.weight * static_cast<float>(lower - upper);
     if (vx == 0 && vy == 0) continue;
@@ -379,12 +394,14 @@ void Describe(const Image& gray, const Integral& in, const SurfKeypoint& kp, boo
         const float ax = fx - x0, ay = fy - y0;
         const std::uint8_t* r0 = gray.pixels.data() + static_cast<std::size_t>(y0) * W;
         const std::uint8_t* r1 = gray.pixels.data() + static_cast<std::size_t>(y1) * W;
-        patch[v][u] = (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]);
+        patch[v][u] =
+            (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x1]);
       } else {
         const int bw = std::min(box, W), bh = std::min(box, H);
         const int x0 = std::clamp(static_cast<int>(std::lrint(x - (bw - 1) * 0.5f)), 0, W - bw);
         const int y0 = std::clamp(static_cast<int>(std::lrint(y - (bh - 1) * 0.5f)), 0, H - bh);
-        patch[v][u] = static_cast<float>(in.Box(x0, y0, x0 + bw, y0 + bh)) / static_cast<float>(bw * bh);
+        patch[v][u] =
+            static_cast<float>(in.Box(x0, y0, x0 + bw, y0 + bh)) / static_cast<float>(bw * bh);
       }
     }
   }
@@ -398,8 +415,20 @@ void Describe(const Image& gray, const Integral& in, const SurfKeypoint& kp, boo
       const int region = (v / 5) * 4 + (u / 5);
       if (extended) {
         float* vec = out + region * 8;
-        if (dy >= 0) { vec[0] += dx; vec[1] += std::abs(dx); } else { vec[2] += dx; vec[3] += std::abs(dx); }
-        if (dx >= 0) { vec[4] += dy; vec[5] += std::abs(dy); } else { vec[6] += dy; vec[7] += std::abs(dy); }
+        if (dy >= 0) {
+          vec[0] += dx;
+          vec[1] += std::abs(dx);
+        } else {
+          vec[2] += dx;
+          vec[3] += std::abs(dx);
+        }
+        if (dx >= 0) {
+          vec[4] += dy;
+          vec[5] += std::abs(dy);
+        } else {
+          vec[6] += dy;
+          vec[7] += std::abs(dy);
+        }
       } else {
         float* vec = out + region * 4;
         vec[0] += dx;
@@ -417,10 +446,13 @@ void Describe(const Image& gray, const Integral& in, const SurfKeypoint& kp, boo
 
 }  // namespace
 
-SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& options, const Image* mask) {
+SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& options,
+                                   const Image* mask) {
   options.Validate();
-  if (mask != nullptr && (mask->width != image.width || mask->height != image.height || mask->channels != 1)) {
-    throw std::invalid_argument("DetectAndDescribeSurf: mask must be a gray image of the image's size");
+  if (mask != nullptr &&
+      (mask->width != image.width || mask->height != image.height || mask->channels != 1)) {
+    throw std::invalid_argument(
+        "DetectAndDescribeSurf: mask must be a gray image of the image's size");
   }
   SurfFeatures result;
   result.descriptor_size = options.extended ? 128 : 64;
@@ -444,7 +476,8 @@ SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& option
   for (Layer& layer : layers) ComputeLayer(integral, layer, options.num_threads);
 
   const float threshold = static_cast<float>(options.hessian_threshold);
-  std::vector<std::vector<SurfKeypoint>> found(static_cast<std::size_t>(options.num_octaves) * options.num_intervals);
+  std::vector<std::vector<SurfKeypoint>> found(static_cast<std::size_t>(options.num_octaves) *
+                                               options.num_intervals);
   ParallelFor(static_cast<int>(found.size()), options.num_threads, [&](int begin, int end) {
     for (int k = begin; k < end; ++k) {
       const int o = k / options.num_intervals, l = 1 + k % options.num_intervals;
@@ -462,9 +495,11 @@ SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& option
       result.keypoints.push_back(kp);
     }
   }
-  std::stable_sort(result.keypoints.begin(), result.keypoints.end(),
-                   [](const SurfKeypoint& a, const SurfKeypoint& b) { return a.response > b.response; });
-  if (options.max_keypoints > 0 && result.keypoints.size() > static_cast<std::size_t>(options.max_keypoints)) {
+  std::stable_sort(
+      result.keypoints.begin(), result.keypoints.end(),
+      [](const SurfKeypoint& a, const SurfKeypoint& b) { return a.response > b.response; });
+  if (options.max_keypoints > 0 &&
+      result.keypoints.size() > static_cast<std::size_t>(options.max_keypoints)) {
     result.keypoints.resize(options.max_keypoints);
   }
 
@@ -473,18 +508,21 @@ SurfFeatures DetectAndDescribeSurf(const Image& image, const SurfOptions& option
   for (int v = 0; v < kPatch; ++v) {
     for (int u = 0; u < kPatch; ++u) {
       const float dv = v - (kPatch - 1) * 0.5f, du = u - (kPatch - 1) * 0.5f;
-      weights[v * kPatch + u] = std::exp(-(du * du + dv * dv) / (2 * kDescriptorSigma * kDescriptorSigma));
+      weights[v * kPatch + u] =
+          std::exp(-(du * du + dv * dv) / (2 * kDescriptorSigma * kDescriptorSigma));
     }
   }
   const std::size_t dims = result.descriptor_size;
   result.descriptors.assign(result.keypoints.size() * dims, 0.0f);
-  ParallelFor(static_cast<int>(result.keypoints.size()), options.num_threads, [&](int begin, int end) {
-    for (int k = begin; k < end; ++k) {
-      SurfKeypoint& kp = result.keypoints[k];
-      kp.angle = options.upright ? 0.0f : Orientation(integral, kp, samples);
-      Describe(gray, integral, kp, options.extended, weights, result.descriptors.data() + k * dims);
-    }
-  });
+  ParallelFor(static_cast<int>(result.keypoints.size()), options.num_threads,
+              [&](int begin, int end) {
+                for (int k = begin; k < end; ++k) {
+                  SurfKeypoint& kp = result.keypoints[k];
+                  kp.angle = options.upright ? 0.0f : Orientation(integral, kp, samples);
+                  Describe(gray, integral, kp, options.extended, weights,
+                           result.descriptors.data() + k * dims);
+                }
+              });
   return result;
 }
 

@@ -24,18 +24,18 @@ struct SurfOptions {
 };
 
 struct SurfKeypoint {
-  float x = 0, y = 0;    // image pixels (0,0 = centre of the top-left pixel)
-  float size = 0;        // box-filter side in pixels (scale s = 1.2 * size / 9)
-  float angle = 0;       // dominant orientation, degrees in [0, 360), image axes (y down)
-  float response = 0;    // det of the approximated Hessian
+  float x = 0, y = 0;  // image pixels (0,0 = centre of the top-left pixel)
+  float size = 0;      // box-filter side in pixels (scale s = 1.2 * size / 9)
+  float angle = 0;     // dominant orientation, degrees in [0, 360), image axes (y down)
+  float response = 0;  // det of the approximated Hessian
   int octave = 0;
-  int laplacian = 0;     // sign of the trace: +1 dark blob, -1 bright blob
+  int laplacian = 0;  // sign of the trace: +1 dark blob, -1 bright blob
 };
 
 struct SurfFeatures {
   std::vector<SurfKeypoint> keypoints;
-  std::size_t descriptor_size = 0;   // 64 or 128
-  std::vector<float> descriptors;    // row i = keypoint i, unit length
+  std::size_t descriptor_size = 0;  // 64 or 128
+  std::vector<float> descriptors;   // row i = keypoint i, unit length
   std::span<const float> descriptor(std::size_t i) const {
     return {descriptors.data() + i * descriptor_size, descriptor_size};
   }

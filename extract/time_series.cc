@@ -11,27 +11,33 @@ namespace onral::extract {
 TimeSeries ReadTimeSeries(const std::filesystem::path& path, int expected_channels) {
   auto reader = CsvReader::FromFile(path);
   if (!reader.Next()) throw InputError(path.string() + ": empty file (expected header t,c1,...)");
-  if (reader.size() < 2 || Trim(reader.field(0)) != "t") reader.Fail("expected header 't,c1,...' (time in seconds first)");
+  if (reader.size() < 2 || Trim(reader.field(0)) != "t")
+    reader.Fail("expected header 't,c1,...' (time in seconds first)");
   TimeSeries series;
-  for (std::size_t c = 1; c < reader.size(); ++c) series.channels.emplace_back(Trim(reader.field(c)));
+  for (std::size_t c = 1; c < reader.size(); ++c)
+    series.channels.emplace_back(Trim(reader.field(c)));
   const std::size_t columns = reader.size();
-  if (expected_channels > 0 && series.channels.size() != static_cast<std::size_t>(expected_channels)) {
+  if (expected_channels > 0 &&
+      series.channels.size() != static_cast<std::size_t>(expected_channels)) {
     reader.Fail("expected " + std::to_string(expected_channels) + " channels after t, header has " +
                 std::to_string(series.channels.size()));
   }
   while (reader.Next()) {
     if (reader.size() != columns) {
-      reader.Fail("expected " + std::to_string(columns) + " columns, got " + std::to_string(reader.size()));
+      reader.Fail("expected " + std::to_string(columns) + " columns, got " +
+                  std::to_string(reader.size()));
     }
     const double t = reader.Number(0, "t");
     if (!std::isfinite(t)) reader.Fail("field t (column 1): value is not finite");
-    if (!series.times.empty() && !(t > series.times.back())) reader.Fail("field t (column 1): time does not increase");
+    if (!series.times.empty() && !(t > series.times.back()))
+      reader.Fail("field t (column 1): time does not increase");
     series.times.push_back(t);
     for (std::size_t c = 1; c < columns; ++c) {
       const std::string name = series.channels[c - 1];
       const double v = reader.Number(c, name);
       if (!std::isfinite(v)) {
-        reader.Fail("field " + name + " (column " + std::to_string(c + 1) + "): value is not finite");
+        reader.Fail("field " + name + " (column " + std::to_string(c + 1) +
+                    "): value is not finite");
       }
       series.values.push_back(v);
     }

@@ -12,7 +12,9 @@ struct TimeSeries {
   std::vector<double> times;          // seconds, increasing
   std::vector<double> values;         // num_samples() x channels.size(), row-major
   std::size_t num_samples() const { return times.size(); }
-  double at(std::size_t sample, std::size_t channel) const { return values[sample * channels.size() + channel]; }
+  double at(std::size_t sample, std::size_t channel) const {
+    return values[sample * channels.size() + channel];
+  }
 };
 
 /// @param expected_channels required channel count (0 = any).
@@ -29,6 +31,7 @@ std::vector<double> TemporalBins(const TimeSeries& series, int time_bins = 10);
 /// values, CY101's grasp_fingers width); kFull = per finger initial, final and minimum
 /// position, finger-major.
 enum class FingerSummaryKind { kFinal, kFull };
-std::vector<double> FingerSummary(const TimeSeries& series, FingerSummaryKind kind = FingerSummaryKind::kFinal);
+std::vector<double> FingerSummary(const TimeSeries& series,
+                                  FingerSummaryKind kind = FingerSummaryKind::kFinal);
 
 }  // namespace onral::extract

@@ -43,13 +43,15 @@ std::optional<CachedTrial> LoadCachedTrial(const fs::path& path, const std::stri
   if (!fs::is_regular_file(path)) return std::nullopt;
   try {
     auto reader = CsvReader::FromFile(path);
-    if (!reader.Next() || reader.size() != 2 || reader.field(0) != "fingerprint" || reader.field(1) != fingerprint) {
+    if (!reader.Next() || reader.size() != 2 || reader.field(0) != "fingerprint" ||
+        reader.field(1) != fingerprint) {
       return std::nullopt;
     }
     if (!reader.Next() || reader.size() < 1) return std::nullopt;
     CachedTrial trial;
     if (reader.field(0) == "values") {
-      for (std::size_t i = 1; i < reader.size(); ++i) trial.values.push_back(reader.Number(i, "value"));
+      for (std::size_t i = 1; i < reader.size(); ++i)
+        trial.values.push_back(reader.Number(i, "value"));
       return trial;
     }
     if (reader.field(0) != "descriptors" || reader.size() != 3) return std::nullopt;
@@ -68,7 +70,8 @@ std::optional<CachedTrial> LoadCachedTrial(const fs::path& path, const std::stri
   }
 }
 
-void StoreCachedTrial(const fs::path& path, const std::string& fingerprint, const CachedTrial& trial) {
+void StoreCachedTrial(const fs::path& path, const std::string& fingerprint,
+                      const CachedTrial& trial) {
   AtomicFileWriter writer(path);
   auto& out = writer.stream();
   out << "fingerprint," << fingerprint << '\n';

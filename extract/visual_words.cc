@@ -22,7 +22,8 @@ std::size_t Nearest(const float* row, const DescriptorSet& codebook, float* dist
   std::size_t best = 0;
   float best_d = std::numeric_limits<float>::max();
   for (std::size_t w = 0; w < codebook.num_rows(); ++w) {
-    const float d = SquaredDistance(row, codebook.values.data() + w * codebook.width, codebook.width);
+    const float d =
+        SquaredDistance(row, codebook.values.data() + w * codebook.width, codebook.width);
     if (d < best_d) {
       best_d = d;
       best = w;
@@ -36,7 +37,8 @@ std::size_t Nearest(const float* row, const DescriptorSet& codebook, float* dist
 
 void CodebookOptions::Validate() const {
   if (num_words < 1) throw std::invalid_argument("CodebookOptions::num_words must be >= 1");
-  if (max_iterations < 1) throw std::invalid_argument("CodebookOptions::max_iterations must be >= 1");
+  if (max_iterations < 1)
+    throw std::invalid_argument("CodebookOptions::max_iterations must be >= 1");
   if (max_samples < 1) throw std::invalid_argument("CodebookOptions::max_samples must be >= 1");
 }
 
@@ -52,7 +54,8 @@ std::vector<double> MeanDescriptor(const DescriptorSet& set) {
   return mean;
 }
 
-DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training, const CodebookOptions& options) {
+DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training,
+                          const CodebookOptions& options) {
   options.Validate();
   std::size_t width = 0;
   std::vector<const float*> rows;
@@ -84,8 +87,9 @@ DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training, const Code
     }
     if (w + 1 == options.num_words) break;
     if (total <= 0) {
-      throw std::invalid_argument("FitCodebook: only " + std::to_string(w + 1) + " distinct descriptors for " +
-                                  std::to_string(options.num_words) + " words");
+      throw std::invalid_argument("FitCodebook: only " + std::to_string(w + 1) +
+                                  " distinct descriptors for " + std::to_string(options.num_words) +
+                                  " words");
     }
     double target = std::uniform_real_distribution<double>(0, total)(rng);
     pick = n - 1;
@@ -128,8 +132,10 @@ std::vector<double> BagOfWords(const DescriptorSet& set, const DescriptorSet& co
   std::vector<double> histogram(codebook.num_rows(), 0.0);
   const std::size_t n = set.num_rows();
   if (n == 0) return histogram;
-  if (set.width != codebook.width) throw std::invalid_argument("BagOfWords: descriptor width differs from the codebook's");
-  for (std::size_t i = 0; i < n; ++i) histogram[Nearest(set.values.data() + i * set.width, codebook)] += 1.0;
+  if (set.width != codebook.width)
+    throw std::invalid_argument("BagOfWords: descriptor width differs from the codebook's");
+  for (std::size_t i = 0; i < n; ++i)
+    histogram[Nearest(set.values.data() + i * set.width, codebook)] += 1.0;
   for (double& v : histogram) v /= static_cast<double>(n);
   return histogram;
 }

@@ -28,7 +28,8 @@ struct CodebookOptions {
 
 /// Fits a visual-word codebook (num_words x width rows, so feature widths stay fixed).
 /// @throws std::invalid_argument if `training` has fewer distinct rows than num_words.
-DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training, const CodebookOptions& options = {});
+DescriptorSet FitCodebook(const std::vector<DescriptorSet>& training,
+                          const CodebookOptions& options = {});
 
 /// Normalised histogram (sums to 1; zeros if `set` is empty) of each row's nearest word.
 std::vector<double> BagOfWords(const DescriptorSet& set, const DescriptorSet& codebook);

@@ -10,7 +10,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {
-    const auto policy = onral::plan::ParseAlpha(std::string(onral::fuzz::AsText(data, size)), "input.alpha");
+    const auto policy =
+        onral::plan::ParseAlpha(std::string(onral::fuzz::AsText(data, size)), "input.alpha");
     if (policy.num_states > 0 && policy.num_states <= 4096) {
       const std::vector<double> belief(policy.num_states, 1.0 / policy.num_states);
       onral::plan::BestAction(policy, belief);

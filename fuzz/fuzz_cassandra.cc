@@ -10,7 +10,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::string text;
   try {
-    text = onral::plan::FormatPomdp(onral::plan::ParsePomdp(onral::fuzz::AsText(data, size), "input.pomdp"));
+    text = onral::plan::FormatPomdp(
+        onral::plan::ParsePomdp(onral::fuzz::AsText(data, size), "input.pomdp"));
   } catch (const std::exception&) {
     return 0;
   }

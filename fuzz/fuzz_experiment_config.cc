@@ -2,7 +2,6 @@
 // a "costs" key the parser reads <dataset_dir>/costs.csv, which is usually absent: an error.
 #include <cstdint>
 #include <exception>
-
 #include <nlohmann/json.hpp>
 
 #include "fuzz/fuzz_util.h"

@@ -7,7 +7,8 @@
 #include "fuzz/fuzz_util.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto path = onral::fuzz::WriteScratchFile("look_color.csv", onral::fuzz::AsText(data, size));
+  const auto path =
+      onral::fuzz::WriteScratchFile("look_color.csv", onral::fuzz::AsText(data, size));
   try {
     const auto table = onral::extract::ReadFeatureTable(path);
     for (std::size_t i = 0; i < table.num_rows(); ++i) table.row(i);

@@ -30,8 +30,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       for (const auto& fused : per_attribute) {
         std::vector<std::span<const double>> rows;
         for (const auto& context : fused.contexts) {
-          rows.push_back(context && context->num_features() == row.size() ? std::span<const double>(row)
-                                                                           : std::span<const double>());
+          rows.push_back(context && context->num_features() == row.size()
+                             ? std::span<const double>(row)
+                             : std::span<const double>());
         }
         fused.Predict(rows);
       }

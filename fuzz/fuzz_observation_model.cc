@@ -7,7 +7,8 @@
 #include "learn/observation_model.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const auto path = onral::fuzz::WriteScratchFile("observation_model.csv", onral::fuzz::AsText(data, size));
+  const auto path =
+      onral::fuzz::WriteScratchFile("observation_model.csv", onral::fuzz::AsText(data, size));
   try {
     const auto model = onral::learn::ReadObservationModel(path);
     for (const auto& b : model.Behaviors()) {

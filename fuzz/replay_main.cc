@@ -11,7 +11,8 @@
 #include <string>
 #include <vector>
 
-#define ONRAL_FUZZ_TARGET(name) extern "C" int OnralFuzz_##name(const std::uint8_t* data, std::size_t size);
+#define ONRAL_FUZZ_TARGET(name) \
+  extern "C" int OnralFuzz_##name(const std::uint8_t* data, std::size_t size);
 #include "fuzz_replay_targets.inc"
 #undef ONRAL_FUZZ_TARGET
 

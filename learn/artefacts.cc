@@ -29,7 +29,8 @@ ObservationModel BuildObservationModel(const Dataset& dataset, const CrossValida
                   positives * (n - predicted) / n, (n - positives) * (n - predicted) / n};
       }
       const Confusion smoothed = counts.Smoothed();
-      entry.tp = smoothed.tp, entry.fp = smoothed.fp, entry.fn = smoothed.fn, entry.tn = smoothed.tn;
+      entry.tp = smoothed.tp, entry.fp = smoothed.fp, entry.fn = smoothed.fn,
+      entry.tn = smoothed.tn;
       entry.kappa = score.kappa;
       entry.n_labeled = a < 0 ? 0 : dataset.NumLabeled(dataset.BehaviorIndex(score.behavior), a);
       model.entries.push_back(entry);
@@ -64,7 +65,8 @@ void WriteCrossValidation(const std::filesystem::path& dir, const CrossValidatio
   WriteFileAtomically(dir / "behaviors.csv", behaviors.str());
 }
 
-void WriteAttributes(const std::filesystem::path& path, const std::vector<std::string>& attributes) {
+void WriteAttributes(const std::filesystem::path& path,
+                     const std::vector<std::string>& attributes) {
   std::string text;
   for (const auto& attribute : attributes) text += attribute + "\n";
   WriteFileAtomically(path, text);
@@ -80,7 +82,8 @@ std::vector<std::string> ReadAttributes(const std::filesystem::path& path) {
     if (reader.size() != 1 || name.empty()) reader.Fail("expected one attribute name a line");
     attributes.push_back(name);
   }
-  if (attributes.empty()) throw InputError(path.string() + ": empty file (expected attribute names)");
+  if (attributes.empty())
+    throw InputError(path.string() + ": empty file (expected attribute names)");
   return attributes;
 }
 

@@ -18,7 +18,8 @@ std::vector<LabeledObjectCounts> CountLabeledObjects(const Dataset& dataset) {
         if (data.labels[a][i] == 0) negative.insert(data.object[i]);
       }
     }
-    counts.push_back({dataset.attributes[a], static_cast<int>(positive.size()), static_cast<int>(negative.size())});
+    counts.push_back({dataset.attributes[a], static_cast<int>(positive.size()),
+                      static_cast<int>(negative.size())});
   }
   return counts;
 }
@@ -27,7 +28,8 @@ std::vector<int> CandidateAttributes(const Dataset& dataset, const SelectionOpti
   std::vector<int> candidates;
   const auto counts = CountLabeledObjects(dataset);
   for (std::size_t a = 0; a < counts.size(); ++a) {
-    if (counts[a].positive >= options.min_positive_objects && counts[a].negative >= options.min_negative_objects) {
+    if (counts[a].positive >= options.min_positive_objects &&
+        counts[a].negative >= options.min_negative_objects) {
       candidates.push_back(static_cast<int>(a));
     }
   }
@@ -40,15 +42,18 @@ std::string NoCandidateMessage(const Dataset& dataset, const SelectionOptions& o
   for (const auto& data : dataset.behaviors) objects.insert(data.object.begin(), data.object.end());
   // Closest first: the largest shortfall below either threshold, then the smaller count.
   auto shortfall = [&](const LabeledObjectCounts& c) {
-    return std::max(options.min_positive_objects - c.positive, 0) + std::max(options.min_negative_objects - c.negative, 0);
+    return std::max(options.min_positive_objects - c.positive, 0) +
+           std::max(options.min_negative_objects - c.negative, 0);
   };
   std::stable_sort(counts.begin(), counts.end(), [&](const auto& a, const auto& b) {
     return std::make_pair(shortfall(a), -std::min(a.positive, a.negative)) <
            std::make_pair(shortfall(b), -std::min(b.positive, b.negative));
   });
   std::ostringstream out;
-  out << "no attribute has >= " << options.min_positive_objects << " positive and >= " << options.min_negative_objects
-      << " negative objects (--min-positive, --min-negative) among " << objects.size() << " objects; closest:";
+  out << "no attribute has >= " << options.min_positive_objects
+      << " positive and >= " << options.min_negative_objects
+      << " negative objects (--min-positive, --min-negative) among " << objects.size()
+      << " objects; closest:";
   for (std::size_t i = 0; i < counts.size() && i < 3; ++i) {
     out << (i ? "," : "") << ' ' << counts[i].attribute << ' ' << counts[i].positive << " positive/"
         << counts[i].negative << " negative";
@@ -76,7 +81,8 @@ std::vector<std::string> SelectAttributes(const CrossValidationResult& cv,
     if (it != best.end()) it->second.second = std::max(it->second.second, s.kappa);
   }
   std::vector<std::tuple<double, double, std::string>> ranked;
-  for (const auto& [attribute, kappas] : best) ranked.emplace_back(-kappas.first, -kappas.second, attribute);
+  for (const auto& [attribute, kappas] : best)
+    ranked.emplace_back(-kappas.first, -kappas.second, attribute);
   std::sort(ranked.begin(), ranked.end());
   std::vector<std::string> selected;
   for (const auto& [fused, context, attribute] : ranked) {

@@ -10,9 +10,9 @@ namespace onral::learn {
 
 /// Options of the attribute selection of the experiment protocol (paper Sec. IV).
 struct SelectionOptions {
-  int num_attributes = 10;        // |P|
-  int min_positive_objects = 5;   // an attribute needs this many objects with it ...
-  int min_negative_objects = 5;   // ... and this many without it
+  int num_attributes = 10;       // |P|
+  int min_positive_objects = 5;  // an attribute needs this many objects with it ...
+  int min_negative_objects = 5;  // ... and this many without it
 };
 
 /// How many objects are labeled with and without an attribute (in any behavior).

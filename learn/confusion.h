@@ -9,8 +9,10 @@ struct Confusion {
   double tp = 0, fp = 0, fn = 0, tn = 0;
 
   void Add(bool truth, bool prediction) {
-    if (truth) (prediction ? tp : fn) += 1;
-    else (prediction ? fp : tn) += 1;
+    if (truth)
+      (prediction ? tp : fn) += 1;
+    else
+      (prediction ? fp : tn) += 1;
   }
   double Total() const { return tp + fp + fn + tn; }
   double Accuracy() const { return Total() > 0 ? (tp + tn) / Total() : 0.0; }

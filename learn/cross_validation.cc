@@ -22,7 +22,8 @@ struct FoldPlan {
 
 // Folds are shared by every attribute and behavior: one seeded deal of all objects, so the
 // training rows of a fold are the same for every attribute and share one kernel matrix.
-FoldPlan PlanFolds(const BehaviorData& data, std::size_t a, const std::map<std::string, int>& fold_of) {
+FoldPlan PlanFolds(const BehaviorData& data, std::size_t a,
+                   const std::map<std::string, int>& fold_of) {
   FoldPlan plan;
   std::map<std::string, bool> object_label;
   for (std::size_t i = 0; i < data.num_instances(); ++i) {
@@ -43,15 +44,16 @@ FoldPlan PlanFolds(const BehaviorData& data, std::size_t a, const std::map<std::
 // Predictions of one context for one attribute: from the model without the instance's own
 // fold (single) and, for nested weights, from the models without each pair of folds.
 struct ContextPredictions {
-  std::vector<std::int8_t> single;              // per planned instance
-  std::vector<std::vector<std::int8_t>> pair;   // [excluded fold k][planned instance], for
-                                                // instances outside fold k, model w/o {k, own}
+  std::vector<std::int8_t> single;             // per planned instance
+  std::vector<std::vector<std::int8_t>> pair;  // [excluded fold k][planned instance], for
+                                               // instances outside fold k, model w/o {k, own}
 };
 
 // One exclusion set of folds (one fold: the outer CV; two folds: the nested weights) for one
 // context: the rows of the other folds fix one kernel; every attribute trains on its labeled
 // subset of them and predicts its labeled rows of the excluded folds.
-void PredictExclusion(const BehaviorData& data, std::size_t m, const std::vector<int>& instance_fold,
+void PredictExclusion(const BehaviorData& data, std::size_t m,
+                      const std::vector<int>& instance_fold,
                       const std::vector<int>& attribute_indices, const std::vector<FoldPlan>& plans,
                       const SvmOptions& svm, int k, int j, std::vector<ContextPredictions>* out) {
   auto excluded = [&](int fold) { return fold == k || fold == j; };
@@ -73,7 +75,8 @@ void PredictExclusion(const BehaviorData& data, std::size_t m, const std::vector
   SharedKernel kernel(train_rows, width, svm);
   kernel.SetQueries(query_rows);
   std::vector<int> query_index(data.num_instances(), -1);
-  for (std::size_t q = 0; q < query_instances.size(); ++q) query_index[query_instances[q]] = static_cast<int>(q);
+  for (std::size_t q = 0; q < query_instances.size(); ++q)
+    query_index[query_instances[q]] = static_cast<int>(q);
   for (std::size_t s = 0; s < attribute_indices.size(); ++s) {
     const FoldPlan& plan = plans[s];
     if (plan.num_folds < 2) continue;
@@ -161,13 +164,16 @@ std::vector<std::int8_t> FusedPredictions(const BehaviorData& data, std::size_t 
 
 }  // namespace
 
-CrossValidationResult CrossValidate(const Dataset& dataset, const std::vector<int>& attribute_indices,
+CrossValidationResult CrossValidate(const Dataset& dataset,
+                                    const std::vector<int>& attribute_indices,
                                     const LearnOptions& options, const ProgressCallback& progress) {
-  return CrossValidateWithFolds(dataset, attribute_indices, SharedFolds(dataset, attribute_indices, options.folds),
-                                options, progress);
+  return CrossValidateWithFolds(dataset, attribute_indices,
+                                SharedFolds(dataset, attribute_indices, options.folds), options,
+                                progress);
 }
 
-std::map<std::string, int> SharedFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
+std::map<std::string, int> SharedFolds(const Dataset& dataset,
+                                       const std::vector<int>& attribute_indices,
                                        const FoldOptions& options) {
   // One deal of every object that has a label for any requested attribute.
   std::map<std::string, bool> objects;
@@ -184,9 +190,11 @@ std::map<std::string, int> SharedFolds(const Dataset& dataset, const std::vector
   return objects.size() >= 2 ? AssignObjectFolds(objects, options) : std::map<std::string, int>{};
 }
 
-CrossValidationResult CrossValidateWithFolds(const Dataset& dataset, const std::vector<int>& attribute_indices,
+CrossValidationResult CrossValidateWithFolds(const Dataset& dataset,
+                                             const std::vector<int>& attribute_indices,
                                              const std::map<std::string, int>& fold_of,
-                                             const LearnOptions& options, const ProgressCallback& progress) {
+                                             const LearnOptions& options,
+                                             const ProgressCallback& progress) {
   options.svm.Validate();
   const std::size_t num_attributes = attribute_indices.size();
   for (int a : attribute_indices) {
@@ -205,7 +213,8 @@ CrossValidationResult CrossValidateWithFolds(const Dataset& dataset, const std::
   std::vector<std::vector<std::vector<ContextPredictions>>> predictions(dataset.behaviors.size());
   for (std::size_t b = 0; b < dataset.behaviors.size(); ++b) {
     const auto& data = dataset.behaviors[b];
-    for (std::size_t s = 0; s < num_attributes; ++s) plans[b].push_back(PlanFolds(data, attribute_indices[s], fold_of));
+    for (std::size_t s = 0; s < num_attributes; ++s)
+      plans[b].push_back(PlanFolds(data, attribute_indices[s], fold_of));
     instance_fold[b].assign(data.num_instances(), -1);
     for (std::size_t i = 0; i < data.num_instances(); ++i) {
       auto it = fold_of.find(data.object[i]);
@@ -218,7 +227,8 @@ CrossValidationResult CrossValidateWithFolds(const Dataset& dataset, const std::
         ContextPredictions p;
         const std::size_t n = plans[b][s].instances.size();
         p.single.assign(n, kNoPrediction);
-        if (nested) p.pair.assign(std::max(num_folds, 0), std::vector<std::int8_t>(n, kNoPrediction));
+        if (nested)
+          p.pair.assign(std::max(num_folds, 0), std::vector<std::int8_t>(n, kNoPrediction));
         predictions[b][m].push_back(std::move(p));
       }
       if (num_folds < 2) continue;

@@ -23,7 +23,8 @@ int Dataset::BehaviorIndex(const std::string& behavior) const {
 
 int Dataset::NumLabeled(std::size_t b, std::size_t a) const {
   const auto& labels = behaviors[b].labels[a];
-  return static_cast<int>(std::count_if(labels.begin(), labels.end(), [](std::int8_t v) { return v >= 0; }));
+  return static_cast<int>(
+      std::count_if(labels.begin(), labels.end(), [](std::int8_t v) { return v >= 0; }));
 }
 
 bool SplitContextName(const std::string& context, std::string* behavior, std::string* modality) {
@@ -40,18 +41,21 @@ Dataset LoadDataset(const std::filesystem::path& features_dir,
   if (!fs::is_directory(features_dir)) throw InputError(features_dir.string() + ": no such folder");
   const extract::LabelTable label_table = extract::ReadLabelTable(labels_path);
   Dataset dataset;
-  for (const auto& [attribute, objects] : label_table.by_attribute) dataset.attributes.push_back(attribute);
+  for (const auto& [attribute, objects] : label_table.by_attribute)
+    dataset.attributes.push_back(attribute);
 
   std::vector<fs::path> files;
   for (const auto& entry : fs::directory_iterator(features_dir)) {
     if (entry.path().extension() != ".csv") continue;
     // A folder or device named like a context would silently drop that context's behavior.
-    if (entry.is_directory()) throw InputError(entry.path().string() + ": is a directory, expected a feature table");
+    if (entry.is_directory())
+      throw InputError(entry.path().string() + ": is a directory, expected a feature table");
     if (!entry.is_regular_file()) throw InputError(entry.path().string() + ": not a regular file");
     files.push_back(entry.path());
   }
   std::sort(files.begin(), files.end());
-  if (files.empty()) throw InputError(features_dir.string() + ": no <behavior>_<modality>.csv files");
+  if (files.empty())
+    throw InputError(features_dir.string() + ": no <behavior>_<modality>.csv files");
 
   std::map<std::string, std::vector<std::pair<std::string, extract::FeatureTable>>> by_behavior;
   for (const auto& file : files) {
@@ -66,7 +70,8 @@ Dataset LoadDataset(const std::filesystem::path& features_dir,
     data.behavior = behavior;
     std::set<std::pair<std::string, int>> keys;
     for (const auto& [modality, table] : tables) {
-      for (std::size_t i = 0; i < table.num_rows(); ++i) keys.emplace(table.object[i], table.trial[i]);
+      for (std::size_t i = 0; i < table.num_rows(); ++i)
+        keys.emplace(table.object[i], table.trial[i]);
     }
     std::map<std::pair<std::string, int>, std::size_t> index;
     for (const auto& key : keys) {
@@ -82,7 +87,8 @@ Dataset LoadDataset(const std::filesystem::path& features_dir,
       std::vector<std::uint8_t> present(n, 0);
       for (std::size_t r = 0; r < table.num_rows(); ++r) {
         const std::size_t i = index[{table.object[r], table.trial[r]}];
-        std::copy(table.row(r).begin(), table.row(r).end(), values.begin() + i * table.num_features);
+        std::copy(table.row(r).begin(), table.row(r).end(),
+                  values.begin() + i * table.num_features);
         present[i] = 1;
       }
       data.values.push_back(std::move(values));

@@ -14,11 +14,11 @@ namespace onral::learn {
 /// Instances are appended when the robot performs the behavior again (the On-RAL loop).
 struct BehaviorData {
   std::string behavior;
-  std::vector<std::string> modalities;      // context m is behavior + "_" + modalities[m]
-  std::vector<std::size_t> widths;          // feature width of each modality
-  std::vector<std::string> object;          // object of instance i
-  std::vector<int> trial;                   // recorded trial of instance i
-  std::vector<std::vector<double>> values;  // [m]: instances x widths[m], row-major
+  std::vector<std::string> modalities;             // context m is behavior + "_" + modalities[m]
+  std::vector<std::size_t> widths;                 // feature width of each modality
+  std::vector<std::string> object;                 // object of instance i
+  std::vector<int> trial;                          // recorded trial of instance i
+  std::vector<std::vector<double>> values;         // [m]: instances x widths[m], row-major
   std::vector<std::vector<std::uint8_t>> present;  // [m][i]: instance i has modality m
   // [a][i]: label of attribute a for instance i: -1 unknown, 0 false, 1 true.
   std::vector<std::vector<std::int8_t>> labels;

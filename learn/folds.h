@@ -10,7 +10,7 @@ namespace onral::learn {
 /// Object-grouped, stratified k-fold assignment: every trial of an object falls in the fold of
 /// its object, and positive and negative objects are dealt evenly across folds.
 struct FoldOptions {
-  int num_folds = 5;       // clipped to the number of objects; >= objects gives leave-one-out
+  int num_folds = 5;  // clipped to the number of objects; >= objects gives leave-one-out
   std::uint64_t seed = 1;
 };
 

@@ -102,7 +102,8 @@ bool ReadScores(const fs::path& path, const std::string& behavior, const std::st
     s.context = fields[0];
     s.attribute = fields[1];
     try {
-      s.confusion = {std::stod(fields[2]), std::stod(fields[3]), std::stod(fields[4]), std::stod(fields[5])};
+      s.confusion = {std::stod(fields[2]), std::stod(fields[3]), std::stod(fields[4]),
+                     std::stod(fields[5])};
       s.n = std::stoi(fields[6]);
       s.num_objects = std::stoi(fields[7]);
     } catch (const std::exception&) {
@@ -136,7 +137,8 @@ std::set<std::pair<std::string, int>> ReadTrials(const fs::path& path, bool* fou
 std::string FormatTrials(const BehaviorData& data) {
   std::ostringstream out;
   out << "object,trial\n";
-  for (std::size_t i = 0; i < data.num_instances(); ++i) out << data.object[i] << ',' << data.trial[i] << '\n';
+  for (std::size_t i = 0; i < data.num_instances(); ++i)
+    out << data.object[i] << ',' << data.trial[i] << '\n';
   return out.str();
 }
 
@@ -152,7 +154,8 @@ Dataset Subset(const Dataset& dataset, const std::set<std::string>& names) {
 
 }  // namespace
 
-std::string BehaviorKey(const Dataset& dataset, std::size_t b, const std::vector<int>& attribute_indices,
+std::string BehaviorKey(const Dataset& dataset, std::size_t b,
+                        const std::vector<int>& attribute_indices,
                         const std::map<std::string, int>& folds, const LearnOptions& options) {
   const BehaviorData& data = dataset.behaviors[b];
   Hasher h;
@@ -192,7 +195,8 @@ std::string BehaviorKey(const Dataset& dataset, std::size_t b, const std::vector
   return h.Hex();
 }
 
-CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vector<int>& attribute_indices,
+CachedCrossValidation CrossValidateCached(const Dataset& dataset,
+                                          const std::vector<int>& attribute_indices,
                                           const LearnOptions& options, const fs::path& cache_dir,
                                           const ProgressCallback& progress) {
   CachedCrossValidation result;
@@ -200,9 +204,9 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
   const std::string folds_key = FoldsKey(folds);
   const std::string old_folds_key = ReadFirstLine(cache_dir / "folds.key");
   result.folds_changed = !old_folds_key.empty() && old_folds_key != folds_key;
-  result.folds = old_folds_key.empty()       ? FoldsComparison::kFirstRun
-                 : result.folds_changed     ? FoldsComparison::kChanged
-                                            : FoldsComparison::kUnchanged;
+  result.folds = old_folds_key.empty()  ? FoldsComparison::kFirstRun
+                 : result.folds_changed ? FoldsComparison::kChanged
+                                        : FoldsComparison::kUnchanged;
 
   struct Cached {
     std::vector<Score> contexts, behaviors;
@@ -220,18 +224,20 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
     const auto old_trials = ReadTrials(cache_dir / (data.behavior + ".trials.csv"), &known);
     change.had_cache = known;
     std::set<std::pair<std::string, int>> now;
-    for (std::size_t i = 0; i < data.num_instances(); ++i) now.emplace(data.object[i], data.trial[i]);
+    for (std::size_t i = 0; i < data.num_instances(); ++i)
+      now.emplace(data.object[i], data.trial[i]);
     if (known) {
       std::set_difference(now.begin(), now.end(), old_trials.begin(), old_trials.end(),
                           std::back_inserter(change.new_trials));
       std::set_difference(old_trials.begin(), old_trials.end(), now.begin(), now.end(),
                           std::back_inserter(change.removed_trials));
     }
-    cached[b].hit = ReadScores(cache_dir / (data.behavior + ".cv.csv"), data.behavior, key, &cached[b].contexts,
-                               &cached[b].behaviors);
+    cached[b].hit = ReadScores(cache_dir / (data.behavior + ".cv.csv"), data.behavior, key,
+                               &cached[b].contexts, &cached[b].behaviors);
     // The cached rows must be exactly this behavior's (contexts x attributes, attributes).
-    if (cached[b].hit && (cached[b].contexts.size() != data.modalities.size() * attribute_indices.size() ||
-                          cached[b].behaviors.size() != attribute_indices.size())) {
+    if (cached[b].hit &&
+        (cached[b].contexts.size() != data.modalities.size() * attribute_indices.size() ||
+         cached[b].behaviors.size() != attribute_indices.size())) {
       cached[b].hit = false;
     }
     change.recomputed = !cached[b].hit;
@@ -242,7 +248,8 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
   CrossValidationResult computed;
   if (!to_compute.empty()) {
     // The full run's deal, so the recomputed behaviors score exactly as in a full run.
-    computed = CrossValidateWithFolds(Subset(dataset, to_compute), attribute_indices, folds, options, progress);
+    computed = CrossValidateWithFolds(Subset(dataset, to_compute), attribute_indices, folds,
+                                      options, progress);
   }
 
   // Merge in dataset order (CrossValidate's order: per behavior, contexts then the votes).
@@ -260,7 +267,8 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
       contexts = &fresh[data.behavior].first;
       behaviors = &fresh[data.behavior].second;
       const std::string& key = result.keys[data.behavior];
-      WriteFileAtomically(cache_dir / (data.behavior + ".cv.csv"), FormatScores(key, *contexts, *behaviors));
+      WriteFileAtomically(cache_dir / (data.behavior + ".cv.csv"),
+                          FormatScores(key, *contexts, *behaviors));
       WriteFileAtomically(cache_dir / (data.behavior + ".trials.csv"), FormatTrials(data));
       WriteFileAtomically(cache_dir / (data.behavior + ".key"), key + "\n");
     } else if (!result.changes[b].new_trials.empty() || !result.changes[b].removed_trials.empty()) {
@@ -275,7 +283,8 @@ CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vec
 
 ModelSet TrainModelsCached(const Dataset& dataset, const std::vector<int>& attribute_indices,
                            const CachedCrossValidation& cv, const LearnOptions& options,
-                           const fs::path& models_dir, const fs::path& cache_dir, ModelReuse* reuse) {
+                           const fs::path& models_dir, const fs::path& cache_dir,
+                           ModelReuse* reuse) {
   // Which (attribute, behavior) models on disk were trained under which key.
   std::map<std::pair<std::string, std::string>, std::string> recorded;
   {
@@ -378,10 +387,18 @@ std::string FormatLearnChanges(const CachedCrossValidation& cv, const ModelReuse
   };
   out << "# onral-learn: what this run recomputed (per-behavior cache in learn_cache/)\n";
   switch (cv.folds) {
-    case FoldsComparison::kFirstRun: out << "folds: first run (no earlier fold assignment in learn_cache/)\n"; break;
-    case FoldsComparison::kUnchanged: out << "folds: unchanged since the last run\n"; break;
-    case FoldsComparison::kChanged: out << "folds: changed (new or relabeled objects: every behavior recomputed)\n"; break;
-    case FoldsComparison::kNotCompared: out << "folds: not compared (no cache used: every behavior recomputed)\n"; break;
+    case FoldsComparison::kFirstRun:
+      out << "folds: first run (no earlier fold assignment in learn_cache/)\n";
+      break;
+    case FoldsComparison::kUnchanged:
+      out << "folds: unchanged since the last run\n";
+      break;
+    case FoldsComparison::kChanged:
+      out << "folds: changed (new or relabeled objects: every behavior recomputed)\n";
+      break;
+    case FoldsComparison::kNotCompared:
+      out << "folds: not compared (no cache used: every behavior recomputed)\n";
+      break;
   }
   out << "cross-validation recomputed: " << join(recomputed) << '\n';
   out << "cross-validation reused: " << join(reused) << '\n';
@@ -396,7 +413,8 @@ std::string FormatLearnChanges(const CachedCrossValidation& cv, const ModelReuse
   for (const auto& c : cv.changes) {
     if (!c.had_cache) continue;
     if (c.new_trials.empty() && c.removed_trials.empty()) continue;
-    out << c.behavior << ": " << c.new_trials.size() << " new trial" << (c.new_trials.size() == 1 ? "" : "s");
+    out << c.behavior << ": " << c.new_trials.size() << " new trial"
+        << (c.new_trials.size() == 1 ? "" : "s");
     for (std::size_t i = 0; i < c.new_trials.size() && i < 8; ++i) {
       out << (i == 0 ? " (" : ", ") << c.new_trials[i].first << " trial_" << c.new_trials[i].second;
     }

@@ -22,7 +22,8 @@ namespace onral::learn {
 //   models.csv              attribute,behavior,key of the models in models/ (written after them)
 
 /// Hash of everything behavior `b`'s CV scores and models depend on.
-std::string BehaviorKey(const Dataset& dataset, std::size_t b, const std::vector<int>& attribute_indices,
+std::string BehaviorKey(const Dataset& dataset, std::size_t b,
+                        const std::vector<int>& attribute_indices,
                         const std::map<std::string, int>& folds, const LearnOptions& options);
 
 /// What CrossValidateCached() did, per behavior, in dataset order.
@@ -36,25 +37,27 @@ struct BehaviorChange {
 
 /// How the fold assignment compares with the last run's in the cache.
 enum class FoldsComparison {
-  kFirstRun,     // the cache holds no assignment: every behavior computed
+  kFirstRun,  // the cache holds no assignment: every behavior computed
   kUnchanged,
   kChanged,      // new or relabeled objects: every behavior recomputed
   kNotCompared,  // no cache used
 };
 
 struct CachedCrossValidation {
-  CrossValidationResult cv;             // equal to CrossValidate(dataset, attributes, options)
-  std::vector<BehaviorChange> changes;  // per behavior of the dataset
+  CrossValidationResult cv;                 // equal to CrossValidate(dataset, attributes, options)
+  std::vector<BehaviorChange> changes;      // per behavior of the dataset
   std::map<std::string, std::string> keys;  // behavior -> key
-  bool folds_changed = false;           // the deal differs from the last run's (all recomputed)
+  bool folds_changed = false;               // the deal differs from the last run's (all recomputed)
   FoldsComparison folds = FoldsComparison::kUnchanged;
 };
 
 /// CrossValidate() with the cache in `cache_dir`: cross-validates only the behaviors whose key
 /// changed (with the same shared fold assignment as the full run, so the results are
 /// identical), takes the others from the cache, and updates the cache.
-CachedCrossValidation CrossValidateCached(const Dataset& dataset, const std::vector<int>& attribute_indices,
-                                          const LearnOptions& options, const std::filesystem::path& cache_dir,
+CachedCrossValidation CrossValidateCached(const Dataset& dataset,
+                                          const std::vector<int>& attribute_indices,
+                                          const LearnOptions& options,
+                                          const std::filesystem::path& cache_dir,
                                           const ProgressCallback& progress = {});
 
 /// What TrainModelsCached() did.
@@ -68,8 +71,8 @@ struct ModelReuse {
 /// RecordModels() after the returned set is saved in place.
 ModelSet TrainModelsCached(const Dataset& dataset, const std::vector<int>& attribute_indices,
                            const CachedCrossValidation& cv, const LearnOptions& options,
-                           const std::filesystem::path& models_dir, const std::filesystem::path& cache_dir,
-                           ModelReuse* reuse = nullptr);
+                           const std::filesystem::path& models_dir,
+                           const std::filesystem::path& cache_dir, ModelReuse* reuse = nullptr);
 
 /// Writes <cache_dir>/models.csv for `models` trained under `keys`.
 void RecordModels(const ModelSet& models, const std::map<std::string, std::string>& keys,

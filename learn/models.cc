@@ -100,7 +100,8 @@ void SaveModels(const ModelSet& models, const std::filesystem::path& dir) {
       const auto& fused = models.fused[b][s];
       for (std::size_t m = 0; m < fused.contexts.size(); ++m) {
         if (!fused.contexts[m]) continue;
-        fused.contexts[m]->Save(attribute_dir / (models.behaviors[b] + "_" + models.modalities[b][m] + ".svm"));
+        fused.contexts[m]->Save(attribute_dir /
+                                (models.behaviors[b] + "_" + models.modalities[b][m] + ".svm"));
         fusion << models.behaviors[b] << ',' << models.modalities[b][m] << ','
                << FormatDouble(fused.weights[m]) << ',' << (fused.majority ? 1 : 0) << '\n';
       }
@@ -123,35 +124,48 @@ void ReadFusion(const std::filesystem::path& attribute_dir, std::size_t s, Model
   namespace fs = std::filesystem;
   const fs::path path = attribute_dir / "fusion.csv";
   std::error_code error;
-  if (fs::is_directory(path, error)) throw InputError(path.string() + ": is a directory, expected a file");
+  if (fs::is_directory(path, error))
+    throw InputError(path.string() + ": is a directory, expected a file");
   if (!fs::exists(path, error)) {
-    throw InputError(path.string() + ": missing (every models/<attribute>/ folder has one; rerun onral-learn run)");
+    throw InputError(path.string() +
+                     ": missing (every models/<attribute>/ folder has one; rerun onral-learn run)");
   }
   auto reader = CsvReader::FromFile(path);
-  if (!reader.Next()) throw InputError(path.string() + ": empty file (expected header 'behavior,modality,weight,majority')");
+  if (!reader.Next())
+    throw InputError(path.string() +
+                     ": empty file (expected header 'behavior,modality,weight,majority')");
   static const char* kHeader[] = {"behavior", "modality", "weight", "majority"};
   bool header_ok = reader.size() == 4;
   for (std::size_t k = 0; header_ok && k < 4; ++k) header_ok = Trim(reader.field(k)) == kHeader[k];
   if (!header_ok) reader.Fail("expected header 'behavior,modality,weight,majority'");
   const int header_line = reader.line();
   std::map<std::pair<std::string, std::string>, int> seen;  // context -> line
-  std::map<std::string, std::pair<bool, int>> majority;      // behavior -> (majority, line)
+  std::map<std::string, std::pair<bool, int>> majority;     // behavior -> (majority, line)
   while (reader.Next()) {
     if (reader.size() != 4) {
-      reader.Fail("expected 4 columns (behavior,modality,weight,majority), got " + std::to_string(reader.size()));
+      reader.Fail("expected 4 columns (behavior,modality,weight,majority), got " +
+                  std::to_string(reader.size()));
     }
     const std::string behavior(Trim(reader.field(0))), modality(Trim(reader.field(1)));
-    if (!IsPlainContextPart(behavior, true)) reader.Fail("field behavior: '" + behavior + "' is not a behavior name");
-    if (!IsPlainContextPart(modality, false)) reader.Fail("field modality: '" + modality + "' is not a modality name");
+    if (!IsPlainContextPart(behavior, true))
+      reader.Fail("field behavior: '" + behavior + "' is not a behavior name");
+    if (!IsPlainContextPart(modality, false))
+      reader.Fail("field modality: '" + modality + "' is not a modality name");
     const auto [at, fresh] = seen.emplace(std::make_pair(behavior, modality), reader.line());
-    if (!fresh) reader.Fail("context " + behavior + "_" + modality + " repeated (first at line " + std::to_string(at->second) + ")");
+    if (!fresh)
+      reader.Fail("context " + behavior + "_" + modality + " repeated (first at line " +
+                  std::to_string(at->second) + ")");
     const double weight = reader.Number(2, "weight");
-    if (!std::isfinite(weight) || weight < 0) reader.Fail("field weight (column 3): expected a finite number >= 0");
+    if (!std::isfinite(weight) || weight < 0)
+      reader.Fail("field weight (column 3): expected a finite number >= 0");
     const long majority_value = reader.Integer(3, "majority");
-    if (majority_value != 0 && majority_value != 1) reader.Fail("field majority (column 4): expected 0 or 1");
-    const auto [known, first] = majority.emplace(behavior, std::make_pair(majority_value == 1, reader.line()));
+    if (majority_value != 0 && majority_value != 1)
+      reader.Fail("field majority (column 4): expected 0 or 1");
+    const auto [known, first] =
+        majority.emplace(behavior, std::make_pair(majority_value == 1, reader.line()));
     if (!first && known->second.first != (majority_value == 1)) {
-      reader.Fail("majority of behavior " + behavior + " differs from line " + std::to_string(known->second.second));
+      reader.Fail("majority of behavior " + behavior + " differs from line " +
+                  std::to_string(known->second.second));
     }
     int b = models->BehaviorIndex(behavior);
     if (b < 0) {
@@ -192,7 +206,8 @@ ModelSet LoadModelsUnchecked(const std::filesystem::path& dir) {
   namespace fs = std::filesystem;
   std::error_code error;
   if (!fs::is_directory(dir, error)) {
-    throw InputError(dir.string() + (fs::exists(dir, error) ? ": not a folder" : ": no such folder"));
+    throw InputError(dir.string() +
+                     (fs::exists(dir, error) ? ": not a folder" : ": no such folder"));
   }
   // Every folder inside is an attribute: one without a fusion.csv is an error, never skipped.
   std::vector<fs::path> attribute_dirs;
@@ -208,7 +223,8 @@ ModelSet LoadModelsUnchecked(const std::filesystem::path& dir) {
     for (auto& per_behavior : models.fused) per_behavior.resize(s + 1);
     ReadFusion(attribute_dir, s, &models);
   }
-  // Behaviors first seen in a later attribute: earlier slots get empty classifiers of the right size.
+  // Behaviors first seen in a later attribute: earlier slots get empty classifiers of the right
+  // size.
   for (std::size_t b = 0; b < models.behaviors.size(); ++b) {
     for (auto& fused : models.fused[b]) {
       fused.contexts.resize(models.modalities[b].size());

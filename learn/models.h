@@ -16,8 +16,8 @@ namespace onral::learn {
 /// with each context's cross-validated kappa (negative kappa: no vote).
 struct FusedClassifier {
   std::vector<std::optional<SvmClassifier>> contexts;  // per modality; empty if never trained
-  std::vector<double> weights;                          // per modality
-  bool majority = false;                                // tie-breaker: majority training class
+  std::vector<double> weights;                         // per modality
+  bool majority = false;                               // tie-breaker: majority training class
 
   /// `rows[m]` are the modality-m features of one trial (empty span: absent).
   bool Predict(const std::vector<std::span<const double>>& rows) const;
@@ -27,8 +27,8 @@ struct FusedClassifier {
 struct ModelSet {
   std::vector<std::string> attributes;
   std::vector<std::string> behaviors;
-  std::vector<std::vector<std::string>> modalities;   // [b]
-  std::vector<std::vector<FusedClassifier>> fused;    // [b][attribute slot]
+  std::vector<std::vector<std::string>> modalities;  // [b]
+  std::vector<std::vector<FusedClassifier>> fused;   // [b][attribute slot]
 
   int BehaviorIndex(const std::string& behavior) const;
   int AttributeIndex(const std::string& attribute) const;

@@ -40,7 +40,8 @@ bool IsLearnFolder(const std::filesystem::path& dir) {
   namespace fs = std::filesystem;
   const fs::path folder = dir.empty() ? fs::path(".") : dir;
   std::error_code error;
-  return (fs::is_directory(folder / "features", error) && fs::exists(folder / "labels.csv", error)) ||
+  return (fs::is_directory(folder / "features", error) &&
+          fs::exists(folder / "labels.csv", error)) ||
          fs::is_directory(folder / "cv", error);
 }
 
@@ -50,7 +51,9 @@ void CheckLearnComplete(const std::filesystem::path& dir, const std::string& out
   const fs::path marker = (dir.empty() ? fs::path(".") : dir) / kLearnCompleteFile;
   std::error_code error;
   if (!fs::is_regular_file(marker, error)) {
-    throw InputError(marker.string() + ": missing: the last onral-learn run in this folder did not finish (rerun it)");
+    throw InputError(
+        marker.string() +
+        ": missing: the last onral-learn run in this folder did not finish (rerun it)");
   }
   if (output.empty()) return;
   auto reader = CsvReader::FromFile(marker, '\t');
@@ -62,8 +65,8 @@ void CheckLearnComplete(const std::filesystem::path& dir, const std::string& out
 }
 
 ObservationModel ReadObservationModel(const std::filesystem::path& path) {
-  static const char* kHeader[] = {"attribute", "behavior", "tp", "fp", "fn", "tn", "kappa",
-                                  "n_labeled"};
+  static const char* kHeader[] = {"attribute", "behavior", "tp",    "fp",
+                                  "fn",        "tn",       "kappa", "n_labeled"};
   CheckLearnComplete(path.parent_path());
   std::string text = ReadFile(path);
   if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a spreadsheet's byte-order mark
@@ -78,7 +81,8 @@ ObservationModel ReadObservationModel(const std::filesystem::path& path) {
     ObservationModelEntry entry;
     entry.attribute = std::string(Trim(reader.field(0)));
     entry.behavior = std::string(Trim(reader.field(1)));
-    if (entry.attribute.empty() || entry.behavior.empty()) reader.Fail("empty attribute or behavior");
+    if (entry.attribute.empty() || entry.behavior.empty())
+      reader.Fail("empty attribute or behavior");
     double* counts[] = {&entry.tp, &entry.fp, &entry.fn, &entry.tn};
     for (int k = 0; k < 4; ++k) {
       *counts[k] = reader.Number(2 + k, kHeader[2 + k]);
@@ -90,8 +94,10 @@ ObservationModel ReadObservationModel(const std::filesystem::path& path) {
     entry.kappa = reader.Number(6, "kappa");
     if (!std::isfinite(entry.kappa)) reader.Fail("field kappa (column 7): value is not finite");
     const double n_labeled = reader.Number(7, "n_labeled");
-    if (!(n_labeled >= 0 && n_labeled <= std::numeric_limits<int>::max()) || n_labeled != std::floor(n_labeled)) {
-      reader.Fail("field n_labeled: expected a count 0.." + std::to_string(std::numeric_limits<int>::max()));
+    if (!(n_labeled >= 0 && n_labeled <= std::numeric_limits<int>::max()) ||
+        n_labeled != std::floor(n_labeled)) {
+      reader.Fail("field n_labeled: expected a count 0.." +
+                  std::to_string(std::numeric_limits<int>::max()));
     }
     entry.n_labeled = static_cast<int>(n_labeled);
     if (model.Find(entry.attribute, entry.behavior) != nullptr) {

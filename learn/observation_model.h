@@ -13,7 +13,7 @@ struct ObservationModelEntry {
   std::string attribute;
   std::string behavior;
   double tp = 1, fp = 1, fn = 1, tn = 1;  // smoothed counts: truth x prediction
-  double kappa = 0;                        // Cohen's kappa of the raw (unsmoothed) counts
+  double kappa = 0;                       // Cohen's kappa of the raw (unsmoothed) counts
   int n_labeled = 0;  // labeled instances of the attribute in the behavior's contexts (IE, Eq. 5)
 
   /// P(observe z | true value y), Theta(y, z), from the smoothed counts.
@@ -29,7 +29,8 @@ struct ObservationModel {
   std::vector<ObservationModelEntry> entries;
 
   /// The entry of (attribute, behavior), or nullptr.
-  const ObservationModelEntry* Find(const std::string& attribute, const std::string& behavior) const;
+  const ObservationModelEntry* Find(const std::string& attribute,
+                                    const std::string& behavior) const;
   std::vector<std::string> Behaviors() const;   // in first-seen order
   std::vector<std::string> Attributes() const;  // in first-seen order
 };

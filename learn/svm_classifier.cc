@@ -1,5 +1,8 @@
 #include "learn/svm_classifier.h"
 
+#include <libsvm/svm.h>
+
+#include <Eigen/Dense>
 #include <algorithm>
 #include <charconv>
 #include <climits>
@@ -11,9 +14,6 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
-
-#include <Eigen/Dense>
-#include <libsvm/svm.h>
 
 #include "common/atomic_file.h"
 #include "common/check.h"
@@ -96,10 +96,12 @@ struct SvmClassifier::Impl {
       double kernel[kLanes] = {};
       for (std::size_t j = 0; j < d; ++j) {
         const double xj = x[j];
-        for (std::size_t lane = 0; lane < kLanes; ++lane) kernel[lane] += xj * block[j * kLanes + lane];
+        for (std::size_t lane = 0; lane < kLanes; ++lane)
+          kernel[lane] += xj * block[j * kLanes + lane];
       }
       const std::size_t count = std::min(kLanes, l - first);
-      for (std::size_t lane = 0; lane < count; ++lane) sum += coefficients[first + lane] * kernel[lane];
+      for (std::size_t lane = 0; lane < count; ++lane)
+        sum += coefficients[first + lane] * kernel[lane];
     }
     return sum - rho;
   }
@@ -162,7 +164,8 @@ bool LinearGramNodes(std::span<const double> rows, std::size_t d, const std::vec
   nodes->reserve(n * (n + 2));
   for (std::size_t i = 0; i < n; ++i) {
     nodes->push_back({0, static_cast<double>(i + 1)});
-    for (std::size_t k = 0; k < n; ++k) nodes->push_back({static_cast<int>(k + 1), gram[i * n + k]});
+    for (std::size_t k = 0; k < n; ++k)
+      nodes->push_back({static_cast<int>(k + 1), gram[i * n + k]});
     nodes->push_back({-1, 0.0});
   }
   return true;
@@ -217,7 +220,9 @@ SvmClassifier SvmClassifier::Train(std::span<const double> rows, std::size_t num
   svm_parameter parameter{};
   parameter.svm_type = C_SVC;
   parameter.kernel_type = options.kernel == KernelType::kLinear ? LINEAR : RBF;
-  parameter.gamma = options.gamma > 0 ? options.gamma : 1.0 / static_cast<double>(std::max<std::size_t>(num_features, 1));
+  parameter.gamma = options.gamma > 0
+                        ? options.gamma
+                        : 1.0 / static_cast<double>(std::max<std::size_t>(num_features, 1));
   parameter.cache_size = 64;
   parameter.eps = options.tolerance;
   parameter.C = options.c;
@@ -237,8 +242,9 @@ SvmClassifier SvmClassifier::Train(std::span<const double> rows, std::size_t num
   }
   std::vector<svm_node> gram_nodes;
   std::vector<svm_node*> gram_rows;
-  const bool precomputed = options.kernel == KernelType::kLinear && options.precompute_linear_kernel &&
-                           LinearGramNodes(rows, num_features, impl->mean, impl->inverse_std, &gram_nodes);
+  const bool precomputed =
+      options.kernel == KernelType::kLinear && options.precompute_linear_kernel &&
+      LinearGramNodes(rows, num_features, impl->mean, impl->inverse_std, &gram_nodes);
   if (precomputed) {
     gram_rows.resize(n);
     for (std::size_t i = 0; i < n; ++i) gram_rows[i] = gram_nodes.data() + i * (n + 2);
@@ -302,7 +308,8 @@ void SvmClassifier::Save(const std::filesystem::path& model_path) const {
   scale << "# feature standardisation of " << model_path.filename().string()
         << ": x' = (x - mean) / std, one 'mean std' per feature\n";
   for (std::size_t j = 0; j < impl_->mean.size(); ++j) {
-    scale << FormatDouble(impl_->mean[j]) << ' ' << FormatDouble(1.0 / impl_->inverse_std[j]) << '\n';
+    scale << FormatDouble(impl_->mean[j]) << ' ' << FormatDouble(1.0 / impl_->inverse_std[j])
+          << '\n';
   }
   WriteFileAtomically(model_path.string() + ".scale", scale.str());
 }
@@ -335,7 +342,8 @@ bool ParseFinite(std::string_view text, double* value) {
 // a byte-order mark (libsvm reads these files itself and would misread them).
 std::vector<std::string> ReadLines(const std::string& path) {
   const std::string text = ReadFile(path);
-  if (text.rfind("\xEF\xBB\xBF", 0) == 0) throw InputError(path + ":1: starts with a byte-order mark (expected plain ASCII)");
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0)
+    throw InputError(path + ":1: starts with a byte-order mark (expected plain ASCII)");
   std::vector<std::string> lines;
   std::size_t begin = 0;
   while (begin < text.size()) {
@@ -344,7 +352,8 @@ std::vector<std::string> ReadLines(const std::string& path) {
     std::string line = text.substr(begin, end - begin);
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.find('\0') != std::string::npos) {
-      throw InputError(path + ":" + std::to_string(lines.size() + 1) + ": NUL byte (not a text file)");
+      throw InputError(path + ":" + std::to_string(lines.size() + 1) +
+                       ": NUL byte (not a text file)");
     }
     lines.push_back(std::move(line));
     begin = end + 1;
@@ -374,9 +383,11 @@ void ValidateModelFile(const std::string& path, std::size_t num_features) {
       if (tokens.size() != 1) fail(i, "expected 'SV' alone on its line");
       break;
     }
-    static const std::set<std::string> kKeys = {"svm_type", "kernel_type", "gamma", "nr_class", "total_sv",
-                                                "rho", "label", "nr_sv", "probA", "probB"};
-    if (!kKeys.count(key)) fail(i, "unexpected header key '" + key + "' (expected a binary C-SVC model)");
+    static const std::set<std::string> kKeys = {"svm_type", "kernel_type", "gamma", "nr_class",
+                                                "total_sv", "rho",         "label", "nr_sv",
+                                                "probA",    "probB"};
+    if (!kKeys.count(key))
+      fail(i, "unexpected header key '" + key + "' (expected a binary C-SVC model)");
     if (const auto it = seen.find(key); it != seen.end()) {
       fail(i, "'" + key + "' repeated (first at line " + std::to_string(it->second + 1) + ")");
     }
@@ -387,20 +398,25 @@ void ValidateModelFile(const std::string& path, std::size_t num_features) {
       return tokens[1];
     };
     if (key == "svm_type") {
-      if (one_value() != "c_svc") fail(i, "svm_type '" + std::string(tokens[1]) + "', expected c_svc");
+      if (one_value() != "c_svc")
+        fail(i, "svm_type '" + std::string(tokens[1]) + "', expected c_svc");
     } else if (key == "kernel_type") {
       kernel = std::string(one_value());
-      if (kernel != "linear" && kernel != "rbf") fail(i, "kernel_type '" + kernel + "', expected linear or rbf");
+      if (kernel != "linear" && kernel != "rbf")
+        fail(i, "kernel_type '" + kernel + "', expected linear or rbf");
     } else if (key == "gamma") {
       double gamma = 0;
-      if (!ParseFinite(one_value(), &gamma) || !(gamma > 0)) fail(i, "gamma: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
+      if (!ParseFinite(one_value(), &gamma) || !(gamma > 0))
+        fail(i, "gamma: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
     } else if (key == "nr_class") {
       if (!ParseInt(one_value(), &nr_class) || nr_class < 1 || nr_class > 2) {
-        fail(i, "nr_class: expected 1 or 2 (a binary classifier), got '" + std::string(tokens[1]) + "'");
+        fail(i, "nr_class: expected 1 or 2 (a binary classifier), got '" + std::string(tokens[1]) +
+                    "'");
       }
     } else if (key == "total_sv") {
       if (!ParseInt(one_value(), &total_sv) || total_sv < 0 || total_sv > INT_MAX) {
-        fail(i, "total_sv: expected a count 0.." + std::to_string(INT_MAX) + ", got '" + std::string(tokens[1]) + "'");
+        fail(i, "total_sv: expected a count 0.." + std::to_string(INT_MAX) + ", got '" +
+                    std::string(tokens[1]) + "'");
       }
     } else {
       // Per-class (label, nr_sv) or per-pair (rho, probA, probB) values: need nr_class first.
@@ -408,38 +424,48 @@ void ValidateModelFile(const std::string& path, std::size_t num_features) {
       const bool per_class = key == "label" || key == "nr_sv";
       const std::size_t expected = per_class ? nr_class : nr_class * (nr_class - 1) / 2;
       if (values != expected) {
-        fail(i, "'" + key + "' expects " + std::to_string(expected) + " value" + (expected == 1 ? "" : "s") +
-                    " (nr_class " + std::to_string(nr_class) + "), got " + std::to_string(values));
+        fail(i, "'" + key + "' expects " + std::to_string(expected) + " value" +
+                    (expected == 1 ? "" : "s") + " (nr_class " + std::to_string(nr_class) +
+                    "), got " + std::to_string(values));
       }
       for (std::size_t k = 1; k < tokens.size(); ++k) {
         if (per_class) {
           long long v = 0;
           if (!ParseInt(tokens[k], &v) || v < 0 || (key == "label" && v > 1) || v > INT_MAX) {
-            fail(i, key + " value " + std::to_string(k) + ": expected " + (key == "label" ? "0 or 1" : "a count") +
-                        ", got '" + std::string(tokens[k]) + "'");
+            fail(i, key + " value " + std::to_string(k) + ": expected " +
+                        (key == "label" ? "0 or 1" : "a count") + ", got '" +
+                        std::string(tokens[k]) + "'");
           }
           (key == "label" ? labels : nr_sv).push_back(v);
         } else {
           double v = 0;
-          if (!ParseFinite(tokens[k], &v)) fail(i, key + " value " + std::to_string(k) + ": expected a finite number, got '" + std::string(tokens[k]) + "'");
+          if (!ParseFinite(tokens[k], &v))
+            fail(i, key + " value " + std::to_string(k) + ": expected a finite number, got '" +
+                        std::string(tokens[k]) + "'");
         }
       }
     }
   }
   const std::size_t sv_line = i;
-  if (sv_line == lines.size()) fail(lines.empty() ? 0 : lines.size() - 1, "no 'SV' line (truncated or not a libsvm model)");
-  for (const char* key : {"svm_type", "kernel_type", "nr_class", "total_sv", "rho", "label", "nr_sv"}) {
+  if (sv_line == lines.size())
+    fail(lines.empty() ? 0 : lines.size() - 1, "no 'SV' line (truncated or not a libsvm model)");
+  for (const char* key :
+       {"svm_type", "kernel_type", "nr_class", "total_sv", "rho", "label", "nr_sv"}) {
     if (!seen.count(key)) fail(sv_line, std::string("header has no '") + key + "' line");
   }
-  if (kernel == "rbf" && !seen.count("gamma")) fail(seen["kernel_type"], "an rbf kernel needs a gamma line");
-  if (kernel != "rbf" && seen.count("gamma")) fail(seen["gamma"], "gamma given for a linear kernel");
-  if (seen.count("probA") != seen.count("probB")) fail(seen.count("probA") ? seen["probA"] : seen["probB"], "probA and probB come together");
+  if (kernel == "rbf" && !seen.count("gamma"))
+    fail(seen["kernel_type"], "an rbf kernel needs a gamma line");
+  if (kernel != "rbf" && seen.count("gamma"))
+    fail(seen["gamma"], "gamma given for a linear kernel");
+  if (seen.count("probA") != seen.count("probB"))
+    fail(seen.count("probA") ? seen["probA"] : seen["probB"], "probA and probB come together");
   if (nr_class == 2 && labels[0] == labels[1]) fail(seen["label"], "the two labels are equal");
   long long sum = 0;
   for (long long n : nr_sv) sum += n;
   if (sum != total_sv) {
-    fail(seen["nr_sv"], "nr_sv sums to " + std::to_string(sum) + ", total_sv (line " + std::to_string(seen["total_sv"] + 1) +
-                            ") is " + std::to_string(total_sv));
+    fail(seen["nr_sv"], "nr_sv sums to " + std::to_string(sum) + ", total_sv (line " +
+                            std::to_string(seen["total_sv"] + 1) + ") is " +
+                            std::to_string(total_sv));
   }
   // Support vectors: one a line, no blank lines among them (libsvm would read one as a vector),
   // blank lines allowed at the end.
@@ -447,17 +473,21 @@ void ValidateModelFile(const std::string& path, std::size_t num_features) {
   while (end > sv_line + 1 && Tokens(lines[end - 1]).empty()) --end;
   const std::size_t present = end - (sv_line + 1);
   if (static_cast<long long>(present) != total_sv) {
-    fail(seen["total_sv"], "total_sv is " + std::to_string(total_sv) + " but the file holds " + std::to_string(present) +
-                               " support-vector line" + (present == 1 ? "" : "s") + " (after line " +
+    fail(seen["total_sv"], "total_sv is " + std::to_string(total_sv) + " but the file holds " +
+                               std::to_string(present) + " support-vector line" +
+                               (present == 1 ? "" : "s") + " (after line " +
                                std::to_string(sv_line + 1) + ")");
   }
   const std::size_t coefficients = static_cast<std::size_t>(nr_class - 1);
   for (std::size_t k = sv_line + 1; k < end; ++k) {
     const auto tokens = Tokens(lines[k]);
-    if (tokens.size() < coefficients) fail(k, "expected " + std::to_string(coefficients) + " coefficient(s) before the index:value pairs");
+    if (tokens.size() < coefficients)
+      fail(k, "expected " + std::to_string(coefficients) +
+                  " coefficient(s) before the index:value pairs");
     for (std::size_t c = 0; c < coefficients; ++c) {
       double v = 0;
-      if (!ParseFinite(tokens[c], &v)) fail(k, "coefficient: expected a finite number, got '" + std::string(tokens[c]) + "'");
+      if (!ParseFinite(tokens[c], &v))
+        fail(k, "coefficient: expected a finite number, got '" + std::string(tokens[c]) + "'");
     }
     long long last = 0;
     for (std::size_t t = coefficients; t < tokens.size(); ++t) {
@@ -473,7 +503,9 @@ void ValidateModelFile(const std::string& path, std::size_t num_features) {
         fail(k, "index " + std::to_string(index) + " outside 1.." + std::to_string(num_features) +
                     " (the features of the .scale file)");
       }
-      if (index <= last) fail(k, "index " + std::to_string(index) + " after " + std::to_string(last) + ": indices must increase");
+      if (index <= last)
+        fail(k, "index " + std::to_string(index) + " after " + std::to_string(last) +
+                    ": indices must increase");
       last = index;
     }
   }
@@ -490,20 +522,27 @@ SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
     const auto tokens = Tokens(lines[i]);
     if (tokens.empty() || tokens[0].front() == '#') continue;
     const std::string where = scale_path + ":" + std::to_string(i + 1) + ": ";
-    if (tokens.size() != 2) throw InputError(where + "expected 'mean std', got " + std::to_string(tokens.size()) + " fields");
+    if (tokens.size() != 2)
+      throw InputError(where + "expected 'mean std', got " + std::to_string(tokens.size()) +
+                       " fields");
     double mean = 0, sd = 0;
-    if (!ParseFinite(tokens[0], &mean)) throw InputError(where + "mean: expected a finite number, got '" + std::string(tokens[0]) + "'");
+    if (!ParseFinite(tokens[0], &mean))
+      throw InputError(where + "mean: expected a finite number, got '" + std::string(tokens[0]) +
+                       "'");
     if (!ParseFinite(tokens[1], &sd) || !(sd > 0) || !std::isfinite(1.0 / sd)) {
-      throw InputError(where + "std: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
+      throw InputError(where + "std: expected a finite number > 0, got '" + std::string(tokens[1]) +
+                       "'");
     }
     impl->mean.push_back(mean);
     impl->inverse_std.push_back(1.0 / sd);
   }
-  if (impl->mean.empty()) throw InputError(scale_path + ": empty file (expected one 'mean std' per feature)");
+  if (impl->mean.empty())
+    throw InputError(scale_path + ": empty file (expected one 'mean std' per feature)");
   ValidateModelFile(model_path.string(), impl->mean.size());
   impl->model = svm_load_model(model_path.c_str());
   if (impl->model == nullptr) throw InputError(model_path.string() + ": not a libsvm model file");
-  if (svm_get_svm_type(impl->model) != C_SVC) throw InputError(model_path.string() + ": not a C-SVC model");
+  if (svm_get_svm_type(impl->model) != C_SVC)
+    throw InputError(model_path.string() + ": not a C-SVC model");
   impl->sign = impl->model->label[0] == 1 ? 1 : -1;
   impl->PrepareDense();
   return SvmClassifier(std::move(impl));
@@ -513,7 +552,8 @@ namespace {
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // Kernel values between the rows of a and b (both standardised).
-RowMatrix KernelMatrix(const RowMatrix& a, const RowMatrix& b, const SvmOptions& options, double gamma) {
+RowMatrix KernelMatrix(const RowMatrix& a, const RowMatrix& b, const SvmOptions& options,
+                       double gamma) {
   RowMatrix k = a * b.transpose();
   if (options.kernel == KernelType::kRbf) {
     const Eigen::VectorXd na = a.rowwise().squaredNorm();
@@ -526,9 +566,11 @@ RowMatrix KernelMatrix(const RowMatrix& a, const RowMatrix& b, const SvmOptions&
 }
 
 // One libsvm precomputed-kernel row: 0:id, 1:K(x, x1) ... n:K(x, xn), terminator.
-void AppendKernelNodes(const RowMatrix& k, Eigen::Index row, double id, std::vector<svm_node>* nodes) {
+void AppendKernelNodes(const RowMatrix& k, Eigen::Index row, double id,
+                       std::vector<svm_node>* nodes) {
   nodes->push_back({0, id});
-  for (Eigen::Index j = 0; j < k.cols(); ++j) nodes->push_back({static_cast<int>(j + 1), k(row, j)});
+  for (Eigen::Index j = 0; j < k.cols(); ++j)
+    nodes->push_back({static_cast<int>(j + 1), k(row, j)});
   nodes->push_back({-1, 0.0});
 }
 }  // namespace
@@ -537,7 +579,7 @@ struct SharedKernel::Impl {
   SvmOptions options;
   double gamma = 0;
   std::size_t num_features = 0;
-  RowMatrix standardised;             // training rows
+  RowMatrix standardised;  // training rows
   Eigen::VectorXd mean, inverse_std;
   std::vector<svm_node> train_nodes;  // n rows of n + 2 nodes
   std::vector<svm_node> query_nodes;  // q rows of n + 2 nodes
@@ -563,27 +605,33 @@ SharedKernel::SharedKernel(std::span<const double> rows, std::size_t num_feature
   Eigen::Map<const RowMatrix> raw(rows.data(), n, static_cast<Eigen::Index>(num_features));
   impl_->mean = raw.colwise().mean().transpose();
   const RowMatrix centred = raw.rowwise() - impl_->mean.transpose();
-  impl_->inverse_std = (centred.colwise().squaredNorm().transpose() / static_cast<double>(n)).cwiseSqrt();
+  impl_->inverse_std =
+      (centred.colwise().squaredNorm().transpose() / static_cast<double>(n)).cwiseSqrt();
   for (Eigen::Index j = 0; j < impl_->inverse_std.size(); ++j) {
     const double sd = impl_->inverse_std(j);
     impl_->inverse_std(j) = sd > 1e-12 ? 1.0 / sd : 1.0;
   }
   impl_->standardised = centred.array().rowwise() * impl_->inverse_std.transpose().array();
-  const RowMatrix gram = KernelMatrix(impl_->standardised, impl_->standardised, options, impl_->gamma);
+  const RowMatrix gram =
+      KernelMatrix(impl_->standardised, impl_->standardised, options, impl_->gamma);
   impl_->train_nodes.reserve(static_cast<std::size_t>(n * (n + 2)));
-  for (Eigen::Index i = 0; i < n; ++i) AppendKernelNodes(gram, i, static_cast<double>(i + 1), &impl_->train_nodes);
+  for (Eigen::Index i = 0; i < n; ++i)
+    AppendKernelNodes(gram, i, static_cast<double>(i + 1), &impl_->train_nodes);
 }
 
 SharedKernel::~SharedKernel() = default;
 
-std::size_t SharedKernel::size() const { return static_cast<std::size_t>(impl_->standardised.rows()); }
+std::size_t SharedKernel::size() const {
+  return static_cast<std::size_t>(impl_->standardised.rows());
+}
 
 void SharedKernel::SetQueries(std::span<const double> rows) {
   ONRAL_CHECK(rows.size() % impl_->num_features == 0);
   impl_->query_nodes.clear();
   impl_->num_queries = rows.size() / impl_->num_features;
   if (impl_->num_queries == 0) return;
-  const RowMatrix k = KernelMatrix(impl_->Standardise(rows), impl_->standardised, impl_->options, impl_->gamma);
+  const RowMatrix k =
+      KernelMatrix(impl_->Standardise(rows), impl_->standardised, impl_->options, impl_->gamma);
   impl_->query_nodes.reserve(impl_->num_queries * (size() + 2));
   for (Eigen::Index i = 0; i < k.rows(); ++i) AppendKernelNodes(k, i, 0.0, &impl_->query_nodes);
 }
@@ -591,7 +639,8 @@ void SharedKernel::SetQueries(std::span<const double> rows) {
 std::vector<double> SharedKernel::TrainAndDecide(const std::vector<std::size_t>& train,
                                                  const std::vector<bool>& labels) const {
   ONRAL_CHECK(train.size() == labels.size() && !train.empty());
-  const std::size_t positives = static_cast<std::size_t>(std::count(labels.begin(), labels.end(), true));
+  const std::size_t positives =
+      static_cast<std::size_t>(std::count(labels.begin(), labels.end(), true));
   std::vector<double> decisions(impl_->num_queries);
   if (positives == 0 || positives == labels.size()) {
     std::fill(decisions.begin(), decisions.end(), positives == 0 ? -1.0 : 1.0);

@@ -20,15 +20,16 @@ std::string ToString(KernelType kernel);
 struct SvmOptions {
   KernelType kernel = KernelType::kLinear;
   double c = 0.1;
-  double gamma = 0.0;            // RBF width; 0 = 1 / num_features
-  bool balance_classes = true;   // class weights n / (2 n_class): imbalance does not bias it
-  double tolerance = 1e-3;       // libsvm's stopping tolerance (eps)
+  double gamma = 0.0;           // RBF width; 0 = 1 / num_features
+  bool balance_classes = true;  // class weights n / (2 n_class): imbalance does not bias it
+  double tolerance = 1e-3;      // libsvm's stopping tolerance (eps)
   /// Linear kernel: train on a Gram matrix computed beforehand, each value summed as libsvm's
   /// own dot product sums it, so the model is the same bit for bit; off: libsvm computes the
   /// kernel itself.
   bool precompute_linear_kernel = true;
 
-  /// @throws std::invalid_argument naming the field, e.g. "SvmOptions::c = -1. Violated constraint: > 0".
+  /// @throws std::invalid_argument naming the field, e.g. "SvmOptions::c = -1. Violated constraint:
+  /// > 0".
   void Validate() const;
 };
 

@@ -25,12 +25,23 @@ std::string XmlEscaped(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -42,7 +53,8 @@ int BestVector(const AlphaVectors& policy, const std::vector<double>& belief) {
   if (policy.vectors.empty()) throw std::invalid_argument("policy has no alpha vector");
   if (static_cast<int>(belief.size()) != policy.num_states) {
     throw std::invalid_argument("belief has " + std::to_string(belief.size()) +
-                                " entries, the policy " + std::to_string(policy.num_states) + " states");
+                                " entries, the policy " + std::to_string(policy.num_states) +
+                                " states");
   }
   int best = 0;
   double best_value = Dot(policy.vectors[0].values, belief);
@@ -120,8 +132,9 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
           fail("expected an action index, got '" + Shown(token) + "'");
         }
         if (expected_num_actions > 0 && action >= expected_num_actions) {
-          fail("action index " + token + " is out of range (the model has " + std::to_string(expected_num_actions) +
-               " actions, 0 to " + std::to_string(expected_num_actions - 1) + ")");
+          fail("action index " + token + " is out of range (the model has " +
+               std::to_string(expected_num_actions) + " actions, 0 to " +
+               std::to_string(expected_num_actions - 1) + ")");
         }
         vector.action = action;
         first = false;
@@ -144,13 +157,16 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
   return policy;
 }
 
-AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states, int expected_num_actions) {
+AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states,
+                           int expected_num_actions) {
   return ParseAlpha(ReadInputFile(path), path.string(), expected_num_states, expected_num_actions);
 }
 
 std::string FormatSarsopPolicy(const AlphaVectors& policy, const std::string& model_name) {
   std::string out = "<?xml version='1.0' encoding='ISO-8859-1'?>\n";
-  out += "<Policy version=\"0.1\" type=\"value\" model=\"" + XmlEscaped(model_name) + "\" xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" xsi:noNamespaceSchemaLocation=\"policyx.xsd\">\n";
+  out += "<Policy version=\"0.1\" type=\"value\" model=\"" + XmlEscaped(model_name) +
+         "\" xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
+         "xsi:noNamespaceSchemaLocation=\"policyx.xsd\">\n";
   out += "<AlphaVector vectorLength=\"" + std::to_string(policy.num_states) +
          "\" numObsValue=\"1\" numVectors=\"" + std::to_string(policy.vectors.size()) + "\">\n";
   for (const auto& v : policy.vectors) {

@@ -34,8 +34,8 @@ void WriteAlphaFile(const std::filesystem::path& path, const AlphaVectors& polic
 /// "<file>: cannot open" for a path that is not a readable file).
 AlphaVectors ReadAlphaFile(const std::filesystem::path& path, int expected_num_states = 0,
                            int expected_num_actions = 0);
-AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states = 0,
-                        int expected_num_actions = 0);
+AlphaVectors ParseAlpha(const std::string& text, const std::string& name,
+                        int expected_num_states = 0, int expected_num_actions = 0);
 
 /// SARSOP's `.policy` XML (numObsValue 1, dense vectors), loadable by appl tools.
 std::string FormatSarsopPolicy(const AlphaVectors& policy, const std::string& model_name);

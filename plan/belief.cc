@@ -9,8 +9,9 @@ namespace {
 std::vector<double> Unnormalized(const Pomdp& pomdp, const std::vector<double>& belief, int action,
                                  int observation) {
   if (static_cast<int>(belief.size()) != pomdp.num_states()) {
-    throw std::invalid_argument("belief has " + std::to_string(belief.size()) + " entries, the model " +
-                                std::to_string(pomdp.num_states()) + " states");
+    throw std::invalid_argument("belief has " + std::to_string(belief.size()) +
+                                " entries, the model " + std::to_string(pomdp.num_states()) +
+                                " states");
   }
   if (action < 0 || action >= pomdp.num_actions() || observation < 0 ||
       observation >= pomdp.num_observations()) {
@@ -20,7 +21,8 @@ std::vector<double> Unnormalized(const Pomdp& pomdp, const std::vector<double>& 
   for (int s = 0; s < pomdp.num_states(); ++s) {
     if (belief[s] == 0) continue;
     for (const Transition& t : pomdp.transitions(action, s)) {
-      next[t.state] += belief[s] * t.probability * pomdp.observation_probability(action, t.state, observation);
+      next[t.state] +=
+          belief[s] * t.probability * pomdp.observation_probability(action, t.state, observation);
     }
   }
   return next;

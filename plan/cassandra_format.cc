@@ -1,8 +1,8 @@
 #include "plan/cassandra_format.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -132,7 +132,8 @@ class Parser {
   double Probability(const char* what) {
     int line = AtEnd() ? LastLine() : tokens_[pos_].line;
     double v = Number(what);
-    if (!(v >= 0 && v <= 1)) Fail(line, std::string(what) + " " + FormatDouble(v) + " is not in [0, 1]");
+    if (!(v >= 0 && v <= 1))
+      Fail(line, std::string(what) + " " + FormatDouble(v) + " is not in [0, 1]");
     return v;
   }
   // A reward entry: finite and within Pomdp::kMaxRewardMagnitude, so values stay finite.
@@ -180,7 +181,8 @@ class Parser {
       if (text.front() == '-' && text.find_first_not_of("-0") != std::string::npos) {
         Fail(line, std::string("the number of ") + what + " must be positive, got " + text);
       }
-      const std::string_view digits = std::string_view(text).substr(text.front() == '-' || text.front() == '+');
+      const std::string_view digits =
+          std::string_view(text).substr(text.front() == '-' || text.front() == '+');
       std::uint64_t count = 0;
       auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), count);
       if (ec != std::errc() || ptr != digits.data() + digits.size() || count > kMaxCount) {
@@ -192,14 +194,16 @@ class Parser {
       return;
     }
     // "2.5" or "1e3" is a count gone wrong; names (even "inf") start with a letter.
-    if (list.size() == 1 && !std::isalpha(static_cast<unsigned char>(list[0][0])) && ToNumber(list[0], &number)) {
+    if (list.size() == 1 && !std::isalpha(static_cast<unsigned char>(list[0][0])) &&
+        ToNumber(list[0], &number)) {
       Fail(line, std::string("the number of ") + what + " must be a whole number, got " + list[0]);
     }
     for (const auto& n : list) {
       if (n == "*") Fail(line, std::string("'*' (the wildcard) cannot name one of the ") + what);
     }
     if (list.size() > kMaxCount) {
-      Fail(line, std::to_string(list.size()) + " " + what + " are too many (at most " + std::to_string(kMaxCount) + ")");
+      Fail(line, std::to_string(list.size()) + " " + what + " are too many (at most " +
+                     std::to_string(kMaxCount) + ")");
     }
     std::unordered_map<std::string, int> seen;
     for (const auto& n : list) {
@@ -219,15 +223,16 @@ class Parser {
   }
 
   // T and O are held dense: refuse sizes whose tables would not fit before allocating them.
-  void CheckTableSizes(const Declaration& states, const Declaration& actions, const Declaration& observations) {
+  void CheckTableSizes(const Declaration& states, const Declaration& actions,
+                       const Declaration& observations) {
     const std::uint64_t S = states.size(), A = actions.size(), Z = observations.size();
     // Each size is at most kMaxCount (1e6), so the products fit in 64 bits.
     auto check = [&](std::uint64_t entries, const char* table, const char* product, int line) {
       if (entries > kMaxTableEntries) {
         Fail(line, std::string(table) + " would need " + product + " = " + std::to_string(entries) +
-                       " entries (" + std::to_string(S) + " states, " + std::to_string(A) + " actions, " +
-                       std::to_string(Z) + " observations), more than the " + std::to_string(kMaxTableEntries) +
-                       " this parser holds");
+                       " entries (" + std::to_string(S) + " states, " + std::to_string(A) +
+                       " actions, " + std::to_string(Z) + " observations), more than the " +
+                       std::to_string(kMaxTableEntries) + " this parser holds");
       }
     };
     check(S * A * S, "T", "|S|*|A|*|S|", std::max(states.line, actions.line));
@@ -294,7 +299,8 @@ class Parser {
     actions_ = NamesOf(std::move(actions));
     observations_ = NamesOf(std::move(observations));
     for (std::size_t i = 0; i < states_.size(); ++i) state_index_[states_[i]] = static_cast<int>(i);
-    for (std::size_t i = 0; i < actions_.size(); ++i) action_index_[actions_[i]] = static_cast<int>(i);
+    for (std::size_t i = 0; i < actions_.size(); ++i)
+      action_index_[actions_[i]] = static_cast<int>(i);
     for (std::size_t i = 0; i < observations_.size(); ++i) {
       observation_index_[observations_[i]] = static_cast<int>(i);
     }
@@ -328,7 +334,8 @@ class Parser {
       bool include = mode == "include";
       int support = include ? count : static_cast<int>(S) - count;
       if (support == 0) Fail(start_line_, "start " + std::string(mode) + ": leaves no state");
-      for (std::size_t s = 0; s < S; ++s) initial_[s] = (listed[s] != 0) == include ? 1.0 / support : 0.0;
+      for (std::size_t s = 0; s < S; ++s)
+        initial_[s] = (listed[s] != 0) == include ? 1.0 / support : 0.0;
       return;
     }
     Expect(":");
@@ -340,15 +347,17 @@ class Parser {
       return;
     }
     double v;
-    if (items.size() == S && (S > 1 || items[0].text.find('.') != std::string_view::npos ||
-                              !state_index_.count(items[0].text)) &&
+    if (items.size() == S &&
+        (S > 1 || items[0].text.find('.') != std::string_view::npos ||
+         !state_index_.count(items[0].text)) &&
         ToNumber(items[0].text, &v)) {
       for (std::size_t s = 0; s < S; ++s) {
         if (!ToNumber(items[s].text, &initial_[s])) {
           Fail(items[s].line, "expected a probability, got '" + std::string(items[s].text) + "'");
         }
         if (!(initial_[s] >= 0 && initial_[s] <= 1)) {
-          Fail(items[s].line, "start probability " + FormatDouble(initial_[s]) + " is not in [0, 1]");
+          Fail(items[s].line,
+               "start probability " + FormatDouble(initial_[s]) + " is not in [0, 1]");
         }
       }
       return;
@@ -360,7 +369,8 @@ class Parser {
       initial_[s] = 1;
       return;
     }
-    Fail(items.back().line, "start: expected " + std::to_string(S) + " probabilities, 'uniform' or a state, got " +
+    Fail(items.back().line, "start: expected " + std::to_string(S) +
+                                " probabilities, 'uniform' or a state, got " +
                                 std::to_string(items.size()) + " items");
   }
 
@@ -395,7 +405,8 @@ class Parser {
     while (!AtEnd()) {
       const Token& key = Next("T:, O: or R:");
       if (key.text != "T" && key.text != "O" && key.text != "R") {
-        if (IsPreambleKeyword(key.text)) Fail(key.line, "'" + std::string(key.text) + "' after the first T/O/R entry");
+        if (IsPreambleKeyword(key.text))
+          Fail(key.line, "'" + std::string(key.text) + "' after the first T/O/R entry");
         Fail(key.line, "expected T:, O: or R:, got '" + std::string(key.text) + "'");
       }
       Expect(":");
@@ -413,7 +424,9 @@ class Parser {
   std::vector<double> Numbers(std::size_t count, bool probability, const char* what) {
     std::vector<double> out(count);
     for (std::size_t i = 0; i < count; ++i) {
-      if (AtItemStart()) FailHere("expected " + std::to_string(count) + " numbers for " + what + ", got " + std::to_string(i));
+      if (AtItemStart())
+        FailHere("expected " + std::to_string(count) + " numbers for " + what + ", got " +
+                 std::to_string(i));
       out[i] = probability ? Probability("a probability") : Reward("a reward");
     }
     return out;
@@ -424,11 +437,14 @@ class Parser {
     auto as = Range(actions_, action_index_, "action");
     if (MaybeColon()) {
       auto ss = Range(states_, state_index_, "state");
-      for (int a : as) for (int s : ss) transition_line_[a * S + s] = line;
+      for (int a : as)
+        for (int s : ss) transition_line_[a * S + s] = line;
       if (MaybeColon()) {
         auto ns = Range(states_, state_index_, "state");
         double p = Probability("a probability");
-        for (int a : as) for (int s : ss) for (int n : ns) transition_[a][s * S + n] = p;
+        for (int a : as)
+          for (int s : ss)
+            for (int n : ns) transition_[a][s * S + n] = p;
         return;
       }
       std::vector<double> row;
@@ -438,7 +454,8 @@ class Parser {
       } else {
         row = Numbers(S, true, "a row of T");
       }
-      for (int a : as) for (int s : ss) std::copy(row.begin(), row.end(), transition_[a].begin() + s * S);
+      for (int a : as)
+        for (int s : ss) std::copy(row.begin(), row.end(), transition_[a].begin() + s * S);
       return;
     }
     std::vector<double> matrix;
@@ -463,11 +480,14 @@ class Parser {
     auto as = Range(actions_, action_index_, "action");
     if (MaybeColon()) {
       auto ns = Range(states_, state_index_, "state");
-      for (int a : as) for (int n : ns) observation_line_[a * S + n] = line;
+      for (int a : as)
+        for (int n : ns) observation_line_[a * S + n] = line;
       if (MaybeColon()) {
         auto zs = Range(observations_, observation_index_, "observation");
         double p = Probability("a probability");
-        for (int a : as) for (int n : ns) for (int z : zs) observation_[a][n * Z + z] = p;
+        for (int a : as)
+          for (int n : ns)
+            for (int z : zs) observation_[a][n * Z + z] = p;
         return;
       }
       std::vector<double> row;
@@ -477,7 +497,8 @@ class Parser {
       } else {
         row = Numbers(Z, true, "a row of O");
       }
-      for (int a : as) for (int n : ns) std::copy(row.begin(), row.end(), observation_[a].begin() + n * Z);
+      for (int a : as)
+        for (int n : ns) std::copy(row.begin(), row.end(), observation_[a].begin() + n * Z);
       return;
     }
     std::vector<double> matrix;
@@ -527,29 +548,34 @@ class Parser {
         bool all_z = zt.text == "*";
         int z = all_z ? -1 : IndexOf(zt, observations_, observation_index_, "observation");
         double v = Reward("a reward");
-        for (int a : as) for (int s : ss) {
-          if (all_next) {
-            SetReward(a, s, -1, z, v);
-          } else {
-            for (int n : ns) SetReward(a, s, n, z, v);
+        for (int a : as)
+          for (int s : ss) {
+            if (all_next) {
+              SetReward(a, s, -1, z, v);
+            } else {
+              for (int n : ns) SetReward(a, s, n, z, v);
+            }
           }
-        }
         return;
       }
       auto row = Numbers(Z, false, "a row of R");
-      for (int a : as) for (int s : ss) for (int n : ns) {
-        for (std::size_t z = 0; z < Z; ++z) SetReward(a, s, all_next ? -1 : n, static_cast<int>(z), row[z]);
-      }
+      for (int a : as)
+        for (int s : ss)
+          for (int n : ns) {
+            for (std::size_t z = 0; z < Z; ++z)
+              SetReward(a, s, all_next ? -1 : n, static_cast<int>(z), row[z]);
+          }
       return;
     }
     auto matrix = Numbers(S * Z, false, "a matrix of R");
-    for (int a : as) for (int s : ss) {
-      for (std::size_t n = 0; n < S; ++n) {
-        for (std::size_t z = 0; z < Z; ++z) {
-          SetReward(a, s, static_cast<int>(n), static_cast<int>(z), matrix[n * Z + z]);
+    for (int a : as)
+      for (int s : ss) {
+        for (std::size_t n = 0; n < S; ++n) {
+          for (std::size_t z = 0; z < Z; ++z) {
+            SetReward(a, s, static_cast<int>(n), static_cast<int>(z), matrix[n * Z + z]);
+          }
         }
       }
-    }
   }
 
   // Checks that a row sums to 1: within Pomdp::kTolerance it stays as written, within
@@ -567,7 +593,8 @@ class Parser {
                        (line > 0 ? "" : " (no entry sets it)"));
     }
     for (std::size_t i = 0; i < size; ++i) row[i] /= sum;
-    if (num_renormalised_++ == 0) first_renormalised_ = where + what + " sums to " + FormatDouble(sum);
+    if (num_renormalised_++ == 0)
+      first_renormalised_ = where + what + " sums to " + FormatDouble(sum);
   }
 
   void NormaliseRows() {
@@ -586,10 +613,11 @@ class Parser {
                  [] { return std::string("the start distribution"); });
     if (num_renormalised_ > 0 && warnings_ != nullptr) {
       const bool one = num_renormalised_ == 1;
-      warnings_->push_back(name_ + ": " + std::to_string(num_renormalised_) + (one ? " row" : " rows") +
-                           " of T, O or start summed to 1 only within " + FormatDouble(kRowSumTolerance) +
-                           (one ? " and was divided by its sum" : " and were divided by their sums") +
-                           " (the first: " + first_renormalised_ + ")");
+      warnings_->push_back(
+          name_ + ": " + std::to_string(num_renormalised_) + (one ? " row" : " rows") +
+          " of T, O or start summed to 1 only within " + FormatDouble(kRowSumTolerance) +
+          (one ? " and was divided by its sum" : " and were divided by their sums") +
+          " (the first: " + first_renormalised_ + ")");
     }
   }
 
@@ -675,7 +703,8 @@ class Parser {
   std::vector<double> initial_;
   std::vector<std::vector<double>> transition_, observation_, base_reward_;
   std::vector<std::vector<RefinedReward>> refined_reward_;
-  std::vector<int> transition_line_, observation_line_;  // [a * S + s]: the entry that last set the row
+  std::vector<int> transition_line_,
+      observation_line_;  // [a * S + s]: the entry that last set the row
   std::vector<std::string>* warnings_;
   int num_renormalised_ = 0;
   std::string first_renormalised_;
@@ -684,7 +713,8 @@ class Parser {
 
 }  // namespace
 
-Pomdp ParsePomdp(std::string_view text, const std::string& name, std::vector<std::string>* warnings) {
+Pomdp ParsePomdp(std::string_view text, const std::string& name,
+                 std::vector<std::string>* warnings) {
   // A UTF-8 byte order mark (some editors write one) would otherwise glue onto 'discount'.
   if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
   return Parser(text, name, warnings).Parse();
@@ -697,7 +727,8 @@ Pomdp ReadPomdpFile(const std::filesystem::path& path, std::vector<std::string>*
 
 void CheckInputFile(const std::filesystem::path& path) {
   std::error_code error;
-  if (std::filesystem::is_directory(path, error)) throw InputError(path.string() + ": is a directory");
+  if (std::filesystem::is_directory(path, error))
+    throw InputError(path.string() + ": is a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open");
 }
@@ -719,7 +750,8 @@ std::string FormatPomdp(const Pomdp& pomdp) {
     out += key;
     out += ':';
     bool numbered = true;  // names "0".."n-1" come from a count: write the count back
-    for (std::size_t i = 0; i < list.size(); ++i) numbered = numbered && list[i] == std::to_string(i);
+    for (std::size_t i = 0; i < list.size(); ++i)
+      numbered = numbered && list[i] == std::to_string(i);
     if (numbered) {
       out += ' ' + std::to_string(list.size()) + '\n';
       return;
@@ -728,7 +760,8 @@ std::string FormatPomdp(const Pomdp& pomdp) {
     for (const auto& n : list) {
       if (n.empty() || n == "*" || n.find_first_of(" \t\r\n:#") != std::string::npos ||
           (list.size() == 1 && LooksLikeInteger(n))) {
-        throw std::invalid_argument(std::string(key) + " name '" + n + "' cannot be written to a .pomdp file");
+        throw std::invalid_argument(std::string(key) + " name '" + n +
+                                    "' cannot be written to a .pomdp file");
       }
     }
     for (const auto& n : list) {
@@ -764,8 +797,8 @@ std::string FormatPomdp(const Pomdp& pomdp) {
         for (int z = 0; z < Z; ++z) {
           double p = pomdp.observation_probability(a, n, z);
           if (p == 0) continue;
-          out += "O: " + an + " : " + pomdp.state_name(n) + " : " + pomdp.observation_name(z) + ' ' +
-                 FormatDouble(p) + '\n';
+          out += "O: " + an + " : " + pomdp.state_name(n) + " : " + pomdp.observation_name(z) +
+                 ' ' + FormatDouble(p) + '\n';
         }
       } else {
         out += "O: " + an + " : " + pomdp.state_name(n) + '\n';
@@ -782,7 +815,8 @@ std::string FormatPomdp(const Pomdp& pomdp) {
     for (int s = 0; s < S; ++s) {
       double r = pomdp.reward(s, a);
       if (r == 0) continue;
-      out += "R: " + pomdp.action_name(a) + " : " + pomdp.state_name(s) + " : * : * " + FormatDouble(r) + '\n';
+      out += "R: " + pomdp.action_name(a) + " : " + pomdp.state_name(s) + " : * : * " +
+             FormatDouble(r) + '\n';
     }
   }
   return out;

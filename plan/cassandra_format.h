@@ -29,12 +29,13 @@ inline constexpr std::uint64_t kMaxTableEntries = 250'000'000;
 /// negated into rewards. `name` stands for the file in messages. Rows renormalised within
 /// kRowSumTolerance are reported in one line appended to `warnings` (when given).
 /// @throws onral::InputError "<name>:<line>: ..." for malformed text, counts that are not
-/// positive or exceed kMaxCount, sizes beyond kMaxTableEntries, probabilities outside [0, 1], rewards that are not
-/// finite or exceed Pomdp::kMaxRewardMagnitude, rows that do not sum to 1 (the line that last
-/// set the row), and (std::invalid_argument, from Pomdp) any other inconsistency.
+/// positive or exceed kMaxCount, sizes beyond kMaxTableEntries, probabilities outside [0, 1],
+/// rewards that are not finite or exceed Pomdp::kMaxRewardMagnitude, rows that do not sum to 1 (the
+/// line that last set the row), and (std::invalid_argument, from Pomdp) any other inconsistency.
 Pomdp ParsePomdp(std::string_view text, const std::string& name,
                  std::vector<std::string>* warnings = nullptr);
-Pomdp ReadPomdpFile(const std::filesystem::path& path, std::vector<std::string>* warnings = nullptr);
+Pomdp ReadPomdpFile(const std::filesystem::path& path,
+                    std::vector<std::string>* warnings = nullptr);
 
 /// Checks that `path` names a readable file. @throws onral::InputError "<path>: is a
 /// directory" or "<path>: cannot open".

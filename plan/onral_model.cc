@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <set>
 #include <memory>
+#include <set>
 #include <stdexcept>
 
 #include "common/atomic_file.h"
@@ -26,9 +26,9 @@ struct RoleRule {
 
 const std::vector<RoleRule>& Rules() {
   static const std::vector<RoleRule> rules = {
-      {"look", {0, 4}, 1},  {"push", {1}, -1},  {"tap", {1}, -1},   {"poke", {1}, -1},
-      {"press", {1}, -1},   {"grasp", {1}, 2},  {"lift", {2}, 3},   {"hold", {3}, -1},
-      {"shake", {3}, -1},   {"lower", {3}, -1}, {"drop", {3}, 4}};
+      {"look", {0, 4}, 1}, {"push", {1}, -1},  {"tap", {1}, -1}, {"poke", {1}, -1},
+      {"press", {1}, -1},  {"grasp", {1}, 2},  {"lift", {2}, 3}, {"hold", {3}, -1},
+      {"shake", {3}, -1},  {"lower", {3}, -1}, {"drop", {3}, 4}};
   return rules;
 }
 
@@ -87,11 +87,13 @@ std::map<std::string, double> ReadActionCosts(const std::filesystem::path& path)
     const std::string behavior(fields[0]);
     double cost;
     if (!ParseDouble(fields[1], &cost) || !(cost >= 0 && cost <= Pomdp::kMaxRewardMagnitude)) {
-      reader.Fail("cost of " + behavior + ": expected a finite number >= 0, got '" + std::string(fields[1]) + "'");
+      reader.Fail("cost of " + behavior + ": expected a finite number >= 0, got '" +
+                  std::string(fields[1]) + "'");
     }
     auto [it, inserted] = lines.emplace(behavior, reader.line());
     if (!inserted) {
-      reader.Fail("behavior " + behavior + " given twice (first on line " + std::to_string(it->second) + ")");
+      reader.Fail("behavior " + behavior + " given twice (first on line " +
+                  std::to_string(it->second) + ")");
     }
     costs[behavior] = cost;
   }
@@ -104,11 +106,14 @@ namespace {
 // The options' fields in range (the model's rewards are sums and products of them).
 void ValidateModelOptions(const OnralModelOptions& options) {
   const int n = static_cast<int>(options.attributes.size());
-  if (n < 1 || n > 10) throw std::invalid_argument("OnralModelOptions::attributes: need 1..10 attributes");
-  if (std::set<std::string>(options.attributes.begin(), options.attributes.end()).size() != options.attributes.size()) {
+  if (n < 1 || n > 10)
+    throw std::invalid_argument("OnralModelOptions::attributes: need 1..10 attributes");
+  if (std::set<std::string>(options.attributes.begin(), options.attributes.end()).size() !=
+      options.attributes.size()) {
     throw std::invalid_argument("OnralModelOptions::attributes: an attribute is given twice");
   }
-  if (std::set<std::string>(options.behaviors.begin(), options.behaviors.end()).size() != options.behaviors.size()) {
+  if (std::set<std::string>(options.behaviors.begin(), options.behaviors.end()).size() !=
+      options.behaviors.size()) {
     throw std::invalid_argument("OnralModelOptions::behaviors: a behavior is given twice");
   }
   if (!(options.failure_probability >= 0 && options.failure_probability < 1)) {
@@ -120,19 +125,21 @@ void ValidateModelOptions(const OnralModelOptions& options) {
   // Rewards are sums and products of these: finite inputs of a sane size keep them finite.
   auto finite_weight = [](double v) { return std::isfinite(v) && std::abs(v) <= kMaxItrsWeight; };
   if (!finite_weight(options.itrs.alpha) || !finite_weight(options.itrs.beta)) {
-    throw std::invalid_argument("ItrsOptions::alpha and beta must be finite, at most 1e6 in magnitude");
+    throw std::invalid_argument(
+        "ItrsOptions::alpha and beta must be finite, at most 1e6 in magnitude");
   }
   if (!(options.itrs.delta > 0 && std::isfinite(options.itrs.delta))) {
     throw std::invalid_argument("ItrsOptions::delta must be finite and > 0");
   }
   if (!(options.report_reward > 0 && options.report_reward <= 1e6) ||
       !(options.illegal_cost_factor >= 0 && options.illegal_cost_factor <= 1e6)) {
-    throw std::invalid_argument("OnralModelOptions::report_reward must be in (0, 1e6], illegal_cost_factor in [0, 1e6]");
+    throw std::invalid_argument(
+        "OnralModelOptions::report_reward must be in (0, 1e6], illegal_cost_factor in [0, 1e6]");
   }
   for (const auto& [behavior, cost] : options.costs) {
     if (!(cost >= 0 && cost <= Pomdp::kMaxRewardMagnitude)) {
-      throw std::invalid_argument("OnralModelOptions::costs: the cost of " + behavior + " is " + FormatDouble(cost) +
-                                  ", not a finite number >= 0");
+      throw std::invalid_argument("OnralModelOptions::costs: the cost of " + behavior + " is " +
+                                  FormatDouble(cost) + ", not a finite number >= 0");
     }
   }
 }
@@ -153,7 +160,8 @@ std::vector<double> InitialBelief(const OnralModelOptions& options, const ModelS
   double total = 0;
   for (double p : options.prior) total += p;
   if (static_cast<int>(options.prior.size()) != m.Y || std::abs(total - 1) > 1e-9 ||
-      !std::all_of(options.prior.begin(), options.prior.end(), [](double p) { return p > 0 && p <= 1; })) {
+      !std::all_of(options.prior.begin(), options.prior.end(),
+                   [](double p) { return p > 0 && p <= 1; })) {
     throw std::invalid_argument("OnralModelOptions::prior: need 2^N entries > 0 summing to 1");
   }
   for (int y = 0; y < m.Y; ++y) belief[y] = options.prior[y];
@@ -168,10 +176,12 @@ void AddBehavior(int b, const std::string& behavior, const learn::ObservationMod
   const double illegal_reward = -options.illegal_cost_factor * options.report_reward;
   const std::string role = BehaviorRole(behavior);
   const RoleRule* rule = FindRule(role);
-  if (rule == nullptr) throw std::invalid_argument("On-RAL model: behavior '" + behavior + "' has no known role");
+  if (rule == nullptr)
+    throw std::invalid_argument("On-RAL model: behavior '" + behavior + "' has no known role");
   auto cost_it = options.costs.find(behavior);
   if (cost_it == options.costs.end()) cost_it = options.costs.find(role);
-  if (cost_it == options.costs.end()) throw std::invalid_argument("On-RAL model: no cost for behavior '" + behavior + "'");
+  if (cost_it == options.costs.end())
+    throw std::invalid_argument("On-RAL model: no cost for behavior '" + behavior + "'");
   const double cost = cost_it->second;
   std::vector<const learn::ObservationModelEntry*> entries;
   std::vector<int> counts;
@@ -243,7 +253,8 @@ void AddReports(const OnralModelOptions& options, const ModelSizes& m, PomdpSpec
       spec.transitions[a][s].push_back({m.term, 1.0});
       spec.observation_probabilities[a][s * m.Z + m.none] = 1;
       spec.legal[s][a] = 1;
-      if (s != m.term) spec.rewards[a][s] = (s % m.Y) == r ? options.report_reward : -options.report_reward;
+      if (s != m.term)
+        spec.rewards[a][s] = (s % m.Y) == r ? options.report_reward : -options.report_reward;
     }
   }
 }
@@ -272,7 +283,8 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
   PomdpSpec spec;
   spec.discount = options.discount;
   for (int x = 0; x < kNumX; ++x) {
-    for (int y = 0; y < m.Y; ++y) spec.states.push_back("x" + std::to_string(x) + "_" + Bits(y, m.n));
+    for (int y = 0; y < m.Y; ++y)
+      spec.states.push_back("x" + std::to_string(x) + "_" + Bits(y, m.n));
   }
   spec.states.push_back("term");
   spec.actions = behaviors;
@@ -290,8 +302,8 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 }
 
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
-                                                       const OnralModelOptions& options, int max_subset,
-                                                       bool whole_model) {
+                                                       const OnralModelOptions& options,
+                                                       int max_subset, bool whole_model) {
   return RelaxationsFromNames(BuildOnralModel(theta, options), max_subset, whole_model);
 }
 
@@ -311,7 +323,8 @@ int ParseBits(const std::string& name, const std::string& prefix, int n) {
 
 }  // namespace
 
-std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset, bool whole_model) {
+std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int max_subset,
+                                                      bool whole_model) {
   // The layout of BuildOnralModel(): states x<k>_<y> (k = 0..4) then term; behaviors then
   // report_<y>; observations z_<y> then none.
   const int Z = joint.num_observations(), S = joint.num_states(), A = joint.num_actions();
@@ -352,14 +365,18 @@ std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int ma
     for (int a = 0; a < A; ++a) r.action_map[a] = a < B ? a : B + pack(a - B);
     r.observation_map.resize(Z);
     for (int z = 0; z < Z; ++z) r.observation_map[z] = z == Y ? Zk - 1 : pack(z);
-    auto representative_state = [&](int t) { return t == Sk - 1 ? S - 1 : (t / Yk) * Y + unpack(t % Yk); };
+    auto representative_state = [&](int t) {
+      return t == Sk - 1 ? S - 1 : (t / Yk) * Y + unpack(t % Yk);
+    };
     auto representative_action = [&](int b) { return b < B ? b : B + unpack(b - B); };
     PomdpSpec spec;
     spec.discount = joint.discount();
     for (int t = 0; t < Sk; ++t) {
-      spec.states.push_back(t == Sk - 1 ? "term" : "x" + std::to_string(t / Yk) + "_" + Bits(t % Yk, k));
+      spec.states.push_back(t == Sk - 1 ? "term"
+                                        : "x" + std::to_string(t / Yk) + "_" + Bits(t % Yk, k));
     }
-    for (int b = 0; b < Ak; ++b) spec.actions.push_back(b < B ? joint.action_name(b) : "report_" + Bits(b - B, k));
+    for (int b = 0; b < Ak; ++b)
+      spec.actions.push_back(b < B ? joint.action_name(b) : "report_" + Bits(b - B, k));
     for (int z = 0; z < Yk; ++z) spec.observations.push_back("z_" + Bits(z, k));
     spec.observations.push_back("none");
     spec.transitions.assign(Ak, std::vector<std::vector<Transition>>(Sk));
@@ -369,7 +386,8 @@ std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int ma
     if (joint.has_legality_mask()) {  // in memory: the representatives' legality
       spec.legal.assign(Sk, std::vector<char>(Ak, 0));
       for (int t = 0; t < Sk; ++t) {
-        for (int b = 0; b < Ak; ++b) spec.legal[t][b] = joint.legal(representative_state(t), representative_action(b));
+        for (int b = 0; b < Ak; ++b)
+          spec.legal[t][b] = joint.legal(representative_state(t), representative_action(b));
       }
     }
     for (int s = 0; s < S; ++s) spec.initial_belief[r.state_map[s]] += joint.initial_belief()[s];
@@ -384,13 +402,15 @@ std::vector<AttributeRelaxation> RelaxationsFromNames(const Pomdp& joint, int ma
       const int a = representative_action(b);
       for (int t = 0; t < Sk; ++t) {
         std::vector<double> row(Sk, 0.0);
-        for (const Transition& tr : joint.transitions(a, representative_state(t))) row[r.state_map[tr.state]] += tr.probability;
+        for (const Transition& tr : joint.transitions(a, representative_state(t)))
+          row[r.state_map[tr.state]] += tr.probability;
         for (int u = 0; u < Sk; ++u) {
           if (row[u] > 0) spec.transitions[b][t].push_back({u, row[u]});
         }
         const int end = representative_state(t);
         for (int z = 0; z < Z; ++z) {
-          spec.observation_probabilities[b][t * Zk + r.observation_map[z]] += joint.observation_probability(a, end, z);
+          spec.observation_probabilities[b][t * Zk + r.observation_map[z]] +=
+              joint.observation_probability(a, end, z);
         }
       }
     }

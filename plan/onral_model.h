@@ -74,8 +74,8 @@ Pomdp BuildOnralModel(const learn::ObservationModel& theta, const OnralModelOpti
 /// RelaxationsFromNames() of the built model (which keeps its legality mask).
 /// @throws as BuildOnralModel().
 std::vector<AttributeRelaxation> BuildOnralRelaxations(const learn::ObservationModel& theta,
-                                                       const OnralModelOptions& options, int max_subset = 3,
-                                                       bool whole_model = true);
+                                                       const OnralModelOptions& options,
+                                                       int max_subset = 3, bool whole_model = true);
 
 /// The same relaxations recovered from a model alone (e.g. a .pomdp file): when its state,
 /// action and observation names follow BuildOnralModel()'s layout (x<k>_<bits>, term;

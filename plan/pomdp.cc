@@ -28,7 +28,8 @@ void CheckProbability(double p, const std::string& what) {
 }
 
 void CheckSum(double sum, const std::string& what) {
-  if (std::abs(sum - 1) > Pomdp::kTolerance) Fail(what + " sums to " + FormatDouble(sum) + ", not 1");
+  if (std::abs(sum - 1) > Pomdp::kTolerance)
+    Fail(what + " sums to " + FormatDouble(sum) + ", not 1");
 }
 
 void CheckUnique(const std::vector<std::string>& names, const std::string& what) {
@@ -70,7 +71,8 @@ Pomdp::Pomdp(PomdpSpec spec) : spec_(std::move(spec)) {
       double sum = 0;
       std::vector<char> seen(S, 0);
       for (const Transition& t : spec_.transitions[a][s]) {
-        if (t.state < 0 || t.state >= static_cast<int>(S)) Fail(row + " names a state out of range");
+        if (t.state < 0 || t.state >= static_cast<int>(S))
+          Fail(row + " names a state out of range");
         if (seen[t.state]++) Fail(row + " lists state " + spec_.states[t.state] + " twice");
         CheckProbability(t.probability, row);
         sum += t.probability;
@@ -102,7 +104,8 @@ Pomdp::Pomdp(PomdpSpec spec) : spec_(std::move(spec)) {
     CheckSize(spec_.legal.size(), S, "legal");
     for (std::size_t s = 0; s < S; ++s) {
       CheckSize(spec_.legal[s].size(), A, "legal of state " + spec_.states[s]);
-      if (std::none_of(spec_.legal[s].begin(), spec_.legal[s].end(), [](char c) { return c != 0; })) {
+      if (std::none_of(spec_.legal[s].begin(), spec_.legal[s].end(),
+                       [](char c) { return c != 0; })) {
         Fail("state " + spec_.states[s] + " has no legal action");
       }
     }

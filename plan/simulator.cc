@@ -34,21 +34,25 @@ bool Absorbing(const Pomdp& pomdp, int s) {
 
 }  // namespace
 
-SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const SimulationOptions& options) {
-  if (options.num_trials < 1) throw std::invalid_argument("SimulationOptions::num_trials must be >= 1");
+SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy,
+                          const SimulationOptions& options) {
+  if (options.num_trials < 1)
+    throw std::invalid_argument("SimulationOptions::num_trials must be >= 1");
   if (policy.num_states != pomdp.num_states()) {
-    throw std::invalid_argument("policy has " + std::to_string(policy.num_states) + " states, the model " +
-                                std::to_string(pomdp.num_states()));
+    throw std::invalid_argument("policy has " + std::to_string(policy.num_states) +
+                                " states, the model " + std::to_string(pomdp.num_states()));
   }
   for (std::size_t k = 0; k < policy.vectors.size(); ++k) {
     const AlphaVector& vector = policy.vectors[k];
     if (vector.action < 0 || vector.action >= pomdp.num_actions()) {
-      throw std::invalid_argument("policy vector " + std::to_string(k) + " has action " + std::to_string(vector.action) +
-                                  ", the model " + std::to_string(pomdp.num_actions()) + " actions");
+      throw std::invalid_argument("policy vector " + std::to_string(k) + " has action " +
+                                  std::to_string(vector.action) + ", the model " +
+                                  std::to_string(pomdp.num_actions()) + " actions");
     }
     if (static_cast<int>(vector.values.size()) != pomdp.num_states()) {
-      throw std::invalid_argument("policy vector " + std::to_string(k) + " has " + std::to_string(vector.values.size()) +
-                                  " values, the model " + std::to_string(pomdp.num_states()) + " states");
+      throw std::invalid_argument("policy vector " + std::to_string(k) + " has " +
+                                  std::to_string(vector.values.size()) + " values, the model " +
+                                  std::to_string(pomdp.num_states()) + " states");
     }
   }
   std::mt19937_64 rng(options.seed);
@@ -70,13 +74,15 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
     std::vector<double> belief = pomdp.initial_belief();
     int state = Sample(belief, rng);
     double discount = 1;
-    for (int step = 0; step < options.max_steps && !(absorbing[state] && open_mass(belief) < kOpenMass); ++step) {
+    for (int step = 0;
+         step < options.max_steps && !(absorbing[state] && open_mass(belief) < kOpenMass); ++step) {
       TraceStep record;
       record.step = step + 1;
       record.state = state;
       record.action = BestAction(policy, belief);
       record.reward = pomdp.reward(state, record.action);
-      for (int s = 0; s < pomdp.num_states(); ++s) record.expected_reward += belief[s] * pomdp.reward(s, record.action);
+      for (int s = 0; s < pomdp.num_states(); ++s)
+        record.expected_reward += belief[s] * pomdp.reward(s, record.action);
       const auto& row = pomdp.transitions(record.action, state);
       weights.clear();
       for (const Transition& t : row) weights.push_back(t.probability);
@@ -90,7 +96,8 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
       out.total_reward += record.reward;
       out.expected_return += discount * record.expected_reward;
       discount *= pomdp.discount();
-      std::vector<double> next_belief = UpdateBelief(pomdp, belief, record.action, record.observation);
+      std::vector<double> next_belief =
+          UpdateBelief(pomdp, belief, record.action, record.observation);
       if (trial == 0) {
         record.belief = std::move(belief);
         out.steps.push_back(std::move(record));
@@ -112,7 +119,8 @@ SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const 
     *error = n > 1 ? std::sqrt(squares / (n - 1) / n) : 0.0;
   };
   estimate(&TrialResult::discounted_return, &result.mean_discounted_return, &result.standard_error);
-  estimate(&TrialResult::expected_return, &result.mean_expected_return, &result.expected_standard_error);
+  estimate(&TrialResult::expected_return, &result.mean_expected_return,
+           &result.expected_standard_error);
   return result;
 }
 

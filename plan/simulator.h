@@ -59,6 +59,7 @@ struct SimulationResult {
 /// report).
 /// @throws std::invalid_argument if options.num_trials < 1, or a vector of `policy` has an
 /// action outside the model or a length other than its number of states.
-SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy, const SimulationOptions& options);
+SimulationResult Simulate(const Pomdp& pomdp, const AlphaVectors& policy,
+                          const SimulationOptions& options);
 
 }  // namespace onral::plan

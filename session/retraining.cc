@@ -1,9 +1,8 @@
 #include "session/retraining.h"
 
 #include <algorithm>
-#include <system_error>
-
 #include <nlohmann/json.hpp>
+#include <system_error>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
@@ -20,7 +19,8 @@ namespace {
 // A kept attribute's model files: linked, not copied (a generation's files are never rewritten).
 void LinkFolder(const fs::path& from, const fs::path& to) {
   std::error_code error;
-  if (!fs::is_directory(from, error)) throw InputError(from.string() + ": no such folder (the previous generation's models)");
+  if (!fs::is_directory(from, error))
+    throw InputError(from.string() + ": no such folder (the previous generation's models)");
   fs::create_directories(to);
   for (const auto& entry : fs::directory_iterator(from)) {
     if (!entry.is_regular_file()) continue;
@@ -40,8 +40,8 @@ std::vector<learn::Score> ReadScores(const fs::path& path) {
       learn::Score score;
       score.behavior = s.at("behavior").get<std::string>();
       score.attribute = s.at("attribute").get<std::string>();
-      score.confusion = {s.at("tp").get<double>(), s.at("fp").get<double>(), s.at("fn").get<double>(),
-                         s.at("tn").get<double>()};
+      score.confusion = {s.at("tp").get<double>(), s.at("fp").get<double>(),
+                         s.at("fn").get<double>(), s.at("tn").get<double>()};
       score.kappa = s.at("kappa").get<double>();
       score.n = s.at("n").get<int>();
       score.num_objects = s.at("num_objects").get<int>();
@@ -53,9 +53,11 @@ std::vector<learn::Score> ReadScores(const fs::path& path) {
   return scores;
 }
 
-GenerationUpdate WriteGeneration(const learn::Dataset& dataset, const std::vector<std::string>& attributes,
-                                 const std::vector<int>& attribute_indices, const std::set<int>& changed,
-                                 const learn::LearnOptions& options, const fs::path& previous, const fs::path& next) {
+GenerationUpdate WriteGeneration(const learn::Dataset& dataset,
+                                 const std::vector<std::string>& attributes,
+                                 const std::vector<int>& attribute_indices,
+                                 const std::set<int>& changed, const learn::LearnOptions& options,
+                                 const fs::path& previous, const fs::path& next) {
   GenerationUpdate update;
   std::vector<int> indices;
   for (int slot : changed) indices.push_back(attribute_indices[slot]);
@@ -66,8 +68,9 @@ GenerationUpdate WriteGeneration(const learn::Dataset& dataset, const std::vecto
     learn::SaveModels(learn::TrainModels(dataset, indices, cv, options), next / "models");
     scores = cv.behaviors;
   }
-  const std::vector<learn::Score> kept_scores =
-      changed.size() < attributes.size() ? ReadScores(previous / "scores.json") : std::vector<learn::Score>{};
+  const std::vector<learn::Score> kept_scores = changed.size() < attributes.size()
+                                                    ? ReadScores(previous / "scores.json")
+                                                    : std::vector<learn::Score>{};
   for (std::size_t slot = 0; slot < attributes.size(); ++slot) {
     if (changed.count(static_cast<int>(slot))) {
       update.retrained.push_back(attributes[slot]);
@@ -86,9 +89,15 @@ GenerationUpdate WriteGeneration(const learn::Dataset& dataset, const std::vecto
   });
   json out = json::array();
   for (const auto& s : scores) {
-    out.push_back({{"attribute", s.attribute},     {"behavior", s.behavior}, {"tp", s.confusion.tp},
-                   {"fp", s.confusion.fp},         {"fn", s.confusion.fn},   {"tn", s.confusion.tn},
-                   {"kappa", s.kappa},             {"n", s.n},               {"num_objects", s.num_objects}});
+    out.push_back({{"attribute", s.attribute},
+                   {"behavior", s.behavior},
+                   {"tp", s.confusion.tp},
+                   {"fp", s.confusion.fp},
+                   {"fn", s.confusion.fn},
+                   {"tn", s.confusion.tn},
+                   {"kappa", s.kappa},
+                   {"n", s.n},
+                   {"num_objects", s.num_objects}});
   }
   WriteFileAtomically(next / "scores.json", json{{"behaviors", out}}.dump(1) + "\n");
   learn::CrossValidationResult merged;

@@ -7,13 +7,12 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
 #include <tuple>
-
-#include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
@@ -54,7 +53,8 @@ struct Step {
 struct Pending {
   std::string object;
   std::vector<int> slots;  // attribute slots, ascending (the model's attribute order)
-  int state = 0;           // x as a state index of the model (y = 0 stands for every y: legality and moves depend on x)
+  int state = 0;  // x as a state index of the model (y = 0 stands for every y: legality and moves
+                  // depend on x)
   std::vector<double> belief;
   double cost = 0;
   int next_action = -1;  // behavior awaited; -1: answered, awaiting the label
@@ -66,12 +66,12 @@ struct Pending {
 // Everything session.json holds; the instances themselves are in instances.jsonl.
 struct State {
   std::string dataset_dir;
-  int generation = 0;           // models and Theta: state/gen_<generation>/
-  double delta = 0;             // IE's delta of this generation's models
+  int generation = 0;             // models and Theta: state/gen_<generation>/
+  double delta = 0;               // IE's delta of this generation's models
   std::size_t num_instances = 0;  // committed lines of instances.jsonl
   std::uintmax_t journal_bytes = 0;
   int labeled_since_retrain = 0;
-  std::set<int> changed;        // attribute slots whose labeled data changed since the last retraining
+  std::set<int> changed;  // attribute slots whose labeled data changed since the last retraining
   int num_queries = 0, num_labeled = 0, num_correct = 0;
   std::optional<Pending> pending;
   json last_retrain;  // what the last retraining did (null before the first)
@@ -96,7 +96,8 @@ Step StepFromJson(const json& j) {
   s.sensed = j.at("sensed").get<bool>();
   if (s.sensed) {
     s.trial_dir = j.at("trial_dir").get<std::string>();
-    s.key = {j.at("object").get<std::string>(), j.at("behavior").get<std::string>(), j.at("trial").get<int>()};
+    s.key = {j.at("object").get<std::string>(), j.at("behavior").get<std::string>(),
+             j.at("trial").get<int>()};
     s.rows = j.at("rows").get<std::vector<std::vector<double>>>();
   }
   return s;
@@ -120,15 +121,16 @@ json StateToJson(const State& s) {
     const Pending& p = *s.pending;
     json steps = json::array();
     for (const auto& step : p.steps) steps.push_back(StepToJson(step));
-    j["pending"] = {{"object", p.object}, {"slots", p.slots},     {"state", p.state},   {"belief", p.belief},
-                    {"cost", p.cost},     {"next_action", p.next_action}, {"answer", p.answer},
-                    {"forced", p.forced}, {"steps", steps}};
+    j["pending"] = {{"object", p.object}, {"slots", p.slots},   {"state", p.state},
+                    {"belief", p.belief}, {"cost", p.cost},     {"next_action", p.next_action},
+                    {"answer", p.answer}, {"forced", p.forced}, {"steps", steps}};
   }
   return j;
 }
 
 State StateFromJson(const json& j) {
-  if (j.value("format", "") != kFormat) throw std::runtime_error("format is not '" + std::string(kFormat) + "'");
+  if (j.value("format", "") != kFormat)
+    throw std::runtime_error("format is not '" + std::string(kFormat) + "'");
   State s;
   s.dataset_dir = j.at("dataset_dir").get<std::string>();
   s.generation = j.at("generation").get<int>();
@@ -158,7 +160,6 @@ State StateFromJson(const json& j) {
   return s;
 }
 
-
 // The exclusive lock of a state folder, released when the process ends, however it ends.
 class StateLock {
  public:
@@ -168,7 +169,8 @@ class StateLock {
     if (fd_ < 0) throw InputError("--state " + dir.string() + ": cannot create its lock file");
     if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
       ::close(fd_);
-      throw std::runtime_error("--state " + dir.string() + ": another onral-session is using it (its lock is held)");
+      throw std::runtime_error("--state " + dir.string() +
+                               ": another onral-session is using it (its lock is held)");
     }
   }
   ~StateLock() {
@@ -189,14 +191,19 @@ struct QueryPolicy {
 }  // namespace
 
 void SessionOptions::Validate() const {
-  auto fail = [](const std::string& what) { throw std::invalid_argument("SessionOptions::" + what); };
+  auto fail = [](const std::string& what) {
+    throw std::invalid_argument("SessionOptions::" + what);
+  };
   if (state_dir.empty()) fail("state_dir must not be empty");
   if (dataset_dir.empty()) fail("dataset_dir must not be empty");
   if (batch < 0) fail("batch must be >= 0");
   if (num_threads < 1) fail("num_threads must be >= 1");
-  if (loop.strategy != plan::Strategy::kItrs && loop.strategy != plan::Strategy::kRepeatedAssembly) {
-    fail("loop.strategy must be itrs or repeated-assembly (a session plans with a solved POMDP), got " +
-         plan::StrategyName(loop.strategy));
+  if (loop.strategy != plan::Strategy::kItrs &&
+      loop.strategy != plan::Strategy::kRepeatedAssembly) {
+    fail(
+        "loop.strategy must be itrs or repeated-assembly (a session plans with a solved POMDP), "
+        "got " +
+        plan::StrategyName(loop.strategy));
   }
   loop.Validate();
 }
@@ -231,7 +238,8 @@ class Session::Impl {
     // A retraining that was killed before its state was written left a newer generation.
     for (const auto& entry : fs::directory_iterator(options_.state_dir)) {
       const std::string name = entry.path().filename().string();
-      if (entry.is_directory() && name.rfind("gen_", 0) == 0 && name != GenerationDir(state_.generation).filename()) {
+      if (entry.is_directory() && name.rfind("gen_", 0) == 0 &&
+          name != GenerationDir(state_.generation).filename()) {
         fs::remove_all(entry.path());
       }
     }
@@ -248,7 +256,8 @@ class Session::Impl {
         throw RequestError(e.what());
       }
       if (!request.is_object()) throw RequestError("request: expected a JSON object");
-      if (!request.contains("cmd") || !request["cmd"].is_string()) throw RequestError("request: field 'cmd': expected a string");
+      if (!request.contains("cmd") || !request["cmd"].is_string())
+        throw RequestError("request: field 'cmd': expected a string");
       const std::string cmd = request["cmd"].get<std::string>();
       json reply;
       if (cmd == "query") {
@@ -261,7 +270,8 @@ class Session::Impl {
         reply = Label(request);
       } else if (cmd == "retrain") {
         CheckFields(request, {"cmd"});
-        if (state_.pending) throw RequestError("retrain: a query is pending; finish it (and label it) first");
+        if (state_.pending)
+          throw RequestError("retrain: a query is pending; finish it (and label it) first");
         reply = {{"retrained", Retrain()}};
         CommitState();
       } else if (cmd == "cancel") {
@@ -274,7 +284,8 @@ class Session::Impl {
         CheckFields(request, {"cmd"});
         reply = Status();
       } else {
-        throw RequestError("field 'cmd': unknown command '" + cmd + "' (query, observed, failed, label, cancel, retrain, status)");
+        throw RequestError("field 'cmd': unknown command '" + cmd +
+                           "' (query, observed, failed, label, cancel, retrain, status)");
       }
       return reply.dump();
     } catch (const RequestError& e) {
@@ -289,16 +300,20 @@ class Session::Impl {
   void LoadDatasetFolder() {
     const fs::path dir = options_.dataset_dir;
     std::error_code error;
-    if (!fs::is_directory(dir, error)) throw InputError("--dataset-dir " + dir.string() + ": no such folder");
+    if (!fs::is_directory(dir, error))
+      throw InputError("--dataset-dir " + dir.string() + ": no such folder");
     for (const char* name : {"attributes.txt", "observation_model.csv", "labels.csv"}) {
-      if (!fs::is_regular_file(dir / name, error)) throw InputError((dir / name).string() + ": no such file (run onral-learn run first)");
+      if (!fs::is_regular_file(dir / name, error))
+        throw InputError((dir / name).string() + ": no such file (run onral-learn run first)");
     }
     learn::CheckLearnComplete(dir, "models/");
     dataset_ = learn::LoadDataset(dir / "features", dir / "labels.csv");
     attributes_ = learn::ReadAttributes(dir / "attributes.txt");
     for (const auto& a : attributes_) {
       const int index = dataset_.AttributeIndex(a);
-      if (index < 0) throw InputError((dir / "attributes.txt").string() + ": attribute '" + a + "' has no labels");
+      if (index < 0)
+        throw InputError((dir / "attributes.txt").string() + ": attribute '" + a +
+                         "' has no labels");
       slot_index_.push_back(index);
     }
     for (std::size_t b = 0; b < dataset_.behaviors.size(); ++b) {
@@ -319,16 +334,20 @@ class Session::Impl {
     instance_of_.clear();
     for (std::size_t b = 0; b < dataset_.behaviors.size(); ++b) {
       const auto& data = dataset_.behaviors[b];
-      for (std::size_t i = 0; i < data.num_instances(); ++i) instance_of_[{b, data.object[i], data.trial[i]}] = i;
+      for (std::size_t i = 0; i < data.num_instances(); ++i)
+        instance_of_[{b, data.object[i], data.trial[i]}] = i;
     }
   }
 
-  fs::path GenerationDir(int generation) const { return options_.state_dir / ("gen_" + std::to_string(generation)); }
+  fs::path GenerationDir(int generation) const {
+    return options_.state_dir / ("gen_" + std::to_string(generation));
+  }
   fs::path JournalPath() const { return options_.state_dir / "instances.jsonl"; }
 
   double AutoDelta() const {
     std::size_t most = 0;
-    for (std::size_t b : recorded_behavior_) most = std::max(most, dataset_.behaviors[b].num_instances());
+    for (std::size_t b : recorded_behavior_)
+      most = std::max(most, dataset_.behaviors[b].num_instances());
     return static_cast<double>(most + 1);
   }
 
@@ -339,7 +358,8 @@ class Session::Impl {
     state_.dataset_dir = fs::absolute(options_.dataset_dir).lexically_normal().string();
     const fs::path gen = GenerationDir(0);
     fs::remove_all(gen);
-    for (int slot = 0; slot < static_cast<int>(attributes_.size()); ++slot) state_.changed.insert(slot);
+    for (int slot = 0; slot < static_cast<int>(attributes_.size()); ++slot)
+      state_.changed.insert(slot);
     Retrain(false);
     std::ofstream(JournalPath(), std::ios::trunc).close();
     CommitState();
@@ -351,7 +371,8 @@ class Session::Impl {
     std::error_code error;
     const std::uintmax_t size = fs::exists(path, error) ? fs::file_size(path) : 0;
     if (size < state_.journal_bytes) {
-      throw InputError(path.string() + ": shorter (" + std::to_string(size) + " bytes) than session.json records (" +
+      throw InputError(path.string() + ": shorter (" + std::to_string(size) +
+                       " bytes) than session.json records (" +
                        std::to_string(state_.journal_bytes) + ")");
     }
     if (size > state_.journal_bytes) fs::resize_file(path, state_.journal_bytes);
@@ -363,8 +384,8 @@ class Session::Impl {
       ApplyInstance(ParseJsonStrictly(line, path.string() + ":" + std::to_string(count)));
     }
     if (count != state_.num_instances) {
-      throw InputError(path.string() + ": " + std::to_string(count) + " instances, session.json records " +
-                       std::to_string(state_.num_instances));
+      throw InputError(path.string() + ": " + std::to_string(count) +
+                       " instances, session.json records " + std::to_string(state_.num_instances));
     }
   }
 
@@ -374,12 +395,16 @@ class Session::Impl {
     const std::string object = record.at("object").get<std::string>();
     const int trial = record.at("trial").get<int>();
     const int b = dataset_.BehaviorIndex(behavior);
-    if (b < 0) throw InputError(JournalPath().string() + ": behavior '" + behavior + "' is not in the dataset");
+    if (b < 0)
+      throw InputError(JournalPath().string() + ": behavior '" + behavior +
+                       "' is not in the dataset");
     auto& data = dataset_.behaviors[b];
     std::vector<std::int8_t> labels(dataset_.attributes.size(), -1);
     for (const auto& [name, value] : record.at("labels").items()) {
       const int a = dataset_.AttributeIndex(name);
-      if (a < 0) throw InputError(JournalPath().string() + ": attribute '" + name + "' is not in the dataset");
+      if (a < 0)
+        throw InputError(JournalPath().string() + ": attribute '" + name +
+                         "' is not in the dataset");
       labels[a] = static_cast<std::int8_t>(value.get<int>());
     }
     const auto key = std::make_tuple(static_cast<std::size_t>(b), object, trial);
@@ -396,20 +421,27 @@ class Session::Impl {
     instance_of_[key] = learn::AddInstance(&data, object, trial, spans, labels);
   }
 
-  void CommitState() { WriteFileAtomically(options_.state_dir / "session.json", StateToJson(state_).dump() + "\n"); }
+  void CommitState() {
+    WriteFileAtomically(options_.state_dir / "session.json", StateToJson(state_).dump() + "\n");
+  }
 
   void LoadGeneration() {
     const fs::path gen = GenerationDir(state_.generation);
     models_ = learn::LoadModels(gen / "models");
     theta_ = learn::ReadObservationModel(gen / "observation_model.csv");
     policies_.clear();
-    classifiers_.assign(attributes_.size(), std::vector<const learn::FusedClassifier*>(behaviors_.size(), nullptr));
+    classifiers_.assign(attributes_.size(),
+                        std::vector<const learn::FusedClassifier*>(behaviors_.size(), nullptr));
     for (std::size_t a = 0; a < attributes_.size(); ++a) {
       const int ma = models_.AttributeIndex(attributes_[a]);
-      if (ma < 0) throw InputError((gen / "models").string() + ": no models of attribute '" + attributes_[a] + "'");
+      if (ma < 0)
+        throw InputError((gen / "models").string() + ": no models of attribute '" + attributes_[a] +
+                         "'");
       for (std::size_t b = 0; b < behaviors_.size(); ++b) {
         const int mb = models_.BehaviorIndex(behaviors_[b]);
-        if (mb < 0) throw InputError((gen / "models").string() + ": no models of behavior '" + behaviors_[b] + "'");
+        if (mb < 0)
+          throw InputError((gen / "models").string() + ": no models of behavior '" + behaviors_[b] +
+                           "'");
         classifiers_[a][b] = &models_.fused[mb][ma];
       }
     }
@@ -426,8 +458,10 @@ class Session::Impl {
 
   // The loop's limits of a trial of N attributes (LoopOptions defaults resolved as it does).
   std::pair<int, double> Limits(int n) const {
-    const double budget = options_.loop.budget_seconds > 0 ? options_.loop.budget_seconds : (n == 1 ? 50 : 80);
-    const double seconds = options_.loop.max_trial_seconds > 0 ? options_.loop.max_trial_seconds : 4 * budget;
+    const double budget =
+        options_.loop.budget_seconds > 0 ? options_.loop.budget_seconds : (n == 1 ? 50 : 80);
+    const double seconds =
+        options_.loop.max_trial_seconds > 0 ? options_.loop.max_trial_seconds : 4 * budget;
     return {options_.loop.max_steps, seconds};
   }
 
@@ -454,7 +488,8 @@ class Session::Impl {
     QueryPolicy built;
     built.pomdp = std::make_unique<plan::Pomdp>(plan::BuildOnralModel(theta_, model));
     // Solved once per generation and query; the file is the cache a restarted session reads.
-    const fs::path file = GenerationDir(state_.generation) / "policies" / (QueryName(slots) + ".alpha");
+    const fs::path file =
+        GenerationDir(state_.generation) / "policies" / (QueryName(slots) + ".alpha");
     std::error_code error;
     if (fs::is_regular_file(file, error)) {
       built.policy = plan::ReadAlphaFile(file, built.pomdp->num_states());
@@ -477,15 +512,17 @@ class Session::Impl {
       answer[attributes_[p.slots[i]]] = ((p.answer >> i) & 1) == 1;
       belief[attributes_[p.slots[i]]] = marginal;
     }
-    for (const auto& s : p.steps) steps.push_back({{"action", s.action}, {"observation", s.observation}});
+    for (const auto& s : p.steps)
+      steps.push_back({{"action", s.action}, {"observation", s.observation}});
     return {{"answer", answer}, {"belief", belief}, {"forced", p.forced}, {"steps", steps}};
   }
 
   void Advance(Pending* p) {
     const QueryPolicy& qp = Policy(p->slots);
     const auto [max_steps, max_seconds] = Limits(static_cast<int>(p->slots.size()));
-    const plan::LoopStep next = plan::ChooseLoopStep(*qp.pomdp, qp.policy, p->belief, p->state,
-                                                     static_cast<int>(p->steps.size()), p->cost, max_steps, max_seconds);
+    const plan::LoopStep next =
+        plan::ChooseLoopStep(*qp.pomdp, qp.policy, p->belief, p->state,
+                             static_cast<int>(p->steps.size()), p->cost, max_steps, max_seconds);
     p->next_action = next.action;
     p->answer = next.answer;
     p->forced = next.forced;
@@ -495,33 +532,42 @@ class Session::Impl {
 
   static void CheckFields(const json& request, const std::set<std::string>& allowed) {
     for (const auto& [key, value] : request.items()) {
-      if (!allowed.count(key)) throw RequestError("field '" + key + "': not a field of " + request["cmd"].get<std::string>());
+      if (!allowed.count(key))
+        throw RequestError("field '" + key + "': not a field of " +
+                           request["cmd"].get<std::string>());
     }
   }
 
   json Query(const json& request) {
     CheckFields(request, {"cmd", "object", "attributes"});
     if (state_.pending) {
-      throw RequestError(std::string("query: the query on ") + state_.pending->object + " is pending (" +
-                         (state_.pending->next_action >= 0 ? "awaiting observed or failed" : "awaiting label") + ")");
+      throw RequestError(
+          std::string("query: the query on ") + state_.pending->object + " is pending (" +
+          (state_.pending->next_action >= 0 ? "awaiting observed or failed" : "awaiting label") +
+          ")");
     }
-    if (!request.contains("object") || !request["object"].is_string()) throw RequestError("query: field 'object': expected a string");
+    if (!request.contains("object") || !request["object"].is_string())
+      throw RequestError("query: field 'object': expected a string");
     const std::string object = request["object"].get<std::string>();
     if (object.empty() || object.find_first_of("/,\n") != std::string::npos) {
-      throw RequestError("query: field 'object': expected a name without '/' or ',', got '" + object + "'");
+      throw RequestError("query: field 'object': expected a name without '/' or ',', got '" +
+                         object + "'");
     }
-    if (!request.contains("attributes") || !request["attributes"].is_array() || request["attributes"].empty() ||
-        request["attributes"].size() > 4) {
+    if (!request.contains("attributes") || !request["attributes"].is_array() ||
+        request["attributes"].empty() || request["attributes"].size() > 4) {
       throw RequestError("query: field 'attributes': expected an array of 1 to 4 attribute names");
     }
     Pending p;
     p.object = object;
     for (const auto& name : request["attributes"]) {
-      const auto it = name.is_string() ? std::find(attributes_.begin(), attributes_.end(), name.get<std::string>()) : attributes_.end();
+      const auto it = name.is_string() ? std::find(attributes_.begin(), attributes_.end(),
+                                                   name.get<std::string>())
+                                       : attributes_.end();
       if (it == attributes_.end()) {
         std::string known;
         for (const auto& a : attributes_) known += (known.empty() ? "" : ", ") + a;
-        throw RequestError("query: field 'attributes': " + name.dump() + " is not a learned attribute (" + known + ")");
+        throw RequestError("query: field 'attributes': " + name.dump() +
+                           " is not a learned attribute (" + known + ")");
       }
       const int slot = static_cast<int>(it - attributes_.begin());
       if (std::find(p.slots.begin(), p.slots.end(), slot) != p.slots.end()) {
@@ -540,10 +586,12 @@ class Session::Impl {
 
   json Observed(const json& request, bool failed) {
     const std::string cmd = failed ? "failed" : "observed";
-    CheckFields(request, failed ? std::set<std::string>{"cmd"} : std::set<std::string>{"cmd", "trial_dir"});
+    CheckFields(request,
+                failed ? std::set<std::string>{"cmd"} : std::set<std::string>{"cmd", "trial_dir"});
     if (!state_.pending) throw RequestError(cmd + ": no query is pending (send query first)");
     Pending p = *state_.pending;
-    if (p.next_action < 0) throw RequestError(cmd + ": the query on " + p.object + " is answered; send label");
+    if (p.next_action < 0)
+      throw RequestError(cmd + ": the query on " + p.object + " is answered; send label");
     const int action = p.next_action;
     Step step;
     step.action = behaviors_[action];
@@ -555,21 +603,23 @@ class Session::Impl {
         throw RequestError("observed: field 'trial_dir': expected a string");
       }
       fs::path dir = request["trial_dir"].get<std::string>();
-      if (dir.is_relative() && !options_.recordings_dir.empty()) dir = options_.recordings_dir / dir;
+      if (dir.is_relative() && !options_.recordings_dir.empty())
+        dir = options_.recordings_dir / dir;
       TrialKey key;
       TrialFeatures features;
       try {
         key = ParseTrialDir(dir);
         if (key.object != p.object) {
-          throw RequestError("observed: field 'trial_dir': " + dir.string() + " is a trial of " + key.object +
-                             ", the query is on " + p.object);
+          throw RequestError("observed: field 'trial_dir': " + dir.string() + " is a trial of " +
+                             key.object + ", the query is on " + p.object);
         }
         if (key.behavior != step.action) {
-          throw RequestError("observed: field 'trial_dir': " + dir.string() + " is a trial of " + key.behavior +
-                             ", the action awaited is " + step.action);
+          throw RequestError("observed: field 'trial_dir': " + dir.string() + " is a trial of " +
+                             key.behavior + ", the action awaited is " + step.action);
         }
         const auto& data = dataset_.behaviors[recorded_behavior_[action]];
-        features = ExtractTrial(dir, key, data.modalities, data.widths, options_.state_dir / "extract", options_.num_threads);
+        features = ExtractTrial(dir, key, data.modalities, data.widths,
+                                options_.state_dir / "extract", options_.num_threads);
       } catch (const InputError& e) {
         throw RequestError(std::string("observed: ") + e.what());
       }
@@ -587,7 +637,8 @@ class Session::Impl {
     }
     p.cost += Cost(action);
     step.observation = qp.pomdp->observation_name(observation);
-    // P(z | b, a) > 0 always with smoothed Theta; keep the belief rather than divide by 0 (as the loop).
+    // P(z | b, a) > 0 always with smoothed Theta; keep the belief rather than divide by 0 (as the
+    // loop).
     if (plan::ObservationProbability(*qp.pomdp, p.belief, action, observation) > 0) {
       p.belief = plan::UpdateBelief(*qp.pomdp, p.belief, action, observation);
     }
@@ -605,8 +656,8 @@ class Session::Impl {
       for (const auto& behavior : behaviors_) {
         const auto* e = theta_.Find(attributes_[a], behavior);
         if (e == nullptr) continue;
-        per[behavior] = {{"tp", e->tp}, {"fp", e->fp}, {"fn", e->fn}, {"tn", e->tn}, {"kappa", e->kappa},
-                         {"n_labeled", e->n_labeled}};
+        per[behavior] = {{"tp", e->tp}, {"fp", e->fp},       {"fn", e->fn},
+                         {"tn", e->tn}, {"kappa", e->kappa}, {"n_labeled", e->n_labeled}};
       }
       theta[attributes_[a]] = per;
     }
@@ -616,8 +667,10 @@ class Session::Impl {
   json Label(const json& request) {
     CheckFields(request, {"cmd", "values"});
     if (!state_.pending || state_.pending->next_action >= 0) {
-      throw RequestError(state_.pending ? "label: the query on " + state_.pending->object + " awaits observed or failed"
-                                        : "label: no query is awaiting its label (send query first)");
+      throw RequestError(state_.pending
+                             ? "label: the query on " + state_.pending->object +
+                                   " awaits observed or failed"
+                             : "label: no query is awaiting its label (send query first)");
     }
     const Pending p = *state_.pending;
     if (!request.contains("values") || !request["values"].is_object()) {
@@ -633,8 +686,10 @@ class Session::Impl {
       if (values[name].get<bool>()) truth |= 1 << i;
     }
     for (const auto& [name, value] : values.items()) {
-      const bool queried = std::any_of(p.slots.begin(), p.slots.end(), [&](int a) { return attributes_[a] == name; });
-      if (!queried) throw RequestError("label: field 'values." + name + "': not an attribute of the query");
+      const bool queried = std::any_of(p.slots.begin(), p.slots.end(),
+                                       [&](int a) { return attributes_[a] == name; });
+      if (!queried)
+        throw RequestError("label: field 'values." + name + "': not an attribute of the query");
     }
     const bool correct = truth == p.answer;
     const std::vector<std::int8_t> slot_labels =
@@ -643,7 +698,8 @@ class Session::Impl {
     for (std::size_t a = 0; a < attributes_.size(); ++a) {
       if (slot_labels[a] >= 0) labels[attributes_[a]] = static_cast<int>(slot_labels[a]);
     }
-    std::set<int> learned;  // as the loop: an attribute changes when a sensed instance got its label
+    std::set<int>
+        learned;  // as the loop: an attribute changes when a sensed instance got its label
     for (int a : p.slots) {
       if (slot_labels[a] >= 0) learned.insert(a);
     }
@@ -652,8 +708,9 @@ class Session::Impl {
     int added = 0;
     for (const auto& step : p.steps) {
       if (!step.sensed) continue;
-      const json record = {{"behavior", step.key.behavior}, {"object", step.key.object}, {"trial", step.key.trial},
-                           {"trial_dir", step.trial_dir},    {"labels", labels},        {"rows", step.rows}};
+      const json record = {
+          {"behavior", step.key.behavior}, {"object", step.key.object}, {"trial", step.key.trial},
+          {"trial_dir", step.trial_dir},   {"labels", labels},          {"rows", step.rows}};
       lines += record.dump() + "\n";
       ApplyInstance(record);
       ++added;
@@ -671,13 +728,17 @@ class Session::Impl {
     ++state_.num_labeled;
     state_.num_correct += correct;
     ++state_.labeled_since_retrain;
-    const int batch = options_.batch > 0 ? options_.batch
+    const int batch = options_.batch > 0                   ? options_.batch
                       : options_.loop.trials_per_batch > 0 ? options_.loop.trials_per_batch
-                      : p.slots.size() == 1 ? 40 : 50;
+                      : p.slots.size() == 1                ? 40
+                                                           : 50;
     json retrained = nullptr;
     if (state_.labeled_since_retrain >= batch) retrained = Retrain();
     CommitState();
-    return {{"correct", correct}, {"added", added}, {"learned", !labels.empty()}, {"retrained", retrained},
+    return {{"correct", correct},
+            {"added", added},
+            {"learned", !labels.empty()},
+            {"retrained", retrained},
             {"theta", ThetaOf(p.slots)}};
   }
 
@@ -691,8 +752,9 @@ class Session::Impl {
     const int generation = state_.generation + (next ? 1 : 0);
     const fs::path previous = next ? GenerationDir(state_.generation) : fs::path();
     fs::remove_all(GenerationDir(generation));
-    const GenerationUpdate update = WriteGeneration(dataset_, attributes_, slot_index_, state_.changed, learn, previous,
-                                                    GenerationDir(generation));
+    const GenerationUpdate update =
+        WriteGeneration(dataset_, attributes_, slot_index_, state_.changed, learn, previous,
+                        GenerationDir(generation));
     state_.generation = generation;
     state_.delta = options_.loop.auto_delta ? AutoDelta() : options_.loop.itrs.delta;
     state_.labeled_since_retrain = 0;
@@ -721,23 +783,26 @@ class Session::Impl {
       const Pending& p = *state_.pending;
       json attributes = json::array(), steps = json::array();
       for (int a : p.slots) attributes.push_back(attributes_[a]);
-      for (const auto& s : p.steps) steps.push_back({{"action", s.action}, {"observation", s.observation}});
+      for (const auto& s : p.steps)
+        steps.push_back({{"action", s.action}, {"observation", s.observation}});
       j["pending"] = {{"object", p.object},
                       {"attributes", attributes},
                       {"waiting_for", p.next_action >= 0 ? "observed" : "label"},
                       {"steps", steps}};
-      if (p.next_action >= 0) j["pending"]["action"] = behaviors_[p.next_action];
-      else j["pending"]["answer"] = StepReply(p)["answer"];
+      if (p.next_action >= 0)
+        j["pending"]["action"] = behaviors_[p.next_action];
+      else
+        j["pending"]["answer"] = StepReply(p)["answer"];
     }
     return j;
   }
 
   SessionOptions options_;
   std::unique_ptr<StateLock> lock_;
-  learn::Dataset dataset_;                // the dataset folder's instances, then the session's
-  std::vector<std::string> attributes_;   // attributes.txt: the slots
-  std::vector<int> slot_index_;           // slot -> dataset attribute
-  std::vector<std::string> behaviors_;    // POMDP behavior order (as the loop's)
+  learn::Dataset dataset_;               // the dataset folder's instances, then the session's
+  std::vector<std::string> attributes_;  // attributes.txt: the slots
+  std::vector<int> slot_index_;          // slot -> dataset attribute
+  std::vector<std::string> behaviors_;   // POMDP behavior order (as the loop's)
   std::vector<std::size_t> recorded_behavior_;  // POMDP behavior -> dataset behavior
   std::map<std::tuple<std::size_t, std::string, int>, std::size_t> instance_of_;
   State state_;

@@ -15,15 +15,17 @@ namespace onral::session {
 /// experiment config, retraining after a batch of labeled queries as the experiments do.
 struct SessionOptions {
   std::filesystem::path state_dir;    // everything the session keeps (created when missing)
-  std::filesystem::path dataset_dir;  // a learned dataset folder (features/, labels.csv, costs.csv, attributes.txt, models/)
+  std::filesystem::path dataset_dir;  // a learned dataset folder (features/, labels.csv, costs.csv,
+                                      // attributes.txt, models/)
   /// Relative trial folders of `observed` are taken relative to it (empty: the working folder).
   std::filesystem::path recordings_dir;
   /// The loop's options (strategy, costs, ITRS weights, solver, learn); an experiment config.
   plan::LoopOptions loop;
   /// Labeled queries that trigger a retraining; 0: the loop's trials_per_batch (40 for N = 1).
   int batch = 0;
-  bool always_learn = false;  // N > 1: learn from wrong answers too (their labels are still the truth)
-  int num_threads = 1;        // extraction and learning; any count gives the same answers
+  bool always_learn =
+      false;            // N > 1: learn from wrong answers too (their labels are still the truth)
+  int num_threads = 1;  // extraction and learning; any count gives the same answers
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };

@@ -11,25 +11,31 @@ namespace fs = std::filesystem;
 
 TrialKey ParseTrialDir(const fs::path& trial_dir) {
   std::error_code error;
-  if (!fs::is_directory(trial_dir, error)) throw InputError(trial_dir.string() + ": no such trial folder");
+  if (!fs::is_directory(trial_dir, error))
+    throw InputError(trial_dir.string() + ": no such trial folder");
   const fs::path dir = fs::absolute(trial_dir).lexically_normal();
   const fs::path clean = dir.filename().empty() ? dir.parent_path() : dir;
   TrialKey key;
   const std::string name = clean.filename().string();
   if (name.rfind("trial_", 0) != 0 || name.size() == 6 || name.size() > 10 ||
-      name.find_first_not_of("0123456789", 6) != std::string::npos || (key.trial = std::stoi(name.substr(6))) < 1) {
-    throw InputError(trial_dir.string() + ": expected a folder <object>/<behavior>/trial_<k> (k >= 1)");
+      name.find_first_not_of("0123456789", 6) != std::string::npos ||
+      (key.trial = std::stoi(name.substr(6))) < 1) {
+    throw InputError(trial_dir.string() +
+                     ": expected a folder <object>/<behavior>/trial_<k> (k >= 1)");
   }
   key.behavior = clean.parent_path().filename().string();
   key.object = clean.parent_path().parent_path().filename().string();
   if (key.behavior.empty() || key.object.empty()) {
-    throw InputError(trial_dir.string() + ": expected a folder <object>/<behavior>/trial_<k> (k >= 1)");
+    throw InputError(trial_dir.string() +
+                     ": expected a folder <object>/<behavior>/trial_<k> (k >= 1)");
   }
   return key;
 }
 
-TrialFeatures ExtractTrial(const fs::path& trial_dir, const TrialKey& key, const std::vector<std::string>& modalities,
-                           const std::vector<std::size_t>& widths, const fs::path& work_dir, int num_threads) {
+TrialFeatures ExtractTrial(const fs::path& trial_dir, const TrialKey& key,
+                           const std::vector<std::string>& modalities,
+                           const std::vector<std::size_t>& widths, const fs::path& work_dir,
+                           int num_threads) {
   extract::ExtractOptions options;
   options.modalities.clear();
   for (const auto& name : modalities) {
@@ -52,8 +58,8 @@ TrialFeatures ExtractTrial(const fs::path& trial_dir, const TrialKey& key, const
   // The nearest background above the trial (its own is seen through the link).
   const fs::path real_behavior = source.parent_path(), real_object = real_behavior.parent_path();
   const std::pair<fs::path, fs::path> levels[] = {{real_behavior, behavior_dir},
-                                                   {real_object, view / key.object},
-                                                   {real_object.parent_path(), view}};
+                                                  {real_object, view / key.object},
+                                                  {real_object.parent_path(), view}};
   bool linked = false;
   for (const auto& [real, seen] : levels) {
     for (const char* name : {"background.png", "background.jpg"}) {
@@ -81,7 +87,8 @@ TrialFeatures ExtractTrial(const fs::path& trial_dir, const TrialKey& key, const
     if (table.num_rows() != 1) continue;
     if (table.num_features != widths[m]) {
       throw InputError(trial_dir.string() + ": " + key.behavior + "_" + modalities[m] + " has " +
-                       std::to_string(table.num_features) + " features, the dataset's have " + std::to_string(widths[m]));
+                       std::to_string(table.num_features) + " features, the dataset's have " +
+                       std::to_string(widths[m]));
     }
     features.rows[m].assign(table.values.begin(), table.values.end());
   }

@@ -28,7 +28,8 @@ struct TrialFeatures {
 /// a modality extracted to another width is an error. @throws InputError naming the trial's
 /// file and what is wrong.
 TrialFeatures ExtractTrial(const std::filesystem::path& trial_dir, const TrialKey& key,
-                           const std::vector<std::string>& modalities, const std::vector<std::size_t>& widths,
+                           const std::vector<std::string>& modalities,
+                           const std::vector<std::size_t>& widths,
                            const std::filesystem::path& work_dir, int num_threads);
 
 }  // namespace onral::session

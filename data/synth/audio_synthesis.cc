@@ -16,17 +16,22 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 
 struct MaterialSound {
-  double ring_hz;   // fundamental for an 8 cm object of mid hardness
+  double ring_hz;  // fundamental for an 8 cm object of mid hardness
   double decay_s;
 };
 
 MaterialSound SoundOf(Material material) {
   switch (material) {
-    case Material::kMetal: return {3400.0, 0.30};
-    case Material::kPlastic: return {1500.0, 0.045};
-    case Material::kWood: return {1000.0, 0.03};
-    case Material::kFoam: return {260.0, 0.008};
-    case Material::kFabric: return {190.0, 0.006};
+    case Material::kMetal:
+      return {3400.0, 0.30};
+    case Material::kPlastic:
+      return {1500.0, 0.045};
+    case Material::kWood:
+      return {1000.0, 0.03};
+    case Material::kFoam:
+      return {260.0, 0.008};
+    case Material::kFabric:
+      return {190.0, 0.006};
   }
   return {1000.0, 0.03};
 }
@@ -77,8 +82,8 @@ void AddClick(std::vector<double>& out, int sample_rate, double t0, double ampli
   }
 }
 
-void AddImpact(std::vector<double>& out, int sample_rate, const ObjectProperties& o,
-               double t0, double amplitude, Random& random) {
+void AddImpact(std::vector<double>& out, int sample_rate, const ObjectProperties& o, double t0,
+               double amplitude, Random& random) {
   const double f1 = RingFrequency(o) * random.Uniform(0.97, 1.03);  // contact point varies
   const double decay = RingDecay(o);
   // Soft bodies do not ring: their energy goes into a short, low thud.
@@ -134,7 +139,8 @@ std::vector<float> SynthesizeAudio(const Motion& motion, const ObjectProperties&
     const double load = s.held ? mass * 9.81 * 0.55 : 0.0;
     const double amplitude = 0.003 + 0.02 * std::min(1.0, speed / 0.2) + 0.0012 * load;
     phase += 2.0 * kPi * (motor_base + 250.0 * speed) / rate;
-    out[i] += amplitude * (std::sin(phase) + 0.5 * std::sin(2.0 * phase) + 0.25 * std::sin(3.0 * phase));
+    out[i] +=
+        amplitude * (std::sin(phase) + 0.5 * std::sin(2.0 * phase) + 0.25 * std::sin(3.0 * phase));
     const MotionSample later = motion.At((i + 1) / rate);
     const double grip_speed = std::abs(later.grip_command - s.grip_command) * rate;
     grip_phase += 2.0 * kPi * 420.0 / rate;
@@ -157,7 +163,8 @@ std::vector<float> SynthesizeAudio(const Motion& motion, const ObjectProperties&
   for (const GrainHit& hit : motion.grain_hits) {
     if (hit.packed) {
       AddClick(out, sample_rate, hit.t, 0.1 * hit.amplitude, 0.004, 1800.0, random);
-      AddRing(out, sample_rate, hit.t, 0.02 * hit.amplitude, random.Uniform(700.0, 1600.0), 0.003, 0.0);
+      AddRing(out, sample_rate, hit.t, 0.02 * hit.amplitude, random.Uniform(700.0, 1600.0), 0.003,
+              0.0);
     } else {
       AddRing(out, sample_rate, hit.t, 0.12 * hit.amplitude, random.Uniform(2500.0, 6000.0), 0.0015,
               random.Uniform(0.0, 2.0 * kPi));
@@ -213,7 +220,7 @@ struct MemoryFile {
 sf_count_t VirtualLength(void* data) { return static_cast<MemoryFile*>(data)->bytes.size(); }
 sf_count_t VirtualSeek(sf_count_t offset, int whence, void* data) {
   auto* file = static_cast<MemoryFile*>(data);
-  sf_count_t base = whence == SEEK_CUR ? file->position
+  sf_count_t base = whence == SEEK_CUR   ? file->position
                     : whence == SEEK_END ? static_cast<sf_count_t>(file->bytes.size())
                                          : 0;
   file->position = std::max<sf_count_t>(0, base + offset);
@@ -254,7 +261,8 @@ std::string EncodeWav(const std::vector<float>& samples, int sample_rate) {
   sf_command(sound, SFC_SET_ADD_PEAK_CHUNK, nullptr, SF_FALSE);
   // Scale floats to the full 16-bit range without clipping at +1.
   sf_command(sound, SFC_SET_CLIPPING, nullptr, SF_TRUE);
-  const sf_count_t written = sf_write_float(sound, samples.data(), static_cast<sf_count_t>(samples.size()));
+  const sf_count_t written =
+      sf_write_float(sound, samples.data(), static_cast<sf_count_t>(samples.size()));
   sf_close(sound);
   if (written != static_cast<sf_count_t>(samples.size())) {
     throw std::runtime_error("libsndfile: short write while encoding WAV");

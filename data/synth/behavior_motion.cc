@@ -10,9 +10,9 @@ namespace onral::synth {
 namespace {
 
 constexpr double kGravity = 9.81;
-constexpr double kFingerMass = 0.3;     // kg, effective mass of the tapping finger
-constexpr double kFingerSpring = 150.0; // N/m, compliance of the poking fingertip
-constexpr double kViewTop = 0.45;       // m above the table: the top of the camera frame
+constexpr double kFingerMass = 0.3;      // kg, effective mass of the tapping finger
+constexpr double kFingerSpring = 150.0;  // N/m, compliance of the poking fingertip
+constexpr double kViewTop = 0.45;        // m above the table: the top of the camera frame
 
 // Minimum-jerk profile: 0 at u <= 0, 1 at u >= 1.
 double MinJerk(double u) {
@@ -74,25 +74,34 @@ double PulseMean(double tick_start, double dt, double t0, double tau, double pea
 }  // namespace
 
 const std::vector<Behavior>& AllBehaviors() {
-  static const std::vector<Behavior> all = {Behavior::kLook, Behavior::kGrasp, Behavior::kLift,
-                                            Behavior::kHold, Behavior::kShake, Behavior::kDrop,
-                                            Behavior::kPush, Behavior::kTap,   Behavior::kPoke,
-                                            Behavior::kPress};
+  static const std::vector<Behavior> all = {
+      Behavior::kLook, Behavior::kGrasp, Behavior::kLift, Behavior::kHold, Behavior::kShake,
+      Behavior::kDrop, Behavior::kPush,  Behavior::kTap,  Behavior::kPoke, Behavior::kPress};
   return all;
 }
 
 std::string ToString(Behavior behavior) {
   switch (behavior) {
-    case Behavior::kLook: return "look";
-    case Behavior::kGrasp: return "grasp";
-    case Behavior::kLift: return "lift";
-    case Behavior::kHold: return "hold";
-    case Behavior::kShake: return "shake";
-    case Behavior::kDrop: return "drop";
-    case Behavior::kPush: return "push";
-    case Behavior::kTap: return "tap";
-    case Behavior::kPoke: return "poke";
-    case Behavior::kPress: return "press";
+    case Behavior::kLook:
+      return "look";
+    case Behavior::kGrasp:
+      return "grasp";
+    case Behavior::kLift:
+      return "lift";
+    case Behavior::kHold:
+      return "hold";
+    case Behavior::kShake:
+      return "shake";
+    case Behavior::kDrop:
+      return "drop";
+    case Behavior::kPush:
+      return "push";
+    case Behavior::kTap:
+      return "tap";
+    case Behavior::kPoke:
+      return "poke";
+    case Behavior::kPress:
+      return "press";
   }
   return "?";
 }
@@ -189,8 +198,10 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
       Motion motion = Sampled(behavior, 2.0, [&](MotionSample& s) {
         s.held = true;
         s.grip_command = 1.0;
-        const double envelope = MinJerk((s.t - start) / 0.2) * (1.0 - MinJerk((s.t - stop + 0.2) / 0.2));
-        s.hand_x = amplitude * envelope * std::sin(2.0 * std::numbers::pi * frequency * (s.t - start));
+        const double envelope =
+            MinJerk((s.t - start) / 0.2) * (1.0 - MinJerk((s.t - stop + 0.2) / 0.2));
+        s.hand_x =
+            amplitude * envelope * std::sin(2.0 * std::numbers::pi * frequency * (s.t - start));
         s.hand_z = grasp_z + lift;
         s.object_x = s.hand_x;
         s.object_z = lift;
@@ -224,7 +235,8 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
           return;
         }
         if (impacts.empty() || s.t < impacts[0].t) {
-          s.object_z = std::max(0.0, drop_height - 0.5 * kGravity * (s.t - release) * (s.t - release));
+          s.object_z =
+              std::max(0.0, drop_height - 0.5 * kGravity * (s.t - release) * (s.t - release));
           return;
         }
         s.object_tilt = tilt;
@@ -248,7 +260,8 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
       const double x0 = -0.16;
       const double travel_end = random.Uniform(0.05, 0.09) - radius;
       const double speed = (travel_end - x0) / (stop - start);
-      const double friction = random.Uniform(0.005, 0.015);  // a smooth (glass) table: 0.02-0.06 let push classify full (kappa 0.34)
+      const double friction = random.Uniform(
+          0.005, 0.015);  // a smooth (glass) table: 0.02-0.06 let push classify full (kappa 0.34)
       const double roll_time = 0.4;
       const bool rolls = o.shape == Shape::kSphere;
       const double hand_z = std::min(0.5 * height, 0.03);
@@ -260,7 +273,8 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
         if (s.t <= stop) {
           s.object_x = std::max(0.0, s.hand_x + radius);
         } else {
-          const double coast = rolls ? speed * roll_time * (1.0 - std::exp(-(s.t - stop) / roll_time)) : 0.0;
+          const double coast =
+              rolls ? speed * roll_time * (1.0 - std::exp(-(s.t - stop) / roll_time)) : 0.0;
           s.object_x = std::max(0.0, travel_end + radius) + coast;
         }
         if (rolls) s.object_tilt = s.object_x / radius;  // rolling turns the label
@@ -332,13 +346,15 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
           if (force_of(depth) > max_force) {
             // Solve k d (1 + 2 d / h) = F for d.
             const double a = 2.0 * stiffness / height;
-            depth = (-stiffness + std::sqrt(stiffness * stiffness + 4.0 * a * max_force)) / (2.0 * a);
+            depth =
+                (-stiffness + std::sqrt(stiffness * stiffness + 4.0 * a * max_force)) / (2.0 * a);
           }
           held_depth = depth;
         } else {
           depth = held_depth * (1.0 - Ramp(s.t, release_time, 0.2));
         }
-        s.hand_z = height - depth + (s.t >= release_time ? 0.06 * MinJerk((s.t - release_time) / 0.4) : 0.0);
+        s.hand_z = height - depth +
+                   (s.t >= release_time ? 0.06 * MinJerk((s.t - release_time) / 0.4) : 0.0);
         s.contact_force_z = s.hand_z <= height ? force_of(depth) : 0.0;
         s.squash = depth / height;
       });
@@ -349,14 +365,14 @@ Motion Kinematics(Behavior behavior, const ObjectProperties& o, Random& random) 
   throw std::logic_error("unhandled behavior");
 }
 
-
 // Grains leave the bottom when the container accelerates faster than they can follow: hits per
 // second grow with the excess acceleration; impacts of the container on the table add a burst.
-std::vector<GrainHit> SimulateGrains(const Motion& motion, const ObjectProperties& o, Random& random) {
+std::vector<GrainHit> SimulateGrains(const Motion& motion, const ObjectProperties& o,
+                                     Random& random) {
   std::vector<GrainHit> hits;
   if (!o.rattles()) return hits;
   const bool packed = o.fill == Fill::kFull;
-  const double threshold = packed ? 6.0 : 2.0;     // m/s^2 before grains move
+  const double threshold = packed ? 6.0 : 2.0;       // m/s^2 before grains move
   const double rate_scale = packed ? 900.0 : 140.0;  // hits per second per unit excess
   const double dt = 1.0 / motion.rate_hz;
   for (const MotionSample& s : motion.samples) {
@@ -382,8 +398,8 @@ std::vector<GrainHit> SimulateGrains(const Motion& motion, const ObjectPropertie
     const int count = static_cast<int>((packed ? 12.0 : 30.0) * impact.speed / 1.7);
     for (int k = 0; k < count; ++k) {
       const double delay = -0.04 * std::log(1.0 - random.Uniform()) + 0.002;
-      const double amplitude = (packed ? random.Uniform(0.1, 0.3) : random.Uniform(0.3, 1.0)) *
-                               std::exp(-delay / 0.1);
+      const double amplitude =
+          (packed ? random.Uniform(0.1, 0.3) : random.Uniform(0.3, 1.0)) * std::exp(-delay / 0.1);
       hits.push_back({impact.t + delay, amplitude, packed});
     }
   }

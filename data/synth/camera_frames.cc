@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <stdexcept>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
 
 namespace onral::synth {
 namespace {
@@ -23,7 +22,8 @@ struct Lighting {
 };
 
 // OpenCV stores B, G, R: convert an RGB albedo (0..1) under lighting to a pixel value.
-cv::Scalar Shade(const std::array<double, 3>& rgb, double shade, const Lighting& light, bool color) {
+cv::Scalar Shade(const std::array<double, 3>& rgb, double shade, const Lighting& light,
+                 bool color) {
   if (!color) {
     const double v = std::clamp(255.0 * rgb[0] * shade * light.gain, 0.0, 255.0);
     return cv::Scalar(v, v, v);
@@ -36,7 +36,8 @@ cv::Scalar Shade(const std::array<double, 3>& rgb, double shade, const Lighting&
 }
 
 cv::Point ToPixel(double x, double y) {
-  return cv::Point(static_cast<int>(std::lround(x * kSubPixel)), static_cast<int>(std::lround(y * kSubPixel)));
+  return cv::Point(static_cast<int>(std::lround(x * kSubPixel)),
+                   static_cast<int>(std::lround(y * kSubPixel)));
 }
 
 // Object-frame point (u across, v up, meters) to pixels: tilt about the bottom center, then
@@ -72,8 +73,8 @@ void DrawObject(cv::Mat& image, const ObjectProperties& o, const MotionSample& s
   cv::ellipse(image, ToPixel(cx + 0.15 * light.direction * scale * o.size_m * -1.0, table_y + 1.0),
               cv::Size(static_cast<int>(0.55 * width * scale * shadow_scale * kSubPixel),
                        static_cast<int>(0.12 * width * scale * shadow_scale * kSubPixel)),
-              0.0, 0.0, 360.0, Shade({0.25, 0.25, 0.25}, 1.0, light, false), cv::FILLED, cv::LINE_AA,
-              kShift);
+              0.0, 0.0, 360.0, Shade({0.25, 0.25, 0.25}, 1.0, light, false), cv::FILLED,
+              cv::LINE_AA, kShift);
 
   const double r = width / 2.0;
   switch (o.shape) {
@@ -114,10 +115,11 @@ void DrawObject(cv::Mat& image, const ObjectProperties& o, const MotionSample& s
       }
       // Top face.
       if (cylinder) {
-        cv::ellipse(image, place(0.0, height), cv::Size(static_cast<int>(r * scale * kSubPixel),
-                                                        static_cast<int>(0.25 * r * scale * kSubPixel)),
-                    place.tilt * -180.0 / kPi, 0.0, 360.0, Shade(albedo, 1.05, light, color), cv::FILLED,
-                    cv::LINE_AA, kShift);
+        cv::ellipse(image, place(0.0, height),
+                    cv::Size(static_cast<int>(r * scale * kSubPixel),
+                             static_cast<int>(0.25 * r * scale * kSubPixel)),
+                    place.tilt * -180.0 / kPi, 0.0, 360.0, Shade(albedo, 1.05, light, color),
+                    cv::FILLED, cv::LINE_AA, kShift);
       } else {
         FillQuad(image, place, -r, height, r, height + 0.2 * r, Shade(albedo, 1.1, light, color));
       }
@@ -136,7 +138,8 @@ void DrawFingers(cv::Mat& image, const ObjectProperties& o, const MotionSample& 
   const double cx = image.cols / 2.0;
   const double finger = 0.015 * scale;
   auto rect = [&](double x0, double y0, double x1, double y1) {
-    const cv::Point points[4] = {ToPixel(x0, y0), ToPixel(x1, y0), ToPixel(x1, y1), ToPixel(x0, y1)};
+    const cv::Point points[4] = {ToPixel(x0, y0), ToPixel(x1, y0), ToPixel(x1, y1),
+                                 ToPixel(x0, y1)};
     cv::fillConvexPoly(image, points, 4, dark, cv::LINE_AA, kShift);
   };
   const double hx = cx + s.hand_x * scale;
@@ -161,7 +164,8 @@ void DrawFingers(cv::Mat& image, const ObjectProperties& o, const MotionSample& 
 }
 
 // Wall and table with a gradient across the light direction.
-cv::Mat EmptyScene(const CameraOptions& options, const Lighting& light, bool color, double table_y) {
+cv::Mat EmptyScene(const CameraOptions& options, const Lighting& light, bool color,
+                   double table_y) {
   cv::Mat image(options.height, options.width, CV_8UC3);
   const int table_row = static_cast<int>(table_y);
   for (int y = 0; y < options.height; ++y) {
@@ -172,7 +176,8 @@ cv::Mat EmptyScene(const CameraOptions& options, const Lighting& light, bool col
     for (int x = 0; x < options.width; ++x) {
       const double across = (x / static_cast<double>(options.width) - 0.5) * light.direction;
       const cv::Scalar v = Shade({base, base, base * 0.97}, 1.0 + 0.1 * across, light, color);
-      row[x] = cv::Vec3b(static_cast<uchar>(v[0]), static_cast<uchar>(v[1]), static_cast<uchar>(v[2]));
+      row[x] =
+          cv::Vec3b(static_cast<uchar>(v[0]), static_cast<uchar>(v[1]), static_cast<uchar>(v[2]));
     }
   }
   return image;
@@ -189,12 +194,14 @@ std::string EncodePng(const cv::Mat& image, bool color, int compression) {
 }
 
 // Table line of the look close-up and of the workspace camera.
-double TableRow(const CameraOptions& options, bool look) { return (look ? 0.85 : 0.8) * options.height; }
+double TableRow(const CameraOptions& options, bool look) {
+  return (look ? 0.85 : 0.8) * options.height;
+}
 
 }  // namespace
 
-std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperties& o, Random& random,
-                                      const CameraOptions& options, bool color) {
+std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperties& o,
+                                      Random& random, const CameraOptions& options, bool color) {
   if (options.width < 16 || options.height < 16) {
     throw std::invalid_argument("CameraOptions: frames must be at least 16x16 pixels");
   }
@@ -205,8 +212,9 @@ std::vector<std::string> RenderFrames(const Motion& motion, const ObjectProperti
   // Look fixates the object and zooms until it fills about two thirds of the frame (its
   // metric size is in the point cloud); the manipulation camera sees the whole workspace.
   const bool look = motion.behavior == Behavior::kLook;
-  const double scale = look ? std::min(0.75 * options.height / o.height_m, 0.7 * options.width / o.size_m)
-                            : options.width / 0.75;  // pixels per meter
+  const double scale =
+      look ? std::min(0.75 * options.height / o.height_m, 0.7 * options.width / o.size_m)
+           : options.width / 0.75;  // pixels per meter
   const double table_y = TableRow(options, look);
   const int count = look ? options.look_frames : options.frames;
   std::vector<std::string> frames;
@@ -228,7 +236,8 @@ std::string RenderBackground(const CameraOptions& options, bool look) {
     throw std::invalid_argument("CameraOptions: frames must be at least 16x16 pixels");
   }
   const Lighting neutral;  // gain 1, no tint, light from the front
-  return EncodePng(EmptyScene(options, neutral, look, TableRow(options, look)), look, options.png_compression);
+  return EncodePng(EmptyScene(options, neutral, look, TableRow(options, look)), look,
+                   options.png_compression);
 }
 
 }  // namespace onral::synth

@@ -16,11 +16,11 @@ constexpr double kPi = std::numbers::pi;
 struct MaterialInfo {
   Material material;
   const char* name;
-  double density;         // kg/m^3 of the solid material
-  double wall_m;          // container wall thickness at solid_fraction 0.5
+  double density;  // kg/m^3 of the solid material
+  double wall_m;   // container wall thickness at solid_fraction 0.5
   double hardness_low, hardness_high;
   double container_probability;
-  double share;           // how often it is sampled
+  double share;  // how often it is sampled
 };
 
 constexpr MaterialInfo kMaterials[] = {
@@ -46,16 +46,19 @@ struct ColorInfo {
   std::array<double, 3> rgb;
 };
 constexpr ColorInfo kColors[] = {
-    {"red", {0.80, 0.12, 0.10}},  {"green", {0.15, 0.65, 0.20}}, {"blue", {0.12, 0.22, 0.80}},
+    {"red", {0.80, 0.12, 0.10}},    {"green", {0.15, 0.65, 0.20}}, {"blue", {0.12, 0.22, 0.80}},
     {"yellow", {0.88, 0.80, 0.15}}, {"white", {0.88, 0.88, 0.86}},
 };
 
 double SurfaceArea(const ObjectProperties& o) {
   const double r = o.size_m / 2.0;
   switch (o.shape) {
-    case Shape::kSphere: return 4.0 * kPi * r * r;
-    case Shape::kCylinder: return 2.0 * kPi * r * o.height_m + 2.0 * kPi * r * r;
-    case Shape::kBox: return 4.0 * o.size_m * o.height_m + 2.0 * o.size_m * o.size_m;
+    case Shape::kSphere:
+      return 4.0 * kPi * r * r;
+    case Shape::kCylinder:
+      return 2.0 * kPi * r * o.height_m + 2.0 * kPi * r * r;
+    case Shape::kBox:
+      return 4.0 * o.size_m * o.height_m + 2.0 * o.size_m * o.size_m;
   }
   return 0.0;
 }
@@ -70,9 +73,9 @@ std::string Fixed(double value, int digits) {
 
 const std::vector<std::string>& AttributeNames() {
   static const std::vector<std::string> names = {
-      "red",   "green", "blue",  "yellow",    "white", "heavy",   "light", "soft", "hard",
-      "empty", "half",  "full",  "container", "rattles", "metal", "plastic", "wood",
-      "foam",  "fabric", "big",  "small",     "round", "box",   "cylinder"};
+      "red",  "green", "blue",   "yellow", "white",     "heavy",   "light", "soft",
+      "hard", "empty", "half",   "full",   "container", "rattles", "metal", "plastic",
+      "wood", "foam",  "fabric", "big",    "small",     "round",   "box",   "cylinder"};
   return names;
 }
 
@@ -124,15 +127,17 @@ std::vector<std::pair<std::string, bool>> AttributesOf(const ObjectProperties& o
 double Volume(const ObjectProperties& o) {
   const double r = o.size_m / 2.0;
   switch (o.shape) {
-    case Shape::kSphere: return 4.0 / 3.0 * kPi * r * r * r;
-    case Shape::kCylinder: return kPi * r * r * o.height_m;
-    case Shape::kBox: return o.size_m * o.size_m * o.height_m;
+    case Shape::kSphere:
+      return 4.0 / 3.0 * kPi * r * r * r;
+    case Shape::kCylinder:
+      return kPi * r * r * o.height_m;
+    case Shape::kBox:
+      return o.size_m * o.size_m * o.height_m;
   }
   return 0.0;
 }
 
 constexpr double kVessel_m3 = 0.0003;  // 0.3 l inner vessel of every container
-
 
 void UpdateMasses(ObjectProperties& o) {
   const MaterialInfo& info = Info(o.material);
@@ -165,9 +170,15 @@ ObjectProperties SampleObject(std::uint64_t master_seed, const std::string& name
   o.shape = static_cast<Shape>(random.Index(3));
   o.size_m = random.Uniform(0.05, 0.11);
   switch (o.shape) {
-    case Shape::kSphere: o.height_m = o.size_m; break;
-    case Shape::kCylinder: o.height_m = o.size_m * random.Uniform(0.9, 1.8); break;
-    case Shape::kBox: o.height_m = o.size_m * random.Uniform(0.6, 1.4); break;
+    case Shape::kSphere:
+      o.height_m = o.size_m;
+      break;
+    case Shape::kCylinder:
+      o.height_m = o.size_m * random.Uniform(0.9, 1.8);
+      break;
+    case Shape::kBox:
+      o.height_m = o.size_m * random.Uniform(0.6, 1.4);
+      break;
   }
   double pick = random.Uniform();
   const MaterialInfo* info = &kMaterials[0];
@@ -181,7 +192,7 @@ ObjectProperties SampleObject(std::uint64_t master_seed, const std::string& name
   o.container = random.Bernoulli(info->container_probability);
   o.fill = static_cast<Fill>(random.Index(3));
   o.contents = o.material == Material::kFabric || random.Bernoulli(0.5) ? ContentsKind::kGrains
-                                                                         : ContentsKind::kLiquid;
+                                                                        : ContentsKind::kLiquid;
   if (!o.container) o.fill = Fill::kEmpty;
   o.solid_fraction = random.Uniform(0.3, 1.0);
   o.texture_phase = random.Uniform();
@@ -199,22 +210,30 @@ std::string ObjectName(int index) {
 
 std::string ToString(Shape shape) {
   switch (shape) {
-    case Shape::kSphere: return "sphere";
-    case Shape::kCylinder: return "cylinder";
-    case Shape::kBox: return "box";
+    case Shape::kSphere:
+      return "sphere";
+    case Shape::kCylinder:
+      return "cylinder";
+    case Shape::kBox:
+      return "box";
   }
   return "?";
 }
 std::string ToString(Material material) { return Info(material).name; }
 std::string ToString(Fill fill) {
   switch (fill) {
-    case Fill::kEmpty: return "empty";
-    case Fill::kHalf: return "half";
-    case Fill::kFull: return "full";
+    case Fill::kEmpty:
+      return "empty";
+    case Fill::kHalf:
+      return "half";
+    case Fill::kFull:
+      return "full";
   }
   return "?";
 }
-std::string ToString(ContentsKind kind) { return kind == ContentsKind::kGrains ? "grains" : "liquid"; }
+std::string ToString(ContentsKind kind) {
+  return kind == ContentsKind::kGrains ? "grains" : "liquid";
+}
 
 Shape ShapeFromString(const std::string& text) {
   for (Shape s : {Shape::kSphere, Shape::kCylinder, Shape::kBox}) {

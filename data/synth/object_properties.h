@@ -19,27 +19,31 @@ enum class ContentsKind { kGrains, kLiquid };
 /// from and every attribute follows from.
 struct ObjectProperties {
   std::string name;
-  std::string color;                  // red, green, blue, yellow, white
-  std::array<double, 3> rgb{};        // albedo in [0, 1] (R, G, B)
-  double gray_albedo = 0.5;           // brightness in the monochrome camera, independent of hue
+  std::string color;            // red, green, blue, yellow, white
+  std::array<double, 3> rgb{};  // albedo in [0, 1] (R, G, B)
+  double gray_albedo = 0.5;     // brightness in the monochrome camera, independent of hue
   Shape shape = Shape::kBox;
-  double size_m = 0.08;               // diameter (sphere, cylinder) or edge (box), meters
-  double height_m = 0.08;             // cylinder and box height
+  double size_m = 0.08;    // diameter (sphere, cylinder) or edge (box), meters
+  double height_m = 0.08;  // cylinder and box height
   Material material = Material::kPlastic;
-  double hardness = 0.5;              // 0 (plush) .. 1 (steel): contact stiffness
-  bool container = false;             // hollow with a closed cavity
+  double hardness = 0.5;   // 0 (plush) .. 1 (steel): contact stiffness
+  bool container = false;  // hollow with a closed cavity
   Fill fill = Fill::kEmpty;
   ContentsKind contents = ContentsKind::kGrains;
-  double solid_fraction = 0.5;        // wall thickness factor (0.5 + solid_fraction) x material wall
-  double ballast_kg = 0.0;            // hidden weight inside (sampled: independent of every
-                                      // visible property, so only weighing reveals it)
+  double solid_fraction = 0.5;  // wall thickness factor (0.5 + solid_fraction) x material wall
+  double ballast_kg = 0.0;      // hidden weight inside (sampled: independent of every
+                                // visible property, so only weighing reveals it)
   double body_mass_kg = 0.1;
   double contents_mass_kg = 0.0;
-  double texture_phase = 0.0;         // where the label stripe sits (per object)
+  double texture_phase = 0.0;  // where the label stripe sits (per object)
 
   double mass_kg() const { return body_mass_kg + contents_mass_kg; }
-  double fill_fraction() const { return fill == Fill::kEmpty ? 0.0 : fill == Fill::kHalf ? 0.5 : 1.0; }
-  bool rattles() const { return container && fill != Fill::kEmpty && contents == ContentsKind::kGrains; }
+  double fill_fraction() const {
+    return fill == Fill::kEmpty ? 0.0 : fill == Fill::kHalf ? 0.5 : 1.0;
+  }
+  bool rattles() const {
+    return container && fill != Fill::kEmpty && contents == ContentsKind::kGrains;
+  }
 };
 
 /// Attribute thresholds: an attribute is a fixed function of the properties.

@@ -70,10 +70,26 @@ std::vector<std::array<float, 3>> SampleVisibleSurface(const ObjectProperties& o
           const int face = static_cast<int>((pick - top) / side);
           z = h * b;
           switch (face) {
-            case 0: x = r * a; y = -r; ny = -1.0; break;
-            case 1: x = r * a; y = r; ny = 1.0; break;
-            case 2: x = -r; y = r * a; nx = -1.0; break;
-            default: x = r; y = r * a; nx = 1.0; break;
+            case 0:
+              x = r * a;
+              y = -r;
+              ny = -1.0;
+              break;
+            case 1:
+              x = r * a;
+              y = r;
+              ny = 1.0;
+              break;
+            case 2:
+              x = -r;
+              y = r * a;
+              nx = -1.0;
+              break;
+            default:
+              x = r;
+              y = r * a;
+              nx = 1.0;
+              break;
           }
         }
         break;

@@ -51,7 +51,8 @@ Signal SimulateJointEfforts(const Motion& motion, const ObjectProperties& o, Ran
       vertical += mass * (kGravity + s.hand_az);
       lateral += mass * s.hand_ax;
       if (liquid) {
-        const MotionSample& lagged = motion.samples[i >= static_cast<std::size_t>(slosh_lag) ? i - slosh_lag : 0];
+        const MotionSample& lagged =
+            motion.samples[i >= static_cast<std::size_t>(slosh_lag) ? i - slosh_lag : 0];
         lateral += slosh_gain * o.contents_mass_kg * lagged.hand_ax;
       }
     }
@@ -64,7 +65,8 @@ Signal SimulateJointEfforts(const Motion& motion, const ObjectProperties& o, Ran
     const double jolt_force = 0.02 * o.contents_mass_kg * jolt * (random.Uniform() < 0.5 ? -1 : 1);
     for (int j = 0; j < kNumJoints; ++j) {
       const double arm = kArmBase[j] + kArmPerHeight[j] * s.hand_z + kArmPerOffset[j] * s.hand_x;
-      const double torque = arm + kVerticalLever[j] * vertical + kLateralLever[j] * (lateral + jolt_force);
+      const double torque =
+          arm + kVerticalLever[j] * vertical + kLateralLever[j] * (lateral + jolt_force);
       const double raw = gain[j] * torque + offset[j];
       filtered[j] = i == 0 ? raw : filtered[j] + smoothing * (raw - filtered[j]);
       signal.values.push_back(filtered[j] + random.Normal(0.0, 0.03));
@@ -97,7 +99,8 @@ Signal SimulateAccelerometer(const Motion& motion, const ObjectProperties& o, Ra
     const int last = std::min(n - 1, static_cast<int>((t0 + 6.0 * decay) * rate_hz));
     for (int i = first; i <= last; ++i) {
       const double t = i / rate_hz - t0;
-      signal.values[i * 3 + axis] += amplitude * std::exp(-t / decay) * std::sin(2.0 * kPi * frequency * t);
+      signal.values[i * 3 + axis] +=
+          amplitude * std::exp(-t / decay) * std::sin(2.0 * kPi * frequency * t);
     }
   };
   for (const Impact& impact : motion.impacts) {
@@ -154,16 +157,20 @@ Signal SimulateFingers(const Motion& motion, const ObjectProperties& o, Random& 
     const double proximal = free < contact ? free : contact + std::min(squeeze, free - contact);
     const double touching = free < contact ? 0.0 : 1.0;
     // Distal links wrap around round objects once the proximal ones touch.
-    const double distal = 0.85 * proximal + touching * (round ? 0.08 : 0.02) + 0.5 * touching * squeeze;
+    const double distal =
+        0.85 * proximal + touching * (round ? 0.08 : 0.02) + 0.5 * touching * squeeze;
     for (int f = 0; f < 3; ++f) {
-      signal.values.push_back(std::clamp(proximal + offset[2 * f] + random.Normal(0.0, 0.002), 0.0, 1.0));
-      signal.values.push_back(std::clamp(distal + offset[2 * f + 1] + random.Normal(0.0, 0.002), 0.0, 1.0));
+      signal.values.push_back(
+          std::clamp(proximal + offset[2 * f] + random.Normal(0.0, 0.002), 0.0, 1.0));
+      signal.values.push_back(
+          std::clamp(distal + offset[2 * f + 1] + random.Normal(0.0, 0.002), 0.0, 1.0));
     }
   }
   return signal;
 }
 
-std::string FormatSignalCsv(const Signal& signal, const std::vector<std::string>& names, int digits) {
+std::string FormatSignalCsv(const Signal& signal, const std::vector<std::string>& names,
+                            int digits) {
   std::string out = "t";
   for (const std::string& name : names) out += "," + name;
   out += "\n";

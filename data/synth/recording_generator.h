@@ -24,10 +24,10 @@ struct RenderOptions {
 
 /// Options of GenerateRecordings(). Defaults: the default synthetic set.
 struct GeneratorOptions {
-  std::filesystem::path out_dir;              // the recordings/ folder itself
-  int num_objects = 30;                       // obj_001 .. obj_<n>, sampled from the seed
+  std::filesystem::path out_dir;                // the recordings/ folder itself
+  int num_objects = 30;                         // obj_001 .. obj_<n>, sampled from the seed
   std::vector<ObjectProperties> extra_objects;  // configured objects, after the sampled ones
-  int num_trials = 5;                         // trial_1 .. trial_<n> per object and behavior
+  int num_trials = 5;                           // trial_1 .. trial_<n> per object and behavior
   std::uint64_t seed = 1;
   std::vector<Behavior> behaviors = AllBehaviors();
   RenderOptions render;
@@ -72,8 +72,9 @@ struct GeneratorResult {
 /// and <out>/synth.json (the generation signature), every file atomically. Existing files are
 /// left untouched unless options.force. @throws std::runtime_error if <out> holds recordings
 /// of another seed or render setup (unless force), or on I/O errors.
-GeneratorResult GenerateRecordings(const GeneratorOptions& options,
-                                   const std::function<void(const GeneratorProgress&)>& progress = {});
+GeneratorResult GenerateRecordings(
+    const GeneratorOptions& options,
+    const std::function<void(const GeneratorProgress&)>& progress = {});
 
 /// One trial on demand (a live robot's stand-in): the trial `trial` of `behavior` on the object
 /// named `object` among ListObjects(options), rendered as GenerateRecordings() would render it,
@@ -81,7 +82,7 @@ GeneratorResult GenerateRecordings(const GeneratorOptions& options,
 /// extraction looks up for it (look's close-up, or the workspace camera's). Existing files are
 /// kept unless options.force. Returns the trial folder. @throws std::invalid_argument naming
 /// the object when it is not one of the generation's; std::runtime_error on I/O errors.
-std::filesystem::path GenerateTrial(const GeneratorOptions& options, const std::string& object, Behavior behavior,
-                                    int trial);
+std::filesystem::path GenerateTrial(const GeneratorOptions& options, const std::string& object,
+                                    Behavior behavior, int trial);
 
 }  // namespace onral::synth

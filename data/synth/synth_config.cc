@@ -2,12 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
 #include "common/json_strict.h"
@@ -16,7 +15,8 @@ namespace onral::synth {
 namespace {
 
 // Bump when a physical model changes the bytes for the same seed and options.
-constexpr int kModelVersion = 3;  // 2: hidden ballast, shells, backgrounds; 3: 0.3 l vessel, containers of any material
+constexpr int kModelVersion =
+    3;  // 2: hidden ballast, shells, backgrounds; 3: 0.3 l vessel, containers of any material
 
 using Json = nlohmann::json;
 
@@ -31,8 +31,8 @@ std::string Shown(const Json& value) {
   throw std::runtime_error(where + ": key '" + key + "': " + what);
 }
 
-void CheckKeys(const Json& object, std::initializer_list<const char*> known, const std::string& where,
-               const std::string& prefix) {
+void CheckKeys(const Json& object, std::initializer_list<const char*> known,
+               const std::string& where, const std::string& prefix) {
   for (const auto& [key, value] : object.items()) {
     bool found = false;
     for (const char* k : known) found = found || key == k;
@@ -46,24 +46,27 @@ void ReadInt(const Json& object, const char* key, long long min, long long max, 
              const std::string& where, const std::string& prefix = "") {
   if (!object.contains(key)) return;
   const Json& v = object.at(key);
-  const bool whole = v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) &&
-                                               v.get<double>() == std::floor(v.get<double>()));
+  const bool whole =
+      v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) &&
+                                v.get<double>() == std::floor(v.get<double>()));
   const double value = v.is_number() ? v.get<double>() : 0.0;
   if (!whole || value < static_cast<double>(min) || value > static_cast<double>(max)) {
     Fail(where, prefix + key,
-         "expected a whole number in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + Shown(v));
+         "expected a whole number in [" + std::to_string(min) + ", " + std::to_string(max) +
+             "], got " + Shown(v));
   }
   field = static_cast<int>(value);
 }
 
-void ReadDouble(const Json& object, const char* key, double min, double max, bool min_open, double& field,
-                const std::string& where, const std::string& prefix = "") {
+void ReadDouble(const Json& object, const char* key, double min, double max, bool min_open,
+                double& field, const std::string& where, const std::string& prefix = "") {
   if (!object.contains(key)) return;
   const Json& v = object.at(key);
   const double value = v.is_number() ? v.get<double>() : std::nan("");
   if (!std::isfinite(value) || value < min || (min_open && value == min) || value > max) {
     std::ostringstream range;
-    range << "expected a number in " << (min_open ? "(" : "[") << min << ", " << max << "], got " << Shown(v);
+    range << "expected a number in " << (min_open ? "(" : "[") << min << ", " << max << "], got "
+          << Shown(v);
     Fail(where, prefix + key, range.str());
   }
   field = value;
@@ -88,7 +91,6 @@ const Json& ReadObject(const Json& root, const char* key, const std::string& whe
   return v;
 }
 
-
 ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& options,
                                  const std::string& where) {
   if (!entry.is_object() || !entry.contains("name") || !entry.at("name").is_string()) {
@@ -97,8 +99,8 @@ ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& opti
   const std::string name = entry.at("name").get<std::string>();
   const std::string here = where + ": extra object '" + name + "'";
   CheckKeys(entry,
-            {"name", "color", "shape", "size_m", "height_m", "material", "hardness", "container", "fill", "contents",
-             "solid_fraction", "ballast_kg"},
+            {"name", "color", "shape", "size_m", "height_m", "material", "hardness", "container",
+             "fill", "contents", "solid_fraction", "ballast_kg"},
             here, "");
   ObjectProperties o = SampleObject(options.seed, name);
   try {
@@ -107,9 +109,11 @@ ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& opti
       o.rgb = ColorRgb(o.color);
     }
     if (entry.contains("shape")) o.shape = ShapeFromString(ReadString(entry, "shape", here));
-    if (entry.contains("material")) o.material = MaterialFromString(ReadString(entry, "material", here));
+    if (entry.contains("material"))
+      o.material = MaterialFromString(ReadString(entry, "material", here));
     if (entry.contains("fill")) o.fill = FillFromString(ReadString(entry, "fill", here));
-    if (entry.contains("contents")) o.contents = ContentsKindFromString(ReadString(entry, "contents", here));
+    if (entry.contains("contents"))
+      o.contents = ContentsKindFromString(ReadString(entry, "contents", here));
   } catch (const std::invalid_argument& e) {
     throw std::runtime_error(here + ": " + e.what());
   }
@@ -120,8 +124,10 @@ ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& opti
   ReadBool(entry, "container", o.container, here);
   ReadDouble(entry, "solid_fraction", 0.0, 1.0, false, o.solid_fraction, here);
   ReadDouble(entry, "ballast_kg", 0.0, 1.5, false, o.ballast_kg, here);
-  if (o.size_m <= 0.01 || o.size_m > 0.14) throw std::runtime_error(here + ": size_m must be in (0.01, 0.14]");
-  if (o.height_m <= 0.01 || o.height_m > 0.3) throw std::runtime_error(here + ": height_m must be in (0.01, 0.3]");
+  if (o.size_m <= 0.01 || o.size_m > 0.14)
+    throw std::runtime_error(here + ": size_m must be in (0.01, 0.14]");
+  if (o.height_m <= 0.01 || o.height_m > 0.3)
+    throw std::runtime_error(here + ": height_m must be in (0.01, 0.3]");
   if (!o.container) o.fill = Fill::kEmpty;
   UpdateMasses(o);
   return o;
@@ -129,17 +135,22 @@ ObjectProperties ReadExtraObject(const Json& entry, const GeneratorOptions& opti
 
 }  // namespace
 
-void ApplyConfigText(const std::string& text, const std::string& source, GeneratorOptions& options) {
+void ApplyConfigText(const std::string& text, const std::string& source,
+                     GeneratorOptions& options) {
   const Json root = ParseJsonStrictly(text, source);
   if (!root.is_object()) throw std::runtime_error(source + ": expected a JSON object");
-  CheckKeys(root, {"objects", "trials", "seed", "behaviors", "threads", "render", "rules", "extra_objects"}, source,
-            "");
+  CheckKeys(
+      root,
+      {"objects", "trials", "seed", "behaviors", "threads", "render", "rules", "extra_objects"},
+      source, "");
   ReadInt(root, "objects", 0, 999, options.num_objects, source);
   ReadInt(root, "trials", 1, 9999, options.num_trials, source);
   if (root.contains("seed")) {
     const Json& seed = root.at("seed");
-    if (!seed.is_number_unsigned() && !(seed.is_number_integer() && seed.get<std::int64_t>() >= 0)) {
-      Fail(source, "seed", "expected a whole number in [0, 18446744073709551615], got " + Shown(seed));
+    if (!seed.is_number_unsigned() &&
+        !(seed.is_number_integer() && seed.get<std::int64_t>() >= 0)) {
+      Fail(source, "seed",
+           "expected a whole number in [0, 18446744073709551615], got " + Shown(seed));
     }
     options.seed = seed.get<std::uint64_t>();
   }
@@ -147,18 +158,21 @@ void ApplyConfigText(const std::string& text, const std::string& source, Generat
   if (root.contains("behaviors")) {
     const Json& names = root.at("behaviors");
     if (!names.is_array() || names.empty()) {
-      Fail(source, "behaviors", "expected a non-empty array of behavior names, got " + Shown(names));
+      Fail(source, "behaviors",
+           "expected a non-empty array of behavior names, got " + Shown(names));
     }
     options.behaviors.clear();
     for (const Json& name : names) {
-      if (!name.is_string()) Fail(source, "behaviors", "expected behavior names, got " + Shown(name));
+      if (!name.is_string())
+        Fail(source, "behaviors", "expected behavior names, got " + Shown(name));
       Behavior behavior;
       try {
         behavior = BehaviorFromString(name.get<std::string>());
       } catch (const std::exception& e) {
         throw std::runtime_error(source + ": behaviors: " + e.what());
       }
-      if (std::find(options.behaviors.begin(), options.behaviors.end(), behavior) != options.behaviors.end()) {
+      if (std::find(options.behaviors.begin(), options.behaviors.end(), behavior) !=
+          options.behaviors.end()) {
         Fail(source, "behaviors", "'" + name.get<std::string>() + "' appears twice");
       }
       options.behaviors.push_back(behavior);
@@ -167,8 +181,8 @@ void ApplyConfigText(const std::string& text, const std::string& source, Generat
   if (root.contains("render")) {
     const Json& render = ReadObject(root, "render", source);
     CheckKeys(render,
-              {"width", "height", "frames", "look_frames", "png_compression", "audio_rate_hz", "vibro_rate_hz",
-               "cloud_points"},
+              {"width", "height", "frames", "look_frames", "png_compression", "audio_rate_hz",
+               "vibro_rate_hz", "cloud_points"},
               source, "render.");
     const std::string p = "render.";
     ReadInt(render, "width", 16, 4096, options.render.camera.width, source, p);
@@ -183,8 +197,8 @@ void ApplyConfigText(const std::string& text, const std::string& source, Generat
   if (root.contains("rules")) {
     const Json& rules = ReadObject(root, "rules", source);
     CheckKeys(rules,
-              {"heavy_min_kg", "light_max_kg", "soft_max_hardness", "hard_min_hardness", "big_min_size_m",
-               "small_max_size_m"},
+              {"heavy_min_kg", "light_max_kg", "soft_max_hardness", "hard_min_hardness",
+               "big_min_size_m", "small_max_size_m"},
               source, "rules.");
     const std::string p = "rules.";
     AttributeRules& r = options.rules;
@@ -195,11 +209,12 @@ void ApplyConfigText(const std::string& text, const std::string& source, Generat
     ReadDouble(rules, "big_min_size_m", 0, 1, false, r.big_min_size_m, source, p);
     ReadDouble(rules, "small_max_size_m", 0, 1, false, r.small_max_size_m, source, p);
     // The opposite attributes of a pair must not both hold for one object.
-    const auto ordered = [&](const char* low, double low_value, const char* high, double high_value) {
+    const auto ordered = [&](const char* low, double low_value, const char* high,
+                             double high_value) {
       if (low_value < high_value) return;
       std::ostringstream what;
-      what << source << ": key 'rules': " << low << " (" << low_value << ") must be below " << high << " ("
-           << high_value << ")";
+      what << source << ": key 'rules': " << low << " (" << low_value << ") must be below " << high
+           << " (" << high_value << ")";
       throw std::runtime_error(what.str());
     };
     ordered("light_max_kg", r.light_max_kg, "heavy_min_kg", r.heavy_min_kg);
@@ -210,14 +225,17 @@ void ApplyConfigText(const std::string& text, const std::string& source, Generat
     const Json& extras = root.at("extra_objects");
     if (!extras.is_array()) throw std::runtime_error(source + ": extra_objects must be an array");
     options.extra_objects.clear();
-    for (const Json& entry : extras) options.extra_objects.push_back(ReadExtraObject(entry, options, source));
+    for (const Json& entry : extras)
+      options.extra_objects.push_back(ReadExtraObject(entry, options, source));
   }
 }
 
 void ApplyConfigFile(const std::filesystem::path& path, GeneratorOptions& options) {
   std::error_code error;
-  if (!std::filesystem::exists(path, error)) throw std::runtime_error(path.string() + ": no such file");
-  if (std::filesystem::is_directory(path, error)) throw std::runtime_error(path.string() + ": is a directory");
+  if (!std::filesystem::exists(path, error))
+    throw std::runtime_error(path.string() + ": no such file");
+  if (std::filesystem::is_directory(path, error))
+    throw std::runtime_error(path.string() + ": is a directory");
   ApplyConfigText(ReadFile(path), path.string(), options);
 }
 

@@ -2,6 +2,7 @@
 // features/<behavior>_<modality>.csv + labels.csv), with a per-trial cache; and
 // `onral-extract surf IMAGE` to inspect our SURF keypoints; `onral-extract background` for the
 // median image of a fixed camera (a background for object pixels).
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -10,8 +11,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "common/atomic_file.h"
 #include "common/format.h"
@@ -39,8 +38,9 @@ std::string SurfCsv(const onral::extract::SurfFeatures& features) {
   out << '\n';
   for (std::size_t i = 0; i < features.keypoints.size(); ++i) {
     const auto& kp = features.keypoints[i];
-    out << onral::FormatDouble(kp.x) << ',' << onral::FormatDouble(kp.y) << ',' << onral::FormatDouble(kp.size) << ','
-        << onral::FormatDouble(kp.angle) << ',' << onral::FormatDouble(kp.response) << ',' << kp.octave;
+    out << onral::FormatDouble(kp.x) << ',' << onral::FormatDouble(kp.y) << ','
+        << onral::FormatDouble(kp.size) << ',' << onral::FormatDouble(kp.angle) << ','
+        << onral::FormatDouble(kp.response) << ',' << kp.octave;
     for (float v : features.descriptor(i)) {
       char text[32];
       std::snprintf(text, sizeof text, "%.9g", v);
@@ -74,14 +74,17 @@ void CheckSurfFlags(const onral::extract::SurfOptions& surf, int extended, int u
 
 void CheckInputFile(const std::string& what, const std::string& path) {
   std::error_code error;
-  if (!std::filesystem::exists(path, error)) throw onral::UsageError(what + " " + path + ": no such file");
-  if (std::filesystem::is_directory(path, error)) throw onral::UsageError(what + " " + path + ": is a directory");
+  if (!std::filesystem::exists(path, error))
+    throw onral::UsageError(what + " " + path + ": no such file");
+  if (std::filesystem::is_directory(path, error))
+    throw onral::UsageError(what + " " + path + ": is a directory");
 }
 
 void CheckOutputFile(const std::string& what, const std::string& path) {
   std::error_code error;
   if (path.empty()) throw onral::UsageError(what + ": expected a file name, got ''");
-  if (std::filesystem::is_directory(path, error)) throw onral::UsageError(what + " " + path + ": is a directory");
+  if (std::filesystem::is_directory(path, error))
+    throw onral::UsageError(what + " " + path + ": is a directory");
 }
 
 namespace ex = onral::extract;
@@ -89,7 +92,8 @@ namespace ex = onral::extract;
 // The default command: recordings -> feature tables, with the per-trial cache.
 struct ExtractCommand {
   ex::ExtractOptions options;
-  std::string recordings = "recordings", out, modalities, behaviors, pooling = "mean", codebook_objects;
+  std::string recordings = "recordings", out, modalities, behaviors, pooling = "mean",
+              codebook_objects;
   std::string seed_text;  // parsed as typed: CLI11 wraps "-1" into 2^64 - 1
   std::string finger_summary = "final";
   bool no_cache = false;
@@ -98,35 +102,68 @@ struct ExtractCommand {
 
   void Add(CLI::App& parent) {
     app = &parent;
-    parent.add_option("--recordings", recordings, "folder of <object>/<behavior>/trial_<k>/")->capture_default_str();
+    parent.add_option("--recordings", recordings, "folder of <object>/<behavior>/trial_<k>/")
+        ->capture_default_str();
     parent.add_option("--out", out, "output folder (default $OUT_DIR/recordings)");
-    parent.add_option("--modalities", modalities, "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
+    parent.add_option(
+        "--modalities", modalities,
+        "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
     parent.add_option("--behaviors", behaviors, "comma list (default all found)");
     parent.add_flag("--no-cache", no_cache, "recompute every trial");
-    parent.add_option("--threads", options.num_threads, "trials extracted at once (0 = hardware threads)")->capture_default_str();
-    parent.add_option("--color-bins", options.color.bins_per_channel, "bins per RGB channel: 8 (512) or 4 (64)")->capture_default_str();
-    parent.add_option("--color-threshold", options.color.foreground_threshold, "object pixel: sum |frame - background| above")->capture_default_str();
-    parent.add_option("--color-frames", options.color_max_frames, "frames per trial (0 = all)")->capture_default_str();
-    parent.add_option("--hessian", options.surf.hessian_threshold, "SURF Hessian threshold")->capture_default_str();
-    parent.add_option("--octaves", options.surf.num_octaves, "SURF octaves")->capture_default_str();
-    parent.add_option("--intervals", options.surf.num_intervals, "SURF intervals per octave")->capture_default_str();
-    parent.add_option("--extended", surf_extended, "1: 128-d descriptors, 0: 64-d")->capture_default_str();
-    parent.add_option("--upright", surf_upright, "1: no orientation (U-SURF)")->capture_default_str();
-    parent.add_option("--surf-frames", options.surf_max_frames, "frames per trial for SURF")->capture_default_str();
-    parent.add_option("--surf-pooling", pooling, "mean (mean descriptor) or bow (bag of visual words)")->capture_default_str();
-    parent.add_option("--codebook-size", options.codebook.num_words, "visual words (bow)")->capture_default_str();
-    parent.add_option("--codebook-objects", codebook_objects, "comma list of training objects the codebook is fitted on (default all)");
-    parent.add_option("--seed", seed_text, "seed of the codebook and of point subsampling (default " +
-                                               std::to_string(options.codebook.seed) + ")");
-    parent.add_option("--audio-time-bins", options.audio.time_bins)->capture_default_str();
-    parent.add_option("--audio-frequency-bins", options.audio.frequency_bins)->capture_default_str();
-    parent.add_option("--audio-window", options.audio.window_size, "STFT window (samples)")->capture_default_str();
-    parent.add_option("--vibro-window", options.vibro.window_size, "STFT window (samples)")->capture_default_str();
-    parent.add_option("--haptic-bins", options.haptic_time_bins, "time bins per joint")->capture_default_str();
-    parent.add_option("--joints", options.num_joints, "required joints in haptics.csv (0 = any)")->capture_default_str();
-    parent.add_option("--finger-summary", finger_summary, "final (final position per finger) or full (initial, final, minimum)")
+    parent
+        .add_option("--threads", options.num_threads,
+                    "trials extracted at once (0 = hardware threads)")
         ->capture_default_str();
-    parent.add_option("--surf-object-only", surf_object_only, "1: with a background image, SURF keypoints on object pixels only")
+    parent
+        .add_option("--color-bins", options.color.bins_per_channel,
+                    "bins per RGB channel: 8 (512) or 4 (64)")
+        ->capture_default_str();
+    parent
+        .add_option("--color-threshold", options.color.foreground_threshold,
+                    "object pixel: sum |frame - background| above")
+        ->capture_default_str();
+    parent.add_option("--color-frames", options.color_max_frames, "frames per trial (0 = all)")
+        ->capture_default_str();
+    parent.add_option("--hessian", options.surf.hessian_threshold, "SURF Hessian threshold")
+        ->capture_default_str();
+    parent.add_option("--octaves", options.surf.num_octaves, "SURF octaves")->capture_default_str();
+    parent.add_option("--intervals", options.surf.num_intervals, "SURF intervals per octave")
+        ->capture_default_str();
+    parent.add_option("--extended", surf_extended, "1: 128-d descriptors, 0: 64-d")
+        ->capture_default_str();
+    parent.add_option("--upright", surf_upright, "1: no orientation (U-SURF)")
+        ->capture_default_str();
+    parent.add_option("--surf-frames", options.surf_max_frames, "frames per trial for SURF")
+        ->capture_default_str();
+    parent
+        .add_option("--surf-pooling", pooling,
+                    "mean (mean descriptor) or bow (bag of visual words)")
+        ->capture_default_str();
+    parent.add_option("--codebook-size", options.codebook.num_words, "visual words (bow)")
+        ->capture_default_str();
+    parent.add_option("--codebook-objects", codebook_objects,
+                      "comma list of training objects the codebook is fitted on (default all)");
+    parent.add_option("--seed", seed_text,
+                      "seed of the codebook and of point subsampling (default " +
+                          std::to_string(options.codebook.seed) + ")");
+    parent.add_option("--audio-time-bins", options.audio.time_bins)->capture_default_str();
+    parent.add_option("--audio-frequency-bins", options.audio.frequency_bins)
+        ->capture_default_str();
+    parent.add_option("--audio-window", options.audio.window_size, "STFT window (samples)")
+        ->capture_default_str();
+    parent.add_option("--vibro-window", options.vibro.window_size, "STFT window (samples)")
+        ->capture_default_str();
+    parent.add_option("--haptic-bins", options.haptic_time_bins, "time bins per joint")
+        ->capture_default_str();
+    parent.add_option("--joints", options.num_joints, "required joints in haptics.csv (0 = any)")
+        ->capture_default_str();
+    parent
+        .add_option("--finger-summary", finger_summary,
+                    "final (final position per finger) or full (initial, final, minimum)")
+        ->capture_default_str();
+    parent
+        .add_option("--surf-object-only", surf_object_only,
+                    "1: with a background image, SURF keypoints on object pixels only")
         ->capture_default_str();
   }
 
@@ -147,9 +184,12 @@ struct ExtractCommand {
     CheckRange("--joints", options.num_joints, 0, 10000);
     CheckRange("--surf-object-only", surf_object_only, 0, 1);
     if (app->count("--seed") > 0) {
-      const auto [end, error] = std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), options.codebook.seed);
+      const auto [end, error] = std::from_chars(
+          seed_text.data(), seed_text.data() + seed_text.size(), options.codebook.seed);
       if (seed_text.empty() || error != std::errc() || end != seed_text.data() + seed_text.size()) {
-        throw onral::UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" + seed_text + "'");
+        throw onral::UsageError(
+            "--seed: expected a whole number in [0, 18446744073709551615], got '" + seed_text +
+            "'");
       }
     }
   }
@@ -165,9 +205,11 @@ struct ExtractCommand {
     }
     options.recordings_dir = recordings;
     options.out_dir = out.empty() ? onral::EnvOr("OUT_DIR", "out") + "/recordings" : out;
-    if (std::filesystem::exists(options.out_dir, error) && !std::filesystem::is_directory(options.out_dir, error)) {
+    if (std::filesystem::exists(options.out_dir, error) &&
+        !std::filesystem::is_directory(options.out_dir, error)) {
       const std::string what = options.out_dir.string() + ": is not a folder";
-      throw onral::UsageError(out.empty() ? what + " (the default --out, $OUT_DIR/recordings)" : "--out " + what);
+      throw onral::UsageError(out.empty() ? what + " (the default --out, $OUT_DIR/recordings)"
+                                          : "--out " + what);
     }
   }
 
@@ -182,12 +224,14 @@ struct ExtractCommand {
         } catch (const std::invalid_argument& error) {
           throw onral::UsageError(std::string("--modalities: ") + error.what());
         }
-        if (std::find(options.modalities.begin(), options.modalities.end(), modality) != options.modalities.end()) {
+        if (std::find(options.modalities.begin(), options.modalities.end(), modality) !=
+            options.modalities.end()) {
           throw onral::UsageError("--modalities: '" + name + "' appears twice");
         }
         options.modalities.push_back(modality);
       }
-      if (options.modalities.empty()) throw onral::UsageError("--modalities: expected at least one modality");
+      if (options.modalities.empty())
+        throw onral::UsageError("--modalities: expected at least one modality");
     }
     options.behaviors = SplitList(behaviors);
     options.use_cache = !no_cache;
@@ -203,7 +247,8 @@ struct ExtractCommand {
     if (finger_summary == "full") {
       options.finger_summary = ex::FingerSummaryKind::kFull;
     } else if (finger_summary != "final") {
-      throw onral::UsageError("--finger-summary must be final or full, got '" + finger_summary + "'");
+      throw onral::UsageError("--finger-summary must be final or full, got '" + finger_summary +
+                              "'");
     }
     options.shape.seed = options.codebook.seed;
     options.vibro.time_bins = options.audio.time_bins;
@@ -214,26 +259,36 @@ struct ExtractCommand {
     CheckFlags();
     CheckFolders();
     FillOptions();
-    onral::CheckWritableFolder(options.out_dir, out.empty() ? "the default --out ($OUT_DIR/recordings)" : "--out");
-    onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by an extraction that was killed
+    onral::CheckWritableFolder(options.out_dir,
+                               out.empty() ? "the default --out ($OUT_DIR/recordings)" : "--out");
+    onral::RemoveStaleTemporaryFiles(options.out_dir,
+                                     true);  // left by an extraction that was killed
     std::unique_ptr<onral::Progress> bar;
-    const auto report = ex::ExtractRecordings(options, [&](const std::filesystem::path&, int done, int total) {
-      if (done == 0) {
-        std::fprintf(stderr, "onral-extract: %d trials to extract from %s\n", total, recordings.c_str());
-        bar = std::make_unique<onral::Progress>("onral-extract", total, onral::StderrIsTerminal(), 10, "trials");
-        return;
-      }
-      bar->Advance();
-      if (done == total) bar->Finish();
-    });
-    for (const auto& line : report.skipped) std::fprintf(stderr, "onral-extract: skipped: %s\n", line.c_str());
-    for (const auto& line : report.removed) std::fprintf(stderr, "onral-extract: removed stale %s\n", line.c_str());
-    for (const auto& line : report.errors) std::fprintf(stderr, "onral-extract: error: %s\n", line.c_str());
+    const auto report =
+        ex::ExtractRecordings(options, [&](const std::filesystem::path&, int done, int total) {
+          if (done == 0) {
+            std::fprintf(stderr, "onral-extract: %d trials to extract from %s\n", total,
+                         recordings.c_str());
+            bar = std::make_unique<onral::Progress>("onral-extract", total,
+                                                    onral::StderrIsTerminal(), 10, "trials");
+            return;
+          }
+          bar->Advance();
+          if (done == total) bar->Finish();
+        });
+    for (const auto& line : report.skipped)
+      std::fprintf(stderr, "onral-extract: skipped: %s\n", line.c_str());
+    for (const auto& line : report.removed)
+      std::fprintf(stderr, "onral-extract: removed stale %s\n", line.c_str());
+    for (const auto& line : report.errors)
+      std::fprintf(stderr, "onral-extract: error: %s\n", line.c_str());
     // A result is one (trial, modality) feature row: what the cache holds.
     std::fprintf(stderr,
-                 "onral-extract: %d trials (%d extracted, %d wholly from the cache); %d feature rows (%d computed, %d "
+                 "onral-extract: %d trials (%d extracted, %d wholly from the cache); %d feature "
+                 "rows (%d computed, %d "
                  "from the cache); %zu files written to %s\n",
-                 report.num_trials, report.num_trials_computed, report.num_trials - report.num_trials_computed,
+                 report.num_trials, report.num_trials_computed,
+                 report.num_trials - report.num_trials_computed,
                  report.num_computed + report.num_cached, report.num_computed, report.num_cached,
                  report.written.size(), options.out_dir.string().c_str());
     return report.ok() ? 0 : 1;
@@ -272,7 +327,8 @@ struct SurfCommand {
     } else {
       onral::WriteFileAtomically(surf_out, csv);
     }
-    std::fprintf(stderr, "onral-extract: %s: %zu keypoints\n", image_path.c_str(), features.keypoints.size());
+    std::fprintf(stderr, "onral-extract: %s: %zu keypoints\n", image_path.c_str(),
+                 features.keypoints.size());
     return 0;
   }
 };
@@ -283,7 +339,8 @@ struct BackgroundCommand {
   std::string out;
 
   CLI::App* Add(CLI::App& parent) {
-    auto* app = parent.add_subcommand("background", "write the per-pixel median of images (the empty scene of a fixed camera)");
+    auto* app = parent.add_subcommand(
+        "background", "write the per-pixel median of images (the empty scene of a fixed camera)");
     app->add_option("IMAGES", images, "images of one size")->required();
     app->add_option("--out", out, "output image (png)")->required();
     return app;

@@ -1,5 +1,6 @@
 // onral-learn: per-context SVMs with object-grouped cross-validation, the behavior-level
 // observation model (Theta), attribute selection, final models and prediction.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -8,8 +9,6 @@
 #include <memory>
 #include <mutex>
 #include <sstream>
-
-#include <CLI/CLI.hpp>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
@@ -42,13 +41,18 @@ void ValidateRunOptions(const RunOptions& options) {
     throw onral::UsageError(message.str());
   };
   const auto& learn = options.learn;
-  if (!(std::isfinite(learn.svm.c) && learn.svm.c > 0)) fail("--c", learn.svm.c, "a finite number > 0");
-  if (!(std::isfinite(learn.svm.gamma) && learn.svm.gamma >= 0)) fail("--gamma", learn.svm.gamma, "a finite number >= 0 (0: 1 / num_features)");
+  if (!(std::isfinite(learn.svm.c) && learn.svm.c > 0))
+    fail("--c", learn.svm.c, "a finite number > 0");
+  if (!(std::isfinite(learn.svm.gamma) && learn.svm.gamma >= 0))
+    fail("--gamma", learn.svm.gamma, "a finite number >= 0 (0: 1 / num_features)");
   if (learn.folds.num_folds < 2) fail("--folds", learn.folds.num_folds, ">= 2");
   if (learn.num_threads < 0) fail("--threads", learn.num_threads, ">= 0 (0: all cores)");
-  if (options.selection.num_attributes < 1) fail("--num-attributes", options.selection.num_attributes, ">= 1");
-  if (options.selection.min_positive_objects < 1) fail("--min-positive", options.selection.min_positive_objects, ">= 1");
-  if (options.selection.min_negative_objects < 1) fail("--min-negative", options.selection.min_negative_objects, ">= 1");
+  if (options.selection.num_attributes < 1)
+    fail("--num-attributes", options.selection.num_attributes, ">= 1");
+  if (options.selection.min_positive_objects < 1)
+    fail("--min-positive", options.selection.min_positive_objects, ">= 1");
+  if (options.selection.min_negative_objects < 1)
+    fail("--min-negative", options.selection.min_negative_objects, ">= 1");
 }
 
 int Run(const RunOptions& options) {
@@ -57,8 +61,9 @@ int Run(const RunOptions& options) {
   ValidateRunOptions(options);
   const fs::path dir = options.dataset_dir;
   std::error_code error;
-  if (fs::is_directory(dir, error)) onral::CheckWritableFolder(dir, "--dataset-dir");  // outputs go there
-  onral::RemoveStaleTemporaryFiles(dir, true);  // left by a learn run that was killed
+  if (fs::is_directory(dir, error))
+    onral::CheckWritableFolder(dir, "--dataset-dir");  // outputs go there
+  onral::RemoveStaleTemporaryFiles(dir, true);         // left by a learn run that was killed
   LearnOptions learn = options.learn;
   learn.svm.kernel = KernelTypeFromString(options.kernel);
   const auto start = std::chrono::steady_clock::now();
@@ -67,7 +72,9 @@ int Run(const RunOptions& options) {
   if (!options.attributes_file.empty()) {
     for (const auto& name : ReadAttributes(options.attributes_file)) {
       const int a = dataset.AttributeIndex(name);
-      if (a < 0) throw onral::InputError(options.attributes_file + ": attribute '" + name + "' has no labels in " + (dir / "labels.csv").string());
+      if (a < 0)
+        throw onral::InputError(options.attributes_file + ": attribute '" + name +
+                                "' has no labels in " + (dir / "labels.csv").string());
       attributes.push_back(a);
     }
   } else {
@@ -75,11 +82,13 @@ int Run(const RunOptions& options) {
   }
   std::size_t contexts = 0;
   for (const auto& b : dataset.behaviors) contexts += b.modalities.size();
-  std::fprintf(stderr, "onral-learn: %s: %zu behaviors, %zu contexts, %zu of %zu attributes to score\n",
+  std::fprintf(stderr,
+               "onral-learn: %s: %zu behaviors, %zu contexts, %zu of %zu attributes to score\n",
                dir.string().c_str(), dataset.behaviors.size(), contexts, attributes.size(),
                dataset.attributes.size());
   if (attributes.empty()) {
-    if (!options.attributes_file.empty()) throw onral::InputError(options.attributes_file + ": lists no attribute");
+    if (!options.attributes_file.empty())
+      throw onral::InputError(options.attributes_file + ": lists no attribute");
     throw std::runtime_error(NoCandidateMessage(dataset, options.selection));
   }
   // From here on the folder's outputs change: readers refuse it until the marker is back.
@@ -93,8 +102,10 @@ int Run(const RunOptions& options) {
     std::mutex mutex;
     const ProgressCallback advance = [&](std::size_t, std::size_t total) {
       std::lock_guard<std::mutex> lock(mutex);
-      if (!progress) progress = std::make_unique<onral::Progress>("onral-learn: cross-validation", total, onral::StderrIsTerminal(), 10,
-                                                                      "context-fold jobs");
+      if (!progress)
+        progress =
+            std::make_unique<onral::Progress>("onral-learn: cross-validation", total,
+                                              onral::StderrIsTerminal(), 10, "context-fold jobs");
       progress->Advance();
     };
     if (options.use_cache) {
@@ -102,7 +113,8 @@ int Run(const RunOptions& options) {
     } else {
       cached.cv = CrossValidate(dataset, attributes, learn, advance);
       cached.folds = FoldsComparison::kNotCompared;
-      for (const auto& b : dataset.behaviors) cached.changes.push_back({b.behavior, true, {}, {}, false});
+      for (const auto& b : dataset.behaviors)
+        cached.changes.push_back({b.behavior, true, {}, {}, false});
     }
   }
   const CrossValidationResult& cv = cached.cv;
@@ -120,9 +132,11 @@ int Run(const RunOptions& options) {
     std::vector<int> selected_indices;
     for (const auto& name : selected) selected_indices.push_back(dataset.AttributeIndex(name));
     ModelSet models = options.use_cache
-                          ? TrainModelsCached(dataset, selected_indices, cached, learn, dir / "models", cache_dir, &reuse)
+                          ? TrainModelsCached(dataset, selected_indices, cached, learn,
+                                              dir / "models", cache_dir, &reuse)
                           : TrainModels(dataset, selected_indices, cv, learn);
-    if (!options.use_cache) for (const auto& b : dataset.behaviors) reuse.trained.push_back(b.behavior);
+    if (!options.use_cache)
+      for (const auto& b : dataset.behaviors) reuse.trained.push_back(b.behavior);
     // A fresh folder renamed into place: no model of an attribute no longer selected stays.
     const fs::path fresh = dir / ".models.new";
     fs::remove_all(fresh);
@@ -136,7 +150,8 @@ int Run(const RunOptions& options) {
   onral::WriteFileAtomically(dir / "learn_changes.txt", changes);
   // Theta last (the make target of this stage), then the marker readers check.
   WriteObservationModel(dir / "observation_model.csv", theta);
-  onral::WriteFileAtomically(marker, std::string("cv/\nattributes.txt\n") + (options.write_models ? "models/\n" : "") +
+  onral::WriteFileAtomically(marker, std::string("cv/\nattributes.txt\n") +
+                                         (options.write_models ? "models/\n" : "") +
                                          "learn_changes.txt\nobservation_model.csv\n");
   // The two summary lines on stderr (the rest is in learn_changes.txt).
   {
@@ -144,10 +159,14 @@ int Run(const RunOptions& options) {
     std::string line;
     std::getline(lines, line);  // title
     std::getline(lines, line);  // folds
-    for (int k = 0; k < 2 && std::getline(lines, line); ++k) std::fprintf(stderr, "onral-learn: %s\n", line.c_str());
+    for (int k = 0; k < 2 && std::getline(lines, line); ++k)
+      std::fprintf(stderr, "onral-learn: %s\n", line.c_str());
   }
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::fprintf(stderr, "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, observation_model.csv%s in %.1f s\n",
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr,
+               "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, "
+               "observation_model.csv%s in %.1f s\n",
                selected.size(), options.write_models ? ", models/" : "", seconds);
   // A readable table on stdout: best context and best behavior per selected attribute.
   std::printf("attribute,best_context,context_kappa,best_behavior,behavior_kappa\n");
@@ -155,11 +174,15 @@ int Run(const RunOptions& options) {
     const Score* best_context = nullptr;
     const Score* best_behavior = nullptr;
     for (const auto& s : cv.contexts)
-      if (s.attribute == name && (!best_context || s.kappa > best_context->kappa)) best_context = &s;
+      if (s.attribute == name && (!best_context || s.kappa > best_context->kappa))
+        best_context = &s;
     for (const auto& s : cv.behaviors)
-      if (s.attribute == name && (!best_behavior || s.kappa > best_behavior->kappa)) best_behavior = &s;
-    std::printf("%s,%s,%.3f,%s,%.3f\n", name.c_str(), best_context ? best_context->context.c_str() : "",
-                best_context ? best_context->kappa : 0.0, best_behavior ? best_behavior->behavior.c_str() : "",
+      if (s.attribute == name && (!best_behavior || s.kappa > best_behavior->kappa))
+        best_behavior = &s;
+    std::printf("%s,%s,%.3f,%s,%.3f\n", name.c_str(),
+                best_context ? best_context->context.c_str() : "",
+                best_context ? best_context->kappa : 0.0,
+                best_behavior ? best_behavior->behavior.c_str() : "",
                 best_behavior ? best_behavior->kappa : 0.0);
   }
   return 0;
@@ -173,16 +196,20 @@ int Predict(const std::string& models_dir, const std::string& features_file) {
   if (!SplitContextName(std::filesystem::path(features_file).stem().string(), &behavior, &modality))
     throw onral::InputError(features_file + ": file name is not <behavior>_<modality>.csv");
   const int b = models.BehaviorIndex(behavior);
-  if (b < 0) throw onral::InputError(features_file + ": no models for behavior '" + behavior + "' in " + models_dir);
+  if (b < 0)
+    throw onral::InputError(features_file + ": no models for behavior '" + behavior + "' in " +
+                            models_dir);
   const auto& modalities = models.modalities[b];
   const auto it = std::find(modalities.begin(), modalities.end(), modality);
-  if (it == modalities.end()) throw onral::InputError(features_file + ": no models for context " + behavior + "_" + modality);
+  if (it == modalities.end())
+    throw onral::InputError(features_file + ": no models for context " + behavior + "_" + modality);
   const std::size_t m = it - modalities.begin();
   for (std::size_t s = 0; s < models.attributes.size(); ++s) {
     const auto& classifier = models.fused[b][s].contexts[m];
     if (classifier && classifier->num_features() != table.num_features) {
-      throw onral::InputError(features_file + ": " + std::to_string(table.num_features) + " features, the model of " +
-                              models.attributes[s] + " expects " + std::to_string(classifier->num_features()));
+      throw onral::InputError(features_file + ": " + std::to_string(table.num_features) +
+                              " features, the model of " + models.attributes[s] + " expects " +
+                              std::to_string(classifier->num_features()));
     }
   }
   // The whole table before any of it is written: an error leaves stdout empty. An attribute
@@ -199,7 +226,8 @@ int Predict(const std::string& models_dir, const std::string& features_file) {
     out += "\n";
   }
   std::fwrite(out.data(), 1, out.size(), stdout);
-  if (std::fflush(stdout) != 0 || std::ferror(stdout)) throw std::runtime_error("cannot write the predictions to stdout");
+  if (std::fflush(stdout) != 0 || std::ferror(stdout))
+    throw std::runtime_error("cannot write the predictions to stdout");
   return 0;
 }
 
@@ -210,25 +238,49 @@ int main(int argc, char** argv) {
     CLI::App app{"Per-context SVM classifiers, object-grouped cross-validation, observation model"};
     app.require_subcommand(1);
     RunOptions run;
-    auto* run_cmd = app.add_subcommand("run", "cross-validate, select attributes, write Theta and final models");
-    run_cmd->add_option("--dataset-dir", run.dataset_dir, "folder with features/ and labels.csv; outputs go there")->required();
-    run_cmd->add_option("--attributes", run.attributes_file, "file of attributes to use (one a line) instead of selecting");
-    run_cmd->add_option("--kernel", run.kernel, "linear or rbf")->capture_default_str()->check(CLI::IsMember({"linear", "rbf"}));
+    auto* run_cmd = app.add_subcommand(
+        "run", "cross-validate, select attributes, write Theta and final models");
+    run_cmd
+        ->add_option("--dataset-dir", run.dataset_dir,
+                     "folder with features/ and labels.csv; outputs go there")
+        ->required();
+    run_cmd->add_option("--attributes", run.attributes_file,
+                        "file of attributes to use (one a line) instead of selecting");
+    run_cmd->add_option("--kernel", run.kernel, "linear or rbf")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"linear", "rbf"}));
     run_cmd->add_option("--c", run.learn.svm.c, "SVM C")->capture_default_str();
-    run_cmd->add_option("--gamma", run.learn.svm.gamma, "RBF gamma (0: 1/num_features)")->capture_default_str();
-    run_cmd->add_option("--folds", run.learn.folds.num_folds, "object-grouped folds (>= objects: leave-one-object-out)")->capture_default_str();
-    run_cmd->add_option("--seed", run.learn.folds.seed, "seed of the fold assignment")->capture_default_str()->check(CLI::NonNegativeNumber);
-    run_cmd->add_option("--threads", run.learn.num_threads, "worker threads (0: all cores)")->capture_default_str();
-    run_cmd->add_option("--num-attributes", run.selection.num_attributes, "attributes to select")->capture_default_str();
-    run_cmd->add_option("--min-positive", run.selection.min_positive_objects, "positive objects an attribute needs")->capture_default_str();
-    run_cmd->add_option("--min-negative", run.selection.min_negative_objects, "negative objects an attribute needs")->capture_default_str();
+    run_cmd->add_option("--gamma", run.learn.svm.gamma, "RBF gamma (0: 1/num_features)")
+        ->capture_default_str();
+    run_cmd
+        ->add_option("--folds", run.learn.folds.num_folds,
+                     "object-grouped folds (>= objects: leave-one-object-out)")
+        ->capture_default_str();
+    run_cmd->add_option("--seed", run.learn.folds.seed, "seed of the fold assignment")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
+    run_cmd->add_option("--threads", run.learn.num_threads, "worker threads (0: all cores)")
+        ->capture_default_str();
+    run_cmd->add_option("--num-attributes", run.selection.num_attributes, "attributes to select")
+        ->capture_default_str();
+    run_cmd
+        ->add_option("--min-positive", run.selection.min_positive_objects,
+                     "positive objects an attribute needs")
+        ->capture_default_str();
+    run_cmd
+        ->add_option("--min-negative", run.selection.min_negative_objects,
+                     "negative objects an attribute needs")
+        ->capture_default_str();
     bool no_nested = false, no_models = false;
-    run_cmd->add_flag("--no-nested-weights", no_nested, "fusion weights from outer-CV kappa (faster, leaks)");
+    run_cmd->add_flag("--no-nested-weights", no_nested,
+                      "fusion weights from outer-CV kappa (faster, leaks)");
     run_cmd->add_flag("--no-models", no_models, "skip training and writing the final models");
     bool no_cache = false;
-    run_cmd->add_flag("--no-cache", no_cache, "recompute every behavior (ignore and keep learn_cache/)");
+    run_cmd->add_flag("--no-cache", no_cache,
+                      "recompute every behavior (ignore and keep learn_cache/)");
     std::string models_dir, features_file;
-    auto* predict_cmd = app.add_subcommand("predict", "predict every selected attribute for each row of a features file");
+    auto* predict_cmd = app.add_subcommand(
+        "predict", "predict every selected attribute for each row of a features file");
     predict_cmd->add_option("--models", models_dir, "models/ folder written by run")->required();
     predict_cmd->add_option("--features", features_file, "<behavior>_<modality>.csv")->required();
     onral::ParseCommandLine(app, argc, argv);

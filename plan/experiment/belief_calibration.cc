@@ -9,15 +9,17 @@
 
 namespace onral::plan {
 
-std::vector<CalibrationBin> CalibrationBins(const std::vector<double>& beliefs, const std::vector<bool>& correct,
-                                            int num_bins) {
-  if (beliefs.size() != correct.size()) throw std::invalid_argument("CalibrationBins: beliefs and correct differ in size");
+std::vector<CalibrationBin> CalibrationBins(const std::vector<double>& beliefs,
+                                            const std::vector<bool>& correct, int num_bins) {
+  if (beliefs.size() != correct.size())
+    throw std::invalid_argument("CalibrationBins: beliefs and correct differ in size");
   if (num_bins < 1) throw std::invalid_argument("CalibrationBins: num_bins must be >= 1");
   std::vector<double> sum(num_bins, 0.0);
   std::vector<int> right(num_bins, 0), count(num_bins, 0);
   for (std::size_t t = 0; t < beliefs.size(); ++t) {
     const double b = beliefs[t];
-    if (!(b >= 0 && b <= 1)) throw std::invalid_argument("CalibrationBins: a belief outside [0, 1]");
+    if (!(b >= 0 && b <= 1))
+      throw std::invalid_argument("CalibrationBins: a belief outside [0, 1]");
     const int bin = std::min(num_bins - 1, static_cast<int>(b * num_bins));
     sum[bin] += b;
     right[bin] += correct[t];
@@ -43,7 +45,8 @@ double ExpectedCalibrationError(const std::vector<CalibrationBin>& bins) {
 namespace {
 
 // Draws the rates hits[b] / trials[b] toward their pooled rate (see ShrinkObservationModel()).
-std::vector<double> ShrunkRates(const std::vector<double>& hits, const std::vector<double>& trials) {
+std::vector<double> ShrunkRates(const std::vector<double>& hits,
+                                const std::vector<double>& trials) {
   double k = 0, n = 0;
   for (std::size_t b = 0; b < hits.size(); ++b) k += hits[b], n += trials[b];
   std::vector<double> rates(hits.size());
@@ -55,7 +58,8 @@ std::vector<double> ShrunkRates(const std::vector<double>& hits, const std::vect
   }
   // E[spread] = (B - 1) p (1 - p) + n tau^2 for rates drawn with variance tau^2.
   const double tau2 = (spread - (static_cast<double>(hits.size()) - 1) * p * (1 - p)) / n;
-  const double strength = tau2 > 1e-12 ? std::max(0.0, p * (1 - p) / tau2 - 1) : std::numeric_limits<double>::infinity();
+  const double strength = tau2 > 1e-12 ? std::max(0.0, p * (1 - p) / tau2 - 1)
+                                       : std::numeric_limits<double>::infinity();
   for (std::size_t b = 0; b < hits.size(); ++b) {
     rates[b] = std::isinf(strength) ? p : (hits[b] + strength * p) / (trials[b] + strength);
   }
@@ -67,7 +71,8 @@ std::vector<double> ShrunkRates(const std::vector<double>& hits, const std::vect
 learn::ObservationModel ShrinkObservationModel(const learn::ObservationModel& theta) {
   learn::ObservationModel shrunk = theta;
   std::map<std::string, std::vector<std::size_t>> by_attribute;
-  for (std::size_t e = 0; e < theta.entries.size(); ++e) by_attribute[theta.entries[e].attribute].push_back(e);
+  for (std::size_t e = 0; e < theta.entries.size(); ++e)
+    by_attribute[theta.entries[e].attribute].push_back(e);
   for (const auto& [attribute, members] : by_attribute) {
     std::vector<double> tp, positives, tn, negatives;
     for (std::size_t e : members) {
@@ -85,7 +90,8 @@ learn::ObservationModel ShrinkObservationModel(const learn::ObservationModel& th
   return shrunk;
 }
 
-learn::ObservationModel TemperObservationModel(const learn::ObservationModel& theta, double reliability) {
+learn::ObservationModel TemperObservationModel(const learn::ObservationModel& theta,
+                                               double reliability) {
   if (!(reliability >= 0 && reliability <= 1)) {
     throw std::invalid_argument("TemperObservationModel: reliability must be in [0, 1]");
   }

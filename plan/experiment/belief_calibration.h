@@ -21,8 +21,8 @@ struct CalibrationBin {
 /// `correct` (whether that answer was right) into `num_bins` equal-width bins; empty bins are
 /// left out. @throws std::invalid_argument on sizes that differ, num_bins < 1 or a belief
 /// outside [0, 1].
-std::vector<CalibrationBin> CalibrationBins(const std::vector<double>& beliefs, const std::vector<bool>& correct,
-                                            int num_bins = 10);
+std::vector<CalibrationBin> CalibrationBins(const std::vector<double>& beliefs,
+                                            const std::vector<bool>& correct, int num_bins = 10);
 
 /// Expected calibration error: sum over bins of count / total * |mean_belief - accuracy|;
 /// 0 without trials.
@@ -39,7 +39,8 @@ learn::ObservationModel ShrinkObservationModel(const learn::ObservationModel& th
 /// Theta as an observation that is informative only with probability `reliability` and a
 /// fair coin otherwise: P'(z | y) = reliability * P(z | y) + (1 - reliability) / 2 per
 /// attribute. 1 leaves Theta unchanged. @throws std::invalid_argument unless 0 <= r <= 1.
-learn::ObservationModel TemperObservationModel(const learn::ObservationModel& theta, double reliability);
+learn::ObservationModel TemperObservationModel(const learn::ObservationModel& theta,
+                                               double reliability);
 
 /// A trial the robot was told the outcome of: its prior over y (2^N values, bit i =
 /// attribute i), per successful observation and attribute i P(z_i | y_i = 0) and

@@ -39,7 +39,8 @@ class KeyNamer {
       k.resize(dot);
     }
     const auto it = origins_.lower_bound(key + ".");
-    if (it != origins_.end() && it->first.compare(0, key.size() + 1, key + ".") == 0) return &it->second;
+    if (it != origins_.end() && it->first.compare(0, key.size() + 1, key + ".") == 0)
+      return &it->second;
     return nullptr;
   }
 
@@ -49,7 +50,8 @@ class KeyNamer {
   }
 
   [[noreturn]] void Unknown(const std::string& key) const {
-    if (const std::string* origin = Origin(key)) throw ConfigError(*origin + ": unknown key '" + key + "'", true);
+    if (const std::string* origin = Origin(key))
+      throw ConfigError(*origin + ": unknown key '" + key + "'", true);
     throw ConfigError(name_ + ": unknown key '" + key + "'", false);
   }
 
@@ -65,10 +67,14 @@ class Reader {
   Reader(const Json& object, std::string prefix, const KeyNamer& namer)
       : object_(object), prefix_(std::move(prefix)), namer_(namer) {}
 
-  std::string Key(const std::string& key) const { return prefix_.empty() ? key : prefix_ + "." + key; }
+  std::string Key(const std::string& key) const {
+    return prefix_.empty() ? key : prefix_ + "." + key;
+  }
   bool Has(const std::string& key) const { return object_.contains(key); }
   const Json& At(const std::string& key) const { return object_.at(key); }
-  [[noreturn]] void Fail(const std::string& key, const std::string& what) const { namer_.Fail(Key(key), what); }
+  [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
+    namer_.Fail(Key(key), what);
+  }
 
   void CheckKeys(const std::set<std::string>& known) const {
     for (const auto& [key, value] : object_.items()) {
@@ -95,7 +101,8 @@ class Reader {
   void Int(const std::string& key, long long min, long long max, Integer* value) const {
     if (!Has(key)) return;
     const Json& v = At(key);
-    const std::string expected = "expected a whole number in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+    const std::string expected =
+        "expected a whole number in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
     long long n = 0;
     if (v.is_number_unsigned()) {
       const auto u = v.get<std::uint64_t>();
@@ -118,7 +125,8 @@ class Reader {
 
   // A finite number with `valid` true; `constraint` says what valid means ("must be > 0").
   template <typename Valid>
-  void Double(const std::string& key, const std::string& constraint, Valid valid, double* value) const {
+  void Double(const std::string& key, const std::string& constraint, Valid valid,
+              double* value) const {
     if (!Has(key)) return;
     const Json& v = At(key);
     if (!v.is_number()) Fail(key, "expected a number, got " + Shown(v));
@@ -130,14 +138,16 @@ class Reader {
   void Seeds(const std::string& key, std::vector<std::uint64_t>* seeds) const {
     if (!Has(key)) return;
     const Json& v = At(key);
-    if (!v.is_array() || v.empty()) Fail(key, "expected an array of one or more seeds, got " + Shown(v));
+    if (!v.is_array() || v.empty())
+      Fail(key, "expected an array of one or more seeds, got " + Shown(v));
     seeds->clear();
     for (const Json& seed : v) {
       if (seed.is_number_unsigned()) {
         seeds->push_back(seed.get<std::uint64_t>());
       } else if (seed.is_number_integer() && seed.get<std::int64_t>() >= 0) {
         seeds->push_back(static_cast<std::uint64_t>(seed.get<std::int64_t>()));
-      } else if (seed.is_number_float() && seed.get<double>() >= 0 && seed.get<double>() <= 9007199254740992.0 &&
+      } else if (seed.is_number_float() && seed.get<double>() >= 0 &&
+                 seed.get<double>() <= 9007199254740992.0 &&
                  seed.get<double>() == std::floor(seed.get<double>())) {
         seeds->push_back(static_cast<std::uint64_t>(seed.get<double>()));
       } else {
@@ -173,22 +183,27 @@ class Reader {
 
 }  // namespace
 
-Json ParseConfigJson(const std::string& text, const std::string& name) { return ParseJsonStrictly(text, name); }
+Json ParseConfigJson(const std::string& text, const std::string& name) {
+  return ParseJsonStrictly(text, name);
+}
 
 void CheckInputFile(const std::filesystem::path& path, const std::string& what) {
   const std::string prefix = what.empty() ? "" : what + " ";
   std::error_code error;
   const auto status = std::filesystem::status(path, error);
   if (!std::filesystem::exists(status)) throw InputError(prefix + path.string() + ": no such file");
-  if (std::filesystem::is_directory(status)) throw InputError(prefix + path.string() + ": is a directory");
+  if (std::filesystem::is_directory(status))
+    throw InputError(prefix + path.string() + ": is a directory");
 }
 
 void CheckInputFolder(const std::filesystem::path& path, const std::string& what) {
   const std::string prefix = what.empty() ? "" : what + " ";
   std::error_code error;
   const auto status = std::filesystem::status(path, error);
-  if (!std::filesystem::exists(status)) throw InputError(prefix + path.string() + ": no such folder");
-  if (!std::filesystem::is_directory(status)) throw InputError(prefix + path.string() + ": is not a folder");
+  if (!std::filesystem::exists(status))
+    throw InputError(prefix + path.string() + ": no such folder");
+  if (!std::filesystem::is_directory(status))
+    throw InputError(prefix + path.string() + ": is not a folder");
 }
 
 Json ReadConfigFile(const std::filesystem::path& path) {
@@ -199,7 +214,8 @@ Json ReadConfigFile(const std::filesystem::path& path) {
 void ApplyOverrides(Json* json, const std::vector<std::string>& overrides) {
   for (const auto& o : overrides) {
     const auto eq = o.find('=');
-    if (eq == std::string::npos || eq == 0) throw std::invalid_argument("'" + o + "': expected key=value");
+    if (eq == std::string::npos || eq == 0)
+      throw std::invalid_argument("'" + o + "': expected key=value");
     const std::string key = o.substr(0, eq), text = o.substr(eq + 1);
     Json value = Json::parse(text, nullptr, false);
     if (value.is_discarded()) value = text;
@@ -207,11 +223,13 @@ void ApplyOverrides(Json* json, const std::vector<std::string>& overrides) {
     std::size_t start = 0;
     for (std::size_t dot;; start = dot + 1) {
       dot = key.find('.', start);
-      const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+      const std::string part =
+          key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
       if (part.empty()) throw std::invalid_argument("'" + o + "': empty part in key '" + key + "'");
       if (!node->is_object() && !node->is_null()) {
         if (start == 0) throw std::invalid_argument("'" + o + "': the config is not a JSON object");
-        throw std::invalid_argument("'" + o + "': '" + key.substr(0, start - 1) + "' is not an object");
+        throw std::invalid_argument("'" + o + "': '" + key.substr(0, start - 1) +
+                                    "' is not an object");
       }
       if (dot == std::string::npos) {
         (*node)[part] = value;
@@ -225,13 +243,36 @@ void ApplyOverrides(Json* json, const std::vector<std::string>& overrides) {
 ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name,
                                        const std::map<std::string, std::string>& origins) {
   const KeyNamer namer(name, origins);
-  if (!json.is_object()) throw ConfigError(name + ": expected a JSON object, got " + Shown(json), false);
+  if (!json.is_object())
+    throw ConfigError(name + ": expected a JSON object, got " + Shown(json), false);
   const Reader root(json, "", namer);
-  root.CheckKeys({"dataset", "dataset_dir", "strategy", "attributes_per_query", "num_batches", "trials_per_batch",
-                  "num_test_trials", "budget_seconds", "max_steps", "max_trial_seconds", "discount",
-                  "failure_probability", "report_reward", "alpha", "beta", "delta", "bounded_shaping", "pretraining",
-                  "evaluate_on", "calibrated", "costs", "seeds", "solver", "learn", "keep_test_trials",
-                  "merge_repeated_recordings", "comment"});
+  root.CheckKeys({"dataset",
+                  "dataset_dir",
+                  "strategy",
+                  "attributes_per_query",
+                  "num_batches",
+                  "trials_per_batch",
+                  "num_test_trials",
+                  "budget_seconds",
+                  "max_steps",
+                  "max_trial_seconds",
+                  "discount",
+                  "failure_probability",
+                  "report_reward",
+                  "alpha",
+                  "beta",
+                  "delta",
+                  "bounded_shaping",
+                  "pretraining",
+                  "evaluate_on",
+                  "calibrated",
+                  "costs",
+                  "seeds",
+                  "solver",
+                  "learn",
+                  "keep_test_trials",
+                  "merge_repeated_recordings",
+                  "comment"});
   ExperimentConfig config;
   config.name = name;
   config.origins = origins;
@@ -255,18 +296,23 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   root.Int("num_batches", 0, 10000, &loop.num_batches);
   root.Int("trials_per_batch", 0, 1000000, &loop.trials_per_batch);
   root.Int("num_test_trials", 0, 10000000, &loop.num_test_trials);
-  root.Double("budget_seconds", "must be >= 0 (0: 50 for N = 1, 80 for N = 2)", non_negative, &loop.budget_seconds);
+  root.Double("budget_seconds", "must be >= 0 (0: 50 for N = 1, 80 for N = 2)", non_negative,
+              &loop.budget_seconds);
   root.Int("max_steps", 1, 1000000, &loop.max_steps);
   root.Bool("merge_repeated_recordings", &loop.merge_repeated_recordings);
-  root.Double("max_trial_seconds", "must be >= 0 (0: 4 x the budget)", non_negative, &loop.max_trial_seconds);
-  root.Double("discount", "must be in (0, 1)", [](double x) { return x > 0 && x < 1; }, &loop.discount);
-  root.Double("failure_probability", "must be in [0, 1)", [](double x) { return x >= 0 && x < 1; },
-              &loop.failure_probability);
+  root.Double("max_trial_seconds", "must be >= 0 (0: 4 x the budget)", non_negative,
+              &loop.max_trial_seconds);
+  root.Double(
+      "discount", "must be in (0, 1)", [](double x) { return x > 0 && x < 1; }, &loop.discount);
+  root.Double(
+      "failure_probability", "must be in [0, 1)", [](double x) { return x >= 0 && x < 1; },
+      &loop.failure_probability);
   root.Double("report_reward", "must be > 0", positive, &loop.report_reward);
   root.Double("alpha", "must be >= 0", non_negative, &loop.itrs.alpha);
   root.Double("beta", "must be >= 0", non_negative, &loop.itrs.beta);
   if (root.Has("delta") && root.At("delta").is_string()) {
-    if (root.At("delta") != "auto") root.Fail("delta", "expected a number > 0 or \"auto\", got " + Shown(root.At("delta")));
+    if (root.At("delta") != "auto")
+      root.Fail("delta", "expected a number > 0 or \"auto\", got " + Shown(root.At("delta")));
     loop.auto_delta = true;
   } else {
     root.Double("delta", "must be > 0 or \"auto\"", positive, &loop.itrs.delta);
@@ -277,7 +323,8 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   if (pretraining == "query") {
     loop.pretraining = LoopOptions::Pretraining::kQuery;
   } else if (pretraining != "all-attributes") {
-    root.Fail("pretraining", "expected \"all-attributes\" or \"query\", got \"" + pretraining + "\"");
+    root.Fail("pretraining",
+              "expected \"all-attributes\" or \"query\", got \"" + pretraining + "\"");
   }
   std::string evaluate_on = "test";
   root.String("evaluate_on", &evaluate_on);
@@ -296,7 +343,8 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   }
   if (root.Has("calibrated")) {
     const Reader calibrated = root.Object("calibrated");
-    calibrated.CheckKeys({"base_rate_prior", "shrink_theta", "fit_reliability", "fit_on_unseen_objects"});
+    calibrated.CheckKeys(
+        {"base_rate_prior", "shrink_theta", "fit_reliability", "fit_on_unseen_objects"});
     calibrated.Bool("base_rate_prior", &loop.calibrated.base_rate_prior);
     calibrated.Bool("shrink_theta", &loop.calibrated.shrink_theta);
     calibrated.Bool("fit_reliability", &loop.calibrated.fit_reliability);
@@ -319,8 +367,8 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
     loop.costs = ReadActionCosts(costs_path);
     for (const auto& [behavior, cost] : loop.costs) {
       if (!std::isfinite(cost) || !(cost > 0)) {
-        throw ConfigError(costs_path.string() + ": cost of '" + behavior + "' must be a number > 0, got " +
-                              FormatDouble(cost),
+        throw ConfigError(costs_path.string() + ": cost of '" + behavior +
+                              "' must be a number > 0, got " + FormatDouble(cost),
                           false);
       }
     }
@@ -338,10 +386,12 @@ void CheckDatasetFolder(const ExperimentConfig& config) {
   std::error_code error;
   if (std::filesystem::is_directory(config.dataset_dir, error)) return;
   const KeyNamer namer(config.name, config.origins);
-  const std::string what = config.dataset_dir.string() + (std::filesystem::exists(config.dataset_dir, error)
-                                                               ? ": is not a folder"
-                                                               : ": no such folder (the dataset folder)");
-  if (config.json.contains("dataset_dir") || namer.Origin("dataset_dir")) namer.Fail("dataset_dir", what);
+  const std::string what =
+      config.dataset_dir.string() + (std::filesystem::exists(config.dataset_dir, error)
+                                         ? ": is not a folder"
+                                         : ": no such folder (the dataset folder)");
+  if (config.json.contains("dataset_dir") || namer.Origin("dataset_dir"))
+    namer.Fail("dataset_dir", what);
   namer.Fail("dataset", what + " (dataset_dir defaults to out/<dataset>)");
 }
 
@@ -352,14 +402,17 @@ void CheckExperimentInputs(const ExperimentConfig& config, const learn::Dataset&
   const LoopOptions& loop = config.loop;
   const int n = loop.attributes_per_query;
   if (static_cast<int>(attributes.size()) < n) {
-    namer.Fail("attributes_per_query", std::to_string(n) + " attributes per query, but " + attributes_path.string() +
-                                           " lists " + std::to_string(attributes.size()));
+    namer.Fail("attributes_per_query", std::to_string(n) + " attributes per query, but " +
+                                           attributes_path.string() + " lists " +
+                                           std::to_string(attributes.size()));
   }
   std::vector<int> indices;
   for (const auto& a : attributes) {
     const int index = recorded.AttributeIndex(a);
     if (index < 0) {
-      throw ConfigError(attributes_path.string() + ": attribute '" + a + "' is not in the dataset's labels.csv", false);
+      throw ConfigError(
+          attributes_path.string() + ": attribute '" + a + "' is not in the dataset's labels.csv",
+          false);
     }
     indices.push_back(index);
   }
@@ -375,7 +428,8 @@ void CheckExperimentInputs(const ExperimentConfig& config, const learn::Dataset&
     }
   }
   if (!any_behavior) {
-    throw ConfigError((config.dataset_dir / "features").string() + ": no behavior with a known role", false);
+    throw ConfigError(
+        (config.dataset_dir / "features").string() + ": no behavior with a known role", false);
   }
   const TrialLibrary library = BuildTrialLibrary(recorded);
   int objects = 0;
@@ -386,8 +440,8 @@ void CheckExperimentInputs(const ExperimentConfig& config, const learn::Dataset&
   }
   if (objects < 3) {
     namer.Fail("attributes_per_query", "needs at least 3 objects labeled for " + std::to_string(n) +
-                                           " of the attributes of " + attributes_path.string() + ", the dataset has " +
-                                           std::to_string(objects));
+                                           " of the attributes of " + attributes_path.string() +
+                                           ", the dataset has " + std::to_string(objects));
   }
 }
 

@@ -3,10 +3,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "common/csv.h"
 #include "learn/dataset.h"
@@ -45,7 +44,7 @@ struct ExperimentConfig {
   std::filesystem::path dataset_dir;
   std::vector<std::uint64_t> seeds{1};
   LoopOptions loop;
-  nlohmann::json json;  // the effective config, as recorded in every output
+  nlohmann::json json;               // the effective config, as recorded in every output
   std::filesystem::path costs_file;  // <dataset_dir>/costs.csv when the config has no costs
   /// Where each key given on the command line came from (dotted key -> "--set k=v"), so
   /// errors name the flag rather than the file.

@@ -28,15 +28,18 @@ double SaturatingValue(const SaturatingFit& fit, double x) {
 
 SaturatingFit FitSaturatingCurve(const std::vector<double>& x, const std::vector<double>& y,
                                  const CurveFitOptions& options) {
-  if (x.size() != y.size()) throw std::invalid_argument("FitSaturatingCurve: x and y differ in size");
+  if (x.size() != y.size())
+    throw std::invalid_argument("FitSaturatingCurve: x and y differ in size");
   if (x.size() < 3) throw std::invalid_argument("FitSaturatingCurve: need at least 3 points");
-  if (!(options.min_value < options.max_value)) throw std::invalid_argument("CurveFitOptions: need min_value < max_value");
+  if (!(options.min_value < options.max_value))
+    throw std::invalid_argument("CurveFitOptions: need min_value < max_value");
   if (!(options.min_tau > 0 && options.max_tau > options.min_tau)) {
     throw std::invalid_argument("CurveFitOptions: need 0 < min_tau < max_tau");
   }
   for (std::size_t i = 0; i < x.size(); ++i) {
     if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
-      throw std::invalid_argument("FitSaturatingCurve: point " + std::to_string(i) + " is not finite");
+      throw std::invalid_argument("FitSaturatingCurve: point " + std::to_string(i) +
+                                  " is not finite");
     }
   }
   const double span = std::max(*std::max_element(x.begin(), x.end()), 1e-6);
@@ -44,12 +47,13 @@ SaturatingFit FitSaturatingCurve(const std::vector<double>& x, const std::vector
   double best_cost = std::numeric_limits<double>::infinity();
   for (double start : {0.1, 0.3, 1.0, 3.0}) {
     double p[3] = {std::clamp(y.back(), options.min_value, options.max_value),
-                   std::clamp(y.front(), options.min_value, options.max_value), std::log(std::clamp(start * span, options.min_tau, options.max_tau))};
+                   std::clamp(y.front(), options.min_value, options.max_value),
+                   std::log(std::clamp(start * span, options.min_tau, options.max_tau))};
     ceres::Problem problem;
     for (std::size_t i = 0; i < x.size(); ++i) {
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<SaturatingResidual, 1, 3>(new SaturatingResidual{x[i], y[i]}),
-          nullptr, p);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SaturatingResidual, 1, 3>(
+                                   new SaturatingResidual{x[i], y[i]}),
+                               nullptr, p);
     }
     for (int k = 0; k < 2; ++k) {
       problem.SetParameterLowerBound(p, k, options.min_value);

@@ -31,7 +31,9 @@ double SecondsSince(Clock::time_point start) {
 constexpr std::uint64_t kSplitStream = 1, kPretrainStream = 2, kTrainStream = 3, kTestStream = 4,
                         kValidationStream = 5;
 
-bool IsRandom(Strategy s) { return s == Strategy::kRandomLegal || s == Strategy::kRandomLegalOffline; }
+bool IsRandom(Strategy s) {
+  return s == Strategy::kRandomLegal || s == Strategy::kRandomLegalOffline;
+}
 bool IsShaped(Strategy s) { return s == Strategy::kItrs || s == Strategy::kItrsCalibrated; }
 
 // Runs fn(i) for i in [0, n) on up to `threads` threads (at least one); rethrows the
@@ -82,7 +84,9 @@ class Loop {
  public:
   Loop(const learn::Dataset& recorded, const std::vector<std::string>& attributes,
        const LoopOptions& options)
-      : recorded_(recorded), attributes_(attributes), options_(options),
+      : recorded_(recorded),
+        attributes_(attributes),
+        options_(options),
         library_(BuildTrialLibrary(recorded)),
         predictions_(attributes.size(), InstanceCounts(recorded)) {
     options_.Validate();
@@ -99,7 +103,8 @@ class Loop {
     }
     for (const auto& a : attributes_) {
       const int index = recorded_.AttributeIndex(a);
-      if (index < 0) throw std::invalid_argument("RunOnralLoop: attribute '" + a + "' is not in the dataset");
+      if (index < 0)
+        throw std::invalid_argument("RunOnralLoop: attribute '" + a + "' is not in the dataset");
       recorded_attribute_.push_back(index);
     }
     // Behaviors: the recorded ones with a known role and a cost.
@@ -113,7 +118,8 @@ class Loop {
       behaviors_.push_back(name);
       recorded_behavior_.push_back(b);
     }
-    if (behaviors_.empty()) throw std::invalid_argument("RunOnralLoop: no behavior with a known role");
+    if (behaviors_.empty())
+      throw std::invalid_argument("RunOnralLoop: no behavior with a known role");
     // The robot's dataset: the recorded structure, no instances yet.
     robot_.attributes = attributes_;
     for (const auto& data : recorded_.behaviors) {
@@ -182,7 +188,8 @@ class Loop {
     result->pretraining_objects.assign(objects_.begin(), objects_.begin() + third);
     result->training_objects.assign(objects_.begin() + third, objects_.begin() + 2 * third);
     result->testing_objects.assign(objects_.begin() + 2 * third, objects_.end());
-    for (auto* part : {&result->pretraining_objects, &result->training_objects, &result->testing_objects}) {
+    for (auto* part :
+         {&result->pretraining_objects, &result->training_objects, &result->testing_objects}) {
       std::sort(part->begin(), part->end());
     }
     if (options_.auto_delta) {
@@ -203,10 +210,12 @@ class Loop {
       std::mt19937_64 pick(DeriveSeed(options_.seed, kValidationStream, 0));
       std::shuffle(training.begin(), training.end(), pick);
       const std::size_t validation = std::max<std::size_t>(1, training.size() / 3);
-      if (training.size() < 2) throw std::invalid_argument("RunOnralLoop: too few training objects to validate on");
+      if (training.size() < 2)
+        throw std::invalid_argument("RunOnralLoop: too few training objects to validate on");
       result->testing_objects.assign(training.begin(), training.begin() + validation);
       result->training_objects.assign(training.begin() + validation, training.end());
-      for (auto* part : {&result->training_objects, &result->testing_objects}) std::sort(part->begin(), part->end());
+      for (auto* part : {&result->training_objects, &result->testing_objects})
+        std::sort(part->begin(), part->end());
     }
     training_objects_ = result->training_objects;
     testing_objects_ = result->testing_objects;
@@ -219,7 +228,8 @@ class Loop {
     return it->second;
   }
 
-  void AddCollected(const std::string& object, const Collected& c, const std::vector<std::int8_t>& labels) {
+  void AddCollected(const std::string& object, const Collected& c,
+                    const std::vector<std::int8_t>& labels) {
     const auto& data = recorded_.behaviors[c.behavior];
     if (options_.merge_repeated_recordings) {
       const auto key = std::make_tuple(c.behavior, object, data.trial[c.instance]);
@@ -256,14 +266,16 @@ class Loop {
         // One query per object, as a trial draws it; only its attributes are labeled.
         const std::vector<int> query = DrawAttributes(object, &rng);
         for (std::size_t a = 0; a < labels.size(); ++a) {
-          if (std::find(query.begin(), query.end(), static_cast<int>(a)) == query.end()) labels[a] = -1;
+          if (std::find(query.begin(), query.end(), static_cast<int>(a)) == query.end())
+            labels[a] = -1;
         }
       }
       for (std::size_t b = 0; b < behaviors_.size(); ++b) {
         seconds += Cost(b);
         const DrawnTrial drawn = DrawTrial(library_, recorded_behavior_[b], object, &rng);
         if (drawn.instance < 0) continue;
-        AddCollected(object, {recorded_behavior_[b], static_cast<std::size_t>(drawn.instance)}, labels);
+        AddCollected(object, {recorded_behavior_[b], static_cast<std::size_t>(drawn.instance)},
+                     labels);
       }
     }
     result->pretraining_cost_hours = seconds / 3600;
@@ -274,7 +286,9 @@ class Loop {
     object_labels_.clear();
     for (const auto& data : robot_.behaviors) {
       for (std::size_t i = 0; i < data.num_instances(); ++i) {
-        auto& labels = object_labels_.try_emplace(data.object[i], attributes_.size(), std::int8_t{-1}).first->second;
+        auto& labels =
+            object_labels_.try_emplace(data.object[i], attributes_.size(), std::int8_t{-1})
+                .first->second;
         for (std::size_t a = 0; a < attributes_.size(); ++a) {
           if (data.labels[a][i] >= 0) labels[a] = data.labels[a][i];
         }
@@ -283,7 +297,8 @@ class Loop {
     if (!changed.empty()) {
       const std::vector<int> indices(changed.begin(), changed.end());
       learn::CrossValidationResult cv = learn::CrossValidate(robot_, indices, options_.learn);
-      auto models = std::make_shared<learn::ModelSet>(learn::TrainModels(robot_, indices, cv, options_.learn));
+      auto models = std::make_shared<learn::ModelSet>(
+          learn::TrainModels(robot_, indices, cv, options_.learn));
       for (std::size_t s = 0; s < indices.size(); ++s) {
         const int a = indices[s];
         scores_[a].clear();
@@ -301,11 +316,13 @@ class Loop {
       }
     }
     learn::CrossValidationResult merged;
-    for (const auto& scores : scores_) merged.behaviors.insert(merged.behaviors.end(), scores.begin(), scores.end());
+    for (const auto& scores : scores_)
+      merged.behaviors.insert(merged.behaviors.end(), scores.begin(), scores.end());
     theta_ = learn::BuildObservationModel(robot_, merged, attributes_);
     if (options_.strategy == Strategy::kItrsCalibrated) {
       const auto& parts = options_.calibrated;
-      const learn::ObservationModel shrunk = parts.shrink_theta ? ShrinkObservationModel(theta_) : theta_;
+      const learn::ObservationModel shrunk =
+          parts.shrink_theta ? ShrinkObservationModel(theta_) : theta_;
       std::vector<LabeledEvidence> evidence;
       for (const auto& trial : labeled_trials_) evidence.push_back(Evidence(shrunk, trial));
       reliability_ = parts.fit_reliability ? FitReliability(evidence) : 1.0;
@@ -356,10 +373,12 @@ class Loop {
   }
 
   // Builds (and for POMDP strategies solves) the policies of `queries` not cached yet.
-  int PreparePolicies(const std::vector<TrialDraw>& draws, double* seconds, CurvePoint* point = nullptr) {
+  int PreparePolicies(const std::vector<TrialDraw>& draws, double* seconds,
+                      CurvePoint* point = nullptr) {
     std::vector<std::vector<int>> missing;
     for (const auto& d : draws) {
-      if (!policies_.count(d.query) && std::find(missing.begin(), missing.end(), d.query) == missing.end()) {
+      if (!policies_.count(d.query) &&
+          std::find(missing.begin(), missing.end(), d.query) == missing.end()) {
         missing.push_back(d.query);
       }
     }
@@ -420,7 +439,9 @@ class Loop {
     return query;
   }
 
-  std::vector<double> MarginalY(const std::vector<double>& belief) const { return plan::MarginalY(belief, n_); }
+  std::vector<double> MarginalY(const std::vector<double>& belief) const {
+    return plan::MarginalY(belief, n_);
+  }
 
   // One trial under the current models and policies; `collected` receives what it sensed.
   TrialLog RunTrial(const TrialDraw& draw, std::mt19937_64* rng, std::vector<Collected>* collected,
@@ -454,8 +475,8 @@ class Loop {
           if (log.cost + Cost(a) <= options_.budget_seconds) action = a;
         }
       } else {
-        const LoopStep next = ChooseLoopStep(pomdp, qp.policy, belief, state, step, log.cost, options_.max_steps,
-                                             options_.max_trial_seconds);
+        const LoopStep next = ChooseLoopStep(pomdp, qp.policy, belief, state, step, log.cost,
+                                             options_.max_steps, options_.max_trial_seconds);
         action = next.action;
         if (action < 0) {
           answer = next.answer;
@@ -486,10 +507,12 @@ class Loop {
           for (int i = 0; i < n_; ++i) {
             const learn::FusedClassifier* classifier = classifiers_[draw.query[i]][action];
             ONRAL_CHECK(classifier != nullptr);
-            if (predictions_.Predict(draw.query[i], recorded_behavior_[action], drawn, *classifier)) observation |= 1 << i;
+            if (predictions_.Predict(draw.query[i], recorded_behavior_[action], drawn, *classifier))
+              observation |= 1 << i;
           }
           instance = drawn.instance;
-          if (collected) collected->push_back({recorded_behavior_[action], static_cast<std::size_t>(instance)});
+          if (collected)
+            collected->push_back({recorded_behavior_[action], static_cast<std::size_t>(instance)});
         }
       }
       log.recorded_trials.push_back(instance);
@@ -513,7 +536,8 @@ class Loop {
       if (log.recorded_trials[k] < 0) continue;
       int z = 0;
       for (int i = 0; i < n_; ++i) z |= (log.observations[k][2 + i] == '1') << i;
-      const int behavior = static_cast<int>(std::find(behaviors_.begin(), behaviors_.end(), log.actions[k]) - behaviors_.begin());
+      const int behavior = static_cast<int>(
+          std::find(behaviors_.begin(), behaviors_.end(), log.actions[k]) - behaviors_.begin());
       trial.observations.push_back({behavior, z});
     }
     return trial;
@@ -548,14 +572,17 @@ class Loop {
       *training_seconds += log.cost;
       steps_ += steps[t];
       // Feedback: N = 1 the truth; N > 1 the values only when the answer was right.
-      const std::vector<std::int8_t> labels = FeedbackLabels(draws[t].query, log.truth, log.correct, attributes_.size());
+      const std::vector<std::int8_t> labels =
+          FeedbackLabels(draws[t].query, log.truth, log.correct, attributes_.size());
       // Every trial's feedback counts: a wrong N = 2 answer says which y it was not.
-      // Unseen: the classifiers of this batch were trained with no label of the object for the query.
+      // Unseen: the classifiers of this batch were trained with no label of the object for the
+      // query.
       const auto known = object_labels_.find(log.object);
       const bool unseen = known == object_labels_.end() ||
                           std::none_of(draws[t].query.begin(), draws[t].query.end(),
                                        [&](int a) { return known->second[a] >= 0; });
-      if (options_.strategy == Strategy::kItrsCalibrated && (unseen || !options_.calibrated.fit_on_unseen_objects)) {
+      if (options_.strategy == Strategy::kItrsCalibrated &&
+          (unseen || !options_.calibrated.fit_on_unseen_objects)) {
         labeled_trials_.push_back(Labeled(draws[t], log));
       }
       // Frozen perception: what the trial sensed is not kept.
@@ -601,13 +628,17 @@ class Loop {
       auto it = base_rate_answer.find(draws[t].query);
       if (it == base_rate_answer.end()) {
         const auto rates = BaseRates(draws[t].query);
-        it = base_rate_answer.emplace(draws[t].query, std::max_element(rates.begin(), rates.end()) - rates.begin()).first;
+        it = base_rate_answer
+                 .emplace(draws[t].query,
+                          std::max_element(rates.begin(), rates.end()) - rates.begin())
+                 .first;
       }
       base_rate_right += logs[t].truth == it->second;
       answer_beliefs.push_back(std::clamp(logs[t].beliefs.back()[logs[t].answer], 0.0, 1.0));
       answers_right.push_back(logs[t].correct);
       point->mean_answer_belief += answer_beliefs.back() / count;
-      point->mean_positive_reward_steps += static_cast<double>(logs[t].positive_reward_steps) / count;
+      point->mean_positive_reward_steps +=
+          static_cast<double>(logs[t].positive_reward_steps) / count;
       correct += logs[t].correct;
       cost += logs[t].cost;
       steps_ += steps[t];
@@ -676,8 +707,8 @@ class Loop {
   TrialLibrary library_;
   PredictionCache predictions_;  // of classifiers_ on recorded instances
   int n_ = 1;
-  std::vector<int> recorded_attribute_;       // slot -> recorded attribute index
-  std::vector<std::string> behaviors_;        // POMDP behavior order
+  std::vector<int> recorded_attribute_;         // slot -> recorded attribute index
+  std::vector<std::string> behaviors_;          // POMDP behavior order
   std::vector<std::size_t> recorded_behavior_;  // POMDP behavior -> recorded index
   std::vector<std::string> objects_, training_objects_, testing_objects_;
   learn::Dataset robot_;
@@ -685,7 +716,7 @@ class Loop {
   std::map<std::tuple<std::size_t, std::string, int>, std::size_t> instance_of_;
   std::vector<std::shared_ptr<learn::ModelSet>> owners_;  // [slot]: set holding its classifiers
   std::vector<std::vector<const learn::FusedClassifier*>> classifiers_;  // [slot][behavior]
-  std::vector<std::vector<learn::Score>> scores_;                         // [slot]: behavior-level
+  std::vector<std::vector<learn::Score>> scores_;                        // [slot]: behavior-level
   learn::ObservationModel theta_;
   std::map<std::vector<int>, QueryPolicy> policies_;
   // Per object, per slot: its label among the robot's instances (-1: none), as of the last
@@ -698,8 +729,9 @@ class Loop {
 
 }  // namespace
 
-LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy, const std::vector<double>& belief,
-                        int state, int steps, double cost, int max_steps, double max_trial_seconds) {
+LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy,
+                        const std::vector<double>& belief, int state, int steps, double cost,
+                        int max_steps, double max_trial_seconds) {
   LoopStep next;
   int action = -1;
   if (steps < max_steps && cost < max_trial_seconds) {
@@ -729,9 +761,10 @@ LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy, const st
 
 int LoopSuccessorState(const Pomdp& pomdp, int action, int state) {
   const auto& row = pomdp.transitions(action, state);
-  return std::max_element(row.begin(), row.end(), [](const Transition& a, const Transition& b) {
-           return a.probability < b.probability;
-         })->state;
+  return std::max_element(
+             row.begin(), row.end(),
+             [](const Transition& a, const Transition& b) { return a.probability < b.probability; })
+      ->state;
 }
 
 std::vector<double> MarginalY(const std::vector<double>& belief, int num_attributes) {
@@ -741,8 +774,8 @@ std::vector<double> MarginalY(const std::vector<double>& belief, int num_attribu
   return y;
 }
 
-std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth, bool correct, std::size_t num_slots,
-                                        bool always_learn) {
+std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth, bool correct,
+                                        std::size_t num_slots, bool always_learn) {
   std::vector<std::int8_t> labels(num_slots, -1);
   if (query.size() == 1 || correct || always_learn) {
     for (std::size_t i = 0; i < query.size(); ++i) labels[query[i]] = (truth >> i) & 1;
@@ -751,34 +784,42 @@ std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth
 }
 
 Strategy StrategyFromString(const std::string& name) {
-  for (Strategy s : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline, Strategy::kRepeatedAssembly, Strategy::kItrs,
-                     Strategy::kItrsCalibrated}) {
+  for (Strategy s : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline,
+                     Strategy::kRepeatedAssembly, Strategy::kItrs, Strategy::kItrsCalibrated}) {
     if (name == StrategyName(s)) return s;
   }
-  throw std::invalid_argument("unknown strategy '" + name +
-                              "': expected random-legal, random-legal-offline, repeated-assembly, itrs or itrs-calibrated");
+  throw std::invalid_argument(
+      "unknown strategy '" + name +
+      "': expected random-legal, random-legal-offline, repeated-assembly, itrs or itrs-calibrated");
 }
 
 std::string StrategyName(Strategy strategy) {
   switch (strategy) {
-    case Strategy::kRandomLegal: return "random-legal";
-    case Strategy::kRandomLegalOffline: return "random-legal-offline";
-    case Strategy::kRepeatedAssembly: return "repeated-assembly";
-    case Strategy::kItrs: return "itrs";
-    case Strategy::kItrsCalibrated: return "itrs-calibrated";
+    case Strategy::kRandomLegal:
+      return "random-legal";
+    case Strategy::kRandomLegalOffline:
+      return "random-legal-offline";
+    case Strategy::kRepeatedAssembly:
+      return "repeated-assembly";
+    case Strategy::kItrs:
+      return "itrs";
+    case Strategy::kItrsCalibrated:
+      return "itrs-calibrated";
   }
   return "?";
 }
 
 void LoopOptions::Validate() const {
   auto fail = [](const std::string& what) { throw std::invalid_argument("LoopOptions::" + what); };
-  if (attributes_per_query < 1 || attributes_per_query > 4) fail("attributes_per_query must be in 1..4");
+  if (attributes_per_query < 1 || attributes_per_query > 4)
+    fail("attributes_per_query must be in 1..4");
   if (num_batches < 0) fail("num_batches must be >= 0");
   if (trials_per_batch < 0) fail("trials_per_batch must be >= 0");
   if (num_test_trials < 0) fail("num_test_trials must be >= 0");
   if (budget_seconds < 0) fail("budget_seconds must be >= 0");
   if (max_steps < 1) fail("max_steps must be >= 1");
-  if (!(failure_probability >= 0 && failure_probability < 1)) fail("failure_probability must be in [0, 1)");
+  if (!(failure_probability >= 0 && failure_probability < 1))
+    fail("failure_probability must be in [0, 1)");
   if (num_threads < 1) fail("num_threads must be >= 1");
   solver.Validate();
 }

@@ -9,8 +9,8 @@
 #include "learn/cross_validation.h"
 #include "learn/dataset.h"
 #include "learn/observation_model.h"
-#include "plan/experiment/belief_calibration.h"
 #include "plan/alpha_vectors.h"
+#include "plan/experiment/belief_calibration.h"
 #include "plan/itrs_reward.h"
 #include "plan/pomdp.h"
 #include "plan/solver.h"
@@ -27,7 +27,13 @@ namespace onral::plan {
 ///                        the feedback of the robot's own training trials shows (FitReliability),
 ///                        bounded shaping; optionally a prior from the base rates of its labeled
 ///                        objects and Theta shrunk across behaviors (LoopOptions::calibrated).
-enum class Strategy { kRandomLegal, kRandomLegalOffline, kRepeatedAssembly, kItrs, kItrsCalibrated };
+enum class Strategy {
+  kRandomLegal,
+  kRandomLegalOffline,
+  kRepeatedAssembly,
+  kItrs,
+  kItrsCalibrated
+};
 /// "random-legal", "random-legal-offline", "repeated-assembly", "itrs", "itrs-calibrated".
 /// @throws std::invalid_argument naming the values.
 Strategy StrategyFromString(const std::string& name);
@@ -89,7 +95,7 @@ struct LoopOptions {
   SolverOptions solver = LoopSolverOptions();
   learn::LearnOptions learn;  // fold seed is set from `seed`
   std::uint64_t seed = 1;
-  int num_threads = 1;           // trials, solves and learning; any count gives the same result
+  int num_threads = 1;            // trials, solves and learning; any count gives the same result
   bool keep_test_trials = false;  // also return the evaluation trials (large)
   bool keep_dataset = false;      // return the robot's final dataset (tests)
   /// The simulator can only replay an object's few recorded trials: performing a behavior
@@ -116,8 +122,8 @@ struct TrialLog {
   std::vector<std::vector<double>> beliefs;  // actions.size() entries
   int answer = 0;
   bool correct = false;
-  bool forced = false;  // reported because of the budget or the step limit
-  double cost = 0;      // seconds of exploration
+  bool forced = false;            // reported because of the budget or the step limit
+  double cost = 0;                // seconds of exploration
   int positive_reward_steps = 0;  // actions whose shaped reward in the true state was > 0
 };
 
@@ -126,7 +132,7 @@ struct CurvePoint {
   int batch = 0;
   double training_cost_hours = 0;  // cumulative, training trials only (pretraining excluded)
   double test_accuracy = 0;
-  double mean_test_cost = 0;       // seconds per test trial
+  double mean_test_cost = 0;  // seconds per test trial
   /// Accuracy of the test trials that queried each attribute (N = 1: per attribute; N = 2:
   /// each trial counts for both of its attributes). NaN when none did.
   std::vector<double> attribute_accuracy;
@@ -190,8 +196,9 @@ struct LoopStep {
 /// The step after `steps` actions costing `cost` seconds: the action of the policy's best
 /// vector at `belief` among those legal in the robot's state x = `state`; past `max_steps`
 /// or `max_trial_seconds`, or when no vector is legal, the most likely y of the belief.
-LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy, const std::vector<double>& belief,
-                        int state, int steps, double cost, int max_steps, double max_trial_seconds);
+LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy,
+                        const std::vector<double>& belief, int state, int steps, double cost,
+                        int max_steps, double max_trial_seconds);
 
 /// x after a successful `action` in `state`: its most likely transition.
 int LoopSuccessorState(const Pomdp& pomdp, int action, int state);
@@ -202,8 +209,8 @@ std::vector<double> MarginalY(const std::vector<double>& belief, int num_attribu
 /// The feedback rule: the labels (per attribute slot of `num_slots`; -1 unknown) a trial of
 /// `query` (slots) with true y `truth` adds. One attribute: the truth; more: the values only
 /// when the answer was right, unless `always_learn`.
-std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth, bool correct, std::size_t num_slots,
-                                        bool always_learn = false);
+std::vector<std::int8_t> FeedbackLabels(const std::vector<int>& query, int truth, bool correct,
+                                        std::size_t num_slots, bool always_learn = false);
 
 using LoopCallback = std::function<void(const CurvePoint&)>;
 

@@ -11,7 +11,10 @@
 namespace onral::plan {
 
 nlohmann::json Provenance(const nlohmann::json& config, std::uint64_t seed) {
-  return {{"tool", "onral-experiment"}, {"code_version", CodeVersion()}, {"seed", seed}, {"config", config}};
+  return {{"tool", "onral-experiment"},
+          {"code_version", CodeVersion()},
+          {"seed", seed},
+          {"config", config}};
 }
 
 std::string FormatCurveCsv(const LoopResult& result, const nlohmann::json& provenance) {
@@ -19,8 +22,8 @@ std::string FormatCurveCsv(const LoopResult& result, const nlohmann::json& prove
   out << "# " << provenance.dump() << '\n';
   out << "batch,training_cost_hours,test_accuracy,mean_test_cost_seconds\n";
   for (const auto& p : result.curve) {
-    out << p.batch << ',' << FormatDouble(p.training_cost_hours) << ',' << FormatDouble(p.test_accuracy) << ','
-        << FormatDouble(p.mean_test_cost) << '\n';
+    out << p.batch << ',' << FormatDouble(p.training_cost_hours) << ','
+        << FormatDouble(p.test_accuracy) << ',' << FormatDouble(p.mean_test_cost) << '\n';
   }
   return out.str();
 }
@@ -32,8 +35,8 @@ std::string FormatAttributeCsv(const LoopResult& result, const nlohmann::json& p
   for (const auto& p : result.curve) {
     for (std::size_t a = 0; a < result.attributes.size() && a < p.attribute_accuracy.size(); ++a) {
       if (std::isnan(p.attribute_accuracy[a])) continue;
-      out << p.batch << ',' << FormatDouble(p.training_cost_hours) << ',' << result.attributes[a] << ','
-          << FormatDouble(p.attribute_accuracy[a]) << '\n';
+      out << p.batch << ',' << FormatDouble(p.training_cost_hours) << ',' << result.attributes[a]
+          << ',' << FormatDouble(p.attribute_accuracy[a]) << '\n';
     }
   }
   return out.str();
@@ -42,7 +45,8 @@ std::string FormatAttributeCsv(const LoopResult& result, const nlohmann::json& p
 std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::json& provenance) {
   std::ostringstream out;
   out << "# " << provenance.dump() << '\n';
-  out << "batch,attribute,behavior,theta_tp,theta_fp,theta_fn,theta_tn,theta_accuracy,theta_kappa,n_labeled,"
+  out << "batch,attribute,behavior,theta_tp,theta_fp,theta_fn,theta_tn,theta_accuracy,theta_kappa,"
+         "n_labeled,"
          "test_tp,test_fp,test_fn,test_tn,test_accuracy\n";
   for (const auto& p : result.curve) {
     for (const auto& c : p.observation_checks) {
@@ -50,9 +54,11 @@ std::string FormatObservationCheckCsv(const LoopResult& result, const nlohmann::
       const int tests = c.test_tp + c.test_fp + c.test_fn + c.test_tn;
       out << p.batch << ',' << e.attribute << ',' << e.behavior << ',' << FormatDouble(e.tp) << ','
           << FormatDouble(e.fp) << ',' << FormatDouble(e.fn) << ',' << FormatDouble(e.tn) << ','
-          << FormatDouble((e.tp + e.tn) / (e.tp + e.fp + e.fn + e.tn)) << ',' << FormatDouble(e.kappa) << ','
-          << e.n_labeled << ',' << c.test_tp << ',' << c.test_fp << ',' << c.test_fn << ',' << c.test_tn << ','
-          << (tests > 0 ? FormatDouble(static_cast<double>(c.test_tp + c.test_tn) / tests) : "") << '\n';
+          << FormatDouble((e.tp + e.tn) / (e.tp + e.fp + e.fn + e.tn)) << ','
+          << FormatDouble(e.kappa) << ',' << e.n_labeled << ',' << c.test_tp << ',' << c.test_fp
+          << ',' << c.test_fn << ',' << c.test_tn << ','
+          << (tests > 0 ? FormatDouble(static_cast<double>(c.test_tp + c.test_tn) / tests) : "")
+          << '\n';
     }
   }
   return out.str();
@@ -64,8 +70,8 @@ std::string FormatCalibrationCsv(const LoopResult& result, const nlohmann::json&
   out << "batch,bin,mean_belief,accuracy,count\n";
   for (const auto& p : result.curve) {
     for (const auto& b : p.calibration) {
-      out << p.batch << ',' << b.bin << ',' << FormatDouble(b.mean_belief) << ',' << FormatDouble(b.accuracy) << ','
-          << b.count << '\n';
+      out << p.batch << ',' << b.bin << ',' << FormatDouble(b.mean_belief) << ','
+          << FormatDouble(b.accuracy) << ',' << b.count << '\n';
     }
   }
   return out.str();
@@ -75,11 +81,19 @@ std::string FormatTrialsJsonl(const LoopResult& result, const nlohmann::json& pr
   std::ostringstream out;
   out << nlohmann::json{{"provenance", provenance}}.dump() << '\n';
   for (const auto& t : result.trials) {
-    nlohmann::json j = {{"phase", t.phase},     {"batch", t.batch},       {"index", t.index},
-                        {"object", t.object},   {"query", t.query},       {"truth", t.truth},
-                        {"actions", t.actions}, {"observations", t.observations},
-                        {"recorded_trials", t.recorded_trials},           {"beliefs", t.beliefs},
-                        {"answer", t.answer},   {"correct", t.correct},   {"forced", t.forced},
+    nlohmann::json j = {{"phase", t.phase},
+                        {"batch", t.batch},
+                        {"index", t.index},
+                        {"object", t.object},
+                        {"query", t.query},
+                        {"truth", t.truth},
+                        {"actions", t.actions},
+                        {"observations", t.observations},
+                        {"recorded_trials", t.recorded_trials},
+                        {"beliefs", t.beliefs},
+                        {"answer", t.answer},
+                        {"correct", t.correct},
+                        {"forced", t.forced},
                         {"cost", t.cost}};
     out << j.dump() << '\n';
   }
@@ -109,10 +123,13 @@ std::vector<std::string> RunWarnings(const LoopResult& result) {
   }
   if (unconverged > 0) {
     std::ostringstream line;
-    line << unconverged << " of " << solves << " solves stopped at the solver's iteration or time limit before its "
-         << "target gap, in " << batches << " of " << result.curve.size() << " batches (mean bounds on V(b0) there: "
+    line << unconverged << " of " << solves
+         << " solves stopped at the solver's iteration or time limit before its "
+         << "target gap, in " << batches << " of " << result.curve.size()
+         << " batches (mean bounds on V(b0) there: "
          << "lower " << Short(lower / batches) << ", upper " << Short(upper / batches)
-         << "); the policies may be far from optimal (config: solver.max_iterations, solver.max_seconds)";
+         << "); the policies may be far from optimal (config: solver.max_iterations, "
+            "solver.max_seconds)";
     warnings.push_back(line.str());
   }
   // At or below always answering the most frequent value: the planner added nothing.
@@ -122,8 +139,8 @@ std::vector<std::string> RunWarnings(const LoopResult& result) {
     std::ostringstream line;
     line << "final test accuracy " << Short(result.curve.back().test_accuracy)
          << " is not above the majority-class rate " << Short(result.majority_rate)
-         << " (always answering each attribute's most frequent value); " << below << " of " << result.curve.size()
-         << " batches at or below it";
+         << " (always answering each attribute's most frequent value); " << below << " of "
+         << result.curve.size() << " batches at or below it";
     warnings.push_back(line.str());
   }
   return warnings;

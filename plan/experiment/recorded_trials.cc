@@ -50,10 +50,12 @@ int ObserveTrial(const std::vector<const learn::FusedClassifier*>& classifiers,
   return z;
 }
 
-PredictionCache::PredictionCache(std::size_t num_slots, const std::vector<std::size_t>& num_instances)
+PredictionCache::PredictionCache(std::size_t num_slots,
+                                 const std::vector<std::size_t>& num_instances)
     : num_instances_(num_instances), values_(num_slots) {
   for (auto& per_behavior : values_) {
-    for (std::size_t count : num_instances_) per_behavior.push_back(std::make_unique<std::atomic<std::int8_t>[]>(count));
+    for (std::size_t count : num_instances_)
+      per_behavior.push_back(std::make_unique<std::atomic<std::int8_t>[]>(count));
   }
   for (std::size_t slot = 0; slot < num_slots; ++slot) Clear(slot);
 }
@@ -61,7 +63,8 @@ PredictionCache::PredictionCache(std::size_t num_slots, const std::vector<std::s
 void PredictionCache::Clear(std::size_t slot) {
   ONRAL_CHECK(slot < values_.size());
   for (std::size_t b = 0; b < num_instances_.size(); ++b) {
-    for (std::size_t i = 0; i < num_instances_[b]; ++i) values_[slot][b][i].store(kUnknown, std::memory_order_relaxed);
+    for (std::size_t i = 0; i < num_instances_[b]; ++i)
+      values_[slot][b][i].store(kUnknown, std::memory_order_relaxed);
   }
 }
 

@@ -1,6 +1,5 @@
 // onral-plan: build an On-RAL query's POMDP, solve any Cassandra .pomdp file, simulate trials.
 #include <CLI/CLI.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -42,8 +41,8 @@ std::string Join(const std::vector<std::string>& parts, const std::string& separ
 void RequireRange(const char* flag, double value, double low, bool low_open, double high) {
   const bool ok = std::isfinite(value) && (low_open ? value > low : value >= low) && value <= high;
   if (!ok) {
-    throw UsageError(std::string(flag) + ": " + FormatDouble(value) + " is not in " + (low_open ? "(" : "[") +
-                     FormatDouble(low) + ", " + FormatDouble(high) + "]");
+    throw UsageError(std::string(flag) + ": " + FormatDouble(value) + " is not in " +
+                     (low_open ? "(" : "[") + FormatDouble(low) + ", " + FormatDouble(high) + "]");
   }
 }
 
@@ -52,7 +51,8 @@ void RequireDistinct(const char* flag, const std::vector<std::string>& names) {
   std::set<std::string> seen;
   for (const std::string& name : names) {
     if (name.empty()) throw UsageError(std::string(flag) + ": empty name");
-    if (!seen.insert(name).second) throw UsageError(std::string(flag) + ": '" + name + "' given twice");
+    if (!seen.insert(name).second)
+      throw UsageError(std::string(flag) + ": '" + name + "' given twice");
   }
 }
 
@@ -63,7 +63,8 @@ void CheckOutputFile(const std::string& path) {
   std::error_code error;
   if (fs::is_directory(path, error)) throw std::runtime_error(path + ": is a directory");
   const fs::path parent = fs::path(path).parent_path();
-  if (!parent.empty() && !fs::is_directory(parent, error)) throw std::runtime_error(path + ": directory does not exist");
+  if (!parent.empty() && !fs::is_directory(parent, error))
+    throw std::runtime_error(path + ": directory does not exist");
   CheckWritableFolder(parent.empty() ? fs::path(".") : parent, path + ": its folder");
 }
 
@@ -80,7 +81,8 @@ bool SameFile(const std::string& a, const std::string& b) {
 Pomdp ReadModel(const std::string& path) {
   std::vector<std::string> warnings;
   Pomdp pomdp = ReadPomdpFile(path, &warnings);
-  for (const std::string& warning : warnings) std::fprintf(stderr, "onral-plan: warning: %s\n", warning.c_str());
+  for (const std::string& warning : warnings)
+    std::fprintf(stderr, "onral-plan: warning: %s\n", warning.c_str());
   return pomdp;
 }
 
@@ -91,23 +93,27 @@ SolverCallback ProgressPrinter() {
   return [terminal, last](const SolverProgress& p) {
     if (p.seconds - *last < (terminal ? 0.1 : 1.0)) return;
     *last = p.seconds;
-    std::fprintf(stderr, "%sonral-plan: iteration %ld  lower %.6g  upper %.6g  gap %.3g  vectors %d  points %d  %.1fs%s",
-                 terminal ? "\r" : "", p.iteration, p.lower_bound, p.upper_bound, p.gap, p.num_vectors,
-                 p.num_belief_points, p.seconds, terminal ? "   " : "\n");
+    std::fprintf(stderr,
+                 "%sonral-plan: iteration %ld  lower %.6g  upper %.6g  gap %.3g  vectors %d  "
+                 "points %d  %.1fs%s",
+                 terminal ? "\r" : "", p.iteration, p.lower_bound, p.upper_bound, p.gap,
+                 p.num_vectors, p.num_belief_points, p.seconds, terminal ? "   " : "\n");
   };
 }
 
 SolverResult SolveAndReport(const Pomdp& pomdp, const SolverOptions& options) {
   SolverResult result = SolvePomdp(pomdp, options, ProgressPrinter());
   if (StderrIsTerminal()) std::fprintf(stderr, "\n");
-  std::fprintf(stderr, "onral-plan: %s (%d groups of states)\n", result.message.c_str(), result.num_groups);
+  std::fprintf(stderr, "onral-plan: %s (%d groups of states)\n", result.message.c_str(),
+               result.num_groups);
   return result;
 }
 
 // Which attributes each relaxation keeps, by their position in the state names x<k>_<bits>
 // (1 = the first queried attribute): "1", "2", "1+2". A bit is kept when flipping it in some
 // model state changes the relaxation state it maps to.
-std::string RelaxationNames(const Pomdp& pomdp, const std::vector<AttributeRelaxation>& relaxations) {
+std::string RelaxationNames(const Pomdp& pomdp,
+                            const std::vector<AttributeRelaxation>& relaxations) {
   std::map<std::string, int> index;
   for (int s = 0; s < pomdp.num_states(); ++s) index[pomdp.state_name(s)] = s;
   std::vector<std::string> names;
@@ -121,7 +127,8 @@ std::string RelaxationNames(const Pomdp& pomdp, const std::vector<AttributeRelax
         std::string flipped = name;
         flipped[j] = flipped[j] == '0' ? '1' : '0';
         const auto other = index.find(flipped);
-        if (other != index.end() && relaxation.state_map[s] != relaxation.state_map[other->second]) kept.insert(j - bar);
+        if (other != index.end() && relaxation.state_map[s] != relaxation.state_map[other->second])
+          kept.insert(j - bar);
       }
     }
     std::string text;
@@ -140,8 +147,8 @@ std::string BeliefText(const Pomdp& pomdp, const std::vector<double>& belief) {
   std::ostringstream out;
   for (std::size_t i = 0; i < order.size() && i < 8; ++i) {
     char buffer[64];
-    std::snprintf(buffer, sizeof buffer, "%s%s:%.3f", i ? " " : "", pomdp.state_name(order[i]).c_str(),
-                  belief[order[i]]);
+    std::snprintf(buffer, sizeof buffer, "%s%s:%.3f", i ? " " : "",
+                  pomdp.state_name(order[i]).c_str(), belief[order[i]]);
     out << buffer;
   }
   if (order.size() > 8) out << " ...";
@@ -150,35 +157,54 @@ std::string BeliefText(const Pomdp& pomdp, const std::vector<double>& belief) {
 
 // build: a query's On-RAL POMDP from a dataset folder (or named files) to a .pomdp file.
 struct BuildCommand {
-  std::string theta_path, dataset, dataset_dir, costs_path, out_path, out_dir = EnvOr("OUT_DIR", "out");
+  std::string theta_path, dataset, dataset_dir, costs_path, out_path,
+      out_dir = EnvOr("OUT_DIR", "out");
   std::vector<std::string> attributes, behaviors;
   OnralModelOptions model_options;
 
   CLI::App* Add(CLI::App& app) {
-    auto* build = app.add_subcommand("build", "build a query's On-RAL POMDP as a Cassandra .pomdp file");
-    build->add_option("--observation-model", theta_path, "observation_model.csv (default OUT_DIR/<dataset>/observation_model.csv)");
-    build->add_option("--attributes", attributes, "queried attributes, in order")->required()->delimiter(',');
-    build->add_option("--behaviors", behaviors, "behaviors to use (default: all with a known role)")->delimiter(',');
+    auto* build =
+        app.add_subcommand("build", "build a query's On-RAL POMDP as a Cassandra .pomdp file");
+    build->add_option("--observation-model", theta_path,
+                      "observation_model.csv (default OUT_DIR/<dataset>/observation_model.csv)");
+    build->add_option("--attributes", attributes, "queried attributes, in order")
+        ->required()
+        ->delimiter(',');
+    build->add_option("--behaviors", behaviors, "behaviors to use (default: all with a known role)")
+        ->delimiter(',');
     build->add_option("--dataset-dir", dataset_dir,
-                      "a dataset folder (as onral-learn's): observation_model.csv and costs.csv from there, output "
+                      "a dataset folder (as onral-learn's): observation_model.csv and costs.csv "
+                      "from there, output "
                       "to DIR/pomdp/<a1+a2>.pomdp");
-    build->add_option("--dataset", dataset,
-                      "dataset name: the same as --dataset-dir OUT_DIR/<dataset>; without a costs.csv there only "
-                      "cy101 has built-in costs");
+    build->add_option(
+        "--dataset", dataset,
+        "dataset name: the same as --dataset-dir OUT_DIR/<dataset>; without a costs.csv there only "
+        "cy101 has built-in costs");
     build->add_option("--costs", costs_path,
-                      "behavior costs in seconds: costs.csv (behavior,cost), or action_costs.txt (behavior cost, or "
+                      "behavior costs in seconds: costs.csv (behavior,cost), or action_costs.txt "
+                      "(behavior cost, or "
                       "behavior,cost_a,cost_b) (default: the dataset folder's costs.csv)");
-    build->add_option("--discount", model_options.discount, "discount factor in (0, 1]")->capture_default_str();
+    build->add_option("--discount", model_options.discount, "discount factor in (0, 1]")
+        ->capture_default_str();
     // Defaults are ItrsOptions' (plan/itrs_reward.h); the experiment configs set their own.
-    build->add_option("--alpha", model_options.itrs.alpha,
-                      "ITRS entropy weight in [0, 1e6]; alpha = beta = 0: no shaping (Repeated Assembly); the "
-                      "experiment configs set their own (docs/plan.md)")
+    build
+        ->add_option("--alpha", model_options.itrs.alpha,
+                     "ITRS entropy weight in [0, 1e6]; alpha = beta = 0: no shaping (Repeated "
+                     "Assembly); the "
+                     "experiment configs set their own (docs/plan.md)")
         ->capture_default_str();
-    build->add_option("--beta", model_options.itrs.beta, "ITRS information-extent weight in [0, 1e6]")
+    build
+        ->add_option("--beta", model_options.itrs.beta,
+                     "ITRS information-extent weight in [0, 1e6]")
         ->capture_default_str();
-    build->add_option("--delta", model_options.itrs.delta, "ITRS bound on labeled counts, in [1, 1e15]")->capture_default_str();
-    build->add_option("--out-dir", out_dir, "the folder of --dataset's folders (default OUT_DIR or out)");
-    build->add_option("--output", out_path, "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
+    build
+        ->add_option("--delta", model_options.itrs.delta,
+                     "ITRS bound on labeled counts, in [1, 1e15]")
+        ->capture_default_str();
+    build->add_option("--out-dir", out_dir,
+                      "the folder of --dataset's folders (default OUT_DIR or out)");
+    build->add_option("--output", out_path,
+                      "the .pomdp file (default OUT_DIR/<dataset>/pomdp/<a1+a2>.pomdp)");
     return build;
   }
 
@@ -192,15 +218,16 @@ struct BuildCommand {
     RequireRange("--beta", model_options.itrs.beta, 0, false, kMaxItrsWeight);
     // delta bounds labeled counts (whole numbers): below 1 it only inflates IE, and the rewards.
     RequireRange("--delta", model_options.itrs.delta, 1, false, 1e15);
-    if (!dataset.empty() && !dataset_dir.empty()) throw UsageError("--dataset and --dataset-dir: give one of them");
+    if (!dataset.empty() && !dataset_dir.empty())
+      throw UsageError("--dataset and --dataset-dir: give one of them");
     if (!dataset.empty()) dataset_dir = out_dir + "/" + dataset;
     if (dataset_dir.empty()) {
       if (costs_path.empty()) throw UsageError("--costs or --dataset-dir is required");
       if (theta_path.empty()) throw UsageError("--observation-model or --dataset-dir is required");
       if (out_path.empty()) throw UsageError("--output or --dataset-dir is required");
     } else if (theta_path.empty() && !std::filesystem::is_directory(dataset_dir)) {
-      throw UsageError((dataset.empty() ? "--dataset-dir " : "--dataset " + dataset + ": ") + dataset_dir +
-                       ": no such folder");
+      throw UsageError((dataset.empty() ? "--dataset-dir " : "--dataset " + dataset + ": ") +
+                       dataset_dir + ": no such folder");
     }
     // Costs: --costs, else the dataset folder's costs.csv, else (cy101 only) the built-in ones.
     bool builtin_costs = false;
@@ -211,7 +238,8 @@ struct BuildCommand {
       } else if (dataset == "cy101") {
         builtin_costs = true;
       } else {
-        throw UsageError(folder_costs + ": no such file; write the robot's behavior costs there (behavior,cost in "
+        throw UsageError(folder_costs +
+                         ": no such file; write the robot's behavior costs there (behavior,cost in "
                          "seconds, as pipelines/synth_costs.csv) or give --costs");
       }
     }
@@ -227,8 +255,9 @@ struct BuildCommand {
     Pomdp pomdp = BuildOnralModel(theta, model_options);
     if (out_path.empty()) out_path = dataset_dir + "/pomdp/" + Join(attributes, "+") + ".pomdp";
     WritePomdpFile(out_path, pomdp);
-    std::fprintf(stderr, "onral-plan: wrote %s (%d states, %d actions, %d observations)\n", out_path.c_str(),
-                 pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations());
+    std::fprintf(stderr, "onral-plan: wrote %s (%d states, %d actions, %d observations)\n",
+                 out_path.c_str(), pomdp.num_states(), pomdp.num_actions(),
+                 pomdp.num_observations());
     return 0;
   }
 };
@@ -241,25 +270,38 @@ struct SolveCommand {
   int relaxation_bits = 3;
 
   CLI::App* Add(CLI::App& app) {
-    auto* solve = app.add_subcommand("solve", "solve a Cassandra .pomdp file; last stdout line: lower= upper= gap= vectors= seconds=");
+    auto* solve = app.add_subcommand(
+        "solve",
+        "solve a Cassandra .pomdp file; last stdout line: lower= upper= gap= vectors= seconds=");
     // A person at a terminal gets a minute, not the library's 10 s.
     solver_options.max_seconds = 60;
     solve->add_option("model", model_path, "the .pomdp file")->required();
-    solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|, >= 0")->capture_default_str();
-    solve->add_option("--time-limit", solver_options.max_seconds,
-                      "seconds, in (0, 1e8]; a minute for a person at a terminal (the library's default is 10 s; "
-                      "the experiment configs bound solves by iterations)")
+    solve->add_option("--gap", solver_options.target_gap, "target gap relative to |V(b0)|, >= 0")
         ->capture_default_str();
-    solve->add_option("--threads", solver_options.threads, "threads for the relaxations and the policy graph (0: one per core)")
-        ->capture_default_str()->check(CLI::Range(0, 256));
+    solve
+        ->add_option("--time-limit", solver_options.max_seconds,
+                     "seconds, in (0, 1e8]; a minute for a person at a terminal (the library's "
+                     "default is 10 s; "
+                     "the experiment configs bound solves by iterations)")
+        ->capture_default_str();
+    solve
+        ->add_option("--threads", solver_options.threads,
+                     "threads for the relaxations and the policy graph (0: one per core)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 256));
     solve->add_option("--policy", policy_path, "write the alpha vectors here (.alpha)");
     solve->add_option("--sarsop-policy", sarsop_path, "also write SARSOP .policy XML here");
-    solve->add_flag("--single-group", single_group, "do not split off the fully observable part of the state");
+    solve->add_flag("--single-group", single_group,
+                    "do not split off the fully observable part of the state");
     solve->add_flag("--no-relaxations", no_relaxations,
-                    "do not bound On-RAL-named models by their relaxations (attributes, pairs, triples) and own grid (N <= 4)");
-    solve->add_option("--relaxation-bits", relaxation_bits,
-                      "largest attribute subset bounded by a grid (4: also quadruples at N=5, each a large 4-D grid)")
-        ->capture_default_str()->check(CLI::Range(1, 4));
+                    "do not bound On-RAL-named models by their relaxations (attributes, pairs, "
+                    "triples) and own grid (N <= 4)");
+    solve
+        ->add_option("--relaxation-bits", relaxation_bits,
+                     "largest attribute subset bounded by a grid (4: also quadruples at N=5, each "
+                     "a large 4-D grid)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 4));
     return solve;
   }
 
@@ -269,8 +311,10 @@ struct SolveCommand {
     if (!policy_path.empty()) CheckOutputFile(policy_path);
     if (!sarsop_path.empty()) CheckOutputFile(sarsop_path);
     // Writing a policy over the model (or both policies to one file) would lose a file.
-    for (const auto& [flag, path] : {std::pair{"--policy", policy_path}, std::pair{"--sarsop-policy", sarsop_path}}) {
-      if (!path.empty() && SameFile(path, model_path)) throw UsageError(std::string(flag) + ": " + path + " is the model");
+    for (const auto& [flag, path] :
+         {std::pair{"--policy", policy_path}, std::pair{"--sarsop-policy", sarsop_path}}) {
+      if (!path.empty() && SameFile(path, model_path))
+        throw UsageError(std::string(flag) + ": " + path + " is the model");
     }
     if (!policy_path.empty() && SameFile(policy_path, sarsop_path)) {
       throw UsageError("--policy and --sarsop-policy name the same file " + policy_path);
@@ -281,21 +325,23 @@ struct SolveCommand {
     SolverResult result = SolveAndReport(pomdp, solver_options);
     if (!solver_options.relaxations.empty()) {
       std::fprintf(stderr,
-                   "onral-plan: upper bounds from relaxations onto attribute subsets (positions in the state names "
+                   "onral-plan: upper bounds from relaxations onto attribute subsets (positions in "
+                   "the state names "
                    "x<k>_<bits>): %s; %d of %zu passed the solver's checks and were used\n",
-                   RelaxationNames(pomdp, solver_options.relaxations).c_str(), result.num_relaxations_used,
-                   solver_options.relaxations.size());
+                   RelaxationNames(pomdp, solver_options.relaxations).c_str(),
+                   result.num_relaxations_used, solver_options.relaxations.size());
     }
     if (result.controller_vectors > 0) {
-      std::fprintf(stderr, "onral-plan: controller lower bound: %ld vectors\n", result.controller_vectors);
+      std::fprintf(stderr, "onral-plan: controller lower bound: %ld vectors\n",
+                   result.controller_vectors);
     }
     if (!policy_path.empty()) WriteAlphaFile(policy_path, result.policy);
     if (!sarsop_path.empty()) WriteSarsopPolicy(sarsop_path, result.policy, model_path);
-    std::printf("termination=%s iterations=%ld groups=%d\n", TerminationName(result.termination).c_str(),
-                result.iterations, result.num_groups);
-    std::printf("lower=%s upper=%s gap=%s vectors=%d seconds=%.3f\n", FormatDouble(result.lower_bound).c_str(),
-                FormatDouble(result.upper_bound).c_str(), FormatDouble(result.gap).c_str(), result.num_vectors,
-                result.seconds);
+    std::printf("termination=%s iterations=%ld groups=%d\n",
+                TerminationName(result.termination).c_str(), result.iterations, result.num_groups);
+    std::printf("lower=%s upper=%s gap=%s vectors=%d seconds=%.3f\n",
+                FormatDouble(result.lower_bound).c_str(), FormatDouble(result.upper_bound).c_str(),
+                FormatDouble(result.gap).c_str(), result.num_vectors, result.seconds);
     return 0;
   }
 };
@@ -307,22 +353,33 @@ struct SimulateCommand {
   SolverOptions solver_options;
 
   CLI::App* Add(CLI::App& app) {
-    auto* simulate = app.add_subcommand("simulate", "simulate trials of a policy and print the first trial's trace");
+    auto* simulate = app.add_subcommand(
+        "simulate", "simulate trials of a policy and print the first trial's trace");
     // Solving is only a convenience here (no policy given): the library's 10 s.
     solver_options.max_seconds = 10;
     simulate->add_option("model", model_path, "the .pomdp file")->required();
     simulate->add_option("--policy", policy_path, "an .alpha file (default: solve first)");
     simulate->add_option("--trials", sim_options.num_trials, "number of trials")
-        ->capture_default_str()->check(CLI::Range(1, kMaxTrials));
-    simulate->add_option("--seed", sim_options.seed, "random seed, >= 0")->capture_default_str()->check(CLI::NonNegativeNumber);
+        ->capture_default_str()
+        ->check(CLI::Range(1, kMaxTrials));
+    simulate->add_option("--seed", sim_options.seed, "random seed, >= 0")
+        ->capture_default_str()
+        ->check(CLI::NonNegativeNumber);
     simulate->add_option("--max-steps", sim_options.max_steps, "steps per trial")
-        ->capture_default_str()->check(CLI::Range(1, kMaxSteps));
-    simulate->add_option("--gap", solver_options.target_gap, "when solving: target relative gap, >= 0")->capture_default_str();
-    simulate->add_option("--time-limit", solver_options.max_seconds,
-                         "when solving: seconds, in (0, 1e8] (the library's default; solve gives a minute)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, kMaxSteps));
+    simulate
+        ->add_option("--gap", solver_options.target_gap, "when solving: target relative gap, >= 0")
         ->capture_default_str();
-    simulate->add_option("--threads", solver_options.threads, "when solving: threads (0: one per core)")
-        ->capture_default_str()->check(CLI::Range(0, 256));
+    simulate
+        ->add_option(
+            "--time-limit", solver_options.max_seconds,
+            "when solving: seconds, in (0, 1e8] (the library's default; solve gives a minute)")
+        ->capture_default_str();
+    simulate
+        ->add_option("--threads", solver_options.threads, "when solving: threads (0: one per core)")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 256));
     return simulate;
   }
 
@@ -348,16 +405,18 @@ struct SimulateCommand {
     std::printf("step\taction\tobservation\treward\tbelief_before_action\n");
     for (const TraceStep& step : sim.trials[0].steps) {
       std::printf("%d\t%s\t%s\t%s\t%s\n", step.step, pomdp.action_name(step.action).c_str(),
-                  pomdp.observation_name(step.observation).c_str(), FormatDouble(step.reward).c_str(),
-                  BeliefText(pomdp, step.belief).c_str());
+                  pomdp.observation_name(step.observation).c_str(),
+                  FormatDouble(step.reward).c_str(), BeliefText(pomdp, step.belief).c_str());
     }
     std::printf(
-        "trials=%d mean_discounted_return=%s standard_error=%s expected_return=%s expected_standard_error=%s "
+        "trials=%d mean_discounted_return=%s standard_error=%s expected_return=%s "
+        "expected_standard_error=%s "
         "at_step_limit=%d",
-        sim_options.num_trials, FormatDouble(sim.mean_discounted_return).c_str(), FormatDouble(sim.standard_error).c_str(),
-        FormatDouble(sim.mean_expected_return).c_str(), FormatDouble(sim.expected_standard_error).c_str(),
-        sim.trials_at_step_limit);
-    if (solved) std::printf(" lower=%s upper=%s", FormatDouble(lower).c_str(), FormatDouble(upper).c_str());
+        sim_options.num_trials, FormatDouble(sim.mean_discounted_return).c_str(),
+        FormatDouble(sim.standard_error).c_str(), FormatDouble(sim.mean_expected_return).c_str(),
+        FormatDouble(sim.expected_standard_error).c_str(), sim.trials_at_step_limit);
+    if (solved)
+      std::printf(" lower=%s upper=%s", FormatDouble(lower).c_str(), FormatDouble(upper).c_str());
     std::printf("\n");
     return 0;
   }
@@ -367,7 +426,9 @@ struct SimulateCommand {
 
 int main(int argc, char** argv) {
   return RunTool("onral-plan", [&] {
-    CLI::App app{"onral-plan: On-RAL POMDPs (build), an anytime point-based solver (solve), trials (simulate)"};
+    CLI::App app{
+        "onral-plan: On-RAL POMDPs (build), an anytime point-based solver (solve), trials "
+        "(simulate)"};
     app.require_subcommand(1);
     BuildCommand build;
     SolveCommand solve;

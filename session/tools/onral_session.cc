@@ -1,10 +1,9 @@
 // onral-session: the On-RAL loop driven live by a robot, one JSON request a line on stdin, one
 // JSON reply a line on stdout (docs/session.md).
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "common/tool.h"
 #include "plan/experiment/config.h"
@@ -22,16 +21,26 @@ int main(int argc, char** argv) {
     std::vector<std::string> overrides;
     int batch = 0, threads = 1;
     bool always_learn = false;
-    app.add_option("--state", state_dir, "the session's folder (created on first use, resumed after)")->required();
-    app.add_option("--dataset-dir", dataset_dir, "a learned dataset folder (onral-learn run)")->required();
-    app.add_option("--config", config_path, "an experiment config (pipelines/configs/*.json): strategy, costs, ITRS, solver, learn; "
-                 "strategy must be itrs or repeated-assembly (the others are refused)");
+    app.add_option("--state", state_dir,
+                   "the session's folder (created on first use, resumed after)")
+        ->required();
+    app.add_option("--dataset-dir", dataset_dir, "a learned dataset folder (onral-learn run)")
+        ->required();
+    app.add_option(
+        "--config", config_path,
+        "an experiment config (pipelines/configs/*.json): strategy, costs, ITRS, solver, learn; "
+        "strategy must be itrs or repeated-assembly (the others are refused)");
     app.add_option("--set", overrides, "key=value over the config (as onral-experiment)");
-    app.add_option("--recordings", recordings_dir, "relative trial_dir of observed requests are taken from here");
-    app.add_option("--batch", batch, "labeled queries that trigger a retraining (0: the config's trials_per_batch, else 40 for N = 1, 50 for N > 1)")
+    app.add_option("--recordings", recordings_dir,
+                   "relative trial_dir of observed requests are taken from here");
+    app.add_option("--batch", batch,
+                   "labeled queries that trigger a retraining (0: the config's trials_per_batch, "
+                   "else 40 for N = 1, 50 for N > 1)")
         ->capture_default_str();
     app.add_flag("--always-learn", always_learn, "N > 1: learn from wrong answers too");
-    app.add_option("--threads", threads, "threads for extraction and learning (any count: the same answers)")->capture_default_str();
+    app.add_option("--threads", threads,
+                   "threads for extraction and learning (any count: the same answers)")
+        ->capture_default_str();
     ParseCommandLine(app, argc, argv);
     if (batch < 0) throw UsageError("--batch " + std::to_string(batch) + ": expected >= 0");
     if (threads < 1) throw UsageError("--threads " + std::to_string(threads) + ": expected >= 1");
@@ -42,7 +51,8 @@ int main(int argc, char** argv) {
       throw UsageError(e.what());
     }
     // Without a config: the loop's defaults, costs from the dataset folder's costs.csv.
-    nlohmann::json json = config_path.empty() ? nlohmann::json{{"dataset", "session"}} : plan::ReadConfigFile(config_path);
+    nlohmann::json json = config_path.empty() ? nlohmann::json{{"dataset", "session"}}
+                                              : plan::ReadConfigFile(config_path);
     std::map<std::string, std::string> origins;
     for (const auto& o : overrides) {
       const auto eq = o.find('=');
@@ -58,7 +68,8 @@ int main(int argc, char** argv) {
     origins["dataset_dir"] = "--dataset-dir " + dataset_dir;
     plan::ExperimentConfig config;
     try {
-      config = plan::ParseExperimentConfig(json, config_path.empty() ? "(default config)" : config_path, origins);
+      config = plan::ParseExperimentConfig(
+          json, config_path.empty() ? "(default config)" : config_path, origins);
     } catch (const plan::ConfigError& e) {
       if (e.from_command_line) throw UsageError(e.what());
       throw;

@@ -1,15 +1,15 @@
 #include "common/atomic_file.h"
 
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
 
-#include <csignal>
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <gtest/gtest.h>
 #include "common/format.h"
 #include "tests/testing/scratch.h"
 
@@ -115,7 +115,8 @@ TEST(ReadFileTest, DirectoryAndMissingFileAreNamed) {
     ReadFile(dir / "absent.txt");
     FAIL() << "a missing file read";
   } catch (const std::runtime_error& error) {
-    EXPECT_EQ(std::string(error.what()), (dir / "absent.txt").string() + ": cannot open for reading");
+    EXPECT_EQ(std::string(error.what()),
+              (dir / "absent.txt").string() + ": cannot open for reading");
   }
   WriteFileAtomically(dir / "empty.txt", "");
   EXPECT_EQ(ReadFile(dir / "empty.txt"), "");

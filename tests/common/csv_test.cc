@@ -1,8 +1,8 @@
 #include "common/csv.h"
 
-#include <limits>
-
 #include <gtest/gtest.h>
+
+#include <limits>
 
 namespace onral {
 namespace {
@@ -46,16 +46,19 @@ TEST(CsvReaderTest, ParsesExponentsWithLeadingZerosAndPlus) {
 
 // Integers beyond long's range (or infinite) are an input error, not a wrapped value.
 TEST(CsvReaderTest, IntegerOutOfRangeFails) {
-  auto reader = CsvReader::FromString("1e308,inf,-inf,9223372036854775808,-9223372036854775808,42\n", "big.csv");
+  auto reader = CsvReader::FromString(
+      "1e308,inf,-inf,9223372036854775808,-9223372036854775808,42\n", "big.csv");
   ASSERT_TRUE(reader.Next());
-  for (std::size_t i = 0; i < 4; ++i) EXPECT_THROW(reader.Integer(i, "n"), InputError) << "column " << i + 1;
+  for (std::size_t i = 0; i < 4; ++i)
+    EXPECT_THROW(reader.Integer(i, "n"), InputError) << "column " << i + 1;
   EXPECT_EQ(reader.Integer(4, "n"), std::numeric_limits<long>::min());
   EXPECT_EQ(reader.Integer(5, "n"), 42);
   try {
     reader.Integer(0, "trial");
     FAIL() << "expected InputError";
   } catch (const InputError& error) {
-    EXPECT_STREQ(error.what(), "big.csv:1: field trial (column 1): integer out of range, got '1e308'");
+    EXPECT_STREQ(error.what(),
+                 "big.csv:1: field trial (column 1): integer out of range, got '1e308'");
   }
 }
 

@@ -1,11 +1,11 @@
 #include "common/parallel.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace onral {
 namespace {
@@ -14,7 +14,8 @@ TEST(ParallelTest, RunsEveryJobOnce) {
   for (int threads : {1, 2, 4, 0}) {
     std::vector<std::atomic<int>> runs(1000);
     RunParallel(runs.size(), threads, [&](std::size_t i) { ++runs[i]; });
-    for (std::size_t i = 0; i < runs.size(); ++i) ASSERT_EQ(runs[i].load(), 1) << "job " << i << ", threads " << threads;
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      ASSERT_EQ(runs[i].load(), 1) << "job " << i << ", threads " << threads;
   }
   RunParallel(0, 4, [](std::size_t) { FAIL() << "no job to run"; });
 }

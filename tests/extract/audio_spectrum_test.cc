@@ -1,12 +1,12 @@
 #include "extract/audio_spectrum.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
 #include "tests/testing/scratch.h"
@@ -22,12 +22,14 @@ fs::path TempDir(const std::string& name) {
 
 std::vector<double> Tone(double frequency, double rate, double seconds, double amplitude = 0.5) {
   std::vector<double> s(static_cast<std::size_t>(rate * seconds));
-  for (std::size_t i = 0; i < s.size(); ++i) s[i] = amplitude * std::sin(2 * std::numbers::pi * frequency * i / rate);
+  for (std::size_t i = 0; i < s.size(); ++i)
+    s[i] = amplitude * std::sin(2 * std::numbers::pi * frequency * i / rate);
   return s;
 }
 
 int LoudestBand(const std::vector<double>& grid, int t, int F) {
-  return static_cast<int>(std::max_element(grid.begin() + t * F, grid.begin() + (t + 1) * F) - (grid.begin() + t * F));
+  return static_cast<int>(std::max_element(grid.begin() + t * F, grid.begin() + (t + 1) * F) -
+                          (grid.begin() + t * F));
 }
 
 TEST(AudioSpectrumTest, PureToneLandsInItsFrequencyBin) {
@@ -64,7 +66,8 @@ TEST(AudioSpectrumTest, WavRoundTripAndTruncation) {
     ReadSignal(dir / "cut.wav");
     FAIL();
   } catch (const std::runtime_error& error) {
-    EXPECT_NE(std::string(error.what()).find("cut.wav: truncated WAV"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("cut.wav: truncated WAV"), std::string::npos)
+        << error.what();
   }
   WriteFileAtomically(dir / "junk.wav", "not a sound file at all");
   EXPECT_THROW(ReadSignal(dir / "junk.wav"), std::runtime_error);
@@ -88,7 +91,8 @@ TEST(AudioSpectrumTest, CsvSignalRateFromTimeAndErrors) {
   std::string accel = "t,ax,ay,az\n";
   for (int i = 0; i < 2000; ++i) {
     const double v = 0.5 * std::sin(2 * std::numbers::pi * 125 * i / 1000.0);
-    accel += std::to_string(i / 1000.0) + "," + std::to_string(v) + "," + std::to_string(-v) + ",9.81\n";
+    accel +=
+        std::to_string(i / 1000.0) + "," + std::to_string(v) + "," + std::to_string(-v) + ",9.81\n";
   }
   WriteFileAtomically(dir / "accel.csv", accel);
   const auto grid = AudioSpectrum(ReadSignal(dir / "accel.csv"));
@@ -107,7 +111,9 @@ TEST(AudioSpectrumTest, CsvSignalRateFromTimeAndErrors) {
     ReadSignal(dir / "cols.csv");
     FAIL();
   } catch (const std::runtime_error& error) {
-    EXPECT_NE(std::string(error.what()).find("cols.csv:3: expected 2 columns, got 3"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("cols.csv:3: expected 2 columns, got 3"),
+              std::string::npos)
+        << error.what();
   }
 }
 

@@ -1,8 +1,8 @@
 #include "extract/color_histogram.h"
 
-#include <numeric>
-
 #include <gtest/gtest.h>
+
+#include <numeric>
 
 namespace onral::extract {
 namespace {
@@ -37,7 +37,8 @@ TEST(ColorHistogramTest, HalfRedHalfBlueIn4x4x4) {
 }
 
 TEST(ColorHistogramTest, DefaultIs512BinsAndAveragesFrames) {
-  const auto result = ColorHistogram({Filled(4, 4, 0, 255, 0), Filled(4, 4, 0, 255, 0), Filled(4, 4, 255, 255, 255)}, nullptr);
+  const auto result = ColorHistogram(
+      {Filled(4, 4, 0, 255, 0), Filled(4, 4, 0, 255, 0), Filled(4, 4, 255, 255, 255)}, nullptr);
   ASSERT_EQ(result.histogram.size(), 512u);
   EXPECT_NEAR(result.histogram[(0 * 8 + 7) * 8 + 0], 2.0 / 3, 1e-12);
   EXPECT_NEAR(result.histogram[511], 1.0 / 3, 1e-12);

@@ -1,10 +1,10 @@
 #include "extract/fpfh_shape.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
 #include "tests/testing/scratch.h"
@@ -28,7 +28,8 @@ std::vector<std::array<float, 3>> Sphere() {
     for (int j = 0; j < 40; ++j) {
       const double th = std::numbers::pi * i / 30, ph = 2 * std::numbers::pi * j / 40;
       points.push_back({static_cast<float>(0.1 * std::sin(th) * std::cos(ph)),
-                        static_cast<float>(0.1 * std::sin(th) * std::sin(ph)), static_cast<float>(0.1 * std::cos(th))});
+                        static_cast<float>(0.1 * std::sin(th) * std::sin(ph)),
+                        static_cast<float>(0.1 * std::cos(th))});
     }
   }
   return points;
@@ -39,7 +40,8 @@ std::vector<std::array<float, 3>> Sphere() {
 TEST(FpfhShapeTest, PlaneFillsTheMiddleBins) {
   const auto h = FpfhShape(Plane());
   ASSERT_EQ(h.size(), 33u);
-  for (int part = 0; part < 3; ++part) EXPECT_GT(h[part * 11 + 5], 0.95) << "sub-histogram " << part;
+  for (int part = 0; part < 3; ++part)
+    EXPECT_GT(h[part * 11 + 5], 0.95) << "sub-histogram " << part;
 }
 
 TEST(FpfhShapeTest, SphereDiffersFromPlane) {
@@ -75,8 +77,9 @@ TEST(FpfhShapeTest, PcdRoundTripAndBrokenFile) {
   const fs::path dir = PcdDir();
   WritePointCloud(dir / "plane.pcd", Plane());
   EXPECT_EQ(ReadPointCloud(dir / "plane.pcd").size(), 900u);
-  EXPECT_EQ(PcdError("broken.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\nDATA ascii\n1 2\n"),
-            (dir / "broken.pcd").string() + ":4: SIZE has 2 entries, FIELDS has 3");
+  EXPECT_EQ(
+      PcdError("broken.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4\nDATA ascii\n1 2\n"),
+      (dir / "broken.pcd").string() + ":4: SIZE has 2 entries, FIELDS has 3");
   EXPECT_THROW(FpfhShape({{0, 0, 0}, {1, 0, 0}}), std::runtime_error);
 }
 
@@ -100,23 +103,28 @@ TEST(FpfhShapeTest, PclsThreeEncodingsReadTheSamePoints) {
 }
 
 std::string AsciiCloud(const std::string& points_line, int rows) {
-  std::string text = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 500\nHEIGHT 1\n" + points_line +
-                     "\nDATA ascii\n";
-  for (int i = 0; i < rows; ++i) text += std::to_string(i * 0.01) + " 0.5 " + std::to_string(i % 7) + "\n";
+  std::string text =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 500\nHEIGHT 1\n" +
+      points_line + "\nDATA ascii\n";
+  for (int i = 0; i < rows; ++i)
+    text += std::to_string(i * 0.01) + " 0.5 " + std::to_string(i % 7) + "\n";
   return text;
 }
 
 TEST(FpfhShapeTest, NotAPcdFileIsAnErrorWithItsLine) {
   const std::string dir = PcdDir().string();
-  EXPECT_EQ(PcdError("garbage.pcd", "garbage"), dir + "/garbage.pcd:1: not a PCD header line (unknown keyword 'garbage')");
-  EXPECT_EQ(PcdError("nul.pcd", std::string(64, '\0')), dir + "/nul.pcd:1: not a PCD header (NUL byte)");
+  EXPECT_EQ(PcdError("garbage.pcd", "garbage"),
+            dir + "/garbage.pcd:1: not a PCD header line (unknown keyword 'garbage')");
+  EXPECT_EQ(PcdError("nul.pcd", std::string(64, '\0')),
+            dir + "/nul.pcd:1: not a PCD header (NUL byte)");
   EXPECT_EQ(PcdError("empty.pcd", ""), dir + "/empty.pcd: is empty, not a PCD file");
   std::string random(4096, '\0');
   std::uint32_t state = 12345;
   for (char& c : random) c = static_cast<char>((state = state * 1664525u + 1013904223u) >> 24);
   EXPECT_NE(PcdError("random.pcd", random), "");
-  EXPECT_EQ(PcdError("xy.pcd", "VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n"),
-            dir + "/xy.pcd:6: FIELDS has no z (no x y z point data)");
+  EXPECT_EQ(
+      PcdError("xy.pcd", "VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n"),
+      dir + "/xy.pcd:6: FIELDS has no z (no x y z point data)");
   fs::create_directories(PcdDir() / "folder.pcd");
   EXPECT_THROW(
       {
@@ -142,18 +150,27 @@ TEST(FpfhShapeTest, PointCountIsCheckedAgainstTheData) {
             dir + "/huge_width.pcd:510: POINTS says 999999999, the file ends after 500");
   EXPECT_EQ(PcdError("overflow.pcd", AsciiCloud("POINTS 99999999999999999999", 500)),
             dir + "/overflow.pcd:8: POINTS is not a count below 2^32");
-  EXPECT_EQ(PcdError("negative.pcd", AsciiCloud("POINTS -3", 500)), dir + "/negative.pcd:8: POINTS is not a count below 2^32");
+  EXPECT_EQ(PcdError("negative.pcd", AsciiCloud("POINTS -3", 500)),
+            dir + "/negative.pcd:8: POINTS is not a count below 2^32");
   EXPECT_EQ(PcdError("short_row.pcd", AsciiCloud("POINTS 500", 499) + "1 2\n"),
             dir + "/short_row.pcd:509: expected 3 values, got 2");
-  EXPECT_EQ(PcdError("word.pcd", AsciiCloud("POINTS 500", 499) + "1 2 abc\n"), dir + "/word.pcd:509: 'abc' is not a number");
-  EXPECT_EQ(PcdError("extra.pcd", AsciiCloud("POINTS 500", 501)), dir + "/extra.pcd:510: more data than POINTS 500");
+  EXPECT_EQ(PcdError("word.pcd", AsciiCloud("POINTS 500", 499) + "1 2 abc\n"),
+            dir + "/word.pcd:509: 'abc' is not a number");
+  EXPECT_EQ(PcdError("extra.pcd", AsciiCloud("POINTS 500", 501)),
+            dir + "/extra.pcd:510: more data than POINTS 500");
 
-  std::string binary = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 999999999\nHEIGHT 1\n"
-                       "POINTS 999999999\nDATA binary\n" + std::string(500 * 12, '\0');
+  std::string binary =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 999999999\nHEIGHT 1\n"
+      "POINTS 999999999\nDATA binary\n" +
+      std::string(500 * 12, '\0');
   EXPECT_EQ(PcdError("huge_binary.pcd", binary),
-            dir + "/huge_binary.pcd:9: POINTS 999999999 of 12 bytes need 11999999988 bytes of data, the file has 6000");
-  std::string compressed = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 500\nPOINTS 500\n"
-                           "DATA binary_compressed\n" + std::string("\xff\xff\xff\x7f\x70\x17\0\0", 8) + "abc";
+            dir +
+                "/huge_binary.pcd:9: POINTS 999999999 of 12 bytes need 11999999988 bytes of data, "
+                "the file has 6000");
+  std::string compressed =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 500\nPOINTS 500\n"
+      "DATA binary_compressed\n" +
+      std::string("\xff\xff\xff\x7f\x70\x17\0\0", 8) + "abc";
   EXPECT_EQ(PcdError("huge_compressed.pcd", compressed),
             dir + "/huge_compressed.pcd:7: compressed size 2147483647 exceeds the 3 bytes of data");
   compressed.replace(compressed.size() - 11, 4, std::string("\x03\0\0\0", 4));

@@ -1,13 +1,13 @@
 #include "extract/image.h"
 
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
 #include "tests/testing/scratch.h"

@@ -1,8 +1,8 @@
 #include "extract/optical_flow.h"
 
-#include <algorithm>
-
 #include <gtest/gtest.h>
+
+#include <algorithm>
 
 #include "test_images.h"
 

@@ -1,12 +1,12 @@
 #include "extract/recordings.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
 #include "extract/feature_table.h"
@@ -30,7 +30,8 @@ class RecordingsTest : public ::testing::Test {
     for (const std::string object : {"red_cup", "blue_box"}) {
       for (int k = 1; k <= 2; ++k) AddTrial(object, k);
     }
-    WriteFileAtomically(recordings_ / "labels.csv", "object,attribute,value\nred_cup,red,1\nblue_box,red,0\n");
+    WriteFileAtomically(recordings_ / "labels.csv",
+                        "object,attribute,value\nred_cup,red,1\nblue_box,red,0\n");
     options_.recordings_dir = recordings_;
     options_.out_dir = out_;
     options_.modalities = {Modality::kColor, Modality::kSurf, Modality::kAudio, Modality::kHaptics};
@@ -46,15 +47,18 @@ class RecordingsTest : public ::testing::Test {
     fs::create_directories(shake);
     std::vector<double> tone(8000);
     const double frequency = object == "red_cup" ? 500 : 3000;
-    for (int i = 0; i < 8000; ++i) tone[i] = 0.4 * std::sin(2 * std::numbers::pi * frequency * i / 8000);
+    for (int i = 0; i < 8000; ++i)
+      tone[i] = 0.4 * std::sin(2 * std::numbers::pi * frequency * i / 8000);
     WriteWav(shake / "audio.wav", tone, 8000);
     std::string haptics = "t,j1,j2\n";
-    for (int i = 0; i < 20; ++i) haptics += std::to_string(i * 0.1) + ",1," + std::to_string(k) + "\n";
+    for (int i = 0; i < 20; ++i)
+      haptics += std::to_string(i * 0.1) + ",1," + std::to_string(k) + "\n";
     WriteFileAtomically(shake / "haptics.csv", haptics);
   }
 
   static bool Contains(const std::vector<std::string>& lines, const std::string& text) {
-    return std::any_of(lines.begin(), lines.end(), [&](const std::string& l) { return l.find(text) != std::string::npos; });
+    return std::any_of(lines.begin(), lines.end(),
+                       [&](const std::string& l) { return l.find(text) != std::string::npos; });
   }
 
   fs::path root_, recordings_, out_;
@@ -63,8 +67,8 @@ class RecordingsTest : public ::testing::Test {
 
 TEST_F(RecordingsTest, WritesFeatureTablesAndLabels) {
   std::vector<std::pair<int, int>> calls;  // (done, total)
-  const ExtractReport report =
-      ExtractRecordings(options_, [&](const fs::path&, int done, int total) { calls.emplace_back(done, total); });
+  const ExtractReport report = ExtractRecordings(
+      options_, [&](const fs::path&, int done, int total) { calls.emplace_back(done, total); });
   ASSERT_TRUE(report.ok()) << report.errors.front();
   EXPECT_EQ(report.num_trials, 8);
   EXPECT_EQ(report.num_trials_computed, 8);
@@ -106,7 +110,8 @@ TEST_F(RecordingsTest, SecondRunUsesCacheAndNewTrialIsTheOnlyWork) {
 
   // Changing one input recomputes that trial's result only; changing an option redoes its modality.
   std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  WriteFileAtomically(recordings_ / "blue_box" / "shake" / "trial_1" / "haptics.csv", "t,j1,j2\n0,5,5\n1,5,5\n");
+  WriteFileAtomically(recordings_ / "blue_box" / "shake" / "trial_1" / "haptics.csv",
+                      "t,j1,j2\n0,5,5\n1,5,5\n");
   again = ExtractRecordings(options_);
   EXPECT_EQ(again.num_computed, 1);
   options_.color.bins_per_channel = 8;
@@ -128,12 +133,15 @@ TEST_F(RecordingsTest, BadInputIsOneLineAndNoPartialFile) {
   const ExtractReport report = ExtractRecordings(options_);
   EXPECT_FALSE(report.ok());
   EXPECT_TRUE(Contains(report.errors, wav.string() + ": truncated WAV")) << report.errors.front();
-  EXPECT_TRUE(Contains(report.errors, haptics.string() + ":3: field j1 (column 2): value is not finite"));
+  EXPECT_TRUE(
+      Contains(report.errors, haptics.string() + ":3: field j1 (column 2): value is not finite"));
   EXPECT_TRUE(Contains(report.errors, "shake_audio.csv: not written (1 failed trial)"));
-  EXPECT_FALSE(fs::exists(out_ / "features" / "shake_audio.csv"));   // stale file removed
+  EXPECT_FALSE(fs::exists(out_ / "features" / "shake_audio.csv"));  // stale file removed
   EXPECT_FALSE(fs::exists(out_ / "features" / "shake_haptics.csv"));
-  EXPECT_TRUE(Contains(report.skipped, (recordings_ / "blue_box" / "look" / "trial_2").string() + ": no color input"));
-  EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_rows(), 3u);  // other trials go on
+  EXPECT_TRUE(Contains(report.skipped, (recordings_ / "blue_box" / "look" / "trial_2").string() +
+                                           ": no color input"));
+  EXPECT_EQ(ReadFeatureTable(out_ / "features" / "look_color.csv").num_rows(),
+            3u);  // other trials go on
 }
 
 TEST_F(RecordingsTest, BrokenVideoFramesAndCloudAreNamed) {
@@ -143,12 +151,15 @@ TEST_F(RecordingsTest, BrokenVideoFramesAndCloudAreNamed) {
   WriteFileAtomically(video_trial / "video.avi", "RIFF\x10\0\0\0AVI junk");
   const fs::path bad_png = recordings_ / "blue_box" / "look" / "trial_1" / "frames" / "0002.png";
   WriteFileAtomically(bad_png, "not a png");
-  WriteFileAtomically(recordings_ / "blue_box" / "look" / "trial_2" / "cloud.pcd", "VERSION 0.7\nFIELDS x y\n");
+  WriteFileAtomically(recordings_ / "blue_box" / "look" / "trial_2" / "cloud.pcd",
+                      "VERSION 0.7\nFIELDS x y\n");
   const ExtractReport report = ExtractRecordings(options_);
   EXPECT_FALSE(report.ok());
-  EXPECT_TRUE(Contains(report.errors, (video_trial / "video.avi").string() + ": cannot open video"));
+  EXPECT_TRUE(
+      Contains(report.errors, (video_trial / "video.avi").string() + ": cannot open video"));
   EXPECT_TRUE(Contains(report.errors, bad_png.string() + ": cannot read image"));
-  EXPECT_TRUE(Contains(report.errors, "cloud.pcd:2: header has no DATA line")) << ::testing::PrintToString(report.errors);
+  EXPECT_TRUE(Contains(report.errors, "cloud.pcd:2: header has no DATA line"))
+      << ::testing::PrintToString(report.errors);
   EXPECT_TRUE(Contains(report.errors, "cannot open video (look_flow)"));
   EXPECT_FALSE(fs::exists(out_ / "features" / "look_color.csv"));
   EXPECT_FALSE(fs::exists(out_ / "features" / "look_shape.csv"));

@@ -1,9 +1,9 @@
 #include "extract/surf.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numeric>
-
-#include <gtest/gtest.h>
 
 #include "test_images.h"
 
@@ -38,7 +38,8 @@ TEST(SurfTest, DarkBlobHasPositiveLaplacian) {
 
 TEST(SurfTest, ConstantImageHasNoKeypoints) {
   EXPECT_TRUE(DetectAndDescribeSurf(Image(100, 80, 1, 128)).keypoints.empty());
-  EXPECT_TRUE(DetectAndDescribeSurf(Image(5, 5, 1, 0)).keypoints.empty());  // smaller than any filter
+  EXPECT_TRUE(
+      DetectAndDescribeSurf(Image(5, 5, 1, 0)).keypoints.empty());  // smaller than any filter
 }
 
 TEST(SurfTest, DescriptorsAreUnitLengthAndSized) {
@@ -55,7 +56,8 @@ TEST(SurfTest, DescriptorsAreUnitLengthAndSized) {
       const double norm = std::sqrt(std::inner_product(d.begin(), d.end(), d.begin(), 0.0));
       EXPECT_NEAR(norm, 1.0, 1e-4) << "keypoint " << i;
     }
-    for (std::size_t i = 1; i < f.keypoints.size(); ++i) EXPECT_GE(f.keypoints[i - 1].response, f.keypoints[i].response);
+    for (std::size_t i = 1; i < f.keypoints.size(); ++i)
+      EXPECT_GE(f.keypoints[i - 1].response, f.keypoints[i].response);
   }
 }
 
@@ -88,8 +90,15 @@ TEST(SurfTest, RotatedImageMatchesByRatioTest) {
     std::size_t best_j = 0;
     for (std::size_t j = 0; j < b.keypoints.size(); ++j) {
       double d = 0;
-      for (std::size_t k = 0; k < a.descriptor_size; ++k) d += std::pow(a.descriptor(i)[k] - b.descriptor(j)[k], 2);
-      if (d < best) { second = best; best = d; best_j = j; } else if (d < second) { second = d; }
+      for (std::size_t k = 0; k < a.descriptor_size; ++k)
+        d += std::pow(a.descriptor(i)[k] - b.descriptor(j)[k], 2);
+      if (d < best) {
+        second = best;
+        best = d;
+        best_j = j;
+      } else if (d < second) {
+        second = d;
+      }
     }
     if (std::sqrt(best) < 0.8 * std::sqrt(second)) {
       ++accepted;
@@ -149,7 +158,8 @@ TEST(SurfTest, MaskKeepsKeypointsOnTheObject) {
   for (int y = 0; y < 100; ++y) {
     for (int x = 100; x < 200; ++x) mask.at(x, y) = 255;
   }
-  const SurfFeatures all = DetectAndDescribeSurf(image), masked = DetectAndDescribeSurf(image, {}, &mask);
+  const SurfFeatures all = DetectAndDescribeSurf(image),
+                     masked = DetectAndDescribeSurf(image, {}, &mask);
   ASSERT_LT(masked.keypoints.size(), all.keypoints.size());
   ASSERT_FALSE(masked.keypoints.empty());
   for (const auto& kp : masked.keypoints) EXPECT_GE(kp.x, 99.5f);

@@ -1,9 +1,9 @@
 #include "extract/visual_words.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace onral::extract {
 namespace {

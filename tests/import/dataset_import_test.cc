@@ -24,13 +24,16 @@ std::filesystem::path MiniCy101(const std::string& name) {
   const auto dir = Scratch(name);
   Write(dir / "objects.txt", "cone_1\ncone_2\nball\nno_object\n");
   Write(dir / "cy101_labels.csv",
-        "object,words\ncone_1,\"red,  hard , cone\"\ncone_2,\"blue, cone\"\nball,\" soft,red\"\nno_object,\n");
+        "object,words\ncone_1,\"red,  hard , cone\"\ncone_2,\"blue, cone\"\nball,\" "
+        "soft,red\"\nno_object,\n");
   Write(dir / "action_costs.txt", "grasp 4.5\nlook 0.5\nlift 2.6\n");
   const auto features = dir / "sensorimotor_features";
   std::string haptics;
-  for (int t = 1; t <= 5; ++t) haptics += "cone_t1_" + std::to_string(t) + ",1,2\n";  // alias of cone_1
+  for (int t = 1; t <= 5; ++t)
+    haptics += "cone_t1_" + std::to_string(t) + ",1,2\n";  // alias of cone_1
   for (int t = 1; t <= 5; ++t) haptics += "cone_2_t" + std::to_string(t) + ",3,4\n";
-  for (int t = 1; t <= 4; ++t) haptics += "ball_t" + std::to_string(t) + ",5,6\n";  // ball t5 missing
+  for (int t = 1; t <= 4; ++t)
+    haptics += "ball_t" + std::to_string(t) + ",5,6\n";  // ball t5 missing
   haptics += "no_object_2_1,0,0\n";
   haptics += "mystery_t1,0,0\n";
   haptics += "ball_t5,NaN,NaN\n";
@@ -47,12 +50,14 @@ TEST(DatasetImportTest, Cy101QuirksAreHandledAndReported) {
   EXPECT_EQ(report.num_objects, 3);
   EXPECT_EQ(report.num_contexts, 2);
   EXPECT_TRUE(HasLine(report, "'no_object' (recordings without an object) left out"));
-  EXPECT_TRUE(HasLine(report, "lift_slow_haptics.txt -> lift_haptics.csv: 18 rows, 14 kept, width 2"));
+  EXPECT_TRUE(
+      HasLine(report, "lift_slow_haptics.txt -> lift_haptics.csv: 18 rows, 14 kept, width 2"));
   EXPECT_TRUE(HasLine(report, "1 no_object rows skipped"));
   EXPECT_TRUE(HasLine(report, "5 <family>_t1_<k> keys read as <family>_1 trial k"));
   EXPECT_TRUE(HasLine(report, "1 unknown keys skipped: mystery_t1 (line 16)"));
   EXPECT_TRUE(HasLine(report, "1 non-finite rows dropped: ball trial 5 (line 17)"));
-  EXPECT_TRUE(HasLine(report, "1 rows of the wrong width dropped: cone_2_t1 (line 18: 2 columns, expected 3)"));
+  EXPECT_TRUE(HasLine(
+      report, "1 rows of the wrong width dropped: cone_2_t1 (line 18: 2 columns, expected 3)"));
   EXPECT_TRUE(HasLine(report, "1 trials missing: ball trial 5"));
   EXPECT_TRUE(HasLine(report, "words had stray spaces, trimmed"));
   EXPECT_TRUE(HasLine(report, "action_costs.txt lacks"));
@@ -62,13 +67,14 @@ TEST(DatasetImportTest, Cy101QuirksAreHandledAndReported) {
   EXPECT_EQ(haptics.num_features, 2u);
   bool found_alias = false;
   for (std::size_t i = 0; i < haptics.num_rows(); ++i) {
-    if (haptics.object[i] == "cone_1" && haptics.trial[i] == 3) found_alias = haptics.row(i)[0] == 1.0;
+    if (haptics.object[i] == "cone_1" && haptics.trial[i] == 3)
+      found_alias = haptics.row(i)[0] == 1.0;
   }
   EXPECT_TRUE(found_alias);
 
   const auto labels = ReadLabelTable(out / "labels.csv");
-  EXPECT_TRUE(labels.by_attribute.at("hard").at("cone_1"));   // "  hard " trimmed
-  EXPECT_FALSE(labels.by_attribute.at("hard").at("ball"));    // absent word = false
+  EXPECT_TRUE(labels.by_attribute.at("hard").at("cone_1"));  // "  hard " trimmed
+  EXPECT_FALSE(labels.by_attribute.at("hard").at("ball"));   // absent word = false
   EXPECT_TRUE(labels.by_attribute.at("soft").at("ball"));
   EXPECT_EQ(labels.by_attribute.at("red").count("no_object"), 0u);
   const std::string costs = ReadFile(out / "costs.csv");
@@ -111,8 +117,9 @@ TEST(DatasetImportTest, EmptyFileIsAnError) {
     ImportDataset({PublishedDataset::kCy101, src, Scratch("cy101_empty_out")});
     FAIL() << "expected InputError";
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()), (src / "sensorimotor_features" / "look_color.txt").string() +
-                                             ": empty file (expected feature rows)");
+    EXPECT_EQ(std::string(error.what()),
+              (src / "sensorimotor_features" / "look_color.txt").string() +
+                  ": empty file (expected feature rows)");
   }
 }
 
@@ -124,7 +131,8 @@ std::filesystem::path MiniIspy32(const std::string& name) {
   const auto features = dir / "sensorimotor_features";
   std::string effort;
   for (int id = 1; id <= 3; ++id)
-    for (int t = 1; t <= 5; ++t) effort += std::to_string(id) + "," + std::to_string(t) + ",0.5,1.5\n";
+    for (int t = 1; t <= 5; ++t)
+      effort += std::to_string(id) + "," + std::to_string(t) + ",0.5,1.5\n";
   Write(features / "lift_effort.txt", effort);
   Write(features / "lift_position.txt", effort);
   Write(features / "look_vgg.txt", "pics/can_1.JPG,0.1,0.2\npics/ball_1.JPG,0.3,0.4\n");

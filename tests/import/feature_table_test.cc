@@ -35,27 +35,35 @@ TEST(FeatureTableTest, RoundTripsWithFullPrecision) {
 TEST(FeatureTableTest, MalformedInputNamesFileLineAndField) {
   const auto dir = Scratch("feature_table_malformed");
   Write(dir / "short.csv", "object,trial,f0,f1\na,1,0.5,1\nb,1,0.5\n");
-  EXPECT_EQ(ErrorOf(dir / "short.csv"), (dir / "short.csv").string() + ":3: expected 4 columns, got 3");
+  EXPECT_EQ(ErrorOf(dir / "short.csv"),
+            (dir / "short.csv").string() + ":3: expected 4 columns, got 3");
   Write(dir / "word.csv", "object,trial,f0\na,1,zero\n");
   EXPECT_EQ(ErrorOf(dir / "word.csv"),
             (dir / "word.csv").string() + ":2: field f0 (column 3): expected a number, got 'zero'");
   Write(dir / "nan.csv", "object,trial,f0\na,1,nan\n");
-  EXPECT_EQ(ErrorOf(dir / "nan.csv"), (dir / "nan.csv").string() + ":2: field f0 (column 3): value is not finite");
+  EXPECT_EQ(ErrorOf(dir / "nan.csv"),
+            (dir / "nan.csv").string() + ":2: field f0 (column 3): value is not finite");
   Write(dir / "empty.csv", "");
-  EXPECT_EQ(ErrorOf(dir / "empty.csv"), (dir / "empty.csv").string() + ": empty file (expected a header row)");
+  EXPECT_EQ(ErrorOf(dir / "empty.csv"),
+            (dir / "empty.csv").string() + ": empty file (expected a header row)");
   Write(dir / "header.csv", "name,trial,f0\n");
-  EXPECT_EQ(ErrorOf(dir / "header.csv"), (dir / "header.csv").string() + ":1: expected header 'object,trial,f0,...'");
+  EXPECT_EQ(ErrorOf(dir / "header.csv"),
+            (dir / "header.csv").string() + ":1: expected header 'object,trial,f0,...'");
   Write(dir / "dup.csv", "object,trial,f0\na,1,0\na,1,1\n");
-  EXPECT_EQ(ErrorOf(dir / "dup.csv"), (dir / "dup.csv").string() + ":3: duplicate row for object a trial 1 (also at line 2)");
-  EXPECT_EQ(ErrorOf(dir / "missing.csv"), (dir / "missing.csv").string() + ": cannot open for reading");
+  EXPECT_EQ(ErrorOf(dir / "dup.csv"),
+            (dir / "dup.csv").string() + ":3: duplicate row for object a trial 1 (also at line 2)");
+  EXPECT_EQ(ErrorOf(dir / "missing.csv"),
+            (dir / "missing.csv").string() + ": cannot open for reading");
 }
 
 TEST(FeatureTableTest, RejectsBadTrialNumbers) {
   const auto dir = Scratch("feature_table_trials");
   for (const std::string trial : {"-1", "99999999999", "2147483648", "1.5", "1e3", "x", ""}) {
     Write(dir / "t.csv", "object,trial,f0\na,1,0\nb," + trial + ",1\n");
-    EXPECT_EQ(ErrorOf(dir / "t.csv"), (dir / "t.csv").string() + ":3: field trial (column 2): expected a trial number "
-                                                                 "0..2147483647, got '" + trial + "'");
+    EXPECT_EQ(ErrorOf(dir / "t.csv"), (dir / "t.csv").string() +
+                                          ":3: field trial (column 2): expected a trial number "
+                                          "0..2147483647, got '" +
+                                          trial + "'");
   }
   Write(dir / "t.csv", "object,trial,f0\na,2147483647,0\n");
   EXPECT_EQ(ReadFeatureTable(dir / "t.csv").trial, std::vector<int>{2147483647});
@@ -64,23 +72,31 @@ TEST(FeatureTableTest, RejectsBadTrialNumbers) {
 TEST(FeatureTableTest, RejectsBadHeadersAndHeaderOnlyFiles) {
   const auto dir = Scratch("feature_table_headers");
   Write(dir / "dup.csv", "object,trial,f0,f1,f0\na,1,0,0,0\n");
-  EXPECT_EQ(ErrorOf(dir / "dup.csv"), (dir / "dup.csv").string() + ":1: duplicate column name 'f0' (columns 3 and 5)");
+  EXPECT_EQ(ErrorOf(dir / "dup.csv"),
+            (dir / "dup.csv").string() + ":1: duplicate column name 'f0' (columns 3 and 5)");
   Write(dir / "dup2.csv", "object,trial,trial\na,1,0\n");
-  EXPECT_EQ(ErrorOf(dir / "dup2.csv"), (dir / "dup2.csv").string() + ":1: duplicate column name 'trial' (columns 2 and 3)");
+  EXPECT_EQ(ErrorOf(dir / "dup2.csv"),
+            (dir / "dup2.csv").string() + ":1: duplicate column name 'trial' (columns 2 and 3)");
   Write(dir / "unnamed.csv", "object,trial,f0,\na,1,0,0\n");
-  EXPECT_EQ(ErrorOf(dir / "unnamed.csv"), (dir / "unnamed.csv").string() + ":1: column 4 of the header has no name");
+  EXPECT_EQ(ErrorOf(dir / "unnamed.csv"),
+            (dir / "unnamed.csv").string() + ":1: column 4 of the header has no name");
   Write(dir / "narrow.csv", "object,trial\na,1\n");
   EXPECT_EQ(ErrorOf(dir / "narrow.csv"),
-            (dir / "narrow.csv").string() + ":1: header has no feature columns (expected 'object,trial,f0,...')");
+            (dir / "narrow.csv").string() +
+                ":1: header has no feature columns (expected 'object,trial,f0,...')");
   Write(dir / "header_only.csv", "object,trial,f0,f1\n");
-  EXPECT_EQ(ErrorOf(dir / "header_only.csv"),
-            (dir / "header_only.csv").string() + ":1: a header and no rows (expected one row per trial)");
+  EXPECT_EQ(
+      ErrorOf(dir / "header_only.csv"),
+      (dir / "header_only.csv").string() + ":1: a header and no rows (expected one row per trial)");
   std::filesystem::create_directories(dir / "folder.csv");
-  EXPECT_EQ(ErrorOf(dir / "folder.csv"), (dir / "folder.csv").string() + ": is a directory, expected a CSV file");
+  EXPECT_EQ(ErrorOf(dir / "folder.csv"),
+            (dir / "folder.csv").string() + ": is a directory, expected a CSV file");
   Write(dir / "inf.csv", "object,trial,f0,f1\na,1,0,-inf\n");
-  EXPECT_EQ(ErrorOf(dir / "inf.csv"), (dir / "inf.csv").string() + ":2: field f1 (column 4): value is not finite");
+  EXPECT_EQ(ErrorOf(dir / "inf.csv"),
+            (dir / "inf.csv").string() + ":2: field f1 (column 4): value is not finite");
   Write(dir / "wide.csv", "object,trial,f0\na,1,0\na,2,0,1\n");
-  EXPECT_EQ(ErrorOf(dir / "wide.csv"), (dir / "wide.csv").string() + ":3: expected 3 columns, got 4");
+  EXPECT_EQ(ErrorOf(dir / "wide.csv"),
+            (dir / "wide.csv").string() + ":3: expected 3 columns, got 4");
 }
 
 TEST(FeatureTableTest, ReadsByteOrderMarkAndCrlfAsPlainText) {
@@ -104,21 +120,24 @@ std::string LabelErrorOf(const std::filesystem::path& path) {
 TEST(LabelTableTest, ContradictoryLabelsNameBothLines) {
   const auto dir = Scratch("label_table_contradiction");
   Write(dir / "labels.csv", "object,attribute,value\ncup,red,1\nball,red,0\ncup,red,0\n");
-  EXPECT_EQ(LabelErrorOf(dir / "labels.csv"),
-            (dir / "labels.csv").string() + ":4: object cup attribute red is 0 here but 1 at line 2");
+  EXPECT_EQ(
+      LabelErrorOf(dir / "labels.csv"),
+      (dir / "labels.csv").string() + ":4: object cup attribute red is 0 here but 1 at line 2");
   // The same label twice is not a contradiction.
   Write(dir / "labels.csv", "object,attribute,value\ncup,red,1\ncup,red,1\n");
   EXPECT_TRUE(ReadLabelTable(dir / "labels.csv").by_attribute.at("red").at("cup"));
   Write(dir / "labels.csv", "object,attribute,value\ncup,../red,1\n");
   EXPECT_EQ(LabelErrorOf(dir / "labels.csv"),
             (dir / "labels.csv").string() +
-                ":2: field attribute (column 2): '../red' is not a plain name (no '/', '\\', ',', quote, line break, "
+                ":2: field attribute (column 2): '../red' is not a plain name (no '/', '\\', ',', "
+                "quote, line break, "
                 "'.' or '..'; it names a models/ folder)");
   Write(dir / "labels.csv", "\xEF\xBB\xBFobject,attribute,value\r\ncup,red,1\r\n");
   EXPECT_TRUE(ReadLabelTable(dir / "labels.csv").by_attribute.at("red").at("cup"));
   std::filesystem::remove(dir / "labels.csv");
   std::filesystem::create_directories(dir / "labels.csv");
-  EXPECT_EQ(LabelErrorOf(dir / "labels.csv"), (dir / "labels.csv").string() + ": is a directory, expected a CSV file");
+  EXPECT_EQ(LabelErrorOf(dir / "labels.csv"),
+            (dir / "labels.csv").string() + ": is a directory, expected a CSV file");
 }
 
 TEST(LabelTableTest, RejectsValuesOtherThanZeroOrOne) {
@@ -128,7 +147,8 @@ TEST(LabelTableTest, RejectsValuesOtherThanZeroOrOne) {
     ReadLabelTable(dir / "labels.csv");
     FAIL();
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()), (dir / "labels.csv").string() + ":3: field value (column 3): expected 0 or 1");
+    EXPECT_EQ(std::string(error.what()),
+              (dir / "labels.csv").string() + ":3: field value (column 3): expected 0 or 1");
   }
 }
 

@@ -1,8 +1,8 @@
 // The importers on the real published files (skipped when they are not on this machine).
+#include <gtest/gtest.h>
+
 #include <cstdlib>
 #include <filesystem>
-
-#include <gtest/gtest.h>
 
 #include "extract/dataset_import.h"
 #include "extract/feature_table.h"
@@ -16,7 +16,8 @@ std::filesystem::path DatasetsDir() {
   for (const std::filesystem::path& candidate :
        {std::filesystem::path(data_dir ? data_dir : ""),
         std::filesystem::path(ONRAL_SOURCE_DIR) / ".." / "shared" / "datasets"}) {
-    if (!candidate.empty() && std::filesystem::exists(candidate / "cy101" / "objects.txt")) return candidate;
+    if (!candidate.empty() && std::filesystem::exists(candidate / "cy101" / "objects.txt"))
+      return candidate;
   }
   return {};
 }
@@ -38,7 +39,9 @@ TEST(PublishedDatasetsTest, Cy101) {
   EXPECT_TRUE(Has(report, "hold_vibro.txt -> hold_vibro.csv: 499 rows, 498 kept"));
   EXPECT_TRUE(Has(report, "1 non-finite rows dropped: smallstuffedanimal_otter trial 3"));
   EXPECT_TRUE(Has(report, "smallstuffedanimal_otter_t3 (line 439: 64 columns, expected 71)"));
-  EXPECT_TRUE(Has(report, "grasp_fingers.txt -> grasp_fingers.csv: 541 rows, 499 kept, width 6; 41 no_object rows skipped; 20 <family>_t1_<k> keys"));
+  EXPECT_TRUE(Has(report,
+                  "grasp_fingers.txt -> grasp_fingers.csv: 541 rows, 499 kept, width 6; 41 "
+                  "no_object rows skipped; 20 <family>_t1_<k> keys"));
   const auto color = ReadFeatureTable(out / "features" / "look_color.csv");
   EXPECT_EQ(color.num_rows(), 499u);
   EXPECT_EQ(color.num_features, 512u);

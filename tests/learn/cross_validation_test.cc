@@ -21,7 +21,8 @@ TEST(CrossValidationTest, NoObjectInBothTrainingAndTestFolds) {
     label[o] = rng() % 2;
   }
   const Dataset dataset = testing::MakeDataset(
-      40, 5, 8, [&](int o) { return label[o]; }, [&](int o, int, std::size_t j) { return features[o][j]; });
+      40, 5, 8, [&](int o) { return label[o]; },
+      [&](int o, int, std::size_t j) { return features[o][j]; });
   LearnOptions options;
   options.svm.kernel = KernelType::kRbf;
   options.svm.c = 1000;
@@ -38,7 +39,9 @@ TEST(CrossValidationTest, LearnableAttributeScoresHighAndSameForAnyThreadCount) 
   std::normal_distribution<double> normal;
   const Dataset dataset = testing::MakeDataset(
       30, 3, 4, [](int o) { return o % 3 == 0; },
-      [&](int o, int, std::size_t j) { return (j == 0 ? (o % 3 == 0 ? 2.0 : -2.0) : 0.0) + normal(rng); });
+      [&](int o, int, std::size_t j) {
+        return (j == 0 ? (o % 3 == 0 ? 2.0 : -2.0) : 0.0) + normal(rng);
+      });
   LearnOptions one, two;
   one.num_threads = 1;
   two.num_threads = 2;
@@ -55,7 +58,8 @@ TEST(CrossValidationTest, LearnableAttributeScoresHighAndSameForAnyThreadCount) 
 // strictly inside (0, 1) by add-one smoothing.
 TEST(CrossValidationTest, FoldWithOneClassGivesSmoothedMatrix) {
   const Dataset dataset = testing::MakeDataset(
-      6, 2, 2, [](int o) { return o == 0; }, [](int o, int t, std::size_t j) { return o + 0.1 * t + j; });
+      6, 2, 2, [](int o) { return o == 0; },
+      [](int o, int t, std::size_t j) { return o + 0.1 * t + j; });
   LearnOptions options;
   options.folds.num_folds = 3;
   const auto result = CrossValidate(dataset, {0}, options);
@@ -74,7 +78,8 @@ TEST(CrossValidationTest, FoldWithOneClassGivesSmoothedMatrix) {
 }
 
 TEST(ObservationModelTest, ChanceFloorRemovesReverseEvidence) {
-  Dataset dataset = testing::MakeDataset(2, 1, 1, [](int o) { return o == 0; }, [](int, int, std::size_t) { return 0.0; });
+  Dataset dataset = testing::MakeDataset(
+      2, 1, 1, [](int o) { return o == 0; }, [](int, int, std::size_t) { return 0.0; });
   CrossValidationResult cv;
   Score score;
   score.behavior = "look";
@@ -86,7 +91,8 @@ TEST(ObservationModelTest, ChanceFloorRemovesReverseEvidence) {
   // Independent truth and prediction: 10 * 10 / 20 = 5 each, plus one.
   EXPECT_DOUBLE_EQ(floored.entries[0].tp, 6);
   EXPECT_DOUBLE_EQ(floored.entries[0].fp, 6);
-  EXPECT_DOUBLE_EQ(floored.entries[0].Probability(true, true), floored.entries[0].Probability(false, true));
+  EXPECT_DOUBLE_EQ(floored.entries[0].Probability(true, true),
+                   floored.entries[0].Probability(false, true));
   EXPECT_DOUBLE_EQ(floored.entries[0].kappa, score.kappa);  // the file still says what CV saw
   const auto raw = BuildObservationModel(dataset, cv, {"a"}, {.chance_floor = false});
   EXPECT_DOUBLE_EQ(raw.entries[0].tp, 3);
@@ -96,7 +102,8 @@ TEST(ObservationModelTest, ChanceFloorRemovesReverseEvidence) {
 TEST(CrossValidationTest, SingleLabeledObjectGivesEmptyCounts) {
   Dataset dataset = testing::MakeDataset(
       3, 2, 1, [](int) { return true; }, [](int o, int, std::size_t) { return o; });
-  for (std::size_t i = 2; i < 6; ++i) dataset.behaviors[0].labels[0][i] = -1;  // only object0 labeled
+  for (std::size_t i = 2; i < 6; ++i)
+    dataset.behaviors[0].labels[0][i] = -1;  // only object0 labeled
   const auto result = CrossValidate(dataset, {0}, {});
   EXPECT_EQ(result.contexts[0].n, 0);
   EXPECT_EQ(result.behaviors[0].confusion.Smoothed().tp, 1);

@@ -1,9 +1,9 @@
 #include "learn/learn_cache.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "learn/cross_validation.h"
 #include "learn/models.h"
@@ -35,9 +35,12 @@ Dataset ThreeBehaviors(int objects, int trials, std::uint64_t seed = 3) {
       for (auto& data : dataset.behaviors) {
         if (data.behavior == "shake" && o >= objects - 2) continue;
         const bool a = o % 3 == 0, b = o % 2 == 0;
-        const double signal = data.behavior == "lift" ? (a ? 1.0 : -1.0) : data.behavior == "shake" ? (b ? 1.0 : -1.0) : 0.0;
+        const double signal = data.behavior == "lift"    ? (a ? 1.0 : -1.0)
+                              : data.behavior == "shake" ? (b ? 1.0 : -1.0)
+                                                         : 0.0;
         const double row[2] = {signal + noise(rng), noise(rng)};
-        AddInstance(&data, "object" + std::to_string(o), t, {std::span<const double>(row, 2)}, {a, b});
+        AddInstance(&data, "object" + std::to_string(o), t, {std::span<const double>(row, 2)},
+                    {a, b});
       }
     }
   }
@@ -85,7 +88,8 @@ TEST(LearnCacheTest, SecondRunReusesEverythingAndEqualsAFullRun) {
   EXPECT_EQ(Recomputed(first), (std::vector<std::string>{"lift", "look", "shake"}));
   EXPECT_FALSE(first.folds_changed);
   EXPECT_EQ(first.folds, FoldsComparison::kFirstRun);
-  EXPECT_NE(FormatLearnChanges(first, nullptr).find("folds: first run (no earlier fold assignment in learn_cache/)\n"),
+  EXPECT_NE(FormatLearnChanges(first, nullptr)
+                .find("folds: first run (no earlier fold assignment in learn_cache/)\n"),
             std::string::npos)
       << FormatLearnChanges(first, nullptr);
   ExpectSameScores(first.cv, full);
@@ -107,7 +111,8 @@ TEST(LearnCacheTest, NewTrialOfAKnownObjectRecomputesOnlyItsBehavior) {
   EXPECT_EQ(Recomputed(again), (std::vector<std::string>{"shake"}));
   EXPECT_FALSE(again.folds_changed);
   ASSERT_EQ(again.changes.size(), 3u);
-  EXPECT_EQ(again.changes[2].new_trials, (std::vector<std::pair<std::string, int>>{{"object0", 4}}));
+  EXPECT_EQ(again.changes[2].new_trials,
+            (std::vector<std::pair<std::string, int>>{{"object0", 4}}));
   EXPECT_TRUE(again.changes[0].new_trials.empty());
   ExpectSameScores(again.cv, CrossValidate(dataset, {0, 1}, Options()));
   const std::string text = FormatLearnChanges(again, nullptr);
@@ -124,7 +129,8 @@ TEST(LearnCacheTest, NewObjectChangesTheFoldsAndRecomputesEverything) {
   const auto again = CrossValidateCached(more, {0, 1}, Options(), cache);
   EXPECT_TRUE(again.folds_changed);
   EXPECT_EQ(again.folds, FoldsComparison::kChanged);
-  EXPECT_NE(FormatLearnChanges(again, nullptr).find("folds: changed (new or relabeled objects"), std::string::npos);
+  EXPECT_NE(FormatLearnChanges(again, nullptr).find("folds: changed (new or relabeled objects"),
+            std::string::npos);
   EXPECT_EQ(Recomputed(again).size(), 3u);
   ExpectSameScores(again.cv, CrossValidate(more, {0, 1}, Options()));
 }
@@ -138,7 +144,8 @@ TEST(LearnCacheTest, ChangedOptionsOrAttributesOrDamagedFilesRecompute) {
   EXPECT_EQ(Recomputed(CrossValidateCached(dataset, {0, 1}, other, cache)).size(), 3u);
   EXPECT_EQ(Recomputed(CrossValidateCached(dataset, {0}, other, cache)).size(), 3u);
   std::ofstream(cache / "look.cv.csv") << "garbage\n";
-  EXPECT_EQ(Recomputed(CrossValidateCached(dataset, {0}, other, cache)), (std::vector<std::string>{"look"}));
+  EXPECT_EQ(Recomputed(CrossValidateCached(dataset, {0}, other, cache)),
+            (std::vector<std::string>{"look"}));
 }
 
 TEST(LearnCacheTest, ModelsOfUnchangedBehaviorsAreReusedAndPredictAsRetrained) {
@@ -146,7 +153,8 @@ TEST(LearnCacheTest, ModelsOfUnchangedBehaviorsAreReusedAndPredictAsRetrained) {
   Dataset dataset = ThreeBehaviors(15, 3);
   auto run = [&](ModelReuse* reuse) {
     const auto cv = CrossValidateCached(dataset, {0, 1}, Options(), dir / "learn_cache");
-    ModelSet models = TrainModelsCached(dataset, {0, 1}, cv, Options(), dir / "models", dir / "learn_cache", reuse);
+    ModelSet models = TrainModelsCached(dataset, {0, 1}, cv, Options(), dir / "models",
+                                        dir / "learn_cache", reuse);
     std::filesystem::remove_all(dir / "models");
     SaveModels(models, dir / "models");
     RecordModels(models, cv.keys, dir / "learn_cache");
@@ -163,11 +171,14 @@ TEST(LearnCacheTest, ModelsOfUnchangedBehaviorsAreReusedAndPredictAsRetrained) {
   EXPECT_EQ(third.trained, (std::vector<std::string>{"lift"}));
   EXPECT_EQ(third.reused, (std::vector<std::string>{"look", "shake"}));
   // The reused shake model predicts as a freshly trained one on every instance.
-  const ModelSet fresh = TrainModels(dataset, {0, 1}, CrossValidate(dataset, {0, 1}, Options()), Options());
+  const ModelSet fresh =
+      TrainModels(dataset, {0, 1}, CrossValidate(dataset, {0, 1}, Options()), Options());
   const auto& shake = dataset.behaviors[2];
   for (std::size_t i = 0; i < shake.num_instances(); ++i) {
     for (std::size_t s = 0; s < 2; ++s) {
-      EXPECT_EQ(models.fused[2][s].Predict({shake.row(0, i)}), fresh.fused[2][s].Predict({shake.row(0, i)})) << i;
+      EXPECT_EQ(models.fused[2][s].Predict({shake.row(0, i)}),
+                fresh.fused[2][s].Predict({shake.row(0, i)}))
+          << i;
     }
   }
 }

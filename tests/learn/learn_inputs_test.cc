@@ -1,5 +1,6 @@
 // Malformed learn inputs and outputs (model, scale, fusion files, feature folders, an unfinished
 // run's folder) give one-line errors naming the file and line, never a crash or a silent drop.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -7,8 +8,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
@@ -51,7 +50,8 @@ std::string Replace(std::string text, const std::string& from, const std::string
 }
 
 // The error of loading `model` (with `scale` beside it), or "loaded".
-std::string LoadError(const std::string& name, const std::string& model, const std::string& scale = kScale) {
+std::string LoadError(const std::string& name, const std::string& model,
+                      const std::string& scale = kScale) {
   const auto path = testing::Scratch("learn_inputs_" + name) / "look_color.svm";
   Write(path, model);
   Write(path.string() + ".scale", scale);
@@ -70,24 +70,32 @@ TEST(SvmModelFileTest, AWellFormedModelLoadsAndPredicts) {
   const auto classifier = SvmClassifier::Load(path);
   EXPECT_EQ(classifier.num_features(), 2u);
   // 0.25 * (x.(1,.5) + x.(.75,-.5)) - 0.25 * (x.(-1,.5) + x.(-.875,.25)) - 0.5 at x = (1, 0).
-  EXPECT_NEAR(classifier.Decision(std::vector<double>{1.0, 0.0}), 0.25 * (1 + 0.75 + 1 + 0.875) - 0.5, 1e-12);
+  EXPECT_NEAR(classifier.Decision(std::vector<double>{1.0, 0.0}),
+              0.25 * (1 + 0.75 + 1 + 0.875) - 0.5, 1e-12);
   // CRLF line ends read the same.
   std::string crlf;
-  for (char c : std::string(kHeader) + kVectors) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  for (char c : std::string(kHeader) + kVectors)
+    crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
   EXPECT_EQ(LoadError("crlf", crlf), "loaded");
 }
 
 TEST(SvmModelFileTest, TotalSvIsCheckedAgainstTheVectorsPresent) {
   const std::string vectors = kVectors;
-  EXPECT_EQ(LoadError("huge", Replace(Replace(kHeader, "total_sv 4", "total_sv 2000000000"), "nr_sv 2 2",
-                                      "nr_sv 1000000000 1000000000") + vectors),
+  EXPECT_EQ(LoadError("huge", Replace(Replace(kHeader, "total_sv 4", "total_sv 2000000000"),
+                                      "nr_sv 2 2", "nr_sv 1000000000 1000000000") +
+                                  vectors),
             "M:4: total_sv is 2000000000 but the file holds 4 support-vector lines (after line 8)");
-  EXPECT_EQ(LoadError("five", Replace(Replace(kHeader, "total_sv 4", "total_sv 5"), "nr_sv 2 2", "nr_sv 3 2") + vectors),
+  EXPECT_EQ(LoadError("five", Replace(Replace(kHeader, "total_sv 4", "total_sv 5"), "nr_sv 2 2",
+                                      "nr_sv 3 2") +
+                                  vectors),
             "M:4: total_sv is 5 but the file holds 4 support-vector lines (after line 8)");
-  EXPECT_EQ(LoadError("many", Replace(Replace(kHeader, "total_sv 4", "total_sv 100000"), "nr_sv 2 2",
-                                      "nr_sv 50000 50000") + vectors),
+  EXPECT_EQ(LoadError("many", Replace(Replace(kHeader, "total_sv 4", "total_sv 100000"),
+                                      "nr_sv 2 2", "nr_sv 50000 50000") +
+                                  vectors),
             "M:4: total_sv is 100000 but the file holds 4 support-vector lines (after line 8)");
-  EXPECT_EQ(LoadError("three", Replace(Replace(kHeader, "total_sv 4", "total_sv 3"), "nr_sv 2 2", "nr_sv 2 1") + vectors),
+  EXPECT_EQ(LoadError("three", Replace(Replace(kHeader, "total_sv 4", "total_sv 3"), "nr_sv 2 2",
+                                       "nr_sv 2 1") +
+                                   vectors),
             "M:4: total_sv is 3 but the file holds 4 support-vector lines (after line 8)");
   EXPECT_EQ(LoadError("sum", Replace(kHeader, "total_sv 4", "total_sv 5") + vectors),
             "M:7: nr_sv sums to 4, total_sv (line 4) is 5");
@@ -96,7 +104,8 @@ TEST(SvmModelFileTest, TotalSvIsCheckedAgainstTheVectorsPresent) {
   EXPECT_EQ(LoadError("negative", Replace(kHeader, "total_sv 4", "total_sv -4") + vectors),
             "M:4: total_sv: expected a count 0..2147483647, got '-4'");
   // A blank line among the vectors would be read by libsvm as one more (empty) vector.
-  EXPECT_EQ(LoadError("blank", std::string(kHeader) + "0.25 1:1 2:0.5\n\n0.25 1:0.75\n-0.25 1:-1\n-0.25 1:-0.875\n"),
+  EXPECT_EQ(LoadError("blank", std::string(kHeader) +
+                                   "0.25 1:1 2:0.5\n\n0.25 1:0.75\n-0.25 1:-1\n-0.25 1:-0.875\n"),
             "M:4: total_sv is 4 but the file holds 5 support-vector lines (after line 8)");
   EXPECT_EQ(LoadError("trailing_blank", std::string(kHeader) + kVectors + "\n\n"), "loaded");
 }
@@ -107,18 +116,22 @@ TEST(SvmModelFileTest, HeaderKeysAndPerClassCounts) {
             "M:5: 'rho' expects 1 value (nr_class 2), got 2");
   EXPECT_EQ(LoadError("label", Replace(kHeader, "label 1 0", "label 1") + vectors),
             "M:6: 'label' expects 2 values (nr_class 2), got 1");
-  EXPECT_EQ(LoadError("no_label", Replace(kHeader, "label 1 0\n", "") + vectors), "M:7: header has no 'label' line");
-  EXPECT_EQ(LoadError("no_rho", Replace(kHeader, "rho 0.5\n", "") + vectors), "M:7: header has no 'rho' line");
+  EXPECT_EQ(LoadError("no_label", Replace(kHeader, "label 1 0\n", "") + vectors),
+            "M:7: header has no 'label' line");
+  EXPECT_EQ(LoadError("no_rho", Replace(kHeader, "rho 0.5\n", "") + vectors),
+            "M:7: header has no 'rho' line");
   EXPECT_EQ(LoadError("nr_class", Replace(kHeader, "nr_class 2", "nr_class 3") + vectors),
             "M:3: nr_class: expected 1 or 2 (a binary classifier), got '3'");
-  EXPECT_EQ(LoadError("same_labels", Replace(kHeader, "label 1 0", "label 1 1") + vectors), "M:6: the two labels are equal");
+  EXPECT_EQ(LoadError("same_labels", Replace(kHeader, "label 1 0", "label 1 1") + vectors),
+            "M:6: the two labels are equal");
   EXPECT_EQ(LoadError("repeated", Replace(kHeader, "rho 0.5\n", "rho 0.5\nrho 0.5\n") + vectors),
             "M:6: 'rho' repeated (first at line 5)");
   EXPECT_EQ(LoadError("unknown", Replace(kHeader, "rho 0.5\n", "rho 0.5\ncolour blue\n") + vectors),
             "M:6: unexpected header key 'colour' (expected a binary C-SVC model)");
   EXPECT_EQ(LoadError("rho_nan", Replace(kHeader, "rho 0.5", "rho nan") + vectors),
             "M:5: rho value 1: expected a finite number, got 'nan'");
-  EXPECT_EQ(LoadError("type", Replace(kHeader, "c_svc", "nu_svc") + vectors), "M:1: svm_type 'nu_svc', expected c_svc");
+  EXPECT_EQ(LoadError("type", Replace(kHeader, "c_svc", "nu_svc") + vectors),
+            "M:1: svm_type 'nu_svc', expected c_svc");
   EXPECT_EQ(LoadError("truncated", "svm_type c_svc\nkernel_type linear\nnr_cl"),
             "M:3: unexpected header key 'nr_cl' (expected a binary C-SVC model)");
   EXPECT_EQ(LoadError("no_sv", "svm_type c_svc\nkernel_type linear\nnr_class 2\n"),
@@ -126,20 +139,29 @@ TEST(SvmModelFileTest, HeaderKeysAndPerClassCounts) {
   EXPECT_EQ(LoadError("empty", ""), "M:1: no 'SV' line (truncated or not a libsvm model)");
   EXPECT_EQ(LoadError("bom", "\xEF\xBB\xBF" + std::string(kHeader) + vectors),
             "M:1: starts with a byte-order mark (expected plain ASCII)");
-  EXPECT_EQ(LoadError("rbf", Replace(kHeader, "linear", "rbf") + vectors), "M:2: an rbf kernel needs a gamma line");
+  EXPECT_EQ(LoadError("rbf", Replace(kHeader, "linear", "rbf") + vectors),
+            "M:2: an rbf kernel needs a gamma line");
 }
 
 TEST(SvmModelFileTest, SupportVectorLines) {
   const std::string header = kHeader;
   const std::string rest = "0.25 1:0.75 2:-0.5\n-0.25 1:-1 2:0.5\n-0.25 1:-0.875 2:0.25\n";
-  EXPECT_EQ(LoadError("token", header + "0.25 1:1 2=0.5\n" + rest), "M:9: expected index:value with a finite value, got '2=0.5'");
-  EXPECT_EQ(LoadError("value_nan", header + "0.25 1:1 2:nan\n" + rest), "M:9: expected index:value with a finite value, got '2:nan'");
-  EXPECT_EQ(LoadError("value_inf", header + "0.25 1:inf\n" + rest), "M:9: expected index:value with a finite value, got '1:inf'");
-  EXPECT_EQ(LoadError("coefficient", header + "x 1:1\n" + rest), "M:9: coefficient: expected a finite number, got 'x'");
-  EXPECT_EQ(LoadError("decreasing", header + "0.25 2:1 1:0.5\n" + rest), "M:9: index 1 after 2: indices must increase");
-  EXPECT_EQ(LoadError("repeated", header + "0.25 1:1 1:0.5\n" + rest), "M:9: index 1 after 1: indices must increase");
-  EXPECT_EQ(LoadError("zero", header + "0.25 0:1\n" + rest), "M:9: index 0 outside 1..2 (the features of the .scale file)");
-  EXPECT_EQ(LoadError("wide", header + "0.25 3:1\n" + rest), "M:9: index 3 outside 1..2 (the features of the .scale file)");
+  EXPECT_EQ(LoadError("token", header + "0.25 1:1 2=0.5\n" + rest),
+            "M:9: expected index:value with a finite value, got '2=0.5'");
+  EXPECT_EQ(LoadError("value_nan", header + "0.25 1:1 2:nan\n" + rest),
+            "M:9: expected index:value with a finite value, got '2:nan'");
+  EXPECT_EQ(LoadError("value_inf", header + "0.25 1:inf\n" + rest),
+            "M:9: expected index:value with a finite value, got '1:inf'");
+  EXPECT_EQ(LoadError("coefficient", header + "x 1:1\n" + rest),
+            "M:9: coefficient: expected a finite number, got 'x'");
+  EXPECT_EQ(LoadError("decreasing", header + "0.25 2:1 1:0.5\n" + rest),
+            "M:9: index 1 after 2: indices must increase");
+  EXPECT_EQ(LoadError("repeated", header + "0.25 1:1 1:0.5\n" + rest),
+            "M:9: index 1 after 1: indices must increase");
+  EXPECT_EQ(LoadError("zero", header + "0.25 0:1\n" + rest),
+            "M:9: index 0 outside 1..2 (the features of the .scale file)");
+  EXPECT_EQ(LoadError("wide", header + "0.25 3:1\n" + rest),
+            "M:9: index 3 outside 1..2 (the features of the .scale file)");
   EXPECT_EQ(LoadError("huge_index", header + "0.25 99999999999999999999:1\n" + rest),
             "M:9: expected index:value with a finite value, got '99999999999999999999:1'");
 }
@@ -150,13 +172,16 @@ TEST(SvmModelFileTest, ScaleFileValuesAndWidth) {
     return Replace(LoadError("scale_" + name, model, scale), ".scale", "");
   };
   EXPECT_EQ(scale_error("nan", "0 1\nnan 1\n"), "M:2: mean: expected a finite number, got 'nan'");
-  EXPECT_EQ(scale_error("inf", "0 inf\n0 1\n"), "M:1: std: expected a finite number > 0, got 'inf'");
+  EXPECT_EQ(scale_error("inf", "0 inf\n0 1\n"),
+            "M:1: std: expected a finite number > 0, got 'inf'");
   EXPECT_EQ(scale_error("zero", "0 1\n0 0\n"), "M:2: std: expected a finite number > 0, got '0'");
-  EXPECT_EQ(scale_error("tiny", "0 1\n0 1e-320\n"), "M:2: std: expected a finite number > 0, got '1e-320'");
+  EXPECT_EQ(scale_error("tiny", "0 1\n0 1e-320\n"),
+            "M:2: std: expected a finite number > 0, got '1e-320'");
   EXPECT_EQ(scale_error("fields", "0 1 2\n0 1\n"), "M:1: expected 'mean std', got 3 fields");
   EXPECT_EQ(scale_error("empty", ""), "M: empty file (expected one 'mean std' per feature)");
   // One feature fewer than the model's indices.
-  EXPECT_EQ(LoadError("scale_narrow", model, "0 1\n"), "M:9: index 2 outside 1..1 (the features of the .scale file)");
+  EXPECT_EQ(LoadError("scale_narrow", model, "0 1\n"),
+            "M:9: index 2 outside 1..1 (the features of the .scale file)");
   const auto dir = testing::Scratch("learn_inputs_scale_dir");
   Write(dir / "look_color.svm", model);
   fs::create_directories(dir / "look_color.svm.scale");
@@ -164,7 +189,8 @@ TEST(SvmModelFileTest, ScaleFileValuesAndWidth) {
     SvmClassifier::Load(dir / "look_color.svm");
     FAIL();
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()), (dir / "look_color.svm.scale").string() + ": is a directory, expected a file");
+    EXPECT_EQ(std::string(error.what()),
+              (dir / "look_color.svm.scale").string() + ": is a directory, expected a file");
   }
 }
 
@@ -190,21 +216,30 @@ TEST(FusionFileTest, EveryAttributeFolderNeedsAWellFormedFusionCsv) {
   const auto dir = MakeModels("valid");
   EXPECT_EQ(LoadModelsError(dir), "loaded");
   Write(dir / "blue" / "fusion.csv", "");
-  EXPECT_EQ(LoadModelsError(dir), "D/blue/fusion.csv: empty file (expected header 'behavior,modality,weight,majority')");
+  EXPECT_EQ(LoadModelsError(dir),
+            "D/blue/fusion.csv: empty file (expected header 'behavior,modality,weight,majority')");
   Write(dir / "blue" / "fusion.csv", "behavior,modality,weight,majority\n");
-  EXPECT_EQ(LoadModelsError(dir), "D/blue/fusion.csv:1: a header and no rows (expected one row per trained context)");
+  EXPECT_EQ(LoadModelsError(dir),
+            "D/blue/fusion.csv:1: a header and no rows (expected one row per trained context)");
   fs::remove(dir / "blue" / "fusion.csv");
-  EXPECT_EQ(LoadModelsError(dir), "D/blue/fusion.csv: missing (every models/<attribute>/ folder has one; rerun onral-learn run)");
+  EXPECT_EQ(LoadModelsError(dir),
+            "D/blue/fusion.csv: missing (every models/<attribute>/ folder has one; rerun "
+            "onral-learn run)");
   fs::remove_all(dir / "blue");
   auto fusion_error = [&](const std::string& rows) {
     Write(dir / "red" / "fusion.csv", "behavior,modality,weight,majority\n" + rows);
     return LoadModelsError(dir);
   };
-  EXPECT_EQ(fusion_error("look,color,0.5,1\nlook,color,0.5,1\n"), "D/red/fusion.csv:3: context look_color repeated (first at line 2)");
-  EXPECT_EQ(fusion_error("look,color,nan,1\n"), "D/red/fusion.csv:2: field weight (column 3): expected a finite number >= 0");
-  EXPECT_EQ(fusion_error("look,color,0.5,2\n"), "D/red/fusion.csv:2: field majority (column 4): expected 0 or 1");
-  EXPECT_EQ(fusion_error("../x,color,0.5,1\n"), "D/red/fusion.csv:2: field behavior: '../x' is not a behavior name");
-  EXPECT_EQ(fusion_error("look,grey,0.5,1\n"), "D/red/look_grey.svm.scale: cannot open for reading");
+  EXPECT_EQ(fusion_error("look,color,0.5,1\nlook,color,0.5,1\n"),
+            "D/red/fusion.csv:3: context look_color repeated (first at line 2)");
+  EXPECT_EQ(fusion_error("look,color,nan,1\n"),
+            "D/red/fusion.csv:2: field weight (column 3): expected a finite number >= 0");
+  EXPECT_EQ(fusion_error("look,color,0.5,2\n"),
+            "D/red/fusion.csv:2: field majority (column 4): expected 0 or 1");
+  EXPECT_EQ(fusion_error("../x,color,0.5,1\n"),
+            "D/red/fusion.csv:2: field behavior: '../x' is not a behavior name");
+  EXPECT_EQ(fusion_error("look,grey,0.5,1\n"),
+            "D/red/look_grey.svm.scale: cannot open for reading");
 }
 
 TEST(FusionFileTest, AnAttributeWithoutABehaviorHasNoClassifierThere) {
@@ -215,7 +250,8 @@ TEST(FusionFileTest, AnAttributeWithoutABehaviorHasNoClassifierThere) {
   Write(dir / "blue" / "fusion.csv", "behavior,modality,weight,majority\npush,audio,0.5,0\n");
   Write(dir / "red" / "push_audio.svm", std::string(kHeader) + kVectors);
   Write(dir / "red" / "push_audio.svm.scale", kScale);
-  Write(dir / "red" / "fusion.csv", "behavior,modality,weight,majority\nlook,color,0.5,1\npush,audio,0.5,1\n");
+  Write(dir / "red" / "fusion.csv",
+        "behavior,modality,weight,majority\nlook,color,0.5,1\npush,audio,0.5,1\n");
   const ModelSet models = LoadModels(dir);
   ASSERT_EQ(models.attributes, (std::vector<std::string>{"blue", "red"}));
   const int look = models.BehaviorIndex("look");
@@ -234,7 +270,8 @@ TEST(LoadDatasetTest, AFolderInPlaceOfAFeatureFileIsAnError) {
     LoadDataset(dir / "features", dir / "labels.csv");
     FAIL() << "the push behavior was dropped silently";
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()), (dir / "features" / "push_audio.csv").string() + ": is a directory, expected a feature table");
+    EXPECT_EQ(std::string(error.what()), (dir / "features" / "push_audio.csv").string() +
+                                             ": is a directory, expected a feature table");
   }
   fs::remove_all(dir / "features" / "push_audio.csv");
   Write(dir / "features" / "push_audio.csv", "object,trial,f0\n");
@@ -243,7 +280,8 @@ TEST(LoadDatasetTest, AFolderInPlaceOfAFeatureFileIsAnError) {
     FAIL() << "a header-only table gives a behavior without trials (Theta 1,1,1,1)";
   } catch (const InputError& error) {
     EXPECT_EQ(std::string(error.what()),
-              (dir / "features" / "push_audio.csv").string() + ":1: a header and no rows (expected one row per trial)");
+              (dir / "features" / "push_audio.csv").string() +
+                  ":1: a header and no rows (expected one row per trial)");
   }
 }
 
@@ -256,7 +294,8 @@ TEST(AttributesFileTest, ByteOrderMarkAndFolders) {
     ReadAttributes(dir / "folder.txt");
     FAIL();
   } catch (const InputError& error) {
-    EXPECT_EQ(std::string(error.what()), (dir / "folder.txt").string() + ": is a directory, expected a file");
+    EXPECT_EQ(std::string(error.what()),
+              (dir / "folder.txt").string() + ": is a directory, expected a file");
   }
 }
 
@@ -271,7 +310,8 @@ struct Result {
 
 Result RunLearn(const std::string& args, const fs::path& scratch) {
   const auto out = scratch / "stdout.txt", err = scratch / "stderr.txt";
-  const std::string command = kLearn.string() + " " + args + " > " + out.string() + " 2> " + err.string();
+  const std::string command =
+      kLearn.string() + " " + args + " > " + out.string() + " 2> " + err.string();
   const int raw = std::system(command.c_str());
   Result result;
   result.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
@@ -291,7 +331,8 @@ fs::path MakeDataset(const std::string& name) {
     const bool red = o % 2 == 0;
     labels << "o" << o << ",red," << (red ? 1 : 0) << "\n";
     for (int t = 1; t <= 3; ++t) {
-      look << "o" << o << "," << t << "," << (red ? 1.0 : -1.0) + 0.125 * t << "," << 0.25 * o << "\n";
+      look << "o" << o << "," << t << "," << (red ? 1.0 : -1.0) + 0.125 * t << "," << 0.25 * o
+           << "\n";
       push << "o" << o << "," << t << "," << 0.5 * t + (red ? 0.25 : 0.0) << "\n";
     }
   }
@@ -319,7 +360,8 @@ TEST(LearnCompleteTest, ReadersRefuseAFolderWhoseRunDidNotFinish) {
   // Killed between Theta and models/: every file is there but the marker.
   fs::remove(dir / kLearnCompleteFile);
   const std::string unfinished =
-      (dir / kLearnCompleteFile).string() + ": missing: the last onral-learn run in this folder did not finish (rerun it)";
+      (dir / kLearnCompleteFile).string() +
+      ": missing: the last onral-learn run in this folder did not finish (rerun it)";
   try {
     ReadObservationModel(dir / "observation_model.csv");
     FAIL();
@@ -333,7 +375,8 @@ TEST(LearnCompleteTest, ReadersRefuseAFolderWhoseRunDidNotFinish) {
     EXPECT_EQ(std::string(error.what()), unfinished);
   }
   const auto predict = RunLearn("predict --models " + (dir / "models").string() + " --features " +
-                                    (dir / "features" / "look_color.csv").string(), dir.parent_path());
+                                    (dir / "features" / "look_color.csv").string(),
+                                dir.parent_path());
   EXPECT_EQ(predict.status, 1);
   EXPECT_EQ(predict.out, "");
   EXPECT_EQ(predict.err, "onral-learn: error: " + unfinished + "\n");
@@ -347,7 +390,8 @@ TEST(LearnCompleteTest, ReadersRefuseAFolderWhoseRunDidNotFinish) {
     FAIL();
   } catch (const InputError& error) {
     EXPECT_EQ(std::string(error.what()),
-              (dir / kLearnCompleteFile).string() + ": the last onral-learn run did not write models/ (run without --no-models)");
+              (dir / kLearnCompleteFile).string() +
+                  ": the last onral-learn run did not write models/ (run without --no-models)");
   }
 
   // A run that fails on its input before writing leaves the previous outputs as they were.
@@ -357,7 +401,8 @@ TEST(LearnCompleteTest, ReadersRefuseAFolderWhoseRunDidNotFinish) {
 
   // A hand-written Theta in a folder learn never ran in needs no marker.
   const auto plain = testing::Scratch("learn_inputs_plain_theta");
-  Write(plain / "observation_model.csv", "attribute,behavior,tp,fp,fn,tn,kappa,n_labeled\nred,look,8,2,2,8,0.6,20\n");
+  Write(plain / "observation_model.csv",
+        "attribute,behavior,tp,fp,fn,tn,kappa,n_labeled\nred,look,8,2,2,8,0.6,20\n");
   EXPECT_EQ(ReadObservationModel(plain / "observation_model.csv").entries.size(), 1u);
 }
 
@@ -383,7 +428,8 @@ TEST(LearnCliTest, PredictWritesNothingOnAnError) {
   const auto dir = MakeDataset("predict");
   ASSERT_EQ(RunLearn(RunArgs(dir), dir.parent_path()).status, 0);
   const std::string predict = "predict --models " + (dir / "models").string() + " --features ";
-  const auto good = RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
+  const auto good =
+      RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
   ASSERT_EQ(good.status, 0) << good.err;
   EXPECT_EQ(good.out.substr(0, good.out.find('\n')), "object,trial,red");
   // One column more than the model: the header must not be on stdout already.
@@ -392,17 +438,20 @@ TEST(LearnCliTest, PredictWritesNothingOnAnError) {
   const auto mismatch = RunLearn(predict + wide.string(), dir.parent_path());
   EXPECT_EQ(mismatch.status, 1);
   EXPECT_EQ(mismatch.out, "");
-  EXPECT_EQ(mismatch.err, "onral-learn: error: " + wide.string() + ": 3 features, the model of red expects 2\n");
+  EXPECT_EQ(mismatch.err,
+            "onral-learn: error: " + wide.string() + ": 3 features, the model of red expects 2\n");
   // An empty fusion.csv: an error, not an empty field.
   Write(dir / "models" / "red" / "fusion.csv", "");
-  const auto empty = RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
+  const auto empty =
+      RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
   EXPECT_EQ(empty.status, 1);
   EXPECT_EQ(empty.out, "");
   EXPECT_EQ(empty.err, "onral-learn: error: " + (dir / "models" / "red" / "fusion.csv").string() +
                            ": empty file (expected header 'behavior,modality,weight,majority')\n");
   // No fusion.csv: an error, not a dropped column.
   fs::remove(dir / "models" / "red" / "fusion.csv");
-  const auto missing = RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
+  const auto missing =
+      RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
   EXPECT_EQ(missing.status, 1);
   EXPECT_EQ(missing.out, "");
 }
@@ -415,8 +464,10 @@ TEST(LearnCliTest, SmallSetErrorNamesTheCountsAndTheFlags) {
   const auto refused = RunLearn(run, dir.parent_path());
   EXPECT_EQ(refused.status, 1);
   EXPECT_EQ(refused.err.substr(refused.err.find("onral-learn: error:")),
-            "onral-learn: error: no attribute has >= 5 positive and >= 5 negative objects (--min-positive, "
-            "--min-negative) among 8 objects; closest: red 4 positive/4 negative; --min-positive 4 --min-negative 4 "
+            "onral-learn: error: no attribute has >= 5 positive and >= 5 negative objects "
+            "(--min-positive, "
+            "--min-negative) among 8 objects; closest: red 4 positive/4 negative; --min-positive 4 "
+            "--min-negative 4 "
             "keeps at least one\n");
   EXPECT_FALSE(fs::exists(dir / "cv"));
   const auto accepted = RunLearn(run + " --min-positive 4 --min-negative 4", dir.parent_path());
@@ -426,7 +477,8 @@ TEST(LearnCliTest, SmallSetErrorNamesTheCountsAndTheFlags) {
 
 TEST(LearnCliTest, BadFlagValuesAreUsageErrorsNamingTheFlag) {
   const auto dir = MakeDataset("usage");
-  const std::string run = "run --dataset-dir " + dir.string() + " --attributes " + (dir / "attributes.in").string();
+  const std::string run =
+      "run --dataset-dir " + dir.string() + " --attributes " + (dir / "attributes.in").string();
   const struct {
     std::string args, message;
   } cases[] = {
@@ -445,8 +497,9 @@ TEST(LearnCliTest, BadFlagValuesAreUsageErrorsNamingTheFlag) {
     EXPECT_EQ(result.err, "onral-learn: usage error: " + c.message + " (see --help)\n") << c.args;
   }
   // CLI11's own errors (conversion 104, validation 105, required 106) also exit 2.
-  for (const std::string args : {run + " --c abc", run + " --seed -1", run + " --folds 99999999999", std::string("run"),
-                                 run + " --kernel poly", std::string("predict --models x")}) {
+  for (const std::string args :
+       {run + " --c abc", run + " --seed -1", run + " --folds 99999999999", std::string("run"),
+        run + " --kernel poly", std::string("predict --models x")}) {
     const auto result = RunLearn(args, dir.parent_path());
     EXPECT_EQ(result.status, 2) << args;
     EXPECT_NE(result.err.find("--"), std::string::npos) << args << ": " << result.err;

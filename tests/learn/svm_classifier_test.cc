@@ -52,7 +52,8 @@ TEST(SvmClassifierTest, DecisionEqualsLibsvmBitForBit) {
   std::normal_distribution<double> value(0.0, 1.0);
   auto row = [&] {
     std::vector<double> r(width);
-    for (std::size_t j = 0; j < width; ++j) r[j] = j == 5 ? 2.5 : (rng() % 3 == 0 ? 0.0 : value(rng));
+    for (std::size_t j = 0; j < width; ++j)
+      r[j] = j == 5 ? 2.5 : (rng() % 3 == 0 ? 0.0 : value(rng));
     return r;
   };
   std::vector<double> rows;
@@ -173,7 +174,8 @@ TEST(SharedKernelTest, MatchesSvmClassifierOnTheSameRows) {
     const auto classifier = SvmClassifier::Train(rows, 3, labels, options);
     for (std::size_t q = 0; q < 10; ++q) {
       const std::span<const double> row(queries.data() + 3 * q, 3);
-      EXPECT_NEAR(decisions[q], classifier.Decision(row), 1e-6) << ToString(kernel) << " query " << q;
+      EXPECT_NEAR(decisions[q], classifier.Decision(row), 1e-6)
+          << ToString(kernel) << " query " << q;
     }
   }
 }

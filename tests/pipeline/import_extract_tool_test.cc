@@ -2,12 +2,12 @@
 // exit 2 with one "<tool>: usage error: ..." line naming the flag, before any work.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <algorithm>
 #include <vector>
 
 #include "tool_run.h"
@@ -22,7 +22,8 @@ void ExpectUsageErrors(const std::string& tool, const fs::path& dir,
   for (const auto& [args, what] : cases) {
     const ToolRun run = RunToolBinary(tool, args, dir);
     EXPECT_EQ(run.status, 2) << tool << " " << args << "\n" << run.output;
-    EXPECT_EQ(run.output, tool + ": usage error: " + what + " (see --help)\n") << tool << " " << args;
+    EXPECT_EQ(run.output, tool + ": usage error: " + what + " (see --help)\n")
+        << tool << " " << args;
   }
 }
 
@@ -30,15 +31,16 @@ TEST(ImportTool, BadCommandLinesExit2NamingTheFlag) {
   const fs::path dir = ToolScratch("import_tool_test");
   fs::create_directories(dir / "src");
   std::ofstream(dir / "file.txt") << "x";
-  ExpectUsageErrors("onral-import", dir,
-                    {
-                        {"cy101 --bogus", "The following argument was not expected: --bogus"},
-                        {"", "dataset is required"},
-                        {"cy102 --source src", "dataset: unknown dataset 'cy102' (expected cy101 or ispy32)"},
-                        {"cy101 --source nowhere --out o", "--source nowhere: no such folder"},
-                        {"cy101 --source file.txt --out o", "--source file.txt: is not a folder"},
-                        {"cy101 --source src --out file.txt", "--out file.txt: is not a folder"},
-                    });
+  ExpectUsageErrors(
+      "onral-import", dir,
+      {
+          {"cy101 --bogus", "The following argument was not expected: --bogus"},
+          {"", "dataset is required"},
+          {"cy102 --source src", "dataset: unknown dataset 'cy102' (expected cy101 or ispy32)"},
+          {"cy101 --source nowhere --out o", "--source nowhere: no such folder"},
+          {"cy101 --source file.txt --out o", "--source file.txt: is not a folder"},
+          {"cy101 --source src --out file.txt", "--out file.txt: is not a folder"},
+      });
   // The default source ($DATA_DIR/<dataset>) is named too, as an error (exit 1).
   ::setenv("DATA_DIR", (dir / "datasets").c_str(), 1);
   const ToolRun run = RunToolBinary("onral-import", "ispy32 --out o", dir);
@@ -59,9 +61,12 @@ TEST(ImportTool, UnwritableOutputFolderFailsFirst) {
            {"onral-extract", "--recordings recordings --out /proc/onral_no_such/out"}}) {
     const ToolRun run = RunToolBinary(tool, args, dir);
     EXPECT_EQ(run.status, 1) << tool << "\n" << run.output;
-    EXPECT_EQ(run.output.rfind(tool + ": error: --out /proc/onral_no_such/out: cannot write there (", 0), 0u)
+    EXPECT_EQ(
+        run.output.rfind(tool + ": error: --out /proc/onral_no_such/out: cannot write there (", 0),
+        0u)
         << run.output;
-    EXPECT_EQ(std::count(run.output.begin(), run.output.end(), '\n'), 1) << "one line: " << run.output;
+    EXPECT_EQ(std::count(run.output.begin(), run.output.end(), '\n'), 1)
+        << "one line: " << run.output;
   }
 }
 
@@ -77,7 +82,8 @@ TEST(ExtractTool, BadCommandLinesExit2NamingTheFlag) {
           {"--threads -1", "--threads: expected a whole number in [0, 256], got -1"},
           {"--threads 100000", "--threads: expected a whole number in [0, 256], got 100000"},
           {"--color-bins 0", "--color-bins: expected a whole number in [1, 64], got 0"},
-          {"--color-threshold -1", "--color-threshold: expected a whole number in [0, 765], got -1"},
+          {"--color-threshold -1",
+           "--color-threshold: expected a whole number in [0, 765], got -1"},
           {"--color-frames -1", "--color-frames: expected a whole number in [0, 100000], got -1"},
           {"--hessian -1", "--hessian: expected a number >= 0, got -1"},
           {"--octaves 0", "--octaves: expected a whole number in [1, 8], got 0"},
@@ -86,8 +92,10 @@ TEST(ExtractTool, BadCommandLinesExit2NamingTheFlag) {
           {"--upright -1", "--upright: expected a whole number in [0, 1], got -1"},
           {"--surf-frames -3", "--surf-frames: expected a whole number in [0, 100000], got -3"},
           {"--codebook-size 0", "--codebook-size: expected a whole number in [1, 100000], got 0"},
-          {"--audio-time-bins 0", "--audio-time-bins: expected a whole number in [1, 10000], got 0"},
-          {"--audio-frequency-bins -2", "--audio-frequency-bins: expected a whole number in [1, 10000], got -2"},
+          {"--audio-time-bins 0",
+           "--audio-time-bins: expected a whole number in [1, 10000], got 0"},
+          {"--audio-frequency-bins -2",
+           "--audio-frequency-bins: expected a whole number in [1, 10000], got -2"},
           {"--audio-window 8", "--audio-window: expected a whole number in [16, 1048576], got 8"},
           {"--vibro-window 0", "--vibro-window: expected a whole number in [16, 1048576], got 0"},
           {"--haptic-bins 0", "--haptic-bins: expected a whole number in [1, 10000], got 0"},
@@ -118,7 +126,8 @@ TEST(ExtractTool, BrokenVideosAreOurLinesOnly) {
     fs::create_directories(trial);
     std::ofstream(trial / "video.avi") << "RIFF not really a video " << k;
   }
-  const ToolRun run = RunToolBinary("onral-extract", "--recordings recordings --out out --modalities color", dir);
+  const ToolRun run =
+      RunToolBinary("onral-extract", "--recordings recordings --out out --modalities color", dir);
   EXPECT_EQ(run.status, 1) << run.output;
   std::istringstream lines(run.output);
   int errors = 0;

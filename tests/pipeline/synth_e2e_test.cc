@@ -2,6 +2,9 @@
 // onral-synth -> onral-extract -> onral-learn -> onral-experiment. The generator documents
 // which behavior carries which property (data/synth/README.md); the learned classifiers must
 // find exactly that, and ITRS on the learned dataset must improve over its training.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
@@ -12,9 +15,6 @@
 #include <string>
 #include <vector>
 
-#include <unistd.h>
-
-#include <gtest/gtest.h>
 #include "tests/testing/scratch.h"
 
 namespace {
@@ -24,9 +24,7 @@ namespace fs = std::filesystem;
 const fs::path kBin = fs::path(ONRAL_BINARY_DIR) / "bin";
 const fs::path kSource = ONRAL_SOURCE_DIR;
 
-fs::path Scratch(const std::string& name) {
-  return onral::testing::ScratchRoot() / name;
-}
+fs::path Scratch(const std::string& name) { return onral::testing::ScratchRoot() / name; }
 
 // Runs a command line; its output goes to `log`. Returns the exit status.
 int RunCommand(const std::string& command, const fs::path& log) {
@@ -58,7 +56,8 @@ std::map<std::string, double> ContextKappas(const fs::path& file) {
   std::map<std::string, double> kappa;
   const auto rows = ReadCsv(file);
   if (rows.empty()) return kappa;
-  EXPECT_EQ(rows[0], (std::vector<std::string>{"attribute", "tp", "fp", "fn", "tn", "kappa", "n"})) << file;
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"attribute", "tp", "fp", "fn", "tn", "kappa", "n"}))
+      << file;
   for (std::size_t r = 1; r < rows.size(); ++r) kappa[rows[r].at(0)] = std::stod(rows[r].at(5));
   return kappa;
 }
@@ -86,27 +85,34 @@ class SynthEndToEnd : public ::testing::Test {
     const std::string behaviors = "look,grasp,lift,shake,push,tap,poke,press";
     // 30 objects: about 6 red, 10 heavy, 5 full (data/synth/README.md), enough positives for
     // a 5-fold kappa; 3 trials each.
-    status_ = RunCommand((kBin / "onral-synth").string() + " --out " + (root_ / "recordings").string() +
-                      " --objects 30 --trials 3 --seed 1 --threads 2 --quiet --behaviors " + behaviors,
-                  root_ / "synth.log");
+    status_ = RunCommand(
+        (kBin / "onral-synth").string() + " --out " + (root_ / "recordings").string() +
+            " --objects 30 --trials 3 --seed 1 --threads 2 --quiet --behaviors " + behaviors,
+        root_ / "synth.log");
     if (status_ != 0) return;
     // As in CY101, color only for look (the monochrome workspace camera of the other
     // behaviors has no color to histogram, docs/synth.md); of the rest the modalities the
     // checks need (surf, flow, vibro and shape cost most and are not checked).
-    status_ = RunCommand((kBin / "onral-extract").string() + " --recordings " + (root_ / "recordings").string() +
-                             " --out " + (root_ / "look").string() + " --behaviors look --modalities color --threads 2",
-                         root_ / "extract_look.log");
+    status_ =
+        RunCommand((kBin / "onral-extract").string() + " --recordings " +
+                       (root_ / "recordings").string() + " --out " + (root_ / "look").string() +
+                       " --behaviors look --modalities color --threads 2",
+                   root_ / "extract_look.log");
     if (status_ != 0) return;
-    status_ = RunCommand((kBin / "onral-extract").string() + " --recordings " + (root_ / "recordings").string() +
-                             " --out " + (root_ / "dataset").string() +
-                             " --behaviors grasp,lift,shake,push,tap,poke,press --modalities audio,haptics,fingers --threads 2",
-                         root_ / "extract.log");
+    status_ =
+        RunCommand((kBin / "onral-extract").string() + " --recordings " +
+                       (root_ / "recordings").string() + " --out " + (root_ / "dataset").string() +
+                       " --behaviors grasp,lift,shake,push,tap,poke,press --modalities "
+                       "audio,haptics,fingers --threads 2",
+                   root_ / "extract.log");
     if (status_ != 0) return;
-    fs::copy_file(root_ / "look" / "features" / "look_color.csv", root_ / "dataset" / "features" / "look_color.csv");
+    fs::copy_file(root_ / "look" / "features" / "look_color.csv",
+                  root_ / "dataset" / "features" / "look_color.csv");
     std::ofstream(root_ / "attributes.txt") << "red\nheavy\nfull\n";
-    status_ = RunCommand((kBin / "onral-learn").string() + " run --dataset-dir " + (root_ / "dataset").string() +
-                      " --attributes " + (root_ / "attributes.txt").string() + " --threads 2",
-                  root_ / "learn.log");
+    status_ = RunCommand((kBin / "onral-learn").string() + " run --dataset-dir " +
+                             (root_ / "dataset").string() + " --attributes " +
+                             (root_ / "attributes.txt").string() + " --threads 2",
+                         root_ / "learn.log");
   }
 
   static void TearDownTestSuite() {
@@ -117,8 +123,8 @@ class SynthEndToEnd : public ::testing::Test {
 
   void SetUp() override {
     ASSERT_EQ(status_, 0) << "the chain failed (" << error_ << "); logs in " << root_ << ":\n"
-                          << ReadText(root_ / "synth.log") << ReadText(root_ / "extract_look.log") << ReadText(root_ / "extract.log")
-                          << ReadText(root_ / "learn.log");
+                          << ReadText(root_ / "synth.log") << ReadText(root_ / "extract_look.log")
+                          << ReadText(root_ / "extract.log") << ReadText(root_ / "learn.log");
   }
 
   static double Kappa(const std::string& context, const std::string& attribute) {
@@ -150,7 +156,8 @@ TEST_F(SynthEndToEnd, PropertyCarryingContextsClassifyTheirAttribute) {
 }
 
 TEST_F(SynthEndToEnd, PropertyFreeContextsStayNearChance) {
-  const std::set<std::string> weight_and_contents_free = {"look", "grasp", "push", "tap", "poke", "press"};
+  const std::set<std::string> weight_and_contents_free = {"look", "grasp", "push",
+                                                          "tap",  "poke",  "press"};
   int checked = 0;
   for (const std::string& context : Contexts()) {
     const std::string behavior = context.substr(0, context.find('_'));
@@ -170,18 +177,23 @@ TEST_F(SynthEndToEnd, PropertyFreeContextsStayNearChance) {
 
 TEST_F(SynthEndToEnd, ItrsImprovesTestAccuracyOverTraining) {
   const fs::path dataset = root_ / "dataset";
-  fs::copy_file(kSource / "pipelines" / "synth_costs.csv", dataset / "costs.csv", fs::copy_options::overwrite_existing);
+  fs::copy_file(kSource / "pipelines" / "synth_costs.csv", dataset / "costs.csv",
+                fs::copy_options::overwrite_existing);
   const fs::path out = root_ / "itrs";
-  ASSERT_EQ(RunCommand((kBin / "onral-experiment").string() + " --config " +
-                    (kSource / "pipelines" / "configs" / "synth_n1.json").string() + " --dataset-dir " +
-                    dataset.string() + " --set strategy=itrs --seed 1 --threads 2 --set num_batches=4 --set trials_per_batch=40" +
-                    " --set learn.num_folds=5 --set num_test_trials=300 --out " + out.string(),
-                root_ / "experiment.log"),
-            0)
+  ASSERT_EQ(
+      RunCommand((kBin / "onral-experiment").string() + " --config " +
+                     (kSource / "pipelines" / "configs" / "synth_n1.json").string() +
+                     " --dataset-dir " + dataset.string() +
+                     " --set strategy=itrs --seed 1 --threads 2 --set num_batches=4 --set "
+                     "trials_per_batch=40" +
+                     " --set learn.num_folds=5 --set num_test_trials=300 --out " + out.string(),
+                 root_ / "experiment.log"),
+      0)
       << ReadText(root_ / "experiment.log");
   std::vector<double> accuracy;
   for (const auto& row : ReadCsv(out / "curve.csv")) {
-    if (row.size() == 4 && row[0] != "batch" && row[0].find('#') == std::string::npos) accuracy.push_back(std::stod(row[2]));
+    if (row.size() == 4 && row[0] != "batch" && row[0].find('#') == std::string::npos)
+      accuracy.push_back(std::stod(row[2]));
   }
   ASSERT_EQ(accuracy.size(), 5u) << ReadText(out / "curve.csv");
   EXPECT_GT(accuracy.back(), accuracy.front()) << ReadText(out / "curve.csv");

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+
 #include "tests/testing/scratch.h"
 
 namespace onral::testing {
@@ -24,11 +25,12 @@ inline std::filesystem::path ToolScratch(const std::string& name) {
 }
 
 /// Runs `<build>/bin/<tool> <args>` in `dir` (args as a shell would split them).
-inline ToolRun RunToolBinary(const std::string& tool, const std::string& args, const std::filesystem::path& dir) {
+inline ToolRun RunToolBinary(const std::string& tool, const std::string& args,
+                             const std::filesystem::path& dir) {
   const auto log = dir / (tool + ".log");
   const std::string command = "cd '" + dir.string() + "' && '" +
-                              (std::filesystem::path(ONRAL_BINARY_DIR) / "bin" / tool).string() + "' " + args +
-                              " > '" + log.string() + "' 2>&1";
+                              (std::filesystem::path(ONRAL_BINARY_DIR) / "bin" / tool).string() +
+                              "' " + args + " > '" + log.string() + "' 2>&1";
   const int status = std::system(command.c_str());
   ToolRun run;
   run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -3,14 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+
 #include "tests/testing/scratch.h"
 
 namespace onral::plan {
 namespace {
 
-std::string TmpDir() {
-  return onral::testing::ScratchRoot().string();
-}
+std::string TmpDir() { return onral::testing::ScratchRoot().string(); }
 
 TEST(AlphaVectors, BestActionAndValue) {
   AlphaVectors policy{2, {{0, {1.0, 0.0}}, {1, {0.0, 1.0}}, {2, {0.6, 0.6}}}};
@@ -64,17 +63,24 @@ std::string AlphaErrorOf(const std::string& text, int num_states, int num_action
 TEST(AlphaVectors, IndicesAndValuesOutsideTheModelAreNamed) {
   // Tiger has 2 states and 3 actions.
   EXPECT_EQ(AlphaErrorOf("0 1 1\n2 0 0\n", 2, 3), "no error");
-  EXPECT_EQ(AlphaErrorOf("0 1 1\n3 1 1\n", 2, 3), "p.alpha:2: action index 3 is out of range (the model has 3 actions, 0 to 2)");
+  EXPECT_EQ(AlphaErrorOf("0 1 1\n3 1 1\n", 2, 3),
+            "p.alpha:2: action index 3 is out of range (the model has 3 actions, 0 to 2)");
   EXPECT_EQ(AlphaErrorOf("-1 1 1\n", 2, 3), "p.alpha:1: expected an action index, got '-1'");
-  EXPECT_EQ(AlphaErrorOf("99999999999 1 1\n", 2, 3), "p.alpha:1: expected an action index, got '99999999999'");
+  EXPECT_EQ(AlphaErrorOf("99999999999 1 1\n", 2, 3),
+            "p.alpha:1: expected an action index, got '99999999999'");
   EXPECT_EQ(AlphaErrorOf("0 nan 1\n", 2, 3), "p.alpha:1: value nan is not finite");
   EXPECT_EQ(AlphaErrorOf("0 1 -inf\n", 2, 3), "p.alpha:1: value -inf is not finite");
   EXPECT_EQ(AlphaErrorOf("0 1 1e999\n", 2, 3), "p.alpha:1: expected a number, got '1e999'");
   // A binary file's bytes are shown escaped and cut, never raw.
-  EXPECT_EQ(AlphaErrorOf(std::string("\x7f" "ELF\x02\x01\n", 6), 2, 3), "p.alpha:1: expected an action index, got '\\x7fELF\\x02\\x01'");
+  EXPECT_EQ(AlphaErrorOf(std::string("\x7f"
+                                     "ELF\x02\x01\n",
+                                     6),
+                         2, 3),
+            "p.alpha:1: expected an action index, got '\\x7fELF\\x02\\x01'");
   EXPECT_EQ(AlphaErrorOf("0 " + std::string(40, 'z') + "\n", 2, 3),
             "p.alpha:1: expected a number, got '" + std::string(32, 'z') + "...'");
-  EXPECT_EQ(AlphaErrorOf("# states 1 vectors 9\n0 1 1 1\n", 2, 3), "p.alpha:2: expected 2 values, got 3");
+  EXPECT_EQ(AlphaErrorOf("# states 1 vectors 9\n0 1 1 1\n", 2, 3),
+            "p.alpha:2: expected 2 values, got 3");
   EXPECT_EQ(AlphaErrorOf("# states 2 vectors 1\n", 2, 3), "p.alpha: no alpha vector");
 }
 
@@ -97,11 +103,13 @@ TEST(AlphaVectors, ADirectoryOrMissingFileIsNamed) {
 TEST(AlphaVectors, SarsopPolicyXml) {
   AlphaVectors policy{2, {{1, {0.5, -1.0}}}};
   std::string xml = FormatSarsopPolicy(policy, "tiger.pomdp");
-  EXPECT_NE(xml.find("<AlphaVector vectorLength=\"2\" numObsValue=\"1\" numVectors=\"1\">"), std::string::npos);
+  EXPECT_NE(xml.find("<AlphaVector vectorLength=\"2\" numObsValue=\"1\" numVectors=\"1\">"),
+            std::string::npos);
   EXPECT_NE(xml.find("<Vector action=\"1\" obsValue=\"0\">0.5 -1 </Vector>"), std::string::npos);
   EXPECT_NE(xml.find("model=\"tiger.pomdp\""), std::string::npos);
   // A model path with XML's special characters stays one well-formed attribute.
-  EXPECT_NE(FormatSarsopPolicy(policy, "a&b \"<c>\".pomdp").find("model=\"a&amp;b &quot;&lt;c&gt;&quot;.pomdp\""),
+  EXPECT_NE(FormatSarsopPolicy(policy, "a&b \"<c>\".pomdp")
+                .find("model=\"a&amp;b &quot;&lt;c&gt;&quot;.pomdp\""),
             std::string::npos);
 }
 

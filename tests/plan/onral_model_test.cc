@@ -5,16 +5,17 @@
 #include <cmath>
 #include <fstream>
 
+#include "onral_test_model.h"
 #include "plan/cassandra_format.h"
 #include "plan/solver.h"
-#include "onral_test_model.h"
-#include "tiger.h"
 #include "tests/testing/scratch.h"
+#include "tiger.h"
 
 namespace onral::plan {
 namespace {
 
-const std::vector<std::string> kBehaviors = {"look", "grasp", "lift_slow", "shake", "low_drop", "push"};
+const std::vector<std::string> kBehaviors = {"look",  "grasp",    "lift_slow",
+                                             "shake", "low_drop", "push"};
 
 OnralModelOptions Options(int n) {
   OnralModelOptions o;
@@ -36,7 +37,8 @@ TEST(OnralModel, StatesActionsObservationsLegality) {
   EXPECT_EQ(p.num_actions(), 6 + 4);
   EXPECT_EQ(p.num_observations(), 4 + 1);
   EXPECT_EQ(p.state_name(p.num_states() - 1), "term");
-  const int x0_10 = p.FindState("x0_10"), x1_10 = p.FindState("x1_10"), x2_10 = p.FindState("x2_10");
+  const int x0_10 = p.FindState("x0_10"), x1_10 = p.FindState("x1_10"),
+            x2_10 = p.FindState("x2_10");
   const int x3_10 = p.FindState("x3_10"), x4_10 = p.FindState("x4_10");
   const int look = p.FindAction("look"), grasp = p.FindAction("grasp"), push = p.FindAction("push");
   const int drop = p.FindAction("low_drop");
@@ -57,7 +59,8 @@ TEST(OnralModel, StatesActionsObservationsLegality) {
   EXPECT_DOUBLE_EQ(Probability(p, push, x0_10, x0_10), 1.0);
   EXPECT_DOUBLE_EQ(p.reward(x0_10, push), -3000);
   // Observations (Eq. 3): y = (1, 0) under Theta diagonal 0.8.
-  const int z_10 = p.FindObservation("z_10"), z_01 = p.FindObservation("z_01"), none = p.FindObservation("none");
+  const int z_10 = p.FindObservation("z_10"), z_01 = p.FindObservation("z_01"),
+            none = p.FindObservation("none");
   EXPECT_NEAR(p.observation_probability(grasp, x2_10, z_10), 0.8 * 0.8, 1e-12);
   EXPECT_NEAR(p.observation_probability(grasp, x2_10, z_01), 0.2 * 0.2, 1e-12);
   EXPECT_NEAR(p.observation_probability(grasp, x1_10, none), 1.0, 1e-12);  // failed grasp
@@ -85,7 +88,8 @@ TEST(OnralModel, RelaxationsMapEachAttribute) {
     }
     for (int a = 0; a < joint.num_actions(); ++a) {
       EXPECT_EQ(both.pomdp->action_name(both.action_map[a]), joint.action_name(a));
-      for (int s = 0; s < joint.num_states(); ++s) EXPECT_EQ(both.pomdp->reward(s, a), joint.reward(s, a));
+      for (int s = 0; s < joint.num_states(); ++s)
+        EXPECT_EQ(both.pomdp->reward(s, a), joint.reward(s, a));
     }
   }
   for (int i = 0; i < 2; ++i) {
@@ -98,9 +102,11 @@ TEST(OnralModel, RelaxationsMapEachAttribute) {
     const int s = joint.FindState("x3_01");
     EXPECT_EQ(q.state_name(r.state_map[s]), i == 0 ? "x3_0" : "x3_1");
     EXPECT_EQ(q.state_name(r.state_map[joint.FindState("term")]), "term");
-    EXPECT_EQ(q.action_name(r.action_map[joint.FindAction("report_10")]), i == 0 ? "report_1" : "report_0");
+    EXPECT_EQ(q.action_name(r.action_map[joint.FindAction("report_10")]),
+              i == 0 ? "report_1" : "report_0");
     EXPECT_EQ(q.action_name(r.action_map[joint.FindAction("shake")]), "shake");
-    EXPECT_EQ(q.observation_name(r.observation_map[joint.FindObservation("z_01")]), i == 0 ? "z_0" : "z_1");
+    EXPECT_EQ(q.observation_name(r.observation_map[joint.FindObservation("z_01")]),
+              i == 0 ? "z_0" : "z_1");
     EXPECT_EQ(q.observation_name(r.observation_map[joint.FindObservation("none")]), "none");
     // Rewards: a right bit pays 300 (the joint pays it only when both are right), costs equal.
     EXPECT_EQ(q.reward(r.state_map[s], q.FindAction(i == 0 ? "report_0" : "report_1")), 300);
@@ -134,7 +140,9 @@ TEST(OnralModel, MissingPiecesAreNamed) {
   try {
     BuildOnralModel(theta, o);
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "On-RAL model: observation model has no entry for attribute 'a1' under behavior 'look'");
+    EXPECT_STREQ(
+        e.what(),
+        "On-RAL model: observation model has no entry for attribute 'a1' under behavior 'look'");
   }
   OnralModelOptions no_cost = Options(1);
   no_cost.costs.erase("look");
@@ -177,10 +185,12 @@ TEST(OnralModel, RelaxationsFromNames) {
     ASSERT_EQ(a.num_states(), b.num_states());
     for (int act = 0; act < a.num_actions(); ++act) {
       for (int t = 0; t < a.num_states(); ++t) {
-        if (!b.legal(t, act)) continue;  // the builder's illegal rows are self-loops too, unmasked here
+        if (!b.legal(t, act))
+          continue;  // the builder's illegal rows are self-loops too, unmasked here
         EXPECT_NEAR(a.reward(t, act), b.reward(t, act), 1e-12);
         for (int z = 0; z < a.num_observations(); ++z) {
-          EXPECT_NEAR(a.observation_probability(act, t, z), b.observation_probability(act, t, z), 1e-12);
+          EXPECT_NEAR(a.observation_probability(act, t, z), b.observation_probability(act, t, z),
+                      1e-12);
         }
       }
     }
@@ -208,7 +218,8 @@ TEST(OnralModel, ReadsActionCosts) {
     ReadActionCosts(spaced);
     FAIL();
   } catch (const std::exception& e) {
-    EXPECT_EQ(std::string(e.what()), spaced + ":2: cost of lift: expected a finite number >= 0, got 'x'");
+    EXPECT_EQ(std::string(e.what()),
+              spaced + ":2: cost of lift: expected a finite number >= 0, got 'x'");
   }
 }
 
@@ -224,12 +235,18 @@ TEST(OnralModel, BadCostsNameTheFileAndLine) {
     }
     return std::string("no error");
   };
-  EXPECT_EQ(error_of("look 0.5\ngrasp 4\nlook 0.7\n"), path + ":3: behavior look given twice (first on line 1)");
-  EXPECT_EQ(error_of("behavior,cost\nlook,0.5\nlook,1\n"), path + ":3: behavior look given twice (first on line 2)");
-  EXPECT_EQ(error_of("look 0.5\ngrasp nan\n"), path + ":2: cost of grasp: expected a finite number >= 0, got 'nan'");
-  EXPECT_EQ(error_of("look inf\n"), path + ":1: cost of look: expected a finite number >= 0, got 'inf'");
-  EXPECT_EQ(error_of("look -1\n"), path + ":1: cost of look: expected a finite number >= 0, got '-1'");
-  EXPECT_EQ(error_of("look 1e300\n"), path + ":1: cost of look: expected a finite number >= 0, got '1e300'");
+  EXPECT_EQ(error_of("look 0.5\ngrasp 4\nlook 0.7\n"),
+            path + ":3: behavior look given twice (first on line 1)");
+  EXPECT_EQ(error_of("behavior,cost\nlook,0.5\nlook,1\n"),
+            path + ":3: behavior look given twice (first on line 2)");
+  EXPECT_EQ(error_of("look 0.5\ngrasp nan\n"),
+            path + ":2: cost of grasp: expected a finite number >= 0, got 'nan'");
+  EXPECT_EQ(error_of("look inf\n"),
+            path + ":1: cost of look: expected a finite number >= 0, got 'inf'");
+  EXPECT_EQ(error_of("look -1\n"),
+            path + ":1: cost of look: expected a finite number >= 0, got '-1'");
+  EXPECT_EQ(error_of("look 1e300\n"),
+            path + ":1: cost of look: expected a finite number >= 0, got '1e300'");
   EXPECT_EQ(error_of("behavior,cost\n"), path + ": no behavior cost");
   EXPECT_EQ(error_of("look 0.5\n"), "no error");
   try {
@@ -255,10 +272,12 @@ TEST(OnralModel, OptionsOutOfRangeAreNamed) {
   EXPECT_EQ(error_of(twice), "OnralModelOptions::attributes: an attribute is given twice");
   OnralModelOptions nan_alpha = Options(1);
   nan_alpha.itrs.alpha = std::nan("");
-  EXPECT_EQ(error_of(nan_alpha), "ItrsOptions::alpha and beta must be finite, at most 1e6 in magnitude");
+  EXPECT_EQ(error_of(nan_alpha),
+            "ItrsOptions::alpha and beta must be finite, at most 1e6 in magnitude");
   OnralModelOptions nan_cost = Options(1);
   nan_cost.costs["look"] = std::nan("");
-  EXPECT_EQ(error_of(nan_cost), "OnralModelOptions::costs: the cost of look is nan, not a finite number >= 0");
+  EXPECT_EQ(error_of(nan_cost),
+            "OnralModelOptions::costs: the cost of look is nan, not a finite number >= 0");
   OnralModelOptions discount = Options(1);
   discount.discount = std::nan("");
   EXPECT_EQ(error_of(discount), "OnralModelOptions::discount must be in (0, 1]");

@@ -7,8 +7,8 @@
 
 // A Theta with the same diagonal d for every (attribute, behavior) and n_labeled counts.
 inline onral::learn::ObservationModel UniformTheta(const std::vector<std::string>& attributes,
-                                                   const std::vector<std::string>& behaviors, double d,
-                                                   int n_labeled = 0) {
+                                                   const std::vector<std::string>& behaviors,
+                                                   double d, int n_labeled = 0) {
   onral::learn::ObservationModel theta;
   for (const auto& a : attributes) {
     for (const auto& b : behaviors) {

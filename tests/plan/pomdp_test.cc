@@ -88,7 +88,8 @@ TEST(Belief, ImpossibleObservationIsAClearError) {
     UpdateBelief(p, {1.0}, 0, 1);
     FAIL() << "expected an error";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "observation 'p' is impossible after action 'a' from this belief (probability 0)");
+    EXPECT_STREQ(e.what(),
+                 "observation 'p' is impossible after action 'a' from this belief (probability 0)");
   }
 }
 

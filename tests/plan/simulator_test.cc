@@ -4,11 +4,11 @@
 
 #include <cmath>
 
+#include "onral_test_model.h"
 #include "plan/alpha_vectors.h"
 #include "plan/cassandra_format.h"
 #include "plan/onral_model.h"
 #include "plan/solver.h"
-#include "onral_test_model.h"
 #include "tiger.h"
 
 namespace onral::plan {
@@ -25,7 +25,8 @@ AlphaVectors Always(const Pomdp& p, int action) {
 // The two estimates of one value agree within 4 standard errors of their difference (at most
 // the sum of the two errors, the trials being the same).
 void ExpectSameValue(const SimulationResult& s) {
-  EXPECT_NEAR(s.mean_expected_return, s.mean_discounted_return, 4 * (s.standard_error + s.expected_standard_error));
+  EXPECT_NEAR(s.mean_expected_return, s.mean_discounted_return,
+              4 * (s.standard_error + s.expected_standard_error));
 }
 
 TEST(Simulator, RejectsAPolicyOutsideTheModel) {
@@ -51,7 +52,8 @@ TEST(Simulator, ExpectedReturnOfAnOnralPolicyIsTheSameValueWithLessNoise) {
   OnralModelOptions o;
   o.attributes = {"red", "empty"};
   o.costs = Cy101Costs();
-  const Pomdp p = BuildOnralModel(UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.8), o);
+  const Pomdp p = BuildOnralModel(
+      UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.8), o);
   SolverOptions options;
   options.target_gap = 1e-3;
   const SolverResult r = SolvePomdp(p, options);
@@ -69,7 +71,8 @@ TEST(Simulator, ExpectedReturnOfAnOnralPolicyIsTheSameValueWithLessNoise) {
   // The trace's expected rewards are those of the beliefs before each action.
   for (const TraceStep& step : s.trials[0].steps) {
     double expected = 0;
-    for (int st = 0; st < p.num_states(); ++st) expected += step.belief[st] * p.reward(st, step.action);
+    for (int st = 0; st < p.num_states(); ++st)
+      expected += step.belief[st] * p.reward(st, step.action);
     EXPECT_DOUBLE_EQ(step.expected_reward, expected);
   }
   EXPECT_EQ(Simulate(p, r.policy, sim).mean_expected_return, s.mean_expected_return);  // same seed

@@ -9,12 +9,11 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "common/atomic_file.h"
 #include "data/synth/recording_generator.h"
@@ -62,7 +61,8 @@ void MakeDatasetFolder(const fs::path& work) {
   extract.behaviors = {"grasp", "lift", "shake"};
   extract.modalities = {extract::Modality::kAudio, extract::Modality::kHaptics};
   extract::ExtractRecordings(extract);
-  const learn::Dataset dataset = learn::LoadDataset(work / "ds" / "features", work / "ds" / "labels.csv");
+  const learn::Dataset dataset =
+      learn::LoadDataset(work / "ds" / "features", work / "ds" / "labels.csv");
   std::vector<int> indices;
   for (const auto& a : kAttributes) indices.push_back(dataset.AttributeIndex(a));
   learn::LearnOptions options;
@@ -70,17 +70,20 @@ void MakeDatasetFolder(const fs::path& work) {
   const learn::CrossValidationResult cv = learn::CrossValidate(dataset, indices, options);
   learn::SaveModels(learn::TrainModels(dataset, indices, cv, options), work / "ds" / "models");
   learn::WriteAttributes(work / "ds" / "attributes.txt", kAttributes);
-  learn::WriteObservationModel(work / "ds" / "observation_model.csv", learn::BuildObservationModel(dataset, cv, kAttributes));
-  WriteFileAtomically(work / "ds" / learn::kLearnCompleteFile, "attributes.txt\nmodels/\nobservation_model.csv\n");
+  learn::WriteObservationModel(work / "ds" / "observation_model.csv",
+                               learn::BuildObservationModel(dataset, cv, kAttributes));
+  WriteFileAtomically(work / "ds" / learn::kLearnCompleteFile,
+                      "attributes.txt\nmodels/\nobservation_model.csv\n");
 }
 
 // What the test computes on its own: the robot's data, classifiers and Theta, as the loop has them.
 struct Expected {
   learn::Dataset dataset;
-  std::vector<int> indices;                     // slot -> dataset attribute
-  std::vector<std::string> behaviors;           // the POMDP's behaviors (dataset order)
-  std::vector<learn::Score> scores;             // behavior-level, per slot in slot order
-  std::map<int, std::shared_ptr<const learn::ModelSet>> models;  // slot -> the models it was last trained in
+  std::vector<int> indices;            // slot -> dataset attribute
+  std::vector<std::string> behaviors;  // the POMDP's behaviors (dataset order)
+  std::vector<learn::Score> scores;    // behavior-level, per slot in slot order
+  std::map<int, std::shared_ptr<const learn::ModelSet>>
+      models;  // slot -> the models it was last trained in
   learn::ObservationModel theta;
   double delta = 0;
 };
@@ -91,7 +94,8 @@ void Retrain(const std::set<int>& changed, const learn::LearnOptions& options, E
   std::vector<int> indices;
   for (int s : changed) indices.push_back(e->indices[s]);
   const learn::CrossValidationResult cv = learn::CrossValidate(e->dataset, indices, options);
-  const auto models = std::make_shared<const learn::ModelSet>(learn::TrainModels(e->dataset, indices, cv, options));
+  const auto models =
+      std::make_shared<const learn::ModelSet>(learn::TrainModels(e->dataset, indices, cv, options));
   std::vector<learn::Score> merged;
   for (int s = 0; s < static_cast<int>(kAttributes.size()); ++s) {
     const auto& source = changed.count(s) ? cv.behaviors : e->scores;
@@ -152,16 +156,16 @@ class SessionChoiceTest : public ::testing::Test {
 
   double Cost(int behavior) const {
     auto it = options_.loop.costs.find(e_.behaviors[behavior]);
-    if (it == options_.loop.costs.end()) it = options_.loop.costs.find(plan::BehaviorRole(e_.behaviors[behavior]));
+    if (it == options_.loop.costs.end())
+      it = options_.loop.costs.find(plan::BehaviorRole(e_.behaviors[behavior]));
     return it->second;
   }
-
 
   // One query asked of `session` and followed step by step with the test's own choices;
   // `fail_at`: the step answered with failed. Returns the number of actions. Adds what was
   // sensed, labeled by the feedback rule, to the test's dataset and `changed`.
-  int FollowQuery(Session* session, const std::string& object, std::vector<int> slots, int fail_at, int trial_base,
-                  std::set<int>* changed) {
+  int FollowQuery(Session* session, const std::string& object, std::vector<int> slots, int fail_at,
+                  int trial_base, std::set<int>* changed) {
     std::sort(slots.begin(), slots.end());
     plan::OnralModelOptions model;
     for (int s : slots) model.attributes.push_back(kAttributes[s]);
@@ -186,17 +190,21 @@ class SessionChoiceTest : public ::testing::Test {
     };
     std::vector<Sensed> sensed;
     while (true) {
-      const plan::LoopStep next =
-          plan::ChooseLoopStep(pomdp, policy, belief, state, steps, cost, options_.loop.max_steps, max_seconds);
+      const plan::LoopStep next = plan::ChooseLoopStep(pomdp, policy, belief, state, steps, cost,
+                                                       options_.loop.max_steps, max_seconds);
       if (next.action < 0) {
-        EXPECT_FALSE(reply.contains("action")) << object << " step " << steps << ": " << reply.dump();
+        EXPECT_FALSE(reply.contains("action"))
+            << object << " step " << steps << ": " << reply.dump();
         EXPECT_EQ(reply["forced"].get<bool>(), next.forced);
         const std::vector<double> y = plan::MarginalY(belief, n);
         for (int i = 0; i < n; ++i) {
-          EXPECT_EQ(reply["answer"][kAttributes[slots[i]]].get<bool>(), ((next.answer >> i) & 1) == 1) << object;
+          EXPECT_EQ(reply["answer"][kAttributes[slots[i]]].get<bool>(),
+                    ((next.answer >> i) & 1) == 1)
+              << object;
           double marginal = 0;
           for (std::size_t v = 0; v < y.size(); ++v) marginal += ((v >> i) & 1) ? y[v] : 0.0;
-          EXPECT_NEAR(reply["belief"][kAttributes[slots[i]]].get<double>(), marginal, 1e-9) << object;
+          EXPECT_NEAR(reply["belief"][kAttributes[slots[i]]].get<double>(), marginal, 1e-9)
+              << object;
         }
         int truth = 0;
         json values = json::object();
@@ -205,16 +213,19 @@ class SessionChoiceTest : public ::testing::Test {
           values[kAttributes[slots[i]]] = value;
           truth |= value ? 1 << i : 0;
         }
-        const json labeled = json::parse(session->Handle(json{{"cmd", "label"}, {"values", values}}.dump()));
+        const json labeled =
+            json::parse(session->Handle(json{{"cmd", "label"}, {"values", values}}.dump()));
         EXPECT_EQ(labeled["correct"].get<bool>(), truth == next.answer) << labeled.dump();
         EXPECT_EQ(labeled["added"].get<int>(), static_cast<int>(sensed.size()));
-        const auto slot_labels = plan::FeedbackLabels(slots, truth, truth == next.answer, kAttributes.size());
+        const auto slot_labels =
+            plan::FeedbackLabels(slots, truth, truth == next.answer, kAttributes.size());
         std::vector<std::int8_t> labels(e_.dataset.attributes.size(), -1);
         for (std::size_t s = 0; s < kAttributes.size(); ++s) labels[e_.indices[s]] = slot_labels[s];
         for (const auto& s : sensed) {
           std::vector<std::span<const double>> rows;
           for (const auto& row : s.rows) rows.emplace_back(row.data(), row.size());
-          learn::AddInstance(&e_.dataset.behaviors[s.behavior], s.key.object, s.key.trial, rows, labels);
+          learn::AddInstance(&e_.dataset.behaviors[s.behavior], s.key.object, s.key.trial, rows,
+                             labels);
           for (int slot : slots) {
             if (slot_labels[slot] >= 0) changed->insert(slot);
           }
@@ -229,20 +240,23 @@ class SessionChoiceTest : public ::testing::Test {
       if (steps == fail_at) {
         reply = json::parse(session->Handle(R"({"cmd":"failed"})"));
       } else {
-        const fs::path dir = synth::GenerateTrial(robot_, object, synth::BehaviorFromString(e_.behaviors[action]),
-                                                  trial_base + steps);
-        reply = json::parse(session->Handle(json{{"cmd", "observed"}, {"trial_dir", dir.string()}}.dump()));
+        const fs::path dir = synth::GenerateTrial(
+            robot_, object, synth::BehaviorFromString(e_.behaviors[action]), trial_base + steps);
+        reply = json::parse(
+            session->Handle(json{{"cmd", "observed"}, {"trial_dir", dir.string()}}.dump()));
         // The test's own extraction (its own cache) and classification with its own models.
         const auto& data = e_.dataset.behaviors[action];
         const TrialKey key = ParseTrialDir(dir);
-        const TrialFeatures features = ExtractTrial(dir, key, data.modalities, data.widths, work_ / "test_extract", 1);
+        const TrialFeatures features =
+            ExtractTrial(dir, key, data.modalities, data.widths, work_ / "test_extract", 1);
         plan::DrawnTrial drawn;
         drawn.instance = 0;
         for (const auto& row : features.rows) drawn.rows.emplace_back(row.data(), row.size());
         std::vector<const learn::FusedClassifier*> classifiers;
         for (int s : slots) {
           const learn::ModelSet& m = *e_.models.at(s);
-          classifiers.push_back(&m.fused[m.BehaviorIndex(e_.behaviors[action])][m.AttributeIndex(kAttributes[s])]);
+          classifiers.push_back(
+              &m.fused[m.BehaviorIndex(e_.behaviors[action])][m.AttributeIndex(kAttributes[s])]);
         }
         observation = plan::ObserveTrial(classifiers, drawn);
         state = plan::LoopSuccessorState(pomdp, action, state);
@@ -254,13 +268,16 @@ class SessionChoiceTest : public ::testing::Test {
       }
       ++steps;
       const json status = json::parse(session->Handle(R"({"cmd":"status"})"));
-      EXPECT_EQ(status["pending"]["steps"].back()["observation"].get<std::string>(), pomdp.observation_name(observation))
+      EXPECT_EQ(status["pending"]["steps"].back()["observation"].get<std::string>(),
+                pomdp.observation_name(observation))
           << object << " step " << steps;
       ++observations_;
     }
   }
 
-  bool Label(const std::string& object, const std::string& attribute) { return labels_.at(object).at(attribute); }
+  bool Label(const std::string& object, const std::string& attribute) {
+    return labels_.at(object).at(attribute);
+  }
 
   fs::path work_;
   SessionOptions options_;
@@ -296,7 +313,11 @@ TEST_F(SessionChoiceTest, ActionsObservationsAndAnswersAreTheLoops) {
   for (int q = 0; q < 9; ++q) {
     const std::string object = synth::ObjectName(21 + q);
     const std::vector<int> slots = q == 8 ? std::vector<int>{0, 2} : std::vector<int>{q % 3};
-    actions += FollowQuery(session.get(), object, slots, q == 4 ? 0 : q == 7 ? 1 : -1, 1000 + 60 * q, &changed);
+    actions += FollowQuery(session.get(), object, slots,
+                           q == 4   ? 0
+                           : q == 7 ? 1
+                                    : -1,
+                           1000 + 60 * q, &changed);
   }
   EXPECT_GT(actions, 9) << "the policies hardly acted: the comparison saw too few steps";
   ASSERT_FALSE(changed.empty());
@@ -314,7 +335,8 @@ TEST_F(SessionChoiceTest, ActionsObservationsAndAnswersAreTheLoops) {
   session.reset();
   session = Session::Open(options_);
   FollowQuery(session.get(), synth::ObjectName(38), {1}, -1, 3000, &after);
-  std::printf("session_choice_test: %d actions and %d observations compared\n", actions, observations_);
+  std::printf("session_choice_test: %d actions and %d observations compared\n", actions,
+              observations_);
 }
 
 }  // namespace

@@ -1,11 +1,10 @@
 // Every rendered file parses: WAV by libsndfile, PNG by OpenCV, PCD header, CSV widths.
+#include <gtest/gtest.h>
 #include <sndfile.h>
 
 #include <cstring>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "data/synth/recording_generator.h"
 
@@ -22,7 +21,10 @@ SF_INFO ReadWav(const std::string& bytes, std::vector<float>& samples) {
       [](void* d) -> sf_count_t { return static_cast<Reader*>(d)->bytes->size(); },
       [](sf_count_t offset, int whence, void* d) -> sf_count_t {
         auto* r = static_cast<Reader*>(d);
-        r->position = (whence == SEEK_SET ? 0 : whence == SEEK_CUR ? r->position : r->bytes->size()) + offset;
+        r->position = (whence == SEEK_SET   ? 0
+                       : whence == SEEK_CUR ? r->position
+                                            : r->bytes->size()) +
+                      offset;
         return r->position;
       },
       [](void* out, sf_count_t count, void* d) -> sf_count_t {
@@ -74,8 +76,9 @@ TEST(FilesTest, ManipulationTrialFilesParse) {
   EXPECT_EQ(info.format, SF_FORMAT_WAV | SF_FORMAT_PCM_16);
 
   const std::string& png = Find(files, "frames/0001.png").bytes;
-  const cv::Mat frame = cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8UC1, const_cast<char*>(png.data())),
-                                     cv::IMREAD_UNCHANGED);
+  const cv::Mat frame =
+      cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8UC1, const_cast<char*>(png.data())),
+                   cv::IMREAD_UNCHANGED);
   EXPECT_EQ(frame.cols, 160);
   EXPECT_EQ(frame.rows, 120);
   EXPECT_EQ(frame.channels(), 1);  // the manipulation camera is monochrome
@@ -97,8 +100,9 @@ TEST(FilesTest, LookTrialHasColorFramesAndAPointCloud) {
   object.shape = Shape::kBox;
   const std::vector<TrialFile> files = RenderTrial(object, Behavior::kLook, 2, 1, RenderOptions{});
   const std::string& png = Find(files, "frames/0003.png").bytes;
-  const cv::Mat frame = cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8UC1, const_cast<char*>(png.data())),
-                                     cv::IMREAD_UNCHANGED);
+  const cv::Mat frame =
+      cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8UC1, const_cast<char*>(png.data())),
+                   cv::IMREAD_UNCHANGED);
   EXPECT_EQ(frame.channels(), 3);
   EXPECT_THROW(Find(files, "audio.wav"), std::runtime_error);
 

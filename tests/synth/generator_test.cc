@@ -1,14 +1,13 @@
 // Determinism (same seed => byte-identical files, whatever the thread count or order) and
 // incremental generation (new trials only, existing files untouched unless forced).
-#include "data/synth/recording_generator.h"
+#include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <map>
 
-#include <gtest/gtest.h>
-
 #include "common/atomic_file.h"
+#include "data/synth/recording_generator.h"
 #include "data/synth/synth_config.h"
 #include "tests/testing/scratch.h"
 
@@ -27,7 +26,8 @@ fs::path Scratch(const std::string& name) {
 std::map<std::string, std::string> Snapshot(const fs::path& root) {
   std::map<std::string, std::string> files;
   for (const auto& entry : fs::recursive_directory_iterator(root)) {
-    if (entry.is_regular_file()) files[fs::relative(entry.path(), root).string()] = ReadFile(entry.path());
+    if (entry.is_regular_file())
+      files[fs::relative(entry.path(), root).string()] = ReadFile(entry.path());
   }
   return files;
 }
@@ -64,7 +64,8 @@ TEST(GeneratorTest, SameSeedGivesIdenticalBytesWithAnyThreadCount) {
   GeneratorOptions other = Small(Scratch("other_seed"));
   other.seed = 2;
   GenerateRecordings(other);
-  EXPECT_NE(Snapshot(other.out_dir).at("obj_001/drop/trial_1/audio.wav"), a.at("obj_001/drop/trial_1/audio.wav"));
+  EXPECT_NE(Snapshot(other.out_dir).at("obj_001/drop/trial_1/audio.wav"),
+            a.at("obj_001/drop/trial_1/audio.wav"));
 }
 
 TEST(GeneratorTest, PartialGenerationGivesTheSameBytes) {
@@ -127,7 +128,8 @@ TEST(GeneratorTest, RefusesToMixSeedsInOneFolder) {
     GenerateRecordings(options);
     FAIL() << "expected an error";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("synth.json: the recordings there were generated with another seed"),
+    EXPECT_NE(std::string(e.what()).find(
+                  "synth.json: the recordings there were generated with another seed"),
               std::string::npos)
         << e.what();
   }
@@ -168,7 +170,8 @@ TEST(GeneratorTest, ConfigSetsOptionsAndNamesBadKeys) {
     ApplyConfigText(R"({"behaviors": ["lick"]})", "bad.json", options);
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.json: behaviors: unknown behavior 'lick'"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("bad.json: behaviors: unknown behavior 'lick'"),
+              std::string::npos);
   }
   GeneratorOptions invalid;
   invalid.out_dir = "x";

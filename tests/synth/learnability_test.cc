@@ -1,10 +1,10 @@
 // The end-to-end expectations, checked here with stand-in features and a k-NN
 // (proxy_features.h): each property is learnable from the behavior that carries it and near
 // chance from behaviors that should not carry it.
+#include <gtest/gtest.h>
+
 #include <functional>
 #include <iostream>
-
-#include <gtest/gtest.h>
 
 #include "data/synth/audio_synthesis.h"
 #include "data/synth/camera_frames.h"
@@ -25,8 +25,10 @@ constexpr std::uint64_t kSeed = 1;
 enum class Modality { kColor, kHaptics, kAudio };
 
 // Features of every (object, trial) for one behavior and modality, computed once.
-const std::vector<std::vector<std::vector<double>>>& Features(Behavior behavior, Modality modality) {
-  static std::map<std::pair<Behavior, Modality>, std::vector<std::vector<std::vector<double>>>> cache;
+const std::vector<std::vector<std::vector<double>>>& Features(Behavior behavior,
+                                                              Modality modality) {
+  static std::map<std::pair<Behavior, Modality>, std::vector<std::vector<std::vector<double>>>>
+      cache;
   auto& entry = cache[{behavior, modality}];
   if (!entry.empty()) return entry;
   const RenderOptions render;
@@ -34,7 +36,8 @@ const std::vector<std::vector<std::vector<double>>>& Features(Behavior behavior,
     const ObjectProperties object = SampleObject(kSeed, ObjectName(i));
     std::vector<std::vector<double>> trials;
     for (int trial = 1; trial <= kTrials; ++trial) {
-      const std::uint64_t trial_seed = DeriveSeed(kSeed, {"trial", object.name, ToString(behavior), std::to_string(trial)});
+      const std::uint64_t trial_seed =
+          DeriveSeed(kSeed, {"trial", object.name, ToString(behavior), std::to_string(trial)});
       Random motion_random(DeriveSeed(trial_seed, {"motion"}));
       const Motion motion = SimulateBehavior(behavior, object, motion_random);
       switch (modality) {
@@ -51,7 +54,8 @@ const std::vector<std::vector<std::vector<double>>>& Features(Behavior behavior,
         }
         case Modality::kAudio: {
           Random random(DeriveSeed(trial_seed, {"audio"}));
-          trials.push_back(testing::StftBins(SynthesizeAudio(motion, object, random, render.audio_rate_hz)));
+          trials.push_back(
+              testing::StftBins(SynthesizeAudio(motion, object, random, render.audio_rate_hz)));
           break;
         }
       }
@@ -73,7 +77,9 @@ double Kappa(Behavior behavior, Modality modality, const std::string& attribute)
   }
   const double kappa = testing::LeaveOneObjectOutKappa(examples, modality != Modality::kColor);
   std::cerr << attribute << " from " << ToString(behavior) << "/"
-            << (modality == Modality::kColor ? "color" : modality == Modality::kHaptics ? "haptics" : "audio")
+            << (modality == Modality::kColor     ? "color"
+                : modality == Modality::kHaptics ? "haptics"
+                                                 : "audio")
             << ": kappa " << kappa << "\n";
   return kappa;
 }

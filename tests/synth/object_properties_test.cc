@@ -1,8 +1,8 @@
 #include "data/synth/object_properties.h"
 
-#include <map>
-
 #include <gtest/gtest.h>
+
+#include <map>
 
 #include "data/synth/random.h"
 
@@ -37,7 +37,8 @@ TEST(ObjectPropertiesTest, LabelsFollowTheProperties) {
   // Liquid in the 0.3 l inner vessel: 0.0003 m^3 * 1000 kg/m^3 = 0.3 kg; the shell:
   // 2700 kg/m^3 * (pi * 0.066 * 0.12 + 2 * pi * 0.033^2) m^2 * 0.0008 m * (0.5 + 0.5) = 0.0883 kg.
   EXPECT_NEAR(can.contents_mass_kg, 0.3, 1e-12);
-  EXPECT_NEAR(can.body_mass_kg, 2700.0 * (3.14159265 * 0.066 * 0.12 + 2 * 3.14159265 * 0.033 * 0.033) * 0.0008, 1e-3);
+  EXPECT_NEAR(can.body_mass_kg,
+              2700.0 * (3.14159265 * 0.066 * 0.12 + 2 * 3.14159265 * 0.033 * 0.033) * 0.0008, 1e-3);
   auto labels = Labels(can);
   EXPECT_TRUE(labels["red"]);
   EXPECT_FALSE(labels["blue"]);
@@ -123,7 +124,8 @@ TEST(ObjectPropertiesTest, UnknownNamesAreRejectedWithTheAcceptedValues) {
     MaterialFromString("glass");
     FAIL();
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "unknown material 'glass' (expected metal, plastic, wood, foam, fabric)");
+    EXPECT_STREQ(e.what(),
+                 "unknown material 'glass' (expected metal, plastic, wood, foam, fabric)");
   }
   EXPECT_THROW(ColorRgb("purple"), std::invalid_argument);
   EXPECT_EQ(ShapeFromString("box"), Shape::kBox);

@@ -8,10 +8,9 @@
 #include <complex>
 #include <map>
 #include <numbers>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "data/synth/proprioception.h"
 
@@ -41,7 +40,8 @@ inline void Fft(std::vector<std::complex<double>>& a) {
 }
 
 /// Power spectrum of a Hann-windowed frame of length n (power of two) starting at `start`.
-inline std::vector<double> PowerSpectrum(const std::vector<float>& x, std::size_t start, std::size_t n) {
+inline std::vector<double> PowerSpectrum(const std::vector<float>& x, std::size_t start,
+                                         std::size_t n) {
   std::vector<std::complex<double>> a(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double w = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * i / (n - 1));
@@ -54,7 +54,8 @@ inline std::vector<double> PowerSpectrum(const std::vector<float>& x, std::size_
 }
 
 /// Log power pooled into `time_bins` x `frequency_bins` (linear frequency up to Nyquist).
-inline std::vector<double> StftBins(const std::vector<float>& x, int time_bins = 10, int frequency_bins = 10) {
+inline std::vector<double> StftBins(const std::vector<float>& x, int time_bins = 10,
+                                    int frequency_bins = 10) {
   constexpr std::size_t kFrame = 512, kHop = 256;
   std::vector<double> sum(time_bins * frequency_bins, 0.0), count(time_bins * frequency_bins, 0.0);
   const std::size_t frames = x.size() >= kFrame ? (x.size() - kFrame) / kHop + 1 : 1;
@@ -62,12 +63,14 @@ inline std::vector<double> StftBins(const std::vector<float>& x, int time_bins =
     const std::vector<double> power = PowerSpectrum(x, f * kHop, kFrame);
     const int t = std::min<int>(time_bins - 1, static_cast<int>(f * time_bins / frames));
     for (std::size_t k = 0; k < power.size(); ++k) {
-      const int b = std::min<int>(frequency_bins - 1, static_cast<int>(k * frequency_bins / power.size()));
+      const int b =
+          std::min<int>(frequency_bins - 1, static_cast<int>(k * frequency_bins / power.size()));
       sum[t * frequency_bins + b] += power[k];
       count[t * frequency_bins + b] += 1.0;
     }
   }
-  for (std::size_t i = 0; i < sum.size(); ++i) sum[i] = std::log(1e-9 + sum[i] / std::max(1.0, count[i]));
+  for (std::size_t i = 0; i < sum.size(); ++i)
+    sum[i] = std::log(1e-9 + sum[i] / std::max(1.0, count[i]));
   return sum;
 }
 
@@ -77,7 +80,8 @@ inline std::vector<double> SignalBins(const Signal& s, int time_bins = 10) {
   const std::size_t rows = s.num_rows();
   for (int c = 0; c < s.columns; ++c) {
     for (int b = 0; b < time_bins; ++b) {
-      const std::size_t r0 = rows * b / time_bins, r1 = std::max(r0 + 1, rows * (b + 1) / time_bins);
+      const std::size_t r0 = rows * b / time_bins,
+                        r1 = std::max(r0 + 1, rows * (b + 1) / time_bins);
       double sum = 0.0;
       for (std::size_t r = r0; r < r1 && r < rows; ++r) sum += s.at(r, c);
       out.push_back(sum / (r1 - r0));
@@ -91,9 +95,9 @@ inline std::vector<double> ColorHistogram(const std::vector<std::string>& pngs) 
   std::vector<double> h(512, 0.0);
   double total = 0.0;
   for (const std::string& png : pngs) {
-    const cv::Mat image = cv::imdecode(cv::Mat(1, static_cast<int>(png.size()), CV_8UC1,
-                                               const_cast<char*>(png.data())),
-                                       cv::IMREAD_COLOR);
+    const cv::Mat image = cv::imdecode(
+        cv::Mat(1, static_cast<int>(png.size()), CV_8UC1, const_cast<char*>(png.data())),
+        cv::IMREAD_COLOR);
     for (int y = 0; y < image.rows; ++y) {
       for (int x = 0; x < image.cols; ++x) {
         const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
@@ -114,7 +118,8 @@ struct Example {
 
 /// Cohen's kappa of leave-one-object-out k-NN predictions (features z-scored on the training
 /// objects when `standardize`).
-inline double LeaveOneObjectOutKappa(const std::vector<Example>& examples, bool standardize, int k = 5) {
+inline double LeaveOneObjectOutKappa(const std::vector<Example>& examples, bool standardize,
+                                     int k = 5) {
   double tp = 0, fp = 0, fn = 0, tn = 0;
   std::map<int, int> objects;
   for (const Example& e : examples) objects[e.object]++;

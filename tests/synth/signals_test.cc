@@ -84,8 +84,12 @@ TEST(SignalsTest, LiftEffortGrowsWithWeight) {
   EXPECT_GT(MeanEffort(Behavior::kLift, heavy, 1) - MeanEffort(Behavior::kLift, light, 1), 4.0);
   EXPECT_GT(MeanEffort(Behavior::kHold, heavy, 1) - MeanEffort(Behavior::kHold, light, 1), 4.0);
   // Pushing barely feels the weight (friction on a smooth table, lever on j1).
-  EXPECT_LT(std::abs(MeanEffort(Behavior::kPush, heavy, 1, 20) - MeanEffort(Behavior::kPush, light, 1, 20)), 0.3);
-  EXPECT_LT(std::abs(MeanEffort(Behavior::kPush, heavy, 0, 20) - MeanEffort(Behavior::kPush, light, 0, 20)), 0.3);
+  EXPECT_LT(std::abs(MeanEffort(Behavior::kPush, heavy, 1, 20) -
+                     MeanEffort(Behavior::kPush, light, 1, 20)),
+            0.3);
+  EXPECT_LT(std::abs(MeanEffort(Behavior::kPush, heavy, 0, 20) -
+                     MeanEffort(Behavior::kPush, light, 0, 20)),
+            0.3);
 }
 
 TEST(SignalsTest, PressResistanceFollowsHardness) {
@@ -110,14 +114,20 @@ TEST(SignalsTest, TapOnMetalRingsHigherThanOnFoam) {
 }
 
 TEST(SignalsTest, ShakeAudioHearsTheContents) {
-  const double empty = BandEnergy(Audio(Behavior::kShake, Container(Fill::kEmpty, ContentsKind::kGrains), 9), 2000, 7000);
-  const double half = BandEnergy(Audio(Behavior::kShake, Container(Fill::kHalf, ContentsKind::kGrains), 9), 2000, 7000);
-  const double full_low = BandEnergy(Audio(Behavior::kShake, Container(Fill::kFull, ContentsKind::kGrains), 9), 1200, 2500);
-  const double empty_low = BandEnergy(Audio(Behavior::kShake, Container(Fill::kEmpty, ContentsKind::kGrains), 9), 1200, 2500);
-  EXPECT_GT(half, 20.0 * empty);        // free grains click brightly
+  const double empty = BandEnergy(
+      Audio(Behavior::kShake, Container(Fill::kEmpty, ContentsKind::kGrains), 9), 2000, 7000);
+  const double half = BandEnergy(
+      Audio(Behavior::kShake, Container(Fill::kHalf, ContentsKind::kGrains), 9), 2000, 7000);
+  const double full_low = BandEnergy(
+      Audio(Behavior::kShake, Container(Fill::kFull, ContentsKind::kGrains), 9), 1200, 2500);
+  const double empty_low = BandEnergy(
+      Audio(Behavior::kShake, Container(Fill::kEmpty, ContentsKind::kGrains), 9), 1200, 2500);
+  EXPECT_GT(half, 20.0 * empty);          // free grains click brightly
   EXPECT_GT(full_low, 10.0 * empty_low);  // packed grains rustle lower
-  const double slosh = BandEnergy(Audio(Behavior::kShake, Container(Fill::kHalf, ContentsKind::kLiquid), 9), 100, 400);
-  const double dry = BandEnergy(Audio(Behavior::kShake, Container(Fill::kEmpty, ContentsKind::kLiquid), 9), 100, 400);
+  const double slosh = BandEnergy(
+      Audio(Behavior::kShake, Container(Fill::kHalf, ContentsKind::kLiquid), 9), 100, 400);
+  const double dry = BandEnergy(
+      Audio(Behavior::kShake, Container(Fill::kEmpty, ContentsKind::kLiquid), 9), 100, 400);
   EXPECT_GT(slosh, 3.0 * dry);
   // Holding still does not rattle.
   Random random(1);

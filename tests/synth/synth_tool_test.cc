@@ -29,18 +29,24 @@ std::string ConfigError(const std::string& text) {
 }
 
 TEST(SynthConfig, RejectsBadValuesNamingTheKey) {
-  EXPECT_EQ(ConfigError(R"({"objects": -5})"), "s.json: key 'objects': expected a whole number in [0, 999], got -5");
-  EXPECT_EQ(ConfigError(R"({"objects": 2.5})"), "s.json: key 'objects': expected a whole number in [0, 999], got 2.5");
-  EXPECT_EQ(ConfigError(R"({"objects": true})"), "s.json: key 'objects': expected a whole number in [0, 999], got true");
-  EXPECT_EQ(ConfigError(R"({"trials": 0})"), "s.json: key 'trials': expected a whole number in [1, 9999], got 0");
+  EXPECT_EQ(ConfigError(R"({"objects": -5})"),
+            "s.json: key 'objects': expected a whole number in [0, 999], got -5");
+  EXPECT_EQ(ConfigError(R"({"objects": 2.5})"),
+            "s.json: key 'objects': expected a whole number in [0, 999], got 2.5");
+  EXPECT_EQ(ConfigError(R"({"objects": true})"),
+            "s.json: key 'objects': expected a whole number in [0, 999], got true");
+  EXPECT_EQ(ConfigError(R"({"trials": 0})"),
+            "s.json: key 'trials': expected a whole number in [1, 9999], got 0");
   EXPECT_EQ(ConfigError(R"({"trials": 1e12})"),
             "s.json: key 'trials': expected a whole number in [1, 9999], got 1000000000000.0");
   EXPECT_EQ(ConfigError(R"({"seed": -1})"),
             "s.json: key 'seed': expected a whole number in [0, 18446744073709551615], got -1");
-  EXPECT_EQ(ConfigError(R"({"threads": 0})"), "s.json: key 'threads': expected a whole number in [1, 256], got 0");
+  EXPECT_EQ(ConfigError(R"({"threads": 0})"),
+            "s.json: key 'threads': expected a whole number in [1, 256], got 0");
   EXPECT_EQ(ConfigError(R"({"behaviors": []})"),
             "s.json: key 'behaviors': expected a non-empty array of behavior names, got []");
-  EXPECT_EQ(ConfigError(R"({"behaviors": ["look", "look"]})"), "s.json: key 'behaviors': 'look' appears twice");
+  EXPECT_EQ(ConfigError(R"({"behaviors": ["look", "look"]})"),
+            "s.json: key 'behaviors': 'look' appears twice");
   EXPECT_EQ(ConfigError(R"({"render": {"width": 10}})"),
             "s.json: key 'render.width': expected a whole number in [16, 4096], got 10");
   EXPECT_EQ(ConfigError(R"({"render": {"widht": 100}})"), "s.json: unknown key 'render.widht'");
@@ -60,21 +66,27 @@ TEST(SynthConfig, RejectsBadValuesNamingTheKey) {
             "s.json: extra object 'a': key 'size_m': expected a number in (0.01, 0.14], got 1");
   EXPECT_EQ(ConfigError(R"({"extra_objects": [{"name": "a", "hardness": "soft"}]})"),
             "s.json: extra object 'a': key 'hardness': expected a number in [0, 1], got \"soft\"");
-  EXPECT_EQ(ConfigError(R"({"trials": 2, "trials": 3})"), "s.json: key 'trials' appears twice (JSON keeps only the last one)");
+  EXPECT_EQ(ConfigError(R"({"trials": 2, "trials": 3})"),
+            "s.json: key 'trials' appears twice (JSON keeps only the last one)");
   EXPECT_EQ(ConfigError(R"({"render": {"width": 80, "width": 90}})"),
             "s.json: key 'render.width' appears twice (JSON keeps only the last one)");
   EXPECT_EQ(ConfigError("{\"objects\": 3,\n \"trials\": }"),
-            "s.json:2:12: not valid JSON: syntax error while parsing value - unexpected '}'; expected '[', '{', or a "
+            "s.json:2:12: not valid JSON: syntax error while parsing value - unexpected '}'; "
+            "expected '[', '{', or a "
             "literal");
   // Valid extremes stay valid.
-  EXPECT_EQ(ConfigError(R"({"objects": 0, "trials": 9999, "seed": 18446744073709551615, "render": {"width": 16}})"), "");
+  EXPECT_EQ(
+      ConfigError(
+          R"({"objects": 0, "trials": 9999, "seed": 18446744073709551615, "render": {"width": 16}})"),
+      "");
 }
 
 class SynthTool : public ::testing::Test {
  protected:
   // One folder per test: ctest runs the tests of this fixture side by side.
   void SetUp() override {
-    dir_ = ToolScratch(std::string("synth_tool_test_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = ToolScratch(std::string("synth_tool_test_") +
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   ToolRun Run(const std::string& args) { return RunToolBinary("onral-synth", args, dir_); }
   fs::path dir_;
@@ -90,11 +102,14 @@ TEST_F(SynthTool, BadFlagsExit2NamingTheFlag) {
       {"--out r --objects 1000", "--objects: expected a whole number in [0, 999], got '1000'"},
       {"--out r --objects nan", "--objects: expected a whole number in [0, 999], got 'nan'"},
       {"--out r --objects 2.5", "--objects: expected a whole number in [0, 999], got '2.5'"},
-      {"--out r --objects 0", "--objects 0 and no extra_objects in the config: nothing to generate"},
+      {"--out r --objects 0",
+       "--objects 0 and no extra_objects in the config: nothing to generate"},
       {"--out r --trials 0", "--trials: expected a whole number in [1, 9999], got '0'"},
       {"--out r --trials -1", "--trials: expected a whole number in [1, 9999], got '-1'"},
-      {"--out r --trials 99999999999", "--trials: expected a whole number in [1, 9999], got '99999999999'"},
-      {"--out r --seed -1", "--seed: expected a whole number in [0, 18446744073709551615], got '-1'"},
+      {"--out r --trials 99999999999",
+       "--trials: expected a whole number in [1, 9999], got '99999999999'"},
+      {"--out r --seed -1",
+       "--seed: expected a whole number in [0, 18446744073709551615], got '-1'"},
       {"--out r --seed 18446744073709551616",
        "--seed: expected a whole number in [0, 18446744073709551615], got '18446744073709551616'"},
       {"--out r --threads -2", "--threads: expected a whole number in [0, 256], got '-2'"},
@@ -111,12 +126,15 @@ TEST_F(SynthTool, BadFlagsExit2NamingTheFlag) {
   }
   const ToolRun run = Run("--out r --config bad.json");
   EXPECT_EQ(run.status, 1) << run.output;
-  EXPECT_EQ(run.output, "onral-synth: error: bad.json: key 'objects': expected a whole number in [0, 999], got -5\n");
+  EXPECT_EQ(
+      run.output,
+      "onral-synth: error: bad.json: key 'objects': expected a whole number in [0, 999], got -5\n");
   EXPECT_FALSE(fs::exists(dir_ / "r")) << "nothing is generated for a bad command line";
 }
 
 TEST_F(SynthTool, ValidFlagsGenerate) {
-  const ToolRun run = Run("--out r --objects 1 --trials 1 --behaviors look --threads 1 --seed 0 --quiet");
+  const ToolRun run =
+      Run("--out r --objects 1 --trials 1 --behaviors look --threads 1 --seed 0 --quiet");
   ASSERT_EQ(run.status, 0) << run.output;
   EXPECT_TRUE(fs::is_regular_file(dir_ / "r" / "labels.csv"));
 }

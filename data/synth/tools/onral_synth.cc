@@ -1,12 +1,11 @@
 // onral-synth: synthetic raw recordings with known ground truth (data/synth/README.md).
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
 #include <thread>
-
-#include <CLI/CLI.hpp>
 
 #include "common/atomic_file.h"
 #include "common/progress.h"
@@ -21,7 +20,8 @@ template <typename T>
 T ParseFlag(const std::string& flag, const std::string& text, T min, T max) {
   T value{};
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || error != std::errc() || end != text.data() + text.size() || value < min || value > max) {
+  if (text.empty() || error != std::errc() || end != text.data() + text.size() || value < min ||
+      value > max) {
     throw onral::UsageError(flag + ": expected a whole number in [" + std::to_string(min) + ", " +
                             std::to_string(max) + "], got '" + text + "'");
   }
@@ -40,7 +40,9 @@ int RunTrialMode(int argc, char** argv) {
   bool force = false;
   app.add_option("--out", out, "the recordings folder")->required();
   app.add_option("--object", object, "object name, e.g. obj_003")->required();
-  app.add_option("--behavior", behavior_name, "one of look,grasp,lift,hold,shake,drop,push,tap,poke,press")->required();
+  app.add_option("--behavior", behavior_name,
+                 "one of look,grasp,lift,hold,shake,drop,push,tap,poke,press")
+      ->required();
   app.add_option("--trial", trial, "trial number, 1..9999")->required();
   app.add_option("--objects", objects, "number of sampled objects, as in batch mode (default 30)");
   app.add_option("--seed", seed, "master seed, as in batch mode (default 1)");
@@ -57,7 +59,8 @@ int RunTrialMode(int argc, char** argv) {
   }
   if (app.count("--config") > 0) synth::ApplyConfigFile(config, options);
   if (app.count("--objects") > 0) options.num_objects = ParseFlag("--objects", objects, 0, 999);
-  if (app.count("--seed") > 0) options.seed = ParseFlag<std::uint64_t>("--seed", seed, 0, UINT64_MAX);
+  if (app.count("--seed") > 0)
+    options.seed = ParseFlag<std::uint64_t>("--seed", seed, 0, UINT64_MAX);
   options.out_dir = out;
   options.force = force;
   try {
@@ -92,8 +95,10 @@ int main(int argc, char** argv) {
         "raising --trials or --objects writes only the new trials."};
     std::string out, config, behaviors, objects, trials, seed, threads;
     bool force = false, quiet = false;
-    app.add_option("--out", out, "the recordings folder to write (e.g. out/synth/recordings)")->required();
-    app.add_option("--objects", objects, "number of sampled objects obj_001.., 0..999 (default 30)");
+    app.add_option("--out", out, "the recordings folder to write (e.g. out/synth/recordings)")
+        ->required();
+    app.add_option("--objects", objects,
+                   "number of sampled objects obj_001.., 0..999 (default 30)");
     app.add_option("--trials", trials, "trials per object and behavior, 1..9999 (default 5)");
     app.add_option("--seed", seed, "master seed (default 1)");
     app.add_option("--behaviors", behaviors,
@@ -106,11 +111,14 @@ int main(int argc, char** argv) {
 
     synth::GeneratorOptions options;
     // Flags first, so a bad flag is reported before the config is read.
-    const int num_objects = app.count("--objects") > 0 ? ParseFlag("--objects", objects, 0, 999) : -1;
+    const int num_objects =
+        app.count("--objects") > 0 ? ParseFlag("--objects", objects, 0, 999) : -1;
     const int num_trials = app.count("--trials") > 0 ? ParseFlag("--trials", trials, 1, 9999) : -1;
-    const int num_threads = app.count("--threads") > 0 ? ParseFlag("--threads", threads, 0, 256) : 0;
-    const std::uint64_t master_seed =
-        app.count("--seed") > 0 ? ParseFlag<std::uint64_t>("--seed", seed, 0, UINT64_MAX) : options.seed;
+    const int num_threads =
+        app.count("--threads") > 0 ? ParseFlag("--threads", threads, 0, 256) : 0;
+    const std::uint64_t master_seed = app.count("--seed") > 0
+                                          ? ParseFlag<std::uint64_t>("--seed", seed, 0, UINT64_MAX)
+                                          : options.seed;
     std::vector<synth::Behavior> behavior_list;
     if (app.count("--behaviors") > 0) {
       std::stringstream list(behaviors);
@@ -121,12 +129,14 @@ int main(int argc, char** argv) {
         } catch (const std::invalid_argument& e) {
           throw onral::UsageError(std::string("--behaviors: ") + e.what());
         }
-        if (std::find(behavior_list.begin(), behavior_list.end(), behavior) != behavior_list.end()) {
+        if (std::find(behavior_list.begin(), behavior_list.end(), behavior) !=
+            behavior_list.end()) {
           throw onral::UsageError("--behaviors: '" + name + "' appears twice");
         }
         behavior_list.push_back(behavior);
       }
-      if (behavior_list.empty()) throw onral::UsageError("--behaviors: expected at least one behavior");
+      if (behavior_list.empty())
+        throw onral::UsageError("--behaviors: expected at least one behavior");
     }
     std::error_code error;
     if (out.empty()) throw onral::UsageError("--out: expected a folder, got ''");
@@ -134,8 +144,10 @@ int main(int argc, char** argv) {
       throw onral::UsageError("--out " + out + ": is not a folder");
     }
     if (app.count("--config") > 0) {
-      if (!fs::exists(config, error)) throw onral::UsageError("--config " + config + ": no such file");
-      if (fs::is_directory(config, error)) throw onral::UsageError("--config " + config + ": is a directory");
+      if (!fs::exists(config, error))
+        throw onral::UsageError("--config " + config + ": no such file");
+      if (fs::is_directory(config, error))
+        throw onral::UsageError("--config " + config + ": is a directory");
       synth::ApplyConfigFile(config, options);
     }
     options.out_dir = out;
@@ -161,7 +173,8 @@ int main(int argc, char** argv) {
       throw std::runtime_error(config + ": extra_objects: " + e.what());
     }
     if (objects_list.empty()) {
-      throw onral::UsageError("--objects 0 and no extra_objects in the config: nothing to generate");
+      throw onral::UsageError(
+          "--objects 0 and no extra_objects in the config: nothing to generate");
     }
 
     const std::size_t total = objects_list.size() * options.behaviors.size() *
@@ -169,9 +182,11 @@ int main(int argc, char** argv) {
     onral::CheckWritableFolder(options.out_dir, "--out");
     onral::RemoveStaleTemporaryFiles(options.out_dir, true);  // left by a generator that was killed
     std::unique_ptr<onral::Progress> bar;
-    if (!quiet) bar = std::make_unique<onral::Progress>("onral-synth", total, onral::StderrIsTerminal(), 10, "trials");
-    const synth::GeneratorResult result = synth::GenerateRecordings(
-        options, [&](const synth::GeneratorProgress&) {
+    if (!quiet)
+      bar = std::make_unique<onral::Progress>("onral-synth", total, onral::StderrIsTerminal(), 10,
+                                              "trials");
+    const synth::GeneratorResult result =
+        synth::GenerateRecordings(options, [&](const synth::GeneratorProgress&) {
           if (bar) bar->Advance();
         });
     if (bar) bar->Finish();

@@ -1,6 +1,5 @@
 // onral-experiment: one run of the On-RAL loop (Algorithm 1) per seed, from a JSON config.
 #include <CLI/CLI.hpp>
-
 #include <charconv>
 #include <chrono>
 #include <cstdio>
@@ -14,23 +13,28 @@
 #include "learn/dataset.h"
 #include "learn/observation_model.h"
 #include "plan/experiment/config.h"
-#include "plan/experiment/output.h"
 #include "plan/experiment/loop.h"
+#include "plan/experiment/output.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
 // The files of a run, curve.csv last: it is the make target of a run.
-const char* const kOutputs[] = {"trials.jsonl", "attribute_accuracy.csv", "observation_check.csv",
-                                "calibration.csv", "run.json", "curve.csv"};
+const char* const kOutputs[] = {"trials.jsonl",
+                                "attribute_accuracy.csv",
+                                "observation_check.csv",
+                                "calibration.csv",
+                                "run.json",
+                                "curve.csv"};
 
 // --seed as typed: CLI11 would take "-1" for a long and a sentinel would hide it.
 std::uint64_t ParseSeed(const std::string& text) {
   std::uint64_t seed = 0;
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), seed);
   if (text.empty() || error != std::errc() || end != text.data() + text.size()) {
-    throw onral::UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" + text + "'");
+    throw onral::UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" +
+                            text + "'");
   }
   return seed;
 }
@@ -39,16 +43,20 @@ std::uint64_t ParseSeed(const std::string& text) {
 void CheckOutFolder(const fs::path& out) {
   std::error_code error;
   if (fs::exists(out, error)) {
-    if (!fs::is_directory(out, error)) throw onral::UsageError("--out " + out.string() + ": is not a folder");
+    if (!fs::is_directory(out, error))
+      throw onral::UsageError("--out " + out.string() + ": is not a folder");
     for (const char* name : kOutputs) {
-      if (fs::is_directory(out / name, error)) throw onral::InputError((out / name).string() + ": is a directory");
+      if (fs::is_directory(out / name, error))
+        throw onral::InputError((out / name).string() + ": is a directory");
     }
     return;
   }
-  for (fs::path parent = fs::absolute(out, error).parent_path(); !parent.empty(); parent = parent.parent_path()) {
+  for (fs::path parent = fs::absolute(out, error).parent_path(); !parent.empty();
+       parent = parent.parent_path()) {
     if (fs::exists(parent, error)) {
       if (!fs::is_directory(parent, error)) {
-        throw onral::UsageError("--out " + out.string() + ": " + parent.string() + " is not a folder");
+        throw onral::UsageError("--out " + out.string() + ": " + parent.string() +
+                                " is not a folder");
       }
       break;
     }
@@ -72,8 +80,9 @@ int main(int argc, char** argv) {
   return onral::RunTool("onral-experiment", [&] {
     using namespace onral;
     using namespace onral::plan;
-    CLI::App app{"onral-experiment: runs the On-RAL loop (ITRS or a baseline) and writes curve.csv, "
-                 "attribute_accuracy.csv, trials.jsonl and run.json"};
+    CLI::App app{
+        "onral-experiment: runs the On-RAL loop (ITRS or a baseline) and writes curve.csv, "
+        "attribute_accuracy.csv, trials.jsonl and run.json"};
     std::string config_path, out_dir, dataset_dir, seed_text;
     std::vector<std::string> overrides;
     int threads = 1;
@@ -87,7 +96,8 @@ int main(int argc, char** argv) {
 
     // Everything is checked before the run starts: a run takes minutes to hours.
     if (threads < 1 || threads > 256) {
-      throw UsageError("--threads: expected a whole number in [1, 256], got " + std::to_string(threads));
+      throw UsageError("--threads: expected a whole number in [1, 256], got " +
+                       std::to_string(threads));
     }
     // Errors in a value given on the command line name its flag.
     std::map<std::string, std::string> origins;
@@ -135,8 +145,9 @@ int main(int argc, char** argv) {
     }
     // One run, one seed: make experiments passes each of its SEEDS with --seed.
     if (config.seeds.size() > 1) {
-      throw InputError(config_path + ": key 'seeds': lists " + std::to_string(config.seeds.size()) +
-                       " seeds but a run takes one; pass --seed (make experiments passes each of its SEEDS)");
+      throw InputError(
+          config_path + ": key 'seeds': lists " + std::to_string(config.seeds.size()) +
+          " seeds but a run takes one; pass --seed (make experiments passes each of its SEEDS)");
     }
     config.loop.seed = config.seeds.at(0);
     config.loop.num_threads = threads;
@@ -164,24 +175,31 @@ int main(int argc, char** argv) {
     auto start = std::chrono::steady_clock::now();
     std::fprintf(stderr, "onral-experiment: %s, %s, N=%d, seed %llu, %zu attributes, code %s\n",
                  config.dataset.c_str(), StrategyName(config.loop.strategy).c_str(),
-                 config.loop.attributes_per_query, static_cast<unsigned long long>(config.loop.seed),
-                 attributes.size(), CodeVersion());
-    const LoopResult result = RunOnralLoop(recorded, attributes, config.loop, [](const CurvePoint& p) {
-      std::fprintf(stderr, "  batch %2d  %.3f h  accuracy %.3f  cost %.1f s  (learn %.1fs, %d solves %.1fs, trials %.1fs)\n",
-                   p.batch, p.training_cost_hours, p.test_accuracy, p.mean_test_cost, p.learn_seconds,
-                   p.num_solves, p.solve_seconds, p.trial_seconds);
-    });
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                 config.loop.attributes_per_query,
+                 static_cast<unsigned long long>(config.loop.seed), attributes.size(),
+                 CodeVersion());
+    const LoopResult result =
+        RunOnralLoop(recorded, attributes, config.loop, [](const CurvePoint& p) {
+          std::fprintf(stderr,
+                       "  batch %2d  %.3f h  accuracy %.3f  cost %.1f s  (learn %.1fs, %d solves "
+                       "%.1fs, trials %.1fs)\n",
+                       p.batch, p.training_cost_hours, p.test_accuracy, p.mean_test_cost,
+                       p.learn_seconds, p.num_solves, p.solve_seconds, p.trial_seconds);
+        });
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const auto provenance = Provenance(config.json, config.loop.seed);
     const fs::path out(out_dir);
     WriteFileAtomically(out / "trials.jsonl", FormatTrialsJsonl(result, provenance));
     WriteFileAtomically(out / "attribute_accuracy.csv", FormatAttributeCsv(result, provenance));
-    WriteFileAtomically(out / "observation_check.csv", FormatObservationCheckCsv(result, provenance));
+    WriteFileAtomically(out / "observation_check.csv",
+                        FormatObservationCheckCsv(result, provenance));
     WriteFileAtomically(out / "calibration.csv", FormatCalibrationCsv(result, provenance));
     WriteFileAtomically(out / "run.json", FormatRunJson(result, provenance));
     WriteFileAtomically(out / "curve.csv", FormatCurveCsv(result, provenance));
-    std::fprintf(stderr, "onral-experiment: %ld simulated actions in %.1f s (%.0f per second) -> %s\n",
-                 result.num_simulated_steps, seconds, result.num_simulated_steps / seconds, out_dir.c_str());
+    std::fprintf(
+        stderr, "onral-experiment: %ld simulated actions in %.1f s (%.0f per second) -> %s\n",
+        result.num_simulated_steps, seconds, result.num_simulated_steps / seconds, out_dir.c_str());
     for (const std::string& warning : RunWarnings(result)) {
       std::fprintf(stderr, "onral-experiment: warning: %s\n", warning.c_str());
     }

@@ -50,7 +50,8 @@ TEST(Calibration, CalibratedBeliefsHaveSmallError) {
   EXPECT_GT(ExpectedCalibrationError(CalibrationBins(beliefs, correct)), 0.1);
 }
 
-learn::ObservationModelEntry Entry(const std::string& behavior, double tp, double fp, double fn, double tn) {
+learn::ObservationModelEntry Entry(const std::string& behavior, double tp, double fp, double fn,
+                                   double tn) {
   learn::ObservationModelEntry e;
   e.attribute = "red";
   e.behavior = behavior;
@@ -62,7 +63,8 @@ learn::ObservationModelEntry Entry(const std::string& behavior, double tp, doubl
 TEST(Calibration, ShrinkageDrawsNoisyRatesToThePooledRate) {
   // Rates that differ by no more than binomial noise all become the pooled rate.
   learn::ObservationModel noisy;
-  noisy.entries = {Entry("look", 16, 4, 4, 16), Entry("grasp", 14, 6, 6, 14), Entry("lift", 15, 5, 5, 15)};
+  noisy.entries = {Entry("look", 16, 4, 4, 16), Entry("grasp", 14, 6, 6, 14),
+                   Entry("lift", 15, 5, 5, 15)};
   const auto shrunk = ShrinkObservationModel(noisy);
   for (const auto& e : shrunk.entries) {
     EXPECT_NEAR(e.Probability(true, true), 0.75, 1e-9) << e.behavior;
@@ -72,9 +74,11 @@ TEST(Calibration, ShrinkageDrawsNoisyRatesToThePooledRate) {
   }
   // Rates far apart beyond noise keep their order and move a little toward the pool.
   learn::ObservationModel apart;
-  apart.entries = {Entry("look", 190, 10, 10, 190), Entry("grasp", 100, 100, 100, 100), Entry("lift", 120, 80, 80, 120)};
+  apart.entries = {Entry("look", 190, 10, 10, 190), Entry("grasp", 100, 100, 100, 100),
+                   Entry("lift", 120, 80, 80, 120)};
   const auto kept = ShrinkObservationModel(apart);
-  const double look = kept.entries[0].Probability(true, true), grasp = kept.entries[1].Probability(true, true);
+  const double look = kept.entries[0].Probability(true, true),
+               grasp = kept.entries[1].Probability(true, true);
   EXPECT_LT(look, 0.95);
   EXPECT_GT(look, 0.9);
   EXPECT_GT(grasp, 0.5);
@@ -110,7 +114,8 @@ TEST(Calibration, PosteriorFollowsBayes) {
 TEST(Calibration, WrongAnswersLowerTheReliability) {
   LabeledEvidence right, wrong;
   right.prior = wrong.prior = {0.25, 0.25, 0.25, 0.25};  // N = 2
-  right.likelihoods = wrong.likelihoods = {{{0.2, 0.8}, {0.2, 0.8}}};  // z = (1, 1) under 0.8 classifiers
+  right.likelihoods =
+      wrong.likelihoods = {{{0.2, 0.8}, {0.2, 0.8}}};  // z = (1, 1) under 0.8 classifiers
   right.answer = wrong.answer = 3;
   right.correct = true;
   wrong.correct = false;
@@ -142,7 +147,8 @@ TEST(Calibration, FittedReliabilitySeesCorrelatedRepeats) {
     correlated.push_back(c);
     independent.push_back(i);
   }
-  const double r_correlated = FitReliability(correlated), r_independent = FitReliability(independent);
+  const double r_correlated = FitReliability(correlated),
+               r_independent = FitReliability(independent);
   EXPECT_LT(r_correlated, 0.6);
   EXPECT_GT(r_independent, 0.85);
 }

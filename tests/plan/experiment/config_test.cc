@@ -22,8 +22,9 @@ std::filesystem::path TmpDir() {
 }
 
 TEST(ExperimentConfig, ParsesKeysAndOverrides) {
-  nlohmann::json j = {{"dataset", "cy101"}, {"strategy", "random-legal"}, {"attributes_per_query", 2},
-                      {"costs", {{"look", 0.5}}},   {"seeds", {3, 4}},           {"solver", {{"max_iterations", 7}}}};
+  nlohmann::json j = {{"dataset", "cy101"},        {"strategy", "random-legal"},
+                      {"attributes_per_query", 2}, {"costs", {{"look", 0.5}}},
+                      {"seeds", {3, 4}},           {"solver", {{"max_iterations", 7}}}};
   ApplyOverrides(&j, {"alpha=2.5", "solver.target_gap=0.1", "strategy=itrs"});
   const auto c = ParseExperimentConfig(j, "c.json");
   EXPECT_EQ(c.dataset, "cy101");
@@ -52,7 +53,8 @@ TEST(ExperimentConfig, NamesUnknownKeysAndBadValues) {
 }
 
 // The message of the ConfigError `json` raises (empty if none).
-std::string ConfigErrorOf(const nlohmann::json& json, const std::map<std::string, std::string>& origins = {}) {
+std::string ConfigErrorOf(const nlohmann::json& json,
+                          const std::map<std::string, std::string>& origins = {}) {
   try {
     ParseExperimentConfig(json, "c.json", origins);
   } catch (const ConfigError& e) {
@@ -70,8 +72,8 @@ TEST(ExperimentConfig, ParsesTheProtocolVariants) {
   EXPECT_FALSE(c.loop.bounded_shaping);
   EXPECT_EQ(c.loop.pretraining, LoopOptions::Pretraining::kAllAttributes);
   EXPECT_FALSE(c.loop.evaluate_on_validation);
-  ApplyOverrides(&j, {"delta=auto", "bounded_shaping=true", "pretraining=query", "evaluate_on=validation",
-                      "strategy=itrs-calibrated"});
+  ApplyOverrides(&j, {"delta=auto", "bounded_shaping=true", "pretraining=query",
+                      "evaluate_on=validation", "strategy=itrs-calibrated"});
   c = ParseExperimentConfig(j, "c.json");
   EXPECT_TRUE(c.loop.auto_delta);
   EXPECT_TRUE(c.loop.bounded_shaping);
@@ -98,13 +100,16 @@ TEST(ExperimentConfig, RejectsDuplicateKeysAtAnyDepth) {
     EXPECT_STREQ(e.what(), "c.json: key 'discount' appears twice (JSON keeps only the last one)");
   }
   try {
-    ParseConfigJson(R"({"solver": {"max_seconds": 3, "target_gap": 0.1, "max_seconds": 4}})", "c.json");
+    ParseConfigJson(R"({"solver": {"max_seconds": 3, "target_gap": 0.1, "max_seconds": 4}})",
+                    "c.json");
     FAIL() << "a duplicate nested key was accepted";
   } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(), "c.json: key 'solver.max_seconds' appears twice (JSON keeps only the last one)");
+    EXPECT_STREQ(e.what(),
+                 "c.json: key 'solver.max_seconds' appears twice (JSON keeps only the last one)");
   }
   // The same key in sibling objects is fine, and the result is nlohmann's parse.
-  const std::string text = R"({"solver": {"max_seconds": 3}, "learn": {"x": [{"max_seconds": 1}, {"max_seconds": 2}]}})";
+  const std::string text =
+      R"({"solver": {"max_seconds": 3}, "learn": {"x": [{"max_seconds": 1}, {"max_seconds": 2}]}})";
   EXPECT_EQ(ParseConfigJson(text, "c.json"), nlohmann::json::parse(text));
 }
 
@@ -144,41 +149,56 @@ TEST(ExperimentConfig, RejectsValuesOutOfRangeNamingTheKey) {
   EXPECT_EQ(with("discount", 0), "c.json: key 'discount': must be in (0, 1), got 0");
   EXPECT_EQ(with("discount", "high"), "c.json: key 'discount': expected a number, got \"high\"");
   EXPECT_EQ(with("discount", true), "c.json: key 'discount': expected a number, got true");
-  EXPECT_EQ(with("num_batches", 2.5), "c.json: key 'num_batches': expected a whole number in [0, 10000], got 2.5");
-  EXPECT_EQ(with("num_batches", -1), "c.json: key 'num_batches': expected a whole number in [0, 10000], got -1");
-  EXPECT_EQ(with("num_batches", true), "c.json: key 'num_batches': expected a whole number in [0, 10000], got true");
+  EXPECT_EQ(with("num_batches", 2.5),
+            "c.json: key 'num_batches': expected a whole number in [0, 10000], got 2.5");
+  EXPECT_EQ(with("num_batches", -1),
+            "c.json: key 'num_batches': expected a whole number in [0, 10000], got -1");
+  EXPECT_EQ(with("num_batches", true),
+            "c.json: key 'num_batches': expected a whole number in [0, 10000], got true");
   EXPECT_EQ(with("num_test_trials", 1e12),
-            "c.json: key 'num_test_trials': expected a whole number in [0, 10000000], got 1000000000000.0");
+            "c.json: key 'num_test_trials': expected a whole number in [0, 10000000], got "
+            "1000000000000.0");
   EXPECT_EQ(with("attributes_per_query", 9),
             "c.json: key 'attributes_per_query': expected a whole number in [1, 4], got 9");
-  EXPECT_EQ(with("max_steps", 0), "c.json: key 'max_steps': expected a whole number in [1, 1000000], got 0");
-  EXPECT_EQ(with("max_trial_seconds", -1), "c.json: key 'max_trial_seconds': must be >= 0 (0: 4 x the budget), got -1");
-  EXPECT_EQ(with("failure_probability", 1), "c.json: key 'failure_probability': must be in [0, 1), got 1");
+  EXPECT_EQ(with("max_steps", 0),
+            "c.json: key 'max_steps': expected a whole number in [1, 1000000], got 0");
+  EXPECT_EQ(with("max_trial_seconds", -1),
+            "c.json: key 'max_trial_seconds': must be >= 0 (0: 4 x the budget), got -1");
+  EXPECT_EQ(with("failure_probability", 1),
+            "c.json: key 'failure_probability': must be in [0, 1), got 1");
   EXPECT_EQ(with("report_reward", 0), "c.json: key 'report_reward': must be > 0, got 0");
   EXPECT_EQ(with("alpha", -2), "c.json: key 'alpha': must be >= 0, got -2");
   EXPECT_EQ(with("delta", 0), "c.json: key 'delta': must be > 0 or \"auto\", got 0");
-  EXPECT_EQ(with("keep_test_trials", 1), "c.json: key 'keep_test_trials': expected true or false, got 1");
+  EXPECT_EQ(with("keep_test_trials", 1),
+            "c.json: key 'keep_test_trials': expected true or false, got 1");
   EXPECT_EQ(with("strategy", "greedy"),
-            "c.json: key 'strategy': unknown strategy 'greedy': expected random-legal, random-legal-offline, "
+            "c.json: key 'strategy': unknown strategy 'greedy': expected random-legal, "
+            "random-legal-offline, "
             "repeated-assembly, itrs or itrs-calibrated");
   EXPECT_EQ(with("dataset", ""), "c.json: key 'dataset': must not be empty");
   EXPECT_EQ(with("seeds", nlohmann::json::array()),
             "c.json: key 'seeds': expected an array of one or more seeds, got []");
-  EXPECT_EQ(with("seeds", {1, -1}),
-            "c.json: key 'seeds': a seed must be a whole number in [0, 18446744073709551615], got -1");
+  EXPECT_EQ(
+      with("seeds", {1, -1}),
+      "c.json: key 'seeds': a seed must be a whole number in [0, 18446744073709551615], got -1");
   EXPECT_EQ(with("costs", {{"look", -1}}),
             "c.json: key 'costs': cost of 'look' must be a number > 0 (seconds), got -1");
-  EXPECT_EQ(with("solver", {{"max_seconds", 0}}), "c.json: key 'solver.max_seconds': must be > 0, got 0");
-  EXPECT_EQ(with("solver", {{"max_iterations", -3}}),
-            "c.json: key 'solver.max_iterations': expected a whole number in [0, 2147483647], got -3");
+  EXPECT_EQ(with("solver", {{"max_seconds", 0}}),
+            "c.json: key 'solver.max_seconds': must be > 0, got 0");
+  EXPECT_EQ(
+      with("solver", {{"max_iterations", -3}}),
+      "c.json: key 'solver.max_iterations': expected a whole number in [0, 2147483647], got -3");
   EXPECT_EQ(with("solver", 3), "c.json: key 'solver': expected an object, got 3");
   EXPECT_EQ(with("solver", {{"max_iteration", 3}}), "c.json: unknown key 'solver.max_iteration'");
   EXPECT_EQ(with("learn", {{"num_folds", 1}}),
             "c.json: key 'learn.num_folds': expected a whole number in [2, 1000], got 1");
   EXPECT_EQ(with("learn", {{"svm_c", 0}}), "c.json: key 'learn.svm_c': must be > 0, got 0");
   // No message names an internal struct.
-  for (const auto& [key, value] : std::vector<std::pair<std::string, nlohmann::json>>{
-           {"attributes_per_query", 0}, {"budget_seconds", -1}, {"discount", 2}, {"max_steps", -1}}) {
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, nlohmann::json>>{{"attributes_per_query", 0},
+                                                           {"budget_seconds", -1},
+                                                           {"discount", 2},
+                                                           {"max_steps", -1}}) {
     const std::string message = with(key, value);
     EXPECT_EQ(message.find("Options::"), std::string::npos) << message;
     EXPECT_NE(message.find("'" + key + "'"), std::string::npos) << message;
@@ -189,14 +209,15 @@ TEST(ExperimentConfig, RejectsValuesOutOfRangeNamingTheKey) {
   valid["num_batches"] = 0;
   valid["discount"] = 0.999;
   EXPECT_EQ(ConfigErrorOf(valid), "");
-  EXPECT_EQ(ParseExperimentConfig(valid, "c.json").seeds, (std::vector<std::uint64_t>{0, 18446744073709551615ull}));
+  EXPECT_EQ(ParseExperimentConfig(valid, "c.json").seeds,
+            (std::vector<std::uint64_t>{0, 18446744073709551615ull}));
 }
 
 TEST(ExperimentConfig, ErrorsOfOverridesNameTheFlag) {
   nlohmann::json j = Minimal();
   ApplyOverrides(&j, {"discount=1", "solver.max_seconds=-1"});
-  const std::map<std::string, std::string> origins = {{"discount", "--set discount=1"},
-                                                      {"solver.max_seconds", "--set solver.max_seconds=-1"}};
+  const std::map<std::string, std::string> origins = {
+      {"discount", "--set discount=1"}, {"solver.max_seconds", "--set solver.max_seconds=-1"}};
   try {
     ParseExperimentConfig(j, "c.json", origins);
     FAIL();
@@ -229,19 +250,23 @@ TEST(ExperimentConfig, MalformedOverridesAreNamed) {
   };
   EXPECT_EQ(message("novalue"), "'novalue': expected key=value");
   EXPECT_EQ(message("=3"), "'=3': expected key=value");
-  EXPECT_EQ(message("solver..max_seconds=3"), "'solver..max_seconds=3': empty part in key 'solver..max_seconds'");
+  EXPECT_EQ(message("solver..max_seconds=3"),
+            "'solver..max_seconds=3': empty part in key 'solver..max_seconds'");
   EXPECT_EQ(message("discount.x=3"), "'discount.x=3': 'discount' is not an object");
   EXPECT_EQ(j["discount"], 0.9) << "a failed override leaves the value";
 }
 
 TEST(ExperimentConfig, MissingDatasetFolderIsNamed) {
-  nlohmann::json j = {{"dataset", "cy101"}, {"dataset_dir", (TmpDir() / "no_such_dataset").string()}};
-  EXPECT_EQ(ConfigErrorOf(j), "c.json: key 'dataset_dir': " + (TmpDir() / "no_such_dataset").string() +
-                                  ": no such folder (the dataset folder)");
+  nlohmann::json j = {{"dataset", "cy101"},
+                      {"dataset_dir", (TmpDir() / "no_such_dataset").string()}};
+  EXPECT_EQ(ConfigErrorOf(j),
+            "c.json: key 'dataset_dir': " + (TmpDir() / "no_such_dataset").string() +
+                ": no such folder (the dataset folder)");
   j.erase("dataset_dir");
   j["dataset"] = "no_such_dataset_here";
   EXPECT_EQ(ConfigErrorOf(j),
-            "c.json: key 'dataset': out/no_such_dataset_here: no such folder (the dataset folder) (dataset_dir "
+            "c.json: key 'dataset': out/no_such_dataset_here: no such folder (the dataset folder) "
+            "(dataset_dir "
             "defaults to out/<dataset>)");
 }
 
@@ -253,7 +278,8 @@ TEST(ExperimentConfig, CheckExperimentInputsNamesWhatTheLoopWouldRejectLater) {
   auto message = [&](const nlohmann::json& json, const std::vector<std::string>& attributes,
                      const std::map<std::string, std::string>& origins = {}) -> std::string {
     try {
-      CheckExperimentInputs(ParseExperimentConfig(json, "c.json", origins), recorded, attributes, "attributes.txt");
+      CheckExperimentInputs(ParseExperimentConfig(json, "c.json", origins), recorded, attributes,
+                            "attributes.txt");
     } catch (const ConfigError& e) {
       return e.what();
     }
@@ -261,11 +287,14 @@ TEST(ExperimentConfig, CheckExperimentInputsNamesWhatTheLoopWouldRejectLater) {
   };
   nlohmann::json n4 = j;
   n4["attributes_per_query"] = 4;
-  EXPECT_EQ(message(n4, {"heavy", "red", "soft"}),
-            "c.json: key 'attributes_per_query': 4 attributes per query, but attributes.txt lists 3");
-  EXPECT_EQ(message(n4, {"heavy", "red", "soft"}, {{"attributes_per_query", "--set attributes_per_query=4"}}),
+  EXPECT_EQ(
+      message(n4, {"heavy", "red", "soft"}),
+      "c.json: key 'attributes_per_query': 4 attributes per query, but attributes.txt lists 3");
+  EXPECT_EQ(message(n4, {"heavy", "red", "soft"},
+                    {{"attributes_per_query", "--set attributes_per_query=4"}}),
             "--set attributes_per_query=4: 4 attributes per query, but attributes.txt lists 3");
-  EXPECT_EQ(message(j, {"heavy", "blue"}), "attributes.txt: attribute 'blue' is not in the dataset's labels.csv");
+  EXPECT_EQ(message(j, {"heavy", "blue"}),
+            "attributes.txt: attribute 'blue' is not in the dataset's labels.csv");
   nlohmann::json few = j;
   few["costs"] = {{"look", 1}};
   EXPECT_EQ(message(few, {"heavy"}), "c.json: key 'costs': no cost for behavior 'grasp'");

@@ -33,7 +33,8 @@ inline learn::Dataset SmallRecordedDataset() {
   std::normal_distribution<double> gauss(0.0, 1.0);
   for (int o = 0; o < 18; ++o) {
     const std::string object = "obj" + std::to_string(10 + o);
-    const std::vector<std::int8_t> labels = {static_cast<std::int8_t>(o % 2), static_cast<std::int8_t>((o / 2) % 2),
+    const std::vector<std::int8_t> labels = {static_cast<std::int8_t>(o % 2),
+                                             static_cast<std::int8_t>((o / 2) % 2),
                                              static_cast<std::int8_t>((o * 7 / 3) % 2)};
     for (std::size_t b = 0; b < behaviors.size(); ++b) {
       for (int t = 1; t <= 3; ++t) {

@@ -8,8 +8,8 @@
 #include <map>
 #include <set>
 
-#include "tests/plan/experiment/experiment_test_dataset.h"
 #include "plan/experiment/output.h"
+#include "tests/plan/experiment/experiment_test_dataset.h"
 
 namespace onral::plan {
 namespace {
@@ -37,7 +37,8 @@ LoopOptions SmallOptions(Strategy strategy, int n) {
 
 std::string Outputs(const LoopResult& r) {
   const nlohmann::json provenance = {{"test", true}};
-  return FormatCurveCsv(r, provenance) + FormatAttributeCsv(r, provenance) + FormatTrialsJsonl(r, provenance);
+  return FormatCurveCsv(r, provenance) + FormatAttributeCsv(r, provenance) +
+         FormatTrialsJsonl(r, provenance);
 }
 
 TEST(OnralLoop, SameSeedGivesByteIdenticalOutputsWithOneOrTwoThreads) {
@@ -55,7 +56,8 @@ TEST(OnralLoop, SameSeedGivesByteIdenticalOutputsWithOneOrTwoThreads) {
 }
 
 TEST(OnralLoop, SplitsObjectsIntoDisjointThirds) {
-  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, SmallOptions(Strategy::kItrs, 1));
+  const auto r =
+      RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, SmallOptions(Strategy::kItrs, 1));
   EXPECT_EQ(r.pretraining_objects.size(), 6u);
   EXPECT_EQ(r.training_objects.size(), 6u);
   EXPECT_EQ(r.testing_objects.size(), 6u);
@@ -72,7 +74,8 @@ TEST(OnralLoop, SplitsObjectsIntoDisjointThirds) {
   for (const auto& t : r.trials) {
     EXPECT_EQ(t.phase, "train");
     EXPECT_TRUE(training.count(t.object)) << t.object;
-    EXPECT_EQ(t.beliefs.size(), t.actions.size()) << "one belief before each action, report included";
+    EXPECT_EQ(t.beliefs.size(), t.actions.size())
+        << "one belief before each action, report included";
     seconds += t.cost;
   }
   EXPECT_EQ(r.trials.size(), 24u);
@@ -103,14 +106,15 @@ TEST(OnralLoop, ObservationChecksCountTheTestObservations) {
         }
       }
       ASSERT_EQ(tests, o.num_test_trials);
-      EXPECT_EQ(point.observation_checks.size(), kAttributes.size() * 5) << "every (attribute, behavior)";
+      EXPECT_EQ(point.observation_checks.size(), kAttributes.size() * 5)
+          << "every (attribute, behavior)";
       for (const auto& c : point.observation_checks) {
         EXPECT_GE(c.theta.tp, 1) << "smoothed";
         const std::array<int, 4> got{c.test_tp, c.test_fp, c.test_fn, c.test_tn};
         const auto it = expected.find({c.theta.attribute, c.theta.behavior});
-        const std::array<int, 4> want = it == expected.end() ? std::array<int, 4>{0, 0, 0, 0} : it->second;
-        EXPECT_EQ(got, want)
-            << c.theta.attribute << " " << c.theta.behavior << " N=" << n;
+        const std::array<int, 4> want =
+            it == expected.end() ? std::array<int, 4>{0, 0, 0, 0} : it->second;
+        EXPECT_EQ(got, want) << c.theta.attribute << " " << c.theta.behavior << " N=" << n;
       }
       int majority = 0;
       for (const auto& [query, counts] : truths) {
@@ -133,7 +137,8 @@ int CheckFeedback(const LoopResult& r, int n) {
   for (const auto& data : r.dataset.behaviors) {
     std::size_t i = 0;
     while (i < data.num_instances() && pre.count(data.object[i])) {
-      for (int a = 0; a < 3; ++a) EXPECT_GE(data.labels[a][i], 0) << "pretraining is labeled for every attribute";
+      for (int a = 0; a < 3; ++a)
+        EXPECT_GE(data.labels[a][i], 0) << "pretraining is labeled for every attribute";
       ++i;
     }
     next[data.behavior] = i;
@@ -151,7 +156,8 @@ int CheckFeedback(const LoopResult& r, int n) {
         const auto q = std::find(t.query.begin(), t.query.end(), kAttributes[a]);
         const bool learned = q != t.query.end() && (n == 1 || t.correct);
         const int expected = learned ? (t.truth >> (q - t.query.begin())) & 1 : -1;
-        EXPECT_EQ(data.labels[a][i], expected) << t.object << " " << kAttributes[a] << " correct=" << t.correct;
+        EXPECT_EQ(data.labels[a][i], expected)
+            << t.object << " " << kAttributes[a] << " correct=" << t.correct;
         labeled += learned;
       }
     }
@@ -246,12 +252,14 @@ TEST(OnralLoop, PartiallyLabeledObjectsAreQueriedOnTheirLabeledAttributes) {
     LoopOptions o = SmallOptions(Strategy::kRandomLegal, n);
     o.keep_test_trials = true;
     const auto r = RunOnralLoop(recorded, kAttributes, o);
-    EXPECT_EQ(r.pretraining_objects.size() + r.training_objects.size() + r.testing_objects.size(), 18u);
+    EXPECT_EQ(r.pretraining_objects.size() + r.training_objects.size() + r.testing_objects.size(),
+              18u);
     int on_partial = 0;
     for (const auto& t : r.trials) {
       if (!no_red.count(t.object)) continue;
       ++on_partial;
-      EXPECT_EQ(std::count(t.query.begin(), t.query.end(), "red"), 0) << t.object << " has no red label";
+      EXPECT_EQ(std::count(t.query.begin(), t.query.end(), "red"), 0)
+          << t.object << " has no red label";
     }
     EXPECT_GT(on_partial, 0) << "partially labeled objects take part";
   }
@@ -275,7 +283,8 @@ TEST(OnralLoop, RepeatedRecordingsMergeIntoOneLabeledInstance) {
       for (std::size_t i = 0; i < data.num_instances(); ++i) {
         if (data.object[i] != t.object || data.trial[i] != trial) continue;
         ++copies;
-        const int a = static_cast<int>(std::find(kAttributes.begin(), kAttributes.end(), t.query[0]) - kAttributes.begin());
+        const int a = static_cast<int>(
+            std::find(kAttributes.begin(), kAttributes.end(), t.query[0]) - kAttributes.begin());
         EXPECT_EQ(data.labels[a][i], t.truth & 1) << "the feedback reaches the merged instance";
       }
       EXPECT_EQ(copies, 1) << t.object << " " << t.actions[k] << " trial " << trial;
@@ -297,7 +306,8 @@ TEST(OnralLoop, RandomLegalOfflineNeverRetrains) {
   for (const auto& point : r.curve) {
     ASSERT_EQ(point.observation_checks.size(), r.curve[0].observation_checks.size());
     for (std::size_t k = 0; k < point.observation_checks.size(); ++k) {
-      const auto &e = point.observation_checks[k].theta, &e0 = r.curve[0].observation_checks[k].theta;
+      const auto &e = point.observation_checks[k].theta,
+                 &e0 = r.curve[0].observation_checks[k].theta;
       EXPECT_EQ(e.tp, e0.tp);
       EXPECT_EQ(e.fn, e0.fn);
       EXPECT_EQ(e.n_labeled, e0.n_labeled);
@@ -363,8 +373,10 @@ TEST(OnralLoop, ValidationNeverReadsTestObjects) {
   std::set<std::string> train_third(tested.training_objects.begin(), tested.training_objects.end());
   EXPECT_EQ(validated.testing_objects.size(), 2u);
   EXPECT_EQ(validated.training_objects.size(), 4u);
-  for (const auto& object : validated.testing_objects) EXPECT_TRUE(train_third.count(object)) << object;
-  for (const auto& object : validated.training_objects) EXPECT_TRUE(train_third.count(object)) << object;
+  for (const auto& object : validated.testing_objects)
+    EXPECT_TRUE(train_third.count(object)) << object;
+  for (const auto& object : validated.training_objects)
+    EXPECT_TRUE(train_third.count(object)) << object;
   int evaluated = 0;
   for (const auto& t : validated.trials) {
     EXPECT_FALSE(test.count(t.object)) << t.phase << " trial on test object " << t.object;
@@ -447,7 +459,8 @@ TEST(OnralLoop, CalibratedStrategyFitsItsReliabilityOnTrainingTrials) {
   o.calibrated.base_rate_prior = true;
   const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
   bool any_not_half = false;
-  for (const auto& t : r.trials) any_not_half = any_not_half || std::abs(t.beliefs.front()[1] - 0.5) > 1e-6;
+  for (const auto& t : r.trials)
+    any_not_half = any_not_half || std::abs(t.beliefs.front()[1] - 0.5) > 1e-6;
   EXPECT_TRUE(any_not_half);
 }
 
@@ -482,13 +495,15 @@ TEST(OnralLoop, BaseRateAccuracyAnswersTheRobotsMajority) {
 
 TEST(OnralLoop, RejectsBadInput) {
   LoopOptions o = SmallOptions(Strategy::kItrs, 1);
-  EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), {"heavy", "purple"}, o), std::invalid_argument);
+  EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), {"heavy", "purple"}, o),
+               std::invalid_argument);
   o.costs.erase("push");
-  EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o), std::invalid_argument);
+  EXPECT_THROW(RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o),
+               std::invalid_argument);
   EXPECT_THROW(StrategyFromString("greedy"), std::invalid_argument);
   EXPECT_EQ(StrategyFromString("repeated-assembly"), Strategy::kRepeatedAssembly);
-  for (Strategy st : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline, Strategy::kRepeatedAssembly,
-                      Strategy::kItrs, Strategy::kItrsCalibrated}) {
+  for (Strategy st : {Strategy::kRandomLegal, Strategy::kRandomLegalOffline,
+                      Strategy::kRepeatedAssembly, Strategy::kItrs, Strategy::kItrsCalibrated}) {
     EXPECT_EQ(StrategyFromString(StrategyName(st)), st);
   }
 }
@@ -509,11 +524,13 @@ TEST(OnralLoop, RunWarningsNameUnconvergedSolvesAndAccuracyAtTheMajorityRate) {
   ASSERT_GT(unconverged, 0);
   std::vector<std::string> warnings = RunWarnings(r);
   ASSERT_FALSE(warnings.empty());
-  EXPECT_EQ(warnings[0].rfind(std::to_string(unconverged) + " of " + std::to_string(solves) +
-                                  " solves stopped at the solver's iteration or time limit before its target gap, in " +
-                                  std::to_string(batches) + " of " + std::to_string(r.curve.size()) + " batches",
-                              0),
-            0u)
+  EXPECT_EQ(
+      warnings[0].rfind(
+          std::to_string(unconverged) + " of " + std::to_string(solves) +
+              " solves stopped at the solver's iteration or time limit before its target gap, in " +
+              std::to_string(batches) + " of " + std::to_string(r.curve.size()) + " batches",
+          0),
+      0u)
       << warnings[0];
   const bool at_or_below = r.curve.back().test_accuracy <= r.majority_rate;
   EXPECT_EQ(warnings.size(), at_or_below ? 2u : 1u);
@@ -522,10 +539,12 @@ TEST(OnralLoop, RunWarningsNameUnconvergedSolvesAndAccuracyAtTheMajorityRate) {
   ASSERT_EQ(warnings.size(), 2u);
   char accuracy[32];
   std::snprintf(accuracy, sizeof accuracy, "%.4g", r.curve.back().test_accuracy);
-  EXPECT_EQ(warnings[1], "final test accuracy " + std::string(accuracy) +
-                             " is not above the majority-class rate 1 (always answering each attribute's most "
-                             "frequent value); " + std::to_string(r.curve.size()) + " of " +
-                             std::to_string(r.curve.size()) + " batches at or below it");
+  EXPECT_EQ(warnings[1],
+            "final test accuracy " + std::string(accuracy) +
+                " is not above the majority-class rate 1 (always answering each attribute's most "
+                "frequent value); " +
+                std::to_string(r.curve.size()) + " of " + std::to_string(r.curve.size()) +
+                " batches at or below it");
   const auto run_json = nlohmann::json::parse(FormatRunJson(r, {{"test", true}}));
   EXPECT_EQ(run_json["warnings"], nlohmann::json(warnings));
   // A run with converged solves above the majority rate has none.

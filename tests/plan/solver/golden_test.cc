@@ -3,13 +3,13 @@
 // bounds, to 17 digits, and sizes must equal tests/plan/solver/golden/solver_bounds.txt: a change
 // that alters them is meant to (its own commit, saying why). ONRAL_GOLDEN_UPDATE=1 rewrites
 // the file instead.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "bench/bench_models.h"
 #include "plan/solver.h"
@@ -21,9 +21,11 @@ const char* const kGoldenPath = ONRAL_SOURCE_DIR "/tests/plan/solver/golden/solv
 
 std::string Line(const std::string& name, int threads, const SolverResult& r) {
   char buffer[256];
-  std::snprintf(buffer, sizeof buffer, "%s threads=%d lower=%.17g upper=%.17g vectors=%d points=%d trials=%ld relaxations=%d controller=%ld",
-                name.c_str(), threads, r.lower_bound, r.upper_bound, r.num_vectors, r.num_belief_points,
-                r.iterations, r.num_relaxations_used, r.controller_vectors);
+  std::snprintf(buffer, sizeof buffer,
+                "%s threads=%d lower=%.17g upper=%.17g vectors=%d points=%d trials=%ld "
+                "relaxations=%d controller=%ld",
+                name.c_str(), threads, r.lower_bound, r.upper_bound, r.num_vectors,
+                r.num_belief_points, r.iterations, r.num_relaxations_used, r.controller_vectors);
   return buffer;
 }
 

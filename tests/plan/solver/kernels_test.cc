@@ -42,7 +42,8 @@ void CheckScan(std::mt19937_64& rng) {
           int want = 0;
           double top = Dot(alpha.data(), beliefs[j].data(), n);
           for (int k = 1; k < m; ++k) {
-            const double d = Dot(alpha.data() + static_cast<std::size_t>(k) * n, beliefs[j].data(), n);
+            const double d =
+                Dot(alpha.data() + static_cast<std::size_t>(k) * n, beliefs[j].data(), n);
             if (d > top) top = d, want = k;  // the first of equals
           }
           ASSERT_EQ(best[j], want) << "kB " << kB << " n " << n << " m " << m << " belief " << j;
@@ -76,12 +77,14 @@ TEST(SolverKernels, DominatedIsTheEntryByEntryTest) {
           largest[k] = Largest(alpha.data() + static_cast<std::size_t>(k) * n, n);
         }
         std::vector<char> dominated(m, 7);
-        const int count = Dominated(v.data(), SumInOrder(v.data(), n), Largest(v.data(), n), alpha.data(),
-                                    sums.data(), largest.data(), m, n, dominated.data());
+        const int count =
+            Dominated(v.data(), SumInOrder(v.data(), n), Largest(v.data(), n), alpha.data(),
+                      sums.data(), largest.data(), m, n, dominated.data());
         int want_count = 0;
         for (int k = 0; k < m; ++k) {
           bool want = true;
-          for (int i = 0; i < n; ++i) want = want && v[i] >= alpha[static_cast<std::size_t>(k) * n + i];
+          for (int i = 0; i < n; ++i)
+            want = want && v[i] >= alpha[static_cast<std::size_t>(k) * n + i];
           want_count += want;
           ASSERT_EQ(dominated[k] != 0, want) << "n " << n << " m " << m << " vector " << k;
         }
@@ -96,8 +99,9 @@ TEST(SolverKernels, DominatedIsTheEntryByEntryTest) {
 // The scan SawtoothColumns() stands for: one point at a time, each product in the order of the
 // bits, a point taken where every partial product times delta is below the best so far, the
 // scan stopped at the first point with mass * delta >= best.
-double SawtoothOneByOne(const std::vector<std::vector<double>>& columns, int dims, std::size_t count,
-                        const double* p, double mass, double start, std::size_t* best_point) {
+double SawtoothOneByOne(const std::vector<std::vector<double>>& columns, int dims,
+                        std::size_t count, const double* p, double mass, double start,
+                        std::size_t* best_point) {
   double best = start;
   for (std::size_t j = 0; j < count; ++j) {
     const double delta = columns[0][j];
@@ -136,9 +140,10 @@ TEST(SolverKernels, SawtoothColumnsIsTheScanOnePointAtATime) {
         const double mass = 0.5 + uniform(rng), start = round % 2 == 0 ? 0.0 : -2.0;
         std::size_t got_point = count + 1, want_point = count + 1;
         const double got = SawtoothColumns(columns, dims, count, p.data(), mass, start, &got_point);
-        const double want = SawtoothOneByOne(columns, dims, count, p.data(), mass, start, &want_point);
-        ASSERT_TRUE(SameBits(got, want)) << got << " against " << want << " (dims " << dims << ", " << count
-                                         << " points)";
+        const double want =
+            SawtoothOneByOne(columns, dims, count, p.data(), mass, start, &want_point);
+        ASSERT_TRUE(SameBits(got, want))
+            << got << " against " << want << " (dims " << dims << ", " << count << " points)";
         ASSERT_EQ(got_point, want_point);
         taken += want_point <= count;
       }
@@ -170,8 +175,10 @@ TEST(SolverKernels, ApplyAlongAxisIsTheSumOverEachRow) {
           for (int v = 0; v < vertices; ++v) {
             const int j = (v / inner) % side, base = v - j * inner;
             double want = 0;
-            for (int e = j * width; e < (j + 1) * width; ++e) want += op.value[e] * in[base + op.column[e] * inner];
-            ASSERT_EQ(out[v], want) << "side " << side << ", width " << width << ", axis " << d << ", vertex " << v;
+            for (int e = j * width; e < (j + 1) * width; ++e)
+              want += op.value[e] * in[base + op.column[e] * inner];
+            ASSERT_EQ(out[v], want)
+                << "side " << side << ", width " << width << ", axis " << d << ", vertex " << v;
           }
         }
       }

@@ -37,7 +37,8 @@ SolverOptions Untimed() {
 }
 
 // A long solve of p to a relative gap of `gap`, the reference of a test.
-SolverResult LongSolve(const Pomdp& p, double gap, std::vector<AttributeRelaxation> relaxations = {}) {
+SolverResult LongSolve(const Pomdp& p, double gap,
+                       std::vector<AttributeRelaxation> relaxations = {}) {
   SolverOptions options = Untimed();
   options.target_gap = gap;
   options.relaxations = std::move(relaxations);
@@ -60,7 +61,8 @@ TEST(Solver, TigerBoundsBracketTheKnownValue) {
 
 // The callback's last report is the result (a graph pass or a grid merged after the last
 // trial reported too).
-void ExpectLastReportIsTheResult(const std::vector<SolverProgress>& history, const SolverResult& r) {
+void ExpectLastReportIsTheResult(const std::vector<SolverProgress>& history,
+                                 const SolverResult& r) {
   ASSERT_FALSE(history.empty());
   EXPECT_EQ(history.back().lower_bound, r.lower_bound);
   EXPECT_EQ(history.back().upper_bound, r.upper_bound);
@@ -73,7 +75,8 @@ TEST(Solver, BoundsAreMonotoneOverIterations) {
   options.target_gap = 1e-6;
   options.max_iterations = 200;
   std::vector<SolverProgress> history;
-  const SolverResult r = SolvePomdp(tiger, options, [&](const SolverProgress& p) { history.push_back(p); });
+  const SolverResult r =
+      SolvePomdp(tiger, options, [&](const SolverProgress& p) { history.push_back(p); });
   ASSERT_GT(history.size(), 10u);
   for (std::size_t k = 1; k < history.size(); ++k) {
     EXPECT_GE(history[k].lower_bound, history[k - 1].lower_bound);
@@ -87,15 +90,17 @@ Pomdp OnralN2() {
   OnralModelOptions o;
   o.attributes = {"red", "empty"};
   o.costs = Cy101Costs();
-  return BuildOnralModel(UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
+  return BuildOnralModel(
+      UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
 }
 
 // `trials` simulated trials of r's policy return at least its lower bound (and at most `upper`
 // where given), within 4 standard errors: both the returns and their expectations given the
 // histories (the same value, with a fraction of the error: the sharper check). Returns the
 // simulation.
-SimulationResult ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r, std::uint64_t seed,
-                                             std::optional<double> upper = {}, int trials = 10000) {
+SimulationResult ExpectSimulatedReturnWithin(const Pomdp& p, const SolverResult& r,
+                                             std::uint64_t seed, std::optional<double> upper = {},
+                                             int trials = 10000) {
   SimulationOptions sim;
   sim.num_trials = trials;
   sim.seed = seed;
@@ -160,13 +165,15 @@ double GreedyValueAtLeast(const Pomdp& p, const AlphaVectors& policy, double min
         }
       }
       double change = 0;
-      for (std::size_t id = 0; id < nodes.size(); ++id) change = std::max(change, std::abs(mass[id] - nodes[id].mass));
+      for (std::size_t id = 0; id < nodes.size(); ++id)
+        change = std::max(change, std::abs(mass[id] - nodes[id].mass));
       for (std::size_t id = 0; id < nodes.size(); ++id) nodes[id].mass = mass[id];
       if (change < 1e-15) break;
     }
     std::vector<int> open;
     for (std::size_t id = 0; id < nodes.size(); ++id) {
-      if (!nodes[id].over && !nodes[id].expanded && nodes[id].mass >= min_mass) open.push_back(static_cast<int>(id));
+      if (!nodes[id].over && !nodes[id].expanded && nodes[id].mass >= min_mass)
+        open.push_back(static_cast<int>(id));
     }
     if (open.empty()) break;
     for (int id : open) {
@@ -251,7 +258,8 @@ TEST(Solver, FactoredGroupsAreDetectedFromTheModel) {
   options.min_factored_dims = 1;
   EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 2);  // x0, x1 (reachable)
   // From the file alone too.
-  EXPECT_EQ(SolvePomdp(ParsePomdp(FormatPomdp(OnralN2()), "n2.pomdp"), options).num_factored_groups, 5);
+  EXPECT_EQ(SolvePomdp(ParsePomdp(FormatPomdp(OnralN2()), "n2.pomdp"), options).num_factored_groups,
+            5);
   // Tiger's open actions reset the state: not static, not factored.
   EXPECT_EQ(SolvePomdp(ParsePomdp(kTigerPomdp, "tiger"), options).num_factored_groups, 0);
   // Default sizes: N = 3 keeps the general sawtooth.
@@ -371,7 +379,8 @@ Pomdp N4DistinctThetas(int step, OnralModelOptions* o, onral::learn::Observation
 
 // `iterations` trials (no time limit to speak of) with the pair relaxations of theta: enough
 // for pruning and policy graph passes on an N4DistinctThetas() model.
-SolverOptions IterationLimited(long iterations, const learn::ObservationModel& theta, const OnralModelOptions& o) {
+SolverOptions IterationLimited(long iterations, const learn::ObservationModel& theta,
+                               const OnralModelOptions& o) {
   SolverOptions options = Untimed();
   options.max_iterations = iterations;
   options.relaxations = BuildOnralRelaxations(theta, o, 2, false);
@@ -395,8 +404,10 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
     EXPECT_EQ(r.upper_bound, reference.upper_bound) << entries;
     ASSERT_EQ(r.policy.vectors.size(), reference.policy.vectors.size()) << entries;
     for (std::size_t v = 0; v < r.policy.vectors.size(); ++v) {
-      EXPECT_EQ(r.policy.vectors[v].action, reference.policy.vectors[v].action) << entries << " " << v;
-      EXPECT_EQ(r.policy.vectors[v].values, reference.policy.vectors[v].values) << entries << " " << v;
+      EXPECT_EQ(r.policy.vectors[v].action, reference.policy.vectors[v].action)
+          << entries << " " << v;
+      EXPECT_EQ(r.policy.vectors[v].values, reference.policy.vectors[v].values)
+          << entries << " " << v;
     }
   }
   options.scan_cache_entries = -1;
@@ -416,7 +427,8 @@ TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   const SolverResult r = SolvePomdp(p, options);
   // A vector's group: the states where it is above the filler of the others (the smallest entry).
   double fill = 0;
-  for (const auto& v : r.policy.vectors) fill = std::min(fill, *std::min_element(v.values.begin(), v.values.end()));
+  for (const auto& v : r.policy.vectors)
+    fill = std::min(fill, *std::min_element(v.values.begin(), v.values.end()));
   std::map<std::vector<int>, std::vector<const AlphaVector*>> groups;
   for (const auto& v : r.policy.vectors) {
     std::vector<int> support;
@@ -479,7 +491,8 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
   OnralModelOptions n2;
   n2.attributes = {"red", "empty"};
   n2.costs = Cy101Costs();
-  const auto theta2 = UniformTheta(n2.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9);
+  const auto theta2 =
+      UniformTheta(n2.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9);
   OnralModelOptions n3 = N3SmallOptions();
   const auto theta3 = UniformTheta(n3.attributes, {"look", "push"}, 0.95);
   OnralModelOptions n3_shaped = n3;  // rewards depend on y: the relaxation takes their maxima
@@ -490,7 +503,8 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
     const OnralModelOptions* options;
     int decomposed_groups;
   };
-  for (const Case& c : {Case{&theta2, &n2, 5}, Case{&theta3, &n3, 2}, Case{&theta3, &n3_shaped, 2}}) {
+  for (const Case& c :
+       {Case{&theta2, &n2, 5}, Case{&theta3, &n3, 2}, Case{&theta3, &n3_shaped, 2}}) {
     const Pomdp p = BuildOnralModel(*c.theta, *c.options);
     const SolverResult reference = LongSolve(p, 1e-4);
     ASSERT_EQ(reference.termination, Termination::kConverged);
@@ -500,7 +514,8 @@ TEST(Solver, DecompositionUpperBoundIsValid) {
       options.max_iterations = iterations;
       options.target_gap = 1e-4;
       std::vector<SolverProgress> history;
-      const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
+      const SolverResult r =
+          SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
       const int n = static_cast<int>(c.options->attributes.size());
       // Singles, pairs (at N=2 the model's own grid), at N=3 the model's own grid: without an
       // iteration limit computed beside the trials, so maybe not yet attached when they end.
@@ -533,8 +548,8 @@ TEST(Solver, DecompositionBoundBeforeAnyTrial) {
   OnralModelOptions o;
   o.attributes = {"red", "empty"};
   o.costs = Cy101Costs();
-  options.relaxations =
-      BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
+  options.relaxations = BuildOnralRelaxations(
+      UniformTheta(o.attributes, {"look", "grasp", "lift", "shake", "drop", "push"}, 0.9), o);
   const SolverResult decomposed = SolvePomdp(p, options);
   options = Untimed();
   options.target_gap = 1e-4;
@@ -549,7 +564,8 @@ TEST(Solver, PairRelaxationsTightenTheBound) {
   OnralModelOptions o = N3SmallOptions();
   const auto theta = UniformTheta(o.attributes, {"look", "push", "tap"}, 0.85);
   const Pomdp p = BuildOnralModel(theta, o);
-  const SolverResult reference = LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o));  // its lower bound: alpha vectors
+  const SolverResult reference =
+      LongSolve(p, 1e-3, BuildOnralRelaxations(theta, o));  // its lower bound: alpha vectors
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 10}) {
     SolverOptions options = Untimed();
@@ -676,7 +692,8 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
 struct StopAt {
   SolverPhase phase;
   long at;
-  std::shared_ptr<std::array<std::atomic<long>, 5>> asked = std::make_shared<std::array<std::atomic<long>, 5>>();
+  std::shared_ptr<std::array<std::atomic<long>, 5>> asked =
+      std::make_shared<std::array<std::atomic<long>, 5>>();
   bool operator()(SolverPhase p) const {
     const long n = ++(*asked)[static_cast<int>(p)];
     return p == phase && n >= at;
@@ -738,7 +755,9 @@ TEST(Solver, FourBitGridBesideTheTrials) {
   options.relaxations = BuildOnralRelaxations(theta, o);
   std::vector<SolverProgress> history;
   std::atomic<long> trials_with_grid{0};
-  options.should_stop = [&](SolverPhase phase) { return phase == SolverPhase::kTrials && trials_with_grid >= 5; };
+  options.should_stop = [&](SolverPhase phase) {
+    return phase == SolverPhase::kTrials && trials_with_grid >= 5;
+  };
   const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) {
     history.push_back(s);
     if (s.num_relaxations_used == 4 + 6 + 4 + 1) ++trials_with_grid;
@@ -761,7 +780,8 @@ TEST(Solver, FourBitGridBesideTheTrials) {
     if (phase == SolverPhase::kTrials) trials_started = true;
     // The grid beside the trials (the other grids are done before the first trial) waits.
     if (phase == SolverPhase::kRelaxations && trials_started) {
-      const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(10);  // a failure, not a hang
+      const auto give_up =
+          std::chrono::steady_clock::now() + std::chrono::minutes(10);  // a failure, not a hang
       while (!converged && std::chrono::steady_clock::now() < give_up) {
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
       }
@@ -869,7 +889,7 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   options.max_iterations = 4;
   options.policy_graph_iteration = 0;
   SolverResult plain = SolvePomdp(p, options);
-  options.policy_graph_iteration = 4;  // after the 4th trial, the last
+  options.policy_graph_iteration = 4;       // after the 4th trial, the last
   options.policy_graph_lookahead_mass = 2;  // never
   const SolverResult best_vectors_only = SolvePomdp(p, options);
   options.policy_graph_lookahead_mass = 0;  // at every node
@@ -897,7 +917,8 @@ TEST(Solver, LastReportIsTheResult) {
   options.max_iterations = 100;
   options.target_gap = 1e-9;
   std::vector<SolverProgress> history;
-  const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
+  const SolverResult r =
+      SolvePomdp(p, options, [&](const SolverProgress& s) { history.push_back(s); });
   ASSERT_EQ(r.iterations, 100);
   ASSERT_EQ(history.size(), 101u);  // one per trial, then the last pass's merge
   EXPECT_GT(history.back().lower_bound, history[99].lower_bound);
@@ -956,10 +977,12 @@ TEST(Solver, PolicyGraphCutShortKeepsThePolicyWorthItsBound) {
   EXPECT_GE(GreedyValueAtLeast(p, whole.policy), whole.lower_bound - 1e-4);
   // Every few questions over the pass, every second one over its last hundred (the vectors
   // are added at its end).
-  for (stop_at = 1; stop_at <= questions; stop_at += stop_at < questions - 100 ? questions / 20 : 2) {
+  for (stop_at = 1; stop_at <= questions;
+       stop_at += stop_at < questions - 100 ? questions / 20 : 2) {
     asked = 0;
     const SolverResult r = SolvePomdp(p, options);
-    EXPECT_GE(GreedyValueAtLeast(p, r.policy), r.lower_bound - 1e-4) << "cut at question " << stop_at;
+    EXPECT_GE(GreedyValueAtLeast(p, r.policy), r.lower_bound - 1e-4)
+        << "cut at question " << stop_at;
   }
 }
 
@@ -1116,7 +1139,8 @@ TEST(Solver, ManyActionsKeepTheTimeLimit) {
   const auto begin = std::chrono::steady_clock::now();
   double value = 0;
   const Pomdp p = ManyActions(100000, &value);
-  const double build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  const double build_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
   const double bound = 20 * build_seconds + 2;
   SolverOptions options = Untimed();
   options.threads = 1;
@@ -1129,7 +1153,8 @@ TEST(Solver, ManyActionsKeepTheTimeLimit) {
     EXPECT_EQ(r.iterations, 0) << at;
     EXPECT_LE(r.lower_bound, value + 1e-9) << at;
     EXPECT_GE(r.upper_bound, value - 1e-9) << at;
-    EXPECT_GE(r.lower_bound, -1 / (1 - p.discount()) - 1e-9) << at;  // the worst reward forever, at least
+    EXPECT_GE(r.lower_bound, -1 / (1 - p.discount()) - 1e-9)
+        << at;  // the worst reward forever, at least
     EXPECT_NEAR(PolicyValue(r.policy, p.initial_belief()), r.lower_bound, 1e-9) << at;
     EXPECT_LT(r.seconds, bound) << at;
   }
@@ -1152,18 +1177,21 @@ TEST(Solver, EveryPhaseAsksShouldStop) {
   o.attributes = {"red", "empty", "heavy"};
   o.costs = Cy101Costs();
   SolverOptions options = Untimed();
-  options.relaxations =
-      BuildOnralRelaxations(UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
+  options.relaxations = BuildOnralRelaxations(
+      UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
   options.controller_min_dims = 3;
   options.policy_graph_iteration = 8;
   options.target_gap = 1e-9;
   options.threads = 1;  // graph passes between the trials
   const StopAt count{SolverPhase::kTrials, std::numeric_limits<long>::max()};  // counts only
   long trials = 0;
-  options.should_stop = [&](SolverPhase phase) { return count(phase) || (phase == SolverPhase::kTrials && trials >= 30); };
+  options.should_stop = [&](SolverPhase phase) {
+    return count(phase) || (phase == SolverPhase::kTrials && trials >= 30);
+  };
   const SolverResult r = SolvePomdp(p, options, [&](const SolverProgress&) { ++trials; });
-  for (SolverPhase phase : {SolverPhase::kSetup, SolverPhase::kRelaxations, SolverPhase::kController,
-                            SolverPhase::kTrials, SolverPhase::kPolicyGraph}) {
+  for (SolverPhase phase :
+       {SolverPhase::kSetup, SolverPhase::kRelaxations, SolverPhase::kController,
+        SolverPhase::kTrials, SolverPhase::kPolicyGraph}) {
     EXPECT_GT(count.Asked(phase), 0) << SolverPhaseName(phase);
   }
   EXPECT_EQ(r.termination, Termination::kTimeLimit);
@@ -1193,7 +1221,8 @@ TEST(Solver, OptionsValidateThemselves) {
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
     }
   };
-  rejects("min_factored_dims", [](SolverOptions& o) { o.min_factored_dims = 4, o.max_factored_dims = 3; });
+  rejects("min_factored_dims",
+          [](SolverOptions& o) { o.min_factored_dims = 4, o.max_factored_dims = 3; });
   rejects("product_grid_range", [](SolverOptions& o) { o.product_grid_range = 0; });
   rejects("pair_grid_points", [](SolverOptions& o) { o.pair_grid_points = 1; });
   rejects("lower_trial_period", [](SolverOptions& o) { o.lower_trial_period = -1; });
@@ -1201,14 +1230,17 @@ TEST(Solver, OptionsValidateThemselves) {
   rejects("policy_graph_mass", [](SolverOptions& o) { o.policy_graph_mass = 0; });
   rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
   rejects("threads", [](SolverOptions& o) { o.threads = -1; });
-  rejects("policy_graph_lookahead_mass", [](SolverOptions& o) { o.policy_graph_lookahead_mass = -1; });
+  rejects("policy_graph_lookahead_mass",
+          [](SolverOptions& o) { o.policy_graph_lookahead_mass = -1; });
   rejects("policy_graph_quantum", [](SolverOptions& o) { o.policy_graph_quantum = -0.5; });
-  rejects("policy_graph_controller_mass", [](SolverOptions& o) { o.policy_graph_controller_mass = 0; });
+  rejects("policy_graph_controller_mass",
+          [](SolverOptions& o) { o.policy_graph_controller_mass = 0; });
   rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 8; });
   rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 1; });
   rejects("controller_spacing", [](SolverOptions& o) { o.controller_spacing = 0; });
   rejects("controller_min_dims", [](SolverOptions& o) { o.controller_min_dims = 0; });
-  rejects("controller_seconds_fraction", [](SolverOptions& o) { o.controller_seconds_fraction = 0; });
+  rejects("controller_seconds_fraction",
+          [](SolverOptions& o) { o.controller_seconds_fraction = 0; });
   rejects("controller_export_mass", [](SolverOptions& o) { o.controller_export_mass = 2; });
   rejects("controller_max_vectors", [](SolverOptions& o) { o.controller_max_vectors = 0; });
 }
