@@ -11,7 +11,7 @@ export DATA_DIR OUT_DIR
 
 BIN := $(BUILD_DIR)/bin
 
-.PHONY: all deps configure build test test-sanitize test-slurm bench data experiments experiments-quick clean format docs-check
+.PHONY: all deps configure build test test-sanitize test-slurm bench data experiments experiments-quick clean format format-check docs-check
 
 all: build
 
@@ -72,8 +72,12 @@ experiments-quick: build
 test-slurm: build
 	bash tests/pipeline/experiments_slurm_test.sh . $(BUILD_DIR) $(BUILD_DIR)/test_tmp/experiments_slurm
 
-format:
+format: deps
 	clang-format -i $$(git ls-files '*.h' '*.cc')
+
+# Every C++ file as clang-format (.clang-format) writes it; CI runs it.
+format-check: deps
+	clang-format --dry-run --Werror $$(git ls-files '*.h' '*.cc')
 
 clean:
 	rm -rf $(BUILD_DIR)

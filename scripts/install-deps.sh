@@ -9,7 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libeigen3-dev libsvm-dev libopencv-dev libpcl-dev libceres-dev
   libcli11-dev nlohmann-json3-dev libsndfile1-dev libfftw3-dev
-  gnuplot-nox python3 curl ca-certificates
+  gnuplot-nox python3 curl ca-certificates clang-format
 )
 case ${1:-} in
   "") ;;
