@@ -1,6 +1,5 @@
 #include "session/retraining.h"
 
-#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <system_error>
 
@@ -61,32 +60,28 @@ GenerationUpdate WriteGeneration(const learn::Dataset& dataset,
   GenerationUpdate update;
   std::vector<int> indices;
   for (int slot : changed) indices.push_back(attribute_indices[slot]);
-  std::vector<learn::Score> scores;
+  std::vector<learn::Score> retrained_scores;
   if (!indices.empty()) {
     // As the loop: one cross-validation (one shared fold deal) over the changed attributes.
     const learn::CrossValidationResult cv = learn::CrossValidate(dataset, indices, options);
     learn::SaveModels(learn::TrainModels(dataset, indices, cv, options), next / "models");
-    scores = cv.behaviors;
+    retrained_scores = cv.behaviors;
   }
   const std::vector<learn::Score> kept_scores = changed.size() < attributes.size()
                                                     ? ReadScores(previous / "scores.json")
                                                     : std::vector<learn::Score>{};
+  // In slot order, as the loop merges its per-attribute scores.
+  std::vector<learn::Score> scores;
   for (std::size_t slot = 0; slot < attributes.size(); ++slot) {
-    if (changed.count(static_cast<int>(slot))) {
-      update.retrained.push_back(attributes[slot]);
-      continue;
+    const bool retrained = changed.count(static_cast<int>(slot)) > 0;
+    (retrained ? update.retrained : update.kept).push_back(attributes[slot]);
+    if (!retrained) {
+      LinkFolder(previous / "models" / attributes[slot], next / "models" / attributes[slot]);
     }
-    update.kept.push_back(attributes[slot]);
-    LinkFolder(previous / "models" / attributes[slot], next / "models" / attributes[slot]);
-    for (const auto& s : kept_scores) {
+    for (const auto& s : retrained ? retrained_scores : kept_scores) {
       if (s.attribute == attributes[slot]) scores.push_back(s);
     }
   }
-  // In slot order, as the loop merges its per-attribute scores.
-  std::stable_sort(scores.begin(), scores.end(), [&](const learn::Score& a, const learn::Score& b) {
-    return std::find(attributes.begin(), attributes.end(), a.attribute) <
-           std::find(attributes.begin(), attributes.end(), b.attribute);
-  });
   json out = json::array();
   for (const auto& s : scores) {
     out.push_back({{"attribute", s.attribute},
