@@ -474,17 +474,11 @@ class Session::Impl {
   const QueryPolicy& Policy(const std::vector<int>& slots) {
     auto it = policies_.find(slots);
     if (it != policies_.end()) return it->second;
-    plan::OnralModelOptions model;
-    for (int a : slots) model.attributes.push_back(attributes_[a]);
-    model.behaviors = behaviors_;
-    model.costs = options_.loop.costs;
-    model.discount = options_.loop.discount;
-    model.failure_probability = options_.loop.failure_probability;
-    model.report_reward = options_.loop.report_reward;
-    model.itrs = options_.loop.itrs;
-    if (options_.loop.strategy != plan::Strategy::kItrs) model.itrs.alpha = model.itrs.beta = 0;
-    model.itrs.delta = state_.delta;
-    model.bounded_shaping = options_.loop.bounded_shaping;
+    std::vector<std::string> names;
+    for (int a : slots) names.push_back(attributes_[a]);
+    plan::OnralModelOptions model =
+        plan::QueryModelOptions(options_.loop, std::move(names), behaviors_);
+    model.itrs.delta = state_.delta;  // fixed per generation
     QueryPolicy built;
     built.pomdp = std::make_unique<plan::Pomdp>(plan::BuildOnralModel(theta_, model));
     // Solved once per generation and query; the file is the cache a restarted session reads.

@@ -387,15 +387,9 @@ class Loop {
     std::vector<QueryPolicy> built(missing.size());
     std::vector<SolverResult> solved(missing.size());
     ParallelFor(static_cast<int>(missing.size()), options_.num_threads, [&](int k) {
-      OnralModelOptions model;
-      for (int a : missing[k]) model.attributes.push_back(attributes_[a]);
-      model.behaviors = behaviors_;
-      model.costs = options_.costs;
-      model.discount = options_.discount;
-      model.failure_probability = options_.failure_probability;
-      model.report_reward = options_.report_reward;
-      model.itrs = options_.itrs;
-      model.bounded_shaping = options_.bounded_shaping;
+      std::vector<std::string> names;
+      for (int a : missing[k]) names.push_back(attributes_[a]);
+      OnralModelOptions model = QueryModelOptions(options_, std::move(names), behaviors_);
       if (options_.strategy == Strategy::kItrsCalibrated) model.prior = Prior(missing[k]);
       built[k].pomdp = std::make_unique<Pomdp>(BuildOnralModel(theta_, model));
       if (!IsRandom(options_.strategy)) {
@@ -728,6 +722,21 @@ class Loop {
 };
 
 }  // namespace
+
+OnralModelOptions QueryModelOptions(const LoopOptions& options, std::vector<std::string> attributes,
+                                    const std::vector<std::string>& behaviors) {
+  OnralModelOptions model;
+  model.attributes = std::move(attributes);
+  model.behaviors = behaviors;
+  model.costs = options.costs;
+  model.discount = options.discount;
+  model.failure_probability = options.failure_probability;
+  model.report_reward = options.report_reward;
+  model.itrs = options.itrs;
+  if (!IsShaped(options.strategy)) model.itrs.alpha = model.itrs.beta = 0;
+  model.bounded_shaping = options.bounded_shaping;
+  return model;
+}
 
 LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy,
                         const std::vector<double>& belief, int state, int steps, double cost,

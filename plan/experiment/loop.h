@@ -12,6 +12,7 @@
 #include "plan/alpha_vectors.h"
 #include "plan/experiment/belief_calibration.h"
 #include "plan/itrs_reward.h"
+#include "plan/onral_model.h"
 #include "plan/pomdp.h"
 #include "plan/solver.h"
 
@@ -199,6 +200,12 @@ struct LoopStep {
 LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy,
                         const std::vector<double>& belief, int state, int steps, double cost,
                         int max_steps, double max_trial_seconds);
+
+/// The On-RAL model of a query over `attributes` (in the model's order) as the loop builds it
+/// from `options`: the behaviors, costs, discount, failures, report reward, bounded shaping and
+/// ITRS weights (zero unless the strategy shapes). Delta and the prior are the caller's.
+OnralModelOptions QueryModelOptions(const LoopOptions& options, std::vector<std::string> attributes,
+                                    const std::vector<std::string>& behaviors);
 
 /// x after a successful `action` in `state`: its most likely transition.
 int LoopSuccessorState(const Pomdp& pomdp, int action, int state);
