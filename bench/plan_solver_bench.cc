@@ -46,7 +46,7 @@ struct Run {
 // model at N = 2, 3), their grids backed up vertex by vertex on one thread.
 SolverOptions Previous(SolverOptions options, const Model& model) {
   options.relaxations = model.pairs;
-  options.tensor_grid_backups = false;
+  options.tuning.tensor_grid_backups = false;
   options.threads = 1;
   return options;
 }
@@ -149,10 +149,10 @@ int main() {
     options.relaxations = m4.parts;  // not its own 4-D grid
     options.max_iterations = 1;
     options.max_seconds = 600;
-    options.relaxation_seconds_fraction = 0.99;
-    options.triple_grid_points = 40;
+    options.tuning.relaxation_seconds_fraction = 0.99;
+    options.tuning.triple_grid_points = 40;
     const SolverResult tensor = SolvePomdp(m4.pomdp, options);
-    options.tensor_grid_backups = false;
+    options.tuning.tensor_grid_backups = false;
     options.threads = 1;
     const SolverResult vertex = SolvePomdp(m4.pomdp, options);
     std::printf(

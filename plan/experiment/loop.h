@@ -46,8 +46,8 @@ inline SolverOptions LoopSolverOptions() {
   options.target_gap = 0.02;
   options.max_seconds = 30.0;
   options.max_iterations = 30;
-  options.lower_trial_period = 0;
-  options.prune_backup_actions = false;  // its published runs (the vectors kept depend on it)
+  options.tuning.lower_trial_period = 0;
+  options.tuning.prune_backup_actions = false;  // as published (the vectors kept depend on it)
   return options;
 }
 

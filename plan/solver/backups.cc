@@ -82,7 +82,8 @@ void Solver::LowerBackup(int gi, const std::vector<double>& b, WorkMeter* meter,
   std::vector<double> alpha(n);
   int best_k = -1;
   for (int k : scratch_.action_order) {
-    if (options_.prune_backup_actions && best_k >= 0 && scratch_.action_upper[k] < result->lower)
+    if (options_.tuning.prune_backup_actions && best_k >= 0 &&
+        scratch_.action_upper[k] < result->lower)
       break;
     const GroupAction& ga = g.actions[k];
     const int num_branches = static_cast<int>(ga.branches.size());

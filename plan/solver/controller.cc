@@ -1,4 +1,4 @@
-// The controller lower bound of product groups (SolverOptions::controller_grid_points).
+// The controller lower bound of product groups (SolverOptions::tuning.controller_grid_points).
 #include <utility>
 
 #include "plan/solver/solver_internal.h"
@@ -73,11 +73,11 @@ long Solver::ControllerLowerBound(Clock::time_point deadline) {
 
 // The product groups and the grid's axes; false where the model does not fit (no controller).
 bool Solver::ControllerGroups(ControllerGrid* grid) const {
-  const int G = options_.controller_grid_points;
+  const int G = options_.tuning.controller_grid_points;
   const int num_groups = static_cast<int>(groups_.size());
   if (G < 3 || factored_dims_.empty()) return false;
   const int D = factored_dims_[root_group_];
-  if (D < options_.controller_min_dims) return false;
+  if (D < options_.tuning.controller_min_dims) return false;
   // Every group b0 reaches: a product group of D bits or a single state with a vector. The
   // sweeps take them farthest from b0 first (breadth first order reversed), so that values
   // flow towards b0 within one sweep.
@@ -121,7 +121,7 @@ bool Solver::ControllerGroups(ControllerGrid* grid) const {
   grid->D = D;
   grid->n = n;
   grid->V = V;
-  grid->spacing = options_.controller_spacing;
+  grid->spacing = options_.tuning.controller_spacing;
   grid->prob.resize(G);
   for (int j = 0; j < G; ++j) grid->prob[j] = 1 / (1 + std::exp(-(j - G / 2) * grid->spacing));
   return true;
@@ -341,7 +341,7 @@ long Solver::ExportController(const ControllerGrid& grid) {
     next_layer[gi].assign(V, 0.0);
   }
   layer[root_group_][grid.root] = 1;
-  const double cutoff = 0.01 * options_.controller_export_mass;
+  const double cutoff = 0.01 * options_.tuning.controller_export_mass;
   std::vector<double> b(n);
   for (int depth = 0; depth < options_.max_depth; ++depth) {
     bool any = false;
@@ -380,7 +380,7 @@ long Solver::ExportController(const ControllerGrid& grid) {
   std::vector<Pick> picks;
   for (int gi : grid.product) {
     for (long v = 0; v < V; ++v) {
-      if (occupancy[gi][v] >= options_.controller_export_mass)
+      if (occupancy[gi][v] >= options_.tuning.controller_export_mass)
         picks.push_back({occupancy[gi][v], gi, v});
     }
   }
@@ -388,8 +388,8 @@ long Solver::ExportController(const ControllerGrid& grid) {
     if (a.mass != b.mass) return a.mass > b.mass;
     return a.group != b.group ? a.group < b.group : a.vertex < b.vertex;
   });
-  if (static_cast<long>(picks.size()) > options_.controller_max_vectors)
-    picks.resize(options_.controller_max_vectors);
+  if (static_cast<long>(picks.size()) > options_.tuning.controller_max_vectors)
+    picks.resize(options_.tuning.controller_max_vectors);
   for (const Pick& pick : picks) {
     Group& g = groups_[pick.group];
     const int k = grid.plan[pick.group][pick.vertex];

@@ -220,7 +220,7 @@ struct GridModel {
   const std::vector<Group>& groups;
   const std::vector<int>& factored_dims;
   double gamma = 0, scale = 1;
-  bool tensor_backups = true;  // SolverOptions::tensor_grid_backups
+  bool tensor_backups = true;  // SolverOptions::tuning.tensor_grid_backups
   double tolerance = 1e-8;     // product grids settle where no value fell by more (times scale)
   std::function<bool(Clock::time_point)> late;  // past the deadline or told to stop
 };

@@ -151,7 +151,7 @@ void BuildBranches(const Pomdp& pomdp, GroupedModel* m) {
 // product too. Then every reachable belief in it is a product of per-bit marginals.
 void DetectFactored(const SolverOptions& options, const std::function<bool()>& is_late,
                     GroupedModel* m) {
-  if (!options.factored_upper_bound && options.relaxations.empty()) return;
+  if (!options.tuning.factored_upper_bound && options.relaxations.empty()) return;
   const int num_groups = static_cast<int>(m->groups.size());
   std::vector<int> dims(num_groups, -1);
   for (int gi = 0; gi < num_groups; ++gi) {
@@ -159,7 +159,7 @@ void DetectFactored(const SolverOptions& options, const std::function<bool()>& i
     if (n < 2 || (n & (n - 1)) != 0) continue;
     int d = 0;
     while ((1 << d) < n) ++d;
-    if (d <= options.max_factored_dims) dims[gi] = d;
+    if (d <= options.tuning.max_factored_dims) dims[gi] = d;
   }
   auto rank_one = [](const std::vector<double>& l, int d) {
     double total = 0, largest = 0;

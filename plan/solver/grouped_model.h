@@ -19,7 +19,7 @@ struct GroupedModel {
   int root_group = 0;                    // b0's
   std::vector<double> root_belief;       // b0 over the root group's states
   // Per group: N where every belief b0 reaches in it is a product over N bits, else -1. Empty
-  // where neither options.factored_upper_bound nor options.relaxations asked for it.
+  // where neither options.tuning.factored_upper_bound nor options.relaxations asked for it.
   std::vector<int> factored_dims;
   double scale = 1;  // max(1, max |R| / (1 - gamma)): the value scale tolerances are relative to
 };

@@ -97,7 +97,8 @@ void Solver::InitUpper() {
     }
     bool factored = false;
     if (!factored_dims_.empty() && factored_dims_[gi] >= 0) {
-      factored = options_.factored_upper_bound && factored_dims_[gi] >= options_.min_factored_dims;
+      factored = options_.tuning.factored_upper_bound &&
+                 factored_dims_[gi] >= options_.tuning.min_factored_dims;
       g.marginals.assign(factored_dims_[gi], 0.0);
       odds_.resize(std::max(odds_.size(), 4 * g.marginals.size()));
     }

@@ -1,4 +1,5 @@
-// The lower bound from the returned policy's belief graph (SolverOptions::policy_graph_mass).
+// The lower bound from the returned policy's belief graph
+// (SolverOptions::tuning.policy_graph_mass).
 #include <string>
 #include <tuple>
 #include <unordered_map>
@@ -61,10 +62,10 @@ void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_po
 // groups: the product of its snapped marginals (summed here: the graph's beliefs are
 // normalised already). Other beliefs as they are.
 const double* Solver::SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const {
-  const double quantum = options_.policy_graph_quantum;
+  const double quantum = options_.tuning.policy_graph_quantum;
   const Group& g = groups_[gi];
   const int dims = factored_dims_.empty() ? -1 : factored_dims_[gi];
-  if (!graph_quantized_ || quantum <= 0 || dims < options_.controller_min_dims ||
+  if (!graph_quantized_ || quantum <= 0 || dims < options_.tuning.controller_min_dims ||
       g.size() != (1 << dims))
     return b;
   graph->marginal.assign(dims, 0.0);
@@ -204,7 +205,7 @@ bool Solver::BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_node
       std::tie(nodes[id].first_child, nodes[id].num_children) = ExpandGraphNode(graph, id, action);
       // A node of large mass also gets the action of a full backup at its belief (one step of
       // lookahead over the vectors), where that differs; the sweeps keep the better plan.
-      if (nodes[id].mass >= options_.policy_graph_lookahead_mass) {
+      if (nodes[id].mass >= options_.tuning.policy_graph_lookahead_mass) {
         std::vector<double> b(
             beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief),
             beliefs.begin() + static_cast<std::ptrdiff_t>(nodes[id].belief) + g.size());
@@ -383,13 +384,14 @@ void Solver::AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline) {
 void Solver::ScheduleGraphPass(RunState* run) {
   if (run->free_running) {
     if (run->graph && run->graph->pass.done()) FinishGraphPass(run);
-    if (!run->graph && run->iteration >= options_.policy_graph_iteration) StartGraphPass(run);
+    if (!run->graph && run->iteration >= options_.tuning.policy_graph_iteration)
+      StartGraphPass(run);
   } else if (run->iteration >= run->next_graph) {
     FinishGraphPass(run);
     StartGraphPass(run);
     run->next_graph = std::max(run->next_graph + 1,
                                static_cast<long>(std::ceil(static_cast<double>(run->next_graph) *
-                                                           options_.policy_graph_growth)));
+                                                           options_.tuning.policy_graph_growth)));
   }
 }
 
@@ -400,8 +402,8 @@ void Solver::ScheduleGraphPass(RunState* run) {
 void Solver::StartGraphPass(RunState* run) {
   run->graph = std::make_unique<GraphPass>();
   GraphPass& graph = *run->graph;
-  const double mass =
-      graph_quantized_ ? options_.policy_graph_controller_mass : options_.policy_graph_mass;
+  const double mass = graph_quantized_ ? options_.tuning.policy_graph_controller_mass
+                                       : options_.tuning.policy_graph_mass;
   graph.min_mass = mass;
   if (run->free_running) {
     const double left = options_.max_seconds - Elapsed(), need = 1.25 * run->last_pass_seconds;
@@ -431,7 +433,8 @@ void Solver::StartGraphPass(RunState* run) {
   graph.pass.Start(
       [this, deadline, pass = &graph](const std::atomic<bool>&) {
         const auto begin = Clock::now();
-        pass->copy->EvaluatePolicyGraph(pass->min_mass, options_.policy_graph_max_nodes, deadline);
+        pass->copy->EvaluatePolicyGraph(pass->min_mass, options_.tuning.policy_graph_max_nodes,
+                                        deadline);
         pass->seconds = std::chrono::duration<double>(Clock::now() - begin).count();
       },
       run->concurrent);

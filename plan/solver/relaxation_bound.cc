@@ -63,7 +63,7 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
   // One bit: a 1-D grid bound of `sub`; two or three: a product grid.
   SolverOptions sub_options;  // product groups detected: the product grids need them
   sub_options.max_seconds = options_.max_seconds;
-  sub_options.tensor_grid_backups = options_.tensor_grid_backups;
+  sub_options.tuning.tensor_grid_backups = options_.tuning.tensor_grid_backups;
   Solver sub(q, sub_options, stop_state_, SolverPhase::kRelaxations);
   int largest = 0;
   for (const Group& g : sub.groups_) largest = std::max(largest, g.size());
@@ -92,19 +92,19 @@ bool Solver::PrepareRelaxation(int index, int remaining, Clock::time_point deadl
                              sub.factored_dims_,
                              sub.gamma_,
                              sub.scale_,
-                             sub.options_.tensor_grid_backups,
+                             sub.options_.tuning.tensor_grid_backups,
                              sub.grid_tolerance_,
                              [&sub](Clock::time_point d) { return sub.Late(d); }};
   if (single) {
-    SolveGrid(grid_model, options_.relaxation_grid_points, deadline, &(*grids_)[index]);
+    SolveGrid(grid_model, options_.tuning.relaxation_grid_points, deadline, &(*grids_)[index]);
   } else {
     // Its share of the time left for relaxations (each iterate of the grid is valid).
     const auto left = deadline - Clock::now();
     const auto share = Clock::now() + left / std::max(1, remaining);
-    const int points = grid_dims == 2   ? options_.pair_grid_points
-                       : grid_dims == 3 ? options_.triple_grid_points
-                                        : options_.quad_grid_points;
-    if (!SolveProductGrid(grid_model, grid_dims, points, options_.product_grid_range, share,
+    const int points = grid_dims == 2   ? options_.tuning.pair_grid_points
+                       : grid_dims == 3 ? options_.tuning.triple_grid_points
+                                        : options_.tuning.quad_grid_points;
+    if (!SolveProductGrid(grid_model, grid_dims, points, options_.tuning.product_grid_range, share,
                           &(*product_grids_)[index])) {
       return false;
     }
@@ -294,7 +294,7 @@ void Solver::PrepareRelaxations(RunState* run) {
   product_grids_->resize(options_.relaxations.size());
   const auto relaxation_deadline =
       start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                   options_.relaxation_seconds_fraction * options_.max_seconds));
+                   options_.tuning.relaxation_seconds_fraction * options_.max_seconds));
   if (options_.max_iterations == 0) grid_tolerance_ = kTimeLimitedGridTolerance;
   const bool background_grids = run->free_running;
   if (factored_dims_.empty()) return;
@@ -315,7 +315,7 @@ void Solver::PrepareRelaxations(RunState* run) {
   const auto large_deadline =
       std::max(relaxation_deadline,
                start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                            options_.large_grid_seconds_fraction * options_.max_seconds)));
+                            options_.tuning.large_grid_seconds_fraction * options_.max_seconds)));
   std::vector<char> deferred(count, 0);
   RunParallel(count, parallel, [&](std::size_t position) {
     const std::size_t k = order[position];

@@ -1,5 +1,5 @@
-// The scan cache (SolverOptions::scan_cache_entries): the best vector found at beliefs scanned
-// before, so that a belief seen again scans only the vectors added since.
+// The scan cache (SolverOptions::tuning.scan_cache_entries): the best vector found at beliefs
+// scanned before, so that a belief seen again scans only the vectors added since.
 #pragma once
 
 #include <algorithm>

@@ -25,8 +25,8 @@ namespace onral::plan::solver_internal {
 // until the gap, the time or the trial limit ends them, with policy graph passes and the
 // large grids beside them; then the policy and the result.
 SolverResult Solver::Run(const SolverCallback& callback) {
-  if (options_.scan_cache_entries > 0)
-    cache_ = ScanCache(static_cast<std::size_t>(options_.scan_cache_entries));
+  if (options_.tuning.scan_cache_entries > 0)
+    cache_ = ScanCache(static_cast<std::size_t>(options_.tuning.scan_cache_entries));
   InitLower();
   InitUpper();
   RunState run;
@@ -34,18 +34,18 @@ SolverResult Solver::Run(const SolverCallback& callback) {
   run.concurrent = ParallelThreads(2, options_.threads) >= 2;
   run.free_running = run.concurrent && options_.max_iterations == 0;
   PrepareRelaxations(&run);
-  if (options_.controller_grid_points > 0) RunController(&run);
+  if (options_.tuning.controller_grid_points > 0) RunController(&run);
   phase_ = SolverPhase::kTrials;
   CountGroups(&run.result);
   run.lower = Lower(groups_[root_group_], root_belief_.data());
   run.upper = Upper(groups_[root_group_], root_belief_.data());
-  run.next_graph = options_.policy_graph_iteration;
+  run.next_graph = options_.tuning.policy_graph_iteration;
   while (true) {
     if (!run.late_grids.indices.empty() && run.late_grids.pass.done()) AttachLateGrids(&run);
     if (Ends(&run)) break;
     ++run.iteration;
     RunTrial(run.iteration, run.lower, run.upper);
-    if (options_.policy_graph_iteration > 0) ScheduleGraphPass(&run);
+    if (options_.tuning.policy_graph_iteration > 0) ScheduleGraphPass(&run);
     run.lower = std::max(run.lower, Lower(groups_[root_group_], root_belief_.data()));
     run.upper = std::min(run.upper, Upper(groups_[root_group_], root_belief_.data()));
     PruneUnused();
@@ -64,7 +64,7 @@ void Solver::RunController(RunState* run) {
   run->result.controller_vectors = ControllerLowerBound(std::min<Clock::time_point>(
       deadline_,
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                         options_.controller_seconds_fraction * options_.max_seconds))));
+                         options_.tuning.controller_seconds_fraction * options_.max_seconds))));
   graph_quantized_ = run->result.controller_vectors > 0;
 }
 
@@ -156,69 +156,54 @@ SolverResult Solver::Result(RunState* run) const {
 namespace onral::plan {
 
 void SolverOptions::Validate() const {
-  if (!(target_gap >= 0)) throw std::invalid_argument("SolverOptions::target_gap must be >= 0");
-  if (!(max_seconds > 0)) throw std::invalid_argument("SolverOptions::max_seconds must be > 0");
-  if (max_iterations < 0) throw std::invalid_argument("SolverOptions::max_iterations must be >= 0");
-  if (max_depth < 1) throw std::invalid_argument("SolverOptions::max_depth must be >= 1");
-  if (!(trial_gap_fraction > 0 && trial_gap_fraction < 1)) {
-    throw std::invalid_argument("SolverOptions::trial_gap_fraction must be in (0, 1)");
-  }
-  if (relaxation_grid_points < 2)
-    throw std::invalid_argument("SolverOptions::relaxation_grid_points must be >= 2");
-  if (pair_grid_points < 2 || triple_grid_points < 2 || quad_grid_points < 2) {
-    throw std::invalid_argument(
-        "SolverOptions::pair_grid_points, triple_grid_points and quad_grid_points must be >= 2");
-  }
-  if (!(product_grid_range > 0))
-    throw std::invalid_argument("SolverOptions::product_grid_range must be > 0");
-  if (lower_trial_period < 0)
-    throw std::invalid_argument("SolverOptions::lower_trial_period must be >= 0");
-  if (!(relaxation_seconds_fraction >= 0 && relaxation_seconds_fraction < 1)) {
-    throw std::invalid_argument("SolverOptions::relaxation_seconds_fraction must be in [0, 1)");
-  }
-  if (!(large_grid_seconds_fraction >= 0 && large_grid_seconds_fraction < 1)) {
-    throw std::invalid_argument("SolverOptions::large_grid_seconds_fraction must be in [0, 1)");
-  }
-  if (min_factored_dims < 1 || max_factored_dims < min_factored_dims) {
-    throw std::invalid_argument("SolverOptions: need 1 <= min_factored_dims <= max_factored_dims");
-  }
-  if (policy_graph_iteration < 0)
-    throw std::invalid_argument("SolverOptions::policy_graph_iteration must be >= 0");
-  if (!(policy_graph_growth >= 1))
-    throw std::invalid_argument("SolverOptions::policy_graph_growth must be >= 1");
-  if (!(policy_graph_mass > 0 && policy_graph_mass <= 1)) {
-    throw std::invalid_argument("SolverOptions::policy_graph_mass must be in (0, 1]");
-  }
-  if (policy_graph_max_nodes < 1)
-    throw std::invalid_argument("SolverOptions::policy_graph_max_nodes must be >= 1");
-  if (controller_grid_points != 0 &&
-      (controller_grid_points < 3 || controller_grid_points % 2 == 0)) {
-    throw std::invalid_argument("SolverOptions::controller_grid_points must be 0 or odd and >= 3");
-  }
-  if (!(controller_spacing > 0))
-    throw std::invalid_argument("SolverOptions::controller_spacing must be > 0");
-  if (controller_min_dims < 1)
-    throw std::invalid_argument("SolverOptions::controller_min_dims must be >= 1");
-  if (!(controller_seconds_fraction > 0 && controller_seconds_fraction <= 1)) {
-    throw std::invalid_argument("SolverOptions::controller_seconds_fraction must be in (0, 1]");
-  }
-  if (!(controller_export_mass > 0 && controller_export_mass <= 1)) {
-    throw std::invalid_argument("SolverOptions::controller_export_mass must be in (0, 1]");
-  }
-  if (controller_max_vectors < 1)
-    throw std::invalid_argument("SolverOptions::controller_max_vectors must be >= 1");
-  if (!(policy_graph_lookahead_mass >= 0)) {
-    throw std::invalid_argument("SolverOptions::policy_graph_lookahead_mass must be >= 0");
-  }
-  if (!(policy_graph_quantum >= 0 && policy_graph_quantum <= 10)) {
-    throw std::invalid_argument("SolverOptions::policy_graph_quantum must be in [0, 10]");
-  }
-  if (!(policy_graph_controller_mass > 0 && policy_graph_controller_mass <= 1)) {
-    throw std::invalid_argument("SolverOptions::policy_graph_controller_mass must be in (0, 1]");
-  }
-  if (threads < 0) throw std::invalid_argument("SolverOptions::threads must be >= 0");
-  if (scan_cache_entries < 0)
-    throw std::invalid_argument("SolverOptions::scan_cache_entries must be >= 0");
+  // The field as a caller spells it, then the rule it broke (Ceres' way).
+  const auto require = [](bool ok, const char* field, const char* rule) {
+    if (!ok)
+      throw std::invalid_argument(std::string("SolverOptions::") + field + " must be " + rule);
+  };
+  require(target_gap >= 0, "target_gap", ">= 0");
+  require(max_seconds > 0, "max_seconds", "> 0");
+  require(max_iterations >= 0, "max_iterations", ">= 0");
+  require(max_depth >= 1, "max_depth", ">= 1");
+  require(threads >= 0, "threads", ">= 0");
+
+  const Tuning& t = tuning;
+  require(t.min_factored_dims >= 1, "tuning.min_factored_dims", ">= 1");
+  require(t.max_factored_dims >= t.min_factored_dims, "tuning.max_factored_dims",
+          ">= tuning.min_factored_dims");
+  require(t.trial_gap_fraction > 0 && t.trial_gap_fraction < 1, "tuning.trial_gap_fraction",
+          "in (0, 1)");
+  require(t.lower_trial_period >= 0, "tuning.lower_trial_period", ">= 0");
+  require(t.relaxation_grid_points >= 2, "tuning.relaxation_grid_points", ">= 2");
+  require(t.pair_grid_points >= 2, "tuning.pair_grid_points", ">= 2");
+  require(t.triple_grid_points >= 2, "tuning.triple_grid_points", ">= 2");
+  require(t.quad_grid_points >= 2, "tuning.quad_grid_points", ">= 2");
+  require(t.product_grid_range > 0, "tuning.product_grid_range", "> 0");
+  require(t.relaxation_seconds_fraction >= 0 && t.relaxation_seconds_fraction < 1,
+          "tuning.relaxation_seconds_fraction", "in [0, 1)");
+  require(t.large_grid_seconds_fraction >= 0 && t.large_grid_seconds_fraction < 1,
+          "tuning.large_grid_seconds_fraction", "in [0, 1)");
+  require(t.policy_graph_iteration >= 0, "tuning.policy_graph_iteration", ">= 0");
+  require(t.policy_graph_growth >= 1, "tuning.policy_graph_growth", ">= 1");
+  require(t.policy_graph_mass > 0 && t.policy_graph_mass <= 1, "tuning.policy_graph_mass",
+          "in (0, 1]");
+  require(t.policy_graph_max_nodes >= 1, "tuning.policy_graph_max_nodes", ">= 1");
+  require(t.policy_graph_lookahead_mass >= 0, "tuning.policy_graph_lookahead_mass", ">= 0");
+  require(t.policy_graph_quantum >= 0 && t.policy_graph_quantum <= 10,
+          "tuning.policy_graph_quantum", "in [0, 10]");
+  require(t.policy_graph_controller_mass > 0 && t.policy_graph_controller_mass <= 1,
+          "tuning.policy_graph_controller_mass", "in (0, 1]");
+  require(t.controller_grid_points == 0 ||
+              (t.controller_grid_points >= 3 && t.controller_grid_points % 2 == 1),
+          "tuning.controller_grid_points", "0 or odd and >= 3");
+  require(t.controller_spacing > 0, "tuning.controller_spacing", "> 0");
+  require(t.controller_min_dims >= 1, "tuning.controller_min_dims", ">= 1");
+  require(t.controller_seconds_fraction > 0 && t.controller_seconds_fraction <= 1,
+          "tuning.controller_seconds_fraction", "in (0, 1]");
+  require(t.controller_export_mass > 0 && t.controller_export_mass <= 1,
+          "tuning.controller_export_mass", "in (0, 1]");
+  require(t.controller_max_vectors >= 1, "tuning.controller_max_vectors", ">= 1");
+  require(t.scan_cache_entries >= 0, "tuning.scan_cache_entries", ">= 0");
 }
 
 std::string SolverPhaseName(SolverPhase phase) {

@@ -339,7 +339,7 @@ class Solver {
   void MergeLastGraphPass(RunState* run);
   AlphaVectors Policy() const;
   SolverResult Result(RunState* run) const;
-  // See SolverOptions::policy_graph_mass.
+  // See SolverOptions::tuning.policy_graph_mass.
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
   // Its steps (policy_graph.cc), on the graph they fill.
   const double* SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const;
@@ -351,7 +351,7 @@ class Solver {
   const double* GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const;
   void SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) const;
   void AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline);
-  // See SolverOptions::controller_grid_points. Returns the number of vectors added.
+  // See SolverOptions::tuning.controller_grid_points. Returns the number of vectors added.
   long ControllerLowerBound(Clock::time_point deadline);
   // Its steps (controller.cc), on the grid they fill.
   bool ControllerGroups(ControllerGrid* grid) const;
@@ -374,7 +374,7 @@ class Solver {
   int root_group_ = 0;
   std::vector<int> factored_dims_;  // per group: N when its beliefs are products, else -1
   // The controller's vectors are in: the policy graph snaps beliefs and goes deeper
-  // (SolverOptions::policy_graph_quantum).
+  // (SolverOptions::tuning.policy_graph_quantum).
   bool graph_quantized_ = false;
   // Per relaxation (unused ones stay empty); set up once, then only read, so a copy of the
   // solver (a policy graph pass's) shares them.

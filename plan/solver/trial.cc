@@ -8,12 +8,13 @@ namespace onral::plan::solver_internal {
 // up on the way down (lower_backup_on_descent) and always on the way back up.
 void Solver::RunTrial(long iteration, double lower, double upper) {
   const double target_abs = options_.target_gap * std::max(std::abs(lower), std::abs(upper));
-  const double epsilon = std::max(0.5 * target_abs, options_.trial_gap_fraction * (upper - lower));
+  const double epsilon =
+      std::max(0.5 * target_abs, options_.tuning.trial_gap_fraction * (upper - lower));
   std::vector<TrialNode> path{{root_group_, root_belief_}};
   double threshold = epsilon;
   for (int depth = 0; depth < options_.max_depth; ++depth) {
     TrialNode& node = path.back();
-    Backup backup = DoBackup(node.group, node.belief, options_.lower_backup_on_descent);
+    Backup backup = DoBackup(node.group, node.belief, options_.tuning.lower_backup_on_descent);
     const double lower_here = Update(node.group, node.belief, backup);
     const Group& g = groups_[node.group];
     double width = Upper(g, node.belief.data()) - lower_here;
@@ -21,9 +22,10 @@ void Solver::RunTrial(long iteration, double lower, double upper) {
     threshold /= gamma_;
     // Every lower_trial_period-th trial follows the lower bound's greedy action (the policy
     // the solver returns) instead of the upper bound's, so that policy's beliefs get backed up.
-    const bool lower_trial =
-        options_.lower_trial_period > 0 && iteration % options_.lower_trial_period == 0;
-    const bool by_lower = lower_trial && options_.lower_backup_on_descent && !backup.alpha.empty();
+    const bool lower_trial = options_.tuning.lower_trial_period > 0 &&
+                             iteration % options_.tuning.lower_trial_period == 0;
+    const bool by_lower =
+        lower_trial && options_.tuning.lower_backup_on_descent && !backup.alpha.empty();
     TrialNode child = ChooseChild(
         node, g.actions[by_lower ? backup.lower_action : backup.upper_action], threshold);
     if (child.group < 0) break;
@@ -51,7 +53,7 @@ Solver::TrialNode Solver::ChooseChild(const TrialNode& node, const GroupAction& 
       tau[e.to] += w;
       p += w;
     }
-    if (p <= 1e-300 || (br.keeps_belief && options_.skip_self_loops)) continue;
+    if (p <= 1e-300 || (br.keeps_belief && options_.tuning.skip_self_loops)) continue;
     taus.push_back(std::move(tau));
     probability.push_back(p);
     next_group.push_back(br.next_group);

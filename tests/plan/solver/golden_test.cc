@@ -36,12 +36,12 @@ std::string Solve(const std::string& name, const bench::BenchModel& model, long 
   for (int threads : {1, 2}) {
     SolverOptions options;
     options.relaxations = model.relaxations;
-    options.relaxation_grid_points = 100;
-    options.pair_grid_points = 30;
-    options.triple_grid_points = 16;
-    options.quad_grid_points = 8;
-    options.controller_grid_points = 5;
-    options.policy_graph_iteration = 16;
+    options.tuning.relaxation_grid_points = 100;
+    options.tuning.pair_grid_points = 30;
+    options.tuning.triple_grid_points = 16;
+    options.tuning.quad_grid_points = 8;
+    options.tuning.controller_grid_points = 5;
+    options.tuning.policy_graph_iteration = 16;
     options.target_gap = 0;
     options.max_iterations = trials;
     options.max_seconds = 1e6;  // never reached: every phase runs to its own end

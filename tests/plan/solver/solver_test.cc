@@ -255,7 +255,7 @@ Pomdp OnralN3Small() {
 TEST(Solver, FactoredGroupsAreDetectedFromTheModel) {
   SolverOptions options = Untimed();
   options.max_iterations = 1;
-  options.min_factored_dims = 1;
+  options.tuning.min_factored_dims = 1;
   EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 2);  // x0, x1 (reachable)
   // From the file alone too.
   EXPECT_EQ(SolvePomdp(ParsePomdp(FormatPomdp(OnralN2()), "n2.pomdp"), options).num_factored_groups,
@@ -263,9 +263,9 @@ TEST(Solver, FactoredGroupsAreDetectedFromTheModel) {
   // Tiger's open actions reset the state: not static, not factored.
   EXPECT_EQ(SolvePomdp(ParsePomdp(kTigerPomdp, "tiger"), options).num_factored_groups, 0);
   // Default sizes: N = 3 keeps the general sawtooth.
-  options.min_factored_dims = SolverOptions().min_factored_dims;
+  options.tuning.min_factored_dims = SolverOptions::Tuning().min_factored_dims;
   EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 0);
-  options.factored_upper_bound = false;
+  options.tuning.factored_upper_bound = false;
   EXPECT_EQ(SolvePomdp(OnralN3Small(), options).num_factored_groups, 0);
 }
 
@@ -280,7 +280,7 @@ TEST(Solver, CorrelatedInitialBeliefIsNotFactored) {
   spec.initial_belief[3] = p0 * p1;
   SolverOptions options = Untimed();
   options.max_iterations = 1;
-  options.min_factored_dims = 1;
+  options.tuning.min_factored_dims = 1;
   EXPECT_EQ(SolvePomdp(Pomdp(spec), options).num_factored_groups, 5);
   spec.initial_belief = std::vector<double>(spec.states.size(), 0.0);
   spec.initial_belief[0] = spec.initial_belief[3] = 0.4;  // correlated bits
@@ -293,9 +293,9 @@ TEST(Solver, FactoredAndGeneralSawtoothAgree) {
   for (const Pomdp& p : {OnralN2(), OnralN3Small()}) {
     SolverOptions options = Untimed();
     options.target_gap = 1e-2;
-    options.min_factored_dims = 1;
+    options.tuning.min_factored_dims = 1;
     SolverResult factored = SolvePomdp(p, options);
-    options.factored_upper_bound = false;
+    options.tuning.factored_upper_bound = false;
     SolverResult general = SolvePomdp(p, options);
     EXPECT_GT(factored.num_factored_groups, 0);
     EXPECT_EQ(general.num_factored_groups, 0);
@@ -310,16 +310,16 @@ TEST(Solver, EarlyBoundsBracketALongSolve) {
   Pomdp p = OnralN3Small();
   SolverOptions reference_options = Untimed();
   reference_options.target_gap = 1e-4;
-  reference_options.factored_upper_bound = false;
+  reference_options.tuning.factored_upper_bound = false;
   SolverResult reference = SolvePomdp(p, reference_options);
   ASSERT_EQ(reference.termination, Termination::kConverged);
   for (long iterations : {1, 5, 20}) {
     for (bool skip : {false, true}) {
       SolverOptions options = Untimed();
       options.max_iterations = iterations;
-      options.min_factored_dims = 1;
-      options.skip_self_loops = skip;
-      options.lower_backup_on_descent = !skip;
+      options.tuning.min_factored_dims = 1;
+      options.tuning.skip_self_loops = skip;
+      options.tuning.lower_backup_on_descent = !skip;
       SolverResult r = SolvePomdp(p, options);
       EXPECT_EQ(r.num_factored_groups, 2);
       EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << iterations;
@@ -340,9 +340,9 @@ TEST(Solver, PrunedBackupActionsKeepTheBounds) {
   for (long iterations : {1, 3, 8}) {
     SolverOptions options = Untimed();
     options.max_iterations = iterations;
-    options.prune_backup_actions = false;
+    options.tuning.prune_backup_actions = false;
     const SolverResult all = SolvePomdp(p, options);
-    options.prune_backup_actions = true;
+    options.tuning.prune_backup_actions = true;
     const SolverResult pruned = SolvePomdp(p, options);
     EXPECT_EQ(pruned.lower_bound, all.lower_bound) << iterations;
     EXPECT_EQ(pruned.upper_bound, all.upper_bound) << iterations;
@@ -395,10 +395,10 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
   onral::learn::ObservationModel theta;
   const Pomdp p = N4DistinctThetas(7, &o, &theta);
   SolverOptions options = IterationLimited(150, theta, o);
-  options.scan_cache_entries = 0;
+  options.tuning.scan_cache_entries = 0;
   const SolverResult reference = SolvePomdp(p, options);
   for (long entries : {8L, 1L << 20}) {
-    options.scan_cache_entries = entries;
+    options.tuning.scan_cache_entries = entries;
     const SolverResult r = SolvePomdp(p, options);
     EXPECT_EQ(r.lower_bound, reference.lower_bound) << entries;
     EXPECT_EQ(r.upper_bound, reference.upper_bound) << entries;
@@ -410,7 +410,7 @@ TEST(Solver, ScanCacheGivesTheSameVectors) {
           << entries << " " << v;
     }
   }
-  options.scan_cache_entries = -1;
+  options.tuning.scan_cache_entries = -1;
   EXPECT_THROW(SolvePomdp(p, options), std::invalid_argument);
 }
 
@@ -423,7 +423,7 @@ TEST(Solver, NoVectorDominatesAnotherOfItsGroup) {
   onral::learn::ObservationModel theta;
   const Pomdp p = N4DistinctThetas(5, &o, &theta);
   SolverOptions options = IterationLimited(120, theta, o);
-  options.policy_graph_iteration = 0;
+  options.tuning.policy_graph_iteration = 0;
   const SolverResult r = SolvePomdp(p, options);
   // A vector's group: the states where it is above the filler of the others (the smallest entry).
   double fill = 0;
@@ -665,19 +665,19 @@ TEST(Solver, TensorAndVertexGridBackupsAgree) {
   for (const Case& c : cases) {
     SolverOptions options = Untimed();
     options.max_iterations = 1;
-    options.pair_grid_points = 30;
-    options.triple_grid_points = 10;
-    options.quad_grid_points = 6;  // the model itself, vertex by vertex: 16 corners a branch
+    options.tuning.pair_grid_points = 30;
+    options.tuning.triple_grid_points = 10;
+    options.tuning.quad_grid_points = 6;  // the model itself, vertex by vertex: 16 corners a branch
     options.relaxations = c.relaxations;
     const SolverResult tensor = SolvePomdp(*c.model, options);
-    options.tensor_grid_backups = false;
+    options.tuning.tensor_grid_backups = false;
     const SolverResult vertex = SolvePomdp(*c.model, options);
     EXPECT_EQ(tensor.num_relaxations_used, c.used);
     EXPECT_EQ(vertex.num_relaxations_used, c.used);
     EXPECT_NEAR(tensor.upper_bound, vertex.upper_bound, 1e-4);
     EXPECT_NEAR(tensor.lower_bound, vertex.lower_bound, 1e-9);
     // The grids are computed side by side: the same bounds with one thread or three.
-    options.tensor_grid_backups = true;
+    options.tuning.tensor_grid_backups = true;
     for (int threads : {1, 3}) {
       options.threads = threads;
       const SolverResult r = SolvePomdp(*c.model, options);
@@ -713,7 +713,7 @@ TEST(Solver, RelaxationsKeepTheTimeLimit) {
   const Pomdp p = BuildOnralModel(theta, o);
   SolverOptions options = Untimed();
   options.max_iterations = 20;
-  options.controller_grid_points = 0;
+  options.tuning.controller_grid_points = 0;
   const SolverResult plain = SolvePomdp(p, options);  // its lower bound: below V(b0)
   options = Untimed();
   options.threads = 2;
@@ -751,7 +751,7 @@ TEST(Solver, FourBitGridBesideTheTrials) {
   SolverOptions options = Untimed();
   options.threads = 2;
   options.target_gap = 0;  // to the stop
-  options.quad_grid_points = 10;
+  options.tuning.quad_grid_points = 10;
   options.relaxations = BuildOnralRelaxations(theta, o);
   std::vector<SolverProgress> history;
   std::atomic<long> trials_with_grid{0};
@@ -774,7 +774,7 @@ TEST(Solver, FourBitGridBesideTheTrials) {
   }
   ExpectLastReportIsTheResult(history, r);
   options.target_gap = 5e-2;
-  options.quad_grid_points = 40;
+  options.tuning.quad_grid_points = 40;
   std::atomic<bool> trials_started{false}, converged{false};
   options.should_stop = [&](SolverPhase phase) {
     if (phase == SolverPhase::kTrials) trials_started = true;
@@ -877,8 +877,8 @@ void ExpectSameOnThreads(const Pomdp& p, SolverOptions options, const SolverResu
   }
 }
 
-// The policy graph (SolverOptions::policy_graph_iteration) only adds valid vectors: after the
-// same trials the lower bound is higher than without it, below a long solve's upper bound,
+// The policy graph (SolverOptions::tuning.policy_graph_iteration) only adds valid vectors: after
+// the same trials the lower bound is higher than without it, below a long solve's upper bound,
 // achieved by the returned policy at b0, and the simulated return of that policy is at least
 // the lower bound (within sampling error).
 TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
@@ -887,14 +887,14 @@ TEST(Solver, PolicyGraphRaisesTheLowerBoundValidly) {
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options = Untimed();
   options.max_iterations = 4;
-  options.policy_graph_iteration = 0;
+  options.tuning.policy_graph_iteration = 0;
   SolverResult plain = SolvePomdp(p, options);
-  options.policy_graph_iteration = 4;       // after the 4th trial, the last
-  options.policy_graph_lookahead_mass = 2;  // never
+  options.tuning.policy_graph_iteration = 4;       // after the 4th trial, the last
+  options.tuning.policy_graph_lookahead_mass = 2;  // never
   const SolverResult best_vectors_only = SolvePomdp(p, options);
-  options.policy_graph_lookahead_mass = 0;  // at every node
+  options.tuning.policy_graph_lookahead_mass = 0;  // at every node
   const SolverResult everywhere = SolvePomdp(p, options);
-  options.policy_graph_lookahead_mass = SolverOptions().policy_graph_lookahead_mass;
+  options.tuning.policy_graph_lookahead_mass = SolverOptions::Tuning().policy_graph_lookahead_mass;
   SolverResult graph = SolvePomdp(p, options);
   EXPECT_GT(graph.lower_bound, plain.lower_bound + 1.0);
   // One pass over the same vectors: a second plan per node can only raise the bound.
@@ -936,7 +936,7 @@ TEST(Solver, PolicyGraphBesideTheTrialsKeepsValidBounds) {
   SolverOptions options = Untimed();
   options.threads = 2;
   options.target_gap = 1e-6;  // not reached: the stop ends it
-  options.policy_graph_iteration = 8;
+  options.tuning.policy_graph_iteration = 8;
   std::atomic<long> trials{0}, graph_asked{0};
   options.should_stop = [&](SolverPhase phase) {
     if (phase == SolverPhase::kPolicyGraph) ++graph_asked;
@@ -964,8 +964,8 @@ TEST(Solver, PolicyGraphCutShortKeepsThePolicyWorthItsBound) {
   options.threads = 1;
   options.target_gap = 1e-6;
   options.max_iterations = 9;
-  options.policy_graph_iteration = 8;
-  options.policy_graph_growth = 2;  // the next pass would start after trial 16
+  options.tuning.policy_graph_iteration = 8;
+  options.tuning.policy_graph_growth = 2;  // the next pass would start after trial 16
   long asked = 0, stop_at = std::numeric_limits<long>::max();
   options.should_stop = [&](SolverPhase phase) {
     if (phase == SolverPhase::kPolicyGraph) ++asked;
@@ -996,8 +996,8 @@ TEST(Solver, PrunedVectorsKeepThePolicyWorthItsBound) {
   options.threads = 1;
   options.target_gap = 1e-6;
   options.max_iterations = 40;
-  options.policy_graph_iteration = 8;
-  options.policy_graph_growth = 1.5;
+  options.tuning.policy_graph_iteration = 8;
+  options.tuning.policy_graph_growth = 1.5;
   for (long stop_at : {0L, 2500L}) {
     long asked = 0;
     options.should_stop = [&](SolverPhase phase) {
@@ -1009,7 +1009,7 @@ TEST(Solver, PrunedVectorsKeepThePolicyWorthItsBound) {
   }
 }
 
-// The controller's vectors (SolverOptions::controller_grid_points, on here from 3 bits) are
+// The controller's vectors (SolverOptions::tuning.controller_grid_points, on here from 3 bits) are
 // plans: after one trial the lower bound is far above the trial's alone, below a long
 // solve's upper bound, achieved by the returned policy at b0 and by its simulated return
 // (within sampling error); the same with one thread or three; off below controller_min_dims.
@@ -1019,14 +1019,14 @@ TEST(Solver, ControllerLowerBoundIsValid) {
   ASSERT_EQ(reference.termination, Termination::kConverged);
   SolverOptions options = Untimed();
   options.max_iterations = 1;
-  options.policy_graph_iteration = 0;
+  options.tuning.policy_graph_iteration = 0;
   const SolverResult plain = SolvePomdp(p, options);  // N=3: below the default controller_min_dims
-  options.controller_grid_points = 0;
+  options.tuning.controller_grid_points = 0;
   const SolverResult off = SolvePomdp(p, options);
   EXPECT_EQ(plain.lower_bound, off.lower_bound);
   EXPECT_EQ(plain.num_vectors, off.num_vectors);
-  options.controller_grid_points = SolverOptions().controller_grid_points;
-  options.controller_min_dims = 3;
+  options.tuning.controller_grid_points = SolverOptions::Tuning().controller_grid_points;
+  options.tuning.controller_min_dims = 3;
   const SolverResult controller = SolvePomdp(p, options);
   EXPECT_GT(controller.lower_bound, plain.lower_bound + 10);
   EXPECT_GT(controller.num_vectors, plain.num_vectors + 100);
@@ -1039,7 +1039,7 @@ TEST(Solver, ControllerLowerBoundIsValid) {
   ExpectSameOnThreads(p, options, controller);
   // Finer and coarser grids are valid too.
   for (int points : {5, 15}) {
-    options.controller_grid_points = points;
+    options.tuning.controller_grid_points = points;
     const SolverResult r = SolvePomdp(p, options);
     EXPECT_LE(r.lower_bound, reference.upper_bound + 1e-9) << points;
     EXPECT_GT(r.lower_bound, plain.lower_bound) << points;
@@ -1054,10 +1054,10 @@ TEST(Solver, QuantizedPolicyGraphIsValid) {
   const SolverResult& reference = N3Hold().reference;
   SolverOptions options = Untimed();
   options.max_iterations = 100;  // graph passes from trial 64
-  options.controller_min_dims = 3;
-  options.policy_graph_quantum = 0;
+  options.tuning.controller_min_dims = 3;
+  options.tuning.policy_graph_quantum = 0;
   const SolverResult exact = SolvePomdp(p, options);
-  options.policy_graph_quantum = SolverOptions().policy_graph_quantum;
+  options.tuning.policy_graph_quantum = SolverOptions::Tuning().policy_graph_quantum;
   const SolverResult snapped = SolvePomdp(p, options);
   ASSERT_GT(snapped.controller_vectors, 100);
   // The snapping changes the graph (else this test would not check it).
@@ -1079,7 +1079,7 @@ TEST(Solver, ControllerCutShortAfterSettlingIsKept) {
   const Pomdp& p = N3Hold().pomdp;
   const SolverResult& reference = N3Hold().reference;
   SolverOptions options = Untimed();
-  options.controller_min_dims = 3;
+  options.tuning.controller_min_dims = 3;
   options.threads = 1;
   options.target_gap = 1e-9;
   const StopAt after{SolverPhase::kTrials, 1};  // the controller to its end, then no trial
@@ -1179,8 +1179,8 @@ TEST(Solver, EveryPhaseAsksShouldStop) {
   SolverOptions options = Untimed();
   options.relaxations = BuildOnralRelaxations(
       UniformTheta(o.attributes, {"look", "grasp", "lift", "hold", "push"}, 0.8), o);
-  options.controller_min_dims = 3;
-  options.policy_graph_iteration = 8;
+  options.tuning.controller_min_dims = 3;
+  options.tuning.policy_graph_iteration = 8;
   options.target_gap = 1e-9;
   options.threads = 1;  // graph passes between the trials
   const StopAt count{SolverPhase::kTrials, std::numeric_limits<long>::max()};  // counts only
@@ -1210,6 +1210,15 @@ TEST(Solver, OptionsValidateThemselves) {
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "SolverOptions::max_seconds must be > 0");
   }
+  // A tuning field is named as a caller spells it.
+  options = Untimed();
+  options.tuning.pair_grid_points = 1;
+  try {
+    SolvePomdp(tiger, options);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "SolverOptions::tuning.pair_grid_points must be >= 2");
+  }
   // Each bad field is rejected with an error naming it.
   auto rejects = [&](const char* field, auto set) {
     SolverOptions bad;
@@ -1221,28 +1230,38 @@ TEST(Solver, OptionsValidateThemselves) {
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
     }
   };
-  rejects("min_factored_dims",
-          [](SolverOptions& o) { o.min_factored_dims = 4, o.max_factored_dims = 3; });
-  rejects("product_grid_range", [](SolverOptions& o) { o.product_grid_range = 0; });
-  rejects("pair_grid_points", [](SolverOptions& o) { o.pair_grid_points = 1; });
-  rejects("lower_trial_period", [](SolverOptions& o) { o.lower_trial_period = -1; });
-  rejects("policy_graph_growth", [](SolverOptions& o) { o.policy_graph_growth = 0.5; });
-  rejects("policy_graph_mass", [](SolverOptions& o) { o.policy_graph_mass = 0; });
-  rejects("policy_graph_max_nodes", [](SolverOptions& o) { o.policy_graph_max_nodes = 0; });
+  rejects("tuning.min_factored_dims", [](SolverOptions& o) { o.tuning.min_factored_dims = 0; });
+  rejects("tuning.max_factored_dims",
+          [](SolverOptions& o) { o.tuning.min_factored_dims = 4, o.tuning.max_factored_dims = 3; });
+  rejects("tuning.product_grid_range", [](SolverOptions& o) { o.tuning.product_grid_range = 0; });
+  rejects("tuning.pair_grid_points", [](SolverOptions& o) { o.tuning.pair_grid_points = 1; });
+  rejects("tuning.triple_grid_points", [](SolverOptions& o) { o.tuning.triple_grid_points = 1; });
+  rejects("tuning.quad_grid_points", [](SolverOptions& o) { o.tuning.quad_grid_points = 1; });
+  rejects("tuning.lower_trial_period", [](SolverOptions& o) { o.tuning.lower_trial_period = -1; });
+  rejects("tuning.policy_graph_growth",
+          [](SolverOptions& o) { o.tuning.policy_graph_growth = 0.5; });
+  rejects("tuning.policy_graph_mass", [](SolverOptions& o) { o.tuning.policy_graph_mass = 0; });
+  rejects("tuning.policy_graph_max_nodes",
+          [](SolverOptions& o) { o.tuning.policy_graph_max_nodes = 0; });
   rejects("threads", [](SolverOptions& o) { o.threads = -1; });
-  rejects("policy_graph_lookahead_mass",
-          [](SolverOptions& o) { o.policy_graph_lookahead_mass = -1; });
-  rejects("policy_graph_quantum", [](SolverOptions& o) { o.policy_graph_quantum = -0.5; });
-  rejects("policy_graph_controller_mass",
-          [](SolverOptions& o) { o.policy_graph_controller_mass = 0; });
-  rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 8; });
-  rejects("controller_grid_points", [](SolverOptions& o) { o.controller_grid_points = 1; });
-  rejects("controller_spacing", [](SolverOptions& o) { o.controller_spacing = 0; });
-  rejects("controller_min_dims", [](SolverOptions& o) { o.controller_min_dims = 0; });
-  rejects("controller_seconds_fraction",
-          [](SolverOptions& o) { o.controller_seconds_fraction = 0; });
-  rejects("controller_export_mass", [](SolverOptions& o) { o.controller_export_mass = 2; });
-  rejects("controller_max_vectors", [](SolverOptions& o) { o.controller_max_vectors = 0; });
+  rejects("tuning.policy_graph_lookahead_mass",
+          [](SolverOptions& o) { o.tuning.policy_graph_lookahead_mass = -1; });
+  rejects("tuning.policy_graph_quantum",
+          [](SolverOptions& o) { o.tuning.policy_graph_quantum = -0.5; });
+  rejects("tuning.policy_graph_controller_mass",
+          [](SolverOptions& o) { o.tuning.policy_graph_controller_mass = 0; });
+  rejects("tuning.controller_grid_points",
+          [](SolverOptions& o) { o.tuning.controller_grid_points = 8; });
+  rejects("tuning.controller_grid_points",
+          [](SolverOptions& o) { o.tuning.controller_grid_points = 1; });
+  rejects("tuning.controller_spacing", [](SolverOptions& o) { o.tuning.controller_spacing = 0; });
+  rejects("tuning.controller_min_dims", [](SolverOptions& o) { o.tuning.controller_min_dims = 0; });
+  rejects("tuning.controller_seconds_fraction",
+          [](SolverOptions& o) { o.tuning.controller_seconds_fraction = 0; });
+  rejects("tuning.controller_export_mass",
+          [](SolverOptions& o) { o.tuning.controller_export_mass = 2; });
+  rejects("tuning.controller_max_vectors",
+          [](SolverOptions& o) { o.tuning.controller_max_vectors = 0; });
 }
 
 }  // namespace
