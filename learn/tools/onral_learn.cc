@@ -55,120 +55,93 @@ void ValidateRunOptions(const RunOptions& options) {
     fail("--min-negative", options.selection.min_negative_objects, ">= 1");
 }
 
-int Run(const RunOptions& options) {
+// The attributes to score: those of --attributes (each must have labels in the dataset), or
+// every candidate with enough positive and negative objects.
+std::vector<int> AttributesToScore(const onral::learn::Dataset& dataset, const RunOptions& options,
+                                   const std::filesystem::path& dir) {
+  if (options.attributes_file.empty())
+    return onral::learn::CandidateAttributes(dataset, options.selection);
+  std::vector<int> attributes;
+  for (const auto& name : onral::learn::ReadAttributes(options.attributes_file)) {
+    const int a = dataset.AttributeIndex(name);
+    if (a < 0)
+      throw onral::InputError(options.attributes_file + ": attribute '" + name +
+                              "' has no labels in " + (dir / "labels.csv").string());
+    attributes.push_back(a);
+  }
+  return attributes;
+}
+
+// Cross-validation of every context, with a progress bar on stderr; through learn_cache/
+// (only behaviors whose inputs changed are recomputed) unless `use_cache` is off.
+onral::learn::CachedCrossValidation CrossValidateAll(const onral::learn::Dataset& dataset,
+                                                     const std::vector<int>& attributes,
+                                                     const onral::learn::LearnOptions& learn,
+                                                     bool use_cache,
+                                                     const std::filesystem::path& cache_dir) {
+  using namespace onral::learn;
+  std::unique_ptr<onral::Progress> progress;
+  std::mutex mutex;
+  const ProgressCallback advance = [&](std::size_t, std::size_t total) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!progress)
+      progress =
+          std::make_unique<onral::Progress>("onral-learn: cross-validation", total,
+                                            onral::StderrIsTerminal(), 10, "context-fold jobs");
+    progress->Advance();
+  };
+  if (use_cache) return CrossValidateCached(dataset, attributes, learn, cache_dir, advance);
+  CachedCrossValidation cached;
+  cached.cv = CrossValidate(dataset, attributes, learn, advance);
+  cached.folds = FoldsComparison::kNotCompared;
+  for (const auto& b : dataset.behaviors)
+    cached.changes.push_back({b.behavior, true, {}, {}, false});
+  return cached;
+}
+
+// Trains the final models of the selected attributes (reusing unchanged behaviors' models
+// from the last run with the cache) and replaces models/ with them. Says what was reused.
+onral::learn::ModelReuse TrainAndSaveModels(const onral::learn::Dataset& dataset,
+                                            const std::vector<std::string>& selected,
+                                            const onral::learn::CachedCrossValidation& cached,
+                                            const onral::learn::LearnOptions& learn, bool use_cache,
+                                            const std::filesystem::path& dir) {
   namespace fs = std::filesystem;
   using namespace onral::learn;
-  ValidateRunOptions(options);
-  const fs::path dir = options.dataset_dir;
-  std::error_code error;
-  if (fs::is_directory(dir, error))
-    onral::CheckWritableFolder(dir, "--dataset-dir");  // outputs go there
-  onral::RemoveStaleTemporaryFiles(dir, true);         // left by a learn run that was killed
-  LearnOptions learn = options.learn;
-  learn.svm.kernel = KernelTypeFromString(options.kernel);
-  const auto start = std::chrono::steady_clock::now();
-  const Dataset dataset = LoadDataset(dir / "features", dir / "labels.csv");
-  std::vector<int> attributes;
-  if (!options.attributes_file.empty()) {
-    for (const auto& name : ReadAttributes(options.attributes_file)) {
-      const int a = dataset.AttributeIndex(name);
-      if (a < 0)
-        throw onral::InputError(options.attributes_file + ": attribute '" + name +
-                                "' has no labels in " + (dir / "labels.csv").string());
-      attributes.push_back(a);
-    }
-  } else {
-    attributes = CandidateAttributes(dataset, options.selection);
-  }
-  std::size_t contexts = 0;
-  for (const auto& b : dataset.behaviors) contexts += b.modalities.size();
-  std::fprintf(stderr,
-               "onral-learn: %s: %zu behaviors, %zu contexts, %zu of %zu attributes to score\n",
-               dir.string().c_str(), dataset.behaviors.size(), contexts, attributes.size(),
-               dataset.attributes.size());
-  if (attributes.empty()) {
-    if (!options.attributes_file.empty())
-      throw onral::InputError(options.attributes_file + ": lists no attribute");
-    throw std::runtime_error(NoCandidateMessage(dataset, options.selection));
-  }
-  // From here on the folder's outputs change: readers refuse it until the marker is back.
-  const fs::path marker = dir / kLearnCompleteFile;
-  fs::remove(marker);
-  fs::remove(dir / "observation_model.csv");
   const fs::path cache_dir = dir / "learn_cache";
-  CachedCrossValidation cached;
-  {
-    std::unique_ptr<onral::Progress> progress;
-    std::mutex mutex;
-    const ProgressCallback advance = [&](std::size_t, std::size_t total) {
-      std::lock_guard<std::mutex> lock(mutex);
-      if (!progress)
-        progress =
-            std::make_unique<onral::Progress>("onral-learn: cross-validation", total,
-                                              onral::StderrIsTerminal(), 10, "context-fold jobs");
-      progress->Advance();
-    };
-    if (options.use_cache) {
-      cached = CrossValidateCached(dataset, attributes, learn, cache_dir, advance);
-    } else {
-      cached.cv = CrossValidate(dataset, attributes, learn, advance);
-      cached.folds = FoldsComparison::kNotCompared;
-      for (const auto& b : dataset.behaviors)
-        cached.changes.push_back({b.behavior, true, {}, {}, false});
-    }
-  }
-  const CrossValidationResult& cv = cached.cv;
-  WriteCrossValidation(dir / "cv", cv);
-  std::vector<std::string> selected;
-  if (!options.attributes_file.empty()) {
-    for (int a : attributes) selected.push_back(dataset.attributes[a]);
-  } else {
-    selected = SelectAttributes(cv, options.selection);
-  }
-  WriteAttributes(dir / "attributes.txt", selected);
-  const ObservationModel theta = BuildObservationModel(dataset, cv, selected);
   ModelReuse reuse;
-  if (options.write_models) {
-    std::vector<int> selected_indices;
-    for (const auto& name : selected) selected_indices.push_back(dataset.AttributeIndex(name));
-    ModelSet models = options.use_cache
-                          ? TrainModelsCached(dataset, selected_indices, cached, learn,
-                                              dir / "models", cache_dir, &reuse)
-                          : TrainModels(dataset, selected_indices, cv, learn);
-    if (!options.use_cache)
-      for (const auto& b : dataset.behaviors) reuse.trained.push_back(b.behavior);
-    // A fresh folder renamed into place: no model of an attribute no longer selected stays.
-    const fs::path fresh = dir / ".models.new";
-    fs::remove_all(fresh);
-    fs::create_directories(fresh);
-    SaveModels(models, fresh);
-    fs::remove_all(dir / "models");
-    fs::rename(fresh, dir / "models");
-    if (options.use_cache) RecordModels(models, cached.keys, cache_dir);
-  }
-  const std::string changes = FormatLearnChanges(cached, options.write_models ? &reuse : nullptr);
-  onral::WriteFileAtomically(dir / "learn_changes.txt", changes);
-  // Theta last (the make target of this stage), then the marker readers check.
-  WriteObservationModel(dir / "observation_model.csv", theta);
-  onral::WriteFileAtomically(marker, std::string("cv/\nattributes.txt\n") +
-                                         (options.write_models ? "models/\n" : "") +
-                                         "learn_changes.txt\nobservation_model.csv\n");
-  // The two summary lines on stderr (the rest is in learn_changes.txt).
-  {
-    std::istringstream lines(changes);
-    std::string line;
-    std::getline(lines, line);  // title
-    std::getline(lines, line);  // folds
-    for (int k = 0; k < 2 && std::getline(lines, line); ++k)
-      std::fprintf(stderr, "onral-learn: %s\n", line.c_str());
-  }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::fprintf(stderr,
-               "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, "
-               "observation_model.csv%s in %.1f s\n",
-               selected.size(), options.write_models ? ", models/" : "", seconds);
-  // A readable table on stdout: best context and best behavior per selected attribute.
+  std::vector<int> selected_indices;
+  for (const auto& name : selected) selected_indices.push_back(dataset.AttributeIndex(name));
+  ModelSet models = use_cache ? TrainModelsCached(dataset, selected_indices, cached, learn,
+                                                  dir / "models", cache_dir, &reuse)
+                              : TrainModels(dataset, selected_indices, cached.cv, learn);
+  if (!use_cache)
+    for (const auto& b : dataset.behaviors) reuse.trained.push_back(b.behavior);
+  // A fresh folder renamed into place: no model of an attribute no longer selected stays.
+  const fs::path fresh = dir / ".models.new";
+  fs::remove_all(fresh);
+  fs::create_directories(fresh);
+  SaveModels(models, fresh);
+  fs::remove_all(dir / "models");
+  fs::rename(fresh, dir / "models");
+  if (use_cache) RecordModels(models, cached.keys, cache_dir);
+  return reuse;
+}
+
+// The two summary lines of learn_changes.txt (after its title and folds lines), on stderr.
+void PrintChangeSummary(const std::string& changes) {
+  std::istringstream lines(changes);
+  std::string line;
+  std::getline(lines, line);  // title
+  std::getline(lines, line);  // folds
+  for (int k = 0; k < 2 && std::getline(lines, line); ++k)
+    std::fprintf(stderr, "onral-learn: %s\n", line.c_str());
+}
+
+// A readable table on stdout: best context and best behavior per selected attribute.
+void PrintBestScores(const onral::learn::CrossValidationResult& cv,
+                     const std::vector<std::string>& selected) {
+  using onral::learn::Score;
   std::printf("attribute,best_context,context_kappa,best_behavior,behavior_kappa\n");
   for (const auto& name : selected) {
     const Score* best_context = nullptr;
@@ -185,6 +158,67 @@ int Run(const RunOptions& options) {
                 best_behavior ? best_behavior->behavior.c_str() : "",
                 best_behavior ? best_behavior->kappa : 0.0);
   }
+}
+
+int Run(const RunOptions& options) {
+  namespace fs = std::filesystem;
+  using namespace onral::learn;
+  ValidateRunOptions(options);
+  const fs::path dir = options.dataset_dir;
+  std::error_code error;
+  if (fs::is_directory(dir, error))
+    onral::CheckWritableFolder(dir, "--dataset-dir");  // outputs go there
+  onral::RemoveStaleTemporaryFiles(dir, true);         // left by a learn run that was killed
+  LearnOptions learn = options.learn;
+  learn.svm.kernel = KernelTypeFromString(options.kernel);
+  const auto start = std::chrono::steady_clock::now();
+  const Dataset dataset = LoadDataset(dir / "features", dir / "labels.csv");
+  const std::vector<int> attributes = AttributesToScore(dataset, options, dir);
+  std::size_t contexts = 0;
+  for (const auto& b : dataset.behaviors) contexts += b.modalities.size();
+  std::fprintf(stderr,
+               "onral-learn: %s: %zu behaviors, %zu contexts, %zu of %zu attributes to score\n",
+               dir.string().c_str(), dataset.behaviors.size(), contexts, attributes.size(),
+               dataset.attributes.size());
+  if (attributes.empty()) {
+    if (!options.attributes_file.empty())
+      throw onral::InputError(options.attributes_file + ": lists no attribute");
+    throw std::runtime_error(NoCandidateMessage(dataset, options.selection));
+  }
+  // From here on the folder's outputs change: readers refuse it until the marker is back.
+  const fs::path marker = dir / kLearnCompleteFile;
+  fs::remove(marker);
+  fs::remove(dir / "observation_model.csv");
+  const CachedCrossValidation cached =
+      CrossValidateAll(dataset, attributes, learn, options.use_cache, dir / "learn_cache");
+  const CrossValidationResult& cv = cached.cv;
+  WriteCrossValidation(dir / "cv", cv);
+  std::vector<std::string> selected;
+  if (!options.attributes_file.empty()) {
+    for (int a : attributes) selected.push_back(dataset.attributes[a]);
+  } else {
+    selected = SelectAttributes(cv, options.selection);
+  }
+  WriteAttributes(dir / "attributes.txt", selected);
+  const ObservationModel theta = BuildObservationModel(dataset, cv, selected);
+  ModelReuse reuse;
+  if (options.write_models)
+    reuse = TrainAndSaveModels(dataset, selected, cached, learn, options.use_cache, dir);
+  const std::string changes = FormatLearnChanges(cached, options.write_models ? &reuse : nullptr);
+  onral::WriteFileAtomically(dir / "learn_changes.txt", changes);
+  // Theta last (the make target of this stage), then the marker readers check.
+  WriteObservationModel(dir / "observation_model.csv", theta);
+  onral::WriteFileAtomically(marker, std::string("cv/\nattributes.txt\n") +
+                                         (options.write_models ? "models/\n" : "") +
+                                         "learn_changes.txt\nobservation_model.csv\n");
+  PrintChangeSummary(changes);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fprintf(stderr,
+               "onral-learn: selected %zu attributes; wrote cv/, attributes.txt, "
+               "observation_model.csv%s in %.1f s\n",
+               selected.size(), options.write_models ? ", models/" : "", seconds);
+  PrintBestScores(cv, selected);
   return 0;
 }
 
