@@ -34,6 +34,7 @@ test: build
 
 # The unit tests under AddressSanitizer and UndefinedBehaviorSanitizer, in their own build tree
 # (-O1, debug info; no benchmarks); the pipeline's end-to-end runs (label pipeline) left out.
+# Without the tests' shared precompiled header, so that a test missing an include fails here.
 SANITIZE_DIR ?= build-sanitize
 SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:check_initialization_order=1 \
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
@@ -41,7 +42,7 @@ SANITIZE_ENV = ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1:check_initiali
 SANITIZE_EXCLUDE ?= ^$$
 test-sanitize: deps
 	cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
-		-DONRAL_SANITIZE=address,undefined -DONRAL_BUILD_BENCH=OFF
+		-DONRAL_SANITIZE=address,undefined -DONRAL_BUILD_BENCH=OFF -DONRAL_TEST_PCH=OFF
 	$(SANITIZE_ENV) cmake --build $(SANITIZE_DIR) -j$(JOBS)
 	cd $(SANITIZE_DIR) && $(SANITIZE_ENV) ctest --output-on-failure -j$(JOBS) -LE pipeline -E '$(SANITIZE_EXCLUDE)'
 
