@@ -74,15 +74,30 @@ std::string Seconds(double s, double cap) {
   return buffer;
 }
 
-}  // namespace
+void PrintRow(const char* name, const Pomdp& pomdp, const char* n, const Run& run, double cap) {
+  const SolverResult& r = run.result;
+  std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld %10d\n", name, n,
+              pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations(),
+              Seconds(run.seconds_to_1e2, cap).c_str(), Seconds(run.seconds_to_1e3, cap).c_str(),
+              r.lower_bound, r.upper_bound, r.gap, r.num_vectors, r.num_belief_points, r.iterations,
+              r.num_decomposed_groups);
+  if (const char* trials = std::getenv("ONRAL_BENCH_SIMULATE")) {
+    SimulationOptions sim;
+    sim.num_trials = std::atoi(trials);
+    SimulationResult s = Simulate(pomdp, r.policy, sim);
+    std::printf(
+        "      N=%s: the returned policy's simulated return %.3f +- %.3f, expected given the "
+        "histories %.3f +- %.3f "
+        "(%d trials, %d at the step limit)\n",
+        n, s.mean_discounted_return, s.standard_error, s.mean_expected_return,
+        s.expected_standard_error, sim.num_trials, s.trials_at_step_limit);
+  }
+  std::fflush(stdout);
+}
 
-int main() {
-  const char* max_n_env = std::getenv("ONRAL_BENCH_MAX_N");
-  const char* cap_env = std::getenv("ONRAL_BENCH_CAP");
-  const int max_n = max_n_env ? std::atoi(max_n_env) : 5;
-  const double cap = cap_env ? std::atof(cap_env) : 60.0;
-  const char* baseline_env = std::getenv("ONRAL_BENCH_BASELINE");
-  const bool baseline = !(baseline_env && std::string(baseline_env) == "0");
+// The bench models N = 1..max_n (or N = only), then the harder 2h and 3h; each beside the
+// previous algorithm unless `baseline` is false.
+void BenchModels(int max_n, int only, double cap, bool baseline) {
   std::printf(
       "On-RAL models, seed 7, target 1e-3 relative to |V(b0)|, cap %.0f s per run; 'prev' rows:\n"
       "the previous algorithm in the same run\n",
@@ -90,47 +105,28 @@ int main() {
   std::printf("%-5s %2s %6s %7s %4s %10s %10s %12s %12s %10s %8s %10s %8s %10s\n", "run", "N",
               "states", "actions", "obs", "t(1e-2) s", "t(1e-3) s", "lower", "upper", "gap",
               "vectors", "points", "trials", "decomposed");
-  auto row = [&](const char* name, const Pomdp& pomdp, const char* n, const Run& run) {
-    const SolverResult& r = run.result;
-    std::printf("%-5s %2s %6d %7d %4d %10s %10s %12.4f %12.4f %10.2e %8d %10d %8ld %10d\n", name, n,
-                pomdp.num_states(), pomdp.num_actions(), pomdp.num_observations(),
-                Seconds(run.seconds_to_1e2, cap).c_str(), Seconds(run.seconds_to_1e3, cap).c_str(),
-                r.lower_bound, r.upper_bound, r.gap, r.num_vectors, r.num_belief_points,
-                r.iterations, r.num_decomposed_groups);
-    if (const char* trials = std::getenv("ONRAL_BENCH_SIMULATE")) {
-      SimulationOptions sim;
-      sim.num_trials = std::atoi(trials);
-      SimulationResult s = Simulate(pomdp, r.policy, sim);
-      std::printf(
-          "      N=%s: the returned policy's simulated return %.3f +- %.3f, expected given the "
-          "histories %.3f +- %.3f "
-          "(%d trials, %d at the step limit)\n",
-          n, s.mean_discounted_return, s.standard_error, s.mean_expected_return,
-          s.expected_standard_error, sim.num_trials, s.trials_at_step_limit);
-    }
-    std::fflush(stdout);
-  };
-  const char* only_env = std::getenv("ONRAL_BENCH_ONLY");  // e.g. "3": that N only
-  const int only = only_env ? std::atoi(only_env) : 0;
   for (int n = 1; n <= max_n; ++n) {
     if (only > 0 && n != only) continue;
     Model model = MakeModel(n, 7);
     const std::string label = std::to_string(n);
-    row("new", model.pomdp, label.c_str(), Solve(model, 1e-3, cap, true));
-    if (baseline) row("prev", model.pomdp, label.c_str(), Solve(model, 1e-3, cap, true, true));
+    PrintRow("new", model.pomdp, label.c_str(), Solve(model, 1e-3, cap, true), cap);
+    if (baseline) {
+      PrintRow("prev", model.pomdp, label.c_str(), Solve(model, 1e-3, cap, true, true), cap);
+    }
   }
-  if (only == 0) {
-    Model hard = MakeModel(2, 7, 0.75);
-    row("new", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true));
-    if (baseline) row("prev", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true, true));
-    // The N=5 model's attributes 2, 3, 4 (its best behaviors for them 0.82, 0.91, 0.94, the
-    // cheap look 0.80, 0.75, 0.61): long policies, the hardest of its triples.
-    Model hard3 = MakeModel(3, 7, 0, 2);
-    row("new", hard3.pomdp, "3h", Solve(hard3, 1e-3, cap, true));
-    if (baseline) row("prev", hard3.pomdp, "3h", Solve(hard3, 1e-3, cap, true, true));
-  }
-  if (only > 0) return 0;
-  // Baseline: one belief over all states (no split of the observable x), same solver.
+  if (only > 0) return;
+  Model hard = MakeModel(2, 7, 0.75);
+  PrintRow("new", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true), cap);
+  if (baseline) PrintRow("prev", hard.pomdp, "2h", Solve(hard, 1e-3, cap, true, true), cap);
+  // The N=5 model's attributes 2, 3, 4 (its best behaviors for them 0.82, 0.91, 0.94, the
+  // cheap look 0.80, 0.75, 0.61): long policies, the hardest of its triples.
+  Model hard3 = MakeModel(3, 7, 0, 2);
+  PrintRow("new", hard3.pomdp, "3h", Solve(hard3, 1e-3, cap, true), cap);
+  if (baseline) PrintRow("prev", hard3.pomdp, "3h", Solve(hard3, 1e-3, cap, true, true), cap);
+}
+
+// Baseline: one belief over all states (no split of the observable x), same solver.
+void BenchObservableSplit(int max_n, double cap) {
   for (int n = 1; n <= std::min(2, max_n); ++n) {
     Model pomdp = MakeModel(n, 7);
     Run split = Solve(pomdp, 1e-2, cap, true);
@@ -141,28 +137,32 @@ int main() {
         "%.1fx\n",
         n, a, split.result.gap, b, single.result.gap, b / std::max(a, 1e-6));
   }
-  // The relaxations' grids of the N=4 model (40 points per triple axis, one trial): tensor
-  // backups on every core against vertex by vertex on one thread.
-  if (max_n >= 4) {
-    const Model m4 = MakeModel(4, 7);
-    SolverOptions options;
-    options.relaxations = m4.parts;  // not its own 4-D grid
-    options.max_iterations = 1;
-    options.max_seconds = 600;
-    options.tuning.relaxation_seconds_fraction = 0.99;
-    options.tuning.triple_grid_points = 40;
-    const SolverResult tensor = SolvePomdp(m4.pomdp, options);
-    options.tuning.tensor_grid_backups = false;
-    options.threads = 1;
-    const SolverResult vertex = SolvePomdp(m4.pomdp, options);
-    std::printf(
-        "N=4 grids (%d relaxations, triples 40 per axis): tensor %.2f s (upper %.4f), vertex by "
-        "vertex "
-        "%.2f s (upper %.4f), ratio %.1fx\n",
-        tensor.num_relaxations_used, tensor.seconds, tensor.upper_bound, vertex.seconds,
-        vertex.upper_bound, vertex.seconds / std::max(tensor.seconds, 1e-6));
-  }
-  // Parse time of the N=5 file: median of 7.
+}
+
+// The relaxations' grids of the N=4 model (40 points per triple axis, one trial): tensor
+// backups on every core against vertex by vertex on one thread.
+void BenchTensorGrids() {
+  const Model m4 = MakeModel(4, 7);
+  SolverOptions options;
+  options.relaxations = m4.parts;  // not its own 4-D grid
+  options.max_iterations = 1;
+  options.max_seconds = 600;
+  options.tuning.relaxation_seconds_fraction = 0.99;
+  options.tuning.triple_grid_points = 40;
+  const SolverResult tensor = SolvePomdp(m4.pomdp, options);
+  options.tuning.tensor_grid_backups = false;
+  options.threads = 1;
+  const SolverResult vertex = SolvePomdp(m4.pomdp, options);
+  std::printf(
+      "N=4 grids (%d relaxations, triples 40 per axis): tensor %.2f s (upper %.4f), vertex by "
+      "vertex "
+      "%.2f s (upper %.4f), ratio %.1fx\n",
+      tensor.num_relaxations_used, tensor.seconds, tensor.upper_bound, vertex.seconds,
+      vertex.upper_bound, vertex.seconds / std::max(tensor.seconds, 1e-6));
+}
+
+// Parse time of the N=5 file (or N = max_n below 5): median of 7. False if a parse is wrong.
+bool BenchParse(int max_n) {
   Pomdp model = MakeModel(std::min(5, std::max(1, max_n)), 7).pomdp;
   std::string text = FormatPomdp(model);
   std::vector<double> times;
@@ -172,12 +172,16 @@ int main() {
     times.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
             .count());
-    if (parsed.num_states() != model.num_states()) return 1;
+    if (parsed.num_states() != model.num_states()) return false;
   }
   std::sort(times.begin(), times.end());
   std::printf("parse N=%d .pomdp (%zu bytes): median %.1f ms\n", std::min(5, max_n), text.size(),
               times[3]);
-  // The time limit on a model whose setup alone is long: 2 states, 100000 actions, 1 s.
+  return true;
+}
+
+// The time limit on a model whose setup alone is long: 2 states, 100000 actions, 1 s.
+void BenchTimeLimit() {
   PomdpSpec wide;
   wide.discount = 0.95;
   wide.states = {"a", "b"};
@@ -203,5 +207,24 @@ int main() {
   std::printf("time limit 1 s, 2 states x %d actions: stopped after %.3f s (ratio %.2f), %s\n",
               num_actions, wall, wall / limited.max_seconds,
               limited_result.termination == Termination::kTimeLimit ? "time limit" : "converged");
+}
+
+}  // namespace
+
+int main() {
+  const char* max_n_env = std::getenv("ONRAL_BENCH_MAX_N");
+  const char* cap_env = std::getenv("ONRAL_BENCH_CAP");
+  const int max_n = max_n_env ? std::atoi(max_n_env) : 5;
+  const double cap = cap_env ? std::atof(cap_env) : 60.0;
+  const char* baseline_env = std::getenv("ONRAL_BENCH_BASELINE");
+  const bool baseline = !(baseline_env && std::string(baseline_env) == "0");
+  const char* only_env = std::getenv("ONRAL_BENCH_ONLY");  // e.g. "3": that N only
+  const int only = only_env ? std::atoi(only_env) : 0;
+  BenchModels(max_n, only, cap, baseline);
+  if (only > 0) return 0;
+  BenchObservableSplit(max_n, cap);
+  if (max_n >= 4) BenchTensorGrids();
+  if (!BenchParse(max_n)) return 1;
+  BenchTimeLimit();
   return 0;
 }
