@@ -59,3 +59,12 @@ if(TARGET onral-synth AND TARGET onral-extract AND TARGET onral-learn AND TARGET
                    ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test_tmp/readme_own_robot)
   set_tests_properties(readme_own_robot_test PROPERTIES TIMEOUT 1500)
 endif()
+# docs/session.md's worked transcript: its commands run as written, its requests replayed.
+find_program(ONRAL_TRANSCRIPT_PYTHON3 python3)
+if(ONRAL_TRANSCRIPT_PYTHON3 AND TARGET onral-session AND TARGET onral-synth AND TARGET onral-extract
+   AND TARGET onral-learn)
+  add_test(NAME session_doc_transcript_test
+           COMMAND ${ONRAL_TRANSCRIPT_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/session_doc_transcript_test.py
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test_tmp/session_doc_transcript)
+  set_tests_properties(session_doc_transcript_test PROPERTIES TIMEOUT 600 LABELS pipeline)
+endif()
