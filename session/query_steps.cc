@@ -1,6 +1,8 @@
 #include "session/query_steps.h"
 
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "common/csv.h"
 #include "plan/belief.h"

@@ -1,9 +1,13 @@
 #include "session/session.h"
 
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <stdexcept>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "common/csv.h"
 #include "session/generation.h"
