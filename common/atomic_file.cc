@@ -25,6 +25,17 @@ std::filesystem::path TemporaryPathFor(const std::filesystem::path& path) {
 
 AtomicFileWriter::AtomicFileWriter(const std::filesystem::path& path)
     : path_(path), temporary_path_(TemporaryPathFor(path)) {
+  // A device or pipe (e.g. /dev/null, a FIFO a reader waits on) is written in place: a rename
+  // would replace the device itself by a regular file.
+  std::error_code status_error;
+  const auto status = std::filesystem::status(path, status_error);
+  if (!status_error && std::filesystem::exists(status) &&
+      !std::filesystem::is_regular_file(status) && !std::filesystem::is_directory(status)) {
+    in_place_ = true;
+    stream_.open(path, std::ios::binary);
+    if (!stream_) throw std::runtime_error(path.string() + ": cannot open for writing");
+    return;
+  }
   if (path.has_parent_path()) {
     std::error_code error;
     std::filesystem::create_directories(path.parent_path(), error);
@@ -38,7 +49,7 @@ AtomicFileWriter::AtomicFileWriter(const std::filesystem::path& path)
 }
 
 AtomicFileWriter::~AtomicFileWriter() {
-  if (!committed_) {
+  if (!committed_ && !in_place_) {
     stream_.close();
     std::error_code ignored;
     std::filesystem::remove(temporary_path_, ignored);
@@ -49,6 +60,10 @@ void AtomicFileWriter::Commit() {
   stream_.flush();
   if (!stream_) throw std::runtime_error(path_.string() + ": write failed");
   stream_.close();
+  if (in_place_) {
+    committed_ = true;
+    return;
+  }
   std::error_code error;
   std::filesystem::rename(temporary_path_, path_, error);
   if (error)

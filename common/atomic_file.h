@@ -10,6 +10,8 @@ namespace onral {
 /// Writes a file under a temporary name beside its final path and renames it into place on
 /// Commit(), so an interrupted or failed write never leaves a half-written artefact. Without
 /// Commit() the destructor removes the temporary file and the old file (if any) stays intact.
+/// An existing path that is neither a regular file nor a folder (/dev/null, a FIFO) is written
+/// in place instead, so that it stays what it is.
 class AtomicFileWriter {
  public:
   /// Creates parent folders as needed. @throws std::runtime_error if the file cannot be opened.
@@ -27,6 +29,7 @@ class AtomicFileWriter {
   std::filesystem::path temporary_path_;
   std::ofstream stream_;
   bool committed_ = false;
+  bool in_place_ = false;  // a device or pipe: no temporary file, no rename
 };
 
 /// Removes the temporary files AtomicFileWriter leaves when its process is killed before

@@ -1,6 +1,8 @@
 #include "common/atomic_file.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -101,6 +103,24 @@ TEST(AtomicFileWriterTest, CommitReplaces) {
   WriteFileAtomically(dir / "sub" / "a.txt", "one");
   WriteFileAtomically(dir / "sub" / "a.txt", "two");
   EXPECT_EQ(ReadFile(dir / "sub" / "a.txt"), "two");
+}
+
+// A pipe (like /dev/null, not a regular file) is written in place: the reader gets the text
+// and the path stays a pipe, where a rename would have replaced it by a regular file.
+TEST(AtomicFileWriterTest, PipeIsWrittenInPlaceNotReplaced) {
+  const auto dir = Scratch("pipe");
+  const auto fifo = dir / "out.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  // The reading end first (non-blocking, so no thread): the write then fits the pipe's buffer.
+  const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(reader, 0);
+  WriteFileAtomically(fifo, "through the pipe\n");
+  char buffer[64] = {};
+  const ssize_t got = ::read(reader, buffer, sizeof buffer);
+  ::close(reader);
+  EXPECT_EQ(std::string(buffer, got > 0 ? got : 0), "through the pipe\n");
+  EXPECT_TRUE(std::filesystem::is_fifo(fifo));
+  EXPECT_EQ(CountFiles(dir), 0);  // no temporary file left beside it
 }
 
 TEST(ReadFileTest, DirectoryAndMissingFileAreNamed) {
