@@ -1,6 +1,9 @@
-# The On-RAL loop and its experiments: the loop, the recorded trials it replays, configs,
-# outputs, calibration; the curve fit (Ceres stays inside curve_fit.cc).
-add_library(onral_experiment STATIC recorded_trials.cc loop.cc config.cc output.cc belief_calibration.cc)
+# The On-RAL loop and its experiments: the loop (its rules, and the runner's setup, trials,
+# training and evaluation), the recorded trials it replays, configs, outputs, calibration; the
+# curve fit (Ceres stays inside curve_fit.cc).
+add_library(onral_experiment STATIC recorded_trials.cc loop.cc loop_runner.cc loop_trial.cc
+                                    loop_training.cc loop_evaluation.cc config.cc output.cc
+                                    belief_calibration.cc)
 target_include_directories(onral_experiment PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(onral_experiment PUBLIC onral_plan onral_learn onral_common nlohmann_json::nlohmann_json
                       Threads::Threads)
