@@ -181,6 +181,149 @@ class Reader {
   const KeyNamer& namer_;
 };
 
+bool Positive(double x) { return x > 0; }
+bool NonNegative(double x) { return x >= 0; }
+
+// The top-level keys a config may have (ExperimentConfig lists their values).
+void CheckConfigKeys(const Reader& root) {
+  root.CheckKeys({"dataset",
+                  "dataset_dir",
+                  "strategy",
+                  "attributes_per_query",
+                  "num_batches",
+                  "trials_per_batch",
+                  "num_test_trials",
+                  "budget_seconds",
+                  "max_steps",
+                  "max_trial_seconds",
+                  "discount",
+                  "failure_probability",
+                  "report_reward",
+                  "alpha",
+                  "beta",
+                  "delta",
+                  "bounded_shaping",
+                  "pretraining",
+                  "evaluate_on",
+                  "calibrated",
+                  "costs",
+                  "seeds",
+                  "solver",
+                  "learn",
+                  "keep_test_trials",
+                  "merge_repeated_recordings",
+                  "comment"});
+}
+
+// dataset (required) and dataset_dir (default out/<dataset>).
+void ParseDataset(const Reader& root, ExperimentConfig* config) {
+  root.String("dataset", &config->dataset);
+  if (config->dataset.empty())
+    throw ConfigError(config->name + ": key 'dataset' is required", false);
+  std::string dir = "out/" + config->dataset;
+  root.String("dataset_dir", &dir);
+  config->dataset_dir = dir;
+}
+
+// The strategy, the run's sizes and limits, and the model's discount, failures and reward.
+void ParseRun(const Reader& root, LoopOptions* loop) {
+  std::string strategy = "itrs";
+  root.String("strategy", &strategy);
+  try {
+    loop->strategy = StrategyFromString(strategy);
+  } catch (const std::invalid_argument& e) {
+    root.Fail("strategy", e.what());
+  }
+  root.Int("attributes_per_query", 1, 4, &loop->attributes_per_query);
+  root.Int("num_batches", 0, 10000, &loop->num_batches);
+  root.Int("trials_per_batch", 0, 1000000, &loop->trials_per_batch);
+  root.Int("num_test_trials", 0, 10000000, &loop->num_test_trials);
+  root.Double("budget_seconds", "must be >= 0 (0: 50 for N = 1, 80 for N = 2)", NonNegative,
+              &loop->budget_seconds);
+  root.Int("max_steps", 1, 1000000, &loop->max_steps);
+  root.Bool("merge_repeated_recordings", &loop->merge_repeated_recordings);
+  root.Double("max_trial_seconds", "must be >= 0 (0: 4 x the budget)", NonNegative,
+              &loop->max_trial_seconds);
+  root.Double(
+      "discount", "must be in (0, 1)", [](double x) { return x > 0 && x < 1; }, &loop->discount);
+  root.Double(
+      "failure_probability", "must be in [0, 1)", [](double x) { return x >= 0 && x < 1; },
+      &loop->failure_probability);
+  root.Double("report_reward", "must be > 0", Positive, &loop->report_reward);
+}
+
+// ITRS's alpha, beta and delta (a number or "auto"), and bounded_shaping.
+void ParseShaping(const Reader& root, LoopOptions* loop) {
+  root.Double("alpha", "must be >= 0", NonNegative, &loop->itrs.alpha);
+  root.Double("beta", "must be >= 0", NonNegative, &loop->itrs.beta);
+  if (root.Has("delta") && root.At("delta").is_string()) {
+    if (root.At("delta") != "auto")
+      root.Fail("delta", "expected a number > 0 or \"auto\", got " + Shown(root.At("delta")));
+    loop->auto_delta = true;
+  } else {
+    root.Double("delta", "must be > 0 or \"auto\"", Positive, &loop->itrs.delta);
+  }
+  root.Bool("bounded_shaping", &loop->bounded_shaping);
+}
+
+// How pretraining labels, what is evaluated on, and whether test trials are kept.
+void ParseProtocol(const Reader& root, LoopOptions* loop) {
+  std::string pretraining = "all-attributes";
+  root.String("pretraining", &pretraining);
+  if (pretraining == "query") {
+    loop->pretraining = LoopOptions::Pretraining::kQuery;
+  } else if (pretraining != "all-attributes") {
+    root.Fail("pretraining",
+              "expected \"all-attributes\" or \"query\", got \"" + pretraining + "\"");
+  }
+  std::string evaluate_on = "test";
+  root.String("evaluate_on", &evaluate_on);
+  if (evaluate_on != "test" && evaluate_on != "validation") {
+    root.Fail("evaluate_on", "expected \"test\" or \"validation\", got \"" + evaluate_on + "\"");
+  }
+  loop->evaluate_on_validation = evaluate_on == "validation";
+  root.Bool("keep_test_trials", &loop->keep_test_trials);
+}
+
+void ParseSolver(const Reader& solver, SolverOptions* options) {
+  solver.CheckKeys({"target_gap", "max_iterations", "max_seconds"});
+  solver.Double("target_gap", "must be >= 0", NonNegative, &options->target_gap);
+  solver.Int("max_iterations", 0, std::numeric_limits<int>::max(), &options->max_iterations);
+  solver.Double("max_seconds", "must be > 0", Positive, &options->max_seconds);
+}
+
+void ParseCalibrated(const Reader& calibrated, LoopOptions::Calibrated* options) {
+  calibrated.CheckKeys(
+      {"base_rate_prior", "shrink_theta", "fit_reliability", "fit_on_unseen_objects"});
+  calibrated.Bool("base_rate_prior", &options->base_rate_prior);
+  calibrated.Bool("shrink_theta", &options->shrink_theta);
+  calibrated.Bool("fit_reliability", &options->fit_reliability);
+  calibrated.Bool("fit_on_unseen_objects", &options->fit_on_unseen_objects);
+}
+
+void ParseLearn(const Reader& learn, learn::LearnOptions* options) {
+  learn.CheckKeys({"nested_fusion_weights", "num_folds", "svm_c"});
+  learn.Bool("nested_fusion_weights", &options->nested_fusion_weights);
+  learn.Int("num_folds", 2, 1000, &options->folds.num_folds);
+  learn.Double("svm_c", "must be > 0", Positive, &options->svm.c);
+}
+
+// The costs of a config without "costs": <dataset_dir>/costs.csv, each finite and > 0.
+void ReadCostsFile(ExperimentConfig* config) {
+  const std::filesystem::path costs_path = config->dataset_dir / "costs.csv";
+  CheckDatasetFolder(*config);
+  CheckInputFile(costs_path);
+  config->costs_file = costs_path;
+  config->loop.costs = ReadActionCosts(costs_path);
+  for (const auto& [behavior, cost] : config->loop.costs) {
+    if (!std::isfinite(cost) || !(cost > 0)) {
+      throw ConfigError(costs_path.string() + ": cost of '" + behavior +
+                            "' must be a number > 0, got " + FormatDouble(cost),
+                        false);
+    }
+  }
+}
+
 }  // namespace
 
 Json ParseConfigJson(const std::string& text, const std::string& name) {
@@ -246,132 +389,24 @@ ExperimentConfig ParseExperimentConfig(const Json& json, const std::string& name
   if (!json.is_object())
     throw ConfigError(name + ": expected a JSON object, got " + Shown(json), false);
   const Reader root(json, "", namer);
-  root.CheckKeys({"dataset",
-                  "dataset_dir",
-                  "strategy",
-                  "attributes_per_query",
-                  "num_batches",
-                  "trials_per_batch",
-                  "num_test_trials",
-                  "budget_seconds",
-                  "max_steps",
-                  "max_trial_seconds",
-                  "discount",
-                  "failure_probability",
-                  "report_reward",
-                  "alpha",
-                  "beta",
-                  "delta",
-                  "bounded_shaping",
-                  "pretraining",
-                  "evaluate_on",
-                  "calibrated",
-                  "costs",
-                  "seeds",
-                  "solver",
-                  "learn",
-                  "keep_test_trials",
-                  "merge_repeated_recordings",
-                  "comment"});
+  CheckConfigKeys(root);
   ExperimentConfig config;
   config.name = name;
   config.origins = origins;
   config.json = json;
-  root.String("dataset", &config.dataset);
-  if (config.dataset.empty()) throw ConfigError(name + ": key 'dataset' is required", false);
-  std::string dir = "out/" + config.dataset;
-  root.String("dataset_dir", &dir);
-  config.dataset_dir = dir;
+  ParseDataset(root, &config);
   LoopOptions& loop = config.loop;
-  std::string strategy = "itrs";
-  root.String("strategy", &strategy);
-  try {
-    loop.strategy = StrategyFromString(strategy);
-  } catch (const std::invalid_argument& e) {
-    root.Fail("strategy", e.what());
-  }
-  const auto positive = [](double x) { return x > 0; };
-  const auto non_negative = [](double x) { return x >= 0; };
-  root.Int("attributes_per_query", 1, 4, &loop.attributes_per_query);
-  root.Int("num_batches", 0, 10000, &loop.num_batches);
-  root.Int("trials_per_batch", 0, 1000000, &loop.trials_per_batch);
-  root.Int("num_test_trials", 0, 10000000, &loop.num_test_trials);
-  root.Double("budget_seconds", "must be >= 0 (0: 50 for N = 1, 80 for N = 2)", non_negative,
-              &loop.budget_seconds);
-  root.Int("max_steps", 1, 1000000, &loop.max_steps);
-  root.Bool("merge_repeated_recordings", &loop.merge_repeated_recordings);
-  root.Double("max_trial_seconds", "must be >= 0 (0: 4 x the budget)", non_negative,
-              &loop.max_trial_seconds);
-  root.Double(
-      "discount", "must be in (0, 1)", [](double x) { return x > 0 && x < 1; }, &loop.discount);
-  root.Double(
-      "failure_probability", "must be in [0, 1)", [](double x) { return x >= 0 && x < 1; },
-      &loop.failure_probability);
-  root.Double("report_reward", "must be > 0", positive, &loop.report_reward);
-  root.Double("alpha", "must be >= 0", non_negative, &loop.itrs.alpha);
-  root.Double("beta", "must be >= 0", non_negative, &loop.itrs.beta);
-  if (root.Has("delta") && root.At("delta").is_string()) {
-    if (root.At("delta") != "auto")
-      root.Fail("delta", "expected a number > 0 or \"auto\", got " + Shown(root.At("delta")));
-    loop.auto_delta = true;
-  } else {
-    root.Double("delta", "must be > 0 or \"auto\"", positive, &loop.itrs.delta);
-  }
-  root.Bool("bounded_shaping", &loop.bounded_shaping);
-  std::string pretraining = "all-attributes";
-  root.String("pretraining", &pretraining);
-  if (pretraining == "query") {
-    loop.pretraining = LoopOptions::Pretraining::kQuery;
-  } else if (pretraining != "all-attributes") {
-    root.Fail("pretraining",
-              "expected \"all-attributes\" or \"query\", got \"" + pretraining + "\"");
-  }
-  std::string evaluate_on = "test";
-  root.String("evaluate_on", &evaluate_on);
-  if (evaluate_on != "test" && evaluate_on != "validation") {
-    root.Fail("evaluate_on", "expected \"test\" or \"validation\", got \"" + evaluate_on + "\"");
-  }
-  loop.evaluate_on_validation = evaluate_on == "validation";
-  root.Bool("keep_test_trials", &loop.keep_test_trials);
+  ParseRun(root, &loop);
+  ParseShaping(root, &loop);
+  ParseProtocol(root, &loop);
   root.Seeds("seeds", &config.seeds);
-  if (root.Has("solver")) {
-    const Reader solver = root.Object("solver");
-    solver.CheckKeys({"target_gap", "max_iterations", "max_seconds"});
-    solver.Double("target_gap", "must be >= 0", non_negative, &loop.solver.target_gap);
-    solver.Int("max_iterations", 0, std::numeric_limits<int>::max(), &loop.solver.max_iterations);
-    solver.Double("max_seconds", "must be > 0", positive, &loop.solver.max_seconds);
-  }
-  if (root.Has("calibrated")) {
-    const Reader calibrated = root.Object("calibrated");
-    calibrated.CheckKeys(
-        {"base_rate_prior", "shrink_theta", "fit_reliability", "fit_on_unseen_objects"});
-    calibrated.Bool("base_rate_prior", &loop.calibrated.base_rate_prior);
-    calibrated.Bool("shrink_theta", &loop.calibrated.shrink_theta);
-    calibrated.Bool("fit_reliability", &loop.calibrated.fit_reliability);
-    calibrated.Bool("fit_on_unseen_objects", &loop.calibrated.fit_on_unseen_objects);
-  }
-  if (root.Has("learn")) {
-    const Reader learn = root.Object("learn");
-    learn.CheckKeys({"nested_fusion_weights", "num_folds", "svm_c"});
-    learn.Bool("nested_fusion_weights", &loop.learn.nested_fusion_weights);
-    learn.Int("num_folds", 2, 1000, &loop.learn.folds.num_folds);
-    learn.Double("svm_c", "must be > 0", positive, &loop.learn.svm.c);
-  }
+  if (root.Has("solver")) ParseSolver(root.Object("solver"), &loop.solver);
+  if (root.Has("calibrated")) ParseCalibrated(root.Object("calibrated"), &loop.calibrated);
+  if (root.Has("learn")) ParseLearn(root.Object("learn"), &loop.learn);
   if (root.Has("costs")) {
     root.Costs("costs", &loop.costs);
   } else {
-    const std::filesystem::path costs_path = config.dataset_dir / "costs.csv";
-    CheckDatasetFolder(config);
-    CheckInputFile(costs_path);
-    config.costs_file = costs_path;
-    loop.costs = ReadActionCosts(costs_path);
-    for (const auto& [behavior, cost] : loop.costs) {
-      if (!std::isfinite(cost) || !(cost > 0)) {
-        throw ConfigError(costs_path.string() + ": cost of '" + behavior +
-                              "' must be a number > 0, got " + FormatDouble(cost),
-                          false);
-      }
-    }
+    ReadCostsFile(&config);
   }
   // Every field the keys reach is checked above, so this only guards against a gap.
   try {
