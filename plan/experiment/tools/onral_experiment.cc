@@ -4,6 +4,10 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
 
 #include "common/atomic_file.h"
 #include "common/csv.h"
@@ -16,6 +20,7 @@
 #include "plan/experiment/loop.h"
 #include "plan/experiment/output.h"
 
+namespace onral::plan {
 namespace {
 
 namespace fs = std::filesystem;
@@ -33,8 +38,8 @@ std::uint64_t ParseSeed(const std::string& text) {
   std::uint64_t seed = 0;
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), seed);
   if (text.empty() || error != std::errc() || end != text.data() + text.size()) {
-    throw onral::UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" +
-                            text + "'");
+    throw UsageError("--seed: expected a whole number in [0, 18446744073709551615], got '" + text +
+                     "'");
   }
   return seed;
 }
@@ -44,10 +49,10 @@ void CheckOutFolder(const fs::path& out) {
   std::error_code error;
   if (fs::exists(out, error)) {
     if (!fs::is_directory(out, error))
-      throw onral::UsageError("--out " + out.string() + ": is not a folder");
+      throw UsageError("--out " + out.string() + ": is not a folder");
     for (const char* name : kOutputs) {
       if (fs::is_directory(out / name, error))
-        throw onral::InputError((out / name).string() + ": is a directory");
+        throw InputError((out / name).string() + ": is a directory");
     }
     return;
   }
@@ -55,8 +60,7 @@ void CheckOutFolder(const fs::path& out) {
        parent = parent.parent_path()) {
     if (fs::exists(parent, error)) {
       if (!fs::is_directory(parent, error)) {
-        throw onral::UsageError("--out " + out.string() + ": " + parent.string() +
-                                " is not a folder");
+        throw UsageError("--out " + out.string() + ": " + parent.string() + " is not a folder");
       }
       break;
     }
@@ -68,141 +72,196 @@ void CheckOutFolder(const fs::path& out) {
 // writes will.
 void ProbeOutFolder(const fs::path& out) {
   try {
-    onral::AtomicFileWriter probe(out / kOutputs[0]);
+    AtomicFileWriter probe(out / kOutputs[0]);
   } catch (const std::exception& e) {
-    throw onral::InputError("--out " + out.string() + ": cannot write there (" + e.what() + ")");
+    throw InputError("--out " + out.string() + ": cannot write there (" + e.what() + ")");
   }
 }
 
-}  // namespace
+// The command line, one field per flag.
+struct ToolOptions {
+  std::string config_path, out_dir, dataset_dir, seed_text;
+  std::vector<std::string> overrides;
+  int threads = 1;
+  bool has_seed = false, has_dataset_dir = false;
+};
 
-int main(int argc, char** argv) {
-  return onral::RunTool("onral-experiment", [&] {
-    using namespace onral;
-    using namespace onral::plan;
-    CLI::App app{
-        "onral-experiment: runs the On-RAL loop (ITRS or a baseline) and writes curve.csv, "
-        "attribute_accuracy.csv, trials.jsonl and run.json"};
-    std::string config_path, out_dir, dataset_dir, seed_text;
-    std::vector<std::string> overrides;
-    int threads = 1;
-    app.add_option("--config", config_path, "JSON config (docs/experiments.md)")->required();
-    app.add_option("--out", out_dir, "output folder of this run")->required();
-    app.add_option("--seed", seed_text, "run this seed (default: the config's first seed)");
-    app.add_option("--dataset-dir", dataset_dir, "override the config's dataset_dir");
-    app.add_option("--set", overrides, "override a config key: key=value (dotted keys for nested)");
-    app.add_option("--threads", threads, "threads, 1..256 (results do not depend on it)");
-    ParseCommandLine(app, argc, argv);
+ToolOptions ParseFlags(int argc, char** argv) {
+  CLI::App app{
+      "onral-experiment: runs the On-RAL loop (ITRS or a baseline) and writes curve.csv, "
+      "attribute_accuracy.csv, trials.jsonl and run.json"};
+  ToolOptions flags;
+  app.add_option("--config", flags.config_path, "JSON config (docs/experiments.md)")->required();
+  app.add_option("--out", flags.out_dir, "output folder of this run")->required();
+  app.add_option("--seed", flags.seed_text, "run this seed (default: the config's first seed)");
+  app.add_option("--dataset-dir", flags.dataset_dir, "override the config's dataset_dir");
+  app.add_option("--set", flags.overrides,
+                 "override a config key: key=value (dotted keys for nested)");
+  app.add_option("--threads", flags.threads, "threads, 1..256 (results do not depend on it)");
+  ParseCommandLine(app, argc, argv);
+  flags.has_seed = app.count("--seed") > 0;
+  flags.has_dataset_dir = app.count("--dataset-dir") > 0;
+  return flags;
+}
 
-    // Everything is checked before the run starts: a run takes minutes to hours.
-    if (threads < 1 || threads > 256) {
-      throw UsageError("--threads: expected a whole number in [1, 256], got " +
-                       std::to_string(threads));
-    }
-    // Errors in a value given on the command line name its flag.
-    std::map<std::string, std::string> origins;
-    for (const auto& o : overrides) {
-      const auto eq = o.find('=');
-      if (eq != std::string::npos) origins[o.substr(0, eq)] = "--set " + o;
-    }
-    if (app.count("--seed") > 0) {
-      overrides.push_back("seeds=[" + std::to_string(ParseSeed(seed_text)) + "]");
-      origins["seeds"] = "--seed " + seed_text;
-    }
-    if (out_dir.empty()) throw UsageError("--out: expected a folder, got ''");
-    CheckOutFolder(out_dir);
+// Runs `parse`; a ConfigError whose value came from a flag is a usage error.
+void ReportFlagErrorsAsUsage(const std::function<void()>& parse) {
+  try {
+    parse();
+  } catch (const ConfigError& e) {
+    if (e.from_command_line) throw UsageError(e.what());
+    throw;
+  }
+}
+
+// The config file with the command line's overrides applied (--set, then --seed as "seeds",
+// then --dataset-dir); `origins` gets the flag that gave each key.
+nlohmann::json ReadConfigWithOverrides(const ToolOptions& flags, std::vector<std::string> overrides,
+                                       std::map<std::string, std::string>* origins) {
+  try {
+    CheckInputFile(flags.config_path, "--config");
+  } catch (const InputError& e) {
+    throw UsageError(e.what());
+  }
+  nlohmann::json json = ReadConfigFile(flags.config_path);
+  if (flags.has_dataset_dir) {
     try {
-      CheckInputFile(config_path, "--config");
+      CheckInputFolder(flags.dataset_dir, "--dataset-dir");
     } catch (const InputError& e) {
       throw UsageError(e.what());
     }
-    nlohmann::json json = ReadConfigFile(config_path);
-    if (app.count("--dataset-dir") > 0) {
-      try {
-        CheckInputFolder(dataset_dir, "--dataset-dir");
-      } catch (const InputError& e) {
-        throw UsageError(e.what());
-      }
-    }
-    try {
-      ApplyOverrides(&json, overrides);
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("--set ") + e.what());
-    }
-    // Set after the --set overrides, as a string whatever it looks like (no JSON parse).
-    if (app.count("--dataset-dir") > 0) {
-      if (!json.is_object()) throw InputError(config_path + ": expected a JSON object");
-      json["dataset_dir"] = dataset_dir;
-      origins["dataset_dir"] = "--dataset-dir " + dataset_dir;
-    }
-    ExperimentConfig config;
-    try {
-      config = ParseExperimentConfig(json, config_path, origins);
-      CheckDatasetFolder(config);
-    } catch (const ConfigError& e) {
-      if (e.from_command_line) throw UsageError(e.what());
-      throw;
-    }
-    // One run, one seed: make experiments passes each of its SEEDS with --seed.
-    if (config.seeds.size() > 1) {
-      throw InputError(
-          config_path + ": key 'seeds': lists " + std::to_string(config.seeds.size()) +
-          " seeds but a run takes one; pass --seed (make experiments passes each of its SEEDS)");
-    }
-    config.loop.seed = config.seeds.at(0);
-    config.loop.num_threads = threads;
+  }
+  try {
+    ApplyOverrides(&json, overrides);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--set ") + e.what());
+  }
+  // Set after the --set overrides, as a string whatever it looks like (no JSON parse).
+  if (flags.has_dataset_dir) {
+    if (!json.is_object()) throw InputError(flags.config_path + ": expected a JSON object");
+    json["dataset_dir"] = flags.dataset_dir;
+    (*origins)["dataset_dir"] = "--dataset-dir " + flags.dataset_dir;
+  }
+  return json;
+}
 
-    // attributes.txt is onral-learn's: refuse the output of a learn run that did not finish.
-    learn::CheckLearnComplete(config.dataset_dir);
-    const fs::path attributes_path = config.dataset_dir / "attributes.txt";
-    CheckInputFile(attributes_path);
-    CheckInputFile(config.dataset_dir / "labels.csv");
-    CheckInputFolder(config.dataset_dir / "features");
-    const auto attributes = learn::ReadAttributes(attributes_path);
-    const learn::Dataset recorded =
-        learn::LoadDataset(config.dataset_dir / "features", config.dataset_dir / "labels.csv");
-    try {
-      CheckExperimentInputs(config, recorded, attributes, attributes_path);
-    } catch (const ConfigError& e) {
-      if (e.from_command_line) throw UsageError(e.what());
-      throw;
-    }
-    ProbeOutFolder(out_dir);
-    RemoveStaleTemporaryFiles(out_dir);  // left by a run that was killed
-    // The effective config: with the costs actually used.
-    config.json["costs"] = config.loop.costs;
-
-    auto start = std::chrono::steady_clock::now();
-    std::fprintf(stderr, "onral-experiment: %s, %s, N=%d, seed %llu, %zu attributes, code %s\n",
-                 config.dataset.c_str(), StrategyName(config.loop.strategy).c_str(),
-                 config.loop.attributes_per_query,
-                 static_cast<unsigned long long>(config.loop.seed), attributes.size(),
-                 CodeVersion());
-    const LoopResult result =
-        RunOnralLoop(recorded, attributes, config.loop, [](const CurvePoint& p) {
-          std::fprintf(stderr,
-                       "  batch %2d  %.3f h  accuracy %.3f  cost %.1f s  (learn %.1fs, %d solves "
-                       "%.1fs, trials %.1fs)\n",
-                       p.batch, p.training_cost_hours, p.test_accuracy, p.mean_test_cost,
-                       p.learn_seconds, p.num_solves, p.solve_seconds, p.trial_seconds);
-        });
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const auto provenance = Provenance(config.json, config.loop.seed);
-    const fs::path out(out_dir);
-    WriteFileAtomically(out / "trials.jsonl", FormatTrialsJsonl(result, provenance));
-    WriteFileAtomically(out / "attribute_accuracy.csv", FormatAttributeCsv(result, provenance));
-    WriteFileAtomically(out / "observation_check.csv",
-                        FormatObservationCheckCsv(result, provenance));
-    WriteFileAtomically(out / "calibration.csv", FormatCalibrationCsv(result, provenance));
-    WriteFileAtomically(out / "run.json", FormatRunJson(result, provenance));
-    WriteFileAtomically(out / "curve.csv", FormatCurveCsv(result, provenance));
-    std::fprintf(
-        stderr, "onral-experiment: %ld simulated actions in %.1f s (%.0f per second) -> %s\n",
-        result.num_simulated_steps, seconds, result.num_simulated_steps / seconds, out_dir.c_str());
-    for (const std::string& warning : RunWarnings(result)) {
-      std::fprintf(stderr, "onral-experiment: warning: %s\n", warning.c_str());
-    }
-    return 0;
+// The run's config from the file and the flags, with its one seed and the thread count.
+// Everything is checked before the run starts: a run takes minutes to hours.
+ExperimentConfig LoadConfig(const ToolOptions& flags) {
+  if (flags.threads < 1 || flags.threads > 256) {
+    throw UsageError("--threads: expected a whole number in [1, 256], got " +
+                     std::to_string(flags.threads));
+  }
+  // Errors in a value given on the command line name its flag.
+  std::vector<std::string> overrides = flags.overrides;
+  std::map<std::string, std::string> origins;
+  for (const auto& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq != std::string::npos) origins[o.substr(0, eq)] = "--set " + o;
+  }
+  if (flags.has_seed) {
+    overrides.push_back("seeds=[" + std::to_string(ParseSeed(flags.seed_text)) + "]");
+    origins["seeds"] = "--seed " + flags.seed_text;
+  }
+  if (flags.out_dir.empty()) throw UsageError("--out: expected a folder, got ''");
+  CheckOutFolder(flags.out_dir);
+  const nlohmann::json json = ReadConfigWithOverrides(flags, std::move(overrides), &origins);
+  ExperimentConfig config;
+  ReportFlagErrorsAsUsage([&] {
+    config = ParseExperimentConfig(json, flags.config_path, origins);
+    CheckDatasetFolder(config);
   });
+  // One run, one seed: make experiments passes each of its SEEDS with --seed.
+  if (config.seeds.size() > 1) {
+    throw InputError(
+        flags.config_path + ": key 'seeds': lists " + std::to_string(config.seeds.size()) +
+        " seeds but a run takes one; pass --seed (make experiments passes each of its SEEDS)");
+  }
+  config.loop.seed = config.seeds.at(0);
+  config.loop.num_threads = flags.threads;
+  return config;
+}
+
+// What the loop learns from: the dataset's attribute list and its recorded trials.
+struct RunInputs {
+  fs::path attributes_path;
+  std::vector<std::string> attributes;
+  learn::Dataset recorded;
+};
+
+RunInputs LoadInputs(const ExperimentConfig& config) {
+  // attributes.txt is onral-learn's: refuse the output of a learn run that did not finish.
+  learn::CheckLearnComplete(config.dataset_dir);
+  RunInputs inputs;
+  inputs.attributes_path = config.dataset_dir / "attributes.txt";
+  CheckInputFile(inputs.attributes_path);
+  CheckInputFile(config.dataset_dir / "labels.csv");
+  CheckInputFolder(config.dataset_dir / "features");
+  inputs.attributes = learn::ReadAttributes(inputs.attributes_path);
+  inputs.recorded =
+      learn::LoadDataset(config.dataset_dir / "features", config.dataset_dir / "labels.csv");
+  ReportFlagErrorsAsUsage([&] {
+    CheckExperimentInputs(config, inputs.recorded, inputs.attributes, inputs.attributes_path);
+  });
+  return inputs;
+}
+
+// The run, its progress on stderr: a line at the start and one per batch.
+LoopResult RunLoop(const ExperimentConfig& config, const RunInputs& inputs) {
+  std::fprintf(stderr, "onral-experiment: %s, %s, N=%d, seed %llu, %zu attributes, code %s\n",
+               config.dataset.c_str(), StrategyName(config.loop.strategy).c_str(),
+               config.loop.attributes_per_query, static_cast<unsigned long long>(config.loop.seed),
+               inputs.attributes.size(), CodeVersion());
+  return RunOnralLoop(inputs.recorded, inputs.attributes, config.loop, [](const CurvePoint& p) {
+    std::fprintf(stderr,
+                 "  batch %2d  %.3f h  accuracy %.3f  cost %.1f s  (learn %.1fs, %d solves "
+                 "%.1fs, trials %.1fs)\n",
+                 p.batch, p.training_cost_hours, p.test_accuracy, p.mean_test_cost, p.learn_seconds,
+                 p.num_solves, p.solve_seconds, p.trial_seconds);
+  });
+}
+
+// Writes the run's files in kOutputs' order, curve.csv last.
+void WriteOutputs(const fs::path& out, const ExperimentConfig& config, const LoopResult& result) {
+  const auto provenance = Provenance(config.json, config.loop.seed);
+  WriteFileAtomically(out / "trials.jsonl", FormatTrialsJsonl(result, provenance));
+  WriteFileAtomically(out / "attribute_accuracy.csv", FormatAttributeCsv(result, provenance));
+  WriteFileAtomically(out / "observation_check.csv", FormatObservationCheckCsv(result, provenance));
+  WriteFileAtomically(out / "calibration.csv", FormatCalibrationCsv(result, provenance));
+  WriteFileAtomically(out / "run.json", FormatRunJson(result, provenance));
+  WriteFileAtomically(out / "curve.csv", FormatCurveCsv(result, provenance));
+}
+
+// The closing lines on stderr: the simulation's speed, then the run's warnings.
+void Report(const LoopResult& result, double seconds, const std::string& out_dir) {
+  std::fprintf(
+      stderr, "onral-experiment: %ld simulated actions in %.1f s (%.0f per second) -> %s\n",
+      result.num_simulated_steps, seconds, result.num_simulated_steps / seconds, out_dir.c_str());
+  for (const std::string& warning : RunWarnings(result)) {
+    std::fprintf(stderr, "onral-experiment: warning: %s\n", warning.c_str());
+  }
+}
+
+int RunExperiment(int argc, char** argv) {
+  const ToolOptions flags = ParseFlags(argc, argv);
+  ExperimentConfig config = LoadConfig(flags);
+  const RunInputs inputs = LoadInputs(config);
+  ProbeOutFolder(flags.out_dir);
+  RemoveStaleTemporaryFiles(flags.out_dir);  // left by a run that was killed
+  // The effective config: with the costs actually used.
+  config.json["costs"] = config.loop.costs;
+  const auto start = std::chrono::steady_clock::now();
+  const LoopResult result = RunLoop(config, inputs);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  WriteOutputs(flags.out_dir, config, result);
+  Report(result, seconds, flags.out_dir);
+  return 0;
+}
+
+}  // namespace
+}  // namespace onral::plan
+
+int main(int argc, char** argv) {
+  return onral::RunTool("onral-experiment", [&] { return onral::plan::RunExperiment(argc, argv); });
 }
