@@ -47,6 +47,21 @@ void SilenceLibsvm() {
   static std::once_flag once;
   std::call_once(once, [] { svm_set_print_string_function(&Silent); });
 }
+
+// A binary C-SVC model file as svm_save_model() writes it, read and checked here in full.
+// libsvm's own reader is never called: it trusts the file's counts (a huge total_sv is
+// allocated, a short file is read past its end) and prints its complaints to stderr.
+struct ModelFile {
+  std::map<std::string, std::size_t> seen;  // header key -> line index
+  std::string kernel;                       // linear or rbf
+  double gamma = 0;
+  long long nr_class = -1, total_sv = -1;
+  std::vector<long long> labels, nr_sv;
+  std::vector<double> rho;
+  std::vector<double> coefficients;  // one per support vector (none when nr_class is 1)
+  std::vector<svm_node> nodes;       // each vector's index:value pairs, -1 terminated
+  std::vector<std::size_t> starts;   // the first node of each vector
+};
 }  // namespace
 
 struct SvmClassifier::Impl {
@@ -62,9 +77,23 @@ struct SvmClassifier::Impl {
   std::vector<double> sv_blocks, coefficients;
   double rho = 0;
 
+  // A model read from a file: libsvm's struct over arrays owned here (never libsvm's to free).
+  struct LoadedModel {
+    svm_model model{};
+    std::vector<int> labels, nr_sv;
+    std::vector<double> rho, coefficients;
+    double* coefficient_rows[1] = {nullptr};
+    std::vector<svm_node> nodes;
+    std::vector<svm_node*> vectors;
+  };
+  std::unique_ptr<LoadedModel> loaded;
+
   ~Impl() {
-    if (model != nullptr) svm_free_and_destroy_model(&model);
+    if (model != nullptr && loaded == nullptr) svm_free_and_destroy_model(&model);
   }
+
+  // Points `model` at the support vectors and header values of `file`, which it takes over.
+  void Adopt(ModelFile file);
 
   void PrepareDense() {
     dense = model->param.kernel_type == LINEAR && svm_get_nr_class(model) == 2 && model->l > 0;
@@ -339,7 +368,7 @@ bool ParseFinite(std::string_view text, double* value) {
 }
 
 // The lines of a text file (without "\n" or a trailing "\r"), refusing folders, NUL bytes and
-// a byte-order mark (libsvm reads these files itself and would misread them).
+// a byte-order mark (svm_save_model never writes them; another tool wrote such a file).
 std::vector<std::string> ReadLines(const std::string& path) {
   const std::string text = ReadFile(path);
   if (text.rfind("\xEF\xBB\xBF", 0) == 0)
@@ -361,162 +390,214 @@ std::vector<std::string> ReadLines(const std::string& path) {
   return lines;
 }
 
-// Checks a libsvm model file completely before svm_load_model() reads it: svm_load_model
-// trusts its counts (a huge total_sv is allocated, a short file is read past its end, a
-// missing label or rho line leaves a null pointer). Accepts what svm_save_model() writes for
-// a binary C-SVC with a linear or RBF kernel whose indices are within `num_features`.
-void ValidateModelFile(const std::string& path, std::size_t num_features) {
-  const std::vector<std::string> lines = ReadLines(path);
-  auto fail = [&](std::size_t index, const std::string& message) -> void {
-    throw InputError(path + ":" + std::to_string(index + 1) + ": " + message);
-  };
-  std::map<std::string, std::size_t> seen;  // header key -> line index
-  std::string kernel;
-  long long nr_class = -1, total_sv = -1;
-  std::vector<long long> labels, nr_sv;
-  std::size_t i = 0;
-  for (; i < lines.size(); ++i) {
-    const auto tokens = Tokens(lines[i]);
-    if (tokens.empty()) continue;
-    const std::string key(tokens[0]);
-    if (key == "SV") {
-      if (tokens.size() != 1) fail(i, "expected 'SV' alone on its line");
-      break;
-    }
-    static const std::set<std::string> kKeys = {"svm_type", "kernel_type", "gamma", "nr_class",
-                                                "total_sv", "rho",         "label", "nr_sv",
-                                                "probA",    "probB"};
-    if (!kKeys.count(key))
-      fail(i, "unexpected header key '" + key + "' (expected a binary C-SVC model)");
-    if (const auto it = seen.find(key); it != seen.end()) {
-      fail(i, "'" + key + "' repeated (first at line " + std::to_string(it->second + 1) + ")");
-    }
-    seen[key] = i;
-    const std::size_t values = tokens.size() - 1;
-    auto one_value = [&] {
-      if (values != 1) fail(i, "'" + key + "' expects 1 value, got " + std::to_string(values));
-      return tokens[1];
-    };
-    if (key == "svm_type") {
-      if (one_value() != "c_svc")
-        fail(i, "svm_type '" + std::string(tokens[1]) + "', expected c_svc");
-    } else if (key == "kernel_type") {
-      kernel = std::string(one_value());
-      if (kernel != "linear" && kernel != "rbf")
-        fail(i, "kernel_type '" + kernel + "', expected linear or rbf");
-    } else if (key == "gamma") {
-      double gamma = 0;
-      if (!ParseFinite(one_value(), &gamma) || !(gamma > 0))
-        fail(i, "gamma: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
-    } else if (key == "nr_class") {
-      if (!ParseInt(one_value(), &nr_class) || nr_class < 1 || nr_class > 2) {
-        fail(i, "nr_class: expected 1 or 2 (a binary classifier), got '" + std::string(tokens[1]) +
-                    "'");
+// "<path>:<line>: <message>" for the line at `index`.
+[[noreturn]] void FailAt(const std::string& path, std::size_t index, const std::string& message) {
+  throw InputError(path + ":" + std::to_string(index + 1) + ": " + message);
+}
+
+// label and nr_sv (one value per class) or rho, probA and probB (one per pair of classes).
+void ReadPerClassValues(const std::string& path, std::size_t i, const std::string& key,
+                        const std::vector<std::string_view>& tokens, ModelFile* file) {
+  const long long nr_class = file->nr_class;
+  if (nr_class < 0) FailAt(path, i, "'" + key + "' before nr_class");
+  const bool per_class = key == "label" || key == "nr_sv";
+  const std::size_t values = tokens.size() - 1;
+  const std::size_t expected = per_class ? nr_class : nr_class * (nr_class - 1) / 2;
+  if (values != expected) {
+    FailAt(path, i,
+           "'" + key + "' expects " + std::to_string(expected) + " value" +
+               (expected == 1 ? "" : "s") + " (nr_class " + std::to_string(nr_class) + "), got " +
+               std::to_string(values));
+  }
+  for (std::size_t k = 1; k < tokens.size(); ++k) {
+    if (per_class) {
+      long long v = 0;
+      if (!ParseInt(tokens[k], &v) || v < 0 || (key == "label" && v > 1) || v > INT_MAX) {
+        FailAt(path, i,
+               key + " value " + std::to_string(k) + ": expected " +
+                   (key == "label" ? "0 or 1" : "a count") + ", got '" + std::string(tokens[k]) +
+                   "'");
       }
-    } else if (key == "total_sv") {
-      if (!ParseInt(one_value(), &total_sv) || total_sv < 0 || total_sv > INT_MAX) {
-        fail(i, "total_sv: expected a count 0.." + std::to_string(INT_MAX) + ", got '" +
-                    std::string(tokens[1]) + "'");
-      }
+      (key == "label" ? file->labels : file->nr_sv).push_back(v);
     } else {
-      // Per-class (label, nr_sv) or per-pair (rho, probA, probB) values: need nr_class first.
-      if (nr_class < 0) fail(i, "'" + key + "' before nr_class");
-      const bool per_class = key == "label" || key == "nr_sv";
-      const std::size_t expected = per_class ? nr_class : nr_class * (nr_class - 1) / 2;
-      if (values != expected) {
-        fail(i, "'" + key + "' expects " + std::to_string(expected) + " value" +
-                    (expected == 1 ? "" : "s") + " (nr_class " + std::to_string(nr_class) +
-                    "), got " + std::to_string(values));
-      }
-      for (std::size_t k = 1; k < tokens.size(); ++k) {
-        if (per_class) {
-          long long v = 0;
-          if (!ParseInt(tokens[k], &v) || v < 0 || (key == "label" && v > 1) || v > INT_MAX) {
-            fail(i, key + " value " + std::to_string(k) + ": expected " +
-                        (key == "label" ? "0 or 1" : "a count") + ", got '" +
-                        std::string(tokens[k]) + "'");
-          }
-          (key == "label" ? labels : nr_sv).push_back(v);
-        } else {
-          double v = 0;
-          if (!ParseFinite(tokens[k], &v))
-            fail(i, key + " value " + std::to_string(k) + ": expected a finite number, got '" +
-                        std::string(tokens[k]) + "'");
-        }
-      }
-    }
-  }
-  const std::size_t sv_line = i;
-  if (sv_line == lines.size())
-    fail(lines.empty() ? 0 : lines.size() - 1, "no 'SV' line (truncated or not a libsvm model)");
-  for (const char* key :
-       {"svm_type", "kernel_type", "nr_class", "total_sv", "rho", "label", "nr_sv"}) {
-    if (!seen.count(key)) fail(sv_line, std::string("header has no '") + key + "' line");
-  }
-  if (kernel == "rbf" && !seen.count("gamma"))
-    fail(seen["kernel_type"], "an rbf kernel needs a gamma line");
-  if (kernel != "rbf" && seen.count("gamma"))
-    fail(seen["gamma"], "gamma given for a linear kernel");
-  if (seen.count("probA") != seen.count("probB"))
-    fail(seen.count("probA") ? seen["probA"] : seen["probB"], "probA and probB come together");
-  if (nr_class == 2 && labels[0] == labels[1]) fail(seen["label"], "the two labels are equal");
-  long long sum = 0;
-  for (long long n : nr_sv) sum += n;
-  if (sum != total_sv) {
-    fail(seen["nr_sv"], "nr_sv sums to " + std::to_string(sum) + ", total_sv (line " +
-                            std::to_string(seen["total_sv"] + 1) + ") is " +
-                            std::to_string(total_sv));
-  }
-  // Support vectors: one a line, no blank lines among them (libsvm would read one as a vector),
-  // blank lines allowed at the end.
-  std::size_t end = lines.size();
-  while (end > sv_line + 1 && Tokens(lines[end - 1]).empty()) --end;
-  const std::size_t present = end - (sv_line + 1);
-  if (static_cast<long long>(present) != total_sv) {
-    fail(seen["total_sv"], "total_sv is " + std::to_string(total_sv) + " but the file holds " +
-                               std::to_string(present) + " support-vector line" +
-                               (present == 1 ? "" : "s") + " (after line " +
-                               std::to_string(sv_line + 1) + ")");
-  }
-  const std::size_t coefficients = static_cast<std::size_t>(nr_class - 1);
-  for (std::size_t k = sv_line + 1; k < end; ++k) {
-    const auto tokens = Tokens(lines[k]);
-    if (tokens.size() < coefficients)
-      fail(k, "expected " + std::to_string(coefficients) +
-                  " coefficient(s) before the index:value pairs");
-    for (std::size_t c = 0; c < coefficients; ++c) {
       double v = 0;
-      if (!ParseFinite(tokens[c], &v))
-        fail(k, "coefficient: expected a finite number, got '" + std::string(tokens[c]) + "'");
-    }
-    long long last = 0;
-    for (std::size_t t = coefficients; t < tokens.size(); ++t) {
-      const std::string_view token = tokens[t];
-      const std::size_t colon = token.find(':');
-      long long index = 0;
-      double value = 0;
-      if (colon == std::string_view::npos || !ParseInt(token.substr(0, colon), &index) ||
-          !ParseFinite(token.substr(colon + 1), &value)) {
-        fail(k, "expected index:value with a finite value, got '" + std::string(token) + "'");
-      }
-      if (index < 1 || index > static_cast<long long>(num_features)) {
-        fail(k, "index " + std::to_string(index) + " outside 1.." + std::to_string(num_features) +
-                    " (the features of the .scale file)");
-      }
-      if (index <= last)
-        fail(k, "index " + std::to_string(index) + " after " + std::to_string(last) +
-                    ": indices must increase");
-      last = index;
+      if (!ParseFinite(tokens[k], &v))
+        FailAt(path, i,
+               key + " value " + std::to_string(k) + ": expected a finite number, got '" +
+                   std::string(tokens[k]) + "'");
+      if (key == "rho") file->rho.push_back(v);
     }
   }
 }
 
-}  // namespace
+// The value of a one-value header key, or the per-class values of the others, into `file`.
+void ReadHeaderValues(const std::string& path, std::size_t i, const std::string& key,
+                      const std::vector<std::string_view>& tokens, ModelFile* file) {
+  auto one_value = [&] {
+    const std::size_t values = tokens.size() - 1;
+    if (values != 1)
+      FailAt(path, i, "'" + key + "' expects 1 value, got " + std::to_string(values));
+    return tokens[1];
+  };
+  if (key == "svm_type") {
+    if (one_value() != "c_svc")
+      FailAt(path, i, "svm_type '" + std::string(tokens[1]) + "', expected c_svc");
+  } else if (key == "kernel_type") {
+    file->kernel = std::string(one_value());
+    if (file->kernel != "linear" && file->kernel != "rbf")
+      FailAt(path, i, "kernel_type '" + file->kernel + "', expected linear or rbf");
+  } else if (key == "gamma") {
+    if (!ParseFinite(one_value(), &file->gamma) || !(file->gamma > 0))
+      FailAt(path, i, "gamma: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
+  } else if (key == "nr_class") {
+    if (!ParseInt(one_value(), &file->nr_class) || file->nr_class < 1 || file->nr_class > 2) {
+      FailAt(
+          path, i,
+          "nr_class: expected 1 or 2 (a binary classifier), got '" + std::string(tokens[1]) + "'");
+    }
+  } else if (key == "total_sv") {
+    if (!ParseInt(one_value(), &file->total_sv) || file->total_sv < 0 || file->total_sv > INT_MAX) {
+      FailAt(path, i,
+             "total_sv: expected a count 0.." + std::to_string(INT_MAX) + ", got '" +
+                 std::string(tokens[1]) + "'");
+    }
+  } else {
+    ReadPerClassValues(path, i, key, tokens, file);
+  }
+}
 
-SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
-  SilenceLibsvm();
-  auto impl = std::make_unique<Impl>();
-  const std::string scale_path = model_path.string() + ".scale";
+// The header lines up to 'SV', each a known key given once; returns the index of the 'SV' line.
+std::size_t ReadModelHeader(const std::string& path, const std::vector<std::string>& lines,
+                            ModelFile* file) {
+  static const std::set<std::string> kKeys = {"svm_type", "kernel_type", "gamma", "nr_class",
+                                              "total_sv", "rho",         "label", "nr_sv",
+                                              "probA",    "probB"};
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const auto tokens = Tokens(lines[i]);
+    if (tokens.empty()) continue;
+    const std::string key(tokens[0]);
+    if (key == "SV") {
+      if (tokens.size() != 1) FailAt(path, i, "expected 'SV' alone on its line");
+      return i;
+    }
+    if (!kKeys.count(key))
+      FailAt(path, i, "unexpected header key '" + key + "' (expected a binary C-SVC model)");
+    if (const auto it = file->seen.find(key); it != file->seen.end()) {
+      FailAt(path, i,
+             "'" + key + "' repeated (first at line " + std::to_string(it->second + 1) + ")");
+    }
+    file->seen[key] = i;
+    ReadHeaderValues(path, i, key, tokens, file);
+  }
+  FailAt(path, lines.empty() ? 0 : lines.size() - 1,
+         "no 'SV' line (truncated or not a libsvm model)");
+}
+
+// The header as a whole: every key prediction needs, gamma exactly for rbf, probA with probB,
+// two distinct labels, nr_sv summing to total_sv, and no support vector for a single class.
+void CheckModelHeader(const std::string& path, std::size_t sv_line, const ModelFile& file) {
+  const auto& seen = file.seen;
+  for (const char* key :
+       {"svm_type", "kernel_type", "nr_class", "total_sv", "rho", "label", "nr_sv"}) {
+    if (!seen.count(key)) FailAt(path, sv_line, std::string("header has no '") + key + "' line");
+  }
+  if (file.kernel == "rbf" && !seen.count("gamma"))
+    FailAt(path, seen.at("kernel_type"), "an rbf kernel needs a gamma line");
+  if (file.kernel != "rbf" && seen.count("gamma"))
+    FailAt(path, seen.at("gamma"), "gamma given for a linear kernel");
+  if (seen.count("probA") != seen.count("probB"))
+    FailAt(path, seen.count("probA") ? seen.at("probA") : seen.at("probB"),
+           "probA and probB come together");
+  if (file.nr_class == 2 && file.labels[0] == file.labels[1])
+    FailAt(path, seen.at("label"), "the two labels are equal");
+  long long sum = 0;
+  for (long long n : file.nr_sv) sum += n;
+  if (sum != file.total_sv) {
+    FailAt(path, seen.at("nr_sv"),
+           "nr_sv sums to " + std::to_string(sum) + ", total_sv (line " +
+               std::to_string(seen.at("total_sv") + 1) + ") is " + std::to_string(file.total_sv));
+  }
+  // svm_train keeps no support vector when training saw one class; libsvm's reader would
+  // store their coefficients in an array of none.
+  if (file.nr_class == 1 && file.total_sv > 0) {
+    FailAt(path, seen.at("total_sv"),
+           "total_sv is " + std::to_string(file.total_sv) +
+               " with nr_class 1 (a one-class model has no support vectors)");
+  }
+}
+
+// One support-vector line: nr_class - 1 coefficients, then index:value pairs with finite
+// values and increasing indices within 1..num_features.
+void ReadSupportVector(const std::string& path, std::size_t k,
+                       const std::vector<std::string_view>& tokens, std::size_t num_features,
+                       ModelFile* file) {
+  const std::size_t coefficients = static_cast<std::size_t>(file->nr_class - 1);
+  if (tokens.size() < coefficients)
+    FailAt(path, k,
+           "expected " + std::to_string(coefficients) +
+               " coefficient(s) before the index:value pairs");
+  for (std::size_t c = 0; c < coefficients; ++c) {
+    double v = 0;
+    if (!ParseFinite(tokens[c], &v))
+      FailAt(path, k,
+             "coefficient: expected a finite number, got '" + std::string(tokens[c]) + "'");
+    file->coefficients.push_back(v);
+  }
+  file->starts.push_back(file->nodes.size());
+  long long last = 0;
+  for (std::size_t t = coefficients; t < tokens.size(); ++t) {
+    const std::string_view token = tokens[t];
+    const std::size_t colon = token.find(':');
+    long long index = 0;
+    double value = 0;
+    if (colon == std::string_view::npos || !ParseInt(token.substr(0, colon), &index) ||
+        !ParseFinite(token.substr(colon + 1), &value)) {
+      FailAt(path, k, "expected index:value with a finite value, got '" + std::string(token) + "'");
+    }
+    if (index < 1 || index > static_cast<long long>(num_features)) {
+      FailAt(path, k,
+             "index " + std::to_string(index) + " outside 1.." + std::to_string(num_features) +
+                 " (the features of the .scale file)");
+    }
+    if (index <= last)
+      FailAt(path, k,
+             "index " + std::to_string(index) + " after " + std::to_string(last) +
+                 ": indices must increase");
+    last = index;
+    file->nodes.push_back({static_cast<int>(index), value});
+  }
+  file->nodes.push_back({-1, 0.0});
+}
+
+// The lines after 'SV': total_sv support vectors, one a line, blank lines only at the end.
+void ReadSupportVectors(const std::string& path, const std::vector<std::string>& lines,
+                        std::size_t sv_line, std::size_t num_features, ModelFile* file) {
+  std::size_t end = lines.size();
+  while (end > sv_line + 1 && Tokens(lines[end - 1]).empty()) --end;
+  const std::size_t present = end - (sv_line + 1);
+  if (static_cast<long long>(present) != file->total_sv) {
+    FailAt(path, file->seen.at("total_sv"),
+           "total_sv is " + std::to_string(file->total_sv) + " but the file holds " +
+               std::to_string(present) + " support-vector line" + (present == 1 ? "" : "s") +
+               " (after line " + std::to_string(sv_line + 1) + ")");
+  }
+  for (std::size_t k = sv_line + 1; k < end; ++k)
+    ReadSupportVector(path, k, Tokens(lines[k]), num_features, file);
+}
+
+// A model file read in full; its indices must lie within `num_features`.
+ModelFile ReadModelFile(const std::string& path, std::size_t num_features) {
+  const std::vector<std::string> lines = ReadLines(path);
+  ModelFile file;
+  const std::size_t sv_line = ReadModelHeader(path, lines, &file);
+  CheckModelHeader(path, sv_line, file);
+  ReadSupportVectors(path, lines, sv_line, num_features, &file);
+  return file;
+}
+
+// The `.scale` file beside a model: one 'mean std' a line ('#' starts a comment).
+void ReadScaleFile(const std::string& scale_path, std::vector<double>* mean,
+                   std::vector<double>* inverse_std) {
   const std::vector<std::string> lines = ReadLines(scale_path);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const auto tokens = Tokens(lines[i]);
@@ -525,24 +606,52 @@ SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
     if (tokens.size() != 2)
       throw InputError(where + "expected 'mean std', got " + std::to_string(tokens.size()) +
                        " fields");
-    double mean = 0, sd = 0;
-    if (!ParseFinite(tokens[0], &mean))
+    double m = 0, sd = 0;
+    if (!ParseFinite(tokens[0], &m))
       throw InputError(where + "mean: expected a finite number, got '" + std::string(tokens[0]) +
                        "'");
     if (!ParseFinite(tokens[1], &sd) || !(sd > 0) || !std::isfinite(1.0 / sd)) {
       throw InputError(where + "std: expected a finite number > 0, got '" + std::string(tokens[1]) +
                        "'");
     }
-    impl->mean.push_back(mean);
-    impl->inverse_std.push_back(1.0 / sd);
+    mean->push_back(m);
+    inverse_std->push_back(1.0 / sd);
   }
-  if (impl->mean.empty())
+  if (mean->empty())
     throw InputError(scale_path + ": empty file (expected one 'mean std' per feature)");
-  ValidateModelFile(model_path.string(), impl->mean.size());
-  impl->model = svm_load_model(model_path.c_str());
-  if (impl->model == nullptr) throw InputError(model_path.string() + ": not a libsvm model file");
-  if (svm_get_svm_type(impl->model) != C_SVC)
-    throw InputError(model_path.string() + ": not a C-SVC model");
+}
+
+}  // namespace
+
+void SvmClassifier::Impl::Adopt(ModelFile file) {
+  loaded = std::make_unique<LoadedModel>();
+  LoadedModel& own = *loaded;
+  own.labels.assign(file.labels.begin(), file.labels.end());
+  own.nr_sv.assign(file.nr_sv.begin(), file.nr_sv.end());
+  own.rho = std::move(file.rho);
+  own.coefficients = std::move(file.coefficients);
+  own.coefficient_rows[0] = own.coefficients.data();
+  own.nodes = std::move(file.nodes);
+  for (std::size_t start : file.starts) own.vectors.push_back(own.nodes.data() + start);
+  svm_model& m = own.model;
+  m.param.svm_type = C_SVC;
+  m.param.kernel_type = file.kernel == "rbf" ? RBF : LINEAR;
+  m.param.gamma = file.gamma;
+  m.nr_class = static_cast<int>(file.nr_class);
+  m.l = static_cast<int>(file.total_sv);
+  m.SV = own.vectors.data();
+  m.sv_coef = own.coefficient_rows;
+  m.rho = own.rho.data();
+  m.label = own.labels.data();
+  m.nSV = own.nr_sv.data();
+  m.free_sv = 0;
+  model = &m;
+}
+
+SvmClassifier SvmClassifier::Load(const std::filesystem::path& model_path) {
+  auto impl = std::make_unique<Impl>();
+  ReadScaleFile(model_path.string() + ".scale", &impl->mean, &impl->inverse_std);
+  impl->Adopt(ReadModelFile(model_path.string(), impl->mean.size()));
   impl->sign = impl->model->label[0] == 1 ? 1 : -1;
   impl->PrepareDense();
   return SvmClassifier(std::move(impl));

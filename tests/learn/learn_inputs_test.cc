@@ -143,6 +143,21 @@ TEST(SvmModelFileTest, HeaderKeysAndPerClassCounts) {
             "M:2: an rbf kernel needs a gamma line");
 }
 
+// What svm_train keeps when training saw one class: no support vectors, its label predicted.
+TEST(SvmModelFileTest, OneClassModelsHoldNoSupportVectors) {
+  const std::string one_class =
+      "svm_type c_svc\nkernel_type linear\nnr_class 1\ntotal_sv 0\nrho\nlabel 1\nnr_sv 0\nSV\n";
+  EXPECT_EQ(LoadError("one_class", one_class), "loaded");
+  const auto path = testing::Scratch("learn_inputs_one_class") / "look_color.svm";
+  Write(path, one_class);
+  Write(path.string() + ".scale", kScale);
+  EXPECT_TRUE(SvmClassifier::Load(path).Predict(std::vector<double>{-5.0, 5.0}));
+  EXPECT_EQ(LoadError("one_class_vectors", Replace(Replace(one_class, "total_sv 0", "total_sv 2"),
+                                                   "nr_sv 0", "nr_sv 2") +
+                                               "1:0.5\n2:0.25\n"),
+            "M:4: total_sv is 2 with nr_class 1 (a one-class model has no support vectors)");
+}
+
 TEST(SvmModelFileTest, SupportVectorLines) {
   const std::string header = kHeader;
   const std::string rest = "0.25 1:0.75 2:-0.5\n-0.25 1:-1 2:0.5\n-0.25 1:-0.875 2:0.25\n";
@@ -454,6 +469,44 @@ TEST(LearnCliTest, PredictWritesNothingOnAnError) {
       RunLearn(predict + (dir / "features" / "look_color.csv").string(), dir.parent_path());
   EXPECT_EQ(missing.status, 1);
   EXPECT_EQ(missing.out, "");
+}
+
+// Model files that libsvm's own reader would complain about on stderr ("unknown svm type.",
+// "ERROR: fscanf failed to read model", ...): predict prints our one line naming the file.
+TEST(LearnCliTest, BrokenModelFilesAreOneLineOfOurs) {
+  const auto dir = MakeDataset("broken_model");
+  ASSERT_EQ(RunLearn(RunArgs(dir), dir.parent_path()).status, 0);
+  const auto model = dir / "models" / "red" / "look_color.svm";
+  const std::string saved = ReadFile(model);
+  const std::string header = saved.substr(0, saved.find("SV\n") + 3);
+  const std::string vectors = saved.substr(header.size());
+  const struct {
+    std::string text, where_and_what;
+  } cases[] = {
+      {"svm_type c_svc\nkernel_type linear\nnr_class", ":3: 'nr_class' expects 1 value, got 0"},
+      {header.substr(0, header.find("rho")), ":4: no 'SV' line (truncated or not a libsvm model)"},
+      {Replace(header, "c_svc", "nu_svc") + vectors, ":1: svm_type 'nu_svc', expected c_svc"},
+      {Replace(header, "linear", "polynomial") + vectors,
+       ":2: kernel_type 'polynomial', expected linear or rbf"},
+      {Replace(header, "nr_class 2\n", "nr_class 2\ndegree 3\n") + vectors,
+       ":4: unexpected header key 'degree' (expected a binary C-SVC model)"},
+      {"", ":1: no 'SV' line (truncated or not a libsvm model)"},
+  };
+  for (const auto& c : cases) {
+    Write(model, c.text);
+    const auto predict = RunLearn("predict --models " + (dir / "models").string() + " --features " +
+                                      (dir / "features" / "look_color.csv").string(),
+                                  dir.parent_path());
+    EXPECT_EQ(predict.status, 1) << c.where_and_what;
+    EXPECT_EQ(predict.out, "");
+    EXPECT_EQ(predict.err, "onral-learn: error: " + model.string() + c.where_and_what + "\n");
+  }
+  Write(model, saved);
+  EXPECT_EQ(RunLearn("predict --models " + (dir / "models").string() + " --features " +
+                         (dir / "features" / "look_color.csv").string(),
+                     dir.parent_path())
+                .err,
+            "");
 }
 
 // A small set under the default thresholds: the error names the flags, the counts found and

@@ -94,6 +94,36 @@ TEST(SvmClassifierTest, DecisionEqualsLibsvmBitForBit) {
   EXPECT_EQ(std::isnan(trained.Decision(r)), std::isnan(trained.LibsvmDecision(r)));
 }
 
+// Our reader takes every value libsvm wrote: the loaded model saved again is the same file.
+TEST(SvmClassifierTest, ALoadedModelSavesTheFileItWasReadFrom) {
+  std::vector<double> rows;
+  std::vector<bool> labels;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> value(0.0, 1.0);
+  for (int i = 0; i < 30; ++i) {
+    for (int j = 0; j < 3; ++j) rows.push_back(j == 2 && i % 3 == 0 ? 0.0 : value(rng));
+    labels.push_back(rows[rows.size() - 3] + value(rng) > 0);
+  }
+  for (KernelType kernel : {KernelType::kLinear, KernelType::kRbf}) {
+    SvmOptions options;
+    options.kernel = kernel;
+    const auto dir = testing::Scratch("svm_resave_" + ToString(kernel));
+    SvmClassifier::Train(rows, 3, labels, options).Save(dir / "m.svm");
+    SvmClassifier::Load(dir / "m.svm").Save(dir / "again.svm");
+    EXPECT_EQ(ReadFile((dir / "again.svm").string()), ReadFile((dir / "m.svm").string()));
+    const std::string scale = ReadFile((dir / "m.svm.scale").string());
+    const std::string again = ReadFile((dir / "again.svm.scale").string());
+    EXPECT_EQ(again.substr(again.find('\n')), scale.substr(scale.find('\n')));  // but the name
+  }
+  // One class in training: no support vectors, and the loaded model still predicts it.
+  const auto dir = testing::Scratch("svm_resave_one_class");
+  SvmClassifier::Train(rows, 3, std::vector<bool>(30, false), {}).Save(dir / "m.svm");
+  const auto loaded = SvmClassifier::Load(dir / "m.svm");
+  EXPECT_FALSE(loaded.Predict(std::vector<double>{1.0, 2.0, 3.0}));
+  loaded.Save(dir / "again.svm");
+  EXPECT_EQ(ReadFile((dir / "again.svm").string()), ReadFile((dir / "m.svm").string()));
+}
+
 TEST(SvmClassifierTest, ScalingComesFromTrainingRowsOnly) {
   // Training rows x = 0, 2, 4, 6 -> mean 3, population std sqrt(5).
   std::vector<double> rows{0, 2, 4, 6};
