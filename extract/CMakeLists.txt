@@ -19,9 +19,13 @@ if(ONRAL_BUILD_EXTRACT)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(SNDFILE REQUIRED IMPORTED_TARGET sndfile)
   pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+  # PNG and JPEG decoding with our own error handlers (image_decoders.cc).
+  find_package(PNG REQUIRED)
+  find_package(JPEG REQUIRED)
 
   add_library(onral_extract STATIC
     image.cc
+    image_decoders.cc
     surf.cc
     visual_words.cc
     color_histogram.cc
@@ -35,7 +39,8 @@ if(ONRAL_BUILD_EXTRACT)
   target_include_directories(onral_extract PUBLIC ${CMAKE_SOURCE_DIR})
   target_link_libraries(onral_extract
     PUBLIC onral_extract_core onral_common
-    PRIVATE ${OpenCV_LIBS} PkgConfig::SNDFILE PkgConfig::FFTW3 ${ONRAL_PCL_LIBRARIES} Eigen3::Eigen)
+    PRIVATE ${OpenCV_LIBS} PkgConfig::SNDFILE PkgConfig::FFTW3 ${ONRAL_PCL_LIBRARIES} Eigen3::Eigen
+            PNG::PNG JPEG::JPEG)
   target_include_directories(onral_extract PRIVATE ${OpenCV_INCLUDE_DIRS})
   # PCL's headers, definitions and flags only for the one unit that wraps it.
   set_source_files_properties(fpfh_shape.cc PROPERTIES INCLUDE_DIRECTORIES "${ONRAL_PCL_INCLUDE_DIR}")

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <climits>
 #include <cstdlib>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utils/logger.hpp>
@@ -11,6 +12,9 @@
 #include <opencv2/videoio/registry.hpp>
 #include <stdexcept>
 #include <string>
+
+#include "common/atomic_file.h"
+#include "extract/image_decoders.h"
 
 namespace onral::extract {
 namespace {
@@ -62,13 +66,43 @@ std::vector<std::size_t> EvenlySpaced(std::size_t count, int max_frames) {
 
 }  // namespace
 
+// PNG is decoded by our own libpng calls; JPEG and BMP are checked by our own pass before
+// OpenCV decodes them. libpng and libjpeg print their errors and warnings to stderr (and
+// libjpeg fills a truncated image with gray), OpenCV prints every exception of its readers.
 Image ReadImage(const fs::path& path) {
+  const std::string bytes = ReadFile(path);
+  const auto fail = [&](const std::string& reason) {
+    return std::runtime_error(path.string() + ": cannot read image" +
+                              (reason.empty() ? "" : ": " + reason));
+  };
+  if (bytes.size() > static_cast<std::size_t>(INT_MAX)) throw fail("larger than 2 GB");
+  try {
+    if (IsPng(bytes)) return DecodePng(bytes);
+    if (IsJpeg(bytes)) {
+      CheckJpeg(bytes);
+    } else if (IsBmp(bytes)) {
+      CheckBmp(bytes);
+    } else {
+      throw std::runtime_error(bytes.empty() ? "empty file" : "not a PNG, JPEG or BMP file");
+    }
+  } catch (const std::runtime_error& error) {
+    throw fail(error.what());
+  }
   SilenceOpenCvLog();
-  cv::Mat mat = cv::imread(path.string(), cv::IMREAD_COLOR);
-  if (mat.empty()) throw std::runtime_error(path.string() + ": cannot read image");
+  const cv::Mat encoded(1, static_cast<int>(bytes.size()), CV_8UC1,
+                        const_cast<char*>(bytes.data()));
+  cv::Mat mat;
+  try {
+    mat = cv::imdecode(encoded, cv::IMREAD_COLOR);
+  } catch (const cv::Exception& error) {
+    throw fail(error.err);  // OpenCV's message without its file and line
+  }
+  if (mat.empty()) throw fail("");
   return FromMat(mat);
 }
 
+// Encoded in memory, then written atomically: no partial image is left, and no codec writes
+// to the file (or complains about it) itself.
 void WriteImage(const fs::path& path, const Image& image) {
   cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
               const_cast<std::uint8_t*>(image.pixels.data()));
@@ -77,8 +111,19 @@ void WriteImage(const fs::path& path, const Image& image) {
     cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);
   else
     out = mat;
-  if (!cv::imwrite(path.string(), out))
-    throw std::runtime_error(path.string() + ": cannot write image");
+  std::vector<std::uint8_t> encoded;
+  SilenceOpenCvLog();
+  bool ok = false;
+  try {
+    ok = cv::imencode(path.extension().string(), out, encoded);
+  } catch (const cv::Exception&) {
+    ok = false;  // no encoder for the extension
+  }
+  if (!ok) {
+    throw std::runtime_error(path.string() + ": cannot write image (no encoder for '" +
+                             path.extension().string() + "')");
+  }
+  WriteFileAtomically(path, std::string(encoded.begin(), encoded.end()));
 }
 
 Image ToGray(const Image& image) {

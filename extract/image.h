@@ -26,9 +26,12 @@ struct Image {
   }
 };
 
-/// Reads a PNG/JPEG/... as RGB (channels 3). @throws std::runtime_error naming the file.
+/// Reads a PNG, JPEG or BMP file (told by its content) as RGB (channels 3), pixel for pixel as
+/// OpenCV's imread(IMREAD_COLOR) does, but a truncated or damaged file is an error and nothing
+/// is printed. @throws std::runtime_error naming the file and the reason.
 Image ReadImage(const std::filesystem::path& path);
-/// Writes an image (format from the extension). @throws std::runtime_error naming the file.
+/// Writes an image atomically (format from the extension). @throws std::runtime_error naming
+/// the file.
 void WriteImage(const std::filesystem::path& path, const Image& image);
 /// Gray (channels 1) from RGB with the usual luma weights; a gray image is returned as is.
 Image ToGray(const Image& image);

@@ -6,7 +6,8 @@ set(ONRAL_FUZZ_ALL fuzz_csv:onral_common fuzz_cassandra:onral_plan fuzz_alpha:on
     fuzz_costs:onral_plan fuzz_feature_table:onral_extract_core
     fuzz_observation_model:onral_learn_core fuzz_experiment_config:onral_experiment
     fuzz_svm_model:onral_learn fuzz_fusion:onral_learn fuzz_wav:onral_extract
-    fuzz_signal_csv:onral_extract fuzz_time_series:onral_extract fuzz_pcd:onral_extract)
+    fuzz_signal_csv:onral_extract fuzz_time_series:onral_extract fuzz_pcd:onral_extract
+    fuzz_image:onral_extract)
 if(NOT ONRAL_FUZZ)
   set(sources replay_main.cc)
   set(libs)
@@ -89,6 +90,7 @@ onral_fuzz(fuzz_wav LIBS onral_extract)
 onral_fuzz(fuzz_signal_csv LIBS onral_extract)
 onral_fuzz(fuzz_time_series LIBS onral_extract)
 onral_fuzz(fuzz_pcd LIBS onral_extract)
+onral_fuzz(fuzz_image LIBS onral_extract)
 
 # The list `make fuzz` (scripts/fuzz.sh) runs, and one target that builds them all.
 string(REPLACE ";" "\n" ONRAL_FUZZ_LIST "${ONRAL_FUZZ_TARGETS}")

@@ -8,7 +8,7 @@ packages=(
   build-essential cmake pkg-config
   libgtest-dev libgmock-dev libbenchmark-dev
   libeigen3-dev libsvm-dev libopencv-dev libpcl-dev libceres-dev
-  libcli11-dev nlohmann-json3-dev libsndfile1-dev libfftw3-dev
+  libcli11-dev nlohmann-json3-dev libsndfile1-dev libfftw3-dev libpng-dev libjpeg-dev
   gnuplot-nox python3 curl ca-certificates clang-format
 )
 case ${1:-} in

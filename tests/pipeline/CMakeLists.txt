@@ -44,7 +44,7 @@ if(TARGET onral-experiment AND TARGET onral-curve-fit)
   add_dependencies(experiment_tool_test onral-experiment onral-curve-fit)
 endif()
 if(TARGET onral-import AND TARGET onral-extract)
-  onral_test(import_extract_tool_test SOURCES import_extract_tool_test.cc)
+  onral_test(import_extract_tool_test SOURCES import_extract_tool_test.cc LIBS onral_extract)
   add_dependencies(import_extract_tool_test onral-import onral-extract)
 endif()
 # End to end on generated recordings with the real binaries (tests/pipeline/synth_e2e_test.cc).

@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "common/atomic_file.h"
+#include "extract/image.h"
 #include "tool_run.h"
 
 namespace onral::testing {
@@ -136,6 +138,58 @@ TEST(ExtractTool, BrokenVideosAreOurLinesOnly) {
     errors += line.find("onral-extract: error: ") == 0;
   }
   EXPECT_EQ(errors, 4) << run.output;  // three trials and the table not written
+}
+
+// A frame cut short (PNG and JPEG): libpng's "Read Error" and libjpeg's "Premature end of JPEG
+// file" are not printed; each is our one line naming the file, with the reason.
+TEST(ExtractTool, BrokenImagesAreOurLinesOnly) {
+  const fs::path dir = ToolScratch("extract_tool_broken_images");
+  extract::Image image(64, 48, 3);
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x)
+      for (int c = 0; c < 3; ++c) image.at(x, y, c) = static_cast<std::uint8_t>(x * 4 + y * c);
+  const fs::path look = dir / "recordings" / "cup" / "look";
+  const fs::path good = look / "trial_3" / "frames" / "0001.png";
+  fs::create_directories(good.parent_path());
+  extract::WriteImage(good, image);
+  extract::WriteImage(dir / "whole.jpg", image);
+  const std::string png = ReadFile(good), jpeg = ReadFile(dir / "whole.jpg");
+  WriteFileAtomically(look / "trial_1" / "frames" / "0001.png", png.substr(0, png.size() / 2));
+  WriteFileAtomically(look / "trial_2" / "frames" / "0001.jpg", jpeg.substr(0, jpeg.size() / 2));
+  WriteFileAtomically(dir / "cut.png", png.substr(0, png.size() / 2));
+  const std::string png_error = "cannot read image: the file ends early (truncated)";
+  const std::string jpeg_error = "cannot read image: Premature end of JPEG file";
+
+  const ToolRun run =
+      RunToolBinary("onral-extract", "--recordings recordings --out out --modalities color", dir);
+  EXPECT_EQ(run.status, 1) << run.output;
+  std::vector<std::string> errors;
+  std::istringstream lines(run.output);
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_EQ(line.rfind("onral-extract: ", 0), 0u) << "not our line: " << line;
+    if (line.rfind("onral-extract: error: ", 0) == 0) errors.push_back(line);
+  }
+  EXPECT_EQ(errors,
+            (std::vector<std::string>{
+                "onral-extract: error: recordings/cup/look/trial_1/frames/0001.png: " + png_error +
+                    " (look_color)",
+                "onral-extract: error: recordings/cup/look/trial_2/frames/0001.jpg: " + jpeg_error +
+                    " (look_color)",
+                "onral-extract: error: out/features/look_color.csv: not written (2 failed "
+                "trials)"}));
+
+  const ToolRun surf = RunToolBinary("onral-extract", "surf cut.png", dir);
+  EXPECT_EQ(surf.status, 1);
+  EXPECT_EQ(surf.output, "onral-extract: error: cut.png: " + png_error + "\n");
+  const ToolRun background = RunToolBinary("onral-extract",
+                                           "background recordings/cup/look/trial_2/frames/0001.jpg "
+                                           "--out b.png",
+                                           dir);
+  EXPECT_EQ(background.status, 1);
+  EXPECT_EQ(
+      background.output,
+      "onral-extract: error: recordings/cup/look/trial_2/frames/0001.jpg: " + jpeg_error + "\n");
+  EXPECT_FALSE(fs::exists(dir / "b.png"));
 }
 
 }  // namespace
