@@ -284,6 +284,198 @@ struct ContextRows {
   int failures = 0;
 };
 
+// One (trial, modality) result: taken from the cache, or computed.
+struct Task {
+  const Trial* trial = nullptr;
+  Modality modality = Modality::kColor;
+  std::string context, fingerprint, error;
+  std::vector<fs::path> inputs;
+  fs::path background, cache_file;
+  std::optional<CachedTrial> result;
+  bool computed = false;
+};
+
+void ValidateOptions(const ExtractOptions& options) {
+  options.color.Validate();
+  options.surf.Validate();
+  options.flow.Validate();
+  options.audio.Validate();
+  options.vibro.Validate();
+  options.shape.Validate();
+  if (options.surf_pooling == SurfPooling::kBagOfWords) options.codebook.Validate();
+  if (options.haptic_time_bins < 1)
+    throw std::invalid_argument("ExtractOptions::haptic_time_bins must be >= 1");
+}
+
+// Which (behavior, modality) contexts exist: any trial of the behavior has the modality.
+std::map<std::string, std::set<Modality>> PresentContexts(const ExtractOptions& options,
+                                                          const std::vector<Trial>& trials) {
+  std::map<std::string, std::set<Modality>> present;
+  for (const Trial& trial : trials) {
+    for (Modality m : options.modalities) {
+      if (!ModalityInputs(trial, m).empty()) present[trial.behavior].insert(m);
+    }
+  }
+  return present;
+}
+
+// One task per (trial, modality) of a present context, its result from the cache when the
+// fingerprint matches; a trial without the modality's input is a skip line.
+std::vector<Task> PlanTasks(const ExtractOptions& options, const std::vector<Trial>& trials,
+                            const std::map<std::string, std::set<Modality>>& present,
+                            ExtractReport* report) {
+  std::vector<Task> tasks;
+  const fs::path cache_root = options.out_dir / "extract_cache";
+  for (const Trial& trial : trials) {
+    const auto contexts = present.find(trial.behavior);
+    if (contexts == present.end()) continue;
+    for (Modality m : contexts->second) {
+      Task task;
+      task.trial = &trial;
+      task.modality = m;
+      task.context = trial.behavior + "_" + ModalityName(m);
+      task.inputs = ModalityInputs(trial, m);
+      if (task.inputs.empty()) {
+        report->skipped.push_back(trial.dir.string() + ": no " + ModalityName(m) + " input (" +
+                                  ExpectedFiles(m) + "), trial left out of features/" +
+                                  task.context + ".csv");
+        continue;
+      }
+      const bool masked =
+          m == Modality::kColor || (m == Modality::kSurf && options.surf_on_object_only);
+      if (masked) task.background = BackgroundFile(trial);
+      std::vector<fs::path> fingerprinted = task.inputs;
+      if (!task.background.empty()) fingerprinted.push_back(task.background);
+      task.fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));
+      task.cache_file = cache_root / task.context / trial.object /
+                        ("trial_" + std::to_string(trial.number) + ".csv");
+      if (options.use_cache) task.result = LoadCachedTrial(task.cache_file, task.fingerprint);
+      if (task.result) ++report->num_cached;
+      tasks.push_back(std::move(task));
+    }
+  }
+  return tasks;
+}
+
+// Computes (and caches) every task without a result, in parallel; a failure is the task's
+// error line. Progress counts trials, each done when its last task is.
+void ComputeTasks(const ExtractOptions& options, std::vector<Task>* tasks,
+                  const ExtractProgress& progress, ExtractReport* report) {
+  std::vector<Task*> to_compute;
+  for (Task& task : *tasks) {
+    if (!task.result) to_compute.push_back(&task);
+  }
+  std::map<const Trial*, int> remaining;  // a trial is done when its count reaches 0
+  for (const Task* task : to_compute) ++remaining[task->trial];
+  const int trials_to_compute = static_cast<int>(remaining.size());
+  report->num_trials_computed = trials_to_compute;
+  if (progress) progress(options.recordings_dir, 0, trials_to_compute);
+  std::mutex progress_mutex;
+  int done = 0;
+  RunParallel(to_compute.size(), options.num_threads, [&](std::size_t i) {
+    Task& task = *to_compute[i];
+    task.computed = true;
+    try {
+      CachedTrial result = Compute(options, task.modality, task.inputs, task.background);
+      StoreCachedTrial(task.cache_file, task.fingerprint, result);
+      task.result = std::move(result);
+    } catch (const std::exception& error) {
+      task.error =
+          ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
+    }
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    if (--remaining[task.trial] > 0) return;
+    ++done;
+    if (progress) progress(task.trial->dir, done, trials_to_compute);
+  });
+}
+
+// The results per context "<behavior>_<modality>", in trial order; failed tasks counted.
+std::map<std::string, ContextRows> GatherContexts(std::vector<Task>* tasks, ExtractReport* report) {
+  std::map<std::string, ContextRows> contexts;
+  for (Task& task : *tasks) {
+    ContextRows& rows = contexts[task.context];
+    if (!task.result) {
+      report->errors.push_back(task.error);
+      ++rows.failures;
+      continue;
+    }
+    if (task.computed) ++report->num_computed;
+    rows.rows.emplace_back(task.trial, std::move(*task.result));
+  }
+  return contexts;
+}
+
+// Bag of words: a codebook fitted on the chosen objects' descriptors, then each trial's
+// histogram of words as its values.
+void PoolBagOfWords(const ExtractOptions& options, const fs::path& file, ContextRows* rows,
+                    ExtractReport* report) {
+  const std::set<std::string> chosen(options.codebook_objects.begin(),
+                                     options.codebook_objects.end());
+  std::vector<DescriptorSet> training;
+  for (const auto& [trial, result] : rows->rows) {
+    if (chosen.empty() || chosen.contains(trial->object)) training.push_back(result.descriptors);
+  }
+  try {
+    const DescriptorSet codebook = FitCodebook(training, options.codebook);
+    for (auto& [trial, result] : rows->rows)
+      result.values = BagOfWords(result.descriptors, codebook);
+  } catch (const std::exception& error) {
+    report->errors.push_back(file.string() + ": bag of words: " + error.what());
+    ++rows->failures;
+  }
+}
+
+// Writes features/<context>.csv, or, with a failed trial or no rows, removes an older copy.
+void WriteContextTable(const ExtractOptions& options, const std::string& context, ContextRows* rows,
+                       ExtractReport* report) {
+  const fs::path file = options.out_dir / "features" / (context + ".csv");
+  if (rows->failures == 0 && options.surf_pooling == SurfPooling::kBagOfWords &&
+      context.size() > 5 && context.ends_with("_surf")) {
+    PoolBagOfWords(options, file, rows, report);
+  }
+  FeatureTable table;
+  for (const auto& [trial, result] : rows->rows) {
+    if (rows->failures > 0) break;
+    try {
+      table.AddRow(trial->object, trial->number, result.values);
+    } catch (const std::invalid_argument&) {
+      report->errors.push_back(trial->dir.string() + ": " + context + " has " +
+                               std::to_string(result.values.size()) +
+                               " values, other trials have " + std::to_string(table.num_features));
+      ++rows->failures;
+    }
+  }
+  if (rows->failures > 0 || table.num_rows() == 0) {
+    if (fs::exists(file)) {
+      fs::remove(file);
+      report->removed.push_back(file.string());
+    }
+    if (rows->failures > 0) {
+      report->errors.push_back(file.string() + ": not written (" + std::to_string(rows->failures) +
+                               " failed trial" + (rows->failures == 1 ? "" : "s") + ")");
+    }
+    return;
+  }
+  WriteFeatureTable(file, table);
+  report->written.push_back(file);
+}
+
+// recordings/labels.csv, checked, as out_dir/labels.csv.
+void CopyLabels(const ExtractOptions& options, ExtractReport* report) {
+  const fs::path labels = options.recordings_dir / "labels.csv";
+  if (!fs::is_regular_file(labels)) {
+    report->skipped.push_back(labels.string() + ": absent, no labels.csv written");
+    return;
+  }
+  try {
+    WriteLabelTable(options.out_dir / "labels.csv", ReadLabelTable(labels));
+    report->written.push_back(options.out_dir / "labels.csv");
+  } catch (const std::exception& error) {
+    report->errors.push_back(error.what());
+  }
+}
+
 }  // namespace
 
 const char* ModalityName(Modality modality) {
@@ -320,167 +512,18 @@ Modality ModalityFromString(const std::string& name) {
 std::vector<Modality> AllModalities() { return {std::begin(kModalities), std::end(kModalities)}; }
 
 ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProgress& progress) {
-  options.color.Validate();
-  options.surf.Validate();
-  options.flow.Validate();
-  options.audio.Validate();
-  options.vibro.Validate();
-  options.shape.Validate();
-  if (options.surf_pooling == SurfPooling::kBagOfWords) options.codebook.Validate();
-  if (options.haptic_time_bins < 1)
-    throw std::invalid_argument("ExtractOptions::haptic_time_bins must be >= 1");
-
+  ValidateOptions(options);
   ExtractReport report;
   const std::vector<Trial> trials = FindTrials(options, report.skipped);
   if (trials.empty())
     throw std::runtime_error(options.recordings_dir.string() +
                              ": no <object>/<behavior>/trial_<k>/ folders");
   report.num_trials = static_cast<int>(trials.size());
-
-  // Which (behavior, modality) contexts exist: any trial of the behavior has the modality.
-  std::map<std::string, std::set<Modality>> present;
-  for (const Trial& trial : trials) {
-    for (Modality m : options.modalities) {
-      if (!ModalityInputs(trial, m).empty()) present[trial.behavior].insert(m);
-    }
-  }
-  // One task per (trial, modality): taken from the cache, or computed below in parallel.
-  struct Task {
-    const Trial* trial = nullptr;
-    Modality modality = Modality::kColor;
-    std::string context, fingerprint, error;
-    std::vector<fs::path> inputs;
-    fs::path background, cache_file;
-    std::optional<CachedTrial> result;
-  };
-  std::vector<Task> tasks;
-  const fs::path cache_root = options.out_dir / "extract_cache";
-  for (const Trial& trial : trials) {
-    for (Modality m : present[trial.behavior]) {
-      Task task;
-      task.trial = &trial;
-      task.modality = m;
-      task.context = trial.behavior + "_" + ModalityName(m);
-      task.inputs = ModalityInputs(trial, m);
-      if (task.inputs.empty()) {
-        report.skipped.push_back(trial.dir.string() + ": no " + ModalityName(m) + " input (" +
-                                 ExpectedFiles(m) + "), trial left out of features/" +
-                                 task.context + ".csv");
-        continue;
-      }
-      const bool masked =
-          m == Modality::kColor || (m == Modality::kSurf && options.surf_on_object_only);
-      if (masked) task.background = BackgroundFile(trial);
-      std::vector<fs::path> fingerprinted = task.inputs;
-      if (!task.background.empty()) fingerprinted.push_back(task.background);
-      task.fingerprint = Fingerprint(fingerprinted, ExtractorText(options, m));
-      task.cache_file = cache_root / task.context / trial.object /
-                        ("trial_" + std::to_string(trial.number) + ".csv");
-      if (options.use_cache) task.result = LoadCachedTrial(task.cache_file, task.fingerprint);
-      if (task.result) ++report.num_cached;
-      tasks.push_back(std::move(task));
-    }
-  }
-  std::vector<Task*> to_compute;
-  for (Task& task : tasks) {
-    if (!task.result) to_compute.push_back(&task);
-  }
-  // Results still to compute per trial: a trial is done when its count reaches 0.
-  std::map<const Trial*, int> remaining;
-  for (const Task* task : to_compute) ++remaining[task->trial];
-  const int trials_to_compute = static_cast<int>(remaining.size());
-  report.num_trials_computed = trials_to_compute;
-  if (progress) progress(options.recordings_dir, 0, trials_to_compute);
-  std::mutex progress_mutex;
-  int done = 0;
-  RunParallel(to_compute.size(), options.num_threads, [&](std::size_t i) {
-    Task& task = *to_compute[i];
-    try {
-      CachedTrial result = Compute(options, task.modality, task.inputs, task.background);
-      StoreCachedTrial(task.cache_file, task.fingerprint, result);
-      task.result = std::move(result);
-    } catch (const std::exception& error) {
-      task.error =
-          ErrorLine(task.inputs, task.trial->dir, error.what()) + " (" + task.context + ")";
-    }
-    std::lock_guard<std::mutex> lock(progress_mutex);
-    if (--remaining[task.trial] > 0) return;
-    ++done;
-    if (progress) progress(task.trial->dir, done, trials_to_compute);
-  });
-
-  std::map<std::string, ContextRows> contexts;  // "<behavior>_<modality>", rows in trial order
-  for (Task& task : tasks) {
-    ContextRows& rows = contexts[task.context];
-    if (!task.result) {
-      report.errors.push_back(task.error);
-      ++rows.failures;
-      continue;
-    }
-    if (std::find(to_compute.begin(), to_compute.end(), &task) != to_compute.end())
-      ++report.num_computed;
-    rows.rows.emplace_back(task.trial, std::move(*task.result));
-  }
-
-  for (auto& [context, rows] : contexts) {
-    const fs::path file = options.out_dir / "features" / (context + ".csv");
-    std::vector<std::vector<double>> vectors;
-    if (rows.failures == 0 && options.surf_pooling == SurfPooling::kBagOfWords &&
-        context.size() > 5 && context.ends_with("_surf")) {
-      const std::set<std::string> chosen(options.codebook_objects.begin(),
-                                         options.codebook_objects.end());
-      std::vector<DescriptorSet> training;
-      for (const auto& [trial, result] : rows.rows) {
-        if (chosen.empty() || chosen.contains(trial->object))
-          training.push_back(result.descriptors);
-      }
-      try {
-        const DescriptorSet codebook = FitCodebook(training, options.codebook);
-        for (auto& [trial, result] : rows.rows)
-          result.values = BagOfWords(result.descriptors, codebook);
-      } catch (const std::exception& error) {
-        report.errors.push_back(file.string() + ": bag of words: " + error.what());
-        ++rows.failures;
-      }
-    }
-    FeatureTable table;
-    for (const auto& [trial, result] : rows.rows) {
-      if (rows.failures > 0) break;
-      try {
-        table.AddRow(trial->object, trial->number, result.values);
-      } catch (const std::invalid_argument&) {
-        report.errors.push_back(trial->dir.string() + ": " + context + " has " +
-                                std::to_string(result.values.size()) +
-                                " values, other trials have " + std::to_string(table.num_features));
-        ++rows.failures;
-      }
-    }
-    if (rows.failures > 0 || table.num_rows() == 0) {
-      if (fs::exists(file)) {
-        fs::remove(file);
-        report.removed.push_back(file.string());
-      }
-      if (rows.failures > 0) {
-        report.errors.push_back(file.string() + ": not written (" + std::to_string(rows.failures) +
-                                " failed trial" + (rows.failures == 1 ? "" : "s") + ")");
-      }
-      continue;
-    }
-    WriteFeatureTable(file, table);
-    report.written.push_back(file);
-  }
-
-  const fs::path labels = options.recordings_dir / "labels.csv";
-  if (fs::is_regular_file(labels)) {
-    try {
-      WriteLabelTable(options.out_dir / "labels.csv", ReadLabelTable(labels));
-      report.written.push_back(options.out_dir / "labels.csv");
-    } catch (const std::exception& error) {
-      report.errors.push_back(error.what());
-    }
-  } else {
-    report.skipped.push_back(labels.string() + ": absent, no labels.csv written");
-  }
+  std::vector<Task> tasks = PlanTasks(options, trials, PresentContexts(options, trials), &report);
+  ComputeTasks(options, &tasks, progress, &report);
+  for (auto& [context, rows] : GatherContexts(&tasks, &report))
+    WriteContextTable(options, context, &rows, &report);
+  CopyLabels(options, &report);
   return report;
 }
 

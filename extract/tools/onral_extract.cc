@@ -269,8 +269,12 @@ struct ExtractCommand {
           if (done == 0) {
             std::fprintf(stderr, "onral-extract: %d trials to extract from %s\n", total,
                          recordings.c_str());
-            bar = std::make_unique<onral::Progress>("onral-extract", total,
-                                                    onral::StderrIsTerminal(), 10, "trials");
+            // Nothing to compute (all from the cache): no bar, whose end line would follow
+            // the summary.
+            if (total > 0) {
+              bar = std::make_unique<onral::Progress>("onral-extract", total,
+                                                      onral::StderrIsTerminal(), 10, "trials");
+            }
             return;
           }
           bar->Advance();
