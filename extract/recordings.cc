@@ -461,6 +461,41 @@ void WriteContextTable(const ExtractOptions& options, const std::string& context
   report->written.push_back(file);
 }
 
+// True if every pixel counted fell in a gray bin (r = g = b levels) of a B x B x B histogram.
+bool IsGrayHistogram(const std::vector<double>& histogram, int bins) {
+  const std::size_t b = static_cast<std::size_t>(bins);
+  if (histogram.size() != b * b * b) return false;
+  for (std::size_t k = 0; k < histogram.size(); ++k) {
+    const std::size_t red = k / (b * b), green = k / b % b, blue = k % b;
+    if (histogram[k] != 0 && (red != green || green != blue)) return false;
+  }
+  return true;
+}
+
+// With skip_gray_color, a colour context whose trials all have gray histograms gets no table
+// (an older one is removed) and a skip line saying why; true if so.
+bool SkipGrayColor(const ExtractOptions& options, const std::string& context,
+                   const ContextRows& rows, ExtractReport* report) {
+  if (!options.skip_gray_color || options.color.bins_per_channel < 2 || rows.failures > 0 ||
+      rows.rows.empty() || !context.ends_with("_color")) {
+    return false;
+  }
+  for (const auto& [trial, result] : rows.rows) {
+    if (!IsGrayHistogram(result.values, options.color.bins_per_channel)) return false;
+  }
+  const fs::path file = options.out_dir / "features" / (context + ".csv");
+  if (fs::exists(file)) {
+    fs::remove(file);
+    report->removed.push_back(file.string());
+  }
+  const std::string& behavior = rows.rows.front().first->behavior;
+  report->skipped.push_back(file.string() + ": not written: the frames of " + behavior +
+                            " are gray in all " + std::to_string(rows.rows.size()) + " trial" +
+                            (rows.rows.size() == 1 ? "" : "s") +
+                            " (a monochrome camera; --modalities with color extracts it anyway)");
+  return true;
+}
+
 // recordings/labels.csv, checked, as out_dir/labels.csv.
 void CopyLabels(const ExtractOptions& options, ExtractReport* report) {
   const fs::path labels = options.recordings_dir / "labels.csv";
@@ -521,8 +556,10 @@ ExtractReport ExtractRecordings(const ExtractOptions& options, const ExtractProg
   report.num_trials = static_cast<int>(trials.size());
   std::vector<Task> tasks = PlanTasks(options, trials, PresentContexts(options, trials), &report);
   ComputeTasks(options, &tasks, progress, &report);
-  for (auto& [context, rows] : GatherContexts(&tasks, &report))
-    WriteContextTable(options, context, &rows, &report);
+  for (auto& [context, rows] : GatherContexts(&tasks, &report)) {
+    if (!SkipGrayColor(options, context, rows, &report))
+      WriteContextTable(options, context, &rows, &report);
+  }
   CopyLabels(options, &report);
   return report;
 }

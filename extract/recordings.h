@@ -30,6 +30,11 @@ struct ExtractOptions {
   std::filesystem::path recordings_dir;  // recordings/<object>/<behavior>/trial_<k>/
   std::filesystem::path out_dir;         // features/, labels.csv, extract_cache/
   std::vector<Modality> modalities = AllModalities();
+  /// Colour is left out (a skip line) for a behavior whose colour histograms all lie in the
+  /// gray bins (r = g = b levels): every frame read was gray, as from a monochrome camera,
+  /// and its colour table would be a gray-level histogram. onral-extract sets it when
+  /// --modalities is not given; a list that names color gets colour everywhere.
+  bool skip_gray_color = false;
   std::vector<std::string> behaviors;  // only these (empty = all found)
   bool use_cache = true;
   int num_threads = 0;  // trials extracted at once (0 = hardware threads)

@@ -107,7 +107,8 @@ struct ExtractCommand {
     parent.add_option("--out", out, "output folder (default $OUT_DIR/recordings)");
     parent.add_option(
         "--modalities", modalities,
-        "comma list (default all: color,surf,flow,audio,vibro,haptics,fingers,shape)");
+        "comma list (default: every one a trial has, color only where frames are not gray; "
+        "color,surf,flow,audio,vibro,haptics,fingers,shape)");
     parent.add_option("--behaviors", behaviors, "comma list (default all found)");
     parent.add_flag("--no-cache", no_cache, "recompute every trial");
     parent
@@ -233,6 +234,8 @@ struct ExtractCommand {
       if (options.modalities.empty())
         throw onral::UsageError("--modalities: expected at least one modality");
     }
+    // Without a list, colour only where the frames have colour (ExtractOptions).
+    options.skip_gray_color = app->count("--modalities") == 0;
     options.behaviors = SplitList(behaviors);
     options.use_cache = !no_cache;
     options.surf.extended = surf_extended != 0;

@@ -144,6 +144,52 @@ TEST_F(RecordingsTest, BadInputIsOneLineAndNoPartialFile) {
             3u);  // other trials go on
 }
 
+// A behavior seen only through a monochrome camera (gray frames, stored as gray or as RGB):
+// with skip_gray_color no colour table, a skip line, an older table removed; any colour in
+// one trial keeps it.
+TEST_F(RecordingsTest, GrayFramesGetNoColourTableWhenAsked) {
+  options_.modalities = {Modality::kColor};
+  options_.skip_gray_color = true;
+  for (const std::string object : {"red_cup", "blue_box"}) {
+    for (int k = 1; k <= 2; ++k) {
+      const fs::path frames =
+          recordings_ / object / "shake" / ("trial_" + std::to_string(k)) / "frames";
+      fs::create_directories(frames);
+      const Image gray = ToGray(testing::Texture(64, 48, 7 + k + object.size()));
+      WriteImage(frames / "0001.png", gray);
+      Image rgb(gray.width, gray.height, 3);
+      for (std::size_t i = 0; i < gray.pixels.size(); ++i)
+        rgb.pixels[3 * i] = rgb.pixels[3 * i + 1] = rgb.pixels[3 * i + 2] = gray.pixels[i];
+      WriteImage(frames / "0002.png", rgb);
+    }
+  }
+  const fs::path shake_color = out_ / "features" / "shake_color.csv";
+  WriteFileAtomically(shake_color, "object,trial,f0\nred_cup,1,0\n");
+  const ExtractReport report = ExtractRecordings(options_);
+  ASSERT_TRUE(report.ok()) << report.errors.front();
+  EXPECT_TRUE(fs::exists(out_ / "features" / "look_color.csv"));
+  EXPECT_FALSE(fs::exists(shake_color));
+  EXPECT_TRUE(Contains(report.removed, shake_color.string()));
+  EXPECT_TRUE(Contains(report.skipped,
+                       shake_color.string() +
+                           ": not written: the frames of shake are gray in all 4 trials "
+                           "(a monochrome camera; --modalities with color extracts it anyway)"));
+
+  // Colour in one frame of one trial: the behavior's camera has colour.
+  Image colored = ReadImage(recordings_ / "red_cup" / "shake" / "trial_2" / "frames" / "0002.png");
+  colored.at(3, 3, 0) = static_cast<std::uint8_t>(colored.at(3, 3, 1) ^ 0x80);
+  WriteImage(recordings_ / "red_cup" / "shake" / "trial_2" / "frames" / "0002.png", colored);
+  ASSERT_TRUE(ExtractRecordings(options_).ok());
+  EXPECT_EQ(ReadFeatureTable(shake_color).num_rows(), 4u);
+
+  // Asked for by name (skip_gray_color false): colour of gray frames too.
+  WriteImage(recordings_ / "red_cup" / "shake" / "trial_2" / "frames" / "0002.png",
+             ToGray(colored));
+  options_.skip_gray_color = false;
+  ASSERT_TRUE(ExtractRecordings(options_).ok());
+  EXPECT_EQ(ReadFeatureTable(shake_color).num_rows(), 4u);
+}
+
 TEST_F(RecordingsTest, BrokenVideoFramesAndCloudAreNamed) {
   options_.modalities = {Modality::kColor, Modality::kFlow, Modality::kShape};
   const fs::path video_trial = recordings_ / "red_cup" / "look" / "trial_1";

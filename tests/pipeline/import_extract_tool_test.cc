@@ -192,5 +192,35 @@ TEST(ExtractTool, BrokenImagesAreOurLinesOnly) {
   EXPECT_FALSE(fs::exists(dir / "b.png"));
 }
 
+// Without --modalities, no colour table for a behavior whose frames are all gray; a list that
+// names color gets it.
+TEST(ExtractTool, ColourOnlyWhereTheFramesHaveColour) {
+  const fs::path dir = ToolScratch("extract_tool_gray_colour");
+  for (const std::string object : {"cup", "box"}) {
+    for (const std::string behavior : {"look", "shake"}) {
+      extract::Image frame(32, 24, behavior == "look" ? 3 : 1);
+      for (std::size_t i = 0; i < frame.pixels.size(); ++i)
+        frame.pixels[i] = static_cast<std::uint8_t>(i * 7 + object.size() * 40);
+      const fs::path frames = dir / "recordings" / object / behavior / "trial_1" / "frames";
+      fs::create_directories(frames);
+      extract::WriteImage(frames / "0001.png", frame);
+    }
+  }
+  const ToolRun plain = RunToolBinary("onral-extract", "--recordings recordings --out out", dir);
+  EXPECT_EQ(plain.status, 0) << plain.output;
+  EXPECT_NE(plain.output.find("onral-extract: skipped: out/features/shake_color.csv: not written: "
+                              "the frames of shake are gray in all 2 trials (a monochrome camera; "
+                              "--modalities with color extracts it anyway)\n"),
+            std::string::npos)
+      << plain.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "features" / "look_color.csv"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "features" / "shake_surf.csv"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "features" / "shake_color.csv"));
+  const ToolRun named =
+      RunToolBinary("onral-extract", "--recordings recordings --out out --modalities color", dir);
+  EXPECT_EQ(named.status, 0) << named.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "features" / "shake_color.csv"));
+}
+
 }  // namespace
 }  // namespace onral::testing
