@@ -95,7 +95,9 @@ Image ReadImage(const fs::path& path) {
   try {
     mat = cv::imdecode(encoded, cv::IMREAD_COLOR);
   } catch (const cv::Exception& error) {
-    throw fail(error.err);  // OpenCV's message without its file and line
+    std::string reason = error.err;  // OpenCV's message without its file and line, on one line
+    std::replace(reason.begin(), reason.end(), '\n', ' ');
+    throw fail(reason);
   }
   if (mat.empty()) throw fail("");
   return FromMat(mat);
