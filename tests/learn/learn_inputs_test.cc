@@ -550,7 +550,7 @@ TEST(LearnCliTest, BadFlagValuesAreUsageErrorsNamingTheFlag) {
     EXPECT_EQ(result.err, "onral-learn: usage error: " + c.message + " (see --help)\n") << c.args;
   }
   // CLI11's own errors (conversion 104, validation 105, required 106) also exit 2.
-  for (const std::string args :
+  for (const std::string& args :
        {run + " --c abc", run + " --seed -1", run + " --folds 99999999999", std::string("run"),
         run + " --kernel poly", std::string("predict --models x")}) {
     const auto result = RunLearn(args, dir.parent_path());
