@@ -6,6 +6,8 @@
 #include <limits>
 #include <sstream>
 
+#include "common/format.h"
+
 namespace onral {
 
 std::string_view Trim(std::string_view text) {
@@ -119,7 +121,7 @@ double CsvReader::Number(std::size_t i, std::string_view what) const {
   double value = 0;
   if (!ParseDouble(fields_[i], &value)) {
     Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) +
-         "): expected a number, got '" + std::string(fields_[i]) + "'");
+         "): expected a number, got '" + ShownToken(fields_[i]) + "'");
   }
   return value;
 }
@@ -128,13 +130,13 @@ long CsvReader::Integer(std::size_t i, std::string_view what) const {
   double value = Number(i, what);
   if (value != std::floor(value)) {
     Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) +
-         "): expected an integer, got '" + std::string(fields_[i]) + "'");
+         "): expected an integer, got '" + ShownToken(fields_[i]) + "'");
   }
   // Converting a double outside long's range (or infinite) is undefined behaviour.
   constexpr double kLimit = -static_cast<double>(std::numeric_limits<long>::min());  // 2^63, exact
   if (!(value >= -kLimit && value < kLimit)) {
     Fail("field " + std::string(what) + " (column " + std::to_string(i + 1) +
-         "): integer out of range, got '" + std::string(fields_[i]) + "'");
+         "): integer out of range, got '" + ShownToken(fields_[i]) + "'");
   }
   return static_cast<long>(value);
 }

@@ -415,7 +415,7 @@ void ReadPerClassValues(const std::string& path, std::size_t i, const std::strin
       if (!ParseInt(tokens[k], &v) || v < 0 || (key == "label" && v > 1) || v > INT_MAX) {
         FailAt(path, i,
                key + " value " + std::to_string(k) + ": expected " +
-                   (key == "label" ? "0 or 1" : "a count") + ", got '" + std::string(tokens[k]) +
+                   (key == "label" ? "0 or 1" : "a count") + ", got '" + ShownToken(tokens[k]) +
                    "'");
       }
       (key == "label" ? file->labels : file->nr_sv).push_back(v);
@@ -424,7 +424,7 @@ void ReadPerClassValues(const std::string& path, std::size_t i, const std::strin
       if (!ParseFinite(tokens[k], &v))
         FailAt(path, i,
                key + " value " + std::to_string(k) + ": expected a finite number, got '" +
-                   std::string(tokens[k]) + "'");
+                   ShownToken(tokens[k]) + "'");
       if (key == "rho") file->rho.push_back(v);
     }
   }
@@ -441,25 +441,25 @@ void ReadHeaderValues(const std::string& path, std::size_t i, const std::string&
   };
   if (key == "svm_type") {
     if (one_value() != "c_svc")
-      FailAt(path, i, "svm_type '" + std::string(tokens[1]) + "', expected c_svc");
+      FailAt(path, i, "svm_type '" + ShownToken(tokens[1]) + "', expected c_svc");
   } else if (key == "kernel_type") {
     file->kernel = std::string(one_value());
     if (file->kernel != "linear" && file->kernel != "rbf")
-      FailAt(path, i, "kernel_type '" + file->kernel + "', expected linear or rbf");
+      FailAt(path, i, "kernel_type '" + ShownToken(file->kernel) + "', expected linear or rbf");
   } else if (key == "gamma") {
     if (!ParseFinite(one_value(), &file->gamma) || !(file->gamma > 0))
-      FailAt(path, i, "gamma: expected a finite number > 0, got '" + std::string(tokens[1]) + "'");
+      FailAt(path, i, "gamma: expected a finite number > 0, got '" + ShownToken(tokens[1]) + "'");
   } else if (key == "nr_class") {
     if (!ParseInt(one_value(), &file->nr_class) || file->nr_class < 1 || file->nr_class > 2) {
       FailAt(
           path, i,
-          "nr_class: expected 1 or 2 (a binary classifier), got '" + std::string(tokens[1]) + "'");
+          "nr_class: expected 1 or 2 (a binary classifier), got '" + ShownToken(tokens[1]) + "'");
     }
   } else if (key == "total_sv") {
     if (!ParseInt(one_value(), &file->total_sv) || file->total_sv < 0 || file->total_sv > INT_MAX) {
       FailAt(path, i,
              "total_sv: expected a count 0.." + std::to_string(INT_MAX) + ", got '" +
-                 std::string(tokens[1]) + "'");
+                 ShownToken(tokens[1]) + "'");
     }
   } else {
     ReadPerClassValues(path, i, key, tokens, file);
@@ -481,7 +481,8 @@ std::size_t ReadModelHeader(const std::string& path, const std::vector<std::stri
       return i;
     }
     if (!kKeys.count(key))
-      FailAt(path, i, "unexpected header key '" + key + "' (expected a binary C-SVC model)");
+      FailAt(path, i,
+             "unexpected header key '" + ShownToken(key) + "' (expected a binary C-SVC model)");
     if (const auto it = file->seen.find(key); it != file->seen.end()) {
       FailAt(path, i,
              "'" + key + "' repeated (first at line " + std::to_string(it->second + 1) + ")");
@@ -539,8 +540,7 @@ void ReadSupportVector(const std::string& path, std::size_t k,
   for (std::size_t c = 0; c < coefficients; ++c) {
     double v = 0;
     if (!ParseFinite(tokens[c], &v))
-      FailAt(path, k,
-             "coefficient: expected a finite number, got '" + std::string(tokens[c]) + "'");
+      FailAt(path, k, "coefficient: expected a finite number, got '" + ShownToken(tokens[c]) + "'");
     file->coefficients.push_back(v);
   }
   file->starts.push_back(file->nodes.size());
@@ -552,7 +552,7 @@ void ReadSupportVector(const std::string& path, std::size_t k,
     double value = 0;
     if (colon == std::string_view::npos || !ParseInt(token.substr(0, colon), &index) ||
         !ParseFinite(token.substr(colon + 1), &value)) {
-      FailAt(path, k, "expected index:value with a finite value, got '" + std::string(token) + "'");
+      FailAt(path, k, "expected index:value with a finite value, got '" + ShownToken(token) + "'");
     }
     if (index < 1 || index > static_cast<long long>(num_features)) {
       FailAt(path, k,
@@ -608,10 +608,10 @@ void ReadScaleFile(const std::string& scale_path, std::vector<double>* mean,
                        " fields");
     double m = 0, sd = 0;
     if (!ParseFinite(tokens[0], &m))
-      throw InputError(where + "mean: expected a finite number, got '" + std::string(tokens[0]) +
+      throw InputError(where + "mean: expected a finite number, got '" + ShownToken(tokens[0]) +
                        "'");
     if (!ParseFinite(tokens[1], &sd) || !(sd > 0) || !std::isfinite(1.0 / sd)) {
-      throw InputError(where + "std: expected a finite number > 0, got '" + std::string(tokens[1]) +
+      throw InputError(where + "std: expected a finite number > 0, got '" + ShownToken(tokens[1]) +
                        "'");
     }
     mean->push_back(m);

@@ -88,24 +88,6 @@ void WriteAlphaFile(const std::filesystem::path& path, const AlphaVectors& polic
   WriteFileAtomically(path, out);
 }
 
-namespace {
-// A token as an error message shows it: printable ASCII as is, other bytes as \xNN, cut after
-// 32 characters, so a binary file's bytes never reach the terminal.
-std::string Shown(const std::string& token) {
-  std::string out;
-  for (unsigned char c : token) {
-    if (c >= 0x20 && c < 0x7f) {
-      out += static_cast<char>(c);
-    } else {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
-    }
-  }
-  return out.size() <= 32 ? out : out.substr(0, 32) + "...";
-}
-}  // namespace
-
 AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int expected_num_states,
                         int expected_num_actions) {
   AlphaVectors policy;
@@ -129,7 +111,7 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
         int action = -1;
         auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), action);
         if (ec != std::errc() || ptr != token.data() + token.size() || action < 0) {
-          fail("expected an action index, got '" + Shown(token) + "'");
+          fail("expected an action index, got '" + ShownToken(token) + "'");
         }
         if (expected_num_actions > 0 && action >= expected_num_actions) {
           fail("action index " + token + " is out of range (the model has " +
@@ -141,7 +123,7 @@ AlphaVectors ParseAlpha(const std::string& text, const std::string& name, int ex
         continue;
       }
       double value;
-      if (!ParseDouble(token, &value)) fail("expected a number, got '" + Shown(token) + "'");
+      if (!ParseDouble(token, &value)) fail("expected a number, got '" + ShownToken(token) + "'");
       if (!std::isfinite(value)) fail("value " + token + " is not finite");
       vector.values.push_back(value);
     }

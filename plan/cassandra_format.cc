@@ -118,14 +118,14 @@ class Parser {
   void Expect(std::string_view text) {
     const Token& t = Next(std::string(text).c_str());
     if (t.text != text) {
-      Fail(t.line, "expected '" + std::string(text) + "', got '" + std::string(t.text) + "'");
+      Fail(t.line, "expected '" + std::string(text) + "', got '" + ShownToken(t.text) + "'");
     }
   }
   double Number(const char* what) {
     const Token& t = Next(what);
     double v;
     if (!ToNumber(t.text, &v)) {
-      Fail(t.line, std::string("expected ") + what + ", got '" + std::string(t.text) + "'");
+      Fail(t.line, std::string("expected ") + what + ", got '" + ShownToken(t.text) + "'");
     }
     return v;
   }
@@ -271,7 +271,7 @@ class Parser {
         } else if (v.text == "cost") {
           cost_ = true;
         } else {
-          Fail(v.line, "values must be 'reward' or 'cost', got '" + std::string(v.text) + "'");
+          Fail(v.line, "values must be 'reward' or 'cost', got '" + ShownToken(v.text) + "'");
         }
       } else if (key.text == "states") {
         Expect(":");
@@ -353,7 +353,7 @@ class Parser {
         ToNumber(items[0].text, &v)) {
       for (std::size_t s = 0; s < S; ++s) {
         if (!ToNumber(items[s].text, &initial_[s])) {
-          Fail(items[s].line, "expected a probability, got '" + std::string(items[s].text) + "'");
+          Fail(items[s].line, "expected a probability, got '" + ShownToken(items[s].text) + "'");
         }
         if (!(initial_[s] >= 0 && initial_[s] <= 1)) {
           Fail(items[s].line,
@@ -407,7 +407,7 @@ class Parser {
       if (key.text != "T" && key.text != "O" && key.text != "R") {
         if (IsPreambleKeyword(key.text))
           Fail(key.line, "'" + std::string(key.text) + "' after the first T/O/R entry");
-        Fail(key.line, "expected T:, O: or R:, got '" + std::string(key.text) + "'");
+        Fail(key.line, "expected T:, O: or R:, got '" + ShownToken(key.text) + "'");
       }
       Expect(":");
       if (key.text == "T") {

@@ -491,6 +491,9 @@ TEST(LearnCliTest, BrokenModelFilesAreOneLineOfOurs) {
       {Replace(header, "nr_class 2\n", "nr_class 2\ndegree 3\n") + vectors,
        ":4: unexpected header key 'degree' (expected a binary C-SVC model)"},
       {"", ":1: no 'SV' line (truncated or not a libsvm model)"},
+      // A damaged token's control bytes are shown escaped, never written to the terminal.
+      {Replace(header, "c_svc", "c\x0c\x1b[2Jsvc") + vectors,
+       ":1: svm_type 'c\\x0c\\x1b[2Jsvc', expected c_svc"},
   };
   for (const auto& c : cases) {
     Write(model, c.text);
