@@ -162,8 +162,9 @@ struct CurvePoint {
   /// N > 1) among the robot's own labeled objects: the majority class the robot can know,
   /// where LoopResult::majority_rate reads the test objects' own labels.
   double base_rate_accuracy = 0;
-  double delta = 0;        // of IE in this batch's models
-  double reliability = 1;  // kItrsCalibrated's fitted reliability (1 for the others)
+  double delta = 0;            // of IE in this batch's models
+  double reliability = 1;      // kItrsCalibrated's fitted reliability (1 for the others)
+  int reliability_trials = 0;  // the labeled training trials that reliability was fitted on
   double learn_seconds = 0, solve_seconds = 0, trial_seconds = 0;
 };
 

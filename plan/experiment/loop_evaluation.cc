@@ -41,6 +41,7 @@ void LoopRunner::Evaluate(int batch, CurvePoint* point, LoopResult* result) {
   point->base_rate_accuracy = BaseRateAccuracy(draws, logs);
   point->delta = options_.itrs.delta;
   point->reliability = reliability_;
+  point->reliability_trials = static_cast<int>(labeled_trials_.size());
   point->observation_checks = ObservationChecks(draws, logs);
   result->majority_rate = MajorityRate(draws, logs);
   if (options_.keep_test_trials) {

@@ -109,8 +109,9 @@ class LoopRunner {
   TrialLog RunTrial(const TrialDraw& draw, std::mt19937_64* rng, std::vector<Collected>* collected,
                     long* steps) const;
   TrialLog StartTrial(const TrialDraw& draw) const;
-  LoopStep NextStep(const QueryPolicy& qp, const TrialProgress& trial, int step,
-                    std::mt19937_64* rng) const;
+  LoopStep NextStep(const QueryPolicy& qp, const std::vector<int>& query,
+                    const TrialProgress& trial, int step, std::mt19937_64* rng) const;
+  int BreakTie(const std::vector<double>& y, int answer, const std::vector<int>& query) const;
   int RandomAction(const Pomdp& pomdp, int state, double cost, std::mt19937_64* rng) const;
   void Perform(const TrialDraw& draw, const Pomdp& pomdp, int action, std::mt19937_64* rng,
                TrialProgress* trial, std::vector<Collected>* collected) const;
@@ -164,6 +165,7 @@ class LoopRunner {
   // Retrain (the data this batch's classifiers were trained on).
   std::map<std::string, std::vector<std::int8_t>> object_labels_;
   std::vector<LabeledTrial> labeled_trials_;  // kItrsCalibrated: training trials and their feedback
+  std::set<std::pair<std::string, int>> earlier_queries_;  // (object, slot) of earlier batches
   double reliability_ = 1;
   long steps_ = 0;
 };

@@ -89,6 +89,9 @@ std::set<int> LoopRunner::TrainBatch(int batch, LoopResult* result, double* trai
     LearnFromTrial(draws[t], log, &collected[t], &changed);
     result->trials.push_back(std::move(log));
   }
+  for (const auto& d : draws) {
+    for (int a : d.query) earlier_queries_.insert({d.object, a});
+  }
   return changed;
 }
 
@@ -101,11 +104,15 @@ void LoopRunner::LearnFromTrial(const TrialDraw& draw, const TrialLog& log,
       FeedbackLabels(draw.query, log.truth, log.correct, attributes_.size());
   // Every trial's feedback counts: a wrong N = 2 answer says which y it was not.
   // Unseen: the classifiers of this batch were trained with no label of the object for the
-  // query.
+  // query, and no earlier batch queried the object for these attributes. (N > 1 labels only
+  // right answers, so without the second condition the objects the robot keeps getting wrong
+  // would stay unseen and weigh ever more in the fit, unlike a test object.)
   const auto known = object_labels_.find(log.object);
-  const bool unseen =
-      known == object_labels_.end() || std::none_of(draw.query.begin(), draw.query.end(),
-                                                    [&](int a) { return known->second[a] >= 0; });
+  const auto queried_before = [&](int a) { return earlier_queries_.count({log.object, a}) > 0; };
+  const bool unseen = (known == object_labels_.end() ||
+                       std::none_of(draw.query.begin(), draw.query.end(),
+                                    [&](int a) { return known->second[a] >= 0; })) &&
+                      std::none_of(draw.query.begin(), draw.query.end(), queried_before);
   if (options_.strategy == Strategy::kItrsCalibrated &&
       (unseen || !options_.calibrated.fit_on_unseen_objects)) {
     labeled_trials_.push_back(Labeled(draw, log));

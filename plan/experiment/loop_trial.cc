@@ -1,5 +1,6 @@
 // The loop's simulated trials: queries drawn, their policies prepared, one action per step.
 #include <algorithm>
+#include <cmath>
 
 #include "common/check.h"
 #include "plan/belief.h"
@@ -118,7 +119,7 @@ TrialLog LoopRunner::RunTrial(const TrialDraw& draw, std::mt19937_64* rng,
   trial.belief = qp.pomdp->initial_belief();
   for (int step = 0;; ++step) {
     trial.log.beliefs.push_back(MarginalY(trial.belief));
-    const LoopStep next = NextStep(qp, trial, step, rng);
+    const LoopStep next = NextStep(qp, draw.query, trial, step, rng);
     if (next.action < 0) {
       trial.log.answer = next.answer;
       trial.log.forced = next.forced;
@@ -145,12 +146,16 @@ TrialLog LoopRunner::StartTrial(const TrialDraw& draw) const {
 }
 
 // The strategy's step: the policy's (ChooseLoopStep()), or for the random strategies a random
-// legal behavior within the budget, else the report of the most likely y.
-LoopStep LoopRunner::NextStep(const QueryPolicy& qp, const TrialProgress& trial, int step,
-                              std::mt19937_64* rng) const {
+// legal behavior within the budget, else the report of the most likely y. kItrsCalibrated
+// answers a tie of the belief with the robot's base rates.
+LoopStep LoopRunner::NextStep(const QueryPolicy& qp, const std::vector<int>& query,
+                              const TrialProgress& trial, int step, std::mt19937_64* rng) const {
   if (!IsRandom(options_.strategy)) {
-    return ChooseLoopStep(*qp.pomdp, qp.policy, trial.belief, trial.state, step, trial.log.cost,
-                          options_.max_steps, options_.max_trial_seconds);
+    LoopStep next = ChooseLoopStep(*qp.pomdp, qp.policy, trial.belief, trial.state, step,
+                                   trial.log.cost, options_.max_steps, options_.max_trial_seconds);
+    if (next.action < 0 && options_.strategy == Strategy::kItrsCalibrated)
+      next.answer = BreakTie(MarginalY(trial.belief), next.answer, query);
+    return next;
   }
   LoopStep next;
   next.action = RandomAction(*qp.pomdp, trial.state, trial.log.cost, rng);
@@ -160,6 +165,23 @@ LoopStep LoopRunner::NextStep(const QueryPolicy& qp, const TrialProgress& trial,
     next.forced = true;
   }
   return next;
+}
+
+// Among the values of y whose belief ties with `answer`'s (within rounding), the one the
+// robot's labeled objects hold most often (BaseRates()); `answer` when none ties. Without
+// evidence (a reliability near 0) the uniform prior ties every y, and the policy's own pick
+// would answer the same value for every query.
+int LoopRunner::BreakTie(const std::vector<double>& y, int answer,
+                         const std::vector<int>& query) const {
+  const double top = y[answer];
+  std::vector<double> rates;
+  int best = answer;
+  for (int v = 0; v < static_cast<int>(y.size()); ++v) {
+    if (v == answer || std::abs(y[v] - top) > 1e-9 * top) continue;
+    if (rates.empty()) rates = BaseRates(query);
+    if (rates[v] > rates[best]) best = v;
+  }
+  return best;
 }
 
 // A legal behavior in x = `state` drawn uniformly; -1 when none is legal or the drawn one

@@ -162,6 +162,7 @@ std::string FormatRunJson(const LoopResult& result, const nlohmann::json& proven
                        {"base_rate_accuracy", p.base_rate_accuracy},
                        {"delta", p.delta},
                        {"reliability", p.reliability},
+                       {"reliability_trials", p.reliability_trials},
                        {"learn_seconds", p.learn_seconds},
                        {"solve_seconds", p.solve_seconds},
                        {"trial_seconds", p.trial_seconds}});

@@ -464,6 +464,71 @@ TEST(OnralLoop, CalibratedStrategyFitsItsReliabilityOnTrainingTrials) {
   EXPECT_TRUE(any_not_half);
 }
 
+// The fit's trials are first encounters: a training trial enters only if no earlier batch
+// queried its object for any of its attributes. N = 2 labels only right answers, so without
+// this the objects answered wrong would keep entering the fit.
+TEST(OnralLoop, CalibratedFitCountsOnlyFirstEncounters) {
+  for (int n : {1, 2}) {
+    LoopOptions o = SmallOptions(Strategy::kItrsCalibrated, n);
+    o.num_batches = 4;
+    const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+    std::set<std::pair<std::string, std::string>> earlier;  // (object, attribute)
+    int expected = 0, excluded = 0;
+    for (int b = 0; b < o.num_batches; ++b) {
+      std::vector<std::pair<std::string, std::string>> batch;
+      for (const auto& t : r.trials) {
+        if (t.phase != "train" || t.batch != b) continue;
+        bool first = true;
+        for (const auto& a : t.query) {
+          first = first && !earlier.count({t.object, a});
+          batch.push_back({t.object, a});
+        }
+        (first ? expected : excluded)++;
+      }
+      earlier.insert(batch.begin(), batch.end());
+      EXPECT_EQ(r.curve[b + 1].reliability_trials, expected) << "N=" << n << " batch " << b + 1;
+    }
+    EXPECT_EQ(r.curve[0].reliability_trials, 0);
+    EXPECT_GT(excluded, 0) << "N=" << n << ": the rule is only tested when objects recur";
+  }
+}
+
+// A belief that ties (here: a report worth too little to explore, and no entropy bonus, so
+// every trial reports at its uniform prior) is answered with the robot's base rate.
+TEST(OnralLoop, CalibratedTieIsAnsweredWithTheBaseRate) {
+  LoopOptions o = SmallOptions(Strategy::kItrsCalibrated, 1);
+  o.report_reward = 1e-3;
+  o.itrs.alpha = 0;
+  o.keep_test_trials = true;
+  o.keep_dataset = true;
+  const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
+  std::map<std::string, int> majority;  // -1 on a tie
+  for (std::size_t a = 0; a < kAttributes.size(); ++a) {
+    std::map<std::string, int> label_of;
+    for (const auto& data : r.dataset.behaviors) {
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        if (data.labels[a][i] >= 0) label_of[data.object[i]] = data.labels[a][i];
+      }
+    }
+    int positive = 0;
+    for (const auto& [object, label] : label_of) positive += label;
+    const int negative = static_cast<int>(label_of.size()) - positive;
+    majority[kAttributes[a]] = positive == negative ? -1 : positive > negative;
+  }
+  std::set<int> answers;
+  int checked = 0;
+  for (const auto& t : r.trials) {
+    if (t.phase != "test" || t.batch != o.num_batches) continue;
+    ASSERT_EQ(t.actions.size(), 1u) << "reports at once";
+    answers.insert(t.answer);
+    if (majority.at(t.query[0]) < 0) continue;
+    EXPECT_EQ(t.answer, majority.at(t.query[0])) << t.query[0];
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
+  EXPECT_EQ(answers.size(), 2u) << "the attributes' base rates differ in the small dataset";
+}
+
 // The base-rate answer: per query, the most frequent value among the robot's labeled objects
 // (ties to 0), scored on the same test trials.
 TEST(OnralLoop, BaseRateAccuracyAnswersTheRobotsMajority) {
