@@ -464,6 +464,22 @@ TEST(OnralLoop, CalibratedStrategyFitsItsReliabilityOnTrainingTrials) {
   EXPECT_TRUE(any_not_half);
 }
 
+// Per attribute, the robot's labeled objects at the end of the run: (negative, positive).
+std::map<std::string, std::pair<int, int>> LabeledObjectCounts(const LoopResult& r) {
+  std::map<std::string, std::pair<int, int>> counts;
+  for (std::size_t a = 0; a < kAttributes.size(); ++a) {
+    std::map<std::string, int> label_of;
+    for (const auto& data : r.dataset.behaviors) {
+      for (std::size_t i = 0; i < data.num_instances(); ++i) {
+        if (data.labels[a][i] >= 0) label_of[data.object[i]] = data.labels[a][i];
+      }
+    }
+    auto& [negative, positive] = counts[kAttributes[a]];
+    for (const auto& [object, label] : label_of) (label ? positive : negative)++;
+  }
+  return counts;
+}
+
 // The fit's trials are first encounters: a training trial enters only if no earlier batch
 // queried its object for any of its attributes. N = 2 labels only right answers, so without
 // this the objects answered wrong would keep entering the fit.
@@ -503,17 +519,9 @@ TEST(OnralLoop, CalibratedTieIsAnsweredWithTheBaseRate) {
   o.keep_dataset = true;
   const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
   std::map<std::string, int> majority;  // -1 on a tie
-  for (std::size_t a = 0; a < kAttributes.size(); ++a) {
-    std::map<std::string, int> label_of;
-    for (const auto& data : r.dataset.behaviors) {
-      for (std::size_t i = 0; i < data.num_instances(); ++i) {
-        if (data.labels[a][i] >= 0) label_of[data.object[i]] = data.labels[a][i];
-      }
-    }
-    int positive = 0;
-    for (const auto& [object, label] : label_of) positive += label;
-    const int negative = static_cast<int>(label_of.size()) - positive;
-    majority[kAttributes[a]] = positive == negative ? -1 : positive > negative;
+  for (const auto& [attribute, counts] : LabeledObjectCounts(r)) {
+    const auto [negative, positive] = counts;
+    majority[attribute] = positive == negative ? -1 : positive > negative;
   }
   std::set<int> answers;
   int checked = 0;
@@ -537,17 +545,8 @@ TEST(OnralLoop, BaseRateAccuracyAnswersTheRobotsMajority) {
   o.keep_dataset = true;
   const auto r = RunOnralLoop(testing::SmallRecordedDataset(), kAttributes, o);
   std::map<std::string, int> answer;
-  for (std::size_t a = 0; a < kAttributes.size(); ++a) {
-    std::map<std::string, int> label_of;
-    for (const auto& data : r.dataset.behaviors) {
-      for (std::size_t i = 0; i < data.num_instances(); ++i) {
-        if (data.labels[a][i] >= 0) label_of[data.object[i]] = data.labels[a][i];
-      }
-    }
-    int positive = 0;
-    for (const auto& [object, label] : label_of) positive += label;
-    answer[kAttributes[a]] = 2 * positive > static_cast<int>(label_of.size()) ? 1 : 0;
-  }
+  for (const auto& [attribute, counts] : LabeledObjectCounts(r))
+    answer[attribute] = counts.second > counts.first ? 1 : 0;
   int right = 0, count = 0;
   for (const auto& t : r.trials) {
     if (t.phase != "test" || t.batch != o.num_batches) continue;
