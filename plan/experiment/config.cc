@@ -1,5 +1,6 @@
 #include "plan/experiment/config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -237,7 +238,7 @@ void ParseRun(const Reader& root, LoopOptions* loop) {
   root.Int("attributes_per_query", 1, 4, &loop->attributes_per_query);
   root.Int("num_batches", 0, 10000, &loop->num_batches);
   root.Int("trials_per_batch", 0, 1000000, &loop->trials_per_batch);
-  root.Int("num_test_trials", 0, 10000000, &loop->num_test_trials);
+  root.Int("num_test_trials", 1, 10000000, &loop->num_test_trials);
   root.Double("budget_seconds", "must be >= 0 (0: 50 for N = 1, 80 for N = 2)", NonNegative,
               &loop->budget_seconds);
   root.Int("max_steps", 1, 1000000, &loop->max_steps);
@@ -249,13 +250,16 @@ void ParseRun(const Reader& root, LoopOptions* loop) {
   root.Double(
       "failure_probability", "must be in [0, 1)", [](double x) { return x >= 0 && x < 1; },
       &loop->failure_probability);
-  root.Double("report_reward", "must be > 0", Positive, &loop->report_reward);
+  root.Double(
+      "report_reward", "must be in (0, 1e6]", [](double x) { return x > 0 && x <= 1e6; },
+      &loop->report_reward);
 }
 
 // ITRS's alpha, beta and delta (a number or "auto"), and bounded_shaping.
 void ParseShaping(const Reader& root, LoopOptions* loop) {
-  root.Double("alpha", "must be >= 0", NonNegative, &loop->itrs.alpha);
-  root.Double("beta", "must be >= 0", NonNegative, &loop->itrs.beta);
+  const auto shaping_range = [](double x) { return x >= 0 && x <= 1e6; };
+  root.Double("alpha", "must be in [0, 1e6]", shaping_range, &loop->itrs.alpha);
+  root.Double("beta", "must be in [0, 1e6]", shaping_range, &loop->itrs.beta);
   if (root.Has("delta") && root.At("delta").is_string()) {
     if (root.At("delta") != "auto")
       root.Fail("delta", "expected a number > 0 or \"auto\", got " + Shown(root.At("delta")));
@@ -450,6 +454,16 @@ void CheckExperimentInputs(const ExperimentConfig& config, const learn::Dataset&
           false);
     }
     indices.push_back(index);
+  }
+  if (config.costs_file.empty()) {
+    // A config's own costs name behaviors the dataset has (or their roles): a typo is an error.
+    for (const auto& [name, cost] : loop.costs) {
+      const bool known =
+          std::any_of(recorded.behaviors.begin(), recorded.behaviors.end(), [&](const auto& data) {
+            return data.behavior == name || BehaviorRole(data.behavior) == name;
+          });
+      if (!known) namer.Fail("costs", "'" + name + "' is not a behavior of the dataset");
+    }
   }
   bool any_behavior = false;
   for (const auto& data : recorded.behaviors) {

@@ -156,8 +156,10 @@ TEST(ExperimentConfig, RejectsValuesOutOfRangeNamingTheKey) {
   EXPECT_EQ(with("num_batches", true),
             "c.json: key 'num_batches': expected a whole number in [0, 10000], got true");
   EXPECT_EQ(with("num_test_trials", 1e12),
-            "c.json: key 'num_test_trials': expected a whole number in [0, 10000000], got "
+            "c.json: key 'num_test_trials': expected a whole number in [1, 10000000], got "
             "1000000000000.0");
+  EXPECT_EQ(with("num_test_trials", 0),
+            "c.json: key 'num_test_trials': expected a whole number in [1, 10000000], got 0");
   EXPECT_EQ(with("attributes_per_query", 9),
             "c.json: key 'attributes_per_query': expected a whole number in [1, 4], got 9");
   EXPECT_EQ(with("max_steps", 0),
@@ -166,8 +168,11 @@ TEST(ExperimentConfig, RejectsValuesOutOfRangeNamingTheKey) {
             "c.json: key 'max_trial_seconds': must be >= 0 (0: 4 x the budget), got -1");
   EXPECT_EQ(with("failure_probability", 1),
             "c.json: key 'failure_probability': must be in [0, 1), got 1");
-  EXPECT_EQ(with("report_reward", 0), "c.json: key 'report_reward': must be > 0, got 0");
-  EXPECT_EQ(with("alpha", -2), "c.json: key 'alpha': must be >= 0, got -2");
+  EXPECT_EQ(with("report_reward", 0), "c.json: key 'report_reward': must be in (0, 1e6], got 0");
+  EXPECT_EQ(with("report_reward", 2e6),
+            "c.json: key 'report_reward': must be in (0, 1e6], got 2000000.0");
+  EXPECT_EQ(with("alpha", -2), "c.json: key 'alpha': must be in [0, 1e6], got -2");
+  EXPECT_EQ(with("beta", 1e300), "c.json: key 'beta': must be in [0, 1e6], got 1e+300");
   EXPECT_EQ(with("delta", 0), "c.json: key 'delta': must be > 0 or \"auto\", got 0");
   EXPECT_EQ(with("keep_test_trials", 1),
             "c.json: key 'keep_test_trials': expected true or false, got 1");
@@ -298,6 +303,10 @@ TEST(ExperimentConfig, CheckExperimentInputsNamesWhatTheLoopWouldRejectLater) {
   nlohmann::json few = j;
   few["costs"] = {{"look", 1}};
   EXPECT_EQ(message(few, {"heavy"}), "c.json: key 'costs': no cost for behavior 'grasp'");
+  nlohmann::json typo = j;
+  typo["costs"]["lok"] = 1;
+  EXPECT_EQ(message(typo, {"heavy"}),
+            "c.json: key 'costs': 'lok' is not a behavior of the dataset");
 }
 
 TEST(ExperimentConfig, ReadActionCostsReadsImporterCosts) {
