@@ -208,6 +208,25 @@ struct BuildCommand {
     return build;
   }
 
+  // --attributes and --behaviors against the observation model they will be read from.
+  void CheckNamesIn(const learn::ObservationModel& theta, const std::string& path) const {
+    const auto known = theta.Attributes();
+    for (const auto& a : attributes) {
+      if (std::find(known.begin(), known.end(), a) == known.end())
+        throw UsageError("--attributes: '" + a + "' is not in " + path + " (it has " +
+                         Join(known, ", ") + ")");
+    }
+    const auto present = theta.Behaviors();
+    for (const auto& b : behaviors) {
+      if (!IsKnownRole(BehaviorRole(b)))
+        throw UsageError("--behaviors: '" + b +
+                         "' has no known role (look, push, tap, poke, press, grasp, lift, hold, "
+                         "shake, lower, drop)");
+      if (std::find(present.begin(), present.end(), b) == present.end())
+        throw UsageError("--behaviors: '" + b + "' is not in " + path);
+    }
+  }
+
   int Run() {
     // Flags first (usage errors, exit 2), then the files they name.
     RequireDistinct("--attributes", attributes);
@@ -250,6 +269,7 @@ struct BuildCommand {
     model_options.costs = builtin_costs ? Cy101Costs() : ReadActionCosts(costs_path);
     std::fprintf(stderr, "onral-plan: observation model %s, costs %s\n", theta_path.c_str(),
                  builtin_costs ? "built in (cy101)" : costs_path.c_str());
+    CheckNamesIn(theta, theta_path);
     model_options.attributes = attributes;
     model_options.behaviors = behaviors;
     Pomdp pomdp = BuildOnralModel(theta, model_options);

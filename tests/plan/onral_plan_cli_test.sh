@@ -133,6 +133,9 @@ cmp keep.pomdp tiger.pomdp
 build=("$plan" build --observation-model observation_model.csv --output b.pomdp)
 expect 2 "--attributes: 'red' given twice" "${build[@]}" --attributes red,red --dataset cy101
 expect 2 "--behaviors: 'look' given twice" "${build[@]}" --attributes red --behaviors look,look --dataset cy101
+expect 2 "--attributes: 'purple' is not in observation_model.csv (it has red, empty)" \
+  "${build[@]}" --attributes red,purple --dataset cy101
+expect 2 "--behaviors: 'fly' has no known role" "${build[@]}" --attributes red --behaviors look,fly --dataset cy101
 expect 2 "--costs or --dataset-dir is required" "${build[@]}" --attributes red
 mkdir -p nocosts && cp observation_model.csv nocosts/
 expect 2 "nocosts/costs.csv: no such file; write the robot's behavior costs there (behavior,cost in seconds, as pipelines/synth_costs.csv) or give --costs" \
