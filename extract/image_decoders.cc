@@ -28,6 +28,12 @@ std::string SizeText(std::uint64_t width, std::uint64_t height) {
   return std::to_string(width) + "x" + std::to_string(height) + " pixels";
 }
 
+// The reason OpenCV would refuse an image of this size, or "" if it would not.
+std::string TooLarge(std::uint64_t width, std::uint64_t height) {
+  if (width <= kMaxSide && height <= kMaxSide && width * height <= kMaxPixels) return "";
+  return SizeText(width, height) + ", more than an image may have";
+}
+
 // One PNG decode's input and error text. Plain data: libpng leaves its functions by longjmp.
 struct PngState {
   const unsigned char* data = nullptr;
@@ -90,8 +96,8 @@ bool ReadPngRows(png_structp png, png_infop end_info, png_bytepp rows) {
 // A size OpenCV would refuse, or more pixel bytes than the file's compressed data can hold.
 void CheckPngSize(const PngHeader& header, std::size_t file_size) {
   const std::uint64_t width = header.width, height = header.height;
-  if (width > kMaxSide || height > kMaxSide || width * height > kMaxPixels)
-    throw std::runtime_error(SizeText(width, height) + ", more than an image may have");
+  if (const std::string reason = TooLarge(width, height); !reason.empty())
+    throw std::runtime_error(reason);
   if (height * header.file_row_bytes > kMaxDeflateRatio * file_size) {
     throw std::runtime_error(SizeText(width, height) + " cannot come from " +
                              std::to_string(file_size) + " bytes (truncated or damaged)");
@@ -133,9 +139,8 @@ bool DecodeJpegQuietly(jpeg_decompress_struct* info, JpegErrors* errors, std::st
                static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(info, TRUE);
   const std::uint64_t width = info->image_width, height = info->image_height;
-  if (width > kMaxSide || height > kMaxSide || width * height > kMaxPixels) {
-    std::snprintf(errors->message, sizeof errors->message, "%s, more than an image may have",
-                  SizeText(width, height).c_str());
+  if (const std::string reason = TooLarge(width, height); !reason.empty()) {
+    std::snprintf(errors->message, sizeof errors->message, "%s", reason.c_str());
     return false;
   }
   info->scale_num = 1;
@@ -206,8 +211,8 @@ void CheckBmp(std::string_view bytes) {
   } else {
     throw std::runtime_error("BMP header of " + std::to_string(header) + " bytes");
   }
-  if (width > kMaxSide || height > kMaxSide || width * height > kMaxPixels)
-    throw std::runtime_error(SizeText(width, height) + ", more than an image may have");
+  if (const std::string reason = TooLarge(width, height); !reason.empty())
+    throw std::runtime_error(reason);
   if (compression > 3)  // none, RLE8, RLE4, bit fields
     throw std::runtime_error("BMP compression " + std::to_string(compression) + " (not 0-3)");
   if (bits <= 8) {

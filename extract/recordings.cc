@@ -426,6 +426,14 @@ void PoolBagOfWords(const ExtractOptions& options, const fs::path& file, Context
   }
 }
 
+// A features/<context>.csv of an earlier run that this run does not write: removed, so that
+// no stale table is read as this run's.
+void RemoveOlderTable(const fs::path& file, ExtractReport* report) {
+  if (!fs::exists(file)) return;
+  fs::remove(file);
+  report->removed.push_back(file.string());
+}
+
 // Writes features/<context>.csv, or, with a failed trial or no rows, removes an older copy.
 void WriteContextTable(const ExtractOptions& options, const std::string& context, ContextRows* rows,
                        ExtractReport* report) {
@@ -447,10 +455,7 @@ void WriteContextTable(const ExtractOptions& options, const std::string& context
     }
   }
   if (rows->failures > 0 || table.num_rows() == 0) {
-    if (fs::exists(file)) {
-      fs::remove(file);
-      report->removed.push_back(file.string());
-    }
+    RemoveOlderTable(file, report);
     if (rows->failures > 0) {
       report->errors.push_back(file.string() + ": not written (" + std::to_string(rows->failures) +
                                " failed trial" + (rows->failures == 1 ? "" : "s") + ")");
@@ -484,10 +489,7 @@ bool SkipGrayColor(const ExtractOptions& options, const std::string& context,
     if (!IsGrayHistogram(result.values, options.color.bins_per_channel)) return false;
   }
   const fs::path file = options.out_dir / "features" / (context + ".csv");
-  if (fs::exists(file)) {
-    fs::remove(file);
-    report->removed.push_back(file.string());
-  }
+  RemoveOlderTable(file, report);
   const std::string& behavior = rows.rows.front().first->behavior;
   report->skipped.push_back(file.string() + ": not written: the frames of " + behavior +
                             " are gray in all " + std::to_string(rows.rows.size()) + " trial" +

@@ -56,7 +56,7 @@ struct ModelFile {
   std::string kernel;                       // linear or rbf
   double gamma = 0;
   long long nr_class = -1, total_sv = -1;
-  std::vector<long long> labels, nr_sv;
+  std::vector<int> labels, nr_sv;  // checked to fit libsvm's int
   std::vector<double> rho;
   std::vector<double> coefficients;  // one per support vector (none when nr_class is 1)
   std::vector<svm_node> nodes;       // each vector's index:value pairs, -1 terminated
@@ -77,13 +77,12 @@ struct SvmClassifier::Impl {
   std::vector<double> sv_blocks, coefficients;
   double rho = 0;
 
-  // A model read from a file: libsvm's struct over arrays owned here (never libsvm's to free).
+  // A model read from a file: libsvm's struct over the file's arrays, owned here (never
+  // libsvm's to free).
   struct LoadedModel {
     svm_model model{};
-    std::vector<int> labels, nr_sv;
-    std::vector<double> rho, coefficients;
+    ModelFile file;
     double* coefficient_rows[1] = {nullptr};
-    std::vector<svm_node> nodes;
     std::vector<svm_node*> vectors;
   };
   std::unique_ptr<LoadedModel> loaded;
@@ -418,7 +417,7 @@ void ReadPerClassValues(const std::string& path, std::size_t i, const std::strin
                    (key == "label" ? "0 or 1" : "a count") + ", got '" + ShownToken(tokens[k]) +
                    "'");
       }
-      (key == "label" ? file->labels : file->nr_sv).push_back(v);
+      (key == "label" ? file->labels : file->nr_sv).push_back(static_cast<int>(v));
     } else {
       double v = 0;
       if (!ParseFinite(tokens[k], &v))
@@ -626,24 +625,21 @@ void ReadScaleFile(const std::string& scale_path, std::vector<double>* mean,
 void SvmClassifier::Impl::Adopt(ModelFile file) {
   loaded = std::make_unique<LoadedModel>();
   LoadedModel& own = *loaded;
-  own.labels.assign(file.labels.begin(), file.labels.end());
-  own.nr_sv.assign(file.nr_sv.begin(), file.nr_sv.end());
-  own.rho = std::move(file.rho);
-  own.coefficients = std::move(file.coefficients);
-  own.coefficient_rows[0] = own.coefficients.data();
-  own.nodes = std::move(file.nodes);
-  for (std::size_t start : file.starts) own.vectors.push_back(own.nodes.data() + start);
+  own.file = std::move(file);
+  ModelFile& f = own.file;
+  own.coefficient_rows[0] = f.coefficients.data();
+  for (std::size_t start : f.starts) own.vectors.push_back(f.nodes.data() + start);
   svm_model& m = own.model;
   m.param.svm_type = C_SVC;
-  m.param.kernel_type = file.kernel == "rbf" ? RBF : LINEAR;
-  m.param.gamma = file.gamma;
-  m.nr_class = static_cast<int>(file.nr_class);
-  m.l = static_cast<int>(file.total_sv);
+  m.param.kernel_type = f.kernel == "rbf" ? RBF : LINEAR;
+  m.param.gamma = f.gamma;
+  m.nr_class = static_cast<int>(f.nr_class);
+  m.l = static_cast<int>(f.total_sv);
   m.SV = own.vectors.data();
   m.sv_coef = own.coefficient_rows;
-  m.rho = own.rho.data();
-  m.label = own.labels.data();
-  m.nSV = own.nr_sv.data();
+  m.rho = f.rho.data();
+  m.label = f.labels.data();
+  m.nSV = f.nr_sv.data();
   m.free_sv = 0;
   model = &m;
 }
