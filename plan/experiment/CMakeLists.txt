@@ -3,7 +3,7 @@
 # curve fit (Ceres stays inside curve_fit.cc).
 add_library(onral_experiment STATIC recorded_trials.cc loop.cc loop_runner.cc loop_trial.cc
                                     loop_training.cc loop_evaluation.cc config.cc output.cc
-                                    belief_calibration.cc)
+                                    belief_calibration.cc strategy_rules.cc)
 target_include_directories(onral_experiment PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(onral_experiment PUBLIC onral_plan onral_learn onral_common nlohmann_json::nlohmann_json
                       Threads::Threads)

@@ -21,9 +21,20 @@ OnralModelOptions QueryModelOptions(const LoopOptions& options, std::vector<std:
   model.failure_probability = options.failure_probability;
   model.report_reward = options.report_reward;
   model.itrs = options.itrs;
-  if (!internal::IsShaped(options.strategy)) model.itrs.alpha = model.itrs.beta = 0;
+  if (!IsShaped(options.strategy)) model.itrs.alpha = model.itrs.beta = 0;
   model.bounded_shaping = options.bounded_shaping;
   return model;
+}
+
+void ApplyRunDefaults(LoopOptions* options) {
+  const int n = options->attributes_per_query;
+  if (options->trials_per_batch == 0) options->trials_per_batch = n == 1 ? 40 : 50;
+  if (options->budget_seconds == 0) options->budget_seconds = n == 1 ? 50 : 80;
+  if (options->max_trial_seconds == 0) options->max_trial_seconds = 4 * options->budget_seconds;
+  options->learn.folds.seed = DeriveSeed(options->seed, 0, 0);
+  options->learn.num_threads = options->num_threads;
+  if (!IsShaped(options->strategy)) options->itrs.alpha = options->itrs.beta = 0;
+  if (options->strategy == Strategy::kItrsCalibrated) options->bounded_shaping = true;
 }
 
 LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy,

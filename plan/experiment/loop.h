@@ -39,6 +39,12 @@ enum class Strategy {
 /// @throws std::invalid_argument naming the values.
 Strategy StrategyFromString(const std::string& name);
 std::string StrategyName(Strategy strategy);
+/// The strategies that plan without a POMDP policy (Random Legal and its offline reading).
+inline bool IsRandom(Strategy s) {
+  return s == Strategy::kRandomLegal || s == Strategy::kRandomLegalOffline;
+}
+/// The strategies whose reward carries ITRS's shaping.
+inline bool IsShaped(Strategy s) { return s == Strategy::kItrs || s == Strategy::kItrsCalibrated; }
 
 /// The solver settings of LoopOptions::solver (see there).
 inline SolverOptions LoopSolverOptions() {
@@ -201,6 +207,12 @@ struct LoopStep {
 LoopStep ChooseLoopStep(const Pomdp& pomdp, const AlphaVectors& policy,
                         const std::vector<double>& belief, int state, int steps, double cost,
                         int max_steps, double max_trial_seconds);
+
+/// Resolves the defaults of `options` that depend on N (attributes_per_query) and the strategy,
+/// as RunOnralLoop() does: trials_per_batch, budget_seconds and max_trial_seconds when 0, the
+/// fold seed from `seed`, learn's threads, no shaping weights for unshaped strategies, bounded
+/// shaping for kItrsCalibrated.
+void ApplyRunDefaults(LoopOptions* options);
 
 /// The On-RAL model of a query over `attributes` (in the model's order) as the loop builds it
 /// from `options`: the behaviors, costs, discount, failures, report reward, bounded shaping and

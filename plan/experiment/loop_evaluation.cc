@@ -94,7 +94,7 @@ double LoopRunner::BaseRateAccuracy(const std::vector<TrialDraw>& draws,
   for (std::size_t t = 0; t < logs.size(); ++t) {
     auto it = base_rate_answer.find(draws[t].query);
     if (it == base_rate_answer.end()) {
-      const auto rates = BaseRates(draws[t].query);
+      const auto rates = BaseRates(object_labels_, draws[t].query);
       it =
           base_rate_answer
               .emplace(draws[t].query, std::max_element(rates.begin(), rates.end()) - rates.begin())

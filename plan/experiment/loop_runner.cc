@@ -16,18 +16,6 @@ std::vector<std::size_t> InstanceCounts(const learn::Dataset& dataset) {
   return counts;
 }
 
-// The defaults that depend on N and the strategy, and the settings the run derives.
-void ApplyRunDefaults(LoopOptions* options) {
-  const int n = options->attributes_per_query;
-  if (options->trials_per_batch == 0) options->trials_per_batch = n == 1 ? 40 : 50;
-  if (options->budget_seconds == 0) options->budget_seconds = n == 1 ? 50 : 80;
-  if (options->max_trial_seconds == 0) options->max_trial_seconds = 4 * options->budget_seconds;
-  options->learn.folds.seed = DeriveSeed(options->seed, 0, 0);
-  options->learn.num_threads = options->num_threads;
-  if (!IsShaped(options->strategy)) options->itrs.alpha = options->itrs.beta = 0;
-  if (options->strategy == Strategy::kItrsCalibrated) options->bounded_shaping = true;
-}
-
 }  // namespace
 
 void ParallelFor(int n, int threads, const std::function<void(int)>& fn) {
@@ -76,6 +64,8 @@ void LoopRunner::ResolveBehaviors() {
     }
     behaviors_.push_back(name);
     recorded_behavior_.push_back(b);
+    costs_.push_back(options_.costs.count(name) ? options_.costs.at(name)
+                                                : options_.costs.at(role));
   }
   if (behaviors_.empty())
     throw std::invalid_argument("RunOnralLoop: no behavior with a known role");

@@ -24,6 +24,7 @@
 #include "plan/experiment/belief_calibration.h"
 #include "plan/experiment/loop.h"
 #include "plan/experiment/recorded_trials.h"
+#include "plan/experiment/strategy_rules.h"
 #include "plan/pomdp.h"
 
 namespace onral::plan::internal {
@@ -36,11 +37,6 @@ inline double SecondsSince(Clock::time_point start) {
 // Random streams (DeriveSeed's `stream`).
 constexpr std::uint64_t kSplitStream = 1, kPretrainStream = 2, kTrainStream = 3, kTestStream = 4,
                         kValidationStream = 5;
-
-inline bool IsRandom(Strategy s) {
-  return s == Strategy::kRandomLegal || s == Strategy::kRandomLegalOffline;
-}
-inline bool IsShaped(Strategy s) { return s == Strategy::kItrs || s == Strategy::kItrsCalibrated; }
 
 // Runs fn(i) for i in [0, n) on up to `threads` threads (at least one); rethrows the
 // exception of the lowest-numbered failed call.
@@ -61,14 +57,6 @@ struct Collected {
 struct TrialDraw {
   std::string object;
   std::vector<int> query;  // attribute slots, ascending
-};
-
-// A training trial and its feedback, as FitReliability() reads it.
-struct LabeledTrial {
-  std::vector<int> query;                         // attribute slots
-  std::vector<std::pair<int, int>> observations;  // (POMDP behavior, z bits) of each success
-  int answer = 0;
-  bool correct = false;
 };
 
 // Where a simulated trial stands: x, the belief over the POMDP's states, the log so far.
@@ -111,8 +99,6 @@ class LoopRunner {
   TrialLog StartTrial(const TrialDraw& draw) const;
   LoopStep NextStep(const QueryPolicy& qp, const std::vector<int>& query,
                     const TrialProgress& trial, int step, std::mt19937_64* rng) const;
-  int BreakTie(const std::vector<double>& y, int answer, const std::vector<int>& query) const;
-  int RandomAction(const Pomdp& pomdp, int state, double cost, std::mt19937_64* rng) const;
   void Perform(const TrialDraw& draw, const Pomdp& pomdp, int action, std::mt19937_64* rng,
                TrialProgress* trial, std::vector<Collected>* collected) const;
   int Observe(const std::vector<int>& query, int action, const DrawnTrial& drawn) const;
@@ -130,9 +116,7 @@ class LoopRunner {
   void RecordObjectLabels();
   void TrainClassifiers(const std::set<int>& changed);
   void UpdateTheta();
-  std::vector<double> BaseRates(const std::vector<int>& query) const;
   std::vector<double> Prior(const std::vector<int>& query) const;
-  LabeledEvidence Evidence(const learn::ObservationModel& theta, const LabeledTrial& trial) const;
 
   // The test trials after each batch (loop_evaluation.cc).
   void Evaluate(int batch, CurvePoint* point, LoopResult* result);
@@ -152,6 +136,7 @@ class LoopRunner {
   std::vector<int> recorded_attribute_;         // slot -> recorded attribute index
   std::vector<std::string> behaviors_;          // POMDP behavior order
   std::vector<std::size_t> recorded_behavior_;  // POMDP behavior -> recorded index
+  std::vector<double> costs_;                   // per POMDP behavior, seconds
   std::vector<std::string> objects_, training_objects_, testing_objects_;
   learn::Dataset robot_;
   // (behavior, object, recorded trial) -> robot instance, for merge_repeated_recordings.
@@ -163,7 +148,7 @@ class LoopRunner {
   std::map<std::vector<int>, QueryPolicy> policies_;
   // Per object, per slot: its label among the robot's instances (-1: none), as of the last
   // Retrain (the data this batch's classifiers were trained on).
-  std::map<std::string, std::vector<std::int8_t>> object_labels_;
+  ObjectLabels object_labels_;
   std::vector<LabeledTrial> labeled_trials_;  // kItrsCalibrated: training trials and their feedback
   std::set<std::pair<std::string, int>> earlier_queries_;  // (object, slot) of earlier batches
   double reliability_ = 1;

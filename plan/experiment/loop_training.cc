@@ -102,17 +102,9 @@ void LoopRunner::LearnFromTrial(const TrialDraw& draw, const TrialLog& log,
                                 std::vector<Collected>* collected, std::set<int>* changed) {
   const std::vector<std::int8_t> labels =
       FeedbackLabels(draw.query, log.truth, log.correct, attributes_.size());
-  // Every trial's feedback counts: a wrong N = 2 answer says which y it was not.
-  // Unseen: the classifiers of this batch were trained with no label of the object for the
-  // query, and no earlier batch queried the object for these attributes. (N > 1 labels only
-  // right answers, so without the second condition the objects the robot keeps getting wrong
-  // would stay unseen and weigh ever more in the fit, unlike a test object.)
-  const auto known = object_labels_.find(log.object);
-  const auto queried_before = [&](int a) { return earlier_queries_.count({log.object, a}) > 0; };
-  const bool unseen = (known == object_labels_.end() ||
-                       std::none_of(draw.query.begin(), draw.query.end(),
-                                    [&](int a) { return known->second[a] >= 0; })) &&
-                      std::none_of(draw.query.begin(), draw.query.end(), queried_before);
+  // Every trial's feedback counts: a wrong N = 2 answer says which y it was not. Unseen: see
+  // FirstEncounter().
+  const bool unseen = FirstEncounter(object_labels_, earlier_queries_, log.object, draw.query);
   if (options_.strategy == Strategy::kItrsCalibrated &&
       (unseen || !options_.calibrated.fit_on_unseen_objects)) {
     labeled_trials_.push_back(Labeled(draw, log));
@@ -153,16 +145,9 @@ void LoopRunner::Retrain(const std::set<int>& changed) {
 }
 
 void LoopRunner::RecordObjectLabels() {
-  object_labels_.clear();
-  for (const auto& data : robot_.behaviors) {
-    for (std::size_t i = 0; i < data.num_instances(); ++i) {
-      auto& labels = object_labels_.try_emplace(data.object[i], attributes_.size(), std::int8_t{-1})
-                         .first->second;
-      for (std::size_t a = 0; a < attributes_.size(); ++a) {
-        if (data.labels[a][i] >= 0) labels[a] = data.labels[a][i];
-      }
-    }
-  }
+  std::vector<int> slots(attributes_.size());
+  for (std::size_t a = 0; a < slots.size(); ++a) slots[a] = static_cast<int>(a);
+  object_labels_ = LabeledObjects(robot_, slots);
 }
 
 // Cross-validates and trains the `changed` attributes' classifiers on the robot's dataset.
@@ -196,57 +181,16 @@ void LoopRunner::UpdateTheta() {
     merged.behaviors.insert(merged.behaviors.end(), scores.begin(), scores.end());
   theta_ = learn::BuildObservationModel(robot_, merged, attributes_);
   if (options_.strategy == Strategy::kItrsCalibrated) {
-    const auto& parts = options_.calibrated;
-    const learn::ObservationModel shrunk =
-        parts.shrink_theta ? ShrinkObservationModel(theta_) : theta_;
-    std::vector<LabeledEvidence> evidence;
-    for (const auto& trial : labeled_trials_) evidence.push_back(Evidence(shrunk, trial));
-    reliability_ = parts.fit_reliability ? FitReliability(evidence) : 1.0;
-    theta_ = TemperObservationModel(shrunk, reliability_);
+    CalibratedTheta calibrated = CalibrateTheta(theta_, labeled_trials_, options_.calibrated,
+                                                object_labels_, attributes_, behaviors_);
+    theta_ = std::move(calibrated.theta);
+    reliability_ = calibrated.reliability;
   }
-}
-
-// P(y) of a query from the robot's labeled objects (add-one smoothed joint counts).
-std::vector<double> LoopRunner::BaseRates(const std::vector<int>& query) const {
-  const int Y = 1 << query.size();
-  std::vector<double> counts(Y, 1.0);
-  double total = Y;
-  for (const auto& [object, labels] : object_labels_) {
-    int y = 0;
-    bool all = true;
-    for (std::size_t k = 0; k < query.size(); ++k) {
-      all = all && labels[query[k]] >= 0;
-      if (labels[query[k]] == 1) y |= 1 << k;
-    }
-    if (all) counts[y] += 1, total += 1;
-  }
-  for (double& c : counts) c /= total;
-  return counts;
 }
 
 // The initial belief of kItrsCalibrated's query.
 std::vector<double> LoopRunner::Prior(const std::vector<int>& query) const {
-  if (options_.calibrated.base_rate_prior) return BaseRates(query);
-  return std::vector<double>(std::size_t{1} << query.size(), 1.0 / (1 << query.size()));
-}
-
-LabeledEvidence LoopRunner::Evidence(const learn::ObservationModel& theta,
-                                     const LabeledTrial& trial) const {
-  LabeledEvidence e;
-  e.prior = Prior(trial.query);
-  e.answer = trial.answer;
-  e.correct = trial.correct;
-  for (const auto& [behavior, z] : trial.observations) {
-    std::vector<std::array<double, 2>> per_attribute;
-    for (std::size_t i = 0; i < trial.query.size(); ++i) {
-      const auto* entry = theta.Find(attributes_[trial.query[i]], behaviors_[behavior]);
-      ONRAL_CHECK(entry != nullptr);
-      const bool zi = (z >> i) & 1;
-      per_attribute.push_back({entry->Probability(false, zi), entry->Probability(true, zi)});
-    }
-    e.likelihoods.push_back(std::move(per_attribute));
-  }
-  return e;
+  return CalibratedPrior(options_.calibrated, object_labels_, query);
 }
 
 }  // namespace onral::plan::internal

@@ -19,12 +19,7 @@ std::string Bits(int y, int n) {
 
 }  // namespace
 
-double LoopRunner::Cost(std::size_t behavior) const {
-  const std::string& name = behaviors_[behavior];
-  auto it = options_.costs.find(name);
-  if (it == options_.costs.end()) it = options_.costs.find(BehaviorRole(name));
-  return it->second;
-}
+double LoopRunner::Cost(std::size_t behavior) const { return costs_[behavior]; }
 
 TrialDraw LoopRunner::DrawQuery(const std::vector<std::string>& objects,
                                 std::mt19937_64* rng) const {
@@ -153,49 +148,21 @@ LoopStep LoopRunner::NextStep(const QueryPolicy& qp, const std::vector<int>& que
   if (!IsRandom(options_.strategy)) {
     LoopStep next = ChooseLoopStep(*qp.pomdp, qp.policy, trial.belief, trial.state, step,
                                    trial.log.cost, options_.max_steps, options_.max_trial_seconds);
-    if (next.action < 0 && options_.strategy == Strategy::kItrsCalibrated)
-      next.answer = BreakTie(MarginalY(trial.belief), next.answer, query);
+    if (next.action < 0 && options_.strategy == Strategy::kItrsCalibrated) {
+      next.answer = BreakTie(MarginalY(trial.belief), next.answer,
+                             [&] { return BaseRates(object_labels_, query); });
+    }
     return next;
   }
   LoopStep next;
-  next.action = RandomAction(*qp.pomdp, trial.state, trial.log.cost, rng);
+  next.action = RandomLegalAction(*qp.pomdp, trial.state, trial.log.cost, options_.budget_seconds,
+                                  costs_, rng);
   if (next.action < 0) {
     const auto y = MarginalY(trial.belief);
     next.answer = static_cast<int>(std::max_element(y.begin(), y.end()) - y.begin());
     next.forced = true;
   }
   return next;
-}
-
-// Among the values of y whose belief ties with `answer`'s (within rounding), the one the
-// robot's labeled objects hold most often (BaseRates()); `answer` when none ties. Without
-// evidence (a reliability near 0) the uniform prior ties every y, and the policy's own pick
-// would answer the same value for every query.
-int LoopRunner::BreakTie(const std::vector<double>& y, int answer,
-                         const std::vector<int>& query) const {
-  const double top = y[answer];
-  std::vector<double> rates;
-  int best = answer;
-  for (int v = 0; v < static_cast<int>(y.size()); ++v) {
-    if (v == answer || std::abs(y[v] - top) > 1e-9 * top) continue;
-    if (rates.empty()) rates = BaseRates(query);
-    if (rates[v] > rates[best]) best = v;
-  }
-  return best;
-}
-
-// A legal behavior in x = `state` drawn uniformly; -1 when none is legal or the drawn one
-// would take the exploration past the budget.
-int LoopRunner::RandomAction(const Pomdp& pomdp, int state, double cost,
-                             std::mt19937_64* rng) const {
-  std::uniform_int_distribution<int> any;
-  std::vector<int> legal;
-  for (int a = 0; a < static_cast<int>(behaviors_.size()); ++a) {
-    if (pomdp.legal(state, a)) legal.push_back(a);
-  }
-  if (legal.empty()) return -1;
-  const int a = legal[any(*rng) % legal.size()];
-  return cost + Cost(a) <= options_.budget_seconds ? a : -1;
 }
 
 // Performs `action`: it fails (observes none) or moves x and senses a recorded trial, whose
