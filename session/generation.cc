@@ -17,7 +17,10 @@ void Generation::Load(const fs::path& dir, const std::vector<std::string>& attri
   attributes_ = attributes;
   behaviors_ = behaviors;
   models_ = learn::LoadModels(dir / "models");
-  theta_ = learn::ReadObservationModel(dir / "observation_model.csv");
+  std::error_code error;
+  theta_ = learn::ReadObservationModel(fs::is_regular_file(dir / kPlanningModelFile, error)
+                                           ? dir / kPlanningModelFile
+                                           : dir / "observation_model.csv");
   policies_.clear();
   classifiers_.assign(attributes.size(),
                       std::vector<const learn::FusedClassifier*>(behaviors.size(), nullptr));
@@ -37,7 +40,7 @@ void Generation::Load(const fs::path& dir, const std::vector<std::string>& attri
 }
 
 const QueryPolicy& Generation::Policy(const std::vector<int>& slots, const plan::LoopOptions& loop,
-                                      double delta) {
+                                      double delta, const std::vector<double>& prior) {
   auto it = policies_.find(slots);
   if (it != policies_.end()) return it->second;
   std::vector<std::string> names;
@@ -48,8 +51,11 @@ const QueryPolicy& Generation::Policy(const std::vector<int>& slots, const plan:
   }
   plan::OnralModelOptions model = plan::QueryModelOptions(loop, std::move(names), behaviors_);
   model.itrs.delta = delta;  // fixed per generation
+  model.prior = prior;
   QueryPolicy built;
   built.pomdp = std::make_unique<plan::Pomdp>(plan::BuildOnralModel(theta_, model));
+  if (plan::IsRandom(loop.strategy))
+    return policies_.emplace(slots, std::move(built)).first->second;
   const fs::path file = dir_ / "policies" / (query_name + ".alpha");
   std::error_code error;
   if (fs::is_regular_file(file, error)) {

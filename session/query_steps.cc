@@ -1,5 +1,7 @@
 #include "session/query_steps.h"
 
+#include <algorithm>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -14,28 +16,39 @@
 namespace onral::session {
 namespace {
 
-// The loop's limits of a trial of N attributes (LoopOptions defaults resolved as it does).
-std::pair<int, double> Limits(const plan::LoopOptions& loop, int n) {
-  const double budget = loop.budget_seconds > 0 ? loop.budget_seconds : (n == 1 ? 50 : 80);
-  const double seconds = loop.max_trial_seconds > 0 ? loop.max_trial_seconds : 4 * budget;
-  return {loop.max_steps, seconds};
-}
-
-// A behavior's cost: its own, else its role's (LiveDataset checked that one is there).
-double Cost(const plan::LoopOptions& loop, const std::string& behavior) {
-  auto it = loop.costs.find(behavior);
-  if (it == loop.costs.end()) it = loop.costs.find(plan::BehaviorRole(behavior));
-  return it->second;
-}
+// Random Legal's stream in a session (the loop's streams are 1 to 5).
+constexpr std::uint64_t kSessionRandomStream = 6;
 
 }  // namespace
 
 void ChooseNextStep(const QueryPolicy& query, const plan::LoopOptions& loop,
+                    const std::vector<double>& costs, const plan::ObjectLabels& trained,
                     PendingQuery* pending) {
-  const auto [max_steps, max_seconds] = Limits(loop, static_cast<int>(pending->slots.size()));
-  const plan::LoopStep next = plan::ChooseLoopStep(
-      *query.pomdp, query.policy, pending->belief, pending->state,
-      static_cast<int>(pending->steps.size()), pending->cost, max_steps, max_seconds);
+  plan::LoopOptions run = loop;  // the loop's limits of a trial of N attributes
+  run.attributes_per_query = static_cast<int>(pending->slots.size());
+  plan::ApplyRunDefaults(&run);
+  const int steps = static_cast<int>(pending->steps.size());
+  plan::LoopStep next;
+  if (plan::IsRandom(loop.strategy)) {
+    std::mt19937_64 rng(
+        plan::DeriveSeed(plan::DeriveSeed(loop.seed, kSessionRandomStream, pending->index), 0,
+                         static_cast<std::uint64_t>(steps)));
+    next.action = plan::RandomLegalAction(*query.pomdp, pending->state, pending->cost,
+                                          run.budget_seconds, costs, &rng);
+    if (next.action < 0) {
+      const auto y = plan::MarginalY(pending->belief, static_cast<int>(pending->slots.size()));
+      next.answer = static_cast<int>(std::max_element(y.begin(), y.end()) - y.begin());
+      next.forced = true;
+    }
+  } else {
+    next = plan::ChooseLoopStep(*query.pomdp, query.policy, pending->belief, pending->state, steps,
+                                pending->cost, run.max_steps, run.max_trial_seconds);
+    if (next.action < 0 && loop.strategy == plan::Strategy::kItrsCalibrated) {
+      next.answer =
+          plan::BreakTie(plan::MarginalY(pending->belief, static_cast<int>(pending->slots.size())),
+                         next.answer, [&] { return plan::BaseRates(trained, pending->slots); });
+    }
+  }
   pending->next_action = next.action;
   pending->answer = next.answer;
   pending->forced = next.forced;
@@ -72,11 +85,11 @@ int SenseTrial(const std::filesystem::path& trial_dir, const std::string& object
   return observation;
 }
 
-void RecordStep(const QueryPolicy& query, const plan::LoopOptions& loop, int observation, Step step,
+void RecordStep(const QueryPolicy& query, double seconds, int observation, Step step,
                 PendingQuery* pending) {
   const int action = pending->next_action;
   if (step.sensed) pending->state = plan::LoopSuccessorState(*query.pomdp, action, pending->state);
-  pending->cost += Cost(loop, step.action);
+  pending->cost += seconds;
   step.observation = query.pomdp->observation_name(observation);
   // P(z | b, a) > 0 always with smoothed Theta; keep the belief rather than divide by 0 (as the
   // loop).
@@ -84,6 +97,20 @@ void RecordStep(const QueryPolicy& query, const plan::LoopOptions& loop, int obs
     pending->belief = plan::UpdateBelief(*query.pomdp, pending->belief, action, observation);
   }
   pending->steps.push_back(std::move(step));
+}
+
+std::vector<std::pair<int, int>> SensedObservations(const PendingQuery& query,
+                                                    const std::vector<std::string>& behaviors) {
+  std::vector<std::pair<int, int>> observations;
+  const int n = static_cast<int>(query.slots.size());
+  for (const auto& step : query.steps) {
+    if (!step.sensed || step.observation.rfind("z_", 0) != 0) continue;
+    int z = 0;  // "z_<bits>", bit i = slot i
+    for (int i = 0; i < n; ++i) z |= (step.observation[2 + i] == '1') << i;
+    const auto behavior = std::find(behaviors.begin(), behaviors.end(), step.action);
+    observations.push_back({static_cast<int>(behavior - behaviors.begin()), z});
+  }
+  return observations;
 }
 
 nlohmann::json StepReply(const PendingQuery& p, const std::vector<std::string>& attributes,

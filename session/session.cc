@@ -10,6 +10,9 @@
 #include <vector>
 
 #include "common/csv.h"
+#include "learn/observation_model.h"
+#include "plan/experiment/strategy_rules.h"
+#include "plan/onral_model.h"
 #include "session/generation.h"
 #include "session/labelling.h"
 #include "session/live_dataset.h"
@@ -31,21 +34,20 @@ void SessionOptions::Validate() const {
   if (dataset_dir.empty()) fail("dataset_dir must not be empty");
   if (batch < 0) fail("batch must be >= 0");
   if (num_threads < 1) fail("num_threads must be >= 1");
-  if (loop.strategy != plan::Strategy::kItrs &&
-      loop.strategy != plan::Strategy::kRepeatedAssembly) {
-    fail(
-        "loop.strategy must be itrs or repeated-assembly (a session plans with a solved POMDP), "
-        "got " +
-        plan::StrategyName(loop.strategy));
-  }
   loop.Validate();
 }
 
 namespace {
 
-SessionOptions Validated(const SessionOptions& options) {
+// The options checked, with the loop's strategy-dependent setting (ApplyRunDefaults()).
+SessionOptions Resolved(SessionOptions options) {
   options.Validate();
+  if (options.loop.strategy == plan::Strategy::kItrsCalibrated) options.loop.bounded_shaping = true;
   return options;
+}
+
+bool IsCalibrated(const plan::LoopOptions& loop) {
+  return loop.strategy == plan::Strategy::kItrsCalibrated;
 }
 
 }  // namespace
@@ -57,7 +59,7 @@ class Session::Impl {
   // Members are built in order: options checked, the state folder locked, the dataset loaded;
   // then the state is resumed or started.
   explicit Impl(const SessionOptions& options)
-      : options_(Validated(options)),
+      : options_(Resolved(options)),
         store_(options_.state_dir),
         dataset_(options_.dataset_dir, options_.loop.costs) {
     if (store_.HasState()) {
@@ -65,6 +67,12 @@ class Session::Impl {
       if (state_.dataset_dir != fs::absolute(options_.dataset_dir).lexically_normal().string()) {
         throw InputError("--dataset-dir " + options_.dataset_dir.string() + ": the state in " +
                          options_.state_dir.string() + " was started on " + state_.dataset_dir);
+      }
+      const std::string strategy = plan::StrategyName(options_.loop.strategy);
+      if (!state_.strategy.empty() && state_.strategy != strategy) {
+        throw InputError("--config: strategy '" + strategy + "', but the state in " +
+                         options_.state_dir.string() + " was started with '" + state_.strategy +
+                         "' (start a new --state)");
       }
       store_.ReplayJournal(state_.journal_bytes, state_.num_instances, [this](const json& record) {
         dataset_.Apply(record, store_.JournalPath());
@@ -74,6 +82,12 @@ class Session::Impl {
     }
     store_.RemoveOtherGenerations(state_.generation);
     LoadGeneration();
+    for (const auto& behavior : dataset_.behaviors()) {
+      auto it = options_.loop.costs.find(behavior);  // its own cost, else its role's
+      if (it == options_.loop.costs.end())
+        it = options_.loop.costs.find(plan::BehaviorRole(behavior));
+      costs_.push_back(it->second);
+    }
   }
 
   std::string Handle(const std::string& line) {
@@ -122,6 +136,7 @@ class Session::Impl {
   void Initialise() {
     state_ = SessionState{};
     state_.dataset_dir = fs::absolute(options_.dataset_dir).lexically_normal().string();
+    state_.strategy = plan::StrategyName(options_.loop.strategy);
     fs::remove_all(store_.GenerationDir(0));
     for (int slot = 0; slot < static_cast<int>(dataset_.attributes().size()); ++slot)
       state_.changed.insert(slot);
@@ -136,7 +151,15 @@ class Session::Impl {
   }
 
   const QueryPolicy& Policy(const std::vector<int>& slots) {
-    return generation_.Policy(slots, options_.loop, state_.delta);
+    const std::vector<double> prior =
+        IsCalibrated(options_.loop)
+            ? plan::CalibratedPrior(options_.loop.calibrated, state_.trained_labels, slots)
+            : std::vector<double>{};
+    return generation_.Policy(slots, options_.loop, state_.delta, prior);
+  }
+
+  void NextStep(const QueryPolicy& query, PendingQuery* p) const {
+    ChooseNextStep(query, options_.loop, costs_, state_.trained_labels, p);
   }
 
   json Reply(const PendingQuery& pending) const {
@@ -152,10 +175,11 @@ class Session::Impl {
           ")");
     }
     PendingQuery p;
+    p.index = state_.num_queries;
     p.object = QueryObject(request);
     p.slots = QuerySlots(request, dataset_.attributes());
     p.belief = Policy(p.slots).pomdp->initial_belief();
-    ChooseNextStep(Policy(p.slots), options_.loop, &p);
+    NextStep(Policy(p.slots), &p);
     state_.pending = std::move(p);
     ++state_.num_queries;
     store_.Commit(state_);
@@ -182,8 +206,8 @@ class Session::Impl {
       observation = SenseTrial(dir, p.object, dataset_.recorded(action), classifiers,
                                store_.ExtractDir(), options_.num_threads, &step);
     }
-    RecordStep(query, options_.loop, observation, std::move(step), &p);
-    ChooseNextStep(query, options_.loop, &p);
+    RecordStep(query, costs_[action], observation, std::move(step), &p);
+    NextStep(query, &p);
     state_.pending = std::move(p);
     store_.Commit(state_);
     return Reply(*state_.pending);
@@ -199,7 +223,22 @@ class Session::Impl {
     }
     const PendingQuery p = *state_.pending;
     const int truth = LabelTruth(request, p.slots, dataset_.attributes());
-    const LabelOutcome outcome = LabelQuery(p, truth, dataset_.attributes(), options_.always_learn);
+    LabelOutcome outcome = LabelQuery(p, truth, dataset_.attributes(), options_.always_learn);
+    if (options_.loop.strategy == plan::Strategy::kRandomLegalOffline) {
+      // Frozen perception: what the query sensed is not kept.
+      outcome.records.clear();
+      outcome.learned.clear();
+      outcome.labels = json::object();
+    }
+    if (IsCalibrated(options_.loop)) {
+      // As the loop's training trials: the fit reads first encounters (FirstEncounter()).
+      if (!options_.loop.calibrated.fit_on_unseen_objects ||
+          plan::FirstEncounter(state_.trained_labels, state_.earlier_queries, p.object, p.slots)) {
+        state_.fit_trials.push_back(
+            {p.slots, SensedObservations(p, dataset_.behaviors()), p.answer, outcome.correct});
+      }
+      for (int a : p.slots) state_.batch_queries.insert({p.object, a});
+    }
     // Journal first, then session.json: a kill in between leaves lines the next start cuts off.
     std::string lines;
     for (const json& record : outcome.records) {
@@ -236,6 +275,7 @@ class Session::Impl {
         WriteGeneration(dataset_.dataset(), dataset_.attributes(), dataset_.attribute_indices(),
                         state_.changed, RetrainOptions(options_.loop, options_.num_threads),
                         previous, store_.GenerationDir(generation));
+    if (IsCalibrated(options_.loop)) Calibrate(update.theta, store_.GenerationDir(generation));
     state_.generation = generation;
     state_.delta = options_.loop.auto_delta ? dataset_.AutoDelta() : options_.loop.itrs.delta;
     state_.labeled_since_retrain = 0;
@@ -244,12 +284,32 @@ class Session::Impl {
                            {"instances", state_.num_instances},
                            {"retrained", update.retrained},
                            {"kept", update.kept}};
+    if (IsCalibrated(options_.loop)) {
+      state_.last_retrain["reliability"] = state_.reliability;
+      state_.last_retrain["reliability_trials"] = state_.fit_trials.size();
+    }
     LoadGeneration();
     return state_.last_retrain;
   }
 
+  // kItrsCalibrated after a retraining, as the loop's UpdateTheta(): the queries since the last
+  // one become earlier ones, the trained labels are the data's now, and the planner's Theta
+  // (written to `dir`'s planning_model.csv) is `theta` tempered by the reliability fitted on
+  // the labeled first encounters.
+  void Calibrate(const learn::ObservationModel& theta, const fs::path& dir) {
+    state_.earlier_queries.insert(state_.batch_queries.begin(), state_.batch_queries.end());
+    state_.batch_queries.clear();
+    state_.trained_labels = plan::LabeledObjects(dataset_.dataset(), dataset_.attribute_indices());
+    const plan::CalibratedTheta calibrated =
+        plan::CalibrateTheta(theta, state_.fit_trials, options_.loop.calibrated,
+                             state_.trained_labels, dataset_.attributes(), dataset_.behaviors());
+    learn::WriteObservationModel(dir / kPlanningModelFile, calibrated.theta);
+    state_.reliability = calibrated.reliability;
+  }
+
   json Status() const {
-    json j = {{"generation", state_.generation},
+    json j = {{"strategy", plan::StrategyName(options_.loop.strategy)},
+              {"generation", state_.generation},
               {"instances_added", state_.num_instances},
               {"queries", state_.num_queries},
               {"labeled", state_.num_labeled},
@@ -260,6 +320,7 @@ class Session::Impl {
               {"behaviors", dataset_.behaviors()},
               {"last_retrain", state_.last_retrain},
               {"pending", nullptr}};
+    if (IsCalibrated(options_.loop)) j["reliability"] = state_.reliability;
     if (state_.pending) {
       const PendingQuery& p = *state_.pending;
       json attributes = json::array(), steps = json::array();
@@ -283,6 +344,7 @@ class Session::Impl {
   LiveDataset dataset_;  // the dataset folder's instances, then the session's
   Generation generation_;
   SessionState state_;
+  std::vector<double> costs_;  // seconds per POMDP behavior
 };
 
 Session::Session(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

@@ -38,13 +38,21 @@ Step StepFromJson(const json& j) {
 json PendingToJson(const PendingQuery& p) {
   json steps = json::array();
   for (const auto& step : p.steps) steps.push_back(StepToJson(step));
-  return {{"object", p.object}, {"slots", p.slots},   {"state", p.state},
-          {"belief", p.belief}, {"cost", p.cost},     {"next_action", p.next_action},
-          {"answer", p.answer}, {"forced", p.forced}, {"steps", steps}};
+  return {{"index", p.index},
+          {"object", p.object},
+          {"slots", p.slots},
+          {"state", p.state},
+          {"belief", p.belief},
+          {"cost", p.cost},
+          {"next_action", p.next_action},
+          {"answer", p.answer},
+          {"forced", p.forced},
+          {"steps", steps}};
 }
 
 PendingQuery PendingFromJson(const json& p) {
   PendingQuery pending;
+  pending.index = p.value("index", 0);
   pending.object = p.at("object").get<std::string>();
   pending.slots = p.at("slots").get<std::vector<int>>();
   pending.state = p.at("state").get<int>();
@@ -57,11 +65,28 @@ PendingQuery PendingFromJson(const json& p) {
   return pending;
 }
 
+json TrialToJson(const plan::LabeledTrial& t) {
+  return {{"query", t.query},
+          {"observations", t.observations},
+          {"answer", t.answer},
+          {"correct", t.correct}};
+}
+
+plan::LabeledTrial TrialFromJson(const json& j) {
+  plan::LabeledTrial t;
+  t.query = j.at("query").get<std::vector<int>>();
+  t.observations = j.at("observations").get<std::vector<std::pair<int, int>>>();
+  t.answer = j.at("answer").get<int>();
+  t.correct = j.at("correct").get<bool>();
+  return t;
+}
+
 }  // namespace
 
 json StateToJson(const SessionState& s) {
   json j = {{"format", kFormat},
             {"dataset_dir", s.dataset_dir},
+            {"strategy", s.strategy},
             {"generation", s.generation},
             {"delta", s.delta},
             {"num_instances", s.num_instances},
@@ -74,6 +99,13 @@ json StateToJson(const SessionState& s) {
             {"last_retrain", s.last_retrain},
             {"pending", nullptr}};
   if (s.pending) j["pending"] = PendingToJson(*s.pending);
+  json trials = json::array();
+  for (const auto& t : s.fit_trials) trials.push_back(TrialToJson(t));
+  j["calibration"] = {{"fit_trials", trials},
+                      {"earlier_queries", s.earlier_queries},
+                      {"batch_queries", s.batch_queries},
+                      {"trained_labels", s.trained_labels},
+                      {"reliability", s.reliability}};
   return j;
 }
 
@@ -82,6 +114,7 @@ SessionState StateFromJson(const json& j) {
     throw std::runtime_error("format is not '" + std::string(kFormat) + "'");
   SessionState s;
   s.dataset_dir = j.at("dataset_dir").get<std::string>();
+  s.strategy = j.value("strategy", "");  // empty in states that predate it
   s.generation = j.at("generation").get<int>();
   s.delta = j.at("delta").get<double>();
   s.num_instances = j.at("num_instances").get<std::size_t>();
@@ -94,6 +127,14 @@ SessionState StateFromJson(const json& j) {
   s.last_retrain = j.at("last_retrain");
   const json& p = j.at("pending");
   if (!p.is_null()) s.pending = PendingFromJson(p);
+  if (j.contains("calibration")) {  // absent in states of sessions that predate it
+    const json& c = j.at("calibration");
+    for (const auto& t : c.at("fit_trials")) s.fit_trials.push_back(TrialFromJson(t));
+    s.earlier_queries = c.at("earlier_queries").get<std::set<std::pair<std::string, int>>>();
+    s.batch_queries = c.at("batch_queries").get<std::set<std::pair<std::string, int>>>();
+    s.trained_labels = c.at("trained_labels").get<plan::ObjectLabels>();
+    s.reliability = c.at("reliability").get<double>();
+  }
   return s;
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "plan/experiment/strategy_rules.h"
 #include "session/trial_features.h"
 
 namespace onral::session {
@@ -23,6 +24,7 @@ struct Step {
 
 /// The query being answered: its attributes, belief, x and cost so far, and what comes next.
 struct PendingQuery {
+  int index = 0;  // queries before this one (the random stream of Random Legal's draws)
   std::string object;
   std::vector<int> slots;  // attribute slots, ascending (the model's attribute order)
   int state = 0;  // x as a state index of the model (y = 0 stands for every y: legality and moves
@@ -38,6 +40,7 @@ struct PendingQuery {
 /// Everything session.json holds; the instances themselves are in instances.jsonl.
 struct SessionState {
   std::string dataset_dir;
+  std::string strategy;           // the loop's strategy the state was started with
   int generation = 0;             // models and Theta: state/gen_<generation>/
   double delta = 0;               // IE's delta of this generation's models
   std::size_t num_instances = 0;  // committed lines of instances.jsonl
@@ -47,6 +50,13 @@ struct SessionState {
   int num_queries = 0, num_labeled = 0, num_correct = 0;
   std::optional<PendingQuery> pending;
   nlohmann::json last_retrain;  // what the last retraining did (null before the first)
+  // kItrsCalibrated (as the loop keeps them): the labeled queries its reliability is fitted
+  // on; the (object, slot) pairs queried before the last retraining and since; the labels
+  // the current generation's classifiers were trained on; the fitted reliability.
+  std::vector<plan::LabeledTrial> fit_trials;
+  std::set<std::pair<std::string, int>> earlier_queries, batch_queries;
+  plan::ObjectLabels trained_labels;
+  double reliability = 1;
 };
 
 /// session.json's content (format "onral-session 1"), the pending query's steps with their rows.

@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
     app.add_option(
         "--config", config_path,
         "an experiment config (pipelines/configs/*.json): strategy, costs, ITRS, solver, learn; "
-        "strategy must be itrs or repeated-assembly (the others are refused)");
+        "any of the loop's strategies (docs/session.md, \"Strategies\")");
     app.add_option("--set", overrides, "key=value over the config (as onral-experiment)");
     app.add_option("--recordings", recordings_dir,
                    "relative trial_dir of observed requests are taken from here");
