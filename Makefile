@@ -69,7 +69,7 @@ experiments-quick: build
 	@$(MAKE) --no-print-directory $(RUN_JOBS) -f pipelines/experiments.mk BIN=$(abspath $(BIN)) QUICK=1 experiments
 
 # The quick experiments under a local one-node Slurm against a local run (installs slurm-wlm and
-# munge, needs root and CY101 in DATA_DIR; a few minutes, so not part of make test).
+# munge, needs root and CY101 in DATA_DIR; a few minutes, so not part of make test; CI runs it).
 test-slurm: build
 	bash tests/pipeline/experiments_slurm_test.sh . $(BUILD_DIR) $(BUILD_DIR)/test_tmp/experiments_slurm
 
