@@ -1,98 +1,75 @@
-// The controller lower bound of product groups (SolverOptions::tuning.controller_grid_points).
-#include <utility>
+#include "plan/solver/controller.h"
 
-#include "plan/solver/solver_internal.h"
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+
+#include "common/parallel.h"
+#include "plan/solver/kernels.h"
 
 namespace onral::plan::solver_internal {
 
-// The controller's grid and its nodes' plans: per product group the vertices of a grid in each
-// bit's log-odds (G points per axis, `spacing` apart, 0 among them; vertex v's digit on axis i
-// is (v / stride[i]) % G), the vertices b0 reaches, and per vertex a vector and its plan.
-struct ControllerGrid {
-  static constexpr int kMaxDims = 22;  // Belief()'s array; the vertex limit allows 13
-  int G = 0, D = 0, n = 0;             // points per axis, bits, states of a product group
-  long V = 1;                          // vertices a group
-  double spacing = 1;
-  std::vector<long> stride;
-  std::vector<double> prob;  // P(bit = 1) at each grid index
-  std::vector<int> product;  // the product groups b0 reaches, farthest first
-  long root = 0;             // b0's vertex
-  struct Step {
-    std::vector<int> shift;  // per axis; empty: into a single state
-    double constant = 0;
-  };
-  std::vector<std::vector<std::vector<Step>>> steps;  // per group, action and branch
-  std::vector<std::vector<long>> live;     // per group: the vertices b0 reaches, in order
-  std::vector<std::vector<double>> value;  // per group: V vectors of n values
-  std::vector<std::vector<int>> plan;  // per vertex: index into group.actions, -1: its start vector
-  std::vector<std::vector<int>> start_action;
+int ControllerGrid::OddsSteps(const double* l, int i) const {
+  double total = 0, f = 0;
+  for (int y = 0; y < n; ++y) {
+    total += l[y];
+    if ((y >> i) & 1) f += l[y];
+  }
+  if (f <= 0) return -G;
+  if (f >= total) return G;
+  return static_cast<int>(
+      std::clamp<long>(std::lround(std::log(f / (total - f)) / spacing), -G, G));
+}
 
-  // Bit i's log-odds under weights l over the local states in grid steps, rounded and
-  // clamped to [-G, G] (+-G where one side has no weight).
-  int OddsSteps(const double* l, int i) const {
-    double total = 0, f = 0;
-    for (int y = 0; y < n; ++y) {
-      total += l[y];
-      if ((y >> i) & 1) f += l[y];
-    }
-    if (f <= 0) return -G;
-    if (f >= total) return G;
-    return static_cast<int>(
-        std::clamp<long>(std::lround(std::log(f / (total - f)) / spacing), -G, G));
-  }
-  // A vertex's grid index per axis (its digits), its belief, and its successor under a shift.
-  void Digits(long v, int* j) const {
-    for (int i = 0; i < D; ++i) j[i] = static_cast<int>((v / stride[i]) % G);
-  }
-  void Belief(const int* j, double* b) const {
-    double p[kMaxDims];
-    for (int i = 0; i < D; ++i) p[i] = prob[j[i]];
-    ProductBelief(p, D, b);
-  }
-  long Successor(const int* j, const std::vector<int>& shift) const {
-    long u = 0;
-    for (int i = 0; i < D; ++i) u += std::clamp(j[i] + shift[i], 0, G - 1) * stride[i];
-    return u;
-  }
-  // The sweeps take each group's live vertices in 64 chunks: chunk c's [first, last).
-  std::pair<std::size_t, std::size_t> Chunk(int gi, std::size_t c) const {
-    const std::size_t count = live[gi].size(), size = (count + 63) / 64;
-    return {std::min(count, c * size), std::min(count, (c + 1) * size)};
-  }
-};
+void ControllerGrid::Belief(const int* j, double* b) const {
+  double p[kMaxDims];
+  for (int i = 0; i < D; ++i) p[i] = prob[j[i]];
+  ProductBelief(p, D, b);
+}
 
-long Solver::ControllerLowerBound(Clock::time_point deadline) {
-  ControllerGrid grid;
-  if (!ControllerGroups(&grid)) return 0;
-  ControllerSteps(&grid);
-  if (!ControllerLiveVertices(&grid, deadline)) return 0;
-  if (!ControllerStartValues(&grid, deadline)) return 0;
-  if (!ControllerSweeps(&grid, deadline)) return 0;
-  return ExportController(grid);
+long ControllerGrid::Successor(const int* j, const std::vector<int>& shift) const {
+  long u = 0;
+  for (int i = 0; i < D; ++i) u += std::clamp(j[i] + shift[i], 0, G - 1) * stride[i];
+  return u;
+}
+
+std::pair<std::size_t, std::size_t> ControllerGrid::Chunk(int gi, std::size_t c) const {
+  const std::size_t count = live[gi].size(), size = (count + 63) / 64;
+  return {std::min(count, c * size), std::min(count, (c + 1) * size)};
+}
+
+std::vector<ControllerVector> ControllerBound::Compute(Clock::time_point deadline) {
+  grid_ = ControllerGrid{};
+  if (!Groups()) return {};
+  Steps();
+  if (!LiveVertices(deadline) || !StartValues(deadline) || !Sweeps(deadline)) return {};
+  return Export();
 }
 
 // The product groups and the grid's axes; false where the model does not fit (no controller).
-bool Solver::ControllerGroups(ControllerGrid* grid) const {
-  const int G = options_.tuning.controller_grid_points;
-  const int num_groups = static_cast<int>(groups_.size());
-  if (G < 3 || factored_dims_.empty()) return false;
-  const int D = factored_dims_[root_group_];
-  if (D < options_.tuning.controller_min_dims) return false;
+bool ControllerBound::Groups() {
+  ControllerGrid* grid = &grid_;
+  const int G = options().tuning.controller_grid_points;
+  const int num_groups = static_cast<int>(groups().size());
+  if (G < 3 || (*in_.factored_dims).empty()) return false;
+  const int D = (*in_.factored_dims)[in_.root_group];
+  if (D < options().tuning.controller_min_dims) return false;
   // Every group b0 reaches: a product group of D bits or a single state with a vector. The
   // sweeps take them farthest from b0 first (breadth first order reversed), so that values
   // flow towards b0 within one sweep.
   std::vector<char> reachable(num_groups, 0);
-  std::vector<int> order{root_group_}, product;
-  reachable[root_group_] = 1;
+  std::vector<int> order{in_.root_group}, product;
+  reachable[in_.root_group] = 1;
   for (std::size_t head = 0; head < order.size(); ++head) {
     const int gi = order[head];
-    if (groups_[gi].size() == 1) {
-      if (groups_[gi].lower.count() == 0) return false;
+    if (groups()[gi].size() == 1) {
+      if (groups()[gi].lower.count() == 0) return false;
       continue;
     }
-    if (factored_dims_[gi] != D || groups_[gi].lower.count() == 0) return false;
+    if ((*in_.factored_dims)[gi] != D || groups()[gi].lower.count() == 0) return false;
     product.push_back(gi);
-    for (const GroupAction& ga : groups_[gi].actions) {
+    for (const GroupAction& ga : groups()[gi].actions) {
       for (const Branch& br : ga.branches) {
         if (!reachable[br.next_group]) {
           reachable[br.next_group] = 1;
@@ -121,7 +98,7 @@ bool Solver::ControllerGroups(ControllerGrid* grid) const {
   grid->D = D;
   grid->n = n;
   grid->V = V;
-  grid->spacing = options_.tuning.controller_spacing;
+  grid->spacing = options().tuning.controller_spacing;
   grid->prob.resize(G);
   for (int j = 0; j < G; ++j) grid->prob[j] = 1 / (1 + std::exp(-(j - G / 2) * grid->spacing));
   return true;
@@ -130,17 +107,18 @@ bool Solver::ControllerGroups(ControllerGrid* grid) const {
 // Per group action and branch: into a product group, the posterior's shift per axis in grid
 // steps (the likelihood is a product: the ratio of its bit-1 and bit-0 factors); into a single
 // state, that state's best value.
-void Solver::ControllerSteps(ControllerGrid* grid) const {
+void ControllerBound::Steps() {
+  ControllerGrid* grid = &grid_;
   const int n = grid->n, D = grid->D;
   std::vector<std::vector<std::vector<ControllerGrid::Step>>>& steps = grid->steps;
-  steps.assign(groups_.size(), {});
+  steps.assign(groups().size(), {});
   for (int gi : grid->product) {
-    const Group& g = groups_[gi];
+    const Group& g = groups()[gi];
     steps[gi].resize(g.actions.size());
     for (std::size_t k = 0; k < g.actions.size(); ++k) {
       for (const Branch& br : g.actions[k].branches) {
         ControllerGrid::Step step;
-        const Group& next = groups_[br.next_group];
+        const Group& next = groups()[br.next_group];
         if (next.size() == 1) {
           step.constant = -std::numeric_limits<double>::infinity();
           for (int a = 0; a < next.lower.count(); ++a)
@@ -161,29 +139,31 @@ void Solver::ControllerSteps(ControllerGrid* grid) const {
 
 // b0's vertex (its marginals' nearest) and the vertices any plan can reach from it, in order
 // (On-RAL: of the first group, b0's only; nearly all of the others); false: out of time.
-bool Solver::ControllerLiveVertices(ControllerGrid* grid, Clock::time_point deadline) const {
+bool ControllerBound::LiveVertices(Clock::time_point deadline) {
+  ControllerGrid* grid = &grid_;
   const int G = grid->G, D = grid->D;
-  const int num_groups = static_cast<int>(groups_.size());
+  const int num_groups = static_cast<int>(groups().size());
   long root = 0;
   for (int i = 0; i < D; ++i)
-    root += std::clamp(grid->OddsSteps(root_belief_.data(), i) + G / 2, 0, G - 1) * grid->stride[i];
+    root += std::clamp(grid->OddsSteps((*in_.root_belief).data(), i) + G / 2, 0, G - 1) *
+            grid->stride[i];
   grid->root = root;
   std::vector<std::vector<char>> seen(num_groups);
   std::vector<std::vector<long>>& live = grid->live;
   live.assign(num_groups, {});
   for (int gi : grid->product) seen[gi].assign(grid->V, 0);
-  std::vector<std::pair<int, long>> queue{{root_group_, root}};
+  std::vector<std::pair<int, long>> queue{{in_.root_group, root}};
   std::vector<int> digits(D);
-  seen[root_group_][root] = 1;
+  seen[in_.root_group][root] = 1;
   for (std::size_t head = 0; head < queue.size(); ++head) {
-    if (head % 4096 == 4095 && Late(deadline)) return false;
+    if (head % 4096 == 4095 && in_.late(deadline)) return false;
     const auto [gi, v] = queue[head];
     live[gi].push_back(v);
     grid->Digits(v, digits.data());
-    for (std::size_t k = 0; k < groups_[gi].actions.size(); ++k) {
+    for (std::size_t k = 0; k < groups()[gi].actions.size(); ++k) {
       for (std::size_t r = 0; r < grid->steps[gi][k].size(); ++r) {
         if (grid->steps[gi][k][r].shift.empty()) continue;
-        const int next = groups_[gi].actions[k].branches[r].next_group;
+        const int next = groups()[gi].actions[k].branches[r].next_group;
         const long u = grid->Successor(digits.data(), grid->steps[gi][k][r].shift);
         if (!seen[next][u]) {
           seen[next][u] = 1;
@@ -200,25 +180,26 @@ bool Solver::ControllerLiveVertices(ControllerGrid* grid, Clock::time_point dead
 
 // Each live vertex's best vector of its group (a plan already) and its action; false: out of
 // time (checked per chunk, so that the time limit holds on large models).
-bool Solver::ControllerStartValues(ControllerGrid* grid, Clock::time_point deadline) const {
+bool ControllerBound::StartValues(Clock::time_point deadline) {
+  ControllerGrid* grid = &grid_;
   const int D = grid->D, n = grid->n;
   const long V = grid->V;
-  const int num_groups = static_cast<int>(groups_.size());
+  const int num_groups = static_cast<int>(groups().size());
   std::vector<std::vector<double>>& value = grid->value;
   std::vector<std::vector<int>>& plan = grid->plan;
   std::vector<std::vector<int>>& start_action = grid->start_action;
   value.assign(num_groups, {});
   plan.assign(num_groups, {});
   start_action.assign(num_groups, {});
-  const int threads = ParallelThreads(64, options_.threads);
+  const int threads = ParallelThreads(64, options().threads);
   std::atomic<bool> late{false};
   for (int gi : grid->product) {
-    const Group& g = groups_[gi];
+    const Group& g = groups()[gi];
     value[gi].resize(static_cast<std::size_t>(V) * n);
     plan[gi].assign(V, -1);
     start_action[gi].resize(V);
     RunParallel(64, threads, [&](std::size_t c) {
-      if (Late(deadline)) {
+      if (in_.late(deadline)) {
         late = true;
         return;
       }
@@ -245,13 +226,14 @@ bool Solver::ControllerStartValues(ControllerGrid* grid, Clock::time_point deadl
 
 // Value iteration over all nodes at once (each takes the best plan at its own belief given its
 // successors'); true where it settled.
-bool Solver::ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) const {
+bool ControllerBound::Sweeps(Clock::time_point deadline) {
+  ControllerGrid* grid = &grid_;
   const int D = grid->D, n = grid->n;
-  const int threads = ParallelThreads(64, options_.threads);
+  const int threads = ParallelThreads(64, options().threads);
   std::atomic<bool> late{false};
   // Groups in order, each from the others' latest values and its own last ones, so the result
   // is the same on any number of threads.
-  const double eps = 1e-9 * scale_;
+  const double eps = 1e-9 * in_.scale;
   std::vector<double> next_value;
   // A controller cut short is a weak bound that only slows the scans: it is dropped where
   // its first sweep says kMinSweeps would not fit in its time (a controller that settles takes
@@ -259,14 +241,14 @@ bool Solver::ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) 
   constexpr int kMinSweeps = 6;
   const auto begin = Clock::now();
   bool settled = false;
-  for (int sweep = 0; sweep < 100000 && !Late(deadline); ++sweep) {
+  for (int sweep = 0; sweep < 100000 && !in_.late(deadline); ++sweep) {
     std::atomic<long> changed{0};
     std::vector<double> rise(64, 0.0);  // per chunk: the largest rise of a vertex's value
     for (int gi : grid->product) {
-      const Group& g = groups_[gi];
+      const Group& g = groups()[gi];
       next_value = grid->value[gi];
       RunParallel(64, threads, [&](std::size_t c) {
-        if (Late(deadline)) {  // the chunk keeps its last vectors (valid, but not settled)
+        if (in_.late(deadline)) {  // the chunk keeps its last vectors (valid, but not settled)
           late = true;
           return;
         }
@@ -290,7 +272,8 @@ bool Solver::ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) 
               const Branch& br = ga.branches[r];
               const ControllerGrid::Step& step = grid->steps[gi][k][r];
               if (step.shift.empty()) {
-                for (const Entry& e : br.entries) candidate[e.from] += gamma_ * e.p * step.constant;
+                for (const Entry& e : br.entries)
+                  candidate[e.from] += in_.gamma * e.p * step.constant;
                 continue;
               }
               // Within the group, the chunk's own vertices from this sweep (Gauss-Seidel), the
@@ -298,7 +281,7 @@ bool Solver::ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) 
               const long u = grid->Successor(j.data(), step.shift);
               const bool own = br.next_group == gi && u >= low && u <= high;
               const double* w = (own ? next_value : grid->value[br.next_group]).data() + u * n;
-              for (const Entry& e : br.entries) candidate[e.from] += gamma_ * e.p * w[e.to];
+              for (const Entry& e : br.entries) candidate[e.from] += in_.gamma * e.p * w[e.to];
             }
             const double x = Dot(candidate.data(), b.data(), n);
             if (x > best + eps) {
@@ -319,8 +302,8 @@ bool Solver::ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) 
     // Cut short by the time limit: its vectors are valid, and whether it settled is the last
     // whole sweep's say.
     if (late) break;
-    settled = changed == 0 || largest_rise <= 1e-4 * scale_;
-    if (changed == 0 || largest_rise <= 1e-6 * scale_) break;
+    settled = changed == 0 || largest_rise <= 1e-4 * in_.scale;
+    if (changed == 0 || largest_rise <= 1e-6 * in_.scale) break;
     if (sweep == 0 && Clock::now() + (Clock::now() - begin) * (kMinSweeps - 1) > deadline) break;
   }
   return settled;
@@ -329,10 +312,11 @@ bool Solver::ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) 
 // The nodes b0 reaches (its marginals' nearest vertex first), by discounted probability under
 // the nodes' plans at their own beliefs; those of at least controller_export_mass join the
 // vectors, the most probable first. Returns how many.
-long Solver::ExportController(const ControllerGrid& grid) {
+std::vector<ControllerVector> ControllerBound::Export() const {
+  const ControllerGrid& grid = grid_;
   const int D = grid.D, n = grid.n;
   const long V = grid.V;
-  const int num_groups = static_cast<int>(groups_.size());
+  const int num_groups = static_cast<int>(groups().size());
   std::vector<int> digits(D);
   std::vector<std::vector<double>> occupancy(num_groups), layer(num_groups), next_layer(num_groups);
   for (int gi : grid.product) {
@@ -340,10 +324,10 @@ long Solver::ExportController(const ControllerGrid& grid) {
     layer[gi].assign(V, 0.0);
     next_layer[gi].assign(V, 0.0);
   }
-  layer[root_group_][grid.root] = 1;
-  const double cutoff = 0.01 * options_.tuning.controller_export_mass;
+  layer[in_.root_group][grid.root] = 1;
+  const double cutoff = 0.01 * options().tuning.controller_export_mass;
   std::vector<double> b(n);
-  for (int depth = 0; depth < options_.max_depth; ++depth) {
+  for (int depth = 0; depth < options().max_depth; ++depth) {
     bool any = false;
     for (int gi : grid.product) {
       for (long v = 0; v < V; ++v) {
@@ -355,14 +339,14 @@ long Solver::ExportController(const ControllerGrid& grid) {
         any = true;
         grid.Digits(v, digits.data());
         grid.Belief(digits.data(), b.data());
-        const GroupAction& ga = groups_[gi].actions[k];
+        const GroupAction& ga = groups()[gi].actions[k];
         for (std::size_t r = 0; r < ga.branches.size(); ++r) {
           const ControllerGrid::Step& step = grid.steps[gi][k][r];
           if (step.shift.empty()) continue;
           double p = 0;
           for (const Entry& e : ga.branches[r].entries) p += b[e.from] * e.p;
           next_layer[ga.branches[r].next_group][grid.Successor(digits.data(), step.shift)] +=
-              gamma_ * p * mass;
+              in_.gamma * p * mass;
         }
       }
     }
@@ -380,7 +364,7 @@ long Solver::ExportController(const ControllerGrid& grid) {
   std::vector<Pick> picks;
   for (int gi : grid.product) {
     for (long v = 0; v < V; ++v) {
-      if (occupancy[gi][v] >= options_.tuning.controller_export_mass)
+      if (occupancy[gi][v] >= options().tuning.controller_export_mass)
         picks.push_back({occupancy[gi][v], gi, v});
     }
   }
@@ -388,15 +372,17 @@ long Solver::ExportController(const ControllerGrid& grid) {
     if (a.mass != b.mass) return a.mass > b.mass;
     return a.group != b.group ? a.group < b.group : a.vertex < b.vertex;
   });
-  if (static_cast<long>(picks.size()) > options_.tuning.controller_max_vectors)
-    picks.resize(options_.tuning.controller_max_vectors);
+  if (static_cast<long>(picks.size()) > options().tuning.controller_max_vectors)
+    picks.resize(options().tuning.controller_max_vectors);
+  std::vector<ControllerVector> vectors;
   for (const Pick& pick : picks) {
-    Group& g = groups_[pick.group];
+    const Group& g = groups()[pick.group];
     const int k = grid.plan[pick.group][pick.vertex];
     const int action = k < 0 ? grid.start_action[pick.group][pick.vertex] : g.actions[k].action;
-    g.lower.Append(grid.value[pick.group].data() + pick.vertex * n, action);
+    const double* values = grid.value[pick.group].data() + pick.vertex * n;
+    vectors.push_back({pick.group, action, std::vector<double>(values, values + n)});
   }
-  return static_cast<long>(picks.size());
+  return vectors;
 }
 
 }  // namespace onral::plan::solver_internal

@@ -2,9 +2,10 @@
 // and per group the bounds, and runs the trials. Its parts own their data in their own units:
 // grouped_model.h (groups, branches, product groups), vector_store.h (lower bound),
 // sawtooth.h (upper bound), scan_cache.h, grid_bounds.h (the relaxations' grids), kernels.h
-// (inner loops), background_pass.h. Its methods by step: initial_bounds.cc, backups.cc,
-// trial.cc, relaxation_bound.cc (the decomposition upper bound), policy_graph.cc and controller.cc
-// (lower bounds), solver.cc (Run() and the result). Internal: not installed.
+// (inner loops), background_pass.h, controller.h (the controller lower bound). Its methods by
+// step: initial_bounds.cc, backups.cc, trial.cc, relaxation_bound.cc (the decomposition upper
+// bound), policy_graph.cc (a lower bound), solver.cc (Run() and the result). Internal: not
+// installed.
 #pragma once
 
 #include <algorithm>
@@ -22,6 +23,7 @@
 #include "common/parallel.h"
 #include "plan/solver.h"
 #include "plan/solver/background_pass.h"
+#include "plan/solver/controller.h"
 #include "plan/solver/grid_bounds.h"
 #include "plan/solver/grouped_model.h"
 #include "plan/solver/kernels.h"
@@ -44,8 +46,7 @@ inline double RelativeGap(double lo, double up) {
   return denominator > 0 ? (up - lo) / denominator : 0.0;
 }
 
-struct ControllerGrid;  // controller.cc
-struct PolicyGraph;     // policy_graph.cc
+struct PolicyGraph;  // policy_graph.cc
 struct PolicyGraphNode;
 
 class Solver {
@@ -351,15 +352,6 @@ class Solver {
   const double* GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const;
   void SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) const;
   void AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline);
-  // See SolverOptions::tuning.controller_grid_points. Returns the number of vectors added.
-  long ControllerLowerBound(Clock::time_point deadline);
-  // Its steps (controller.cc), on the grid they fill.
-  bool ControllerGroups(ControllerGrid* grid) const;
-  void ControllerSteps(ControllerGrid* grid) const;
-  bool ControllerLiveVertices(ControllerGrid* grid, Clock::time_point deadline) const;
-  bool ControllerStartValues(ControllerGrid* grid, Clock::time_point deadline) const;
-  bool ControllerSweeps(ControllerGrid* grid, Clock::time_point deadline) const;
-  long ExportController(const ControllerGrid& grid);
 
   const Pomdp& pomdp_;
   SolverOptions options_;
