@@ -1,5 +1,7 @@
 #include "session/session.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -63,7 +65,7 @@ class Session::Impl {
         store_(options_.state_dir),
         dataset_(options_.dataset_dir, options_.loop.costs) {
     if (store_.HasState()) {
-      state_ = store_.Load();
+      state_ = store_.Load(dataset_.attributes().size(), dataset_.behaviors().size());
       if (state_.dataset_dir != fs::absolute(options_.dataset_dir).lexically_normal().string()) {
         throw InputError("--dataset-dir " + options_.dataset_dir.string() + ": the state in " +
                          options_.state_dir.string() + " was started on " + state_.dataset_dir);
@@ -82,6 +84,7 @@ class Session::Impl {
     }
     store_.RemoveOtherGenerations(state_.generation);
     LoadGeneration();
+    CheckPendingQuery();
     for (const auto& behavior : dataset_.behaviors()) {
       auto it = options_.loop.costs.find(behavior);  // its own cost, else its role's
       if (it == options_.loop.costs.end())
@@ -143,6 +146,32 @@ class Session::Impl {
     Retrain(false);
     store_.StartJournal();
     store_.Commit(state_);
+  }
+
+  // The pending query's belief, x and steps against its model (session.json's other fields are
+  // checked as it is read).
+  void CheckPendingQuery() {
+    if (!state_.pending) return;
+    const PendingQuery& p = *state_.pending;
+    const plan::Pomdp& pomdp = *Policy(p.slots).pomdp;
+    const auto fail = [&](const std::string& what) {
+      throw InputError((options_.state_dir / "session.json").string() + ": pending." + what);
+    };
+    if (p.belief.size() != static_cast<std::size_t>(pomdp.num_states()))
+      fail("belief has " + std::to_string(p.belief.size()) + " values, the query's model " +
+           std::to_string(pomdp.num_states()) + " states");
+    double sum = 0;
+    for (double b : p.belief) {
+      if (!(b >= 0 && b <= 1)) fail("belief holds a value outside [0, 1]");
+      sum += b;
+    }
+    if (std::abs(sum - 1) > 1e-6) fail("belief does not sum to 1");
+    if (p.state >= pomdp.num_states()) fail("state is not one of the model's");
+    for (const Step& step : p.steps) {
+      const auto& names = dataset_.behaviors();
+      if (std::find(names.begin(), names.end(), step.action) == names.end())
+        fail("steps: '" + step.action + "' is not a behavior of the dataset");
+    }
   }
 
   void LoadGeneration() {

@@ -138,4 +138,58 @@ SessionState StateFromJson(const json& j) {
   return s;
 }
 
+void CheckState(const SessionState& s, std::size_t num_attributes, std::size_t num_behaviors) {
+  const auto fail = [](const std::string& what) { throw std::runtime_error(what); };
+  const auto slot = [&](int a, const std::string& field) {
+    if (a < 0 || static_cast<std::size_t>(a) >= num_attributes)
+      fail(field + ": attribute slot " + std::to_string(a) + " is not one of the " +
+           std::to_string(num_attributes) + " attributes");
+  };
+  const auto query = [&](const std::vector<int>& slots, const std::string& field) {
+    if (slots.empty() || slots.size() > 4) fail(field + ": 1 to 4 attributes expected");
+    for (std::size_t i = 0; i < slots.size(); ++i) {
+      slot(slots[i], field);
+      if (i > 0 && slots[i] <= slots[i - 1]) fail(field + ": not ascending");
+    }
+  };
+  if (s.generation < 0) fail("generation is negative");
+  if (s.labeled_since_retrain < 0 || s.num_queries < 0 || s.num_labeled < 0 || s.num_correct < 0 ||
+      s.num_correct > s.num_labeled || s.num_labeled > s.num_queries)
+    fail("the counts of queries, labeled and correct ones disagree");
+  for (int a : s.changed) slot(a, "changed");
+  if (s.pending) {
+    const PendingQuery& p = *s.pending;
+    query(p.slots, "pending.slots");
+    const int y = 1 << p.slots.size();
+    if (p.index < 0 || p.index >= s.num_queries) fail("pending.index is not a query's");
+    if (p.state < 0) fail("pending.state is negative");
+    if (p.next_action < -1 || p.next_action >= static_cast<int>(num_behaviors))
+      fail("pending.next_action is not a behavior's index");
+    if (p.next_action < 0 && (p.answer < 0 || p.answer >= y))
+      fail("pending.answer is not a value of the query's attributes");
+    if (!(p.cost >= 0)) fail("pending.cost is not a cost");
+  }
+  for (const auto& t : s.fit_trials) {
+    query(t.query, "calibration.fit_trials");
+    const int y = 1 << t.query.size();
+    if (t.answer < 0 || t.answer >= y) fail("calibration.fit_trials: an answer out of range");
+    for (const auto& [behavior, z] : t.observations) {
+      if (behavior < 0 || static_cast<std::size_t>(behavior) >= num_behaviors || z < 0 || z >= y)
+        fail("calibration.fit_trials: an observation out of range");
+    }
+  }
+  for (const auto* pairs : {&s.earlier_queries, &s.batch_queries}) {
+    for (const auto& pair : *pairs) slot(pair.second, "calibration's queried pairs");
+  }
+  for (const auto& [object, labels] : s.trained_labels) {
+    if (labels.size() != num_attributes)
+      fail("calibration.trained_labels: " + object + " has " + std::to_string(labels.size()) +
+           " labels, not " + std::to_string(num_attributes));
+    for (std::int8_t label : labels) {
+      if (label < -1 || label > 1) fail("calibration.trained_labels: a label not -1, 0 or 1");
+    }
+  }
+  if (!(s.reliability >= 0 && s.reliability <= 1)) fail("calibration.reliability not in [0, 1]");
+}
+
 }  // namespace onral::session

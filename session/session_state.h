@@ -66,4 +66,10 @@ nlohmann::json StateToJson(const SessionState& state);
 /// exceptions on a missing field or one of the wrong type.
 SessionState StateFromJson(const nlohmann::json& json);
 
+/// Checks what `state` says against the dataset it belongs to (`num_attributes` slots,
+/// `num_behaviors` POMDP behaviors): every slot, behavior, observation and answer in range, the
+/// pending query's attributes ascending, labels in {-1, 0, 1}, counts not negative.
+/// @throws std::runtime_error naming the field.
+void CheckState(const SessionState& state, std::size_t num_attributes, std::size_t num_behaviors);
+
 }  // namespace onral::session

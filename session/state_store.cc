@@ -53,10 +53,12 @@ bool StateStore::HasState() const {
   return fs::exists(dir_ / "session.json", error);
 }
 
-SessionState StateStore::Load() const {
+SessionState StateStore::Load(std::size_t num_attributes, std::size_t num_behaviors) const {
   const fs::path path = dir_ / "session.json";
   try {
-    return StateFromJson(ParseJsonStrictly(ReadFile(path), path.string()));
+    SessionState state = StateFromJson(ParseJsonStrictly(ReadFile(path), path.string()));
+    CheckState(state, num_attributes, num_behaviors);
+    return state;
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {

@@ -28,8 +28,9 @@ class StateStore {
 
   /// Whether session.json exists (else the state is new).
   bool HasState() const;
-  /// session.json. @throws InputError naming it and what is wrong.
-  SessionState Load() const;
+  /// session.json, checked against a dataset of `num_attributes` slots and `num_behaviors` POMDP
+  /// behaviors (CheckState()). @throws InputError naming it and what is wrong.
+  SessionState Load(std::size_t num_attributes, std::size_t num_behaviors) const;
   /// Replaces session.json atomically (temporary file, rename).
   void Commit(const SessionState& state) const;
 

@@ -10,12 +10,14 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/atomic_file.h"
@@ -625,6 +627,70 @@ TEST_F(SessionChoiceTest, RandomLegalOfflineLearnsNothing) {
     EXPECT_NE(std::string(e.what()).find("--config: strategy 'random-legal'"), std::string::npos)
         << e.what();
   }
+}
+
+TEST_F(SessionChoiceTest, ATamperedStateIsRefusedNamingTheField) {
+  LoadTruth();
+  {
+    auto session = Session::Open(options_);
+    // The first attribute whose policy acts (one may report at once).
+    json query;
+    for (const auto& attribute : kAttributes) {
+      query = json::parse(session->Handle(
+          json{{"cmd", "query"}, {"object", "obj_021"}, {"attributes", {attribute}}}.dump()));
+      if (query.contains("action")) break;
+      session->Handle(R"({"cmd":"cancel"})");
+    }
+    ASSERT_TRUE(query.contains("action")) << query.dump();
+    ASSERT_FALSE(json::parse(session->Handle(R"({"cmd":"failed"})")).contains("error"));
+  }
+  const json good = json::parse(ReadFile(options_.state_dir / "session.json"));
+  ASSERT_FALSE(good["pending"]["steps"].empty());
+  const std::vector<std::pair<std::function<void(json*)>, std::string>> cases = {
+      {[](json* j) { (*j)["pending"]["slots"] = {7}; }, "pending.slots: attribute slot 7"},
+      {[](json* j) {
+         (*j)["pending"]["slots"] = {2, 0};
+       },
+       "pending.slots: not ascending"},
+      {[](json* j) { (*j)["pending"]["belief"] = {1.0}; }, "pending.belief has 1 values"},
+      {[](json* j) { (*j)["pending"]["belief"][0] = -3.0; }, "pending.belief holds a value"},
+      {[](json* j) { (*j)["pending"]["next_action"] = 99; }, "pending.next_action"},
+      {[](json* j) { (*j)["pending"]["state"] = 100000; }, "pending.state"},
+      {[](json* j) { (*j)["pending"]["steps"][0]["action"] = "fly"; }, "'fly' is not a behavior"},
+      {[](json* j) { (*j)["changed"] = {42}; }, "changed: attribute slot 42"},
+      {[](json* j) { (*j)["num_correct"] = 5; }, "the counts"},
+      {[](json* j) {
+         (*j)["calibration"]["fit_trials"] = {
+             {{"query", {0}}, {"observations", {{99, 1}}}, {"answer", 0}, {"correct", true}}};
+       },
+       "calibration.fit_trials: an observation out of range"},
+      {[](json* j) {
+         (*j)["calibration"]["trained_labels"] = {{"obj_001", {1}}};
+       },
+       "obj_001 has 1 labels"},
+      {[](json* j) { (*j)["calibration"]["reliability"] = 2; }, "calibration.reliability"},
+  };
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    const fs::path dir = work_ / ("tampered_" + std::to_string(c));
+    fs::remove_all(dir);
+    fs::copy(options_.state_dir, dir, fs::copy_options::recursive);
+    json state = good;
+    cases[c].first(&state);
+    WriteFileAtomically(dir / "session.json", state.dump() + "\n");
+    SessionOptions options = options_;
+    options.state_dir = dir;
+    try {
+      Session::Open(options);
+      ADD_FAILURE() << "case " << c << " (" << cases[c].second << "): opened";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("session.json: "), std::string::npos) << what;
+      EXPECT_NE(what.find(cases[c].second), std::string::npos) << what;
+    }
+  }
+  // The untouched state still opens and goes on.
+  auto session = Session::Open(options_);
+  EXPECT_FALSE(json::parse(session->Handle(R"({"cmd":"status"})")).contains("error"));
 }
 
 }  // namespace
