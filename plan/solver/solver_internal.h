@@ -2,10 +2,10 @@
 // and per group the bounds, and runs the trials. Its parts own their data in their own units:
 // grouped_model.h (groups, branches, product groups), vector_store.h (lower bound),
 // sawtooth.h (upper bound), scan_cache.h, grid_bounds.h (the relaxations' grids), kernels.h
-// (inner loops), background_pass.h, controller.h (the controller lower bound). Its methods by
-// step: initial_bounds.cc, backups.cc, trial.cc, relaxation_bound.cc (the decomposition upper
-// bound), policy_graph.cc (a lower bound), solver.cc (Run() and the result). Internal: not
-// installed.
+// (inner loops), background_pass.h, controller.h and policy_graph.h (lower bounds). Its
+// methods by step: initial_bounds.cc, backups.cc, trial.cc, relaxation_bound.cc (the
+// decomposition upper bound), graph_pass.cc (the policy graph passes beside the trials),
+// solver.cc (Run() and the result). Internal: not installed.
 #pragma once
 
 #include <algorithm>
@@ -27,6 +27,7 @@
 #include "plan/solver/grid_bounds.h"
 #include "plan/solver/grouped_model.h"
 #include "plan/solver/kernels.h"
+#include "plan/solver/policy_graph.h"
 #include "plan/solver/sawtooth.h"
 #include "plan/solver/scan_cache.h"
 #include "plan/solver/vector_store.h"
@@ -45,9 +46,6 @@ inline double RelativeGap(double lo, double up) {
   double denominator = std::max(std::abs(lo), std::abs(up));
   return denominator > 0 ? (up - lo) / denominator : 0.0;
 }
-
-struct PolicyGraph;  // policy_graph.cc
-struct PolicyGraphNode;
 
 class Solver {
  public:
@@ -340,18 +338,9 @@ class Solver {
   void MergeLastGraphPass(RunState* run);
   AlphaVectors Policy() const;
   SolverResult Result(RunState* run) const;
-  // See SolverOptions::tuning.policy_graph_mass.
+  // One policy graph pass on this solver (PolicyGraphBound;
+  // SolverOptions::tuning.policy_graph_mass).
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
-  // Its steps (policy_graph.cc), on the graph they fill.
-  const double* SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const;
-  int GraphNode(PolicyGraph* graph, int gi, const double* b) const;
-  std::pair<int, int> ExpandGraphNode(PolicyGraph* graph, int id, int action) const;
-  bool BuildPolicyGraph(PolicyGraph* graph, double min_mass, long max_nodes,
-                        Clock::time_point deadline);
-  bool StartGraphValues(PolicyGraph* graph, Clock::time_point deadline);
-  const double* GraphVector(const PolicyGraph& graph, const PolicyGraphNode& node) const;
-  void SweepPolicyGraph(PolicyGraph* graph, Clock::time_point deadline) const;
-  void AddGraphVectors(PolicyGraph* graph, Clock::time_point deadline);
 
   const Pomdp& pomdp_;
   SolverOptions options_;
