@@ -9,20 +9,9 @@
 
 #include "plan/solver.h"
 #include "plan/solver/group.h"
+#include "plan/solver/solver_view.h"
 
 namespace onral::plan::solver_internal {
-
-// What the controller reads of a solver, all of it borrowed for the computation's length.
-struct ControllerInputs {
-  const std::vector<Group>* groups = nullptr;       // with their lower-bound vectors
-  const std::vector<int>* factored_dims = nullptr;  // per group: N of a product group, else -1
-  int root_group = 0;
-  const std::vector<double>* root_belief = nullptr;  // b0 in its group's local states
-  double gamma = 0.95;
-  double scale = 1;  // the model's value scale (tolerances are relative to it)
-  const SolverOptions* options = nullptr;
-  std::function<bool(Clock::time_point)> late;  // past this deadline or told to stop
-};
 
 // One vector of the controller for a group's lower bound.
 struct ControllerVector {
@@ -70,7 +59,7 @@ struct ControllerGrid {
 // returns the vectors to add.
 class ControllerBound {
  public:
-  explicit ControllerBound(ControllerInputs inputs) : in_(std::move(inputs)) {}
+  explicit ControllerBound(SolverView solver) : in_(std::move(solver)) {}
 
   // The vectors of the nodes b0 reaches with at least controller_export_mass of discounted
   // probability, the most probable first (at most controller_max_vectors); none where the
@@ -88,7 +77,7 @@ class ControllerBound {
   bool Sweeps(Clock::time_point deadline);
   std::vector<ControllerVector> Export() const;
 
-  ControllerInputs in_;
+  SolverView in_;
   ControllerGrid grid_;
 };
 

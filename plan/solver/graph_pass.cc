@@ -10,15 +10,8 @@ namespace onral::plan::solver_internal {
 
 void Solver::EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline) {
   PolicyGraphInputs inputs;
-  inputs.groups = &groups_;
-  inputs.factored_dims = &factored_dims_;
-  inputs.root_group = root_group_;
-  inputs.root_belief = &root_belief_;
-  inputs.gamma = gamma_;
-  inputs.scale = scale_;
-  inputs.options = &options_;
+  inputs.solver = View();
   inputs.quantized = graph_quantized_;
-  inputs.late = [this](Clock::time_point d) { return Late(d); };
   inputs.scan = [this](const std::vector<int>& ids, const std::vector<const double*>& at,
                        std::vector<int>* best, std::vector<double>* value,
                        const std::function<int(int)>& group_of, Clock::time_point d) {

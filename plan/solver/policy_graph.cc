@@ -34,7 +34,7 @@ void PolicyGraphBound::Evaluate(double min_mass, long max_nodes, Clock::time_poi
 const double* PolicyGraphBound::SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const {
   const double quantum = options().tuning.policy_graph_quantum;
   const Group& g = groups()[gi];
-  const int dims = (*in_.factored_dims).empty() ? -1 : (*in_.factored_dims)[gi];
+  const int dims = (*in_.solver.factored_dims).empty() ? -1 : (*in_.solver.factored_dims)[gi];
   if (!in_.quantized || quantum <= 0 || dims < options().tuning.controller_min_dims ||
       g.size() != (1 << dims))
     return b;
@@ -109,7 +109,7 @@ std::pair<int, int> PolicyGraphBound::ExpandGraphNode(PolicyGraph* graph, int id
     const int child = GraphNode(graph, br.next_group, tau.data());
     graph->children.push_back({child, &br});
     if (child == id) continue;
-    nodes[child].mass += nodes[id].mass * p * in_.gamma;
+    nodes[child].mass += nodes[id].mass * p * in_.solver.gamma;
     if (nodes.size() > before) graph->next.push_back(child);
   }
   return std::pair<int, int>{first_child, num_children};
@@ -122,7 +122,7 @@ bool PolicyGraphBound::BuildPolicyGraph(PolicyGraph* graph, double min_mass, lon
   using Node = PolicyGraph::Node;
   std::vector<PolicyGraphNode>& nodes = graph->nodes;
   std::vector<double>& beliefs = graph->beliefs;
-  GraphNode(graph, in_.root_group, (*in_.root_belief).data());
+  GraphNode(graph, in_.solver.root_group, (*in_.solver.root_belief).data());
   nodes[0].mass = 1;
   std::vector<int> layer{0};
   std::vector<int>& next = graph->next;
@@ -156,7 +156,7 @@ bool PolicyGraphBound::BuildPolicyGraph(PolicyGraph* graph, double min_mass, lon
     }
     for (int id : layer) {
       if (nodes[id].action >= 0 || nodes[id].mass < min_mass) continue;
-      if (static_cast<long>(nodes.size()) >= max_nodes || in_.late(deadline)) break;
+      if (static_cast<long>(nodes.size()) >= max_nodes || in_.solver.late(deadline)) break;
       const int gi = nodes[id].group;
       const Group& g = groups()[gi];
       if (g.actions.empty() || g.lower.count() == 0) continue;
@@ -256,7 +256,7 @@ void PolicyGraphBound::SweepPolicyGraph(PolicyGraph* graph, Clock::time_point de
   std::vector<double>& alphas = graph->alphas;
   const std::vector<PolicyGraph::Child>& children = graph->children;
   std::vector<double> alpha;
-  for (int sweep = 0; sweep < 1000 && !in_.late(deadline); ++sweep) {
+  for (int sweep = 0; sweep < 1000 && !in_.solver.late(deadline); ++sweep) {
     double change = 0;
     for (int id = static_cast<int>(nodes.size()) - 1; id >= 0; --id) {
       Node& node = nodes[id];
@@ -282,7 +282,7 @@ void PolicyGraphBound::SweepPolicyGraph(PolicyGraph* graph, Clock::time_point de
             valid = false;
             break;
           }
-          for (const Entry& e : br.entries) alpha[e.from] += in_.gamma * e.p * w[e.to];
+          for (const Entry& e : br.entries) alpha[e.from] += in_.solver.gamma * e.p * w[e.to];
         }
         if (!valid) continue;
         const double* b = beliefs.data() + node.belief;
@@ -296,7 +296,7 @@ void PolicyGraphBound::SweepPolicyGraph(PolicyGraph* graph, Clock::time_point de
         }
       }
     }
-    if (change <= 1e-9 * in_.scale) break;
+    if (change <= 1e-9 * in_.solver.scale) break;
   }
 }
 
@@ -332,9 +332,9 @@ void PolicyGraphBound::AddGraphVectors(PolicyGraph* graph, Clock::time_point dea
   std::vector<long> start(groups().size());
   for (std::size_t gi = 0; gi < groups().size(); ++gi) start[gi] = groups()[gi].lower.next_serial();
   for (std::size_t j = 0; j < scan_ids.size(); ++j) {
-    if (j % 64 == 63 && in_.late(deadline)) return;
+    if (j % 64 == 63 && in_.solver.late(deadline)) return;
     const Node& node = nodes[scan_ids[j]];
-    Group& g = (*in_.groups)[node.group];
+    Group& g = (*in_.solver.groups)[node.group];
     const int n = g.size();
     const double* b = beliefs.data() + node.belief;
     double bound = scan_value[j];
@@ -343,7 +343,7 @@ void PolicyGraphBound::AddGraphVectors(PolicyGraph* graph, Clock::time_point dea
       int ignored = 0;
       bound = std::max(bound, g.lower.BestFrom(b, first, &ignored));
     }
-    if (node.value > bound + 1e-6 * in_.scale) {
+    if (node.value > bound + 1e-6 * in_.solver.scale) {
       g.lower.Add(std::vector<double>(GraphVector(*graph, node), GraphVector(*graph, node) + n),
                   node.alpha_action, true);
     }

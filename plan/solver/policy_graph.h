@@ -12,6 +12,7 @@
 
 #include "plan/solver.h"
 #include "plan/solver/group.h"
+#include "plan/solver/solver_view.h"
 
 namespace onral::plan::solver_internal {
 
@@ -50,15 +51,8 @@ struct PolicyGraph {
 
 // What a pass reads of a solver (its copy of one), borrowed for the pass's length.
 struct PolicyGraphInputs {
-  std::vector<Group>* groups = nullptr;  // read; Evaluate() adds vectors to their lower bounds
-  const std::vector<int>* factored_dims = nullptr;  // per group: N of a product group, else -1
-  int root_group = 0;
-  const std::vector<double>* root_belief = nullptr;
-  double gamma = 0.95;
-  double scale = 1;
-  const SolverOptions* options = nullptr;
+  SolverView solver;       // Evaluate() adds vectors to the groups' lower bounds
   bool quantized = false;  // the controller's vectors are in: beliefs snap to its lattice
-  std::function<bool(Clock::time_point)> late;  // past this deadline or told to stop
   // The best vectors at beliefs `at` (belief j in group group_of(ids[j])), as the solver's
   // batched scans give them; false: out of time.
   std::function<bool(const std::vector<int>& ids, const std::vector<const double*>& at,
@@ -81,8 +75,8 @@ class PolicyGraphBound {
   void Evaluate(double min_mass, long max_nodes, Clock::time_point deadline);
 
  private:
-  const std::vector<Group>& groups() const { return *in_.groups; }
-  const SolverOptions& options() const { return *in_.options; }
+  const std::vector<Group>& groups() const { return *in_.solver.groups; }
+  const SolverOptions& options() const { return *in_.solver.options; }
   // Evaluate()'s steps, on the graph they fill.
   const double* SnapGraphBelief(PolicyGraph* graph, int gi, const double* b) const;
   int GraphNode(PolicyGraph* graph, int gi, const double* b) const;

@@ -59,25 +59,27 @@ double Solver::Elapsed() const {
   return std::chrono::duration<double>(Clock::now() - start_).count();
 }
 
+SolverView Solver::View() {
+  SolverView view;
+  view.groups = &groups_;
+  view.factored_dims = &factored_dims_;
+  view.root_group = root_group_;
+  view.root_belief = &root_belief_;
+  view.gamma = gamma_;
+  view.scale = scale_;
+  view.options = &options_;
+  view.late = [this](Clock::time_point deadline) { return Late(deadline); };
+  return view;
+}
+
 // The controller's vectors join the groups' lower bounds, in the order it gives them.
 void Solver::RunController(RunState* run) {
   phase_ = SolverPhase::kController;
-  ControllerInputs inputs;
-  inputs.groups = &groups_;
-  inputs.factored_dims = &factored_dims_;
-  inputs.root_group = root_group_;
-  inputs.root_belief = &root_belief_;
-  inputs.gamma = gamma_;
-  inputs.scale = scale_;
-  inputs.options = &options_;
-  inputs.late = [this](Clock::time_point deadline) { return Late(deadline); };
   const std::vector<ControllerVector> vectors =
-      ControllerBound(std::move(inputs))
-          .Compute(std::min<Clock::time_point>(
-              deadline_,
-              Clock::now() +
-                  std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                      options_.tuning.controller_seconds_fraction * options_.max_seconds))));
+      ControllerBound(View()).Compute(std::min<Clock::time_point>(
+          deadline_,
+          Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                             options_.tuning.controller_seconds_fraction * options_.max_seconds))));
   for (const ControllerVector& v : vectors)
     groups_[v.group].lower.Append(v.values.data(), v.action);
   run->result.controller_vectors = static_cast<long>(vectors.size());

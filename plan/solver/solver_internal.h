@@ -338,6 +338,8 @@ class Solver {
   void MergeLastGraphPass(RunState* run);
   AlphaVectors Policy() const;
   SolverResult Result(RunState* run) const;
+  // What the lower-bound passes read of this solver.
+  SolverView View();
   // One policy graph pass on this solver (PolicyGraphBound;
   // SolverOptions::tuning.policy_graph_mass).
   void EvaluatePolicyGraph(double min_mass, long max_nodes, Clock::time_point deadline);
