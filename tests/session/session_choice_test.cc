@@ -561,6 +561,35 @@ TEST_F(SessionChoiceTest, CalibratedFitsAndPlansAsTheLoop) {
               e_.fit_trials.size());
 }
 
+TEST_F(SessionChoiceTest, CalibratedTiesAreAnsweredWithTheTrainedBaseRates) {
+  LoadTruth();
+  options_.loop.strategy = plan::Strategy::kItrsCalibrated;
+  // A teacher that contradicts every answer: the reliability falls to its floor, no action is
+  // then worth its cost, and each query reports at its uniform prior, a tie of every y.
+  for (int k = 21; k <= 28; ++k) {
+    for (auto& [attribute, value] : labels_[synth::ObjectName(k)]) value = !value;
+  }
+  auto session = Session::Open(options_);
+  Retrain({0, 1, 2}, learn_, &e_);
+  std::set<int> changed;
+  for (int q = 0; q < 8; ++q)
+    FollowQuery(session.get(), synth::ObjectName(21 + q), {q % 3}, -1, 1000 + 60 * q, &changed);
+  session->Handle(R"({"cmd":"retrain"})");
+  Retrain(changed, learn_, &e_);
+  // FollowQuery() answers a tie with the base rates of the labels trained on, as the loop does.
+  int at_prior = 0;
+  const std::vector<std::vector<int>> queries = {{0}, {1}, {2}, {0, 1}, {0, 2}, {1, 2}};
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    const std::string object = synth::ObjectName(30 + static_cast<int>(q));
+    at_prior += FollowQuery(session.get(), object, queries[q], -1, 2000 + 60 * static_cast<int>(q),
+                            &changed) == 0;
+  }
+  std::printf("session_choice_test: reliability %.2f, %d of %zu queries answered at the prior\n",
+              e_.reliability, at_prior, queries.size());
+  EXPECT_LE(e_.reliability, 0.1);
+  EXPECT_GT(at_prior, 0) << "no query reported at its prior: no tie was tested";
+}
+
 TEST_F(SessionChoiceTest, RandomLegalDrawsLegalActionsWithinTheBudgetAlikeAfterARestart) {
   LoadTruth();
   options_.loop.strategy = plan::Strategy::kRandomLegal;
