@@ -11,7 +11,7 @@
 namespace onral::plan::solver_internal {
 
 struct SolverView {
-  std::vector<Group>* groups = nullptr;  // with their lower-bound vectors
+  std::vector<Group>* groups = nullptr;             // with their lower-bound vectors
   const std::vector<int>* factored_dims = nullptr;  // per group: N of a product group, else -1
   int root_group = 0;
   const std::vector<double>* root_belief = nullptr;  // b0 in its group's local states
