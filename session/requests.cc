@@ -90,7 +90,8 @@ int LabelTruth(const json& request, const std::vector<int>& slots,
     }
     if (values[name].get<bool>()) truth |= 1 << i;
   }
-  for (const auto& [name, value] : values.items()) {
+  for (const auto& item : values.items()) {
+    const std::string& name = item.key();  // a structured binding clang 14 cannot capture
     const bool queried =
         std::any_of(slots.begin(), slots.end(), [&](int a) { return attributes[a] == name; });
     if (!queried)

@@ -457,7 +457,8 @@ void CheckExperimentInputs(const ExperimentConfig& config, const learn::Dataset&
   }
   if (config.costs_file.empty()) {
     // A config's own costs name behaviors the dataset has (or their roles): a typo is an error.
-    for (const auto& [name, cost] : loop.costs) {
+    for (const auto& entry : loop.costs) {
+      const std::string& name = entry.first;  // a structured binding clang 14 cannot capture
       const bool known =
           std::any_of(recorded.behaviors.begin(), recorded.behaviors.end(), [&](const auto& data) {
             return data.behavior == name || BehaviorRole(data.behavior) == name;
