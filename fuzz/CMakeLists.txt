@@ -7,7 +7,8 @@ set(ONRAL_FUZZ_ALL fuzz_csv:onral_common fuzz_cassandra:onral_plan fuzz_alpha:on
     fuzz_observation_model:onral_learn_core fuzz_experiment_config:onral_experiment
     fuzz_svm_model:onral_learn fuzz_fusion:onral_learn fuzz_wav:onral_extract
     fuzz_signal_csv:onral_extract fuzz_time_series:onral_extract fuzz_pcd:onral_extract
-    fuzz_image:onral_extract)
+    fuzz_image:onral_extract fuzz_session_state:onral_session
+    fuzz_session_request:onral_session)
 if(NOT ONRAL_FUZZ)
   set(sources replay_main.cc)
   set(libs)
@@ -51,7 +52,7 @@ set(ONRAL_FUZZ_FLAGS -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 
 # The project's libraries get coverage instrumentation and the sanitizers, but no fuzzer main.
 foreach(lib onral_common onral_extract_core onral_extract onral_learn_core onral_learn onral_plan
-            onral_experiment)
+            onral_experiment onral_session)
   if(TARGET ${lib})
     target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,${ONRAL_FUZZ_SANITIZE} ${ONRAL_FUZZ_FLAGS})
   endif()
@@ -91,6 +92,8 @@ onral_fuzz(fuzz_signal_csv LIBS onral_extract)
 onral_fuzz(fuzz_time_series LIBS onral_extract)
 onral_fuzz(fuzz_pcd LIBS onral_extract)
 onral_fuzz(fuzz_image LIBS onral_extract)
+onral_fuzz(fuzz_session_state LIBS onral_session)
+onral_fuzz(fuzz_session_request LIBS onral_session)
 
 # The list `make fuzz` (scripts/fuzz.sh) runs, and one target that builds them all.
 string(REPLACE ";" "\n" ONRAL_FUZZ_LIST "${ONRAL_FUZZ_TARGETS}")
