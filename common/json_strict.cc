@@ -1,6 +1,9 @@
 #include "common/json_strict.h"
 
+#include <cstdint>
+#include <limits>
 #include <set>
+#include <stdexcept>
 #include <vector>
 
 #include "common/csv.h"
@@ -90,6 +93,34 @@ Json ParseJsonStrictly(const std::string& text, const std::string& name) {
     throw InputError(name + ":" + std::to_string(line) + ":" + std::to_string(column_number) +
                      ": not valid JSON: " + what);
   }
+}
+
+long long JsonInteger(const Json& value, const std::string& what, long long lo, long long hi) {
+  if (!value.is_number_integer()) throw std::runtime_error(what + ": not an integer");
+  if (value.is_number_unsigned()) {
+    const auto u = value.get<std::uint64_t>();
+    if (hi < 0 || u > static_cast<std::uint64_t>(hi))
+      throw std::runtime_error(what + ": " + std::to_string(u) + " is not in [" +
+                               std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return static_cast<long long>(u);
+  }
+  const auto v = value.get<std::int64_t>();
+  if (v < lo || v > hi)
+    throw std::runtime_error(what + ": " + std::to_string(v) + " is not in [" + std::to_string(lo) +
+                             ", " + std::to_string(hi) + "]");
+  return v;
+}
+
+int JsonInt(const Json& value, const std::string& what) {
+  return static_cast<int>(
+      JsonInteger(value, what, std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
+}
+
+std::vector<int> JsonInts(const Json& value, const std::string& what) {
+  if (!value.is_array()) throw std::runtime_error(what + ": not an array");
+  std::vector<int> out;
+  for (const auto& v : value) out.push_back(JsonInt(v, what));
+  return out;
 }
 
 }  // namespace onral

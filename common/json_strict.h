@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace onral {
 
@@ -11,5 +12,17 @@ namespace onral {
 /// "name: key 'a.b' appears twice (JSON keeps only the last one)" (the dotted path of the key;
 /// "[]" stands for an array level).
 nlohmann::json ParseJsonStrictly(const std::string& text, const std::string& name);
+
+/// `value` as an integer in [lo, hi]: a JSON integer, not a float or an integer out of range
+/// (which nlohmann's get<int>() would cast unchecked). @throws std::runtime_error
+/// "<what>: not an integer" or "<what>: <v> is not in [lo, hi]".
+long long JsonInteger(const nlohmann::json& value, const std::string& what, long long lo,
+                      long long hi);
+
+/// JsonInteger() within int's range.
+int JsonInt(const nlohmann::json& value, const std::string& what);
+
+/// An array of JsonInt()s. @throws std::runtime_error "<what>: not an array" and JsonInt()'s.
+std::vector<int> JsonInts(const nlohmann::json& value, const std::string& what);
 
 }  // namespace onral

@@ -6,6 +6,7 @@
 #include <system_error>
 
 #include "common/csv.h"
+#include "common/json_strict.h"
 #include "learn/artefacts.h"
 #include "learn/observation_model.h"
 #include "plan/onral_model.h"
@@ -51,7 +52,7 @@ LiveDataset::LiveDataset(const fs::path& dir, const std::map<std::string, double
 void LiveDataset::Apply(const nlohmann::json& record, const fs::path& journal) {
   const std::string behavior = record.at("behavior").get<std::string>();
   const std::string object = record.at("object").get<std::string>();
-  const int trial = record.at("trial").get<int>();
+  const int trial = JsonInt(record.at("trial"), "trial");
   const int b = dataset_.BehaviorIndex(behavior);
   if (b < 0)
     throw InputError(journal.string() + ": behavior '" + behavior + "' is not in the dataset");
@@ -61,7 +62,7 @@ void LiveDataset::Apply(const nlohmann::json& record, const fs::path& journal) {
     const int a = dataset_.AttributeIndex(name);
     if (a < 0)
       throw InputError(journal.string() + ": attribute '" + name + "' is not in the dataset");
-    labels[a] = static_cast<std::int8_t>(value.get<int>());
+    labels[a] = static_cast<std::int8_t>(JsonInteger(value, "labels", -1, 1));
   }
   const auto key = std::make_tuple(static_cast<std::size_t>(b), object, trial);
   const auto it = instance_of_.find(key);

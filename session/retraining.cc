@@ -42,11 +42,11 @@ std::vector<learn::Score> ReadScores(const fs::path& path) {
       score.confusion = {s.at("tp").get<double>(), s.at("fp").get<double>(),
                          s.at("fn").get<double>(), s.at("tn").get<double>()};
       score.kappa = s.at("kappa").get<double>();
-      score.n = s.at("n").get<int>();
-      score.num_objects = s.at("num_objects").get<int>();
+      score.n = JsonInt(s.at("n"), "n");
+      score.num_objects = JsonInt(s.at("num_objects"), "num_objects");
       scores.push_back(std::move(score));
     }
-  } catch (const json::exception& e) {
+  } catch (const std::exception& e) {  // nlohmann's, or JsonInt()'s
     throw InputError(path.string() + ": " + e.what());
   }
   return scores;

@@ -1,6 +1,11 @@
 #include "session/session_state.h"
 
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
+#include <string>
+
+#include "common/json_strict.h"
 
 namespace onral::session {
 using nlohmann::json;
@@ -29,7 +34,7 @@ Step StepFromJson(const json& j) {
   if (s.sensed) {
     s.trial_dir = j.at("trial_dir").get<std::string>();
     s.key = {j.at("object").get<std::string>(), j.at("behavior").get<std::string>(),
-             j.at("trial").get<int>()};
+             JsonInt(j.at("trial"), "trial")};
     s.rows = j.at("rows").get<std::vector<std::vector<double>>>();
   }
   return s;
@@ -52,14 +57,14 @@ json PendingToJson(const PendingQuery& p) {
 
 PendingQuery PendingFromJson(const json& p) {
   PendingQuery pending;
-  pending.index = p.value("index", 0);
+  pending.index = p.contains("index") ? JsonInt(p.at("index"), "pending.index") : 0;
   pending.object = p.at("object").get<std::string>();
-  pending.slots = p.at("slots").get<std::vector<int>>();
-  pending.state = p.at("state").get<int>();
+  pending.slots = JsonInts(p.at("slots"), "pending.slots");
+  pending.state = JsonInt(p.at("state"), "pending.state");
   pending.belief = p.at("belief").get<std::vector<double>>();
   pending.cost = p.at("cost").get<double>();
-  pending.next_action = p.at("next_action").get<int>();
-  pending.answer = p.at("answer").get<int>();
+  pending.next_action = JsonInt(p.at("next_action"), "pending.next_action");
+  pending.answer = JsonInt(p.at("answer"), "pending.answer");
   pending.forced = p.at("forced").get<bool>();
   for (const auto& step : p.at("steps")) pending.steps.push_back(StepFromJson(step));
   return pending;
@@ -74,9 +79,14 @@ json TrialToJson(const plan::LabeledTrial& t) {
 
 plan::LabeledTrial TrialFromJson(const json& j) {
   plan::LabeledTrial t;
-  t.query = j.at("query").get<std::vector<int>>();
-  t.observations = j.at("observations").get<std::vector<std::pair<int, int>>>();
-  t.answer = j.at("answer").get<int>();
+  const std::string what = "calibration.fit_trials";
+  t.query = JsonInts(j.at("query"), what);
+  for (const auto& o : j.at("observations")) {
+    const std::vector<int> pair = JsonInts(o, what);
+    if (pair.size() != 2) throw std::runtime_error(what + ": an observation is not a pair");
+    t.observations.push_back({pair[0], pair[1]});
+  }
+  t.answer = JsonInt(j.at("answer"), what);
   t.correct = j.at("correct").get<bool>();
   return t;
 }
@@ -115,24 +125,37 @@ SessionState StateFromJson(const json& j) {
   SessionState s;
   s.dataset_dir = j.at("dataset_dir").get<std::string>();
   s.strategy = j.value("strategy", "");  // empty in states that predate it
-  s.generation = j.at("generation").get<int>();
+  s.generation = JsonInt(j.at("generation"), "generation");
   s.delta = j.at("delta").get<double>();
-  s.num_instances = j.at("num_instances").get<std::size_t>();
-  s.journal_bytes = j.at("journal_bytes").get<std::uintmax_t>();
-  s.labeled_since_retrain = j.at("labeled_since_retrain").get<int>();
-  s.changed = j.at("changed").get<std::set<int>>();
-  s.num_queries = j.at("num_queries").get<int>();
-  s.num_labeled = j.at("num_labeled").get<int>();
-  s.num_correct = j.at("num_correct").get<int>();
+  constexpr long long kMost = std::numeric_limits<long long>::max();
+  s.num_instances = JsonInteger(j.at("num_instances"), "num_instances", 0, kMost);
+  s.journal_bytes = JsonInteger(j.at("journal_bytes"), "journal_bytes", 0, kMost);
+  s.labeled_since_retrain = JsonInt(j.at("labeled_since_retrain"), "labeled_since_retrain");
+  for (int a : JsonInts(j.at("changed"), "changed")) s.changed.insert(a);
+  s.num_queries = JsonInt(j.at("num_queries"), "num_queries");
+  s.num_labeled = JsonInt(j.at("num_labeled"), "num_labeled");
+  s.num_correct = JsonInt(j.at("num_correct"), "num_correct");
   s.last_retrain = j.at("last_retrain");
   const json& p = j.at("pending");
   if (!p.is_null()) s.pending = PendingFromJson(p);
   if (j.contains("calibration")) {  // absent in states of sessions that predate it
     const json& c = j.at("calibration");
     for (const auto& t : c.at("fit_trials")) s.fit_trials.push_back(TrialFromJson(t));
-    s.earlier_queries = c.at("earlier_queries").get<std::set<std::pair<std::string, int>>>();
-    s.batch_queries = c.at("batch_queries").get<std::set<std::pair<std::string, int>>>();
-    s.trained_labels = c.at("trained_labels").get<plan::ObjectLabels>();
+    for (const char* key : {"earlier_queries", "batch_queries"}) {
+      auto& pairs = key[0] == 'e' ? s.earlier_queries : s.batch_queries;
+      const std::string what = std::string("calibration.") + key;
+      for (const auto& pair : c.at(key)) {
+        if (!pair.is_array() || pair.size() != 2)
+          throw std::runtime_error(what + ": not an (object, slot) pair");
+        pairs.insert({pair[0].get<std::string>(), JsonInt(pair[1], what)});
+      }
+    }
+    for (const auto& [object, labels] : c.at("trained_labels").items()) {
+      std::vector<std::int8_t>& out = s.trained_labels[object];
+      for (const auto& label : labels)
+        out.push_back(
+            static_cast<std::int8_t>(JsonInteger(label, "calibration.trained_labels", -1, 1)));
+    }
     s.reliability = c.at("reliability").get<double>();
   }
   return s;

@@ -94,7 +94,14 @@ void StateStore::ReplayJournal(std::uintmax_t bytes, std::size_t count,
   std::size_t lines = 0;
   while (std::getline(in, line)) {
     ++lines;
-    apply(ParseJsonStrictly(line, path.string() + ":" + std::to_string(lines)));
+    const std::string where = path.string() + ":" + std::to_string(lines);
+    try {
+      apply(ParseJsonStrictly(line, where));
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {  // a field missing, of the wrong type or out of range
+      throw InputError(where + ": " + e.what());
+    }
   }
   if (lines != count) {
     throw InputError(path.string() + ": " + std::to_string(lines) +

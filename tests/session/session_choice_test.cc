@@ -698,6 +698,13 @@ TEST_F(SessionChoiceTest, ATamperedStateIsRefusedNamingTheField) {
        },
        "obj_001 has 1 labels"},
       {[](json* j) { (*j)["calibration"]["reliability"] = 2; }, "calibration.reliability"},
+      {[](json* j) { (*j)["generation"] = 1e30; }, "generation: not an integer"},
+      {[](json* j) { (*j)["pending"]["slots"] = {4e29}; }, "pending.slots: not an integer"},
+      {[](json* j) { (*j)["num_queries"] = 99999999999; }, "num_queries: 99999999999 is not in"},
+      {[](json* j) {
+         (*j)["calibration"]["trained_labels"] = {{"obj_001", {1, 0, 7}}};
+       },
+       "calibration.trained_labels: 7 is not in [-1, 1]"},
   };
   for (std::size_t c = 0; c < cases.size(); ++c) {
     const fs::path dir = work_ / ("tampered_" + std::to_string(c));
