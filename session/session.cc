@@ -85,12 +85,7 @@ class Session::Impl {
     store_.RemoveOtherGenerations(state_.generation);
     LoadGeneration();
     CheckPendingQuery();
-    for (const auto& behavior : dataset_.behaviors()) {
-      auto it = options_.loop.costs.find(behavior);  // its own cost, else its role's
-      if (it == options_.loop.costs.end())
-        it = options_.loop.costs.find(plan::BehaviorRole(behavior));
-      costs_.push_back(it->second);
-    }
+    costs_ = plan::BehaviorCosts(options_.loop.costs, dataset_.behaviors());
   }
 
   std::string Handle(const std::string& line) {

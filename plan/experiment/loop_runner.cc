@@ -64,11 +64,10 @@ void LoopRunner::ResolveBehaviors() {
     }
     behaviors_.push_back(name);
     recorded_behavior_.push_back(b);
-    costs_.push_back(options_.costs.count(name) ? options_.costs.at(name)
-                                                : options_.costs.at(role));
   }
   if (behaviors_.empty())
     throw std::invalid_argument("RunOnralLoop: no behavior with a known role");
+  costs_ = BehaviorCosts(options_.costs, behaviors_);
 }
 
 // The robot's dataset: the recorded structure, no instances yet.

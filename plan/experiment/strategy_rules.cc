@@ -6,6 +6,7 @@
 
 #include "common/check.h"
 #include "plan/experiment/belief_calibration.h"
+#include "plan/onral_model.h"
 
 namespace onral::plan {
 
@@ -53,6 +54,16 @@ int BreakTie(const std::vector<double>& y, int answer,
     if (rates[v] > rates[best]) best = v;
   }
   return best;
+}
+
+std::vector<double> BehaviorCosts(const std::map<std::string, double>& costs,
+                                  const std::vector<std::string>& behaviors) {
+  std::vector<double> seconds;
+  for (const auto& name : behaviors) {
+    auto it = costs.find(name);
+    seconds.push_back(it != costs.end() ? it->second : costs.at(BehaviorRole(name)));
+  }
+  return seconds;
 }
 
 int RandomLegalAction(const Pomdp& pomdp, int state, double cost, double budget_seconds,

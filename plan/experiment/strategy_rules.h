@@ -38,6 +38,11 @@ std::vector<double> BaseRates(const ObjectLabels& labels, const std::vector<int>
 int BreakTie(const std::vector<double>& y, int answer,
              const std::function<std::vector<double>()>& base_rates);
 
+/// Seconds per behavior of `behaviors`: its own entry of `costs`, else its role's
+/// (BehaviorRole()). @throws std::out_of_range where neither is there (callers check first).
+std::vector<double> BehaviorCosts(const std::map<std::string, double>& costs,
+                                  const std::vector<std::string>& behaviors);
+
 /// Random Legal's step: a behavior legal in x = `state`, drawn uniformly with one draw of
 /// `rng`; -1 when none is legal or the drawn one (cost `costs[a]`) would take the exploration
 /// cost past `budget_seconds`.
